@@ -1,0 +1,22 @@
+# The essay's Eulerian column of Table 1 (section 4.1): Stam's stable fluids on a uniform grid,
+# random scene, 3 trials of 10 frames, cold JIT (every trial compiles in a fresh process).
+# n is the number of grid cells; the essay's sizes are 32^2, 64^2, 96^2, 112^2, 128^2.
+# `make run` runs it at each size with --set n=...
+name: essay-eulerian
+algorithm: eulerian
+scene: random
+n: 16384
+frames: 10
+trials: 3
+dt: 0.1
+seed: 0
+jit: cold
+solver:
+  iterations: 10          # the essay's Gauss-Seidel sweeps per solve
+  diffusion: 0.0001
+  viscosity: 0.0001
+  dtype: float32          # Java float, as in Ash's code
+  ordering: lexicographic
+scene_params:
+  density: [0.0, 100.0]
+  velocity: [-1.0, 1.0]

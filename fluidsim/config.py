@@ -1,0 +1,156 @@
+"""The YAML config: schema, loading, ``--set`` overrides, and one-line errors.
+
+Precedence: ``--set key=value`` overrides > the YAML file > the defaults below.
+Types are normalised here, once (``dt: 1`` becomes 1.0, solver defaults are filled in), so
+kernels never meet an int where they compiled for a float.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, ValidationError
+
+from .scenes import SCENES
+from .solvers.params import PARAMS
+
+JIT_MODES = ("cold", "cached", "warm", "off")
+GRID_ALGORITHMS = ("eulerian",)
+
+
+class ConfigError(ValueError):
+    """Bad input; ``str()`` is one line naming the field and the fix."""
+
+
+class RunConfig(BaseModel):
+    """One configuration: ``trials`` trials of ``frames`` frames of ``algorithm`` on ``scene``."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]*$", description="run name; also the default results folder")
+    algorithm: Literal[tuple(PARAMS)]  # type: ignore[valid-type]
+    scene: Literal[tuple(SCENES)] = "random"  # type: ignore[valid-type]
+    n: int = Field(gt=0, description="fluid parcels: grid cells (a square number) or particles")
+    frames: int = Field(10, ge=1, description="frames per trial (essay: 10)")
+    trials: int = Field(3, ge=1, description="trials, each in a fresh process (essay: 3)")
+    dt: FiniteFloat = Field(0.1, gt=0, description="time step per frame")
+    seed: int = Field(0, ge=0, description="seed of the scene's random draws")
+    jit: Literal[JIT_MODES] = Field("cold", description="cold | cached | warm | off")  # type: ignore[valid-type]
+    threads: int | None = Field(None, ge=1, description="numba threads (default: all cores)")
+    solver: dict[str, Any] = Field(default_factory=dict, description="the algorithm's parameters")
+    scene_params: dict[str, Any] = Field(default_factory=dict, description="the scene's parameters")
+    sweep: dict[str, list[Any]] = Field(default_factory=dict, description="key -> list of values (fluidsim sweep)")
+
+    @property
+    def side(self) -> int:
+        """Cells per side of a grid algorithm's square grid."""
+        return math.isqrt(self.n)
+
+    def solver_params(self):
+        return PARAMS[self.algorithm](**self.solver)
+
+    def scene_params_model(self):
+        return SCENES[self.scene].Params(**self.scene_params)
+
+
+def _format_error(error: dict, prefix: str, model: type[BaseModel]) -> str:
+    loc = [str(part) for part in error["loc"]]
+    where = ".".join([prefix, *loc] if prefix else loc) or "config"
+    if error["type"] == "extra_forbidden":
+        allowed = ", ".join(model.model_fields)
+        return f"{where}: unknown key; allowed keys here: {allowed}"
+    if error["type"] == "missing":
+        return f"{where}: required key is missing"
+    message = error["msg"]
+    message = message[0].lower() + message[1:]
+    got = error.get("input")
+    if error["type"] == "value_error":
+        return f"{where}: {message.removeprefix('value error, ')}"
+    return f"{where}: {message} (got {got!r})"
+
+
+def _first_error(exc: ValidationError, prefix: str, model: type[BaseModel]) -> str:
+    errors = exc.errors()
+    line = _format_error(errors[0], prefix, model)
+    if len(errors) > 1:
+        line += f" (and {len(errors) - 1} more)"
+    return line
+
+
+def validate(data: dict[str, Any]) -> RunConfig:
+    """A validated, type-normalised RunConfig from a plain mapping, or ConfigError."""
+    try:
+        config = RunConfig.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_first_error(exc, "", RunConfig)) from None
+    try:
+        solver = PARAMS[config.algorithm].model_validate(config.solver)
+    except ValidationError as exc:
+        raise ConfigError(_first_error(exc, "solver", PARAMS[config.algorithm])) from None
+    scene_model = SCENES[config.scene].Params
+    try:
+        scene = scene_model.model_validate(config.scene_params)
+    except ValidationError as exc:
+        raise ConfigError(_first_error(exc, "scene_params", scene_model)) from None
+    if config.algorithm not in SCENES[config.scene].builders:
+        able = ", ".join(SCENES[config.scene].builders)
+        raise ConfigError(f"scene: {config.scene!r} cannot run on algorithm {config.algorithm!r}; it runs on: {able}")
+    if config.algorithm in GRID_ALGORITHMS and config.side ** 2 != config.n:
+        side = config.side
+        raise ConfigError(
+            f"n: {config.n} is not a square number; the {config.algorithm} grid needs n = side^2, "
+            f"e.g. {max(side, 1) ** 2} ({max(side, 1)}^2) or {(side + 1) ** 2} ({side + 1}^2)")
+    return config.model_copy(update={"solver": solver.model_dump(), "scene_params": scene.model_dump(mode="json")})
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]) -> dict[str, Any]:
+    """``key=value`` / ``solver.key=value`` overrides on a copy of ``data``; values are YAML."""
+    data = dict(data)
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set: expected key=value (e.g. --set n=4096), got {item!r}")
+        try:
+            value = yaml.safe_load(text) if text.strip() else None
+        except yaml.YAMLError:
+            value = text
+        parts = key.strip().split(".")
+        node = data
+        for part in parts[:-1]:
+            child = node.get(part)
+            child = dict(child) if isinstance(child, dict) else {}
+            node[part] = child
+            node = child
+        node[parts[-1]] = value
+    return data
+
+
+def read_yaml(path: str | Path) -> dict[str, Any]:
+    """The mapping in a YAML file, or ConfigError naming the file and the problem."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: config file not found; pass the path of a YAML file such as configs/essay-eulerian.yaml")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(f"{path}: not valid YAML{where}: {problem}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: the top level must be a mapping of keys (name, algorithm, n, ...), got {type(data).__name__}")
+    data.setdefault("name", path.stem)
+    return data
+
+
+def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> RunConfig:
+    """Read, override and validate a config file; every failure is a one-line ConfigError."""
+    data = apply_overrides(read_yaml(path), overrides)
+    try:
+        return validate(data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None

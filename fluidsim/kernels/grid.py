@@ -1,0 +1,171 @@
+"""Stencil kernels of Stam's stable fluids on an (n+2) x (n+2) cell-centred grid.
+
+Layout: ``x[j, i]`` with row ``j`` the y index and column ``i`` the x index, so a C-order
+array walks memory as Stam's ``IX(i, j) = i + (n+2) * j`` does. Rows/columns 0 and n+1
+are boundary cells; 1..n are the fluid.
+
+Reference: J. Stam, "Real-Time Fluid Dynamics for Games", GDC 2003, and M. Ash,
+"Fluid Simulation for Dummies" (2006), the implementation the essay timed.
+
+Scalar arguments must already have the arrays' dtype (the solver casts them once), so a
+float32 state runs float32 arithmetic and each kernel has one signature per dtype.
+"""
+import numpy as np
+
+from ._jit import jit, jit_parallel, prange
+
+SCALAR = 0
+"""``b`` of set_bnd for a scalar field (density, pressure): boundary copies the fluid."""
+X_COMPONENT = 1
+"""``b`` for the x velocity: reflected (negated) at the left and right walls."""
+Y_COMPONENT = 2
+"""``b`` for the y velocity: reflected at the bottom and top walls."""
+
+
+@jit
+def set_bnd(b, x):
+    """Stam's boundary: copy (b=0) or reflect the normal component (b=1, 2); corners averaged.
+
+    x: (n+2, n+2), written in place on its boundary cells only.
+    """
+    n = x.shape[0] - 2
+    for k in range(1, n + 1):
+        if b == Y_COMPONENT:
+            x[0, k] = -x[1, k]
+            x[n + 1, k] = -x[n, k]
+        else:
+            x[0, k] = x[1, k]
+            x[n + 1, k] = x[n, k]
+        if b == X_COMPONENT:
+            x[k, 0] = -x[k, 1]
+            x[k, n + 1] = -x[k, n]
+        else:
+            x[k, 0] = x[k, 1]
+            x[k, n + 1] = x[k, n]
+    x[0, 0] = 0.5 * (x[1, 0] + x[0, 1])
+    x[n + 1, 0] = 0.5 * (x[n + 1, 1] + x[n, 0])
+    x[0, n + 1] = 0.5 * (x[0, n] + x[1, n + 1])
+    x[n + 1, n + 1] = 0.5 * (x[n + 1, n] + x[n, n + 1])
+
+
+@jit
+def gauss_seidel(b, x, x0, a, c_recip, iterations):
+    """Lexicographic Gauss-Seidel for (1 + 4a) x - a * sum(neighbours of x) = x0.
+
+    Ash's ``lin_solve``: ``iterations`` sweeps in row order, each followed by set_bnd.
+    x is the initial guess on entry and the iterate on exit; x0 is read only.
+    """
+    n = x.shape[0] - 2
+    for _ in range(iterations):
+        for j in range(1, n + 1):
+            for i in range(1, n + 1):
+                x[j, i] = (x0[j, i] + a * (x[j, i - 1] + x[j, i + 1] + x[j - 1, i] + x[j + 1, i])) * c_recip
+        set_bnd(b, x)
+
+
+@jit
+def gauss_seidel_rb(b, x, x0, a, c_recip, iterations):
+    """Red-black Gauss-Seidel: same system, cells with (i + j) even first, then odd.
+
+    Cells of one colour depend only on the other colour, so each half-sweep's rows are
+    independent and its inner loop (stride 2) has no carried dependence and vectorises.
+    """
+    n = x.shape[0] - 2
+    for _ in range(iterations):
+        for colour in range(2):
+            for j in range(1, n + 1):
+                for i in range(1 + (j + colour + 1) % 2, n + 1, 2):
+                    x[j, i] = (x0[j, i] + a * (x[j, i - 1] + x[j, i + 1] + x[j - 1, i] + x[j + 1, i])) * c_recip
+        set_bnd(b, x)
+
+
+@jit_parallel
+def gauss_seidel_rb_parallel(b, x, x0, a, c_recip, iterations):
+    """gauss_seidel_rb with each half-sweep's rows split over numba's threads (bit-identical)."""
+    n = x.shape[0] - 2
+    for _ in range(iterations):
+        for colour in range(2):
+            for j in prange(1, n + 1):
+                for i in range(1 + (j + colour + 1) % 2, n + 1, 2):
+                    x[j, i] = (x0[j, i] + a * (x[j, i - 1] + x[j, i + 1] + x[j - 1, i] + x[j + 1, i])) * c_recip
+        set_bnd(b, x)
+
+
+@jit
+def divergence(u, v, div, p, half_h):
+    """First half of Stam's project: div = -h/2 (du/dx + dv/dy) by central differences, p = 0.
+
+    half_h is 0.5 / n in the state's dtype. div and p are overwritten (boundaries set too).
+    """
+    n = u.shape[0] - 2
+    for j in range(1, n + 1):
+        for i in range(1, n + 1):
+            div[j, i] = -half_h * (u[j, i + 1] - u[j, i - 1] + v[j + 1, i] - v[j - 1, i])
+            p[j, i] = 0.0
+    set_bnd(SCALAR, div)
+    set_bnd(SCALAR, p)
+
+
+@jit
+def subtract_gradient(u, v, p, half_n):
+    """Last half of Stam's project: (u, v) -= grad p by central differences; walls reset.
+
+    half_n is 0.5 * n in the state's dtype.
+    """
+    n = u.shape[0] - 2
+    for j in range(1, n + 1):
+        for i in range(1, n + 1):
+            u[j, i] -= half_n * (p[j, i + 1] - p[j, i - 1])
+            v[j, i] -= half_n * (p[j + 1, i] - p[j - 1, i])
+    set_bnd(X_COMPONENT, u)
+    set_bnd(Y_COMPONENT, v)
+
+
+@jit
+def copy_into(dst, src):
+    """dst[...] = src[...] for two (n+2, n+2) arrays, without a temporary."""
+    for j in range(src.shape[0]):
+        for i in range(src.shape[1]):
+            dst[j, i] = src[j, i]
+
+
+@jit
+def max_abs_divergence(u, v):
+    """max over fluid cells of |du/dx + dv/dy| by central differences, in 1/time (h = 1/n)."""
+    n = u.shape[0] - 2
+    worst = 0.0
+    for j in range(1, n + 1):
+        for i in range(1, n + 1):
+            d = abs(0.5 * n * (np.float64(u[j, i + 1]) - u[j, i - 1] + np.float64(v[j + 1, i]) - v[j - 1, i]))
+            if d > worst:
+                worst = d
+    return worst
+
+
+@jit
+def field_summary(d, u, v):
+    """(mass, kinetic energy, min density, max density, max |velocity component|, all finite).
+
+    Sums over fluid cells in float64 with cell area h^2 = 1/n^2 (unit domain, unit fluid density).
+    """
+    n = d.shape[0] - 2
+    mass = 0.0
+    energy = 0.0
+    d_min = np.inf
+    d_max = -np.inf
+    speed = 0.0
+    finite = True
+    for j in range(1, n + 1):
+        for i in range(1, n + 1):
+            dj = np.float64(d[j, i])
+            uj = np.float64(u[j, i])
+            vj = np.float64(v[j, i])
+            if not (np.isfinite(dj) and np.isfinite(uj) and np.isfinite(vj)):
+                finite = False
+            mass += dj
+            energy += uj * uj + vj * vj
+            d_min = min(d_min, dj)
+            d_max = max(d_max, dj)
+            speed = max(speed, abs(uj), abs(vj))
+    area = 1.0 / (n * n)
+    return mass * area, 0.5 * energy * area, d_min, d_max, speed, finite

@@ -1,0 +1,1 @@
+"""Reports built from results files only (never imports runner, solvers or kernels)."""

@@ -1,0 +1,1 @@
+"""Running trials: timing, one trial per fresh process, and writing results."""

@@ -1,0 +1,144 @@
+"""One trial, in the current process: scene -> solver -> frames -> rows.
+
+Each frame is timed with ``time.perf_counter_ns()`` right around the update, as the essay
+timed it with ``System.nanoTime()``; each stage is timed inside it. Numba's compile and
+cache-load time that fell inside the frame is read from its events. Diagnostics and the
+finiteness check run after the timer stops, and any JIT work they cause is kept out of the
+next frame's figures.
+"""
+from __future__ import annotations
+
+import resource
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..config import RunConfig
+from ..scenes import SCENES
+from ..solvers import solver_class
+
+
+@dataclass
+class TrialResult:
+    frames: list[dict] = field(default_factory=list)
+    status: str = "ok"
+    stages: list[str] = field(default_factory=list)
+    state_bytes: int = 0
+    setup_jit_ns: int = 0
+    warm_jit_ns: int = 0
+    peak_rss_bytes: int = 0
+    threading_layer: str = ""
+
+
+def build_solver(config: RunConfig, threads: int, side: int | None = None, seed: int | None = None):
+    """The configured solver on the configured scene (optionally at another size or seed)."""
+    scene = SCENES[config.scene]
+    side = config.side if side is None else side
+    fields = scene.initial(config.algorithm, config.scene_params_model(), side, config.seed if seed is None else seed)
+    return solver_class(config.algorithm)(fields, config.solver_params(), threads=threads)
+
+
+def warm_up(config: RunConfig, threads: int) -> None:
+    """Compile every kernel a frame uses by running one frame on a tiny copy of the scene.
+
+    Kernel signatures depend on dtypes only, never on n, so a 4x4 grid compiles them all.
+    """
+    solver = build_solver(config, threads, side=4)
+    solver.step(config.dt)
+    solver.diagnostics()
+    solver.is_finite()
+
+
+def run_trial(config: RunConfig, trial: int, threads: int,
+              on_frame: Callable[[int], None] | None = None) -> tuple[TrialResult, object]:
+    """Run ``config.frames`` frames; returns the result and the solver (for its final state)."""
+    from .timing import JitEvents
+
+    jit_on = config.jit != "off"
+    events = JitEvents() if jit_on else None
+    take = events.take if events else (lambda: (0, 0))
+    result = TrialResult()
+    if jit_on:
+        import numba
+
+        numba.set_num_threads(threads)
+    if config.jit == "warm":
+        warm_up(config, threads)
+        result.warm_jit_ns = take()[1]
+    solver = build_solver(config, threads)
+    result.setup_jit_ns = take()[1]
+    stages = solver.stages()
+    result.stages = [name for name, _ in stages]
+    dt = config.dt
+    clock = time.perf_counter_ns
+    try:
+        for frame in range(1, config.frames + 1):
+            stage_ns = {}
+            start = clock()
+            for name, stage in stages:
+                t0 = clock()
+                stage(dt)
+                stage_ns[name] = clock() - t0
+            elapsed = clock() - start
+            compile_ns, jit_ns = take()
+            finite = solver.is_finite()
+            diagnostics = solver.diagnostics() if finite else {}
+            take()  # JIT work of the diagnostics belongs to no frame
+            row = {
+                "run": config.name, "algorithm": config.algorithm, "scene": config.scene, "n": config.n,
+                "trial": trial, "frame": frame, "time_ns": elapsed, "compile_ns": compile_ns, "jit_ns": jit_ns,
+                "warmup": jit_ns > 0, "parcels": solver.parcels(), "status": "ok" if finite else "unstable",
+            }
+            row.update({f"{name}_ns": ns for name, ns in stage_ns.items()})
+            row.update(diagnostics)
+            result.frames.append(row)
+            if on_frame is not None:
+                on_frame(frame)
+            if not finite:
+                result.status = f"unstable at frame {frame}: the state became non-finite (NaN or inf)"
+                break
+    except Exception as exc:  # a kernel raised: keep the frames done, record why it stopped
+        frame_no = len(result.frames) + 1
+        result.status = f"error at frame {frame_no}: {type(exc).__name__}: {exc}".replace("\n", " ")
+    result.state_bytes = solver.nbytes()
+    result.peak_rss_bytes = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    if jit_on and threads > 1:
+        import numba
+
+        try:
+            result.threading_layer = numba.threading_layer()
+        except ValueError:  # no parallel kernel ran
+            result.threading_layer = ""
+    return result, solver
+
+
+def summarize(config: RunConfig, trial: int, threads: int, result: TrialResult) -> dict:
+    """The runs.csv row of one trial: its parameters and its frame-time statistics in ms."""
+    times = np.array([row["time_ns"] for row in result.frames], dtype=float) / 1e6
+    warm = np.array([row["warmup"] for row in result.frames], dtype=bool)
+    steady = times[~warm]
+
+    def stat(values, fn):
+        return float(fn(values)) if values.size else float("nan")
+
+    row = {
+        "run": config.name, "algorithm": config.algorithm, "scene": config.scene, "n": config.n, "trial": trial,
+        "status": result.status, "frames": config.frames, "frames_run": int(times.size), "dt": config.dt,
+        "seed": config.seed, "jit": config.jit, "threads": threads,
+    }
+    row.update({f"solver.{key}": value for key, value in config.solver.items()})
+    mean = stat(times, np.mean)
+    row.update({
+        "mean_ms": mean, "median_ms": stat(times, np.median), "min_ms": stat(times, np.min),
+        "max_ms": stat(times, np.max), "steady_frames": int(steady.size), "steady_mean_ms": stat(steady, np.mean),
+        "steady_median_ms": stat(steady, np.median), "first_frame_ms": stat(times[:1], np.sum),
+        "compile_ms": sum(r["compile_ns"] for r in result.frames) / 1e6,
+        "jit_ms": sum(r["jit_ns"] for r in result.frames) / 1e6,
+        "setup_jit_ms": result.setup_jit_ns / 1e6, "warm_jit_ms": result.warm_jit_ns / 1e6,
+        "frame_rate_hz": 1000.0 / mean if mean > 0 else float("nan"),
+        "state_bytes": result.state_bytes, "bytes_per_parcel": result.state_bytes / max(config.n, 1),
+        "peak_rss_bytes": result.peak_rss_bytes,
+    })
+    return row

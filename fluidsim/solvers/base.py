@@ -1,0 +1,56 @@
+"""The seam every algorithm fills, and nothing else the runner may know about a solver.
+
+A solver is built from a scene's initial fields, its validated parameters, the frame's time
+step and the thread count. It exposes an ordered list of named stages (each one call into
+kernels), ``step(dt)`` (all stages in order), ``diagnostics()`` (floats computed outside the
+timed part of a frame), ``is_finite()``, ``parcels()`` (the live count of fluid parcels),
+``nbytes()`` (bytes of state arrays) and ``export()`` (the state as plain arrays).
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from typing import ClassVar
+
+import numpy as np
+
+Stage = tuple[str, Callable[[float], None]]
+
+
+class Solver(ABC):
+    """Base class of the four algorithms; see the module docstring for the contract."""
+
+    name: ClassVar[str]
+
+    @abstractmethod
+    def stages(self) -> list[Stage]:
+        """(name, callable(dt)) in the order one frame runs them."""
+
+    def step(self, dt: float) -> None:
+        """One frame: every stage in order."""
+        for _, stage in self.stages():
+            stage(dt)
+
+    @abstractmethod
+    def diagnostics(self) -> dict[str, float]:
+        """Physical diagnostics of the current state (never called inside a timed frame)."""
+
+    @abstractmethod
+    def is_finite(self) -> bool:
+        """False once any state value is NaN or infinite."""
+
+    @abstractmethod
+    def parcels(self) -> int:
+        """Number of live fluid parcels (cells, leaves or particles)."""
+
+    @abstractmethod
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Every array the solver keeps between frames, by name."""
+
+    def nbytes(self) -> int:
+        """Bytes held by the state arrays."""
+        return int(sum(a.nbytes for a in self.state_arrays().values()))
+
+    @abstractmethod
+    def export(self) -> dict[str, np.ndarray]:
+        """The state as plain arrays with the names of DESIGN's results contract."""

@@ -1,0 +1,158 @@
+"""Stam's stable fluids on a uniform (n+2)^2 grid, in the essay's step order.
+
+One frame (Ash 2006, as the essay timed it) is:
+  1. diffuse_velocity  u0, v0 <- implicit viscous diffusion of u, v (Gauss-Seidel)
+  2. project           make (u0, v0) divergence-free (u, v serve as pressure/divergence scratch)
+  3. advect_velocity   u, v <- (u0, v0) carried along itself (semi-Lagrangian)
+  4. reproject         make (u, v) divergence-free (u0, v0 serve as scratch)
+  5. diffuse_density   d0 <- implicit diffusion of d
+  6. advect_density    d <- d0 carried along (u, v)
+Buffers are reused as Ash reuses them, so the state is six (n+2)^2 arrays.
+
+Each diffusion solve starts from the field being diffused: every Gauss-Seidel update is then
+a convex combination of values already in range, so the discrete maximum principle holds
+after any number of sweeps, as the advection's bilinear interpolation does. Each pressure
+solve starts from zero, as in Stam's code.
+
+References: J. Stam, "Stable Fluids", SIGGRAPH 1999; J. Stam, "Real-Time Fluid Dynamics for
+Games", GDC 2003; M. Ash, "Fluid Simulation for Dummies", 2006.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..kernels.advection import advect
+from ..kernels.grid import (
+    SCALAR,
+    X_COMPONENT,
+    Y_COMPONENT,
+    copy_into,
+    divergence,
+    field_summary,
+    gauss_seidel,
+    gauss_seidel_rb,
+    gauss_seidel_rb_parallel,
+    max_abs_divergence,
+    set_bnd,
+    subtract_gradient,
+)
+from .base import Solver, Stage
+from .params import EulerianParams
+
+
+class EulerianSolver(Solver):
+    """Uniform-grid stable fluids; fields are ``(side+2, side+2)`` arrays indexed ``[y, x]``."""
+
+    name = "eulerian"
+
+    def __init__(self, fields: dict[str, np.ndarray], params: EulerianParams, threads: int = 1):
+        self.params = params
+        dtype = np.dtype(params.dtype)
+        self.ftype = dtype.type
+        density = fields["density"]
+        side = density.shape[0]
+        if density.shape != (side, side) or fields["u"].shape != (side, side) or fields["v"].shape != (side, side):
+            raise ValueError(f"fields must be square (side, side) arrays, got {density.shape}")
+        self.side = side
+        shape = (side + 2, side + 2)
+        self.d, self.u, self.v = (np.zeros(shape, dtype) for _ in range(3))
+        self.d0, self.u0, self.v0 = (np.zeros(shape, dtype) for _ in range(3))
+        self.d[1:-1, 1:-1] = density
+        self.u[1:-1, 1:-1] = fields["u"]
+        self.v[1:-1, 1:-1] = fields["v"]
+        set_bnd(SCALAR, self.d)
+        set_bnd(X_COMPONENT, self.u)
+        set_bnd(Y_COMPONENT, self.v)
+        if params.ordering == "lexicographic":
+            self._solve = gauss_seidel
+        else:
+            self._solve = gauss_seidel_rb_parallel if threads > 1 else gauss_seidel_rb
+        # Scalars cast once to the state's dtype so that float32 stays float32 in the kernels.
+        self._half_h = self.ftype(0.5 / side)
+        self._half_n = self.ftype(0.5 * side)
+        self._quarter = self.ftype(0.25)
+        self._one = self.ftype(1.0)
+        self._coefficients: dict[float, tuple] = {}
+
+    # -- coefficients -------------------------------------------------------------------
+    def _coeffs(self, dt: float):
+        """(a_visc, 1/(1+4 a_visc), a_diff, 1/(1+4 a_diff), dt0) in the state dtype, cached by dt."""
+        found = self._coefficients.get(dt)
+        if found is None:
+            n2 = float(self.side) ** 2
+            a_visc = dt * self.params.viscosity * n2
+            a_diff = dt * self.params.diffusion * n2
+            f = self.ftype
+            found = (f(a_visc), f(1.0 / (1.0 + 4.0 * a_visc)), f(a_diff), f(1.0 / (1.0 + 4.0 * a_diff)), f(dt * self.side))
+            self._coefficients[dt] = found
+        return found
+
+    # -- stages -------------------------------------------------------------------------
+    def stages(self) -> list[Stage]:
+        return [
+            ("diffuse_velocity", self.diffuse_velocity),
+            ("project", self.project),
+            ("advect_velocity", self.advect_velocity),
+            ("reproject", self.reproject),
+            ("diffuse_density", self.diffuse_density),
+            ("advect_density", self.advect_density),
+        ]
+
+    def diffuse_velocity(self, dt: float) -> None:
+        a, c_recip, _, _, _ = self._coeffs(dt)
+        copy_into(self.u0, self.u)
+        copy_into(self.v0, self.v)
+        self._solve(X_COMPONENT, self.u0, self.u, a, c_recip, self.params.iterations)
+        self._solve(Y_COMPONENT, self.v0, self.v, a, c_recip, self.params.iterations)
+
+    def _project(self, u, v, p, div) -> None:
+        divergence(u, v, div, p, self._half_h)
+        self._solve(SCALAR, p, div, self._one, self._quarter, self.params.iterations)
+        subtract_gradient(u, v, p, self._half_n)
+
+    def project(self, dt: float) -> None:
+        self._project(self.u0, self.v0, self.u, self.v)
+
+    def advect_velocity(self, dt: float) -> None:
+        dt0 = self._coeffs(dt)[4]
+        advect(X_COMPONENT, self.u, self.u0, self.u0, self.v0, dt0)
+        advect(Y_COMPONENT, self.v, self.v0, self.u0, self.v0, dt0)
+
+    def reproject(self, dt: float) -> None:
+        self._project(self.u, self.v, self.u0, self.v0)
+
+    def diffuse_density(self, dt: float) -> None:
+        _, _, a, c_recip, _ = self._coeffs(dt)
+        copy_into(self.d0, self.d)
+        self._solve(SCALAR, self.d0, self.d, a, c_recip, self.params.iterations)
+
+    def advect_density(self, dt: float) -> None:
+        advect(SCALAR, self.d, self.d0, self.u, self.v, self._coeffs(dt)[4])
+
+    # -- observation --------------------------------------------------------------------
+    def diagnostics(self) -> dict[str, float]:
+        mass, energy, d_min, d_max, speed, _ = field_summary(self.d, self.u, self.v)
+        return {
+            "mass": mass,
+            "max_divergence": max_abs_divergence(self.u, self.v),
+            "kinetic_energy": energy,
+            "density_min": d_min,
+            "density_max": d_max,
+            "max_speed": speed,
+        }
+
+    def is_finite(self) -> bool:
+        return bool(field_summary(self.d, self.u, self.v)[5])
+
+    def parcels(self) -> int:
+        return self.side * self.side
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        return {"d": self.d, "u": self.u, "v": self.v, "d0": self.d0, "u0": self.u0, "v0": self.v0}
+
+    def export(self) -> dict[str, np.ndarray]:
+        return {
+            "density": self.d[1:-1, 1:-1].copy(),
+            "u": self.u[1:-1, 1:-1].copy(),
+            "v": self.v[1:-1, 1:-1].copy(),
+        }
