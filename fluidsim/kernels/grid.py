@@ -102,8 +102,8 @@ def divergence(u, v, div, p, half_h):
         for i in range(1, n + 1):
             div[j, i] = -half_h * (u[j, i + 1] - u[j, i - 1] + v[j + 1, i] - v[j - 1, i])
             p[j, i] = 0.0
-    set_bnd(SCALAR, div)
-    set_bnd(SCALAR, p)
+    set_bnd(np.int64(SCALAR), div)  # np.int64: a global would compile a Literal[int] variant
+    set_bnd(np.int64(SCALAR), p)
 
 
 @jit
@@ -117,8 +117,8 @@ def subtract_gradient(u, v, p, half_n):
         for i in range(1, n + 1):
             u[j, i] -= half_n * (p[j, i + 1] - p[j, i - 1])
             v[j, i] -= half_n * (p[j + 1, i] - p[j - 1, i])
-    set_bnd(X_COMPONENT, u)
-    set_bnd(Y_COMPONENT, v)
+    set_bnd(np.int64(X_COMPONENT), u)
+    set_bnd(np.int64(Y_COMPONENT), v)
 
 
 @jit

@@ -1,0 +1,133 @@
+"""The Eulerian solver as a whole: stability, determinism, no hidden recompilation."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fluidsim.kernels import advection, grid
+from fluidsim.scenes import SCENES, RandomParams
+from fluidsim.solvers.eulerian import EulerianSolver
+from fluidsim.solvers.params import EulerianParams
+
+
+def make_solver(side=16, seed=0, threads=1, density=(0.0, 100.0), velocity=(-1.0, 1.0), **params):
+    fields = SCENES["random"].initial("eulerian", RandomParams(density=density, velocity=velocity), side, seed)
+    return EulerianSolver(fields, EulerianParams(**params), threads=threads)
+
+
+def test_a_frame_runs_the_essays_stages_in_order():
+    assert [name for name, _ in make_solver().stages()] == [
+        "diffuse_velocity", "project", "advect_velocity", "reproject", "diffuse_density", "advect_density"]
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    dt=st.floats(1e-6, 1e3),
+    viscosity=st.sampled_from([0.0, 1e-6, 1e-3, 1.0, 1e3, 1e6]),
+    diffusion=st.sampled_from([0.0, 1e-6, 1e-3, 1.0, 1e3, 1e6]),
+    dtype=st.sampled_from(["float32", "float64"]),
+    ordering=st.sampled_from(["lexicographic", "red-black"]),
+    iterations=st.sampled_from([1, 10, 40]),
+)
+def test_density_obeys_the_maximum_principle_and_everything_stays_bounded(dt, viscosity, diffusion, dtype,
+                                                                         ordering, iterations):
+    """Without sources, diffusion from the field itself and bilinear advection are convex
+    combinations, so density never leaves its initial [min, max] for any dt or viscosity
+    (Stam's unconditional stability); velocity stays finite and of the initial size."""
+    solver = make_solver(side=12, dtype=dtype, ordering=ordering, viscosity=viscosity, diffusion=diffusion,
+                         iterations=iterations)
+    d_min, d_max = solver.d[1:-1, 1:-1].min(), solver.d[1:-1, 1:-1].max()
+    speed0 = np.abs(solver.u).max()
+    slack = 1e-5 if dtype == "float32" else 1e-12  # rounding of each convex combination
+    for _ in range(4):
+        solver.step(dt)
+        assert solver.is_finite()
+        d = solver.d[1:-1, 1:-1]
+        assert d.min() >= d_min - slack * d_max and d.max() <= d_max * (1 + slack)
+        assert solver.diagnostics()["max_speed"] <= 3.0 * speed0
+
+
+def test_the_same_seed_gives_bit_identical_states_and_another_seed_does_not():
+    a, b, c = make_solver(seed=7), make_solver(seed=7), make_solver(seed=8)
+    for solver in (a, b, c):
+        for _ in range(3):
+            solver.step(0.1)
+    for key in ("density", "u", "v"):
+        assert np.array_equal(a.export()[key], b.export()[key])
+        assert not np.array_equal(a.export()[key], c.export()[key])
+
+
+def test_threaded_red_black_frames_equal_serial_ones():
+    serial, threaded = make_solver(ordering="red-black", threads=1), make_solver(ordering="red-black", threads=2)
+    for _ in range(3):
+        serial.step(0.1)
+        threaded.step(0.1)
+    for key in ("density", "u", "v"):
+        assert np.array_equal(serial.export()[key], threaded.export()[key])
+
+
+def test_export_and_nbytes_follow_the_results_contract():
+    solver = make_solver(side=10, dtype="float64")
+    exported = solver.export()
+    assert set(exported) == {"density", "u", "v"}
+    assert all(array.shape == (10, 10) for array in exported.values())
+    assert solver.nbytes() == 6 * 12 * 12 * 8
+    assert solver.parcels() == 100
+
+
+KERNELS = [grid.set_bnd, grid.gauss_seidel, grid.gauss_seidel_rb, grid.gauss_seidel_rb_parallel, grid.divergence,
+           grid.subtract_gradient, grid.copy_into, grid.field_summary, grid.max_abs_divergence, advection.advect]
+
+
+def test_kernels_gain_no_signatures_as_n_and_dt_change():
+    """One compiled specialisation per dtype: sizes and time steps are runtime values."""
+    from fluidsim.config import validate
+
+    def frames(side, dt, **params):
+        solver = make_solver(side=side, **params)
+        for _ in range(2):
+            solver.step(dt)
+        solver.diagnostics()
+
+    for dtype in ("float32", "float64"):
+        for ordering, threads in (("lexicographic", 1), ("red-black", 1), ("red-black", 2)):
+            frames(8, 0.1, dtype=dtype, ordering=ordering)
+            make_solver(ordering=ordering, threads=threads, dtype=dtype).step(0.1)
+    before = {k.__name__: len(k.signatures) for k in KERNELS}
+    assert all(count == 2 for count in before.values()), {k.__name__: k.signatures for k in KERNELS}  # f32, f64
+    config_dt = validate({"name": "x", "algorithm": "eulerian", "n": 64, "dt": 1}).dt  # YAML `dt: 1`
+    assert isinstance(config_dt, float)
+    for side, dt in ((20, 0.37), (33, config_dt), (5, 1e3)):
+        for dtype in ("float32", "float64"):
+            frames(side, dt, dtype=dtype)
+            frames(side, dt, dtype=dtype, ordering="red-black")
+    assert {k.__name__: len(k.signatures) for k in KERNELS} == before
+
+
+JIT_OFF_SCRIPT = """
+import sys, numpy as np
+from tests.test_eulerian import make_solver
+solver = make_solver(side=8, dtype=sys.argv[1], ordering=sys.argv[2])
+for _ in range(2):
+    solver.step(0.1)
+np.savez(sys.argv[3], **solver.export())
+"""
+
+
+@pytest.mark.parametrize("dtype,ordering,rtol", [("float64", "lexicographic", 1e-12), ("float64", "red-black", 1e-12),
+                                                 ("float32", "lexicographic", 1e-5)])
+def test_jit_off_gives_the_same_fields_as_jit_on(dtype, ordering, rtol, tmp_path, worker_env):
+    env = dict(worker_env, NUMBA_DISABLE_JIT="1")
+    out = tmp_path / "off.npz"
+    subprocess.run([sys.executable, "-c", JIT_OFF_SCRIPT, dtype, ordering, str(out)], check=True, env=env,
+                   cwd=str(tmp_path.parents[0]) if False else None)
+    solver = make_solver(side=8, dtype=dtype, ordering=ordering)
+    for _ in range(2):
+        solver.step(0.1)
+    with np.load(out) as off:
+        for key, on in solver.export().items():
+            np.testing.assert_allclose(off[key], on, rtol=rtol, atol=rtol * np.abs(on).max())

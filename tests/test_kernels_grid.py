@@ -1,0 +1,177 @@
+"""Properties of Stam's grid kernels, each one a statement that can fail."""
+import numpy as np
+import pytest
+
+from fluidsim.kernels.advection import advect
+from fluidsim.kernels.grid import (
+    SCALAR,
+    X_COMPONENT,
+    Y_COMPONENT,
+    divergence,
+    gauss_seidel,
+    gauss_seidel_rb,
+    gauss_seidel_rb_parallel,
+    max_abs_divergence,
+    set_bnd,
+    subtract_gradient,
+)
+
+from .conftest import grid_coordinates
+
+SOLVES = {"lexicographic": gauss_seidel, "red-black": gauss_seidel_rb, "red-black-parallel": gauss_seidel_rb_parallel}
+
+
+def dense_system(side: int, a: float, c: float) -> np.ndarray:
+    """Matrix of c x - a * sum(neighbours) on the fluid cells, ghosts copying their neighbour (b=0)."""
+    index = np.arange(side * side).reshape(side, side)
+    matrix = np.zeros((side * side, side * side))
+    for j in range(side):
+        for i in range(side):
+            row = index[j, i]
+            matrix[row, row] += c
+            for dj, di in ((0, -1), (0, 1), (-1, 0), (1, 0)):
+                jj, ii = j + dj, i + di
+                target = index[jj, ii] if 0 <= jj < side and 0 <= ii < side else row  # ghost = this cell
+                matrix[row, target] -= a
+    return matrix
+
+
+@pytest.mark.parametrize("ordering", list(SOLVES))
+@pytest.mark.parametrize("a", [1.0, 0.3], ids=["poisson", "diffusion"])
+def test_gauss_seidel_converges_to_the_discrete_solution(ordering, a, rng):
+    side = 8
+    c = 4.0 if a == 1.0 else 1.0 + 4.0 * a
+    rhs = rng.standard_normal((side, side))
+    rhs -= rhs.mean()  # the Neumann Poisson system is solvable only for zero-mean data
+    exact = np.linalg.lstsq(dense_system(side, a, c), rhs.ravel(), rcond=None)[0].reshape(side, side)
+    x0 = np.zeros((side + 2, side + 2))
+    x0[1:-1, 1:-1] = rhs
+    errors = []
+    for iterations in (1, 10, 100, 1000):
+        x = np.zeros_like(x0)
+        SOLVES[ordering](SCALAR, x, x0, a, 1.0 / c, iterations)
+        error = x[1:-1, 1:-1] - exact
+        errors.append(np.abs(error - error.mean()).max() / np.abs(exact).max())  # up to a constant
+    # strictly decreasing until it reaches the rounding floor
+    assert all(later < earlier or later < 1e-13 for earlier, later in zip(errors, errors[1:])), errors
+    assert errors[-1] < 1e-9
+
+
+def test_parallel_red_black_is_bit_identical_to_serial(rng):
+    x0 = rng.standard_normal((34, 34))
+    serial, threaded = np.zeros_like(x0), np.zeros_like(x0)
+    gauss_seidel_rb(SCALAR, serial, x0, 0.7, 1 / 3.8, 7)
+    gauss_seidel_rb_parallel(SCALAR, threaded, x0, 0.7, 1 / 3.8, 7)
+    assert np.array_equal(serial, threaded)
+
+
+def test_set_bnd_reflects_normal_components_and_copies_scalars(rng):
+    x = rng.standard_normal((6, 6))
+    for b in (SCALAR, X_COMPONENT, Y_COMPONENT):
+        y = x.copy()
+        set_bnd(b, y)
+        sign_x = -1 if b == X_COMPONENT else 1
+        sign_y = -1 if b == Y_COMPONENT else 1
+        assert np.array_equal(y[1:-1, 0], sign_x * y[1:-1, 1]) and np.array_equal(y[1:-1, -1], sign_x * y[1:-1, -2])
+        assert np.array_equal(y[0, 1:-1], sign_y * y[1, 1:-1]) and np.array_equal(y[-1, 1:-1], sign_y * y[-2, 1:-1])
+        assert y[0, 0] == 0.5 * (y[1, 0] + y[0, 1])
+        assert y[-1, -1] == 0.5 * (y[-1, -2] + y[-2, -1])
+
+
+def _gradient_field(side):
+    """u = grad(phi) for phi = cos(pi x) cos(pi y): a smooth, purely divergent field."""
+    x = grid_coordinates(side)
+    X, Y = np.meshgrid(x, x)
+    u = -np.pi * np.sin(np.pi * X) * np.cos(np.pi * Y)
+    v = -np.pi * np.cos(np.pi * X) * np.sin(np.pi * Y)
+    set_bnd(X_COMPONENT, u)
+    set_bnd(Y_COMPONENT, v)
+    return u, v
+
+
+def _project(u, v, iterations):
+    side = u.shape[0] - 2
+    p, div = np.zeros_like(u), np.zeros_like(u)
+    divergence(u, v, div, p, 0.5 / side)
+    gauss_seidel(SCALAR, p, div, 1.0, 0.25, iterations)
+    subtract_gradient(u, v, p, 0.5 * side)
+    return p, div
+
+
+@pytest.mark.parametrize("side", [16, 32])
+def test_projection_removes_divergence_down_to_the_collocated_defect(side):
+    """Stam's projection solves the compact 5-point Poisson equation but measures divergence
+    with central differences, whose Laplacian is the wide (stride-2) one. For a Fourier mode of
+    wavenumber k the projected field keeps exactly the fraction sin^2(k h / 2) of its divergence
+    (k = pi here): the scheme cannot reach 1e-4 of the start at these sizes, so this test holds
+    it to the fraction theory predicts, and the pressure solve itself to 1e-8.
+    """
+    u, v = _gradient_field(side)
+    start = max_abs_divergence(u, v)
+    ratios = []
+    for iterations in (10, 300, 20000):
+        uu, vv = u.copy(), v.copy()
+        p, div = _project(uu, vv, iterations)
+        ratios.append(max_abs_divergence(uu, vv) / start)
+    predicted = np.sin(np.pi / (2 * side)) ** 2
+    assert ratios[1] < ratios[0]
+    assert ratios[-1] == pytest.approx(predicted, rel=0.02)
+    # the pressure equation is solved: residual of 4p - sum(p) = div on the fluid cells
+    residual = 4 * p[1:-1, 1:-1] - p[:-2, 1:-1] - p[2:, 1:-1] - p[1:-1, :-2] - p[1:-1, 2:] - div[1:-1, 1:-1]
+    assert np.abs(residual).max() < 1e-8 * np.abs(div).max()
+
+
+def test_projection_keeps_a_divergence_free_field(rng):
+    """A discretely divergence-free field (a curl of a stream function on the wide stencil) is a fixed point."""
+    side = 16
+    psi = rng.standard_normal((side + 4, side + 4))
+    u = np.zeros((side + 2, side + 2))
+    v = np.zeros_like(u)
+    # u = d psi/dy, v = -d psi/dx with central differences: central divergence is exactly zero
+    u[:, :] = (psi[2:, 1:-1] - psi[:-2, 1:-1])
+    v[:, :] = -(psi[1:-1, 2:] - psi[1:-1, :-2])
+    assert max_abs_divergence(u, v) < 1e-12
+    uu, vv = u.copy(), v.copy()
+    _project(uu, vv, 50)
+    # p solves L p = div = 0 up to rounding, so the interior moves by rounding only
+    assert np.abs(uu[1:-1, 1:-1] - u[1:-1, 1:-1]).max() < 1e-12
+    assert np.abs(vv[1:-1, 1:-1] - v[1:-1, 1:-1]).max() < 1e-12
+
+
+def test_advection_by_zero_velocity_is_the_identity(rng):
+    d0 = rng.uniform(0, 1, (18, 18))
+    zero = np.zeros_like(d0)
+    d = np.empty_like(d0)
+    advect(SCALAR, d, d0, zero, zero, 0.37 * 16)
+    expected = d0.copy()
+    set_bnd(SCALAR, expected)
+    assert np.array_equal(d, expected)
+
+
+def _blob(side, cx, cy, width=0.05):
+    x = grid_coordinates(side)
+    X, Y = np.meshgrid(x, x)
+    return np.exp(-((X - cx) ** 2 + (Y - cy) ** 2) / (2 * width ** 2))
+
+
+@pytest.mark.parametrize("cells", [(3.0, 2.0), (0.5, -1.25), (2.3, 0.7)], ids=["integer", "half", "fraction"])
+def test_uniform_velocity_translates_a_blob_by_u_dt(cells):
+    side, dt = 64, 0.1
+    ux, uy = cells[0] / (side * dt), cells[1] / (side * dt)  # so that u*dt is `cells` cells
+    d0 = _blob(side, 0.45, 0.5)
+    d = np.empty_like(d0)
+    advect(SCALAR, d, d0, np.full_like(d0, ux), np.full_like(d0, uy), dt * side)
+    exact = _blob(side, 0.45 + ux * dt, 0.5 + uy * dt)
+    h, width = 1.0 / side, 0.05  # the blob is ~1e-17 at the walls, so clamped traces do not matter
+    # linear interpolation error bound per axis: h^2/8 * max|f''| with max|f''| = 1/width^2
+    bound = 2 * (h * h / 8) / width ** 2
+    error = np.abs(d[1:-1, 1:-1] - exact[1:-1, 1:-1]).max()
+    assert error <= bound
+    if float(cells[0]).is_integer() and float(cells[1]).is_integer():
+        assert error < 1e-12  # an integer-cell shift is exact
+    # the blob's centroid moves by exactly u*dt (bilinear interpolation preserves first moments)
+    x = grid_coordinates(side)[1:-1]
+    mass0, mass = d0[1:-1, 1:-1].sum(), d[1:-1, 1:-1].sum()
+    cx0 = (d0[1:-1, 1:-1] * x[None, :]).sum() / mass0
+    cx = (d[1:-1, 1:-1] * x[None, :]).sum() / mass
+    assert cx - cx0 == pytest.approx(ux * dt, abs=1e-9)
