@@ -66,7 +66,8 @@ def run(
 
     console = Console(stderr=True)
     code = run_config(cfg, out, save_state=save_state, progress=progress, config_path=str(config), console=console)
-    _print_summary(out, console)
+    stdout = Console()
+    _print_summary(out, stdout if stdout.is_terminal else Console(width=160))
     raise typer.Exit(code=code)
 
 

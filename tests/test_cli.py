@@ -1,0 +1,203 @@
+"""The CLI's contracts: results files and columns, JIT modes, exit codes, one-line errors."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from fluidsim.cli import app
+from fluidsim.config import ConfigError, load, validate
+from fluidsim.results import FRAME_COLUMNS, load_state
+
+from .conftest import ROOT
+
+runner = CliRunner()
+STAGES = ["diffuse_velocity", "project", "advect_velocity", "reproject", "diffuse_density", "advect_density"]
+BASE = {"name": "tiny", "algorithm": "eulerian", "scene": "random", "n": 256, "frames": 3, "trials": 2, "dt": 0.1,
+        "seed": 3, "jit": "cold", "solver": {"iterations": 10, "dtype": "float64"}}
+
+
+def write_config(tmp_path, **changes) -> Path:
+    data = {**BASE, **changes}
+    path = tmp_path / "config.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+# -- bad input: exit 2, one clear line naming the field, nothing written --------------------
+BAD = {
+    "malformed yaml": ("name: x\nalgorithm: [eulerian\n", "not valid YAML"),
+    "top level list": ("- 1\n- 2\n", "top level must be a mapping"),
+    "unknown key": (None, {"colour": "blue"}, "colour: unknown key"),
+    "unknown solver key": (None, {"solver": {"iteratons": 5}}, "solver.iteratons: unknown key"),
+    "negative size": (None, {"n": -1024}, "n: input should be greater than 0"),
+    "non-square grid size": (None, {"n": 1000}, "n: 1000 is not a square number"),
+    "infinite dt": (None, {"dt": float("inf")}, "dt: input should be a finite number"),
+    "nan dt": (None, {"dt": float("nan")}, "dt: input should be a finite number"),
+    "negative dt": (None, {"dt": -0.1}, "dt: input should be greater than 0"),
+    "text size": (None, {"n": "big"}, "n: input should be a valid integer"),
+    "unknown algorithm": (None, {"algorithm": "lbm"}, "algorithm: input should be"),
+    "bad dtype": (None, {"solver": {"dtype": "float16"}}, "solver.dtype: input should be"),
+    "zero iterations": (None, {"solver": {"iterations": 0}}, "solver.iterations: input should be greater than or equal to 1"),
+    "negative viscosity": (None, {"solver": {"viscosity": -1.0}}, "solver.viscosity"),
+    "reversed range": (None, {"scene_params": {"density": [5, 1]}}, "scene_params: density: low 5.0 is above high 1.0"),
+    "bad jit mode": (None, {"jit": "hot"}, "jit: input should be"),
+    "sweep in run": (None, {"sweep": {"n": [1024, 4096]}}, "sweep:"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD), ids=list(BAD))
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(case, tmp_path):
+    spec = BAD[case]
+    if spec[0] is not None:
+        path, expected = tmp_path / "config.yaml", spec[1]
+        path.write_text(spec[0])
+    else:
+        path, expected = write_config(tmp_path, **spec[1]), spec[2]
+    out = tmp_path / "out"
+    result = invoke("run", path, "--out", out, "--no-progress")
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and expected in lines[0], result.stderr
+    assert "Traceback" not in result.output
+    assert not out.exists()
+
+
+def test_missing_file_and_malformed_set_are_one_line_errors(tmp_path):
+    result = invoke("run", tmp_path / "nope.yaml", "--no-progress")
+    assert result.exit_code == 2 and "config file not found" in result.stderr and len(result.stderr.splitlines()) == 1
+    result = invoke("run", write_config(tmp_path), "--set", "n", "--no-progress")
+    assert result.exit_code == 2 and "--set: expected key=value" in result.stderr
+
+
+def test_out_folder_that_holds_files_is_refused(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("precious")
+    result = invoke("run", write_config(tmp_path), "--out", out, "--no-progress")
+    assert result.exit_code == 2 and "--out" in result.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+
+
+def test_types_are_normalised_once_and_overrides_win(tmp_path):
+    config = load(write_config(tmp_path, dt=1), ["n=1024", "solver.iterations=20", "solver.viscosity=1e-3"])
+    assert isinstance(config.dt, float) and config.dt == 1.0
+    assert config.n == 1024 and config.solver["iterations"] == 20 and config.solver["viscosity"] == 0.001
+    assert config.solver["ordering"] == "lexicographic"  # defaults filled in and recorded
+    with pytest.raises(ConfigError, match="n: 1000"):
+        validate({**BASE, "n": 1000})
+
+
+# -- end to end ---------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def cold_run(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("cold")
+    out = tmp / "out"
+    result = invoke("run", write_config(tmp), "--out", out, "--save-state", "--no-progress")
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_run_writes_the_contracted_files_and_columns(cold_run):
+    assert {p.name for p in cold_run.iterdir()} == {"meta.json", "frames.csv", "runs.csv", "state"}
+    header = (cold_run / "frames.csv").read_text().splitlines()[0].split(",")
+    stage_columns = [f"{s}_ns" for s in STAGES]
+    assert header[:len(FRAME_COLUMNS)] == list(FRAME_COLUMNS)
+    assert header[len(FRAME_COLUMNS):len(FRAME_COLUMNS) + len(STAGES)] == stage_columns
+    assert {"mass", "max_divergence", "kinetic_energy"} <= set(header)
+    frames = pd.read_csv(cold_run / "frames.csv")
+    assert list(frames["frame"]) == [1, 2, 3, 1, 2, 3] and list(frames["trial"]) == [1, 1, 1, 2, 2, 2]
+    assert (frames["parcels"] == 256).all() and (frames["status"] == "ok").all()
+    assert (frames["time_ns"] >= frames[stage_columns].sum(axis=1)).all()
+    meta = json.loads((cold_run / "meta.json").read_text())
+    assert meta["stages"] == STAGES and meta["status"] == "ok" and meta["config"]["n"] == 256
+    assert {"numba", "numpy", "python", "cpu_model", "cpu_count", "threads", "start", "end", "git_commit"} <= set(meta)
+
+
+def test_each_cold_trial_compiles_in_a_fresh_process(cold_run):
+    frames = pd.read_csv(cold_run / "frames.csv")
+    first = frames[frames["frame"] == 1]
+    later = frames[frames["frame"] > 1]
+    assert first["warmup"].all() and (first["compile_ns"] > 0).all()  # both trials compiled: fresh processes
+    assert (first["compile_ns"] <= first["jit_ns"]).all() and (first["jit_ns"] <= first["time_ns"]).all()
+    assert not later["warmup"].any() and (later["compile_ns"] == 0).all()
+
+
+def test_runs_csv_statistics_equal_those_recomputed_from_frames(cold_run):
+    frames = pd.read_csv(cold_run / "frames.csv")
+    runs = pd.read_csv(cold_run / "runs.csv")
+    for trial, group in frames.groupby("trial"):
+        row = runs[runs["trial"] == trial].iloc[0]
+        ms = group["time_ns"] / 1e6
+        assert row["mean_ms"] == pytest.approx(ms.mean()) and row["median_ms"] == pytest.approx(ms.median())
+        assert row["steady_mean_ms"] == pytest.approx(ms[~group["warmup"]].mean())
+        assert row["first_frame_ms"] == pytest.approx(ms.iloc[0])
+        assert row["compile_ms"] == pytest.approx(group["compile_ns"].sum() / 1e6)
+        assert row["status"] == "ok" and row["state_bytes"] == 6 * 18 * 18 * 8
+
+
+def test_saved_state_equals_the_same_frames_run_in_process(cold_run):
+    from fluidsim.runner.frames import build_solver
+
+    config = validate(BASE)
+    solver = build_solver(config, threads=1)
+    for _ in range(config.frames):
+        solver.step(config.dt)
+    for trial in (1, 2):
+        state = load_state(cold_run / "state" / f"tiny-trial{trial}.npz")
+        assert set(state) == {"density", "u", "v"}
+        for key, value in solver.export().items():
+            assert state[key].shape == (16, 16) and np.array_equal(state[key], value)
+
+
+@pytest.mark.parametrize("jit", ["cached", "warm", "off"])
+def test_jit_modes(jit, tmp_path, monkeypatch):
+    monkeypatch.setenv("FLUIDSIM_CACHE_DIR", str(tmp_path / "cache"))
+    n = 16 if jit == "off" else 256
+    out = tmp_path / "out"
+    result = invoke("run", write_config(tmp_path, jit=jit, n=n, trials=1), "--out", out, "--no-progress")
+    assert result.exit_code == 0, result.output
+    frames = pd.read_csv(out / "frames.csv")
+    assert (frames["compile_ns"] == 0).all()  # cached loads, warm compiled before frame 1, off never compiles
+    if jit == "cached":
+        assert frames["warmup"].iloc[0] and frames["jit_ns"].iloc[0] > 0  # frame 1 paid cache loading
+        assert "primed" in json.loads((out / "meta.json").read_text())["numba_cache"]
+    else:
+        assert not frames["warmup"].any() and (frames["jit_ns"] == 0).all()
+
+
+def test_a_trial_that_blows_up_stops_with_its_frame_and_exit_1(tmp_path):
+    out = tmp_path / "out"
+    path = write_config(tmp_path, trials=1, frames=5, solver={"dtype": "float32"},
+                        scene_params={"velocity": [-3e38, 3e38]})  # central differences overflow float32
+    result = invoke("run", path, "--out", out, "--no-progress")
+    assert result.exit_code == 1
+    runs = pd.read_csv(out / "runs.csv")
+    assert runs["status"].iloc[0].startswith("unstable at frame 1")
+    frames = pd.read_csv(out / "frames.csv")
+    assert list(frames["status"]) == ["unstable"]
+
+
+def test_report_table_equals_numbers_recomputed_from_frames(cold_run, tmp_path):
+    result = invoke("report", cold_run, "--out", tmp_path)
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(tmp_path / "table1.csv")
+    frames = pd.read_csv(cold_run / "frames.csv")
+    assert table["mean_ms"].iloc[0] == pytest.approx(frames["time_ns"].mean() / 1e6)
+    assert "Table 1" in (tmp_path / "report.md").read_text()
+    assert invoke("report", tmp_path / "empty").exit_code == 2
+
+
+def test_console_script_help_is_quick_and_imports_no_numba():
+    code = "import sys; from fluidsim.cli import app; import fluidsim.config; print('numba' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
+    assert out.stdout.strip() == "False"
