@@ -108,6 +108,27 @@ def test_kernels_gain_no_signatures_as_n_and_dt_change():
     assert {k.__name__: len(k.signatures) for k in KERNELS} == before
 
 
+CACHE_SCRIPT = """
+import json, sys
+from tests.test_eulerian import KERNELS, make_solver
+for ordering, threads in (("lexicographic", 1), ("red-black", 1), ("red-black", 2)):
+    solver = make_solver(side=8, ordering=ordering, threads=threads)
+    solver.step(0.1)
+    solver.diagnostics()
+print(json.dumps({k.__name__: [sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values())] for k in KERNELS}))
+"""
+
+
+def test_every_kernel_is_cached_and_a_second_process_loads_all_of_them(tmp_path, worker_env):
+    """Guards numba's silent "cannot cache" fallback (dynamic globals, parallel=True bugs)."""
+    env = dict(worker_env, NUMBA_CACHE_DIR=str(tmp_path))
+    runs = [json.loads(subprocess.run([sys.executable, "-W", "error::numba.NumbaWarning", "-c", CACHE_SCRIPT],
+                                      env=env, check=True, capture_output=True, text=True).stdout)
+            for _ in range(2)]
+    assert all(misses > 0 and hits == 0 for hits, misses in runs[0].values()), runs[0]
+    assert all(hits > 0 and misses == 0 for hits, misses in runs[1].values()), runs[1]
+
+
 JIT_OFF_SCRIPT = """
 import sys, numpy as np
 from tests.test_eulerian import make_solver

@@ -18,7 +18,8 @@ from fluidsim.kernels.grid import (
 
 from .conftest import grid_coordinates
 
-SOLVES = {"lexicographic": gauss_seidel, "red-black": gauss_seidel_rb, "red-black-parallel": gauss_seidel_rb_parallel}
+SOLVES = {"lexicographic": gauss_seidel, "red-black": gauss_seidel_rb,
+          "red-black-parallel": lambda *args: gauss_seidel_rb_parallel(*args, 2)}
 
 
 def dense_system(side: int, a: float, c: float) -> np.ndarray:
@@ -61,7 +62,7 @@ def test_parallel_red_black_is_bit_identical_to_serial(rng):
     x0 = rng.standard_normal((34, 34))
     serial, threaded = np.zeros_like(x0), np.zeros_like(x0)
     gauss_seidel_rb(SCALAR, serial, x0, 0.7, 1 / 3.8, 7)
-    gauss_seidel_rb_parallel(SCALAR, threaded, x0, 0.7, 1 / 3.8, 7)
+    gauss_seidel_rb_parallel(SCALAR, threaded, x0, 0.7, 1 / 3.8, 7, 3)
     assert np.array_equal(serial, threaded)
 
 

@@ -64,30 +64,52 @@ def gauss_seidel(b, x, x0, a, c_recip, iterations):
 
 
 @jit
+def _red_black_row(row, up, down, src, scratch, a, c_recip, parity):
+    """Update the cells of one row whose (i + parity) is even, from the other colour.
+
+    All n cells are computed into ``scratch`` with unit stride (so LLVM vectorises it), then
+    only this colour's cells are stored back: a stride-2 loop stores scalars and did not
+    vectorise, which made it 2-3x slower for the same result.
+    """
+    n = row.shape[0] - 2
+    for i in range(1, n + 1):
+        scratch[i] = (src[i] + a * (row[i - 1] + row[i + 1] + up[i] + down[i])) * c_recip
+    for i in range(1, n + 1):
+        if ((i + parity) & 1) == 0:
+            row[i] = scratch[i]
+
+
+@jit
 def gauss_seidel_rb(b, x, x0, a, c_recip, iterations):
     """Red-black Gauss-Seidel: same system, cells with (i + j) even first, then odd.
 
     Cells of one colour depend only on the other colour, so each half-sweep's rows are
-    independent and its inner loop (stride 2) has no carried dependence and vectorises.
+    independent of each other and of the order they are visited in.
     """
     n = x.shape[0] - 2
+    scratch = np.empty(n + 2, x.dtype)
     for _ in range(iterations):
         for colour in range(2):
             for j in range(1, n + 1):
-                for i in range(1 + (j + colour + 1) % 2, n + 1, 2):
-                    x[j, i] = (x0[j, i] + a * (x[j, i - 1] + x[j, i + 1] + x[j - 1, i] + x[j + 1, i])) * c_recip
+                _red_black_row(x[j], x[j - 1], x[j + 1], x0[j], scratch, a, c_recip, (j + colour) & 1)
         set_bnd(b, x)
 
 
 @jit_parallel
-def gauss_seidel_rb_parallel(b, x, x0, a, c_recip, iterations):
-    """gauss_seidel_rb with each half-sweep's rows split over numba's threads (bit-identical)."""
+def gauss_seidel_rb_parallel(b, x, x0, a, c_recip, iterations, blocks):
+    """gauss_seidel_rb with each half-sweep's rows split into ``blocks`` blocks (bit-identical).
+
+    ``blocks`` is an argument (the thread count) rather than ``numba.get_num_threads()``:
+    that call is a dynamic global, which makes numba refuse to cache the kernel.
+    """
     n = x.shape[0] - 2
+    blocks = max(1, min(blocks, n))
     for _ in range(iterations):
         for colour in range(2):
-            for j in prange(1, n + 1):
-                for i in range(1 + (j + colour + 1) % 2, n + 1, 2):
-                    x[j, i] = (x0[j, i] + a * (x[j, i - 1] + x[j, i + 1] + x[j - 1, i] + x[j + 1, i])) * c_recip
+            for t in prange(blocks):
+                scratch = np.empty(n + 2, x.dtype)
+                for j in range(1 + t * n // blocks, 1 + (t + 1) * n // blocks):
+                    _red_black_row(x[j], x[j - 1], x[j + 1], x0[j], scratch, a, c_recip, (j + colour) & 1)
         set_bnd(b, x)
 
 

@@ -68,13 +68,13 @@ def _version(package: str) -> str:
 
 def environment() -> dict:
     """The machine and versions a run used (recorded in meta.json)."""
-    from ..kernels._jit import JIT_FLAGS, PARALLEL_FLAGS
+    from ..kernels.flags import CACHE_TAG, JIT_FLAGS, PARALLEL_FLAGS
 
     return {
         "fluidsim": _version("fluidsim"), "python": platform.python_version(), "numpy": _version("numpy"),
         "numba": _version("numba"), "llvmlite": _version("llvmlite"), "git_commit": _git_commit(),
         "platform": platform.platform(), "cpu_model": _cpu_model(), "cpu_count": os.cpu_count(),
-        "jit_flags": JIT_FLAGS, "parallel_jit_flags": PARALLEL_FLAGS,
+        "jit_flags": JIT_FLAGS, "parallel_jit_flags": PARALLEL_FLAGS, "kernel_cache_tag": CACHE_TAG,
     }
 
 

@@ -59,12 +59,10 @@ class JitEvents:
 
 
 def persistent_cache_dir() -> Path:
-    """Where ``jit: cached`` keeps numba's cache: $FLUIDSIM_CACHE_DIR or ~/.cache/fluidsim/numba."""
-    env = os.environ.get("FLUIDSIM_CACHE_DIR")
-    if env:
-        return Path(env)
-    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    return base / "fluidsim" / "numba"
+    """Where ``jit: cached`` keeps numba's cache (keyed by the kernels' CACHE_TAG)."""
+    from ..kernels.flags import default_cache_dir
+
+    return default_cache_dir()
 
 
 def jit_environment(jit: str, threads: int, cache_dir: str | Path | None) -> dict[str, str]:

@@ -19,6 +19,8 @@ Games", GDC 2003; M. Ash, "Fluid Simulation for Dummies", 2006.
 """
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from ..kernels.advection import advect
@@ -38,6 +40,10 @@ from ..kernels.grid import (
 )
 from .base import Solver, Stage
 from .params import EulerianParams
+
+
+def _threaded_solve(b, x, x0, a, c_recip, iterations, blocks):
+    gauss_seidel_rb_parallel(b, x, x0, a, c_recip, iterations, blocks)
 
 
 class EulerianSolver(Solver):
@@ -65,8 +71,10 @@ class EulerianSolver(Solver):
         set_bnd(Y_COMPONENT, self.v)
         if params.ordering == "lexicographic":
             self._solve = gauss_seidel
+        elif threads > 1:
+            self._solve = partial(_threaded_solve, blocks=int(threads))
         else:
-            self._solve = gauss_seidel_rb_parallel if threads > 1 else gauss_seidel_rb
+            self._solve = gauss_seidel_rb
         # Scalars cast once to the state's dtype so that float32 stays float32 in the kernels.
         self._half_h = self.ftype(0.5 / side)
         self._half_n = self.ftype(0.5 * side)

@@ -1,0 +1,167 @@
+"""Eulerian (Stam) frame: fluidsim against a C build of the same frame, side by side.
+
+For each grid side and Gauss-Seidel ordering: the C library's median ms per frame, and
+fluidsim's steady-state median in a fresh process with a cold cache and with a primed cache,
+plus each mode's first-frame cost. Red-black is also timed with 2 threads against 1.
+Before timing, C and fluidsim are run from the same initial state and their fields compared.
+"""
+from __future__ import annotations
+
+import csv
+import ctypes
+import statistics
+import time
+
+import numpy as np
+
+from common import OUT, build_c, fluidsim_trial, load_c, markdown_table, pointer, primed_cache, time_frames
+
+SIDES = (32, 64, 128, 256, 512, 1024)
+FRAMES = {32: 400, 64: 200, 128: 150, 256: 50, 512: 16, 1024: 10}
+ESSAY_128_MS = 18.88  # the essay's Table 1, Eulerian, n = 16384
+PARAMS = {"iterations": 10, "diffusion": 1e-4, "viscosity": 1e-4}
+DT = 0.1
+
+
+def config(side: int, ordering: str, threads: int, frames: int, dtype: str = "float32") -> dict:
+    return {"name": "bench", "algorithm": "eulerian", "scene": "random", "n": side * side, "frames": frames,
+            "dt": DT, "seed": 0, "threads": threads, "solver": {**PARAMS, "dtype": dtype, "ordering": ordering}}
+
+
+def initial_state(side: int, dtype: str):
+    from fluidsim.runner.frames import build_solver
+    from fluidsim.config import validate
+
+    return build_solver(validate(config(side, "lexicographic", 1, 1, dtype)), threads=1)
+
+
+class CFrame:
+    """stam_frame of libstam on arrays laid out as fluidsim's (row = y)."""
+
+    def __init__(self, lib, solver, ordering: str):
+        self.lib = lib
+        self.arrays = [a.copy() for a in (solver.d, solver.u, solver.v, solver.d0, solver.u0, solver.v0)]
+        self.n = solver.side
+        self.ordering = 0 if ordering == "lexicographic" else 1
+        lib.stam_frame.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * 6 + [ctypes.c_double] * 3 + [ctypes.c_int] * 2
+        lib.stam_frame.restype = None
+        self.args = [self.n] + [pointer(a) for a in self.arrays] + [PARAMS["viscosity"], PARAMS["diffusion"], DT,
+                                                                     PARAMS["iterations"], self.ordering]
+
+    def __call__(self):
+        self.lib.stam_frame(*self.args)
+
+
+def set_threads(lib, threads: int) -> None:
+    lib.stam_set_threads.argtypes = [ctypes.c_int]
+    lib.stam_set_threads(threads)
+
+
+def check_same_algorithm(lib64, lib32) -> list[dict]:
+    """C and fluidsim from one initial state, 5 frames: the largest difference per field."""
+    rows = []
+    for dtype, lib in (("float64", lib64), ("float32", lib32)):
+        for ordering in ("lexicographic", "red-black"):
+            solver = initial_state(48, dtype)
+            solver.params = solver.params.model_copy(update={"ordering": ordering})
+            from fluidsim.solvers.eulerian import EulerianSolver  # rebuild with the ordering
+            from fluidsim.solvers.params import EulerianParams
+
+            fields = {"density": solver.d[1:-1, 1:-1], "u": solver.u[1:-1, 1:-1], "v": solver.v[1:-1, 1:-1]}
+            solver = EulerianSolver(fields, EulerianParams(**{**PARAMS, "dtype": dtype, "ordering": ordering}))
+            c = CFrame(lib, solver, ordering)
+            for _ in range(5):
+                solver.step(DT)
+                c()
+            worst = max(float(np.abs(a - b).max() / max(np.abs(a).max(), 1e-300))
+                        for a, b in zip((solver.d, solver.u, solver.v), c.arrays[:3]))
+            rows.append({"dtype": dtype, "ordering": ordering, "max_rel_diff": worst})
+    return rows
+
+
+def timer_overhead_ns() -> float:
+    clock = time.perf_counter_ns
+    samples = []
+    for _ in range(20):
+        t0 = clock()
+        for _ in range(10000):
+            clock()
+        samples.append((clock() - t0) / 10000)
+    return statistics.median(samples)
+
+
+def main(cc: str) -> dict:
+    lib32 = load_c(build_c(cc, "stam.c", "libstam_f32.so"))
+    lib64 = load_c(build_c(cc, "stam.c", "libstam_f64.so", ("-Dreal=double",)))
+    checks = check_same_algorithm(lib64, lib32)
+    rows = []
+    for ordering in ("lexicographic", "red-black"):
+        cache = primed_cache(config(32, ordering, 1, 1))
+        for side in SIDES:
+            frames = FRAMES[side]
+            set_threads(lib32, 1)
+            c = CFrame(lib32, initial_state(side, "float32"), ordering)
+            c_ms = statistics.median(time_frames(c, frames)[1:])
+            cold = fluidsim_trial(config(side, ordering, 1, frames), "cold")
+            cached = fluidsim_trial(config(side, ordering, 1, frames), "cached", cache)
+            rows.append({
+                "ordering": ordering, "side": side, "n": side * side, "threads": 1, "frames": frames,
+                "c_ms": c_ms, "cold_ms": cold["steady_median_ms"], "cached_ms": cached["steady_median_ms"],
+                "cold_ratio": cold["steady_median_ms"] / c_ms, "cached_ratio": cached["steady_median_ms"] / c_ms,
+                "cold_first_ms": cold["first_frame_ms"], "cold_jit_ms": cold["first_frame_jit_ms"] + cold["setup_jit_ms"],
+                "cached_first_ms": cached["first_frame_ms"],
+                "cached_jit_ms": cached["first_frame_jit_ms"] + cached["setup_jit_ms"],
+                "ns_per_cell_sweep": c_ms * 1e6 / (side * side * 53),
+            })
+            print(markdown_table(rows[-1:], list(rows[-1])), flush=True)
+    threads = []
+    for side in (256, 512, 1024):
+        frames = FRAMES[side]
+        one = fluidsim_trial(config(side, "red-black", 1, frames), "cold")["steady_median_ms"]
+        two = fluidsim_trial(config(side, "red-black", 2, frames), "cold")["steady_median_ms"]
+        c_times = {}
+        for t in (1, 2):
+            set_threads(lib32, t)
+            c = CFrame(lib32, initial_state(side, "float32"), "red-black")
+            c_times[t] = statistics.median(time_frames(c, frames)[1:])
+        set_threads(lib32, 1)
+        threads.append({"side": side, "fluidsim_1t_ms": one, "fluidsim_2t_ms": two, "fluidsim_speedup": one / two,
+                        "c_1t_ms": c_times[1], "c_2t_ms": c_times[2], "c_speedup": c_times[1] / c_times[2],
+                        "ratio_2t": two / c_times[2]})
+        print(markdown_table(threads[-1:], list(threads[-1])), flush=True)
+    overhead = timer_overhead_ns()
+    OUT.mkdir(exist_ok=True)
+    for name, table in (("eulerian", rows), ("eulerian-threads", threads), ("eulerian-check", checks)):
+        with open(OUT / f"{name}.csv", "w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=list(table[0]))
+            writer.writeheader()
+            writer.writerows(table)
+    by = {(r["ordering"], r["side"]): r for r in rows}
+    summary = [
+        f"C and fluidsim compute the same frame: max relative difference after 5 frames "
+        + ", ".join(f"{r['dtype']} {r['ordering']} {r['max_rel_diff']:.1e}" for r in checks),
+        f"perf_counter_ns() costs {overhead:.0f} ns; per-stage timing adds 7 calls = "
+        f"{7 * overhead / 1e3:.2f} us per frame ({7 * overhead / 1e6 / by[('lexicographic', 32)]['cold_ms'] * 100:.2f}% "
+        f"of a 32^2 frame, {7 * overhead / 1e6 / by[('lexicographic', 128)]['cold_ms'] * 100:.3f}% at 128^2)",
+        f"128^2 vs the essay's {ESSAY_128_MS} ms: lexicographic {ESSAY_128_MS / by[('lexicographic', 128)]['cold_ms']:.1f}x, "
+        f"red-black {ESSAY_128_MS / by[('red-black', 128)]['cold_ms']:.1f}x faster (cold-process steady state)",
+    ]
+    text = "\n\n".join([
+        "### Eulerian frame, float32, 10 iterations, 1 thread (ms per frame, steady-state medians)",
+        markdown_table(rows, ["ordering", "n", "side", "c_ms", "cold_ms", "cold_ratio", "cached_ms", "cached_ratio",
+                              "cold_first_ms", "cold_jit_ms", "cached_first_ms", "cached_jit_ms"]),
+        "### Red-black, 2 threads against 1",
+        markdown_table(threads, list(threads[0])),
+        "\n".join(f"- {line}" for line in summary),
+    ])
+    (OUT / "eulerian.md").write_text(text + "\n")
+    print(text)
+    return {"rows": rows, "threads": threads, "checks": checks}
+
+
+if __name__ == "__main__":
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--cc", default="cc")
+    main(parser.parse_args().cc)

@@ -1,0 +1,21 @@
+"""`make bench`: every benchmark, C baselines compiled first; tables go to benchmarks/out/."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import bench_eulerian  # noqa: E402
+
+BENCHMARKS = {"eulerian": bench_eulerian.main}
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--cc", default="cc", help="C compiler of the baselines (default: cc)")
+    parser.add_argument("--only", choices=list(BENCHMARKS), action="append", help="run only these benchmarks")
+    args = parser.parse_args()
+    for name in args.only or BENCHMARKS:
+        print(f"## {name}", flush=True)
+        BENCHMARKS[name](args.cc)

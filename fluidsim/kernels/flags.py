@@ -1,0 +1,49 @@
+"""Numba flags and the cache folder they compile into (no numba import here).
+
+Numba's cache index keys an entry on the function's own source file and bytecode only: not on
+the compile flags, and not on callees in other files. A changed flag, or a changed ``set_bnd``
+inlined into an unchanged ``advect``, would load stale machine code. So every cache folder
+fluidsim uses is keyed by CACHE_TAG, a hash of the flags, numba's version and the source of
+every kernel module.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from importlib import metadata
+from pathlib import Path
+
+JIT_FLAGS = {"cache": True, "fastmath": {"contract"}, "error_model": "numpy", "boundscheck": False}
+"""Flags of every serial kernel (nopython is implied by njit); recorded in meta.json."""
+
+PARALLEL_FLAGS = dict(JIT_FLAGS, parallel=True)
+"""Flags of the threaded kernels (``prange`` over independent rows only)."""
+
+
+def _cache_tag() -> str:
+    digest = hashlib.sha1()
+    try:
+        digest.update(metadata.version("numba").encode())
+    except metadata.PackageNotFoundError:
+        pass
+    digest.update(repr(sorted((k, sorted(v) if isinstance(v, set) else v) for k, v in PARALLEL_FLAGS.items())).encode())
+    for source in sorted(Path(__file__).resolve().parent.glob("*.py")):
+        digest.update(source.name.encode())
+        digest.update(source.read_bytes())
+    return digest.hexdigest()[:12]
+
+
+CACHE_TAG = _cache_tag()
+
+
+def cache_root() -> Path:
+    """$FLUIDSIM_CACHE_DIR, or ~/.cache/fluidsim/numba (under $XDG_CACHE_HOME if set)."""
+    env = os.environ.get("FLUIDSIM_CACHE_DIR")
+    if env:
+        return Path(env)
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "fluidsim" / "numba"
+
+
+def default_cache_dir() -> Path:
+    """The persistent cache of these kernels with these flags: cache_root() / CACHE_TAG."""
+    return cache_root() / CACHE_TAG
