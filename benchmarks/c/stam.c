@@ -2,6 +2,7 @@
  * fluidsim/solvers/eulerian.py + fluidsim/kernels/{grid,advection}.py, in float (or double).
  * Build: cc -O3 -march=native -fopenmp -shared -fPIC stam.c -o libstam.so
  * ordering 0 = lexicographic Gauss-Seidel (Ash's lin_solve), 1 = red-black (OpenMP rows).
+ * The updated left neighbour is summed last, as in fluidsim, to shorten the sweep's dependence chain.
  */
 #include <string.h>
 #ifndef real
@@ -26,7 +27,7 @@ static void lin_solve_lex(int n, int b, real *restrict x, const real *restrict x
     for (int k = 0; k < iters; k++) {
         for (int j = 1; j <= n; j++)
             for (int i = 1; i <= n; i++)
-                x[IX(i, j)] = (x0[IX(i, j)] + a * (x[IX(i - 1, j)] + x[IX(i + 1, j)] + x[IX(i, j - 1)] + x[IX(i, j + 1)])) * c_recip;
+                x[IX(i, j)] = (x0[IX(i, j)] + a * (x[IX(i + 1, j)] + x[IX(i, j - 1)] + x[IX(i, j + 1)] + x[IX(i - 1, j)])) * c_recip;
         set_bnd(n, b, x);
     }
 }
@@ -37,7 +38,7 @@ static void lin_solve_rb(int n, int b, real *restrict x, const real *restrict x0
 #pragma omp parallel for schedule(static)
             for (int j = 1; j <= n; j++)
                 for (int i = 1 + (j + colour + 1) % 2; i <= n; i += 2)
-                    x[IX(i, j)] = (x0[IX(i, j)] + a * (x[IX(i - 1, j)] + x[IX(i + 1, j)] + x[IX(i, j - 1)] + x[IX(i, j + 1)])) * c_recip;
+                    x[IX(i, j)] = (x0[IX(i, j)] + a * (x[IX(i + 1, j)] + x[IX(i, j - 1)] + x[IX(i, j + 1)] + x[IX(i - 1, j)])) * c_recip;
         }
         set_bnd(n, b, x);
     }

@@ -5,6 +5,8 @@ bilinear interpolation of the four surrounding cells of d0. The back-traced poin
 clamped to [0.5, n + 0.5] in cell units, so the trace never leaves the boundary layer.
 Every new value is a convex combination of old ones: no new extremum can appear, for any dt.
 """
+import numpy as np
+
 from ._jit import jit
 from .grid import set_bnd
 
@@ -14,29 +16,37 @@ def advect(b, d, d0, u, v, dt0):
     """d = d0 carried along (u, v) for one step; dt0 = dt * n (cells per unit speed per step).
 
     d, d0, u, v: (n+2, n+2); d is written (boundary via set_bnd(b, d)); d0, u, v read only.
+    Arithmetic stays in the arrays' dtype (``ftype``): ``int - float32`` would promote to
+    float64 and make a float32 advection compute, convert and run at half vector width.
     """
     n = d.shape[0] - 2
-    upper = n + 0.5
+    ftype = d0.dtype.type
+    half = ftype(0.5)
+    one = ftype(1.0)
+    upper = ftype(n) + half
     for j in range(1, n + 1):
+        fj = ftype(j)
         for i in range(1, n + 1):
-            x = i - dt0 * u[j, i]
-            y = j - dt0 * v[j, i]
+            x = ftype(i) - dt0 * u[j, i]
+            y = fj - dt0 * v[j, i]
             # Written as comparisons so that a NaN trace also lands in range: a non-finite
             # velocity must never index outside the array (bounds checks are off).
-            if not x >= 0.5:
-                x = 0.5
+            if not x >= half:
+                x = half
             if x > upper:
                 x = upper
-            if not y >= 0.5:
-                y = 0.5
+            if not y >= half:
+                y = half
             if y > upper:
                 y = upper
-            i0 = int(x)
-            j0 = int(y)
-            s1 = x - i0
-            s0 = 1.0 - s1
-            t1 = y - j0
-            t0 = 1.0 - t1
+            x_floor = np.floor(x)
+            y_floor = np.floor(y)
+            i0 = int(x_floor)
+            j0 = int(y_floor)
+            s1 = x - x_floor
+            s0 = one - s1
+            t1 = y - y_floor
+            t0 = one - t1
             d[j, i] = (s0 * (t0 * d0[j0, i0] + t1 * d0[j0 + 1, i0])
                        + s1 * (t0 * d0[j0, i0 + 1] + t1 * d0[j0 + 1, i0 + 1]))
     set_bnd(b, d)
