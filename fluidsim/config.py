@@ -52,7 +52,7 @@ class RunConfig(BaseModel):
         return PARAMS[self.algorithm](**self.solver)
 
     def scene_params_model(self):
-        return SCENES[self.scene].Params(**self.scene_params)
+        return SCENES[self.scene].params_model(self.algorithm)(**self.scene_params)
 
 
 def _format_error(error: dict, prefix: str, model: type[BaseModel]) -> str:
@@ -89,14 +89,15 @@ def validate(data: dict[str, Any]) -> RunConfig:
         solver = PARAMS[config.algorithm].model_validate(config.solver)
     except ValidationError as exc:
         raise ConfigError(_first_error(exc, "solver", PARAMS[config.algorithm])) from None
-    scene_model = SCENES[config.scene].Params
+    scene_def = SCENES[config.scene]
+    if config.algorithm not in scene_def.algorithms():
+        able = ", ".join(scene_def.algorithms())
+        raise ConfigError(f"scene: {config.scene!r} cannot run on algorithm {config.algorithm!r}; it runs on: {able}")
+    scene_model = scene_def.params_model(config.algorithm)
     try:
         scene = scene_model.model_validate(config.scene_params)
     except ValidationError as exc:
         raise ConfigError(_first_error(exc, "scene_params", scene_model)) from None
-    if config.algorithm not in SCENES[config.scene].builders:
-        able = ", ".join(SCENES[config.scene].builders)
-        raise ConfigError(f"scene: {config.scene!r} cannot run on algorithm {config.algorithm!r}; it runs on: {able}")
     if config.algorithm in GRID_ALGORITHMS and config.side ** 2 != config.n:
         side = config.side
         raise ConfigError(

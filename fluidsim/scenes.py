@@ -1,20 +1,40 @@
 """Registered scenes: the initial state of a run and what the scene requires.
 
-A scene turns (its validated parameters, the side of the grid, a seeded generator) into the
-initial fields. Every draw comes from ``numpy.random.default_rng(seed)``, so a trial starts
-from the same state on every machine.
+A scene turns (its validated parameters, the parcel count n, a seeded generator) into the
+initial state of one algorithm family: fields for the grid solver, particles for SPH. Every
+random draw comes from ``numpy.random.default_rng(seed)``, so a trial starts from the same
+state on every machine.
+
+SPH scaling, the same at every N: a particle's mass is rho0 times the area it stands for (for a
+block at rest spacing, the area that makes the poly6 sum over the lattice exactly rho0), so the
+rest density is rho0 whatever N is; the support radius h follows the particle spacing; the
+stiffness is k = c0^2 with c0 = 10 x the scene's reference speed (density varies by ~1%), and the
+``auto`` viscosity is nu = 0.5 h c0 / 8 (artificial-viscosity scaling), which shrinks with h as
+resolution grows.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, model_validator
 
+FAMILY = {"eulerian": "grid", "sph-brute": "particles", "sph-grid": "particles"}
+"""Algorithm -> the family of initial state it takes."""
 
-class RandomParams(BaseModel):
-    """The essay's scene (section 3.2): every cell's density and velocity drawn uniformly."""
+
+def _ordered(model, *keys):
+    for key in keys:
+        low, high = getattr(model, key)
+        if low > high:
+            raise ValueError(f"{key}: low {low} is above high {high}; write [low, high]")
+    return model
+
+
+class RandomGridParams(BaseModel):
+    """The essay's grid scene (section 3.2): every cell's density and velocity drawn uniformly."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -23,15 +43,46 @@ class RandomParams(BaseModel):
         (-1.0, 1.0), description="[low, high] of each velocity component (domain lengths per unit time)")
 
     @model_validator(mode="after")
-    def _ordered(self):
-        for key in ("density", "velocity"):
-            low, high = getattr(self, key)
-            if low > high:
-                raise ValueError(f"{key}: low {low} is above high {high}; write [low, high]")
+    def _check(self):
+        return _ordered(self, "density", "velocity")
+
+
+class RandomParticleParams(BaseModel):
+    """The essay's particle scene: N particles at uniform random positions in a box of side L,
+    with h = 0.5 L / sqrt(N), so that N particles at spacing h would cover a quarter of the box."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    size: FiniteFloat = Field(1.0, gt=0, description="side L of the square box (m)")
+    velocity: tuple[FiniteFloat, FiniteFloat] = Field((-1.0, 1.0), description="[low, high] of each velocity component (m/s)")
+    gravity: tuple[FiniteFloat, FiniteFloat] = Field((0.0, -9.81), description="body acceleration (m/s^2)")
+
+    @model_validator(mode="after")
+    def _check(self):
+        return _ordered(self, "velocity")
+
+
+class DamBreakParams(BaseModel):
+    """A block of fluid at rest spacing in the lower-left corner of a box, collapsing under gravity."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    size: FiniteFloat = Field(1.0, gt=0, description="side L of the square box (m)")
+    width: FiniteFloat = Field(0.25, gt=0, description="column width as a fraction of L")
+    height: FiniteFloat = Field(0.5, gt=0, description="column height as a fraction of L")
+    h_over_spacing: FiniteFloat = Field(2.7, gt=0, description="support radius / particle spacing (~23 neighbours)")
+    gravity: tuple[FiniteFloat, FiniteFloat] = Field((0.0, -9.81), description="body acceleration (m/s^2)")
+    walls: bool = Field(True, description="reflecting walls at the box edges (false: open space)")
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.width > 1 or self.height > 1:
+            raise ValueError("width and height are fractions of the box and must be <= 1")
         return self
 
 
-def _random_grid(params: RandomParams, side: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+def _random_grid(params: RandomGridParams, n: int, rng: np.random.Generator) -> dict:
+    side = math.isqrt(n)
     shape = (side, side)
     return {
         "density": rng.uniform(*params.density, size=shape),
@@ -40,28 +91,76 @@ def _random_grid(params: RandomParams, side: int, rng: np.random.Generator) -> d
     }
 
 
+def _random_particles(params: RandomParticleParams, n: int, rng: np.random.Generator) -> dict:
+    size = params.size
+    h = 0.5 * size / math.sqrt(n)
+    speed = max(abs(params.velocity[0]), abs(params.velocity[1]), math.sqrt(2 * math.hypot(*params.gravity) * size))
+    return {
+        "x": rng.uniform(0.0, size, n), "y": rng.uniform(0.0, size, n),
+        "vx": rng.uniform(*params.velocity, size=n), "vy": rng.uniform(*params.velocity, size=n),
+        "size": size, "h": h, "area": size * size / 4 / n, "gravity": params.gravity,
+        "reference_speed": speed, "walls": True,
+    }
+
+
+def lattice_area(spacing: float, h: float) -> float:
+    """Area per particle that puts a square lattice of this spacing exactly at rest density:
+    1 / sum of the poly6 kernel over the lattice (its continuum value is spacing^2)."""
+    reach = int(h / spacing) + 1
+    a, b = np.meshgrid(np.arange(-reach, reach + 1), np.arange(-reach, reach + 1))
+    r2 = (a * a + b * b).ravel() * spacing * spacing
+    r2 = r2[r2 < h * h]
+    return 1.0 / float(np.sum(4.0 / (math.pi * h ** 8) * (h * h - r2) ** 3))
+
+
+def _dam_break(params: DamBreakParams, n: int, rng: np.random.Generator) -> dict:
+    size = params.size
+    width, height = params.width * size, params.height * size
+    spacing = math.sqrt(width * height / n)
+    columns = max(1, round(width / spacing))
+    k = np.arange(n)
+    x = (k % columns + 0.5) * spacing
+    y = (k // columns + 0.5) * spacing
+    speed = math.sqrt(2 * math.hypot(*params.gravity) * max(y.max(), spacing))
+    return {
+        "x": x, "y": y, "vx": np.zeros(n), "vy": np.zeros(n), "size": size, "h": params.h_over_spacing * spacing,
+        "area": lattice_area(spacing, params.h_over_spacing * spacing), "gravity": params.gravity,
+        "reference_speed": speed, "walls": params.walls,
+    }
+
+
 @dataclass(frozen=True)
 class Scene:
-    """A scene: its parameter model, what it requires, and its initial state per algorithm."""
+    """A scene: what it requires, and per algorithm family its parameters and initial state."""
 
     name: str
     description: str
-    Params: type[BaseModel]
     requires: tuple[str, ...]
-    builders: dict[str, Callable[[BaseModel, int, np.random.Generator], dict[str, np.ndarray]]]
+    variants: dict[str, tuple[type[BaseModel], Callable[[BaseModel, int, np.random.Generator], dict]]]
 
-    def initial(self, algorithm: str, params: BaseModel, side: int, seed: int) -> dict[str, np.ndarray]:
-        """Initial fields of this scene for ``algorithm`` at ``side`` x ``side`` parcels."""
-        return self.builders[algorithm](params, side, np.random.default_rng(seed))
+    def algorithms(self) -> list[str]:
+        return [a for a, family in FAMILY.items() if family in self.variants]
+
+    def params_model(self, algorithm: str) -> type[BaseModel]:
+        return self.variants[FAMILY[algorithm]][0]
+
+    def initial(self, algorithm: str, params: BaseModel, n: int, seed: int) -> dict:
+        """Initial state of this scene for ``algorithm`` with ``n`` parcels."""
+        return self.variants[FAMILY[algorithm]][1](params, n, np.random.default_rng(seed))
 
 
 SCENES: dict[str, Scene] = {
     "random": Scene(
         name="random",
-        description="the essay's scene: uniform random density and velocity in every cell",
-        Params=RandomParams,
+        description="the essay's scene: uniform random density and velocity per cell, or random particles",
         requires=("density", "velocity", "viscosity", "diffusion", "closed box"),
-        builders={"eulerian": _random_grid},
+        variants={"grid": (RandomGridParams, _random_grid), "particles": (RandomParticleParams, _random_particles)},
+    ),
+    "dam_break": Scene(
+        name="dam_break",
+        description="a block of fluid at rest spacing collapsing under gravity in a closed box",
+        requires=("velocity", "gravity", "viscosity", "closed box", "free surface"),
+        variants={"particles": (DamBreakParams, _dam_break)},
     ),
 }
 """Every scene, by the name used in configs."""

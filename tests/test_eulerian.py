@@ -9,13 +9,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fluidsim.kernels import advection, grid
-from fluidsim.scenes import SCENES, RandomParams
+from fluidsim.scenes import SCENES, RandomGridParams
 from fluidsim.solvers.eulerian import EulerianSolver
 from fluidsim.solvers.params import EulerianParams
 
 
 def make_solver(side=16, seed=0, threads=1, density=(0.0, 100.0), velocity=(-1.0, 1.0), **params):
-    fields = SCENES["random"].initial("eulerian", RandomParams(density=density, velocity=velocity), side, seed)
+    fields = SCENES["random"].initial("eulerian", RandomGridParams(density=density, velocity=velocity), side * side, seed)
     return EulerianSolver(fields, EulerianParams(**params), threads=threads)
 
 

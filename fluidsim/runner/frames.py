@@ -32,20 +32,20 @@ class TrialResult:
     threading_layer: str = ""
 
 
-def build_solver(config: RunConfig, threads: int, side: int | None = None, seed: int | None = None):
+def build_solver(config: RunConfig, threads: int, n: int | None = None, seed: int | None = None):
     """The configured solver on the configured scene (optionally at another size or seed)."""
     scene = SCENES[config.scene]
-    side = config.side if side is None else side
-    fields = scene.initial(config.algorithm, config.scene_params_model(), side, config.seed if seed is None else seed)
+    n = config.n if n is None else n
+    fields = scene.initial(config.algorithm, config.scene_params_model(), n, config.seed if seed is None else seed)
     return solver_class(config.algorithm)(fields, config.solver_params(), threads=threads)
 
 
 def warm_up(config: RunConfig, threads: int) -> None:
     """Compile every kernel a frame uses by running one frame on a tiny copy of the scene.
 
-    Kernel signatures depend on dtypes only, never on n, so a 4x4 grid compiles them all.
+    Kernel signatures depend on dtypes only, never on n, so 16 parcels compile them all.
     """
-    solver = build_solver(config, threads, side=4)
+    solver = build_solver(config, threads, n=16)
     solver.step(config.dt)
     solver.diagnostics()
     solver.is_finite()
@@ -75,12 +75,14 @@ def run_trial(config: RunConfig, trial: int, threads: int,
     clock = time.perf_counter_ns
     try:
         for frame in range(1, config.frames + 1):
-            stage_ns = {}
+            stage_ns = dict.fromkeys(result.stages, 0)
             start = clock()
-            for name, stage in stages:
-                t0 = clock()
-                stage(dt)
-                stage_ns[name] = clock() - t0
+            count, sub_dt = solver.substeps(dt)
+            for _ in range(count):
+                for name, stage in stages:
+                    t0 = clock()
+                    stage(sub_dt)
+                    stage_ns[name] += clock() - t0
             elapsed = clock() - start
             compile_ns, jit_ns = take()
             finite = solver.is_finite()
@@ -97,7 +99,9 @@ def run_trial(config: RunConfig, trial: int, threads: int,
             if on_frame is not None:
                 on_frame(frame)
             if not finite:
-                result.status = f"unstable at frame {frame}: the state became non-finite (NaN or inf)"
+                reason = solver.explain_instability()
+                result.status = f"unstable at frame {frame}: the state became non-finite (NaN or inf)" + (
+                    f"; {reason}" if reason else "")
                 break
     except Exception as exc:  # a kernel raised: keep the frames done, record why it stopped
         frame_no = len(result.frames) + 1

@@ -5,7 +5,11 @@ import importlib
 
 from .params import PARAMS
 
-_SOLVERS = {"eulerian": ("fluidsim.solvers.eulerian", "EulerianSolver")}
+_SOLVERS = {
+    "eulerian": ("fluidsim.solvers.eulerian", "EulerianSolver"),
+    "sph-brute": ("fluidsim.solvers.sph", "BruteForceSPH"),
+    "sph-grid": ("fluidsim.solvers.sph", "LinkedCellSPH"),
+}
 """algorithm name -> (module, class); one line per algorithm."""
 
 ALGORITHMS = tuple(_SOLVERS)

@@ -2,7 +2,8 @@
 
 A solver is built from a scene's initial fields, its validated parameters, the frame's time
 step and the thread count. It exposes an ordered list of named stages (each one call into
-kernels), ``step(dt)`` (all stages in order), ``diagnostics()`` (floats computed outside the
+kernels), ``substeps(dt)`` (how many times a frame runs them), ``step(dt)`` (all stages in
+order, per substep), ``diagnostics()`` (floats computed outside the
 timed part of a frame), ``is_finite()``, ``parcels()`` (the live count of fluid parcels),
 ``nbytes()`` (bytes of state arrays) and ``export()`` (the state as plain arrays).
 """
@@ -26,10 +27,21 @@ class Solver(ABC):
     def stages(self) -> list[Stage]:
         """(name, callable(dt)) in the order one frame runs them."""
 
+    def substeps(self, dt: float) -> tuple[int, float]:
+        """(count, sub_dt): a frame of dt runs every stage ``count`` times with ``sub_dt``."""
+        return 1, dt
+
     def step(self, dt: float) -> None:
-        """One frame: every stage in order."""
-        for _, stage in self.stages():
-            stage(dt)
+        """One frame: every stage in order, once per substep."""
+        count, sub_dt = self.substeps(dt)
+        stages = self.stages()
+        for _ in range(count):
+            for _, stage in stages:
+                stage(sub_dt)
+
+    def explain_instability(self) -> str:
+        """Why the state may have blown up (e.g. a time step beyond the bound), or ''."""
+        return ""
 
     @abstractmethod
     def diagnostics(self) -> dict[str, float]:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
+from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, field_validator
 
 
 class EulerianParams(BaseModel):
@@ -19,5 +19,38 @@ class EulerianParams(BaseModel):
         "lexicographic", description="Gauss-Seidel sweep order; red-black vectorises and threads")
 
 
-PARAMS: dict[str, type[BaseModel]] = {"eulerian": EulerianParams}
+
+
+class SPHParams(BaseModel):
+    """Mueller-style SPH; ``auto`` values are derived from the scene so that every N behaves alike."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    rest_density: FiniteFloat = Field(1000.0, gt=0, description="rest density rho0 (kg/m^2 in 2D)")
+    stiffness: Literal["auto"] | FiniteFloat = Field(
+        "auto", description="k of p = k (rho - rho0), m^2/s^2; auto: (10 x the scene's reference speed)^2")
+    viscosity: Literal["auto"] | FiniteFloat = Field(
+        "auto", description="kinematic viscosity nu, m^2/s; auto: 0.5 h c0 / 8 (artificial-viscosity scaling)")
+    wall_damping: FiniteFloat = Field(0.5, ge=0, le=1, description="fraction of normal speed kept at a wall (Schuermann: 0.5)")
+    substeps: Literal["auto"] | int = Field(
+        1, description="integration steps per frame: a count >= 1, or auto (as many as the time-step bound needs)")
+    cfl: FiniteFloat = Field(0.4, gt=0, le=1, description="Courant number of the time-step bound")
+    dtype: Literal["float32", "float64"] = Field("float64", description="floating type of the particle arrays")
+
+    @field_validator("stiffness", "viscosity")
+    @classmethod
+    def _non_negative(cls, value):
+        if value != "auto" and value < 0:
+            raise ValueError(f"must be >= 0 or auto (got {value})")
+        return value
+
+    @field_validator("substeps")
+    @classmethod
+    def _positive(cls, value):
+        if value != "auto" and value < 1:
+            raise ValueError(f"must be a count >= 1 or auto (got {value})")
+        return value
+
+
+PARAMS: dict[str, type[BaseModel]] = {"eulerian": EulerianParams, "sph-brute": SPHParams, "sph-grid": SPHParams}
 """Parameter model of each algorithm, by the name used in configs."""

@@ -1,0 +1,19 @@
+# The essay's Lagrangian column of Table 1 (sections 2.5, 3): SPH with the O(n^2) all-pairs
+# neighbour search, N particles at random positions and velocities, H = 0.5 L / sqrt(N),
+# 3 trials of 10 frames, one update per frame (as the essay timed it), cold JIT.
+name: essay-sph-brute
+algorithm: sph-brute
+scene: random
+n: 16384
+frames: 10
+trials: 3
+dt: 0.0001             # under the explicit bound at every essay N (diagnostic dt_limit)
+seed: 0
+jit: cold
+solver:
+  substeps: 1          # one update per frame; `auto` takes as many as the bound needs
+  dtype: float64
+scene_params:
+  size: 1.0
+  velocity: [-1.0, 1.0]
+  gravity: [0.0, -9.81]

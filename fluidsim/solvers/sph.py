@@ -1,0 +1,216 @@
+"""Mueller-style SPH (Schuermann's 2D implementation), with two neighbour searches.
+
+One frame runs, ``substeps`` times with dt / substeps:
+  1. neighbours  the CSR list of pairs within h: all pairs (sph-brute, O(n^2)) or linked cells of
+                 size >= h with particle data kept in cell order (sph-grid, O(n))
+  2. density     rho and p = k (rho - rho0) from the list
+  3. forces      pressure (spiky), viscosity and gravity accelerations from the list
+  4. integrate   forward Euler, walls reflecting with damping
+Stages 2-4 are the same kernels for both algorithms: they differ only in stage 1.
+
+The time-step bound (diagnostic ``dt_limit``) is the smallest of the CFL limit
+cfl h / (c0 + max|v|), the force limit 0.25 sqrt(h / max|a|) and the viscous limit
+0.125 h^2 / nu. ``substeps: auto`` takes ceil(dt / bound) substeps, from the bound at the end
+of the previous frame.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..kernels.cells import (
+    bin_particles,
+    count_pairs_brute,
+    count_pairs_cells,
+    empty_neighbours,
+    fill_pairs_brute,
+    fill_pairs_cells,
+    permute,
+    prefix_offsets,
+)
+from ..kernels.sph import compute_density, compute_forces, integrate, max_value, particle_summary
+from .base import Solver, Stage
+from .params import SPHParams
+
+AUTO_VISCOSITY_ALPHA = 0.5
+"""``viscosity: auto`` is nu = alpha h c0 / 8; 0.1 left a resting column jittering forever."""
+
+MAX_AUTO_SUBSTEPS = 100_000
+"""``substeps: auto`` never takes more than this many substeps in one frame."""
+
+
+class _SPH(Solver):
+    """State and stages 2-4, shared by both searches; subclasses provide ``neighbours``."""
+
+    def __init__(self, state: dict, params: SPHParams, threads: int = 1):
+        self.params = params
+        dtype = np.dtype(params.dtype)
+        f = self.ftype = dtype.type
+        n = len(state["x"])
+        self.n = n
+        # copies: the solver owns its state (ascontiguousarray would alias the scene's arrays)
+        self.x, self.y, self.vx, self.vy = (np.array(state[k], dtype=dtype, copy=True) for k in ("x", "y", "vx", "vy"))
+        self.ids = np.arange(n, dtype=np.int64)
+        self.rho = np.full(n, params.rest_density, dtype)
+        self.p = np.zeros(n, dtype)
+        self.ax, self.ay, self.a2, self.v2 = (np.zeros(n, dtype) for _ in range(4))
+        self.counts = np.zeros(n, np.int64)
+        self.offsets = np.zeros(n + 1, np.int64)
+        self.neighbours = empty_neighbours(16 * n)
+        size, h = float(state["size"]), float(state["h"])
+        self.size_value, self.h_value = size, h
+        self.mass_value = params.rest_density * float(state["area"])
+        c0 = 10.0 * float(state["reference_speed"]) if params.stiffness == "auto" else None
+        stiffness = c0 * c0 if params.stiffness == "auto" else float(params.stiffness)
+        self.sound_speed = math.sqrt(stiffness)
+        self.nu = AUTO_VISCOSITY_ALPHA * h * self.sound_speed / 8 if params.viscosity == "auto" else float(params.viscosity)
+        self.walls = bool(state["walls"])
+        # scalars in the state's dtype, cast once
+        self.size, self.h, self.h2, self.mass = f(size), f(h), f(h * h), f(self.mass_value)
+        self.poly6 = f(4.0 / (math.pi * h ** 8))
+        self.spiky = f(30.0 / (math.pi * h ** 5))
+        self.visc = f(40.0 / (math.pi * h ** 5))
+        self.rest_density, self.stiffness = f(params.rest_density), f(stiffness)
+        self.mu = f(params.rest_density * self.nu)
+        self.gx, self.gy = f(state["gravity"][0]), f(state["gravity"][1])
+        self.damping = f(params.wall_damping)
+        self.last_substeps = 1
+        self.frame_dt = float("nan")
+        self._setup_search()
+
+    def _setup_search(self) -> None:
+        """Allocate what the neighbour search needs (linked cells only)."""
+
+    # -- stages -------------------------------------------------------------------------
+    def stages(self) -> list[Stage]:
+        return [("neighbours", self.find_neighbours), ("density", self.density), ("forces", self.forces),
+                ("integrate", self.integrate)]
+
+    def substeps(self, dt: float) -> tuple[int, float]:
+        if self.params.substeps != "auto":
+            count = int(self.params.substeps)
+        else:
+            limit = self.dt_limit()
+            count = 1 if not limit > 0 else min(MAX_AUTO_SUBSTEPS, max(1, math.ceil(dt / limit)))
+        self.last_substeps, self.frame_dt = count, dt
+        return count, dt / count
+
+    def _ensure_capacity(self) -> None:
+        total = prefix_offsets(self.counts, self.offsets)
+        if total > self.neighbours.shape[0]:
+            self.neighbours = empty_neighbours(int(total * 1.25) + 16)
+
+    def density(self, dt: float) -> None:
+        compute_density(self.x, self.y, self.offsets, self.neighbours, self.mass, self.h2, self.poly6,
+                        self.rest_density, self.stiffness, self.rho, self.p)
+
+    def forces(self, dt: float) -> None:
+        compute_forces(self.x, self.y, self.vx, self.vy, self.rho, self.p, self.offsets, self.neighbours, self.mass,
+                       self.h, self.spiky, self.visc, self.mu, self.gx, self.gy, self.ax, self.ay, self.a2)
+
+    def integrate(self, dt: float) -> None:
+        integrate(self.x, self.y, self.vx, self.vy, self.ax, self.ay, self.ftype(dt), self.size, self.damping,
+                  self.walls, self.v2)
+
+    # -- observation --------------------------------------------------------------------
+    def dt_limit(self) -> float:
+        """The explicit time-step bound of the current state (CFL, force, viscous)."""
+        vmax = math.sqrt(max_value(self.v2))
+        amax = math.sqrt(max_value(self.a2))
+        limits = [self.params.cfl * self.h_value / (self.sound_speed + vmax)]
+        if amax > 0:
+            limits.append(0.25 * math.sqrt(self.h_value / amax))
+        if self.nu > 0:
+            limits.append(0.125 * self.h_value ** 2 / self.nu)
+        return min(limits)
+
+    def diagnostics(self) -> dict[str, float]:
+        energy, worst, mean, outside, px, py, _ = particle_summary(
+            self.x, self.y, self.vx, self.vy, self.rho, self.mass_value, self.params.rest_density, self.size_value)
+        return {
+            "kinetic_energy": energy, "max_density_error": worst, "mean_density_error": mean,
+            "mean_neighbours": float(self.offsets[self.n]) / max(self.n, 1), "outside": float(outside),
+            "dt_limit": self.dt_limit(), "substeps": float(self.last_substeps), "momentum_x": px, "momentum_y": py,
+        }
+
+    def is_finite(self) -> bool:
+        return bool(particle_summary(self.x, self.y, self.vx, self.vy, self.rho, self.mass_value,
+                                     self.params.rest_density, self.size_value)[6])
+
+    def explain_instability(self) -> str:
+        limit = self.dt_limit()
+        step = self.frame_dt / self.last_substeps
+        if math.isfinite(limit) and step > limit:
+            return f"the step {step:.3g} exceeds the stability bound {limit:.3g}; use solver.substeps: auto"
+        return ""
+
+    def parcels(self) -> int:
+        return self.n
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        return {k: getattr(self, k) for k in ("x", "y", "vx", "vy", "ids", "rho", "p", "ax", "ay", "a2", "v2",
+                                              "counts", "offsets", "neighbours")} | self._search_arrays()
+
+    def _search_arrays(self) -> dict[str, np.ndarray]:
+        return {}
+
+    def export(self) -> dict[str, np.ndarray]:
+        """x, y, vx, vy, rho in the particles' original order (the grid search reorders them)."""
+        back = np.empty(self.n, np.int64)
+        back[self.ids] = np.arange(self.n)
+        return {k: getattr(self, k)[back].copy() for k in ("x", "y", "vx", "vy", "rho")}
+
+    def neighbour_sets(self) -> list[set[int]]:
+        """Each particle's neighbours, by original particle id (for tests)."""
+        back = np.empty(self.n, np.int64)
+        back[self.ids] = np.arange(self.n)
+        lists = [set(self.ids[self.neighbours[self.offsets[k]:self.offsets[k + 1]]].tolist()) for k in range(self.n)]
+        return [lists[back[i]] for i in range(self.n)]
+
+
+class BruteForceSPH(_SPH):
+    """sph-brute: every particle tests every other (the essay's O(n^2) list search)."""
+
+    name = "sph-brute"
+
+    def find_neighbours(self, dt: float) -> None:
+        count_pairs_brute(self.x, self.y, self.h2, self.counts)
+        self._ensure_capacity()
+        fill_pairs_brute(self.x, self.y, self.h2, self.offsets, self.neighbours)
+
+
+class LinkedCellSPH(_SPH):
+    """sph-grid: linked cells of size >= h, rebuilt every step by a counting sort, with the
+    particle arrays permuted into cell order so each cell's particles are contiguous."""
+
+    name = "sph-grid"
+
+    def _setup_search(self) -> None:
+        # cells of size >= h; at most ~4 cells per particle (coarser cells only add candidates)
+        self.cells_x = self.cells_y = max(1, min(int(self.size_value / self.h_value), math.isqrt(max(4 * self.n, 16))))
+        self.cell_size = self.ftype(self.size_value / self.cells_x)
+        cells = self.cells_x * self.cells_y
+        self.cell = np.zeros(self.n, np.int64)
+        self.cell_count = np.zeros(cells, np.int64)
+        self.cell_start = np.zeros(cells, np.int64)
+        self.order = np.zeros(self.n, np.int64)
+        self._spare = {k: np.empty_like(getattr(self, k)) for k in ("x", "y", "vx", "vy", "ids")}
+
+    def _search_arrays(self) -> dict[str, np.ndarray]:
+        return {"cell": self.cell, "cell_count": self.cell_count, "cell_start": self.cell_start, "order": self.order,
+                **{f"spare_{k}": v for k, v in self._spare.items()}}
+
+    def find_neighbours(self, dt: float) -> None:
+        bin_particles(self.x, self.y, self.cell_size, self.cells_x, self.cells_y, self.cell, self.cell_count,
+                      self.cell_start, self.order)
+        for key in ("x", "y", "vx", "vy", "ids"):
+            target = self._spare[key]
+            permute(self.order, getattr(self, key), target)
+            self._spare[key] = getattr(self, key)
+            setattr(self, key, target)
+        count_pairs_cells(self.x, self.y, self.h2, self.cell_size, self.cells_x, self.cells_y, self.cell_start,
+                          self.cell_count, self.counts)
+        self._ensure_capacity()
+        fill_pairs_cells(self.x, self.y, self.h2, self.cell_size, self.cells_x, self.cells_y, self.cell_start,
+                         self.cell_count, self.offsets, self.neighbours)

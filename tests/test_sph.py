@@ -1,0 +1,218 @@
+"""SPH: one physics, two neighbour searches. Each test states a property that can fail."""
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fluidsim.config import validate
+from fluidsim.kernels import cells, sph
+from fluidsim.runner.frames import build_solver
+from fluidsim.solvers.params import SPHParams
+from fluidsim.solvers.sph import BruteForceSPH, LinkedCellSPH
+
+
+def particles(x, y, vx=None, vy=None, size=1.0, h=0.1, gravity=(0.0, -9.81), walls=True, area=None):
+    n = len(x)
+    return {"x": np.asarray(x, float), "y": np.asarray(y, float),
+            "vx": np.zeros(n) if vx is None else np.asarray(vx, float),
+            "vy": np.zeros(n) if vy is None else np.asarray(vy, float),
+            "size": size, "h": h, "area": area or (h / 2.7) ** 2, "gravity": gravity, "reference_speed": 1.0,
+            "walls": walls}
+
+
+def pair(state, **params):
+    p = SPHParams(**params)
+    return BruteForceSPH(dict(state), p), LinkedCellSPH(dict(state), p)
+
+
+# -- kernels -----------------------------------------------------------------------------------
+def _radial_integral(values, r):
+    return np.trapezoid(values * 2 * np.pi * r, r)
+
+
+def test_poly6_and_spiky_integrate_to_one_over_their_support():
+    h = 0.37
+    r = np.linspace(0.0, h, 200001)
+    poly6 = np.array([sph.poly6(x * x, h * h, 4.0 / (math.pi * h ** 8)) for x in r[::100]])
+    assert _radial_integral(poly6, r[::100]) == pytest.approx(1.0, rel=1e-6)
+    # the spiky kernel W = 10/(pi h^5) (h - r)^3 integrates to 1, and the code's gradient is its derivative
+    spiky = 10.0 / (math.pi * h ** 5) * (h - r) ** 3
+    assert _radial_integral(spiky, r) == pytest.approx(1.0, rel=1e-6)
+    coefficient = 30.0 / (math.pi * h ** 5)
+    for x in (0.01, 0.1, 0.2, 0.36):
+        derivative = -30.0 / (math.pi * h ** 5) * (h - x) ** 2
+        assert -sph.spiky_gradient_factor(x, h, coefficient) * x == pytest.approx(derivative, rel=1e-12)
+    assert sph.spiky_gradient_factor(h, h, coefficient) == 0 and sph.spiky_gradient_factor(0.0, h, coefficient) == 0
+    assert sph.poly6(h * h, h * h, 1.0) == 0 and sph.viscosity_laplacian(h, h, 1.0) == 0
+
+
+def test_pair_forces_are_odd_and_conserve_momentum_for_two_particles():
+    state = particles([0.5, 0.53], [0.5, 0.51], vx=[0.3, -0.1], vy=[0.0, 0.2], gravity=(0.0, 0.0), walls=False)
+    solver = BruteForceSPH(state, SPHParams())
+    solver.find_neighbours(0.0)
+    solver.density(0.0)
+    solver.forces(0.0)
+    assert solver.ax[0] == pytest.approx(-solver.ax[1], rel=1e-12) and solver.ay[0] == pytest.approx(-solver.ay[1], rel=1e-12)
+    assert solver.ax[0] != 0.0
+
+
+# -- the two searches ----------------------------------------------------------------------------
+def _same_neighbours_and_motion(state, frames=20, dt=1e-3):
+    brute, grid = pair(state, substeps=1)
+    for frame in range(frames):
+        brute.step(dt)
+        grid.step(dt)
+        if frame == 0:
+            assert brute.neighbour_sets() == grid.neighbour_sets()
+    assert brute.neighbour_sets() == grid.neighbour_sets()
+    a, b = brute.export(), grid.export()
+    for key in ("x", "y", "vx", "vy", "rho"):
+        np.testing.assert_allclose(a[key], b[key], rtol=1e-9, atol=1e-9 * max(1.0, np.abs(a[key]).max()))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(1, 120), h=st.floats(0.02, 0.4), seed=st.integers(0, 2 ** 31))
+def test_brute_force_and_linked_cells_find_the_same_pairs_and_move_alike(n, h, seed):
+    rng = np.random.default_rng(seed)
+    state = particles(rng.uniform(0, 1, n), rng.uniform(0, 1, n), rng.uniform(-1, 1, n), rng.uniform(-1, 1, n), h=h)
+    _same_neighbours_and_motion(state)
+
+
+def test_same_pairs_when_every_particle_is_in_one_cell(rng):
+    n = 60
+    state = particles(0.5 + rng.uniform(0, 0.05, n), 0.5 + rng.uniform(0, 0.05, n), h=0.1, area=1e-4)
+    _same_neighbours_and_motion(state, frames=5, dt=1e-5)
+    brute, grid = pair(state)
+    grid.find_neighbours(0.0)
+    assert np.count_nonzero(grid.cell_count) == 1 and grid.offsets[-1] == n * (n - 1)
+
+
+def test_same_pairs_on_cell_edges_and_at_the_walls():
+    h = 0.1  # cells of exactly h: particles sit on cell faces and on the box edges
+    grid_points = np.arange(0, 11) * 0.1
+    X, Y = np.meshgrid(grid_points, grid_points)
+    x = np.concatenate([X.ravel(), [1.0, 0.0, 1.0, 0.999999999]])
+    y = np.concatenate([Y.ravel(), [1.0, 1.0, 0.0, 0.5]])
+    state = particles(x, y, h=h + 1e-12)  # spacing h sits just inside the support
+    brute, grid = pair(state)
+    brute.find_neighbours(0.0)
+    grid.find_neighbours(0.0)
+    assert brute.neighbour_sets() == grid.neighbour_sets()
+    assert brute.offsets[-1] > 0
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_one_and_two_particles(n):
+    state = particles([0.5, 0.52][:n], [0.5, 0.5][:n])
+    _same_neighbours_and_motion(state)
+
+
+# -- physics -------------------------------------------------------------------------------------
+def test_total_momentum_is_conserved_without_walls_and_gravity(rng):
+    n = 300
+    state = particles(0.4 + rng.uniform(0, 0.2, n), 0.4 + rng.uniform(0, 0.2, n), rng.uniform(-1, 1, n),
+                      rng.uniform(-1, 1, n), h=0.03, gravity=(0.0, 0.0), walls=False, area=0.04 / n)
+    for solver in pair(state, substeps=1):
+        start = solver.diagnostics()
+        for _ in range(20):
+            solver.step(2e-4)
+        end = solver.diagnostics()
+        scale = solver.mass_value * n
+        assert abs(end["momentum_x"] - start["momentum_x"]) < 1e-10 * scale
+        assert abs(end["momentum_y"] - start["momentum_y"]) < 1e-10 * scale
+        assert end["kinetic_energy"] != start["kinetic_energy"]  # the particles did interact
+
+
+def test_a_hydrostatic_column_settles_and_stays_in_the_box():
+    config = validate({"name": "column", "algorithm": "sph-grid", "scene": "dam_break", "n": 400, "dt": 0.01,
+                       "scene_params": {"width": 1.0, "height": 0.2}, "solver": {"substeps": "auto"}})
+    solver = build_solver(config, threads=1)
+    energy = []
+    for _ in range(60):
+        solver.step(config.dt)
+        d = solver.diagnostics()
+        assert d["outside"] == 0 and solver.is_finite()
+        energy.append(d["kinetic_energy"])
+    assert max(energy[-10:]) < 0.1 * max(energy)
+    assert max(energy[-10:]) < max(energy[-30:-20])
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(speed=st.floats(0.0, 1e6), dt=st.floats(1e-6, 1.0), seed=st.integers(0, 1000),
+       algorithm=st.sampled_from(["sph-brute", "sph-grid"]))
+def test_no_particle_ever_leaves_the_domain(speed, dt, seed, algorithm):
+    config = validate({"name": "x", "algorithm": algorithm, "scene": "random", "n": 64, "dt": dt, "seed": seed,
+                       "scene_params": {"velocity": [-speed, speed]}})
+    solver = build_solver(config, threads=1)
+    for _ in range(5):
+        solver.step(dt)
+        x, y = solver.export()["x"], solver.export()["y"]
+        assert np.all((x >= 0) & (x <= 1) & (y >= 0) & (y <= 1))
+
+
+def test_substeps_auto_respects_the_bound_and_a_fixed_dt_beyond_it_is_reported():
+    base = {"name": "x", "algorithm": "sph-grid", "scene": "dam_break", "n": 200, "dt": 0.02}
+    auto = build_solver(validate({**base, "solver": {"substeps": "auto"}}), threads=1)
+    for _ in range(5):
+        limit = auto.dt_limit()
+        count, sub = auto.substeps(0.02)
+        assert sub <= limit * (1 + 1e-12) and count == math.ceil(0.02 / limit)
+        auto.step(0.02)
+    assert auto.is_finite()
+    fixed = build_solver(validate(base), threads=1)
+    fixed.step(0.02)
+    assert "exceeds the stability bound" in fixed.explain_instability()
+
+
+JIT_OFF_SCRIPT = """
+import sys, numpy as np
+from fluidsim.config import validate
+from fluidsim.runner.frames import build_solver
+config = validate({"name": "x", "algorithm": sys.argv[1], "scene": "dam_break", "n": 40, "dt": 0.002,
+                   "solver": {"substeps": 2}})
+solver = build_solver(config, threads=1)
+for _ in range(3):
+    solver.step(config.dt)
+np.savez(sys.argv[2], **solver.export())
+"""
+
+
+@pytest.mark.parametrize("algorithm", ["sph-brute", "sph-grid"])
+def test_jit_off_gives_the_same_particles_as_jit_on(algorithm, tmp_path, worker_env):
+    out = tmp_path / "off.npz"
+    subprocess.run([sys.executable, "-c", JIT_OFF_SCRIPT, algorithm, str(out)], check=True,
+                   env=dict(worker_env, NUMBA_DISABLE_JIT="1"))
+    config = validate({"name": "x", "algorithm": algorithm, "scene": "dam_break", "n": 40, "dt": 0.002,
+                       "solver": {"substeps": 2}})
+    solver = build_solver(config, threads=1)
+    for _ in range(3):
+        solver.step(config.dt)
+    with np.load(out) as off:
+        for key, on in solver.export().items():
+            np.testing.assert_allclose(off[key], on, rtol=1e-10, atol=1e-12)
+
+
+SPH_KERNELS = [cells.bin_particles, cells.permute, cells.count_pairs_cells, cells.fill_pairs_cells,
+               cells.count_pairs_brute, cells.fill_pairs_brute, cells.prefix_offsets, sph.compute_density,
+               sph.compute_forces, sph.integrate, sph.max_value, sph.particle_summary]
+
+
+def test_sph_kernels_gain_no_signatures_as_n_and_dt_change():
+    def run(n, dt, scene, algorithm):
+        config = validate({"name": "x", "algorithm": algorithm, "scene": scene, "n": n, "dt": dt})
+        solver = build_solver(config, threads=1)
+        solver.step(config.dt)
+        solver.diagnostics()
+
+    for algorithm in ("sph-brute", "sph-grid"):
+        run(16, 1e-4, "random", algorithm)
+    before = {k.__name__: len(k.signatures) for k in SPH_KERNELS}
+    for algorithm in ("sph-brute", "sph-grid"):
+        for n, dt, scene in ((100, 3e-4, "random"), (37, 1, "dam_break"), (500, 2e-5, "dam_break")):
+            run(n, dt, scene, algorithm)
+    assert {k.__name__: len(k.signatures) for k in SPH_KERNELS} == before
