@@ -6,7 +6,8 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 CC     ?= cc
 SIZES  ?= 1024 4096 9216 12544 16384
-RUN_DIR ?= results/essay-eulerian/$(shell date +%Y%m%d-%H%M%S)
+ESSAY  ?= essay-eulerian essay-sph-brute essay-sph-grid
+RUN_DIR ?= results/essay/$(shell date +%Y%m%d-%H%M%S)
 
 .PHONY: install run test bench clean
 
@@ -18,13 +19,14 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-## The essay's Eulerian column of Table 1: 5 sizes x 3 trials x 10 frames, cold JIT, then a report.
+## The essay's Table 1 (the algorithms built so far): 5 sizes x 3 trials x 10 frames, cold JIT,
+## then a report. A failed trial is recorded and the loop goes on; make fails at the end.
 run: $(STAMP)
-	@for n in $(SIZES); do \
-	  $(VENV)/bin/fluidsim run configs/essay-eulerian.yaml --set n=$$n --out $(RUN_DIR)/n$$n || exit $$?; \
-	done
-	$(VENV)/bin/fluidsim report $(RUN_DIR)
-	@echo "report: $(RUN_DIR)/report.md"
+	@status=0; for c in $(ESSAY); do for n in $(SIZES); do \
+	  $(VENV)/bin/fluidsim run configs/$$c.yaml --set n=$$n --out $(RUN_DIR)/$$c/n$$n --no-progress || status=1; \
+	done; done; \
+	$(VENV)/bin/fluidsim report $(RUN_DIR) || status=1; \
+	echo "report: $(RUN_DIR)/report.md"; exit $$status
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -197,9 +197,8 @@ def test_jit_off_gives_the_same_particles_as_jit_on(algorithm, tmp_path, worker_
             np.testing.assert_allclose(off[key], on, rtol=1e-10, atol=1e-12)
 
 
-SPH_KERNELS = [cells.bin_particles, cells.permute, cells.count_pairs_cells, cells.fill_pairs_cells,
-               cells.count_pairs_brute, cells.fill_pairs_brute, cells.prefix_offsets, sph.compute_density,
-               sph.compute_forces, sph.integrate, sph.max_value, sph.particle_summary]
+SPH_KERNELS = [cells.bin_particles, cells.permute_particles, cells.pairs_cells, cells.pairs_brute, cells.prefix_offsets,
+               sph.compute_density, sph.compute_forces, sph.integrate, sph.max_value, sph.particle_summary]
 
 
 def test_sph_kernels_gain_no_signatures_as_n_and_dt_change():

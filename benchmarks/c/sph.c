@@ -14,7 +14,8 @@ typedef struct {
     double h, h2, cell_size, mass, rest, stiffness, mu, gx, gy, size, damping;
     double poly6, spiky, visc;
     double *x, *y, *vx, *vy, *rho, *p, *ax, *ay, *spare;
-    long *ids, *cell, *cell_count, *cell_start, *order, *fill, *counts, *offsets, *neighbours, *spare_ids;
+    long *ids, *cell, *cell_count, *cell_start, *order, *fill, *counts, *offsets, *spare_ids;
+    unsigned int *neighbours;  /* uint32, as fluidsim's */
     long capacity;
 } sph_t;
 
@@ -43,7 +44,7 @@ sph_t *sph_create(int mode, int n, const double *x, const double *y, const doubl
     s->cell = malloc(sizeof(long) * n); s->order = malloc(sizeof(long) * n);
     s->cell_count = malloc(sizeof(long) * cells); s->cell_start = malloc(sizeof(long) * cells); s->fill = malloc(sizeof(long) * cells);
     s->counts = malloc(sizeof(long) * n); s->offsets = malloc(sizeof(long) * (n + 1));
-    s->capacity = 16L * n + 16; s->neighbours = malloc(sizeof(long) * s->capacity);
+    s->capacity = 16L * n + 16; s->neighbours = malloc(sizeof(unsigned int) * s->capacity);
     return s;
 }
 
@@ -119,19 +120,19 @@ static void neighbours(sph_t *s) {
     }
     long total = 0; s->offsets[0] = 0;
     for (long i = 0; i < n; i++) { total += s->counts[i]; s->offsets[i + 1] = total; }
-    if (total > s->capacity) { s->capacity = total + total / 4 + 16; free(s->neighbours); s->neighbours = malloc(sizeof(long) * s->capacity); }
-    long *nb = s->neighbours;
+    if (total > s->capacity) { s->capacity = total + total / 4 + 16; free(s->neighbours); s->neighbours = malloc(sizeof(unsigned int) * s->capacity); }
+    unsigned int *nb = s->neighbours;
     if (s->mode == 0) {
 #pragma omp parallel for schedule(static)
         for (long i = 0; i < n; i++) {
             long k = s->offsets[i];
-            for (long j = 0; j < n; j++) { double dx = x[i] - x[j], dy = y[i] - y[j]; if (dx * dx + dy * dy < h2 && j != i) nb[k++] = j; }
+            for (long j = 0; j < n; j++) { double dx = x[i] - x[j], dy = y[i] - y[j]; if (dx * dx + dy * dy < h2 && j != i) nb[k++] = (unsigned int)j; }
         }
     } else {
 #pragma omp parallel for schedule(static)
         for (long i = 0; i < n; i++) {
             long k = s->offsets[i];
-            FOR_CANDIDATES(s, i, j, { double dx = x[i] - x[j], dy = y[i] - y[j]; if (dx * dx + dy * dy < h2 && j != i) nb[k++] = j; });
+            FOR_CANDIDATES(s, i, j, { double dx = x[i] - x[j], dy = y[i] - y[j]; if (dx * dx + dy * dy < h2 && j != i) nb[k++] = (unsigned int)j; });
         }
     }
 }

@@ -20,3 +20,10 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
 
 jit = njit(**JIT_FLAGS)
 jit_parallel = njit(**PARALLEL_FLAGS)
+
+
+@jit
+def runtime_probe(values):
+    """A trivial kernel. The first compiled or cached call in a process also initialises
+    numba's runtime (LLVM, ~150 ms); the runner calls this first and records that time apart."""
+    return values.shape[0]

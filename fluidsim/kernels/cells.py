@@ -12,6 +12,13 @@ import numpy as np
 
 from ._jit import jit, jit_parallel, prange
 
+NEIGHBOUR_DTYPE = np.uint32
+"""Neighbour indices: unsigned, so indexing with them needs no negative-index wraparound,
+and 4 bytes each, half the memory traffic of int64 (up to 4.29e9 particles)."""
+
+# Hot pair loops index with np.uint64 counters in while loops: numba wraps every signed index
+# (idx < 0 -> idx + len) and that select, in the innermost loop, cost 2x in the candidate search.
+
 
 @jit
 def _cell_of(value, cell_size, cells):
@@ -36,7 +43,8 @@ def bin_particles(x, y, cell_size, cells_x, cells_y, cell, cell_count, cell_star
     (``cy * cells_x + cx``) and the sort is stable, so equal inputs give equal outputs.
     """
     n = x.shape[0]
-    cell_count[:] = 0
+    for c in range(cell_count.shape[0]):
+        cell_count[c] = 0
     for i in range(n):
         c = _cell_of(y[i], cell_size, cells_y) * cells_x + _cell_of(x[i], cell_size, cells_x)
         cell[i] = c
@@ -45,88 +53,87 @@ def bin_particles(x, y, cell_size, cells_x, cells_y, cell, cell_count, cell_star
     for c in range(cell_count.shape[0]):
         cell_start[c] = total
         total += cell_count[c]
-    fill = cell_start.copy()
+    for c in range(cell_count.shape[0]):  # cell_count becomes the scatter cursor and ends as the count
+        cell_count[c] = 0
     for i in range(n):
         c = cell[i]
-        order[fill[c]] = i
-        fill[c] += 1
-
-
-@jit
-def permute(order, source, target):
-    """target[k] = source[order[k]]: particle data into cell order."""
-    for k in range(order.shape[0]):
-        target[k] = source[order[k]]
+        order[cell_start[c] + cell_count[c]] = i
+        cell_count[c] += 1
 
 
 @jit_parallel
-def count_pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, counts):
-    """counts[i] = number of j != i within h of i, over the 3x3 cells around i (cell-sorted data)."""
+def permute_particles(order, x, y, vx, vy, ids, x_out, y_out, vx_out, vy_out, ids_out):
+    """Particle data into cell order: out[k] = in[order[k]] for positions, velocities and ids."""
+    for k in prange(order.shape[0]):
+        source = order[k]
+        x_out[k] = x[source]
+        y_out[k] = y[source]
+        vx_out[k] = vx[source]
+        vy_out[k] = vy[source]
+        ids_out[k] = ids[source]
+
+
+@jit_parallel
+def pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, counts, offsets, neighbours, fill):
+    """Neighbours of every particle over the 3x3 cells around it (particle data in cell order).
+
+    fill=False: counts[i] = number of j != i with |x_i - x_j|^2 < h^2.
+    fill=True:  write them, in cell order, into neighbours[offsets[i]:offsets[i+1]].
+    One kernel for both passes: each parallel kernel costs ~0.8 s to compile.
+    """
     n = x.shape[0]
     for i in prange(n):
-        cx = _cell_of(x[i], cell_size, cells_x)
-        cy = _cell_of(y[i], cell_size, cells_y)
+        xi = x[i]
+        yi = y[i]
+        me = np.uint64(i)
+        cx = _cell_of(xi, cell_size, cells_x)
+        cy = _cell_of(yi, cell_size, cells_y)
         found = 0
+        k = np.uint64(offsets[i])
         for ny in range(max(cy - 1, 0), min(cy + 2, cells_y)):
             for nx in range(max(cx - 1, 0), min(cx + 2, cells_x)):
                 c = ny * cells_x + nx
-                for j in range(cell_start[c], cell_start[c] + cell_count[c]):
-                    dx = x[i] - x[j]
-                    dy = y[i] - y[j]
-                    if dx * dx + dy * dy < h2 and j != i:
-                        found += 1
-        counts[i] = found
+                j = np.uint64(cell_start[c])
+                stop = j + np.uint64(cell_count[c])
+                while j < stop:
+                    dx = xi - x[j]
+                    dy = yi - y[j]
+                    if dx * dx + dy * dy < h2 and j != me:
+                        if fill:
+                            neighbours[k] = j
+                            k += np.uint64(1)
+                        else:
+                            found += 1
+                    j += np.uint64(1)
+        if not fill:
+            counts[i] = found
 
 
 @jit_parallel
-def fill_pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, offsets, neighbours):
-    """Write the neighbours counted by count_pairs_cells into neighbours[offsets[i]:offsets[i+1]]."""
+def pairs_brute(x, y, h2, counts, offsets, neighbours, fill):
+    """Neighbours of every particle by testing every other (the essay's O(n^2) search);
+    fill=False counts them into counts, fill=True writes them, j ascending."""
     n = x.shape[0]
     for i in prange(n):
-        cx = _cell_of(x[i], cell_size, cells_x)
-        cy = _cell_of(y[i], cell_size, cells_y)
-        k = offsets[i]
-        for ny in range(max(cy - 1, 0), min(cy + 2, cells_y)):
-            for nx in range(max(cx - 1, 0), min(cx + 2, cells_x)):
-                c = ny * cells_x + nx
-                for j in range(cell_start[c], cell_start[c] + cell_count[c]):
-                    dx = x[i] - x[j]
-                    dy = y[i] - y[j]
-                    if dx * dx + dy * dy < h2 and j != i:
-                        neighbours[k] = j
-                        k += 1
-
-
-@jit_parallel
-def count_pairs_brute(x, y, h2, counts):
-    """counts[i] = number of j != i within h of i, testing every j (the essay's O(n^2) search)."""
-    n = x.shape[0]
-    for i in prange(n):
+        xi = x[i]
+        yi = y[i]
+        me = np.uint64(i)
         found = 0
-        xi = x[i]
-        yi = y[i]
-        for j in range(n):
+        k = np.uint64(offsets[i])
+        j = np.uint64(0)
+        stop = np.uint64(n)
+        while j < stop:
             dx = xi - x[j]
             dy = yi - y[j]
-            if dx * dx + dy * dy < h2:
-                found += 1
-        counts[i] = found - 1  # i itself is at distance 0 < h
-
-
-@jit_parallel
-def fill_pairs_brute(x, y, h2, offsets, neighbours):
-    """Write the neighbours counted by count_pairs_brute, j ascending."""
-    n = x.shape[0]
-    for i in prange(n):
-        k = offsets[i]
-        xi = x[i]
-        yi = y[i]
-        for j in range(n):
-            dx = xi - x[j]
-            dy = yi - y[j]
-            if dx * dx + dy * dy < h2 and j != i:
-                neighbours[k] = j
-                k += 1
+            if dx * dx + dy * dy < h2 and j != me:
+                if fill:
+                    neighbours[k] = j
+                    k += np.uint64(1)
+                else:
+                    found += 1
+            j += np.uint64(1)
+        if not fill:
+            counts[i] = found
 
 
 @jit
@@ -141,4 +148,4 @@ def prefix_offsets(counts, offsets):
 
 
 def empty_neighbours(capacity: int) -> np.ndarray:
-    return np.empty(max(capacity, 1), np.int64)
+    return np.empty(max(capacity, 1), NEIGHBOUR_DTYPE)

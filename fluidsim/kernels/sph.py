@@ -53,11 +53,16 @@ def compute_density(x, y, offsets, neighbours, mass, h2, poly6_coefficient, rest
     self_term = mass * poly6(0.0 * h2, h2, poly6_coefficient)
     for i in prange(n):
         total = self_term
-        for k in range(offsets[i], offsets[i + 1]):
+        xi = x[i]
+        yi = y[i]
+        k = np.uint64(offsets[i])
+        stop = np.uint64(offsets[i + 1])
+        while k < stop:  # unsigned: no negative-index wraparound in the pair loop
             j = neighbours[k]
-            dx = x[i] - x[j]
-            dy = y[i] - y[j]
+            dx = xi - x[j]
+            dy = yi - y[j]
             total += mass * poly6(dx * dx + dy * dy, h2, poly6_coefficient)
+            k += np.uint64(1)
         rho[i] = total
         p[i] = stiffness * (total - rest_density)
 
@@ -74,24 +79,28 @@ def compute_forces(x, y, vx, vy, rho, p, offsets, neighbours, mass, h, spiky_coe
     for i in prange(n):
         fx = 0.0 * h
         fy = 0.0 * h
-        for k in range(offsets[i], offsets[i + 1]):
+        xi, yi, vxi, vyi, rhoi, pi = x[i], y[i], vx[i], vy[i], rho[i], p[i]
+        k = np.uint64(offsets[i])
+        stop = np.uint64(offsets[i + 1])
+        while k < stop:  # unsigned: no negative-index wraparound in the pair loop
             j = neighbours[k]
-            dx = x[i] - x[j]
-            dy = y[i] - y[j]
+            dx = xi - x[j]
+            dy = yi - y[j]
             r = np.sqrt(dx * dx + dy * dy)
-            rho_ij = rho[i] * rho[j]
-            pressure = mass * (p[i] + p[j]) / (2.0 * rho_ij) * spiky_gradient_factor(r, h, spiky_coefficient)
+            rho_ij = rhoi * rho[j]
+            pressure = mass * (pi + p[j]) / (2.0 * rho_ij) * spiky_gradient_factor(r, h, spiky_coefficient)
             fx += pressure * dx
             fy += pressure * dy
             viscous = mu * mass / rho_ij * viscosity_laplacian(r, h, viscosity_coefficient)
-            fx += viscous * (vx[j] - vx[i])
-            fy += viscous * (vy[j] - vy[i])
+            fx += viscous * (vx[j] - vxi)
+            fy += viscous * (vy[j] - vyi)
+            k += np.uint64(1)
         ax[i] = fx + gx
         ay[i] = fy + gy
         a2[i] = ax[i] * ax[i] + ay[i] * ay[i]
 
 
-@jit_parallel
+@jit
 def integrate(x, y, vx, vy, ax, ay, dt, size, damping, walls, v2):
     """v += dt a; x += dt v; at a wall (walls=True) the position is clamped to [0, size] and the
     normal velocity reflected and scaled by damping. v2 = |v|^2 for the time-step bound.
@@ -101,7 +110,7 @@ def integrate(x, y, vx, vy, ax, ay, dt, size, damping, walls, v2):
     """
     n = x.shape[0]
     zero = 0.0 * size
-    for i in prange(n):
+    for i in range(n):  # serial: ~1% of a frame, and a parallel kernel costs ~0.5 s to compile
         vx[i] += dt * ax[i]
         vy[i] += dt * ay[i]
         x[i] += dt * vx[i]

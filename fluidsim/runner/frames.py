@@ -26,6 +26,7 @@ class TrialResult:
     status: str = "ok"
     stages: list[str] = field(default_factory=list)
     state_bytes: int = 0
+    init_jit_ns: int = 0
     setup_jit_ns: int = 0
     warm_jit_ns: int = 0
     peak_rss_bytes: int = 0
@@ -63,7 +64,11 @@ def run_trial(config: RunConfig, trial: int, threads: int,
     if jit_on:
         import numba
 
+        from ..kernels._jit import runtime_probe
+
         numba.set_num_threads(threads)
+        runtime_probe(np.zeros(1))  # numba's one-off runtime start-up, recorded as init_jit_ms
+        result.init_jit_ns = take()[1]
     if config.jit == "warm":
         warm_up(config, threads)
         result.warm_jit_ns = take()[1]
@@ -140,7 +145,8 @@ def summarize(config: RunConfig, trial: int, threads: int, result: TrialResult) 
         "steady_median_ms": stat(steady, np.median), "first_frame_ms": stat(times[:1], np.sum),
         "compile_ms": sum(r["compile_ns"] for r in result.frames) / 1e6,
         "jit_ms": sum(r["jit_ns"] for r in result.frames) / 1e6,
-        "setup_jit_ms": result.setup_jit_ns / 1e6, "warm_jit_ms": result.warm_jit_ns / 1e6,
+        "init_jit_ms": result.init_jit_ns / 1e6, "setup_jit_ms": result.setup_jit_ns / 1e6,
+        "warm_jit_ms": result.warm_jit_ns / 1e6,
         "frame_rate_hz": 1000.0 / mean if mean > 0 else float("nan"),
         "state_bytes": result.state_bytes, "bytes_per_parcel": result.state_bytes / max(config.n, 1),
         "peak_rss_bytes": result.peak_rss_bytes,

@@ -19,16 +19,7 @@ import math
 
 import numpy as np
 
-from ..kernels.cells import (
-    bin_particles,
-    count_pairs_brute,
-    count_pairs_cells,
-    empty_neighbours,
-    fill_pairs_brute,
-    fill_pairs_cells,
-    permute,
-    prefix_offsets,
-)
+from ..kernels.cells import bin_particles, empty_neighbours, pairs_brute, pairs_cells, permute_particles, prefix_offsets
 from ..kernels.sph import compute_density, compute_forces, integrate, max_value, particle_summary
 from .base import Solver, Stage
 from .params import SPHParams
@@ -175,9 +166,9 @@ class BruteForceSPH(_SPH):
     name = "sph-brute"
 
     def find_neighbours(self, dt: float) -> None:
-        count_pairs_brute(self.x, self.y, self.h2, self.counts)
+        pairs_brute(self.x, self.y, self.h2, self.counts, self.offsets, self.neighbours, False)
         self._ensure_capacity()
-        fill_pairs_brute(self.x, self.y, self.h2, self.offsets, self.neighbours)
+        pairs_brute(self.x, self.y, self.h2, self.counts, self.offsets, self.neighbours, True)
 
 
 class LinkedCellSPH(_SPH):
@@ -204,13 +195,15 @@ class LinkedCellSPH(_SPH):
     def find_neighbours(self, dt: float) -> None:
         bin_particles(self.x, self.y, self.cell_size, self.cells_x, self.cells_y, self.cell, self.cell_count,
                       self.cell_start, self.order)
+        spare = self._spare
+        permute_particles(self.order, self.x, self.y, self.vx, self.vy, self.ids,
+                          spare["x"], spare["y"], spare["vx"], spare["vy"], spare["ids"])
         for key in ("x", "y", "vx", "vy", "ids"):
-            target = self._spare[key]
-            permute(self.order, getattr(self, key), target)
-            self._spare[key] = getattr(self, key)
-            setattr(self, key, target)
-        count_pairs_cells(self.x, self.y, self.h2, self.cell_size, self.cells_x, self.cells_y, self.cell_start,
-                          self.cell_count, self.counts)
+            current = getattr(self, key)
+            setattr(self, key, spare[key])
+            spare[key] = current
+        search = (self.x, self.y, self.h2, self.cell_size, self.cells_x, self.cells_y, self.cell_start, self.cell_count,
+                  self.counts)
+        pairs_cells(*search, self.offsets, self.neighbours, False)
         self._ensure_capacity()
-        fill_pairs_cells(self.x, self.y, self.h2, self.cell_size, self.cells_x, self.cells_y, self.cell_start,
-                         self.cell_count, self.offsets, self.neighbours)
+        pairs_cells(*search, self.offsets, self.neighbours, True)
