@@ -201,3 +201,28 @@ def test_console_script_help_is_quick_and_imports_no_numba():
     code = "import sys; from fluidsim.cli import app; import fluidsim.config; print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert out.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("algorithm", ["sph-brute", "sph-grid"])
+def test_sph_runs_end_to_end_with_its_stages_and_diagnostics(algorithm, tmp_path):
+    out = tmp_path / "out"
+    path = write_config(tmp_path, algorithm=algorithm, n=300, trials=1, dt=1e-4, solver={"substeps": 1})
+    result = invoke("run", path, "--out", out, "--save-state", "--no-progress")
+    assert result.exit_code == 0, result.output
+    frames = pd.read_csv(out / "frames.csv")
+    header = list(frames.columns)
+    stages = ["neighbours_ns", "density_ns", "forces_ns", "integrate_ns"]
+    assert header[len(FRAME_COLUMNS):len(FRAME_COLUMNS) + 4] == stages
+    assert {"kinetic_energy", "max_density_error", "mean_density_error", "mean_neighbours", "outside",
+            "dt_limit"} <= set(header)
+    assert (frames["outside"] == 0).all() and (frames["parcels"] == 300).all()
+    state = load_state(out / "state" / "tiny-trial1.npz")
+    assert set(state) == {"x", "y", "vx", "vy", "rho"} and state["x"].shape == (300,)
+
+
+def test_a_particle_count_is_not_held_to_squares_but_a_grid_is(tmp_path):
+    assert validate({**BASE, "algorithm": "sph-grid", "n": 1000, "solver": {}}).n == 1000
+    with pytest.raises(ConfigError, match="not a square number"):
+        validate({**BASE, "n": 1000})
+    with pytest.raises(ConfigError, match="cannot run on algorithm 'eulerian'"):
+        validate({**BASE, "scene": "dam_break"})

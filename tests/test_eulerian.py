@@ -110,17 +110,26 @@ def test_kernels_gain_no_signatures_as_n_and_dt_change():
 
 CACHE_SCRIPT = """
 import json, sys
+from fluidsim.config import validate
+from fluidsim.runner.frames import build_solver
 from tests.test_eulerian import KERNELS, make_solver
+from tests.test_sph import SPH_KERNELS
 for ordering, threads in (("lexicographic", 1), ("red-black", 1), ("red-black", 2)):
     solver = make_solver(side=8, ordering=ordering, threads=threads)
     solver.step(0.1)
     solver.diagnostics()
-print(json.dumps({k.__name__: [sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values())] for k in KERNELS}))
+for algorithm in ("sph-brute", "sph-grid"):
+    solver = build_solver(validate({"name": "x", "algorithm": algorithm, "n": 50, "dt": 1e-4}), threads=2)
+    solver.step(1e-4)
+    solver.diagnostics()
+print(json.dumps({k.__name__: [sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values())]
+                  for k in KERNELS + SPH_KERNELS}))
 """
 
 
 def test_every_kernel_is_cached_and_a_second_process_loads_all_of_them(tmp_path, worker_env):
-    """Guards numba's silent "cannot cache" fallback (dynamic globals, parallel=True bugs)."""
+    """Guards numba's silent "cannot cache" fallback (dynamic globals, parallel=True bugs):
+    the shipped combination, parallel=True with cache=True, loads from the cache."""
     env = dict(worker_env, NUMBA_CACHE_DIR=str(tmp_path))
     runs = [json.loads(subprocess.run([sys.executable, "-W", "error::numba.NumbaWarning", "-c", CACHE_SCRIPT],
                                       env=env, check=True, capture_output=True, text=True).stdout)
