@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 CC     ?= cc
 SIZES  ?= 1024 4096 9216 12544 16384
 ESSAY  ?= essay-eulerian essay-sph-brute essay-sph-grid
-RUN_DIR ?= results/essay/$(shell date +%Y%m%d-%H%M%S)
+RUN_DIR ?= results/runs/essay-$(shell date +%Y%m%d-%H%M%S)
 
 .PHONY: install run test bench clean
 

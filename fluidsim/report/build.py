@@ -56,8 +56,11 @@ def build(root: Path, out: Path) -> Path:
         "## Table 1: time per frame", "",
         "Mean over all frames of all trials (the essay's statistic, warm-up frames included), "
         "beside the median, the mean of steady-state frames (no JIT work in the frame), the first "
-        "frame and the compile time per trial. `essay_mean_ms` is the essay's Java figure; "
-        "`speedup` = essay / this run.", "",
+        "frame and the compile time per trial. `essay_mean_ms` is the essay's Java figure (its mean "
+        "also includes Java's warm-up frames); `speedup` = essay mean / this mean, and "
+        "`steady_speedup` = essay mean / this run's steady-state mean. A cold numba frame 1 compiles "
+        "for seconds, far longer than Java's tiered JIT warmed up, so by the essay's own statistic "
+        "a 10-frame cold trial can be slower than the essay while every steady frame is faster.", "",
         _markdown(table), "",
     ]
     if len(failed):

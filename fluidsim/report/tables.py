@@ -17,7 +17,8 @@ def table1(frames: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
 
     Columns: trials, mean_ms, frame_rate_hz, median_ms, steady_mean_ms, first_frame_ms,
     compile_ms (mean per trial), failed (trials whose status is not ok), and, where the essay
-    measured the same point, essay_mean_ms and speedup = essay_mean_ms / mean_ms.
+    measured the same point, essay_mean_ms, speedup = essay_mean_ms / mean_ms (the essay's
+    statistic on both sides, warm-up included) and steady_speedup = essay_mean_ms / steady_mean_ms.
     """
     frames = frames.assign(ms=frames["time_ns"] / 1e6)
     keys = ["algorithm", "n"]
@@ -35,6 +36,7 @@ def table1(frames: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     out["failed"] = failed.reindex(out.index).fillna(0).astype(int)
     out = out.reset_index().merge(essay_table1()[["algorithm", "n", "essay_mean_ms"]], on=keys, how="left")
     out["speedup"] = out["essay_mean_ms"] / out["mean_ms"]
+    out["steady_speedup"] = out["essay_mean_ms"] / out["steady_mean_ms"]
     order = ["algorithm", "n", "trials", "mean_ms", "frame_rate_hz", "median_ms", "steady_mean_ms",
-             "first_frame_ms", "compile_ms", "essay_mean_ms", "speedup", "failed"]
+             "first_frame_ms", "compile_ms", "essay_mean_ms", "speedup", "steady_speedup", "failed"]
     return out[order].sort_values(keys).reset_index(drop=True)
