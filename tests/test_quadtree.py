@@ -1,0 +1,145 @@
+"""The array-encoded quadtree: partition, point search, Samet neighbours, conservation, memory."""
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fluidsim.kernels import quadtree as qt
+
+DIRECTIONS = (qt.EAST, qt.SOUTH, qt.NORTH, qt.WEST)
+
+
+def leaves_of(nodes):
+    out = np.empty(nodes.shape[0], np.int64)
+    return out[:qt.collect_leaves(nodes, out)].copy()
+
+
+def random_tree(n, operations, rng):
+    """A tree over n x n cells after random splits of splittable leaves and merges of nodes whose
+    children are all leaves; values are random per node."""
+    nodes, meta, free = qt.new_tree(n)
+    values = np.zeros((2, nodes.shape[0]))
+    values[:, qt.ROOT] = rng.uniform(0, 100, 2)
+    for op in operations:
+        leaves = leaves_of(nodes)
+        splittable = [k for k in leaves if qt.can_split(nodes, k)]
+        if op < 0.7 and splittable:
+            k = splittable[int(op / 0.7 * len(splittable)) % len(splittable)]
+            first = qt.split(nodes, meta, free, k, values)
+            values[:, first:first + 4] = rng.uniform(0, 100, (2, 4))
+        else:
+            parents = sorted({int(nodes[k, qt.PARENT]) for k in leaves if nodes[k, qt.PARENT] >= 0})
+            parents = [p for p in parents if all(nodes[nodes[p, qt.CHILD] + q, qt.CHILD] == qt.LEAF for q in range(4))]
+            if parents:
+                qt.merge(nodes, meta, free, parents[int(op * 7919) % len(parents)], values)
+    return nodes, meta, free, values
+
+
+def brute_neighbours(nodes, leaves, s, direction, n):
+    """Leaves sharing a face segment of positive length with s on that side, or border cells."""
+    i0, i1, j0, j1 = nodes[s, :4]
+    base = nodes.shape[0]
+    if direction == qt.EAST and i1 == n or direction == qt.WEST and i0 == 0:
+        return {base + direction * n + j for j in range(j0, j1)}
+    if direction == qt.NORTH and j1 == n or direction == qt.SOUTH and j0 == 0:
+        return {base + direction * n + i for i in range(i0, i1)}
+    found = set()
+    for t in leaves:
+        a0, a1, b0, b1 = nodes[t, :4]
+        if direction == qt.EAST:
+            touch = a0 == i1 and min(b1, j1) > max(b0, j0)
+        elif direction == qt.WEST:
+            touch = a1 == i0 and min(b1, j1) > max(b0, j0)
+        elif direction == qt.NORTH:
+            touch = b0 == j1 and min(a1, i1) > max(a0, i0)
+        else:
+            touch = b1 == j0 and min(a1, i1) > max(a0, i0)
+        if touch:
+            found.add(int(t))
+    return found
+
+
+SIZES = st.sampled_from([1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 24, 31, 32])
+OPERATIONS = st.lists(st.floats(0, 1, exclude_max=True), min_size=0, max_size=60)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=SIZES, operations=OPERATIONS, seed=st.integers(0, 1000))
+def test_leaves_partition_the_domain_and_point_search_finds_the_containing_leaf(n, operations, seed):
+    nodes, _, _, _ = random_tree(n, operations, np.random.default_rng(seed))
+    leaves = leaves_of(nodes)
+    cover = np.zeros((n, n), int)
+    for k in leaves:
+        i0, i1, j0, j1 = nodes[k, :4]
+        cover[j0:j1, i0:i1] += 1
+    assert (cover == 1).all()  # every cell in exactly one leaf
+    assert sum(qt.area(nodes, k) for k in leaves) == n * n
+    for j in range(n):
+        for i in range(n):
+            k = qt.locate(nodes, i, j)
+            assert nodes[k, qt.CHILD] == qt.LEAF
+            assert nodes[k, qt.I0] <= i < nodes[k, qt.I1] and nodes[k, qt.J0] <= j < nodes[k, qt.J1]
+    keys = [(nodes[k, qt.J0], nodes[k, qt.I0]) for k in leaves]
+    assert keys == sorted(keys)  # row-major
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=SIZES, operations=OPERATIONS, seed=st.integers(0, 1000))
+def test_samet_neighbours_equal_brute_force_adjacency_border_nodes_included(n, operations, seed):
+    nodes, _, _, _ = random_tree(n, operations, np.random.default_rng(seed))
+    leaves = leaves_of(nodes)
+    out = np.empty(4 * n + 4, np.int64)
+    for s in leaves:
+        for direction in DIRECTIONS:
+            count = qt.face_neighbours(nodes, s, direction, nodes.shape[0], out)
+            found = [int(v) for v in out[:count]]
+            assert len(found) == len(set(found))
+            assert set(found) == brute_neighbours(nodes, leaves, s, direction, n), (int(s), direction)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=SIZES, operations=OPERATIONS, seed=st.integers(0, 1000))
+def test_split_and_merge_conserve_every_fields_integral(n, operations, seed):
+    rng = np.random.default_rng(seed)
+    nodes, meta, free, values = random_tree(n, operations, rng)
+
+    def integrals():
+        return [sum(qt.area(nodes, k) * values[f, k] for k in leaves_of(nodes)) for f in range(2)]
+
+    before = integrals()
+    for k in leaves_of(nodes):  # refine every splittable leaf once: copies, exact
+        if qt.can_split(nodes, k):
+            qt.split(nodes, meta, free, k, values)
+    np.testing.assert_allclose(integrals(), before, rtol=1e-14)  # copies: only summation rounding
+    parents = {int(nodes[k, qt.PARENT]) for k in leaves_of(nodes) if nodes[k, qt.PARENT] >= 0}
+    for p in parents:  # merge every node whose children are all leaves: area-weighted means
+        if all(nodes[nodes[p, qt.CHILD] + q, qt.CHILD] == qt.LEAF for q in range(4)):
+            qt.merge(nodes, meta, free, p, values)
+    np.testing.assert_allclose(integrals(), before, rtol=1e-12)
+
+
+@pytest.mark.parametrize("n", [32, 96, 112])
+def test_refining_fully_gives_the_uniform_grid_and_cycles_reuse_memory(n):
+    nodes, meta, free = qt.new_tree(n)
+    values = np.zeros((1, nodes.shape[0]))
+    high_water = []
+    for _ in range(3):
+        changed = True
+        while changed:  # refine everything to 1 x 1 cells
+            changed = False
+            for k in leaves_of(nodes):
+                if qt.can_split(nodes, k):
+                    qt.split(nodes, meta, free, k, values)
+                    changed = True
+        leaves = leaves_of(nodes)
+        assert len(leaves) == n * n and all(qt.area(nodes, k) == 1 for k in leaves)
+        assert [(nodes[k, qt.J0], nodes[k, qt.I0]) for k in leaves] == [(j, i) for j in range(n) for i in range(n)]
+        high_water.append(int(meta[qt.META_BLOCKS]))
+        while nodes[qt.ROOT, qt.CHILD] != qt.LEAF:  # coarsen everything back to the root
+            for k in leaves_of(nodes):
+                p = nodes[k, qt.PARENT]
+                if p >= 0 and nodes[p, qt.CHILD] != qt.LEAF and all(
+                        nodes[nodes[p, qt.CHILD] + q, qt.CHILD] == qt.LEAF for q in range(4)):
+                    qt.merge(nodes, meta, free, p, values)
+        assert meta[qt.META_FREE] == meta[qt.META_BLOCKS]
+    assert high_water[0] == high_water[1] == high_water[2] <= qt.max_internal_nodes(n)
