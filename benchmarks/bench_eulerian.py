@@ -7,14 +7,13 @@ Before timing, C and fluidsim are run from the same initial state and their fiel
 """
 from __future__ import annotations
 
-import csv
 import ctypes
 import statistics
 import time
 
 import numpy as np
 
-from common import OUT, build_c, fluidsim_trial, load_c, markdown_table, pointer, primed_cache, time_frames
+from common import OUT, build_c, fluidsim_trial, load_c, markdown_table, pointer, primed_cache, time_frames, write_tables
 
 SIDES = (32, 64, 128, 256, 512, 1024)
 FRAMES = {32: 400, 64: 200, 128: 150, 256: 50, 512: 16, 1024: 10}
@@ -130,12 +129,7 @@ def main(cc: str) -> dict:
                         "ratio_2t": two / c_times[2]})
         print(markdown_table(threads[-1:], list(threads[-1])), flush=True)
     overhead = timer_overhead_ns()
-    OUT.mkdir(exist_ok=True)
-    for name, table in (("eulerian", rows), ("eulerian-threads", threads), ("eulerian-check", checks)):
-        with open(OUT / f"{name}.csv", "w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=list(table[0]))
-            writer.writeheader()
-            writer.writerows(table)
+    write_tables({"eulerian": rows, "eulerian-threads": threads, "eulerian-check": checks})
     by = {(r["ordering"], r["side"]): r for r in rows}
     summary = [
         f"C and fluidsim compute the same frame: max relative difference after 5 frames "

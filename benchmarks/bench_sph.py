@@ -7,14 +7,13 @@ Before timing, C and fluidsim are run from one state and their particles compare
 """
 from __future__ import annotations
 
-import csv
 import ctypes
 import math
 import statistics
 
 import numpy as np
 
-from common import OUT, build_c, fluidsim_trial, load_c, markdown_table, pointer, primed_cache, time_frames
+from common import OUT, build_c, fluidsim_trial, load_c, markdown_table, pointer, primed_cache, time_frames, write_tables
 
 ESSAY_N = (1024, 4096, 9216, 12544, 16384)
 LARGE_N = (65536, 262144, 1048576)
@@ -152,12 +151,7 @@ def main(cc: str) -> dict:
     slopes = {scene: slope([r["n"] for r in rows if r["scene"] == scene and r["algorithm"] == "sph-grid" and r["n"] >= 16384],
                            [r["fluidsim_ms"] for r in rows if r["scene"] == scene and r["algorithm"] == "sph-grid" and r["n"] >= 16384])
               for scene in ("random", "dam_break")}
-    OUT.mkdir(exist_ok=True)
-    for name, table in (("sph", rows), ("sph-threads", threads), ("sph-check", checks)):
-        with open(OUT / f"{name}.csv", "w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=list(table[0]))
-            writer.writeheader()
-            writer.writerows(table)
+    write_tables({"sph": rows, "sph-threads": threads, "sph-check": checks})
     grid16 = next(r for r in rows if r["scene"] == "random" and r["algorithm"] == "sph-grid" and r["n"] == 16384)
     notes = [
         "C and fluidsim compute the same particles (20 steps, N = 2000): max relative difference "

@@ -92,6 +92,18 @@ def primed_cache(config: dict) -> Path:
     return folder
 
 
+def write_tables(tables: dict[str, list[dict]]) -> None:
+    """benchmarks/out/<name>.csv for each named list of rows."""
+    import csv
+
+    OUT.mkdir(exist_ok=True)
+    for name, rows in tables.items():
+        with open(OUT / f"{name}.csv", "w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+
+
 def markdown_table(rows: list[dict], columns: list[str], floats: str = "{:.3g}") -> str:
     lines = ["| " + " | ".join(columns) + " |", "|" + "|".join("---" for _ in columns) + "|"]
     for row in rows:

@@ -132,15 +132,14 @@ def locate(nodes, i, j):
 
 
 @jit
-def collect_leaves(nodes, out):
-    """Write the non-empty leaves into out (row-major by lower-left cell); returns the count.
-
-    Row-major order makes a fully refined tree's sweeps visit cells in the uniform grid's order.
-    """
-    count = 0
+def _leaves_below(nodes, top_node, direction, out, start):
+    """Depth-first walk under top_node writing its non-empty leaves into out from ``start``;
+    with direction >= 0 only descendants on top_node's face opposite ``direction`` (the face
+    that looks back at a searching neighbour). Returns the new end of out."""
+    count = start
     stack = np.empty(64 * 4 + 4, np.int64)
     top = 0
-    stack[top] = ROOT
+    stack[top] = top_node
     top += 1
     while top > 0:
         top -= 1
@@ -151,8 +150,20 @@ def collect_leaves(nodes, out):
                 count += 1
         else:
             for q in range(4):
-                stack[top] = nodes[k, CHILD] + q
-                top += 1
+                c = nodes[k, CHILD] + q
+                if direction < 0 or _near_side(nodes, c, top_node, direction):
+                    stack[top] = c
+                    top += 1
+    return count
+
+
+@jit
+def collect_leaves(nodes, out):
+    """Write the non-empty leaves into out (row-major by lower-left cell); returns the count.
+
+    Row-major order makes a fully refined tree's sweeps visit cells in the uniform grid's order.
+    """
+    count = _leaves_below(nodes, ROOT, -1, out, 0)
     keys = np.empty(count, np.int64)
     n = nodes[ROOT, I1]
     for m in range(count):
@@ -250,22 +261,4 @@ def face_neighbours(nodes, s, direction, border_base, out):
     if nodes[t, CHILD] == LEAF:
         out[0] = t
         return 1
-    count = 0  # an equal-level non-leaf: all its leaves along the near face
-    stack = np.empty(64 * 4 + 4, np.int64)
-    top = 0
-    stack[top] = t
-    top += 1
-    while top > 0:
-        top -= 1
-        k = stack[top]
-        if nodes[k, CHILD] == LEAF:
-            if area(nodes, k) > 0:
-                out[count] = k
-                count += 1
-        else:
-            for q in range(4):
-                c = nodes[k, CHILD] + q
-                if _near_side(nodes, c, t, direction):
-                    stack[top] = c
-                    top += 1
-    return count
+    return _leaves_below(nodes, t, direction, out, 0)  # an equal-level non-leaf: its leaves along the face
