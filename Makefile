@@ -6,7 +6,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 CC     ?= cc
 SIZES  ?= 1024 4096 9216 12544 16384
-ESSAY  ?= essay-eulerian essay-sph-brute essay-sph-grid
+ESSAY  ?= essay-eulerian essay-quadtree essay-sph-brute essay-sph-grid
 RUN_DIR ?= results/runs/essay-$(shell date +%Y%m%d-%H%M%S)
 
 .PHONY: install run test bench clean

@@ -17,7 +17,7 @@ from .scenes import SCENES
 from .solvers.params import PARAMS
 
 JIT_MODES = ("cold", "cached", "warm", "off")
-GRID_ALGORITHMS = ("eulerian",)
+GRID_ALGORITHMS = ("eulerian", "quadtree")
 
 
 class ConfigError(ValueError):

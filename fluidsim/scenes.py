@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, model_validator
 
-FAMILY = {"eulerian": "grid", "sph-brute": "particles", "sph-grid": "particles"}
+FAMILY = {"eulerian": "grid", "quadtree": "grid", "sph-brute": "particles", "sph-grid": "particles"}
 """Algorithm -> the family of initial state it takes."""
 
 

@@ -118,12 +118,13 @@ for ordering, threads in (("lexicographic", 1), ("red-black", 1), ("red-black", 
     solver = make_solver(side=8, ordering=ordering, threads=threads)
     solver.step(0.1)
     solver.diagnostics()
-for algorithm in ("sph-brute", "sph-grid"):
-    solver = build_solver(validate({"name": "x", "algorithm": algorithm, "n": 50, "dt": 1e-4}), threads=2)
+from tests.test_quadtree_solver import QUADTREE_KERNELS
+for algorithm, n in (("sph-brute", 50), ("sph-grid", 50), ("quadtree", 64)):
+    solver = build_solver(validate({"name": "x", "algorithm": algorithm, "n": n, "dt": 1e-4}), threads=2)
     solver.step(1e-4)
     solver.diagnostics()
 print(json.dumps({k.__name__: [sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values())]
-                  for k in KERNELS + SPH_KERNELS}))
+                  for k in KERNELS + SPH_KERNELS + QUADTREE_KERNELS}))
 """
 
 
@@ -135,7 +136,10 @@ def test_every_kernel_is_cached_and_a_second_process_loads_all_of_them(tmp_path,
                                       env=env, check=True, capture_output=True, text=True).stdout)
             for _ in range(2)]
     assert all(misses > 0 and hits == 0 for hits, misses in runs[0].values()), runs[0]
-    assert all(hits > 0 and misses == 0 for hits, misses in runs[1].values()), runs[1]
+    assert all(misses == 0 for hits, misses in runs[1].values()), runs[1]  # nothing compiled again
+    # kernels only ever called from other kernels are inside their callers' cached code
+    callee_only = {"split", "merge", "locate", "face_neighbours"}
+    assert all(hits > 0 for name, (hits, _) in runs[1].items() if name not in callee_only), runs[1]
 
 
 JIT_OFF_SCRIPT = """

@@ -13,7 +13,12 @@ import os
 from importlib import metadata
 from pathlib import Path
 
-JIT_FLAGS = {"cache": True, "fastmath": {"contract"}, "error_model": "numpy", "boundscheck": False}
+CONTRACT = os.environ.get("FLUIDSIM_CONTRACT", "1") != "0"
+"""FMA contraction (fastmath={'contract'}); FLUIDSIM_CONTRACT=0 turns it off, e.g. to compare two
+kernels operation for operation (LLVM fuses differently in differently shaped code)."""
+
+JIT_FLAGS = {"cache": True, "fastmath": {"contract"} if CONTRACT else False, "error_model": "numpy",
+             "boundscheck": False}
 """Flags of every serial kernel (nopython is implied by njit); recorded in meta.json."""
 
 PARALLEL_FLAGS = dict(JIT_FLAGS, parallel=True)

@@ -262,3 +262,295 @@ def face_neighbours(nodes, s, direction, border_base, out):
         out[0] = t
         return 1
     return _leaves_below(nodes, t, direction, out, 0)  # an equal-level non-leaf: its leaves along the face
+
+
+# -- the solver's operations on leaves -------------------------------------------------------
+# Field arrays have one slot per node, then 4n border slots (direction * n + cell) and 4 corner
+# slots (SW, SE, NW, NE): the ghost cells of Stam's grid, so neighbour ids index them directly.
+CORNER_SW, CORNER_SE, CORNER_NW, CORNER_NE = 0, 1, 2, 3
+"""Corner slots after the 4n border slots."""
+
+
+@jit
+def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, direction_of, border_leaf):
+    """CSR faces of every leaf, in the order E, S, N, W (the uniform stencil's summation order).
+
+    For face f between leaf i and neighbour j: weight = face length / centre distance (cell
+    units), length = face length. border_leaf[direction * n + cell] = the leaf along each border
+    slot. Returns the number of faces written.
+    """
+    n = nodes[ROOT, I1]
+    out = np.empty(4 * n + 4, np.int64)
+    m = 0
+    for position in range(count):
+        s = leaves[position]
+        offsets[position] = m
+        cx = 0.5 * (nodes[s, I0] + nodes[s, I1])
+        cy = 0.5 * (nodes[s, J0] + nodes[s, J1])
+        for direction in range(4):
+            found = face_neighbours(nodes, s, direction, capacity, out)
+            for q in range(found):
+                t = out[q]
+                if t >= capacity:  # a border slot: a ghost cell one finest cell beyond the edge
+                    cell = t - capacity - direction * n
+                    border_leaf[direction * n + cell] = s
+                    face = 1.0
+                    if direction == EAST:
+                        distance = n + 0.5 - cx
+                    elif direction == WEST:
+                        distance = cx + 0.5
+                    elif direction == NORTH:
+                        distance = n + 0.5 - cy
+                    else:
+                        distance = cy + 0.5
+                else:
+                    if direction == EAST or direction == WEST:
+                        face = min(nodes[s, J1], nodes[t, J1]) - max(nodes[s, J0], nodes[t, J0])
+                        distance = abs(0.5 * (nodes[t, I0] + nodes[t, I1]) - cx)
+                    else:
+                        face = min(nodes[s, I1], nodes[t, I1]) - max(nodes[s, I0], nodes[t, I0])
+                        distance = abs(0.5 * (nodes[t, J0] + nodes[t, J1]) - cy)
+                ids[m] = t
+                weight[m] = face / distance
+                length[m] = face
+                direction_of[m] = direction
+                m += 1
+    offsets[count] = m
+    return m
+
+
+@jit
+def set_border(b, x, n, capacity, border_leaf):
+    """Stam's set_bnd on the border slots: copy the adjacent leaf (b = 0) or reflect the normal
+    component (b = 1: x velocity at E/W, b = 2: y velocity at N/S); corners averaged."""
+    for cell in range(n):
+        for direction in range(4):
+            slot = capacity + direction * n + cell
+            value = x[border_leaf[direction * n + cell]]
+            normal_x = direction == EAST or direction == WEST
+            if (b == 1 and normal_x) or (b == 2 and not normal_x):
+                value = -value
+            x[slot] = value
+    corner = capacity + 4 * n
+    west, south = capacity + WEST * n, capacity + SOUTH * n
+    east, north = capacity + EAST * n, capacity + NORTH * n
+    x[corner + CORNER_SW] = 0.5 * (x[west] + x[south])
+    x[corner + CORNER_NW] = 0.5 * (x[north] + x[west + n - 1])
+    x[corner + CORNER_SE] = 0.5 * (x[south + n - 1] + x[east])
+    x[corner + CORNER_NE] = 0.5 * (x[north + n - 1] + x[east + n - 1])
+
+
+@jit
+def gauss_seidel_leaves(b, x, rhs, a, c, leaves, count, offsets, ids, weight, iterations, n, capacity, border_leaf):
+    """x_i = (rhs_i + a_i sum_f w_f x_f) c_i over the leaves in row-major order, ``iterations``
+    sweeps each followed by set_border: Stam's lin_solve on leaves (identical when uniform)."""
+    for _ in range(iterations):
+        for position in range(count):
+            i = leaves[position]
+            acc = x.dtype.type(0)  # a float64 literal would promote a float32 sum
+            for f in range(offsets[position], offsets[position + 1]):
+                acc += weight[f] * x[ids[f]]
+            x[i] = (rhs[i] + a[position] * acc) * c[position]
+        set_border(b, x, n, capacity, border_leaf)
+
+
+@jit
+def divergence_leaves(u, v, rhs, p, leaves, count, offsets, ids, length, direction_of, half_h, n, capacity, border_leaf):
+    """rhs_i = -h/2 (sum_E l u - sum_W l u + sum_N l v - sum_S l v), p = 0: the cell's own value
+    cancels from the Green-Gauss sum since a rectangle's opposite faces have equal length."""
+    for position in range(count):
+        i = leaves[position]
+        east = u.dtype.type(0)
+        west = u.dtype.type(0)
+        north = u.dtype.type(0)
+        south = u.dtype.type(0)
+        for f in range(offsets[position], offsets[position + 1]):
+            d = direction_of[f]
+            if d == EAST:
+                east += length[f] * u[ids[f]]
+            elif d == WEST:
+                west += length[f] * u[ids[f]]
+            elif d == NORTH:
+                north += length[f] * v[ids[f]]
+            else:
+                south += length[f] * v[ids[f]]
+        rhs[i] = -half_h * (east - west + north - south)
+        p[i] = 0.0
+    set_border(np.int64(0), rhs, n, capacity, border_leaf)
+    set_border(np.int64(0), p, n, capacity, border_leaf)
+
+
+@jit
+def subtract_gradient_leaves(u, v, p, leaves, count, offsets, ids, length, direction_of, half_n, areas, n, capacity,
+                             border_leaf):
+    """(u, v) -= Green-Gauss grad p = half_n / A_i (sum_E l p - sum_W l p, sum_N l p - sum_S l p)."""
+    for position in range(count):
+        i = leaves[position]
+        east = p.dtype.type(0)
+        west = p.dtype.type(0)
+        north = p.dtype.type(0)
+        south = p.dtype.type(0)
+        for f in range(offsets[position], offsets[position + 1]):
+            d = direction_of[f]
+            if d == EAST:
+                east += length[f] * p[ids[f]]
+            elif d == WEST:
+                west += length[f] * p[ids[f]]
+            elif d == NORTH:
+                north += length[f] * p[ids[f]]
+            else:
+                south += length[f] * p[ids[f]]
+        scale = half_n / areas[position]
+        u[i] -= scale * (east - west)
+        v[i] -= scale * (north - south)
+    set_border(np.int64(1), u, n, capacity, border_leaf)
+    set_border(np.int64(2), v, n, capacity, border_leaf)
+
+
+@jit
+def _sample(nodes, x, si, sj, n, capacity):
+    """Value at Stam grid index (si, sj) in 0..n+1: a ghost slot on the border, else the leaf
+    holding finest cell (si - 1, sj - 1), found by the O(log n) point search."""
+    corner = capacity + 4 * n
+    if si == 0:
+        if sj == 0:
+            return x[corner + CORNER_SW]
+        if sj == n + 1:
+            return x[corner + CORNER_NW]
+        return x[capacity + WEST * n + sj - 1]
+    if si == n + 1:
+        if sj == 0:
+            return x[corner + CORNER_SE]
+        if sj == n + 1:
+            return x[corner + CORNER_NE]
+        return x[capacity + EAST * n + sj - 1]
+    if sj == 0:
+        return x[capacity + SOUTH * n + si - 1]
+    if sj == n + 1:
+        return x[capacity + NORTH * n + si - 1]
+    return x[locate(nodes, si - 1, sj - 1)]
+
+
+@jit
+def advect_leaves(b, d, d0, u, v, dt0, nodes, leaves, count, n, capacity, border_leaf):
+    """Stam's semi-Lagrangian advect from each leaf centre: back-trace, clamp to [0.5, n + 0.5],
+    bilinear interpolation of d0 sampled at the four surrounding finest-cell centres (each a
+    point search). A convex combination: no new extremum, for any dt."""
+    ftype = d0.dtype.type
+    half = ftype(0.5)
+    one = ftype(1.0)
+    upper = ftype(n) + half
+    for position in range(count):
+        i = leaves[position]
+        x = ftype(0.5 * (nodes[i, I0] + nodes[i, I1]) + 0.5) - dt0 * u[i]
+        y = ftype(0.5 * (nodes[i, J0] + nodes[i, J1]) + 0.5) - dt0 * v[i]
+        if not x >= half:
+            x = half
+        if x > upper:
+            x = upper
+        if not y >= half:
+            y = half
+        if y > upper:
+            y = upper
+        x_floor = np.floor(x)
+        y_floor = np.floor(y)
+        i0 = int(x_floor)
+        j0 = int(y_floor)
+        s1 = x - x_floor
+        s0 = one - s1
+        t1 = y - y_floor
+        t0 = one - t1
+        d[i] = (s0 * (t0 * _sample(nodes, d0, i0, j0, n, capacity) + t1 * _sample(nodes, d0, i0, j0 + 1, n, capacity))
+                + s1 * (t0 * _sample(nodes, d0, i0 + 1, j0, n, capacity)
+                        + t1 * _sample(nodes, d0, i0 + 1, j0 + 1, n, capacity)))
+    set_border(b, d, n, capacity, border_leaf)
+
+
+@jit
+def coarsen_pass(nodes, meta, free, values, threshold):
+    """Merge every node whose four children are leaves and whose children's density spread
+    (values[0]) is below threshold (area-weighted, so integrals are conserved). Returns merges."""
+    merged = 0
+    capacity = nodes.shape[0]
+    for k in range(capacity):
+        first = nodes[k, CHILD]
+        if first == LEAF or (k != ROOT and nodes[k, PARENT] < 0):
+            continue
+        low = np.inf
+        high = -np.inf
+        leaves_only = True
+        for q in range(4):
+            c = first + q
+            if nodes[c, CHILD] != LEAF:
+                leaves_only = False
+            elif area(nodes, c) > 0:
+                low = min(low, values[0, c])
+                high = max(high, values[0, c])
+        if leaves_only and high - low < threshold:
+            merge(nodes, meta, free, k, values)
+            merged += 1
+    return merged
+
+
+@jit
+def refine_pass(nodes, meta, free, values, leaves, count, offsets, ids, threshold):
+    """Split every splittable leaf whose density spread over itself and its face neighbours
+    (values[0]; border slots are copies) exceeds threshold. Returns the number of splits."""
+    split_count = 0
+    marked = np.zeros(count, np.bool_)
+    for position in range(count):
+        i = leaves[position]
+        low = values[0, i]
+        high = values[0, i]
+        for f in range(offsets[position], offsets[position + 1]):
+            value = values[0, ids[f]]
+            low = min(low, value)
+            high = max(high, value)
+        marked[position] = high - low > threshold and can_split(nodes, i)
+    for position in range(count):
+        if marked[position]:
+            split(nodes, meta, free, leaves[position], values)
+            split_count += 1
+    return split_count
+
+
+@jit
+def refine_all(nodes, meta, free, values):
+    """Split every leaf until each covers one finest cell (the essay's starting tree)."""
+    stack = np.empty(64 * 4 + 4, np.int64)
+    top = 0
+    stack[top] = ROOT
+    top += 1
+    while top > 0:
+        top -= 1
+        k = stack[top]
+        if nodes[k, CHILD] == LEAF:
+            if not can_split(nodes, k):
+                continue
+            split(nodes, meta, free, k, values)
+        for q in range(4):
+            stack[top] = nodes[k, CHILD] + q
+            top += 1
+
+
+@jit
+def load_cells(nodes, leaves, count, cells, row):
+    """row[leaf] = mean of the finest-grid field ``cells[j, i]`` over each leaf's cells."""
+    for position in range(count):
+        k = leaves[position]
+        total = 0.0
+        for j in range(nodes[k, J0], nodes[k, J1]):
+            for i in range(nodes[k, I0], nodes[k, I1]):
+                total += cells[j, i]
+        row[k] = total / area(nodes, k)
+
+
+@jit
+def leaf_sums(leaves, count, offsets, weight, nodes, areas, weight_sums):
+    """Per leaf position: its area (finest cells) and the sum of its face weights."""
+    for position in range(count):
+        total = 0.0
+        for f in range(offsets[position], offsets[position + 1]):
+            total += weight[f]
+        weight_sums[position] = total
+        areas[position] = area(nodes, leaves[position])

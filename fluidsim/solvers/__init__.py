@@ -7,6 +7,7 @@ from .params import PARAMS
 
 _SOLVERS = {
     "eulerian": ("fluidsim.solvers.eulerian", "EulerianSolver"),
+    "quadtree": ("fluidsim.solvers.quadtree", "QuadtreeSolver"),
     "sph-brute": ("fluidsim.solvers.sph", "BruteForceSPH"),
     "sph-grid": ("fluidsim.solvers.sph", "LinkedCellSPH"),
 }

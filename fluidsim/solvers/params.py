@@ -52,5 +52,20 @@ class SPHParams(BaseModel):
         return value
 
 
-PARAMS: dict[str, type[BaseModel]] = {"eulerian": EulerianParams, "sph-brute": SPHParams, "sph-grid": SPHParams}
+class QuadtreeParams(BaseModel):
+    """Stam's solver on an adaptive quadtree; the solver defaults are the Eulerian ones."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    iterations: int = Field(10, ge=1, description="Gauss-Seidel sweeps per linear solve (essay: 10)")
+    diffusion: FiniteFloat = Field(1e-4, ge=0, description="density diffusion coefficient")
+    viscosity: FiniteFloat = Field(1e-4, ge=0, description="kinematic viscosity")
+    dtype: Literal["float32", "float64"] = Field("float32", description="floating type of the state")
+    adapt: bool = Field(True, description="coarsen and refine every frame (false: the tree stays as built)")
+    coarsen_threshold: FiniteFloat = Field(0.4, ge=0, description="merge four leaves whose density spread is below this (essay: 0.4)")
+    refine_threshold: FiniteFloat = Field(40.0, ge=0, description="split a leaf whose neighbours' density spread exceeds this (essay: 40)")
+
+
+PARAMS: dict[str, type[BaseModel]] = {"eulerian": EulerianParams, "quadtree": QuadtreeParams, "sph-brute": SPHParams,
+                                      "sph-grid": SPHParams}
 """Parameter model of each algorithm, by the name used in configs."""

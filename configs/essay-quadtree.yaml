@@ -1,0 +1,27 @@
+# The essay's quadtree-optimised Eulerian column of Table 1 (section 2.4): Stam's solver on an
+# adaptive quadtree that starts fully refined with the random cells, as the essay initialised it,
+# random scene, 3 trials of 10 frames, cold JIT (every trial compiles in a fresh process).
+# n is the number of grid cells; the essay's sizes are 32^2, 64^2, 96^2, 112^2, 128^2.
+# then coarsens (spread < 0.4) and refines (neighbours' spread > 40) every frame.
+# `make run` runs it at each size with --set n=...
+name: essay-quadtree
+algorithm: quadtree
+scene: random
+n: 16384
+frames: 10
+trials: 3
+dt: 0.1
+seed: 0
+jit: cold
+solver:
+  iterations: 10          # the essay's Gauss-Seidel sweeps per solve
+  diffusion: 0.0001
+  viscosity: 0.0001
+  dtype: float32          # Java float, as in Ash's code
+  adapt: true
+  coarsen_threshold: 0.4  # the essay's
+  refine_threshold: 40.0  # the essay's
+
+scene_params:
+  density: [0.0, 100.0]
+  velocity: [-1.0, 1.0]

@@ -1,0 +1,128 @@
+"""Stam's solver on the quadtree: the uniform solver's twin when fully refined, and stable."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fluidsim.config import validate
+from fluidsim.kernels import quadtree as qt
+from fluidsim.runner.frames import build_solver
+
+QUADTREE_KERNELS = [qt.split, qt.merge, qt.locate, qt.collect_leaves, qt.face_neighbours, qt.build_faces,
+                    qt.set_border, qt.gauss_seidel_leaves, qt.divergence_leaves, qt.subtract_gradient_leaves,
+                    qt.advect_leaves, qt.coarsen_pass, qt.refine_pass, qt.refine_all, qt.load_cells, qt.leaf_sums]
+
+EQUAL_SCRIPT = """
+import sys, numpy as np
+from fluidsim.config import validate
+from fluidsim.runner.frames import build_solver
+base = {"name": "x", "scene": "random", "n": int(sys.argv[2]), "dt": 0.1, "seed": 5}
+e = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": sys.argv[1]}}), threads=1)
+q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"dtype": sys.argv[1], "adapt": False}}), threads=1)
+for _ in range(4):
+    e.step(0.1)
+    q.step(0.1)
+a, b = e.export(), q.export()
+print(all(np.array_equal(a[k], b[k]) for k in ("density", "u", "v")))
+"""
+
+
+@pytest.mark.parametrize("dtype", ["float64", "float32"])
+@pytest.mark.parametrize("n", [256, 144])  # 12^2: midpoint splits of a size that is not a power of two
+def test_fully_refined_without_adaptation_equals_the_uniform_solver_bit_for_bit(dtype, n, worker_env):
+    """Same stencils, same summation order, same row-major sweep: identical operations. FMA
+    contraction is switched off for this comparison, since LLVM fuses a*b+c differently in
+    differently shaped loops (see the next test)."""
+    out = subprocess.run([sys.executable, "-c", EQUAL_SCRIPT, dtype, str(n)], capture_output=True, text=True,
+                         env=dict(worker_env, FLUIDSIM_CONTRACT="0"), check=True)
+    assert out.stdout.strip() == "True"
+
+
+def test_fully_refined_matches_the_uniform_solver_to_rounding_with_contraction():
+    """With FMA contraction each fused operation may round once instead of twice: the two
+    solvers then differ by a few ulps per frame, here held to 1e-12 relative over 4 frames."""
+    base = {"name": "x", "scene": "random", "n": 256, "dt": 0.1, "seed": 5}
+    e = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": "float64"}}), threads=1)
+    q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"dtype": "float64", "adapt": False}}), threads=1)
+    for _ in range(4):
+        e.step(0.1)
+        q.step(0.1)
+    for key in ("density", "u", "v"):
+        a, b = e.export()[key], q.export()[key]
+        assert np.abs(a - b).max() <= 1e-12 * np.abs(a).max()
+
+
+def _leaf_partition_ok(solver):
+    n = solver.side
+    cover = np.zeros((n, n), int)
+    for i0, i1, j0, j1 in solver.export()["leaves"]:
+        cover[j0:j1, i0:i1] += 1
+    return (cover == 1).all()
+
+
+def test_adaptation_conserves_mass_exactly_and_keeps_a_partition():
+    solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "random", "n": 1024, "dt": 0.1,
+                                    "solver": {"dtype": "float64", "diffusion": 1e-2, "viscosity": 1e-2}}),
+                          threads=1)  # diffusive enough that a 32^2 random field smooths and coarsens
+    counts = []
+    for _ in range(12):
+        for name, stage in solver.stages():
+            if name == "adapt":
+                before = solver.diagnostics()["mass"]
+                stage(0.1)
+                solver.neighbours(0.1)
+                assert solver.diagnostics()["mass"] == pytest.approx(before, rel=1e-13)
+            else:
+                stage(0.1)
+        counts.append(solver.count)
+        assert _leaf_partition_ok(solver)
+    assert counts[-1] < 1024  # the random scene coarsens as it smooths, as the essay saw
+    assert solver.meta[qt.META_BLOCKS] <= qt.max_internal_nodes(32)
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(dt=st.sampled_from([1e-6, 0.1, 10.0, 1e3]), viscosity=st.sampled_from([0.0, 1e-4, 1e6]),
+       diffusion=st.sampled_from([0.0, 1e-4, 1e6]), dtype=st.sampled_from(["float32", "float64"]))
+def test_maximum_principle_and_finiteness_at_the_extremes(dt, viscosity, diffusion, dtype):
+    solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "random", "n": 256, "dt": dt,
+                                    "solver": {"dtype": dtype, "viscosity": viscosity, "diffusion": diffusion}}),
+                          threads=1)
+    start = solver.diagnostics()
+    slack = 1e-5 if dtype == "float32" else 1e-12
+    for _ in range(4):
+        solver.step(dt)
+        assert solver.is_finite()
+        d = solver.diagnostics()
+        assert d["density_min"] >= start["density_min"] - slack * start["density_max"]
+        assert d["density_max"] <= start["density_max"] * (1 + slack)
+        assert d["max_speed"] <= 3.0 * start["max_speed"]
+
+
+JIT_OFF_SCRIPT = """
+import sys, numpy as np
+from fluidsim.config import validate
+from fluidsim.runner.frames import build_solver
+solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "random", "n": 64, "dt": 0.1,
+                                "solver": {"dtype": "float64"}}), threads=1)
+for _ in range(3):
+    solver.step(0.1)
+np.savez(sys.argv[1], **solver.export())
+"""
+
+
+def test_jit_off_gives_the_same_tree_and_fields_as_jit_on(tmp_path, worker_env):
+    out = tmp_path / "off.npz"
+    subprocess.run([sys.executable, "-c", JIT_OFF_SCRIPT, str(out)], check=True,
+                   env=dict(worker_env, NUMBA_DISABLE_JIT="1"))
+    solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "random", "n": 64, "dt": 0.1,
+                                    "solver": {"dtype": "float64"}}), threads=1)
+    for _ in range(3):
+        solver.step(0.1)
+    with np.load(out) as off:
+        on = solver.export()
+        assert np.array_equal(off["leaves"], on["leaves"])
+        for key in ("density", "u", "v"):
+            np.testing.assert_allclose(off[key], on[key], rtol=1e-10, atol=1e-12)
