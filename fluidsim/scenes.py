@@ -47,6 +47,18 @@ class RandomGridParams(BaseModel):
         return _ordered(self, "density", "velocity")
 
 
+class PlumeParams(BaseModel):
+    """A small source of density and upward velocity in a large, still, empty box: the fluid
+    occupies a small part of the domain, where the quadtree refines (the essay's section 5)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    center: tuple[FiniteFloat, FiniteFloat] = Field((0.5, 0.1), description="source centre (fractions of the box)")
+    radius: FiniteFloat = Field(0.02, gt=0, le=0.5, description="source radius (fraction of the box)")
+    density_rate: FiniteFloat = Field(100.0, ge=0, description="density added per unit time inside the source")
+    lift: FiniteFloat = Field(5.0, description="upward acceleration inside the source (box lengths / time^2)")
+
+
 class RandomParticleParams(BaseModel):
     """The essay's particle scene: N particles at uniform random positions in a box of side L,
     with h = 0.5 L / sqrt(N), so that N particles at spacing h would cover a quarter of the box."""
@@ -89,6 +101,18 @@ def _random_grid(params: RandomGridParams, n: int, rng: np.random.Generator) -> 
         "u": rng.uniform(*params.velocity, size=shape),
         "v": rng.uniform(*params.velocity, size=shape),
     }
+
+
+def _plume_grid(params: PlumeParams, n: int, rng: np.random.Generator) -> dict:
+    side = math.isqrt(n)
+    centres = (np.arange(side) + 0.5) / side
+    X, Y = np.meshgrid(centres, centres)
+    inside = (X - params.center[0]) ** 2 + (Y - params.center[1]) ** 2 <= params.radius ** 2
+    if not inside.any():  # a source smaller than a cell still covers the cell it sits in
+        inside[min(int(params.center[1] * side), side - 1), min(int(params.center[0] * side), side - 1)] = True
+    zero = np.zeros((side, side))
+    return {"density": zero, "u": zero.copy(), "v": zero.copy(), "density_source": params.density_rate * inside,
+            "u_source": zero.copy(), "v_source": params.lift * inside}
 
 
 def _random_particles(params: RandomParticleParams, n: int, rng: np.random.Generator) -> dict:
@@ -155,6 +179,12 @@ SCENES: dict[str, Scene] = {
         description="the essay's scene: uniform random density and velocity per cell, or random particles",
         requires=("density", "velocity", "viscosity", "diffusion", "closed box"),
         variants={"grid": (RandomGridParams, _random_grid), "particles": (RandomParticleParams, _random_particles)},
+    ),
+    "plume": Scene(
+        name="plume",
+        description="a small density and velocity source in a large, mostly empty box",
+        requires=("density", "velocity", "viscosity", "diffusion", "sources", "closed box"),
+        variants={"grid": (PlumeParams, _plume_grid)},
     ),
     "dam_break": Scene(
         name="dam_break",

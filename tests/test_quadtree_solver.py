@@ -126,3 +126,62 @@ def test_jit_off_gives_the_same_tree_and_fields_as_jit_on(tmp_path, worker_env):
         assert np.array_equal(off["leaves"], on["leaves"])
         for key in ("density", "u", "v"):
             np.testing.assert_allclose(off[key], on[key], rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("algorithm", ["eulerian", "quadtree"])
+def test_sources_add_exactly_the_mass_they_declare(algorithm):
+    config = validate({"name": "x", "algorithm": algorithm, "scene": "plume", "n": 1024, "dt": 0.05,
+                       "solver": {"dtype": "float64"}, "scene_params": {"radius": 0.1, "density_rate": 30.0}})
+    solver = build_solver(config, threads=1)
+    stages = dict(solver.stages())
+    assert "add_sources" in stages
+    side = 32
+    centres = (np.arange(side) + 0.5) / side
+    X, Y = np.meshgrid(centres, centres)
+    declared = 30.0 * np.count_nonzero((X - 0.5) ** 2 + (Y - 0.1) ** 2 <= 0.1 ** 2) / side ** 2  # per unit time
+    for _ in range(3):
+        before = solver.diagnostics()["mass"]
+        stages["add_sources"](0.05)
+        assert solver.diagnostics()["mass"] - before == pytest.approx(0.05 * declared, rel=1e-12)
+        solver.step(0.05)
+
+
+def test_a_scene_without_sources_runs_no_source_stage():
+    for algorithm in ("eulerian", "quadtree"):
+        solver = build_solver(validate({"name": "x", "algorithm": algorithm, "n": 256}), threads=1)
+        assert "add_sources" not in [name for name, _ in solver.stages()]
+
+
+PLUME_SCRIPT = """
+import numpy as np
+from fluidsim.config import validate
+from fluidsim.runner.frames import build_solver
+base = {"name": "x", "scene": "plume", "n": 1024, "dt": 0.05, "scene_params": {"radius": 0.1}}
+e = build_solver(validate({**base, "algorithm": "eulerian"}), threads=1)
+q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"adapt": False}}), threads=1)
+for _ in range(5):
+    e.step(0.05)
+    q.step(0.05)
+print(all(np.array_equal(e.export()[k], q.export()[k]) for k in ("density", "u", "v")))
+"""
+
+
+def test_the_plume_on_a_fully_refined_tree_equals_the_uniform_solver(worker_env):
+    out = subprocess.run([sys.executable, "-c", PLUME_SCRIPT], capture_output=True, text=True,
+                         env=dict(worker_env, FLUIDSIM_CONTRACT="0"), check=True)
+    assert out.stdout.strip() == "True"
+
+
+def test_a_source_is_never_coarsened_away():
+    solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "plume", "n": 4096, "dt": 0.05}),
+                          threads=1)
+    for _ in range(8):
+        solver.step(0.05)
+    side = 64
+    centres = (np.arange(side) + 0.5) / side
+    X, Y = np.meshgrid(centres, centres)
+    source = (X - 0.5) ** 2 + (Y - 0.1) ** 2 <= 0.02 ** 2
+    for i0, i1, j0, j1 in solver.export()["leaves"]:
+        cells = source[j0:j1, i0:i1]
+        assert cells.all() or not cells.any()  # no leaf straddles the source's edge
+    assert solver.count < 4096  # the empty box did coarsen

@@ -147,6 +147,15 @@ def subtract_gradient(u, v, p, half_n):
 
 
 @jit
+def add_source(x, source, dt):
+    """Stam's add_source: x += dt * source, element by element (any shape, contiguous)."""
+    flat = x.reshape(-1)
+    rate = source.reshape(-1)
+    for k in range(flat.shape[0]):
+        flat[k] += dt * rate[k]
+
+
+@jit
 def copy_into(dst, src):
     """dst[...] = src[...] for two (n+2, n+2) arrays, without a temporary."""
     for j in range(src.shape[0]):

@@ -467,9 +467,11 @@ def advect_leaves(b, d, d0, u, v, dt0, nodes, leaves, count, n, capacity, border
 
 
 @jit
-def coarsen_pass(nodes, meta, free, values, threshold):
+def coarsen_pass(nodes, meta, free, values, threshold, keep_rows):
     """Merge every node whose four children are leaves and whose children's density spread
-    (values[0]) is below threshold (area-weighted, so integrals are conserved). Returns merges."""
+    (values[0]) is below threshold (area-weighted, so integrals are conserved). Children that
+    differ in any row listed in keep_rows (source rates) are never merged: a source must keep
+    its resolution, or an empty box coarsens around it before any fluid exists. Returns merges."""
     merged = 0
     capacity = nodes.shape[0]
     for k in range(capacity):
@@ -479,6 +481,7 @@ def coarsen_pass(nodes, meta, free, values, threshold):
         low = np.inf
         high = -np.inf
         leaves_only = True
+        uniform_rows = True
         for q in range(4):
             c = first + q
             if nodes[c, CHILD] != LEAF:
@@ -486,7 +489,10 @@ def coarsen_pass(nodes, meta, free, values, threshold):
             elif area(nodes, c) > 0:
                 low = min(low, values[0, c])
                 high = max(high, values[0, c])
-        if leaves_only and high - low < threshold:
+                for r in keep_rows:
+                    if values[r, c] != values[r, first + 3]:
+                        uniform_rows = False
+        if leaves_only and uniform_rows and high - low < threshold:
             merge(nodes, meta, free, k, values)
             merged += 1
     return merged

@@ -1,6 +1,7 @@
 """Stam's stable fluids on a uniform (n+2)^2 grid, in the essay's step order.
 
-One frame (Ash 2006, as the essay timed it) is:
+One frame (Ash 2006, as the essay timed it) is, after Stam's add_source where the scene has
+sources (the plume):
   1. diffuse_velocity  u0, v0 <- implicit viscous diffusion of u, v (Gauss-Seidel)
   2. project           make (u0, v0) divergence-free (u, v serve as pressure/divergence scratch)
   3. advect_velocity   u, v <- (u0, v0) carried along itself (semi-Lagrangian)
@@ -28,6 +29,7 @@ from ..kernels.grid import (
     SCALAR,
     X_COMPONENT,
     Y_COMPONENT,
+    add_source,
     copy_into,
     divergence,
     field_summary,
@@ -69,6 +71,13 @@ class EulerianSolver(Solver):
         set_bnd(SCALAR, self.d)
         set_bnd(X_COMPONENT, self.u)
         set_bnd(Y_COMPONENT, self.v)
+        # sources (the plume): rates per cell, zero on the boundary; none means no add_sources stage
+        self.sources = {}
+        for key, name in (("density_source", "d"), ("u_source", "u"), ("v_source", "v")):
+            if key in fields and np.any(fields[key]):
+                rate = np.zeros(shape, dtype)
+                rate[1:-1, 1:-1] = fields[key]
+                self.sources[name] = rate
         if params.ordering == "lexicographic":
             self._solve = gauss_seidel
         elif threads > 1:
@@ -97,7 +106,8 @@ class EulerianSolver(Solver):
 
     # -- stages -------------------------------------------------------------------------
     def stages(self) -> list[Stage]:
-        return [
+        sources = [("add_sources", self.add_sources)] if self.sources else []
+        return sources + [
             ("diffuse_velocity", self.diffuse_velocity),
             ("project", self.project),
             ("advect_velocity", self.advect_velocity),
@@ -105,6 +115,12 @@ class EulerianSolver(Solver):
             ("diffuse_density", self.diffuse_density),
             ("advect_density", self.advect_density),
         ]
+
+    def add_sources(self, dt: float) -> None:
+        """Stam's add_source for every sourced field: x += dt * rate."""
+        step = self.ftype(dt)
+        for name, rate in self.sources.items():
+            add_source(getattr(self, name), rate, step)
 
     def diffuse_velocity(self, dt: float) -> None:
         a, c_recip, _, _, _ = self._coeffs(dt)
@@ -156,7 +172,8 @@ class EulerianSolver(Solver):
         return self.side * self.side
 
     def state_arrays(self) -> dict[str, np.ndarray]:
-        return {"d": self.d, "u": self.u, "v": self.v, "d0": self.d0, "u0": self.u0, "v0": self.v0}
+        return {"d": self.d, "u": self.u, "v": self.v, "d0": self.d0, "u0": self.u0, "v0": self.v0,
+                **{f"{name}_source": rate for name, rate in self.sources.items()}}
 
     def export(self) -> dict[str, np.ndarray]:
         return {

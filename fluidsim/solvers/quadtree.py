@@ -1,6 +1,7 @@
 """Stam's stable fluids on an adaptive, array-encoded quadtree (the essay's section 2.4).
 
 A frame runs, in the essay's order:
+  0. add_sources      where the scene has sources (the plume), Stam's add_source
   1. adapt            coarsen nodes whose leaves' density spread < coarsen_threshold, find
                       neighbours, refine leaves whose neighbours' spread > refine_threshold
   2. neighbours       leaves (row-major) and their faces (Samet), rebuilt only if the tree changed
@@ -15,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels import quadtree as qt
+from ..kernels.grid import add_source
 from .base import Solver, Stage
 from .params import QuadtreeParams
 
@@ -23,7 +25,11 @@ class QuadtreeSolver(Solver):
     """Fields live per node (plus Stam's ghost cells as border slots) in ``fields[6, slots]``."""
 
     name = "quadtree"
-    FIELDS = ("d", "u", "v", "d0", "u0", "v0")
+    FIELDS = ("d", "u", "v", "d0", "u0", "v0", "sd", "su", "sv")
+    """Rows of ``fields``: state, scratch, and source rates (split copies and merge averages
+    every row, so a source's integral is kept through any adaptation)."""
+    SOURCES = {"density_source": ("d", "sd"), "u_source": ("u", "su"), "v_source": ("v", "sv")}
+    """scene key -> (field, its rate row)."""
 
     def __init__(self, fields: dict[str, np.ndarray], params: QuadtreeParams, threads: int = 1):
         self.params = params
@@ -54,9 +60,16 @@ class QuadtreeSolver(Solver):
         for name, key in (("d", "density"), ("u", "u"), ("v", "v")):
             qt.load_cells(self.nodes, self.leaves, self.count, np.ascontiguousarray(fields[key], np.float64),
                           getattr(self, name))
+        self.sourced = []
+        for key, (field, row) in self.SOURCES.items():
+            if key in fields and np.any(fields[key]):
+                qt.load_cells(self.nodes, self.leaves, self.count, np.ascontiguousarray(fields[key], np.float64),
+                              getattr(self, row))
+                self.sourced.append((field, row))
         qt.set_border(np.int64(0), self.d, n, self.capacity, self.border_leaf)
         qt.set_border(np.int64(1), self.u, n, self.capacity, self.border_leaf)
         qt.set_border(np.int64(2), self.v, n, self.capacity, self.border_leaf)
+        self._keep_rows = np.array([self.FIELDS.index(rate) for _, rate in self.sourced], np.int64)
         self._half_h = self.ftype(0.5 / n)
         self._half_n = self.ftype(0.5 * n)
         self._dirty = False
@@ -98,6 +111,8 @@ class QuadtreeSolver(Solver):
     # -- stages -------------------------------------------------------------------------
     def stages(self) -> list[Stage]:
         stages = [("adapt", self.adapt)] if self.params.adapt else []
+        if self.sourced:
+            stages.append(("add_sources", self.add_sources))
         return stages + [
             ("neighbours", self.neighbours), ("diffuse_velocity", self.diffuse_velocity), ("project", self.project),
             ("advect_velocity", self.advect_velocity), ("reproject", self.reproject),
@@ -105,13 +120,21 @@ class QuadtreeSolver(Solver):
         ]
 
     def adapt(self, dt: float) -> None:
-        merged = qt.coarsen_pass(self.nodes, self.meta, self.free, self.fields, self.params.coarsen_threshold)
+        merged = qt.coarsen_pass(self.nodes, self.meta, self.free, self.fields, self.params.coarsen_threshold,
+                                 self._keep_rows)
         if merged:
             self._rebuild()
             qt.set_border(np.int64(0), self.d, self.side, self.capacity, self.border_leaf)
         split = qt.refine_pass(self.nodes, self.meta, self.free, self.fields, self.leaves, self.count, self.offsets,
                                self.ids, self.params.refine_threshold)
         self._dirty = bool(split)
+
+    def add_sources(self, dt: float) -> None:
+        """Stam's add_source per node: every row of a sourced field gains dt * rate (empty and
+        border slots have zero rate)."""
+        step = self.ftype(dt)
+        for field, rate in self.sourced:
+            add_source(getattr(self, field), getattr(self, rate), step)
 
     def neighbours(self, dt: float) -> None:
         if self._dirty:
