@@ -12,6 +12,29 @@ from .grid import set_bnd
 
 
 @jit
+def backtrace_weights(x, y, half, upper, one):
+    """Clamp a back-traced point (cell units, 1-based with ghost cells at 0 and n+1) to
+    [0.5, n + 0.5] and return its lower-left cell and bilinear weights (i0, j0, s0, s1, t0, t1).
+
+    Written as comparisons so that a NaN trace also lands in range: a non-finite velocity must
+    never index outside the array (bounds checks are off).
+    """
+    if not x >= half:
+        x = half
+    if x > upper:
+        x = upper
+    if not y >= half:
+        y = half
+    if y > upper:
+        y = upper
+    x_floor = np.floor(x)
+    y_floor = np.floor(y)
+    s1 = x - x_floor
+    t1 = y - y_floor
+    return int(x_floor), int(y_floor), one - s1, s1, one - t1, t1
+
+
+@jit
 def advect(b, d, d0, u, v, dt0):
     """d = d0 carried along (u, v) for one step; dt0 = dt * n (cells per unit speed per step).
 
@@ -27,26 +50,7 @@ def advect(b, d, d0, u, v, dt0):
     for j in range(1, n + 1):
         fj = ftype(j)
         for i in range(1, n + 1):
-            x = ftype(i) - dt0 * u[j, i]
-            y = fj - dt0 * v[j, i]
-            # Written as comparisons so that a NaN trace also lands in range: a non-finite
-            # velocity must never index outside the array (bounds checks are off).
-            if not x >= half:
-                x = half
-            if x > upper:
-                x = upper
-            if not y >= half:
-                y = half
-            if y > upper:
-                y = upper
-            x_floor = np.floor(x)
-            y_floor = np.floor(y)
-            i0 = int(x_floor)
-            j0 = int(y_floor)
-            s1 = x - x_floor
-            s0 = one - s1
-            t1 = y - y_floor
-            t0 = one - t1
+            i0, j0, s0, s1, t0, t1 = backtrace_weights(ftype(i) - dt0 * u[j, i], fj - dt0 * v[j, i], half, upper, one)
             d[j, i] = (s0 * (t0 * d0[j0, i0] + t1 * d0[j0 + 1, i0])
                        + s1 * (t0 * d0[j0, i0 + 1] + t1 * d0[j0 + 1, i0 + 1]))
     set_bnd(b, d)

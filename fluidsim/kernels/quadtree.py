@@ -18,6 +18,7 @@ finest cell along the edge (the ghost cells of Stam's grid), numbered after the 
 import numpy as np
 
 from ._jit import jit
+from .advection import backtrace_weights
 
 I0, I1, J0, J1, PARENT, CHILD, LEVEL = 0, 1, 2, 3, 4, 5, 6
 """Columns of the node table."""
@@ -355,25 +356,33 @@ def gauss_seidel_leaves(b, x, rhs, a, c, leaves, count, offsets, ids, weight, it
 
 
 @jit
+def _face_sums(along_x, along_y, position, offsets, ids, length, direction_of):
+    """(sum_E l f, sum_W l f, sum_N l g, sum_S l g) over a leaf's faces: f = along_x on east/west
+    faces, g = along_y on north/south faces, in the faces' stored order."""
+    east = along_x.dtype.type(0)
+    west = along_x.dtype.type(0)
+    north = along_y.dtype.type(0)
+    south = along_y.dtype.type(0)
+    for f in range(offsets[position], offsets[position + 1]):
+        d = direction_of[f]
+        if d == EAST:
+            east += length[f] * along_x[ids[f]]
+        elif d == WEST:
+            west += length[f] * along_x[ids[f]]
+        elif d == NORTH:
+            north += length[f] * along_y[ids[f]]
+        else:
+            south += length[f] * along_y[ids[f]]
+    return east, west, north, south
+
+
+@jit
 def divergence_leaves(u, v, rhs, p, leaves, count, offsets, ids, length, direction_of, half_h, n, capacity, border_leaf):
     """rhs_i = -h/2 (sum_E l u - sum_W l u + sum_N l v - sum_S l v), p = 0: the cell's own value
     cancels from the Green-Gauss sum since a rectangle's opposite faces have equal length."""
     for position in range(count):
         i = leaves[position]
-        east = u.dtype.type(0)
-        west = u.dtype.type(0)
-        north = u.dtype.type(0)
-        south = u.dtype.type(0)
-        for f in range(offsets[position], offsets[position + 1]):
-            d = direction_of[f]
-            if d == EAST:
-                east += length[f] * u[ids[f]]
-            elif d == WEST:
-                west += length[f] * u[ids[f]]
-            elif d == NORTH:
-                north += length[f] * v[ids[f]]
-            else:
-                south += length[f] * v[ids[f]]
+        east, west, north, south = _face_sums(u, v, position, offsets, ids, length, direction_of)
         rhs[i] = -half_h * (east - west + north - south)
         p[i] = 0.0
     set_border(np.int64(0), rhs, n, capacity, border_leaf)
@@ -386,20 +395,7 @@ def subtract_gradient_leaves(u, v, p, leaves, count, offsets, ids, length, direc
     """(u, v) -= Green-Gauss grad p = half_n / A_i (sum_E l p - sum_W l p, sum_N l p - sum_S l p)."""
     for position in range(count):
         i = leaves[position]
-        east = p.dtype.type(0)
-        west = p.dtype.type(0)
-        north = p.dtype.type(0)
-        south = p.dtype.type(0)
-        for f in range(offsets[position], offsets[position + 1]):
-            d = direction_of[f]
-            if d == EAST:
-                east += length[f] * p[ids[f]]
-            elif d == WEST:
-                west += length[f] * p[ids[f]]
-            elif d == NORTH:
-                north += length[f] * p[ids[f]]
-            else:
-                south += length[f] * p[ids[f]]
+        east, west, north, south = _face_sums(p, p, position, offsets, ids, length, direction_of)
         scale = half_n / areas[position]
         u[i] -= scale * (east - west)
         v[i] -= scale * (north - south)
@@ -442,24 +438,9 @@ def advect_leaves(b, d, d0, u, v, dt0, nodes, leaves, count, n, capacity, border
     upper = ftype(n) + half
     for position in range(count):
         i = leaves[position]
-        x = ftype(0.5 * (nodes[i, I0] + nodes[i, I1]) + 0.5) - dt0 * u[i]
-        y = ftype(0.5 * (nodes[i, J0] + nodes[i, J1]) + 0.5) - dt0 * v[i]
-        if not x >= half:
-            x = half
-        if x > upper:
-            x = upper
-        if not y >= half:
-            y = half
-        if y > upper:
-            y = upper
-        x_floor = np.floor(x)
-        y_floor = np.floor(y)
-        i0 = int(x_floor)
-        j0 = int(y_floor)
-        s1 = x - x_floor
-        s0 = one - s1
-        t1 = y - y_floor
-        t0 = one - t1
+        i0, j0, s0, s1, t0, t1 = backtrace_weights(ftype(0.5 * (nodes[i, I0] + nodes[i, I1]) + 0.5) - dt0 * u[i],
+                                                   ftype(0.5 * (nodes[i, J0] + nodes[i, J1]) + 0.5) - dt0 * v[i],
+                                                   half, upper, one)
         d[i] = (s0 * (t0 * _sample(nodes, d0, i0, j0, n, capacity) + t1 * _sample(nodes, d0, i0, j0 + 1, n, capacity))
                 + s1 * (t0 * _sample(nodes, d0, i0 + 1, j0, n, capacity)
                         + t1 * _sample(nodes, d0, i0 + 1, j0 + 1, n, capacity)))

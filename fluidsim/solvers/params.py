@@ -6,8 +6,8 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, field_validator
 
 
-class EulerianParams(BaseModel):
-    """Stam's stable fluids on a uniform grid; defaults are the essay's (Ash 2006) settings."""
+class StamParams(BaseModel):
+    """What both grid solvers share: Stam's stable fluids with the essay's (Ash 2006) settings."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -15,10 +15,13 @@ class EulerianParams(BaseModel):
     diffusion: FiniteFloat = Field(1e-4, ge=0, description="density diffusion coefficient (domain units^2/time)")
     viscosity: FiniteFloat = Field(1e-4, ge=0, description="kinematic viscosity (domain units^2/time)")
     dtype: Literal["float32", "float64"] = Field("float32", description="floating type of the state (Java float: float32)")
+
+
+class EulerianParams(StamParams):
+    """Stam's stable fluids on a uniform grid."""
+
     ordering: Literal["lexicographic", "red-black"] = Field(
         "lexicographic", description="Gauss-Seidel sweep order; red-black vectorises and threads")
-
-
 
 
 class SPHParams(BaseModel):
@@ -52,15 +55,9 @@ class SPHParams(BaseModel):
         return value
 
 
-class QuadtreeParams(BaseModel):
-    """Stam's solver on an adaptive quadtree; the solver defaults are the Eulerian ones."""
+class QuadtreeParams(StamParams):
+    """Stam's solver on an adaptive quadtree (leaves are swept row-major, lexicographically)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    iterations: int = Field(10, ge=1, description="Gauss-Seidel sweeps per linear solve (essay: 10)")
-    diffusion: FiniteFloat = Field(1e-4, ge=0, description="density diffusion coefficient")
-    viscosity: FiniteFloat = Field(1e-4, ge=0, description="kinematic viscosity")
-    dtype: Literal["float32", "float64"] = Field("float32", description="floating type of the state")
     adapt: bool = Field(True, description="coarsen and refine every frame (false: the tree stays as built)")
     coarsen_threshold: FiniteFloat = Field(0.4, ge=0, description="merge four leaves whose density spread is below this (essay: 0.4)")
     refine_threshold: FiniteFloat = Field(40.0, ge=0, description="split a leaf whose neighbours' density spread exceeds this (essay: 40)")
