@@ -132,7 +132,7 @@ def main(cc: str) -> dict:
     write_tables({"eulerian": rows, "eulerian-threads": threads, "eulerian-check": checks})
     by = {(r["ordering"], r["side"]): r for r in rows}
     summary = [
-        f"C and fluidsim compute the same frame: max relative difference after 5 frames "
+        "C and fluidsim compute the same frame: max relative difference after 5 frames "
         + ", ".join(f"{r['dtype']} {r['ordering']} {r['max_rel_diff']:.1e}" for r in checks),
         f"perf_counter_ns() costs {overhead:.0f} ns; per-stage timing adds 7 calls = "
         f"{7 * overhead / 1e3:.2f} us per frame ({7 * overhead / 1e6 / by[('lexicographic', 32)]['cold_ms'] * 100:.2f}% "

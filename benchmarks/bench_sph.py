@@ -8,7 +8,6 @@ Before timing, C and fluidsim are run from one state and their particles compare
 from __future__ import annotations
 
 import ctypes
-import math
 import statistics
 
 import numpy as np

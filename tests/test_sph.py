@@ -1,5 +1,4 @@
 """SPH: one physics, two neighbour searches. Each test states a property that can fail."""
-import json
 import math
 import subprocess
 import sys
