@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from common import OUT, build_c, fluidsim_trial, load_c, markdown_table, pointer, primed_cache, time_frames, write_tables
+from common import build_c, fluidsim_trial, load_c, markdown_table, pointer, primed_cache, publish, time_frames, write_tables
 
 SIDES = (32, 64, 128, 256, 512, 1024)
 FRAMES = {32: 400, 64: 200, 128: 150, 256: 50, 512: 16, 1024: 10}
@@ -27,11 +27,11 @@ def config(side: int, ordering: str, threads: int, frames: int, dtype: str = "fl
             "dt": DT, "seed": 0, "threads": threads, "solver": {**PARAMS, "dtype": dtype, "ordering": ordering}}
 
 
-def initial_state(side: int, dtype: str):
-    from fluidsim.runner.frames import build_solver
+def initial_state(side: int, dtype: str, ordering: str = "lexicographic"):
     from fluidsim.config import validate
+    from fluidsim.runner.frames import build_solver
 
-    return build_solver(validate(config(side, "lexicographic", 1, 1, dtype)), threads=1)
+    return build_solver(validate(config(side, ordering, 1, 1, dtype)), threads=1)
 
 
 class CFrame:
@@ -61,13 +61,7 @@ def check_same_algorithm(lib64, lib32) -> list[dict]:
     rows = []
     for dtype, lib in (("float64", lib64), ("float32", lib32)):
         for ordering in ("lexicographic", "red-black"):
-            solver = initial_state(48, dtype)
-            solver.params = solver.params.model_copy(update={"ordering": ordering})
-            from fluidsim.solvers.eulerian import EulerianSolver  # rebuild with the ordering
-            from fluidsim.solvers.params import EulerianParams
-
-            fields = {"density": solver.d[1:-1, 1:-1], "u": solver.u[1:-1, 1:-1], "v": solver.v[1:-1, 1:-1]}
-            solver = EulerianSolver(fields, EulerianParams(**{**PARAMS, "dtype": dtype, "ordering": ordering}))
+            solver = initial_state(48, dtype, ordering)
             c = CFrame(lib, solver, ordering)
             for _ in range(5):
                 solver.step(DT)
@@ -140,16 +134,9 @@ def main(cc: str) -> dict:
         f"128^2 vs the essay's {ESSAY_128_MS} ms: lexicographic {ESSAY_128_MS / by[('lexicographic', 128)]['cold_ms']:.1f}x, "
         f"red-black {ESSAY_128_MS / by[('red-black', 128)]['cold_ms']:.1f}x faster (cold-process steady state)",
     ]
-    text = "\n\n".join([
-        "### Eulerian frame, float32, 10 iterations, 1 thread (ms per frame, steady-state medians)",
-        markdown_table(rows, ["ordering", "n", "side", "c_ms", "cold_ms", "cold_ratio", "cached_ms", "cached_ratio",
-                              "cold_first_ms", "cold_jit_ms", "cached_first_ms", "cached_jit_ms"]),
-        "### Red-black, 2 threads against 1",
-        markdown_table(threads, list(threads[0])),
-        "\n".join(f"- {line}" for line in summary),
-    ])
-    (OUT / "eulerian.md").write_text(text + "\n")
-    print(text)
+    publish("eulerian", "Eulerian frame, float32, 10 iterations, 1 thread (ms per frame, steady-state medians)", rows,
+            ["ordering", "n", "side", "c_ms", "cold_ms", "cold_ratio", "cached_ms", "cached_ratio", "cold_first_ms",
+             "cold_jit_ms", "cached_first_ms", "cached_jit_ms"], "Red-black, 2 threads against 1", threads, summary)
     return {"rows": rows, "threads": threads, "checks": checks}
 
 

@@ -12,7 +12,7 @@ import statistics
 
 import numpy as np
 
-from common import OUT, build_c, fluidsim_trial, load_c, markdown_table, pointer, primed_cache, time_frames, write_tables
+from common import build_c, fluidsim_trial, load_c, markdown_table, pointer, primed_cache, publish, time_frames, write_tables
 
 ESSAY_N = (1024, 4096, 9216, 12544, 16384)
 LARGE_N = (65536, 262144, 1048576)
@@ -162,16 +162,9 @@ def main(cc: str) -> dict:
         f"cached process, sph-grid random 16384: frame 1 {cached['first_frame_ms']:.1f} ms "
         f"(JIT {cached['first_frame_jit_ms']:.1f} ms in the frame, {cached['setup_jit_ms']:.1f} ms while building the solver)",
     ]
-    text = "\n\n".join([
-        "### SPH step, float64, 1 thread, one step per frame (ms, steady-state medians)",
-        markdown_table(rows, ["scene", "algorithm", "n", "mean_neighbours", "c_ms", "fluidsim_ms", "ratio", "c_insertion_ms",
-                              "ratio_to_insertion", "cold_first_ms", "cold_jit_ms"]),
-        "### sph-grid, 2 threads against 1",
-        markdown_table(threads, list(threads[0])),
-        "\n".join(f"- {line}" for line in notes),
-    ])
-    (OUT / "sph.md").write_text(text + "\n")
-    print(text)
+    publish("sph", "SPH step, float64, 1 thread, one step per frame (ms, steady-state medians)", rows,
+            ["scene", "algorithm", "n", "mean_neighbours", "c_ms", "fluidsim_ms", "ratio", "c_insertion_ms",
+             "ratio_to_insertion", "cold_first_ms", "cold_jit_ms"], "sph-grid, 2 threads against 1", threads, notes)
     return {"rows": rows, "threads": threads, "checks": checks}
 
 

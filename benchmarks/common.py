@@ -104,6 +104,20 @@ def write_tables(tables: dict[str, list[dict]]) -> None:
             writer.writerows(rows)
 
 
+def publish(name: str, title: str, rows: list[dict], columns: list[str], threads_title: str,
+            threads: list[dict], notes: list[str]) -> str:
+    """Write benchmarks/out/<name>.md (main table, threads table, notes), print it, return it."""
+    text = "\n\n".join([
+        f"### {title}", markdown_table(rows, columns),
+        f"### {threads_title}", markdown_table(threads, list(threads[0])),
+        "\n".join(f"- {line}" for line in notes),
+    ])
+    OUT.mkdir(exist_ok=True)
+    (OUT / f"{name}.md").write_text(text + "\n")
+    print(text)
+    return text
+
+
 def markdown_table(rows: list[dict], columns: list[str], floats: str = "{:.3g}") -> str:
     lines = ["| " + " | ".join(columns) + " |", "|" + "|".join("---" for _ in columns) + "|"]
     for row in rows:

@@ -72,12 +72,6 @@ def _cell(value: Any) -> Any:
     return value
 
 
-def _read_csv(path: Path) -> list[dict[str, str]]:
-    if not path.exists():
-        return []
-    with open(path, newline="") as handle:
-        return list(csv.DictReader(handle))
-
 
 class ResultsFolder:
     """A results folder being written (``create``) or read (``open``)."""
@@ -124,10 +118,6 @@ class ResultsFolder:
         import pandas as pd
 
         return pd.read_csv(self.path / "runs.csv")
-
-    def frame_records(self) -> list[dict[str, str]]:
-        """frames.csv as strings, without pandas."""
-        return _read_csv(self.path / "frames.csv")
 
 
 def save_state(path: Path, arrays: dict[str, np.ndarray]) -> None:

@@ -14,6 +14,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -90,8 +91,6 @@ def execute_trial(config: RunConfig, trial: int, threads: int, cache_dir: str | 
         proc = subprocess.Popen([sys.executable, "-m", "fluidsim.runner.worker", str(spec_path), str(out_path)],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         stderr_chunks: list[str] = []
-        import threading
-
         reader = threading.Thread(target=lambda: stderr_chunks.append(proc.stderr.read()), daemon=True)
         reader.start()
         for line in proc.stdout:

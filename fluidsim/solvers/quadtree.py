@@ -53,8 +53,6 @@ class QuadtreeSolver(Solver):
         self.border_leaf = np.zeros(4 * n, np.int64)
         self.areas = np.zeros(max_leaves, dtype)
         self.weight_sums = np.zeros(max_leaves, dtype)
-        self.a = np.zeros(max_leaves, dtype)
-        self.c = np.zeros(max_leaves, dtype)
         self.count = 0
         self._rebuild()
         for name, key in (("d", "density"), ("u", "u"), ("v", "v")):
@@ -217,7 +215,7 @@ class QuadtreeSolver(Solver):
         return {"nodes": self.nodes, "meta": self.meta, "free": self.free, "fields": self.fields,
                 "leaves": self.leaves, "offsets": self.offsets, "ids": self.ids, "weight": self.weight,
                 "length": self.length, "direction": self.direction, "border_leaf": self.border_leaf,
-                "areas": self.areas, "weight_sums": self.weight_sums, "a": self.a, "c": self.c}
+                "areas": self.areas, "weight_sums": self.weight_sums}
 
     def export(self) -> dict[str, np.ndarray]:
         leaves = self.leaves[:self.count]

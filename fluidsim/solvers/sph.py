@@ -52,8 +52,10 @@ class _SPH(Solver):
         size, h = float(state["size"]), float(state["h"])
         self.size_value, self.h_value = size, h
         self.mass_value = params.rest_density * float(state["area"])
-        c0 = 10.0 * float(state["reference_speed"]) if params.stiffness == "auto" else None
-        stiffness = c0 * c0 if params.stiffness == "auto" else float(params.stiffness)
+        if params.stiffness == "auto":  # k = c0^2 with c0 = 10 x the scene's reference speed
+            stiffness = (10.0 * float(state["reference_speed"])) ** 2
+        else:
+            stiffness = float(params.stiffness)
         self.sound_speed = math.sqrt(stiffness)
         self.nu = AUTO_VISCOSITY_ALPHA * h * self.sound_speed / 8 if params.viscosity == "auto" else float(params.viscosity)
         self.walls = bool(state["walls"])
