@@ -1,8 +1,8 @@
 # The essay's quadtree-optimised Eulerian column of Table 1 (section 2.4): Stam's solver on an
 # adaptive quadtree that starts fully refined with the random cells, as the essay initialised it,
+# then coarsens (spread < 0.4) and refines (neighbours' spread > 40) every frame.
 # random scene, 3 trials of 10 frames, cold JIT (every trial compiles in a fresh process).
 # n is the number of grid cells; the essay's sizes are 32^2, 64^2, 96^2, 112^2, 128^2.
-# then coarsens (spread < 0.4) and refines (neighbours' spread > 40) every frame.
 # `make run` runs it at each size with --set n=...
 name: essay-quadtree
 algorithm: quadtree

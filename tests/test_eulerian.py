@@ -123,6 +123,9 @@ for algorithm, n in (("sph-brute", 50), ("sph-grid", 50), ("quadtree", 64)):
     solver = build_solver(validate({"name": "x", "algorithm": algorithm, "n": n, "dt": 1e-4}), threads=2)
     solver.step(1e-4)
     solver.diagnostics()
+solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "plume", "n": 256, "dt": 0.05,
+                                "solver": {"criterion": "activity", "balance": True}}), threads=1)
+solver.step(0.05)
 print(json.dumps({k.__name__: [sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values())]
                   for k in KERNELS + SPH_KERNELS + QUADTREE_KERNELS}))
 """
@@ -138,7 +141,7 @@ def test_every_kernel_is_cached_and_a_second_process_loads_all_of_them(tmp_path,
     assert all(misses > 0 and hits == 0 for hits, misses in runs[0].values()), runs[0]
     assert all(misses == 0 for hits, misses in runs[1].values()), runs[1]  # nothing compiled again
     # kernels only ever called from other kernels are inside their callers' cached code
-    callee_only = {"split", "merge", "locate", "face_neighbours"}
+    callee_only = {"split", "merge", "face_neighbours"}
     assert all(hits > 0 for name, (hits, _) in runs[1].items() if name not in callee_only), runs[1]
 
 

@@ -89,9 +89,10 @@ def test_samet_neighbours_equal_brute_force_adjacency_border_nodes_included(n, o
     nodes, _, _, _ = random_tree(n, operations, np.random.default_rng(seed))
     leaves = leaves_of(nodes)
     out = np.empty(4 * n + 4, np.int64)
+    stack = np.empty(qt.STACK_SIZE, np.int64)
     for s in leaves:
         for direction in DIRECTIONS:
-            count = qt.face_neighbours(nodes, s, direction, nodes.shape[0], out)
+            count = qt.face_neighbours(nodes, s, direction, nodes.shape[0], out, stack)
             found = [int(v) for v in out[:count]]
             assert len(found) == len(set(found))
             assert set(found) == brute_neighbours(nodes, leaves, s, direction, n), (int(s), direction)

@@ -11,9 +11,10 @@ from fluidsim.config import validate
 from fluidsim.kernels import quadtree as qt
 from fluidsim.runner.frames import build_solver
 
-QUADTREE_KERNELS = [qt.split, qt.merge, qt.locate, qt.collect_leaves, qt.face_neighbours, qt.build_faces,
+QUADTREE_KERNELS = [qt.split, qt.merge, qt.collect_leaves, qt.face_neighbours, qt.build_faces,
                     qt.set_border, qt.gauss_seidel_leaves, qt.divergence_leaves, qt.subtract_gradient_leaves,
-                    qt.advect_leaves, qt.coarsen_pass, qt.refine_pass, qt.refine_all, qt.load_cells, qt.leaf_sums]
+                    qt.advect_leaves, qt.advect_velocity_leaves, qt.gather, qt.scatter, qt.mark_adaptation, qt.balance_marks, qt.apply_adaptation, qt.refine_all,
+                    qt.load_cells, qt.leaf_sums]
 
 EQUAL_SCRIPT = """
 import sys, numpy as np
@@ -185,3 +186,91 @@ def test_a_source_is_never_coarsened_away():
         cells = source[j0:j1, i0:i1]
         assert cells.all() or not cells.any()  # no leaf straddles the source's edge
     assert solver.count < 4096  # the empty box did coarsen
+
+
+def _graded(solver) -> bool:
+    """Every pair of face neighbours (leaves, not ghosts) within one level of each other, unless
+    the coarser one is a single cell (a degenerate split of a size that is not a power of two
+    puts single cells at different levels)."""
+    leaves = solver.leaves[:solver.count]
+    levels = solver.nodes[leaves, qt.LEVEL]
+    for position in range(solver.count):
+        faces = solver.ids[solver.offsets[position]:solver.offsets[position + 1]]
+        faces = faces[faces < solver.count]
+        for t in faces[levels[faces] < levels[position] - 1]:
+            if qt.can_split(solver.nodes, leaves[t]):
+                return False
+    return True
+
+
+@pytest.mark.parametrize("side", [64, 48])
+def test_activity_adaptation_conserves_mass_keeps_a_graded_partition_and_coarsens_the_empty_box(side):
+    solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "plume", "n": side * side,
+                                    "dt": 0.05, "solver": {"dtype": "float64", "criterion": "activity",
+                                                           "balance": True}}), threads=1)
+    for _ in range(15):
+        for name, stage in solver.stages():
+            if name == "adapt":
+                before = solver.diagnostics()["mass"]
+                stage(0.05)
+                solver.neighbours(0.05)
+                assert solver.diagnostics()["mass"] == pytest.approx(before, rel=1e-13, abs=1e-300)
+            else:
+                stage(0.05)
+        assert _leaf_partition_ok(solver)
+        assert _graded(solver)
+    assert solver.count < 0.75 * side * side  # the still, empty box is coarse
+
+
+def test_balance_marks_grade_any_sequence_of_random_marks():
+    """Random split and merge wishes, graded by balance_marks, leave a 2:1 tree every time."""
+    rng = np.random.default_rng(3)
+    solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "random", "n": 32 * 32,
+                                    "dt": 0.1, "solver": {"dtype": "float64", "adapt": False}}), threads=1)
+    for _ in range(25):
+        count = solver.count
+        delta = rng.choice(np.array([-1, 0, 1], np.int8), size=count, p=[0.6, 0.3, 0.1])
+        marks = np.zeros(solver.count, np.int8)
+        for position in range(count):  # a merge wish counts only if all four siblings share it
+            k = solver.leaves[position]
+            if delta[position] == 1 and qt.can_split(solver.nodes, k):
+                marks[position] = 1
+        for position in range(count):
+            k = solver.leaves[position]
+            parent = solver.nodes[k, qt.PARENT]
+            if parent < 0 or delta[position] != -1:
+                continue
+            siblings = solver.nodes[parent, qt.CHILD] + np.arange(4)
+            if all(solver.nodes[c, qt.CHILD] == qt.LEAF and marks[solver.position_of[c]] == 0
+                   and delta[solver.position_of[c]] == -1 for c in siblings):
+                marks[[solver.position_of[c] for c in siblings]] = -1
+        solver._delta[:count] = marks
+        qt.balance_marks(solver.nodes, solver.leaves, count, solver.offsets, solver.ids, solver.position_of,
+                         solver._delta)
+        qt.scatter(solver.fields, solver.pf, solver.leaves, count)
+        qt.apply_adaptation(solver.nodes, solver.meta, solver.free, solver.fields, solver.leaves, count, solver._delta)
+        solver._dirty = True
+        solver.neighbours(0.1)
+        assert _leaf_partition_ok(solver)
+        assert _graded(solver)
+
+
+def test_the_activity_tree_tracks_the_uniform_plume_and_the_error_grows_as_the_tolerance_loosens():
+    base = {"name": "x", "scene": "plume", "n": 128 * 128, "dt": 0.05, "solver": {"dtype": "float64"}}
+    uniform = build_solver(validate({**base, "algorithm": "eulerian"}), threads=1)
+    for _ in range(40):
+        uniform.step(0.05)
+    reference = uniform.export()["density"]
+    errors, leaves = [], []
+    for tolerance in (3e-3, 3e-2, 1e-1):
+        solver = build_solver(validate({**base, "algorithm": "quadtree", "solver": {
+            "dtype": "float64", "criterion": "activity", "balance": True, "velocity_tolerance": tolerance}}), threads=1)
+        for _ in range(40):
+            solver.step(0.05)
+        density = solver.export()["density"]
+        errors.append(np.linalg.norm(density - reference) / np.linalg.norm(reference))
+        leaves.append(solver.count)
+    assert errors[0] < 0.05  # measured 2.5%
+    assert errors[0] < errors[1] < errors[2]  # the trade: fewer leaves, more error
+    assert leaves[0] > leaves[1] > leaves[2]
+    assert leaves[0] < 0.75 * 128 * 128

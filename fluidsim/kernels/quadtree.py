@@ -29,6 +29,8 @@ ROOT = 0
 """Index of the root node."""
 EAST, SOUTH, NORTH, WEST = 0, 1, 2, 3
 """Search directions, in the order the grid stencil sums its neighbours (x+1, y-1, y+1, x-1)."""
+STACK_SIZE = 64 * 3 + 4
+"""Depth-first stack bound: three siblings wait per level, and a tree over int64 ranges has < 64 levels."""
 META_BLOCKS, META_FREE = 0, 1
 """meta[0]: child blocks ever allocated (high-water mark); meta[1]: blocks on the free stack."""
 
@@ -123,22 +125,16 @@ def merge(nodes, meta, free, k, values):
 @jit
 def locate(nodes, i, j):
     """The leaf containing finest cell (i, j): descend from the root by midpoints, O(log n)."""
-    k = ROOT
-    while nodes[k, CHILD] != LEAF:
-        first = nodes[k, CHILD]
-        mi = (nodes[k, I0] + nodes[k, I1]) // 2
-        mj = (nodes[k, J0] + nodes[k, J1]) // 2
-        k = first + (0 if i < mi else 1) + (0 if j < mj else 2)
-    return k
+    return _descend(nodes, ROOT, i, j)
 
 
 @jit
-def _leaves_below(nodes, top_node, direction, out, start):
+def _leaves_below(nodes, top_node, direction, out, start, stack):
     """Depth-first walk under top_node writing its non-empty leaves into out from ``start``;
     with direction >= 0 only descendants on top_node's face opposite ``direction`` (the face
-    that looks back at a searching neighbour). Returns the new end of out."""
+    that looks back at a searching neighbour). stack: scratch of STACK_SIZE. Returns the new end
+    of out."""
     count = start
-    stack = np.empty(64 * 4 + 4, np.int64)
     top = 0
     stack[top] = top_node
     top += 1
@@ -159,19 +155,31 @@ def _leaves_below(nodes, top_node, direction, out, start):
 
 
 @jit
+def _counting_sort(nodes, source, target, count, column, n):
+    """Stable counting sort of node ids by nodes[:, column] (values in 0..n-1): O(count + n)."""
+    start = np.zeros(n + 1, np.int64)
+    for m in range(count):
+        start[nodes[source[m], column] + 1] += 1
+    for key in range(n):
+        start[key + 1] += start[key]
+    for m in range(count):
+        key = nodes[source[m], column]
+        target[start[key]] = source[m]
+        start[key] += 1
+
+
+@jit
 def collect_leaves(nodes, out):
     """Write the non-empty leaves into out (row-major by lower-left cell); returns the count.
 
     Row-major order makes a fully refined tree's sweeps visit cells in the uniform grid's order.
+    Two stable counting sorts (by column, then by row) give it in O(leaves + n).
     """
-    count = _leaves_below(nodes, ROOT, -1, out, 0)
-    keys = np.empty(count, np.int64)
+    count = _leaves_below(nodes, ROOT, -1, out, 0, np.empty(STACK_SIZE, np.int64))
     n = nodes[ROOT, I1]
-    for m in range(count):
-        keys[m] = nodes[out[m], J0] * n + nodes[out[m], I0]
-    order = np.argsort(keys, kind="mergesort")
-    sorted_leaves = out[:count][order]
-    out[:count] = sorted_leaves
+    by_column = np.empty(count, np.int64)
+    _counting_sort(nodes, out, by_column, count, I0, n)
+    _counting_sort(nodes, by_column, out, count, J0, n)
     return count
 
 
@@ -231,9 +239,10 @@ def _overlaps(nodes, c, s, direction):
 
 
 @jit
-def face_neighbours(nodes, s, direction, border_base, out):
+def face_neighbours(nodes, s, direction, border_base, out, stack):
     """Samet's neighbours of leaf s in ``direction``: writes node (or border) ids into out and
-    returns their count. Border node ids are border_base + direction * n + cell along the edge."""
+    returns their count. Border node ids are border_base + direction * n + cell along the edge.
+    stack: scratch of STACK_SIZE (allocated once by the caller, not per search)."""
     n = nodes[ROOT, I1]
     k = s
     while k != ROOT and _face_is_parents(nodes, k, direction):
@@ -262,7 +271,7 @@ def face_neighbours(nodes, s, direction, border_base, out):
     if nodes[t, CHILD] == LEAF:
         out[0] = t
         return 1
-    return _leaves_below(nodes, t, direction, out, 0)  # an equal-level non-leaf: its leaves along the face
+    return _leaves_below(nodes, t, direction, out, 0, stack)  # an equal-level non-leaf: its leaves along the face
 
 
 # -- the solver's operations on leaves -------------------------------------------------------
@@ -273,15 +282,20 @@ CORNER_SW, CORNER_SE, CORNER_NW, CORNER_NE = 0, 1, 2, 3
 
 
 @jit
-def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, direction_of, border_leaf):
-    """CSR faces of every leaf, in the order E, S, N, W (the uniform stencil's summation order).
+def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, direction_of, border_leaf, position_of):
+    """CSR faces of every leaf, in the order E, S, N, W (the uniform stencil's summation order),
+    in position space: the solver's arrays hold leaf ``position`` (row-major) at index position
+    and the ghost slots after the leaves, at count + direction * n + cell (then 4 corners).
 
     For face f between leaf i and neighbour j: weight = face length / centre distance (cell
-    units), length = face length. border_leaf[direction * n + cell] = the leaf along each border
-    slot. Returns the number of faces written.
+    units), length = face length. border_leaf[direction * n + cell] = the position of the leaf
+    along each border slot; position_of[node] = position of each leaf. Returns the faces written.
     """
     n = nodes[ROOT, I1]
+    for position in range(count):
+        position_of[leaves[position]] = position
     out = np.empty(4 * n + 4, np.int64)
+    stack = np.empty(STACK_SIZE, np.int64)
     m = 0
     for position in range(count):
         s = leaves[position]
@@ -289,12 +303,12 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
         cx = 0.5 * (nodes[s, I0] + nodes[s, I1])
         cy = 0.5 * (nodes[s, J0] + nodes[s, J1])
         for direction in range(4):
-            found = face_neighbours(nodes, s, direction, capacity, out)
+            found = face_neighbours(nodes, s, direction, capacity, out, stack)
             for q in range(found):
                 t = out[q]
                 if t >= capacity:  # a border slot: a ghost cell one finest cell beyond the edge
                     cell = t - capacity - direction * n
-                    border_leaf[direction * n + cell] = s
+                    border_leaf[direction * n + cell] = position
                     face = 1.0
                     if direction == EAST:
                         distance = n + 0.5 - cx
@@ -304,6 +318,7 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
                         distance = n + 0.5 - cy
                     else:
                         distance = cy + 0.5
+                    ids[m] = count + direction * n + cell
                 else:
                     if direction == EAST or direction == WEST:
                         face = min(nodes[s, J1], nodes[t, J1]) - max(nodes[s, J0], nodes[t, J0])
@@ -311,7 +326,7 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
                     else:
                         face = min(nodes[s, I1], nodes[t, I1]) - max(nodes[s, I0], nodes[t, I0])
                         distance = abs(0.5 * (nodes[t, J0] + nodes[t, J1]) - cy)
-                ids[m] = t
+                    ids[m] = position_of[t]
                 weight[m] = face / distance
                 length[m] = face
                 direction_of[m] = direction
@@ -321,20 +336,36 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
 
 
 @jit
-def set_border(b, x, n, capacity, border_leaf):
+def gather(target, source, leaves, count):
+    """target[:, position] = source[:, leaves[position]]: node space -> position space."""
+    for r in range(source.shape[0]):
+        for position in range(count):
+            target[r, position] = source[r, leaves[position]]
+
+
+@jit
+def scatter(target, source, leaves, count):
+    """target[:, leaves[position]] = source[:, position]: position space -> node space."""
+    for r in range(source.shape[0]):
+        for position in range(count):
+            target[r, leaves[position]] = source[r, position]
+
+
+@jit
+def set_border(b, x, n, base, border_leaf):
     """Stam's set_bnd on the border slots: copy the adjacent leaf (b = 0) or reflect the normal
     component (b = 1: x velocity at E/W, b = 2: y velocity at N/S); corners averaged."""
     for cell in range(n):
         for direction in range(4):
-            slot = capacity + direction * n + cell
+            slot = base + direction * n + cell
             value = x[border_leaf[direction * n + cell]]
             normal_x = direction == EAST or direction == WEST
             if (b == 1 and normal_x) or (b == 2 and not normal_x):
                 value = -value
             x[slot] = value
-    corner = capacity + 4 * n
-    west, south = capacity + WEST * n, capacity + SOUTH * n
-    east, north = capacity + EAST * n, capacity + NORTH * n
+    corner = base + 4 * n
+    west, south = base + WEST * n, base + SOUTH * n
+    east, north = base + EAST * n, base + NORTH * n
     x[corner + CORNER_SW] = 0.5 * (x[west] + x[south])
     x[corner + CORNER_NW] = 0.5 * (x[north] + x[west + n - 1])
     x[corner + CORNER_SE] = 0.5 * (x[south + n - 1] + x[east])
@@ -342,17 +373,17 @@ def set_border(b, x, n, capacity, border_leaf):
 
 
 @jit
-def gauss_seidel_leaves(b, x, rhs, a, c, leaves, count, offsets, ids, weight, iterations, n, capacity, border_leaf):
+def gauss_seidel_leaves(b, x, rhs, a, c, count, offsets, ids, weight, iterations, n, border_leaf):
     """x_i = (rhs_i + a_i sum_f w_f x_f) c_i over the leaves in row-major order, ``iterations``
-    sweeps each followed by set_border: Stam's lin_solve on leaves (identical when uniform)."""
+    sweeps each followed by set_border: Stam's lin_solve on leaves (identical when uniform).
+    Position space: leaf i is x[i], its ghosts follow at count."""
     for _ in range(iterations):
-        for position in range(count):
-            i = leaves[position]
+        for i in range(count):
             acc = x.dtype.type(0)  # a float64 literal would promote a float32 sum
-            for f in range(offsets[position], offsets[position + 1]):
+            for f in range(offsets[i], offsets[i + 1]):
                 acc += weight[f] * x[ids[f]]
-            x[i] = (rhs[i] + a[position] * acc) * c[position]
-        set_border(b, x, n, capacity, border_leaf)
+            x[i] = (rhs[i] + a[i] * acc) * c[i]
+        set_border(b, x, n, count, border_leaf)
 
 
 @jit
@@ -377,134 +408,320 @@ def _face_sums(along_x, along_y, position, offsets, ids, length, direction_of):
 
 
 @jit
-def divergence_leaves(u, v, rhs, p, leaves, count, offsets, ids, length, direction_of, half_h, n, capacity, border_leaf):
+def divergence_leaves(u, v, rhs, p, count, offsets, ids, length, direction_of, half_h, n, border_leaf):
     """rhs_i = -h/2 (sum_E l u - sum_W l u + sum_N l v - sum_S l v), p = 0: the cell's own value
     cancels from the Green-Gauss sum since a rectangle's opposite faces have equal length."""
-    for position in range(count):
-        i = leaves[position]
-        east, west, north, south = _face_sums(u, v, position, offsets, ids, length, direction_of)
+    for i in range(count):
+        east, west, north, south = _face_sums(u, v, i, offsets, ids, length, direction_of)
         rhs[i] = -half_h * (east - west + north - south)
         p[i] = 0.0
-    set_border(np.int64(0), rhs, n, capacity, border_leaf)
-    set_border(np.int64(0), p, n, capacity, border_leaf)
+    set_border(np.int64(0), rhs, n, count, border_leaf)
+    set_border(np.int64(0), p, n, count, border_leaf)
 
 
 @jit
-def subtract_gradient_leaves(u, v, p, leaves, count, offsets, ids, length, direction_of, half_n, areas, n, capacity,
-                             border_leaf):
+def subtract_gradient_leaves(u, v, p, count, offsets, ids, length, direction_of, half_n, areas, n, border_leaf):
     """(u, v) -= Green-Gauss grad p = half_n / A_i (sum_E l p - sum_W l p, sum_N l p - sum_S l p)."""
-    for position in range(count):
-        i = leaves[position]
-        east, west, north, south = _face_sums(p, p, position, offsets, ids, length, direction_of)
-        scale = half_n / areas[position]
+    for i in range(count):
+        east, west, north, south = _face_sums(p, p, i, offsets, ids, length, direction_of)
+        scale = half_n / areas[i]
         u[i] -= scale * (east - west)
         v[i] -= scale * (north - south)
-    set_border(np.int64(1), u, n, capacity, border_leaf)
-    set_border(np.int64(2), v, n, capacity, border_leaf)
+    set_border(np.int64(1), u, n, count, border_leaf)
+    set_border(np.int64(2), v, n, count, border_leaf)
 
 
 @jit
-def _sample(nodes, x, si, sj, n, capacity):
-    """Value at Stam grid index (si, sj) in 0..n+1: a ghost slot on the border, else the leaf
-    holding finest cell (si - 1, sj - 1), found by the O(log n) point search."""
-    corner = capacity + 4 * n
+def _descend(nodes, k, i, j):
+    """The leaf under node k containing finest cell (i, j) (k must contain it)."""
+    while nodes[k, CHILD] != LEAF:
+        first = nodes[k, CHILD]
+        mi = (nodes[k, I0] + nodes[k, I1]) // 2
+        mj = (nodes[k, J0] + nodes[k, J1]) // 2
+        k = first + (0 if i < mi else 1) + (0 if j < mj else 2)
+    return k
+
+
+@jit
+def _slot(nodes, top, si, sj, n, position_of, base):
+    """The position-space slot of Stam grid point (si, sj) in 0..n+1: a ghost slot (from base)
+    on the border, else the leaf containing finest cell (si - 1, sj - 1), searched from ``top``
+    (an ancestor of it)."""
+    corner = base + 4 * n
     if si == 0:
         if sj == 0:
-            return x[corner + CORNER_SW]
+            return corner + CORNER_SW
         if sj == n + 1:
-            return x[corner + CORNER_NW]
-        return x[capacity + WEST * n + sj - 1]
+            return corner + CORNER_NW
+        return base + WEST * n + sj - 1
     if si == n + 1:
         if sj == 0:
-            return x[corner + CORNER_SE]
+            return corner + CORNER_SE
         if sj == n + 1:
-            return x[corner + CORNER_NE]
-        return x[capacity + EAST * n + sj - 1]
+            return corner + CORNER_NE
+        return base + EAST * n + sj - 1
     if sj == 0:
-        return x[capacity + SOUTH * n + si - 1]
+        return base + SOUTH * n + si - 1
     if sj == n + 1:
-        return x[capacity + NORTH * n + si - 1]
-    return x[locate(nodes, si - 1, sj - 1)]
+        return base + NORTH * n + si - 1
+    return position_of[_descend(nodes, top, si - 1, sj - 1)]
 
 
 @jit
-def advect_leaves(b, d, d0, u, v, dt0, nodes, leaves, count, n, capacity, border_leaf):
-    """Stam's semi-Lagrangian advect from each leaf centre: back-trace, clamp to [0.5, n + 0.5],
-    bilinear interpolation of d0 sampled at the four surrounding finest-cell centres (each a
-    point search). A convex combination: no new extremum, for any dt."""
-    ftype = d0.dtype.type
+def _stencil_slots(nodes, start, si, sj, n, position_of, base):
+    """Slots of the bilinear stencil's points (si, sj), (si, sj+1), (si+1, sj), (si+1, sj+1).
+
+    The O(log n) point search, shared: climb from ``start`` (the traced leaf: a back-trace
+    rarely goes far) to the first node holding every interior cell of the 2 x 2 block, descend
+    to the smallest such node, then a short descent per point from there.
+    """
+    lo_i = max(si - 1, 0)
+    hi_i = min(si, n - 1)
+    lo_j = max(sj - 1, 0)
+    hi_j = min(sj, n - 1)
+    top = start
+    while top != ROOT and not (nodes[top, I0] <= lo_i and hi_i < nodes[top, I1]
+                               and nodes[top, J0] <= lo_j and hi_j < nodes[top, J1]):
+        top = nodes[top, PARENT]
+    while nodes[top, CHILD] != LEAF:
+        first = nodes[top, CHILD]
+        mi = (nodes[top, I0] + nodes[top, I1]) // 2
+        mj = (nodes[top, J0] + nodes[top, J1]) // 2
+        q = (0 if lo_i < mi else 1) + (0 if lo_j < mj else 2)
+        if q != (0 if hi_i < mi else 1) + (0 if hi_j < mj else 2):
+            break
+        top = first + q
+    return (_slot(nodes, top, si, sj, n, position_of, base), _slot(nodes, top, si, sj + 1, n, position_of, base),
+            _slot(nodes, top, si + 1, sj, n, position_of, base),
+            _slot(nodes, top, si + 1, sj + 1, n, position_of, base))
+
+
+@jit
+def _trace(nodes, leaves, position, u, v, dt0, n, position_of, base):
+    """Back-trace from the centre of the leaf at ``position``: stencil slots and bilinear weights."""
+    ftype = u.dtype.type
     half = ftype(0.5)
-    one = ftype(1.0)
-    upper = ftype(n) + half
-    for position in range(count):
-        i = leaves[position]
-        i0, j0, s0, s1, t0, t1 = backtrace_weights(ftype(0.5 * (nodes[i, I0] + nodes[i, I1]) + 0.5) - dt0 * u[i],
-                                                   ftype(0.5 * (nodes[i, J0] + nodes[i, J1]) + 0.5) - dt0 * v[i],
-                                                   half, upper, one)
-        d[i] = (s0 * (t0 * _sample(nodes, d0, i0, j0, n, capacity) + t1 * _sample(nodes, d0, i0, j0 + 1, n, capacity))
-                + s1 * (t0 * _sample(nodes, d0, i0 + 1, j0, n, capacity)
-                        + t1 * _sample(nodes, d0, i0 + 1, j0 + 1, n, capacity)))
-    set_border(b, d, n, capacity, border_leaf)
+    i = leaves[position]
+    i0, j0, s0, s1, t0, t1 = backtrace_weights(ftype(0.5 * (nodes[i, I0] + nodes[i, I1]) + 0.5) - dt0 * u[position],
+                                               ftype(0.5 * (nodes[i, J0] + nodes[i, J1]) + 0.5) - dt0 * v[position],
+                                               half, ftype(n) + half, ftype(1.0))
+    a, b, c, d = _stencil_slots(nodes, i, i0, j0, n, position_of, base)
+    return a, b, c, d, s0, s1, t0, t1
 
 
 @jit
-def coarsen_pass(nodes, meta, free, values, threshold, keep_rows):
-    """Merge every node whose four children are leaves and whose children's density spread
-    (values[0]) is below threshold (area-weighted, so integrals are conserved). Children that
-    differ in any row listed in keep_rows (source rates) are never merged: a source must keep
-    its resolution, or an empty box coarsens around it before any fluid exists. Returns merges."""
-    merged = 0
-    capacity = nodes.shape[0]
-    for k in range(capacity):
-        first = nodes[k, CHILD]
-        if first == LEAF or (k != ROOT and nodes[k, PARENT] < 0):
-            continue
+def advect_leaves(b, d, d0, u, v, dt0, nodes, leaves, count, n, position_of, border_leaf):
+    """Stam's semi-Lagrangian advect from each leaf centre: back-trace, clamp to [0.5, n + 0.5],
+    bilinear interpolation of d0 sampled at the four surrounding finest-cell centres (found by
+    the point search). A convex combination: no new extremum, for any dt. Position space."""
+    for i in range(count):
+        a, bb, c, e, s0, s1, t0, t1 = _trace(nodes, leaves, i, u, v, dt0, n, position_of, count)
+        d[i] = s0 * (t0 * d0[a] + t1 * d0[bb]) + s1 * (t0 * d0[c] + t1 * d0[e])
+    set_border(b, d, n, count, border_leaf)
+
+
+@jit
+def advect_velocity_leaves(u, v, u0, v0, dt0, nodes, leaves, count, n, position_of, border_leaf):
+    """advect_leaves of u0 into u and v0 into v, both traced through (u0, v0): one point search
+    serves both components (the uniform solver's two advect calls, fused; same arithmetic)."""
+    for i in range(count):
+        a, b, c, e, s0, s1, t0, t1 = _trace(nodes, leaves, i, u0, v0, dt0, n, position_of, count)
+        u[i] = s0 * (t0 * u0[a] + t1 * u0[b]) + s1 * (t0 * u0[c] + t1 * u0[e])
+        v[i] = s0 * (t0 * v0[a] + t1 * v0[b]) + s1 * (t0 * v0[c] + t1 * v0[e])
+    set_border(np.int64(1), u, n, count, border_leaf)
+    set_border(np.int64(2), v, n, count, border_leaf)
+
+
+# -- adaptation: decide on the current tree, then change it once ------------------------------
+# A frame's adaptation marks every leaf with delta = +1 (split), -1 (merge into its parent; all
+# four siblings carry it) or 0, from the current tree and its faces, optionally balances the
+# marks (2:1 grading), then applies them: one rebuild of the faces per frame that changed.
+SPREAD, ACTIVITY = 0, 1
+"""Adaptation criteria: the essay's density spreads, or activity (fluid present or moving)."""
+
+
+@jit
+def _rows_uniform(nodes, values, keep_rows, first, position_of):
+    """Do the non-empty children from ``first`` agree in every keep row (source rates)?"""
+    for r in keep_rows:
+        seen = False
+        reference = values[r, 0]
+        for q in range(4):
+            if area(nodes, first + q) > 0:
+                value = values[r, position_of[first + q]]
+                if not seen:
+                    seen = True
+                    reference = value
+                elif value != reference:
+                    return False
+    return True
+
+
+@jit
+def _judged_by(nodes, k):
+    """The first non-empty child of k's parent: the leaf that judges the sibling set (an empty
+    child of a degenerate split is not a leaf of the partition), or -1 at the root."""
+    parent = nodes[k, PARENT]
+    if parent < 0:
+        return -1
+    first = nodes[parent, CHILD]
+    for q in range(4):
+        if area(nodes, first + q) > 0:
+            return first + q
+    return -1
+
+
+@jit
+def _active(values, k, density_level, velocity_level, keep_rows):
+    """Is there fluid at slot k (|d| above density_level), motion (|u| or |v| above
+    velocity_level), or a source (a nonzero rate)?"""
+    if abs(values[0, k]) > density_level or abs(values[1, k]) > velocity_level or abs(values[2, k]) > velocity_level:
+        return True
+    for r in keep_rows:
+        if values[r, k] != 0:
+            return True
+    return False
+
+
+@jit
+def mark_adaptation(nodes, values, leaves, count, offsets, ids, position_of, criterion, coarsen_threshold,
+                    refine_threshold, density_tolerance, velocity_tolerance, keep_rows, hot, delta):
+    """Fill delta[position] for every leaf from the current tree; returns the marks made.
+
+    SPREAD (the essay's): split a leaf when the density spread over it and its face neighbours
+    exceeds refine_threshold; merge four leaf siblings whose density spread is below
+    coarsen_threshold. ACTIVITY: a leaf is hot when it or a face neighbour is active (density
+    above density_tolerance x max |d|, a velocity component above velocity_tolerance x the
+    largest, or a source); hot leaves split, and four leaf siblings none of which is hot merge.
+    Either way no sibling set merges if one of them splits or their source rates differ, so a
+    source keeps its resolution and its integral. values, hot and delta are in position space.
+    """
+    density_level = 0.0
+    velocity_level = 0.0
+    if criterion == ACTIVITY:
+        for i in range(count):
+            density_level = max(density_level, abs(values[0, i]))
+            velocity_level = max(velocity_level, abs(values[1, i]), abs(values[2, i]))
+        density_level *= density_tolerance
+        velocity_level *= velocity_tolerance
+    for i in range(count):
+        if criterion == ACTIVITY:
+            flag = _active(values, i, density_level, velocity_level, keep_rows)
+            for f in range(offsets[i], offsets[i + 1]):
+                t = ids[f]
+                if not flag and t < count:
+                    flag = _active(values, t, density_level, velocity_level, keep_rows)
+        else:
+            low = values[0, i]
+            high = values[0, i]
+            for f in range(offsets[i], offsets[i + 1]):
+                value = values[0, ids[f]]  # ghost slots hold copies of the leaf along them
+                low = min(low, value)
+                high = max(high, value)
+            flag = high - low > refine_threshold
+        hot[i] = flag
+        delta[i] = 1 if flag and can_split(nodes, leaves[i]) else 0
+    marks = 0
+    for i in range(count):
+        k = leaves[i]
+        if delta[i] == 1:
+            marks += 1
+        if _judged_by(nodes, k) != k:
+            continue  # a sibling set is judged once
+        first = nodes[nodes[k, PARENT], CHILD]
+        ok = True
         low = np.inf
         high = -np.inf
-        leaves_only = True
-        uniform_rows = True
         for q in range(4):
             c = first + q
             if nodes[c, CHILD] != LEAF:
-                leaves_only = False
-            elif area(nodes, c) > 0:
-                low = min(low, values[0, c])
-                high = max(high, values[0, c])
-                for r in keep_rows:
-                    if values[r, c] != values[r, first + 3]:
-                        uniform_rows = False
-        if leaves_only and uniform_rows and high - low < threshold:
-            merge(nodes, meta, free, k, values)
-            merged += 1
-    return merged
+                ok = False
+                break
+            if area(nodes, c) > 0:
+                pc = position_of[c]
+                if delta[pc] == 1 or (criterion == ACTIVITY and hot[pc]):
+                    ok = False
+                    break
+                low = min(low, values[0, pc])
+                high = max(high, values[0, pc])
+        if ok and criterion == SPREAD and not high - low < coarsen_threshold:
+            ok = False
+        if ok and _rows_uniform(nodes, values, keep_rows, first, position_of):
+            for q in range(4):
+                if area(nodes, first + q) > 0:
+                    delta[position_of[first + q]] = -1
+            marks += 1
+    return marks
 
 
 @jit
-def refine_pass(nodes, meta, free, values, leaves, count, offsets, ids, threshold):
-    """Split every splittable leaf whose density spread over itself and its face neighbours
-    (values[0]; border slots are copies) exceeds threshold. Returns the number of splits."""
-    split_count = 0
-    marked = np.zeros(count, np.bool_)
-    for position in range(count):
-        i = leaves[position]
-        low = values[0, i]
-        high = values[0, i]
-        for f in range(offsets[position], offsets[position + 1]):
-            value = values[0, ids[f]]
-            low = min(low, value)
-            high = max(high, value)
-        marked[position] = high - low > threshold and can_split(nodes, i)
-    for position in range(count):
-        if marked[position]:
-            split(nodes, meta, free, leaves[position], values)
-            split_count += 1
-    return split_count
+def balance_marks(nodes, leaves, count, offsets, ids, position_of, delta):
+    """Raise marks until no two face neighbours end more than one level apart (2:1 grading):
+    a neighbour that would end two levels coarser splits instead, or its merge is cancelled.
+    Marks only rise, each leaf by one level at most, so this ends; if the tree was graded it
+    stays graded (new levels are uniform over each old leaf, so old faces decide). A work list
+    re-examines only leaves whose mark rose: O(faces) in all. Returns the marks raised."""
+    pending = np.empty(count, np.int64)  # a leaf waits at most once at a time (queued)
+    queued = np.ones(count, np.bool_)
+    top = 0
+    for i in range(count - 1, -1, -1):
+        pending[top] = i
+        top += 1
+    raised = 0
+    while top > 0:
+        top -= 1
+        i = pending[top]
+        queued[i] = False
+        level = nodes[leaves[i], LEVEL] + delta[i]
+        for f in range(offsets[i], offsets[i + 1]):
+            t = ids[f]
+            if t >= count:
+                continue
+            while level - (nodes[leaves[t], LEVEL] + delta[t]) > 1:  # t would end 2 levels coarser
+                if delta[t] == -1:  # cancel the merge of t's sibling set (t may still need a split)
+                    first = nodes[nodes[leaves[t], PARENT], CHILD]
+                    for q in range(4):
+                        if area(nodes, first + q) > 0:
+                            sibling = position_of[first + q]
+                            delta[sibling] = 0
+                            if not queued[sibling]:
+                                queued[sibling] = True
+                                pending[top] = sibling
+                                top += 1
+                elif delta[t] == 0 and can_split(nodes, leaves[t]):
+                    delta[t] = 1
+                    if not queued[t]:
+                        queued[t] = True
+                        pending[top] = t
+                        top += 1
+                else:
+                    break  # cannot rise further (a finest leaf)
+                raised += 1
+    return raised
+
+
+@jit
+def apply_adaptation(nodes, meta, free, values, leaves, count, delta):
+    """Merge the marked sibling sets, then split the marked leaves (reusing the freed blocks).
+    values are in node space. Returns (merges, splits)."""
+    merges = 0
+    for i in range(count):
+        k = leaves[i]
+        if delta[i] == -1 and _judged_by(nodes, k) == k:
+            merge(nodes, meta, free, nodes[k, PARENT], values)
+            merges += 1
+    splits = 0
+    for i in range(count):
+        if delta[i] == 1:
+            split(nodes, meta, free, leaves[i], values)
+            splits += 1
+    return merges, splits
 
 
 @jit
 def refine_all(nodes, meta, free, values):
     """Split every leaf until each covers one finest cell (the essay's starting tree)."""
-    stack = np.empty(64 * 4 + 4, np.int64)
+    stack = np.empty(STACK_SIZE, np.int64)
     top = 0
     stack[top] = ROOT
     top += 1
@@ -522,14 +739,14 @@ def refine_all(nodes, meta, free, values):
 
 @jit
 def load_cells(nodes, leaves, count, cells, row):
-    """row[leaf] = mean of the finest-grid field ``cells[j, i]`` over each leaf's cells."""
+    """row[position] = mean of the finest-grid field ``cells[j, i]`` over each leaf's cells."""
     for position in range(count):
         k = leaves[position]
         total = 0.0
         for j in range(nodes[k, J0], nodes[k, J1]):
             for i in range(nodes[k, I0], nodes[k, I1]):
                 total += cells[j, i]
-        row[k] = total / area(nodes, k)
+        row[position] = total / area(nodes, k)
 
 
 @jit

@@ -61,6 +61,14 @@ class QuadtreeParams(StamParams):
     adapt: bool = Field(True, description="coarsen and refine every frame (false: the tree stays as built)")
     coarsen_threshold: FiniteFloat = Field(0.4, ge=0, description="merge four leaves whose density spread is below this (essay: 0.4)")
     refine_threshold: FiniteFloat = Field(40.0, ge=0, description="split a leaf whose neighbours' density spread exceeds this (essay: 40)")
+    criterion: Literal["spread", "activity"] = Field(
+        "spread", description="spread: the essay's density-spread thresholds; activity: refine where fluid is or "
+                              "moves (the tolerances), coarsen where it is not")
+    density_tolerance: FiniteFloat = Field(
+        1e-2, ge=0, le=1, description="activity: fluid is present where |d| exceeds this fraction of the largest |d|")
+    velocity_tolerance: FiniteFloat = Field(
+        3e-3, ge=0, le=1, description="activity: fluid moves where |u| or |v| exceeds this fraction of the largest")
+    balance: bool = Field(False, description="keep face neighbours within one level of each other (2:1 grading)")
 
 
 PARAMS: dict[str, type[BaseModel]] = {"eulerian": EulerianParams, "quadtree": QuadtreeParams, "sph-brute": SPHParams,

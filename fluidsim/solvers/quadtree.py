@@ -2,8 +2,9 @@
 
 A frame runs, in the essay's order:
   0. add_sources      where the scene has sources (the plume), Stam's add_source
-  1. adapt            coarsen nodes whose leaves' density spread < coarsen_threshold, find
-                      neighbours, refine leaves whose neighbours' spread > refine_threshold
+  1. adapt            mark, from the current tree and faces, leaves to split and sibling sets
+                      to merge (criterion spread: the essay's density-spread thresholds;
+                      activity: where fluid is or moves), grade the marks 2:1 if asked, apply
   2. neighbours       leaves (row-major) and their faces (Samet), rebuilt only if the tree changed
   3-8. diffuse_velocity, project, advect_velocity, reproject, diffuse_density, advect_density,
                       as the Eulerian solver, on leaves
@@ -22,7 +23,12 @@ from .params import QuadtreeParams
 
 
 class QuadtreeSolver(Solver):
-    """Fields live per node (plus Stam's ghost cells as border slots) in ``fields[6, slots]``."""
+    """The tree's fields live in two spaces. Node space, ``fields[rows, capacity]``,
+    holds a value per node for split and merge. Position space, ``pf[rows, n^2 + ghosts]``, holds
+    leaf ``position`` (row-major) at index position and Stam's ghost cells right after the live
+    leaves: every sweep then reads its arrays in order, as on the uniform grid. The solver works
+    in position space; adaptation scatters to node space, changes the tree, and gathers back.
+    """
 
     name = "quadtree"
     FIELDS = ("d", "u", "v", "d0", "u0", "v0", "sd", "su", "sv")
@@ -39,11 +45,13 @@ class QuadtreeSolver(Solver):
         n = self.side = density.shape[0]
         self.nodes, self.meta, self.free = qt.new_tree(n)
         self.capacity = self.nodes.shape[0]
-        self.fields = np.zeros((len(self.FIELDS), self.capacity + 4 * n + 4), dtype)
+        self.fields = np.zeros((len(self.FIELDS), self.capacity), dtype)
+        self.pf = np.zeros((len(self.FIELDS), n * n + 4 * n + 4), dtype)
         for row, name in enumerate(self.FIELDS):
-            setattr(self, name, self.fields[row])
+            setattr(self, name, self.pf[row])
         qt.refine_all(self.nodes, self.meta, self.free, self.fields)
         max_leaves, max_faces = n * n, 4 * n * n + 4 * n + 16
+        self.position_of = np.zeros(self.capacity, np.int64)
         self.leaves = np.zeros(max_leaves, np.int64)
         self.offsets = np.zeros(max_leaves + 1, np.int64)
         self.ids = np.zeros(max_faces, np.int64)
@@ -64,13 +72,14 @@ class QuadtreeSolver(Solver):
                 qt.load_cells(self.nodes, self.leaves, self.count, np.ascontiguousarray(fields[key], np.float64),
                               getattr(self, row))
                 self.sourced.append((field, row))
-        qt.set_border(np.int64(0), self.d, n, self.capacity, self.border_leaf)
-        qt.set_border(np.int64(1), self.u, n, self.capacity, self.border_leaf)
-        qt.set_border(np.int64(2), self.v, n, self.capacity, self.border_leaf)
+        self._set_borders()
         self._keep_rows = np.array([self.FIELDS.index(rate) for _, rate in self.sourced], np.int64)
         self._half_h = self.ftype(0.5 / n)
         self._half_n = self.ftype(0.5 * n)
         self._dirty = False
+        self._criterion = np.int64(qt.ACTIVITY if params.criterion == "activity" else qt.SPREAD)
+        self._hot = np.zeros(n * n, np.bool_)
+        self._delta = np.zeros(n * n, np.int8)
         self._coefficients: dict[tuple[float, float], tuple] = {}
 
     # -- tree ---------------------------------------------------------------------------
@@ -78,9 +87,18 @@ class QuadtreeSolver(Solver):
         """Leaves in row-major order, their faces and the border map, after the tree changed."""
         self.count = qt.collect_leaves(self.nodes, self.leaves)
         qt.build_faces(self.nodes, self.leaves, self.count, self.capacity, self.offsets, self.ids, self.weight,
-                       self.length, self.direction, self.border_leaf)
+                       self.length, self.direction, self.border_leaf, self.position_of)
         qt.leaf_sums(self.leaves, self.count, self.offsets, self.weight, self.nodes, self.areas, self.weight_sums)
         self._coefficients = {}
+
+    def _set_borders(self) -> None:
+        for b, row in ((0, self.d), (1, self.u), (2, self.v)):
+            qt.set_border(np.int64(b), row, self.side, self.count, self.border_leaf)
+
+    @property
+    def _live(self) -> int:
+        """Slots in use in position space: the leaves, then 4n border slots and 4 corners."""
+        return self.count + 4 * self.side + 4
 
     def _solve_coefficients(self, coefficient: float, dt: float):
         """(a, c) per leaf for (1 + a sum w) x - a sum w x_f = x0 with a = dt coeff n^2 / area."""
@@ -103,14 +121,14 @@ class QuadtreeSolver(Solver):
         return found
 
     def _solve(self, b, x, rhs, a, c):
-        qt.gauss_seidel_leaves(np.int64(b), x, rhs, a, c, self.leaves, self.count, self.offsets, self.ids, self.weight,
-                               self.params.iterations, self.side, self.capacity, self.border_leaf)
+        qt.gauss_seidel_leaves(np.int64(b), x, rhs, a, c, self.count, self.offsets, self.ids, self.weight,
+                               self.params.iterations, self.side, self.border_leaf)
 
     # -- stages -------------------------------------------------------------------------
     def stages(self) -> list[Stage]:
-        stages = [("adapt", self.adapt)] if self.params.adapt else []
-        if self.sourced:
-            stages.append(("add_sources", self.add_sources))
+        stages = [("add_sources", self.add_sources)] if self.sourced else []
+        if self.params.adapt:
+            stages.append(("adapt", self.adapt))
         return stages + [
             ("neighbours", self.neighbours), ("diffuse_velocity", self.diffuse_velocity), ("project", self.project),
             ("advect_velocity", self.advect_velocity), ("reproject", self.reproject),
@@ -118,104 +136,117 @@ class QuadtreeSolver(Solver):
         ]
 
     def adapt(self, dt: float) -> None:
-        merged = qt.coarsen_pass(self.nodes, self.meta, self.free, self.fields, self.params.coarsen_threshold,
-                                 self._keep_rows)
-        if merged:
-            self._rebuild()
-            qt.set_border(np.int64(0), self.d, self.side, self.capacity, self.border_leaf)
-        split = qt.refine_pass(self.nodes, self.meta, self.free, self.fields, self.leaves, self.count, self.offsets,
-                               self.ids, self.params.refine_threshold)
-        self._dirty = bool(split)
+        """Mark from the current tree and its faces, grade the marks if asked, change the tree
+        once; the neighbours stage then rebuilds the faces."""
+        p = self.params
+        marks = qt.mark_adaptation(self.nodes, self.pf, self.leaves, self.count, self.offsets, self.ids,
+                                   self.position_of, self._criterion, p.coarsen_threshold, p.refine_threshold, p.density_tolerance,
+                                   p.velocity_tolerance, self._keep_rows, self._hot, self._delta)
+        if not marks:
+            return
+        if p.balance:
+            qt.balance_marks(self.nodes, self.leaves, self.count, self.offsets, self.ids, self.position_of,
+                             self._delta)
+        qt.scatter(self.fields, self.pf, self.leaves, self.count)
+        merges, splits = qt.apply_adaptation(self.nodes, self.meta, self.free, self.fields, self.leaves, self.count,
+                                             self._delta)
+        self._dirty = bool(merges or splits)
 
     def add_sources(self, dt: float) -> None:
         """Stam's add_source per node: every row of a sourced field gains dt * rate (empty and
         border slots have zero rate)."""
         step = self.ftype(dt)
+        live = self._live
         for field, rate in self.sourced:
-            add_source(getattr(self, field), getattr(self, rate), step)
+            add_source(getattr(self, field)[:live], getattr(self, rate)[:live], step)
 
     def neighbours(self, dt: float) -> None:
+        """Rebuild leaves and faces if the tree changed, and refill the border slots from the
+        new leaves along the edge (a merged leaf's ghosts take its mean)."""
         if self._dirty:
             self._rebuild()
+            qt.gather(self.pf, self.fields, self.leaves, self.count)
+            self.pf[:, self.count:self._live] = 0  # the ghost slots moved: no stale values, no stale rates
+            self._set_borders()
             self._dirty = False
 
     def diffuse_velocity(self, dt: float) -> None:
         a, c = self._solve_coefficients(self.params.viscosity, dt)
-        self.u0[:] = self.u
-        self.v0[:] = self.v
+        live = self._live
+        self.u0[:live] = self.u[:live]
+        self.v0[:live] = self.v[:live]
         self._solve(1, self.u0, self.u, a, c)
         self._solve(2, self.v0, self.v, a, c)
 
     def _project(self, u, v, p, div) -> None:
-        qt.divergence_leaves(u, v, div, p, self.leaves, self.count, self.offsets, self.ids, self.length, self.direction,
-                             self._half_h, self.side, self.capacity, self.border_leaf)
+        qt.divergence_leaves(u, v, div, p, self.count, self.offsets, self.ids, self.length, self.direction,
+                             self._half_h, self.side, self.border_leaf)
         a, c = self._pressure_coefficients()
         self._solve(0, p, div, a, c)
-        qt.subtract_gradient_leaves(u, v, p, self.leaves, self.count, self.offsets, self.ids, self.length,
-                                    self.direction, self._half_n, self.areas, self.side, self.capacity, self.border_leaf)
+        qt.subtract_gradient_leaves(u, v, p, self.count, self.offsets, self.ids, self.length, self.direction,
+                                    self._half_n, self.areas, self.side, self.border_leaf)
 
     def project(self, dt: float) -> None:
         self._project(self.u0, self.v0, self.u, self.v)
 
     def advect_velocity(self, dt: float) -> None:
         dt0 = self.ftype(dt * self.side)
-        qt.advect_leaves(np.int64(1), self.u, self.u0, self.u0, self.v0, dt0, self.nodes, self.leaves, self.count,
-                         self.side, self.capacity, self.border_leaf)
-        qt.advect_leaves(np.int64(2), self.v, self.v0, self.u0, self.v0, dt0, self.nodes, self.leaves, self.count,
-                         self.side, self.capacity, self.border_leaf)
+        qt.advect_velocity_leaves(self.u, self.v, self.u0, self.v0, dt0, self.nodes, self.leaves, self.count,
+                                  self.side, self.position_of, self.border_leaf)
 
     def reproject(self, dt: float) -> None:
         self._project(self.u, self.v, self.u0, self.v0)
 
     def diffuse_density(self, dt: float) -> None:
         a, c = self._solve_coefficients(self.params.diffusion, dt)
-        self.d0[:] = self.d
+        live = self._live
+        self.d0[:live] = self.d[:live]
         self._solve(0, self.d0, self.d, a, c)
 
     def advect_density(self, dt: float) -> None:
         qt.advect_leaves(np.int64(0), self.d, self.d0, self.u, self.v, self.ftype(dt * self.side), self.nodes,
-                         self.leaves, self.count, self.side, self.capacity, self.border_leaf)
+                         self.leaves, self.count, self.side, self.position_of, self.border_leaf)
 
     # -- observation --------------------------------------------------------------------
     def _uniform(self, row: np.ndarray) -> np.ndarray:
-        """A leaf field resampled onto the finest uniform grid (side, side), row = y."""
+        """A leaf field (position space) resampled onto the finest uniform grid (side, side), row = y."""
         out = np.empty((self.side, self.side), row.dtype)
         nodes = self.nodes
-        for k in self.leaves[:self.count]:
-            out[nodes[k, qt.J0]:nodes[k, qt.J1], nodes[k, qt.I0]:nodes[k, qt.I1]] = row[k]
+        for position, k in enumerate(self.leaves[:self.count]):
+            out[nodes[k, qt.J0]:nodes[k, qt.J1], nodes[k, qt.I0]:nodes[k, qt.I1]] = row[position]
         return out
 
     def diagnostics(self) -> dict[str, float]:
-        leaves = self.leaves[:self.count]
-        area = self.areas[:self.count].astype(np.float64)
+        count = self.count
+        area = self.areas[:count].astype(np.float64)
         n2 = float(self.side) ** 2
-        d = self.d[leaves].astype(np.float64)
-        u = self.u[leaves].astype(np.float64)
-        v = self.v[leaves].astype(np.float64)
+        d = self.d[:count].astype(np.float64)
+        u = self.u[:count].astype(np.float64)
+        v = self.v[:count].astype(np.float64)
         div = np.zeros_like(self.u)
         p = np.zeros_like(self.u)
-        qt.divergence_leaves(self.u, self.v, div, p, self.leaves, self.count, self.offsets, self.ids, self.length,
-                             self.direction, self._half_h, self.side, self.capacity, self.border_leaf)
-        physical = -div[leaves].astype(np.float64) * n2 / area  # rhs = -A h^2 div
+        qt.divergence_leaves(self.u, self.v, div, p, count, self.offsets, self.ids, self.length, self.direction,
+                             self._half_h, self.side, self.border_leaf)
+        physical = -div[:count].astype(np.float64) * n2 / area  # rhs = -A h^2 div
         return {
             "mass": float((area * d).sum() / n2), "max_divergence": float(np.abs(physical).max()),
             "kinetic_energy": float(0.5 * (area * (u * u + v * v)).sum() / n2),
             "density_min": float(d.min()), "density_max": float(d.max()),
-            "max_speed": float(max(np.abs(u).max(), np.abs(v).max())), "leaves": float(self.count),
+            "max_speed": float(max(np.abs(u).max(), np.abs(v).max())), "leaves": float(count),
         }
 
     def is_finite(self) -> bool:
-        leaves = self.leaves[:self.count]
-        return bool(np.isfinite(self.fields[:3, leaves]).all())
+        return bool(np.isfinite(self.pf[:3, :self.count]).all())
 
     def parcels(self) -> int:
         return self.count
 
     def state_arrays(self) -> dict[str, np.ndarray]:
-        return {"nodes": self.nodes, "meta": self.meta, "free": self.free, "fields": self.fields,
-                "leaves": self.leaves, "offsets": self.offsets, "ids": self.ids, "weight": self.weight,
-                "length": self.length, "direction": self.direction, "border_leaf": self.border_leaf,
-                "areas": self.areas, "weight_sums": self.weight_sums}
+        return {"nodes": self.nodes, "meta": self.meta, "free": self.free, "fields": self.fields, "pf": self.pf,
+                "leaves": self.leaves, "position_of": self.position_of, "offsets": self.offsets, "ids": self.ids,
+                "weight": self.weight, "length": self.length, "direction": self.direction,
+                "border_leaf": self.border_leaf, "areas": self.areas, "weight_sums": self.weight_sums,
+                "hot": self._hot, "delta": self._delta}
 
     def export(self) -> dict[str, np.ndarray]:
         leaves = self.leaves[:self.count]

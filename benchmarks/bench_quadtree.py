@@ -1,0 +1,115 @@
+"""Quadtree against the uniform grid, side by side in one run.
+
+1. random, the essay's sizes and settings (configs/essay-*.yaml): median steady frame of each
+   solver, each trial in a fresh process with a primed cache, and their ratio.
+2. plume (configs/plume.yaml, configs/plume-quadtree.yaml) at finest resolution 1024^2 and 2048^2: 100 frames of each solver
+   in this process (kernels compiled beforehand), median frame, total time, the quadtree
+   density's relative L2 error against the uniform run, leaves, and memory per parcel.
+3. the trade curve: velocity_tolerance against time and error at 1024^2 (quadtree_trade.csv).
+"""
+from __future__ import annotations
+
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from common import fluidsim_trial, markdown_table, primed_cache, time_frames, write_tables, OUT
+
+ROOT = Path(__file__).resolve().parent.parent
+ESSAY_SIDES = (32, 64, 96, 112, 128)
+PLUME_SIDES = (1024, 2048)
+TRADE_SIDE = 1024
+TOLERANCES = (1e-1, 3e-2, 1e-2, 3e-3, 1e-3)
+FRAMES = 100
+
+
+def load(name: str) -> dict:
+    return yaml.safe_load((ROOT / "configs" / f"{name}.yaml").read_text())
+
+
+def random_rows() -> list[dict]:
+    rows = []
+    for side in ESSAY_SIDES:
+        row = {"n": side * side}
+        for name in ("essay-eulerian", "essay-quadtree"):
+            config = {**load(name), "n": side * side, "trials": 1}
+            cache = primed_cache(config)
+            medians = [fluidsim_trial(config, "cached", cache)["steady_median_ms"] for _ in range(3)]
+            row[f"{name.split('-')[1]}_ms"] = statistics.median(medians)
+        row["ratio"] = row["quadtree_ms"] / row["eulerian_ms"]
+        rows.append(row)
+        print(row, flush=True)
+    return rows
+
+
+def plume_solver(side: int, algorithm: str, **solver):
+    from fluidsim.config import validate
+    from fluidsim.runner.frames import build_solver
+
+    config = load("plume" if algorithm == "eulerian" else "plume-quadtree")
+    config.update(n=side * side)
+    config["solver"] = {**config["solver"], **solver}
+    cfg = validate(config)
+    return build_solver(cfg, threads=1), cfg.dt
+
+
+def plume_run(side: int, algorithm: str, **solver) -> dict:
+    state, dt = plume_solver(side, algorithm, **solver)
+    start = time.perf_counter()
+    frames = time_frames(lambda: state.step(dt), FRAMES)
+    total = time.perf_counter() - start
+    return {"state": state, "median_ms": statistics.median(frames[FRAMES // 2:]), "total_s": total,
+            "parcels": state.parcels(), "bytes": state.nbytes()}
+
+
+def l2_error(state, reference) -> float:
+    density = state.export()["density"].astype(np.float64)
+    return float(np.linalg.norm(density - reference) / np.linalg.norm(reference))
+
+
+def main(cc: str = "cc") -> None:
+    del cc  # no C baseline here: the uniform solver is the baseline
+    plume_run(64, "eulerian")
+    plume_run(64, "quadtree")  # compile (or load) the kernels before timing
+    random = random_rows()
+    plume, trade = [], []
+    for side in PLUME_SIDES:
+        uniform = plume_run(side, "eulerian")
+        reference = uniform["state"].export()["density"].astype(np.float64)
+        tree = plume_run(side, "quadtree")
+        plume.append({
+            "finest": f"{side}^2", "uniform_ms": uniform["median_ms"], "quadtree_ms": tree["median_ms"],
+            "speedup_median": uniform["median_ms"] / tree["median_ms"],
+            "speedup_total": uniform["total_s"] / tree["total_s"], "l2_error": l2_error(tree["state"], reference),
+            "leaves": tree["parcels"], "leaf_fraction": tree["parcels"] / side ** 2,
+            "uniform_bytes_per_cell": uniform["bytes"] / uniform["parcels"],
+            "quadtree_bytes_per_leaf": tree["bytes"] / tree["parcels"],
+            "memory_ratio": tree["bytes"] / uniform["bytes"]})
+        print(plume[-1], flush=True)
+        if side == TRADE_SIDE:
+            for tolerance in TOLERANCES:
+                run = plume_run(side, "quadtree", velocity_tolerance=tolerance)
+                trade.append({"finest": side, "velocity_tolerance": tolerance, "median_ms": run["median_ms"],
+                              "total_s": run["total_s"], "uniform_median_ms": uniform["median_ms"],
+                              "uniform_total_s": uniform["total_s"], "l2_error": l2_error(run["state"], reference),
+                              "leaves": run["parcels"]})
+                print(trade[-1], flush=True)
+        del uniform, tree
+    write_tables({"quadtree_random": random, "quadtree_plume": plume, "quadtree_trade": trade})
+    text = "\n\n".join([
+        "### Quadtree on `random` (essay settings), median steady frame, ms", markdown_table(
+            random, ["n", "eulerian_ms", "quadtree_ms", "ratio"]),
+        f"### Quadtree on `plume`, {FRAMES} frames (median of the second half; total includes the tree's warm-up)",
+        markdown_table(plume, list(plume[0])),
+        f"### Trade curve at {TRADE_SIDE}^2 (velocity_tolerance)", markdown_table(trade, list(trade[0])),
+    ])
+    OUT.mkdir(exist_ok=True)
+    (OUT / "quadtree.md").write_text(text + "\n")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

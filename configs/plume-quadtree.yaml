@@ -1,0 +1,27 @@
+# The plume (configs/plume.yaml) on the adaptive quadtree at the same finest resolution, with
+# the activity criterion: leaves split where fluid is (density above 1% of the largest) or moves
+# (a velocity component above 0.3% of the largest), or at a source; four leaf siblings merge
+# where none of them nor their neighbours is active; neighbours stay within one level (2:1).
+# velocity_tolerance is the trade knob: benchmarks/bench_quadtree.py measures time and error
+# against the uniform run for 1e-3 .. 1e-1 (the essay's spread thresholds lose ~99% here).
+name: plume-quadtree
+algorithm: quadtree
+scene: plume
+n: 65536               # 256^2 finest cells
+frames: 100
+trials: 1
+dt: 0.05
+seed: 0
+jit: cold
+solver:
+  iterations: 10
+  dtype: float32
+  criterion: activity
+  density_tolerance: 0.01
+  velocity_tolerance: 0.003
+  balance: true
+scene_params:
+  center: [0.5, 0.1]
+  radius: 0.02
+  density_rate: 100.0
+  lift: 5.0
