@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from common import fluidsim_trial, markdown_table, primed_cache, time_frames, write_tables, OUT
+from common import OUT, fluidsim_trial, markdown_table, primed_cache, time_frames, write_tables
 
 ROOT = Path(__file__).resolve().parent.parent
 ESSAY_SIDES = (32, 64, 96, 112, 128)

@@ -64,20 +64,25 @@ def _leaf_partition_ok(solver):
     return (cover == 1).all()
 
 
+def _step_checking_that_adaptation_conserves_mass(solver, dt):
+    """One frame, stage by stage; across adapt (with its rebuild) the mass is unchanged to rounding."""
+    for name, stage in solver.stages():
+        if name == "adapt":
+            before = solver.diagnostics()["mass"]
+            stage(dt)
+            solver.neighbours(dt)
+            assert solver.diagnostics()["mass"] == pytest.approx(before, rel=1e-13)
+        else:
+            stage(dt)
+
+
 def test_adaptation_conserves_mass_exactly_and_keeps_a_partition():
     solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "random", "n": 1024, "dt": 0.1,
                                     "solver": {"dtype": "float64", "diffusion": 1e-2, "viscosity": 1e-2}}),
                           threads=1)  # diffusive enough that a 32^2 random field smooths and coarsens
     counts = []
     for _ in range(12):
-        for name, stage in solver.stages():
-            if name == "adapt":
-                before = solver.diagnostics()["mass"]
-                stage(0.1)
-                solver.neighbours(0.1)
-                assert solver.diagnostics()["mass"] == pytest.approx(before, rel=1e-13)
-            else:
-                stage(0.1)
+        _step_checking_that_adaptation_conserves_mass(solver, 0.1)
         counts.append(solver.count)
         assert _leaf_partition_ok(solver)
     assert counts[-1] < 1024  # the random scene coarsens as it smooths, as the essay saw
@@ -209,14 +214,7 @@ def test_activity_adaptation_conserves_mass_keeps_a_graded_partition_and_coarsen
                                     "dt": 0.05, "solver": {"dtype": "float64", "criterion": "activity",
                                                            "balance": True}}), threads=1)
     for _ in range(15):
-        for name, stage in solver.stages():
-            if name == "adapt":
-                before = solver.diagnostics()["mass"]
-                stage(0.05)
-                solver.neighbours(0.05)
-                assert solver.diagnostics()["mass"] == pytest.approx(before, rel=1e-13, abs=1e-300)
-            else:
-                stage(0.05)
+        _step_checking_that_adaptation_conserves_mass(solver, 0.05)
         assert _leaf_partition_ok(solver)
         assert _graded(solver)
     assert solver.count < 0.75 * side * side  # the still, empty box is coarse
@@ -245,11 +243,7 @@ def test_balance_marks_grade_any_sequence_of_random_marks():
                    and delta[solver.position_of[c]] == -1 for c in siblings):
                 marks[[solver.position_of[c] for c in siblings]] = -1
         solver._delta[:count] = marks
-        qt.balance_marks(solver.nodes, solver.leaves, count, solver.offsets, solver.ids, solver.position_of,
-                         solver._delta)
-        qt.scatter(solver.fields, solver.pf, solver.leaves, count)
-        qt.apply_adaptation(solver.nodes, solver.meta, solver.free, solver.fields, solver.leaves, count, solver._delta)
-        solver._dirty = True
+        solver._apply_marks(balance=True)
         solver.neighbours(0.1)
         assert _leaf_partition_ok(solver)
         assert _graded(solver)

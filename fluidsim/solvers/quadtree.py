@@ -142,9 +142,13 @@ class QuadtreeSolver(Solver):
         marks = qt.mark_adaptation(self.nodes, self.pf, self.leaves, self.count, self.offsets, self.ids,
                                    self.position_of, self._criterion, p.coarsen_threshold, p.refine_threshold, p.density_tolerance,
                                    p.velocity_tolerance, self._keep_rows, self._hot, self._delta)
-        if not marks:
-            return
-        if p.balance:
+        if marks:
+            self._apply_marks(p.balance)
+
+    def _apply_marks(self, balance: bool) -> None:
+        """Change the tree as ``_delta`` says (graded 2:1 first if ``balance``): scatter the
+        fields to node space, merge and split there; the neighbours stage gathers them back."""
+        if balance:
             qt.balance_marks(self.nodes, self.leaves, self.count, self.offsets, self.ids, self.position_of,
                              self._delta)
         qt.scatter(self.fields, self.pf, self.leaves, self.count)
