@@ -5,8 +5,6 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 CC     ?= cc
-SIZES  ?= 1024 4096 9216 12544 16384
-ESSAY  ?= essay-eulerian essay-quadtree essay-sph-brute essay-sph-grid
 RUN_DIR ?= results/runs/essay-$(shell date +%Y%m%d-%H%M%S)
 
 .PHONY: install run test bench clean
@@ -19,12 +17,13 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-## The essay's Table 1 (the algorithms built so far): 5 sizes x 3 trials x 10 frames, cold JIT,
-## then a report. A failed trial is recorded and the loop goes on; make fails at the end.
+## The essay's whole experiment (configs/essay.yaml: 4 algorithms x 5 sizes x 3 trials x 10 frames,
+## cold JIT, each trial in a fresh process), then its report. A failed trial is recorded and the
+## sweep goes on; make fails at the end. An interrupted run continues with
+## `.venv/bin/fluidsim sweep --resume $(RUN_DIR)`.
 run: $(STAMP)
-	@status=0; for c in $(ESSAY); do for n in $(SIZES); do \
-	  $(VENV)/bin/fluidsim run configs/$$c.yaml --set n=$$n --out $(RUN_DIR)/$$c/n$$n --no-progress || status=1; \
-	done; done; \
+	@status=0; \
+	$(VENV)/bin/fluidsim sweep configs/essay.yaml --out $(RUN_DIR) || status=1; \
 	$(VENV)/bin/fluidsim report $(RUN_DIR) || status=1; \
 	echo "report: $(RUN_DIR)/report.md"; exit $$status
 

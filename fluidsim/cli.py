@@ -37,17 +37,36 @@ def main(version: Annotated[bool, typer.Option("--version", callback=_version, i
     """fluidsim: a Numba-JIT experiment runner for four fluid algorithms."""
 
 
+SaveState = Annotated[bool, typer.Option("--save-state", help="Write each trial's final state to state/*.npz.")]
+Progress = Annotated[bool, typer.Option("--progress/--no-progress", help="Show progress bars (trials, with an ETA).")]
+ROOT_CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+
+
+def _default_out(name: str) -> Path:
+    return Path("results") / name / _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+
+
+def _check_out(out: Path) -> None:
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        _fail(f"--out: {out} already exists and is not an empty folder; choose a new folder")
+
+
+def _consoles():
+    from rich.console import Console
+
+    stdout = Console()
+    return Console(stderr=True), stdout if stdout.is_terminal else Console(width=160)
+
+
 @app.command()
 def run(
     config: Annotated[Path, typer.Argument(help="YAML config of one run (no sweep lists).", show_default=False)],
     set_: SetOption = None,
     out: Annotated[Optional[Path], typer.Option("--out", help="Results folder (default: results/<name>/<timestamp>).")] = None,
-    save_state: Annotated[bool, typer.Option("--save-state", help="Write each trial's final state to state/*.npz.")] = False,
-    progress: Annotated[bool, typer.Option("--progress/--no-progress", help="Show a progress bar.")] = True,
+    save_state: SaveState = False,
+    progress: Progress = True,
 ) -> None:
     """Run T trials of F frames of one configuration, each trial in a fresh process."""
-    from rich.console import Console
-
     from .config import ConfigError, load
 
     try:
@@ -55,20 +74,106 @@ def run(
     except ConfigError as exc:
         _fail(str(exc))
     if cfg.sweep:
-        _fail(f"{config}: sweep: `fluidsim run` takes one configuration; remove the sweep: block "
-              "or pick one value with --set")
-    if out is None:
-        stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-        out = Path("results") / cfg.name / stamp
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        _fail(f"--out: {out} already exists and is not an empty folder; choose a new folder")
-    from .runner.run import run_config
+        _fail(f"{config}: sweep: `fluidsim run` takes one configuration; remove the sweep: block, "
+              "pick one value with --set, or use `fluidsim sweep`")
+    out = out or _default_out(cfg.name)
+    _check_out(out)
+    from .runner.sweep import run_plan
 
-    console = Console(stderr=True)
-    code = run_config(cfg, out, save_state=save_state, progress=progress, config_path=str(config), console=console)
-    stdout = Console()
-    _print_summary(out, stdout if stdout.is_terminal else Console(width=160))
+    err, stdout = _consoles()
+    code = run_plan([cfg], out, save_state=save_state, progress=progress, console=err,
+                    source={"config_path": str(config), "overrides": list(set_ or [])})
+    _print_summary(out, stdout)
     raise typer.Exit(code=code)
+
+
+@app.command()
+def sweep(
+    config: Annotated[Optional[Path], typer.Argument(
+        help="YAML config with a sweep: block (default: configs/essay.yaml, the essay's whole experiment).",
+        show_default=False)] = None,
+    set_: SetOption = None,
+    out: Annotated[Optional[Path], typer.Option("--out", help="Results folder (default: results/<name>/<timestamp>).")] = None,
+    executor: Annotated[str, typer.Option("--executor", help="local (trials one after another here) or dask.")] = "local",
+    scheduler: Annotated[Optional[str], typer.Option(
+        "--scheduler", metavar="ADDRESS", help="dask scheduler, e.g. tcp://host:8786 (default: a one-worker cluster here).")] = None,
+    resume: Annotated[Optional[Path], typer.Option(
+        "--resume", metavar="DIR", help="Continue the sweep in DIR: run only the trials its runs.csv lacks.")] = None,
+    save_state: SaveState = False,
+    progress: Progress = True,
+    only: Annotated[Optional[list[str]], typer.Option(
+        "--only", metavar="KEY=VALUE", help="Run only the points with this value, e.g. --only algorithm=eulerian (repeatable).")] = None,
+    dry_run: Annotated[bool, typer.Option("--dry-run", help="List the sweep's points and exit.")] = False,
+) -> None:
+    """Run the cartesian product of a config's sweep: lists, every trial in a fresh process.
+
+    Finished trials are appended as they end, so a killed sweep loses only the trial in flight:
+    continue it with --resume DIR. --set KEY=VALUE on a swept key fixes that key.
+    """
+    from .config import ConfigError, read_yaml, validate
+    from .runner.sweep import expand, make_executor, run_plan, select
+
+    try:
+        points, source = None, {}
+        if resume is not None:
+            if out is not None:
+                raise ConfigError("--out: --resume continues in its own folder; drop --out")
+            meta_path = resume / "meta.json"
+            if not meta_path.is_file():
+                raise ConfigError(f"--resume: {resume} holds no meta.json; pass a folder written by `fluidsim sweep`")
+            import json
+
+            meta = json.loads(meta_path.read_text())
+            points = [validate(c) for c in meta.get("configs", [meta.get("config")])]
+        if config is not None or resume is None:
+            path = config or ROOT_CONFIGS / "essay.yaml"
+            data = read_yaml(path)
+            source = {"name": data["name"], "config_path": str(path), "overrides": list(set_ or []),
+                      "sweep": data.get("sweep")}
+            try:
+                planned = expand(data, set_ or [])
+            except ConfigError as exc:
+                raise ConfigError(f"{path}: {exc}") from None
+            planned = select(planned, only) if only else planned
+            if points is not None and [p.model_dump() for p in planned] != [p.model_dump() for p in points]:
+                raise ConfigError(f"--resume: {resume} was planned from another config or other --set/--only; "
+                                  "resume it without CONFIG, or start a new sweep with --out")
+            points = planned
+        elif only:
+            points = select(points, only)
+        runner = None if dry_run else make_executor(executor, scheduler)
+    except ConfigError as exc:
+        _fail(str(exc))
+    if dry_run:
+        for point in points:
+            typer.echo(f"{point.name}: {point.algorithm} n={point.n} trials={point.trials} frames={point.frames} jit={point.jit}")
+        typer.echo(f"{len(points)} point(s), {sum(p.trials for p in points)} trial(s)")
+        raise typer.Exit()
+    target = resume or out or _default_out(source.get("name") or points[0].name)
+    if resume is None:
+        _check_out(target)
+    err, stdout = _consoles()
+    code = run_plan(points, target, executor=runner, resume=resume is not None, save_state=save_state,
+                    progress=progress, console=err, source=source)
+    _print_sweep_summary(target, stdout)
+    raise typer.Exit(code=code)
+
+
+def _print_sweep_summary(out: Path, console) -> None:
+    from rich.table import Table
+
+    from .results import ResultsFolder
+
+    runs = ResultsFolder(out).read_runs()
+    table = Table(title=f"{out}")
+    for column in ("run", "algorithm", "n", "trials", "median ms", "steady mean ms", "first ms", "status"):
+        table.add_column(column, justify="left" if column in ("run", "algorithm", "status") else "right")
+    for run, group in runs.groupby("run", sort=False):
+        bad = int((group["status"] != "ok").sum())
+        table.add_row(str(run), str(group["algorithm"].iloc[0]), str(group["n"].iloc[0]), str(len(group)),
+                      f"{group['median_ms'].median():.2f}", f"{group['steady_mean_ms'].mean():.2f}",
+                      f"{group['first_frame_ms'].mean():.1f}", "ok" if not bad else f"{bad} failed")
+    console.print(table)
 
 
 def _print_summary(out: Path, console) -> None:
@@ -91,12 +196,19 @@ def _print_summary(out: Path, console) -> None:
 def report(
     results_dir: Annotated[Path, typer.Argument(help="A results folder, or a folder of results folders.")],
     out: Annotated[Optional[Path], typer.Option("--out", help="Where report.md goes (default: RESULTS_DIR).")] = None,
+    n: Annotated[Optional[int], typer.Option(
+        "--n", help="N of the raw tables, warm-up and stage figures (default: the essay's 12544 if run, else the largest common N).")] = None,
+    pyperf: Annotated[Optional[Path], typer.Option(
+        "--pyperf", metavar="FILE.json", help="Also write steady frame times as a pyperf suite (needs the pyperf extra).")] = None,
 ) -> None:
-    """Write report.md: the essay's Table 1 for the runs found under RESULTS_DIR."""
+    """Write report.md: the essay's Table 1, Graphs 1-4, Tables 2-5, warm-up, stages and memory.
+
+    Tables also go to CSV and figures to PNG and SVG beside report.md. Compiles nothing.
+    """
     from .report.build import ReportError, build
 
     try:
-        path = build(results_dir, out or results_dir)
+        path = build(results_dir, out or results_dir, n=n, pyperf=pyperf)
     except ReportError as exc:
         _fail(str(exc))
     typer.echo(f"wrote {path}")

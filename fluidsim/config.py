@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, ValidationError, field_validator
 
 from .scenes import SCENES
 from .solvers.params import PARAMS
@@ -42,6 +42,12 @@ class RunConfig(BaseModel):
     solver: dict[str, Any] = Field(default_factory=dict, description="the algorithm's parameters")
     scene_params: dict[str, Any] = Field(default_factory=dict, description="the scene's parameters")
     sweep: dict[str, list[Any]] = Field(default_factory=dict, description="key -> list of values (fluidsim sweep)")
+
+    @field_validator("jit", mode="before")
+    @classmethod
+    def _yaml_off(cls, value: Any) -> Any:
+        """YAML 1.1 reads a bare ``jit: off`` as false; that can only mean the JIT mode off."""
+        return "off" if value is False else value
 
     @property
     def side(self) -> int:

@@ -73,6 +73,14 @@ def _cell(value: Any) -> Any:
 
 
 
+def _read_rows(path: Path) -> list[dict[str, Any]]:
+    """The rows of a CSV file this module wrote, as text (so rewriting them changes no byte)."""
+    if not path.is_file():
+        return []
+    with path.open(newline="") as handle:
+        return [dict(row) for row in csv.DictReader(handle)]
+
+
 class ResultsFolder:
     """A results folder being written (``create``) or read (``open``)."""
 
@@ -80,6 +88,20 @@ class ResultsFolder:
         self.path = Path(path)
         self._frames: list[dict[str, Any]] = []
         self._runs: list[dict[str, Any]] = []
+
+    @classmethod
+    def resume(cls, path: str | Path) -> "ResultsFolder":
+        """An existing folder, its rows loaded (as the text written) so new trials append to them."""
+        folder = cls(path)
+        if not (folder.path / "meta.json").is_file():
+            raise FileNotFoundError(f"{folder.path}: no meta.json here; --resume takes a folder written by `fluidsim sweep`")
+        folder._frames = _read_rows(folder.path / "frames.csv")
+        folder._runs = _read_rows(folder.path / "runs.csv")
+        return folder
+
+    def finished_trials(self) -> set[tuple[str, int]]:
+        """(run, trial) of every trial recorded in runs.csv, whatever its status."""
+        return {(str(row["run"]), int(row["trial"])) for row in self._runs}
 
     @classmethod
     def create(cls, path: str | Path) -> "ResultsFolder":

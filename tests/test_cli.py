@@ -119,7 +119,8 @@ def test_run_writes_the_contracted_files_and_columns(cold_run):
     assert (frames["parcels"] == 256).all() and (frames["status"] == "ok").all()
     assert (frames["time_ns"] >= frames[stage_columns].sum(axis=1)).all()
     meta = json.loads((cold_run / "meta.json").read_text())
-    assert meta["stages"] == STAGES and meta["status"] == "ok" and meta["config"]["n"] == 256
+    assert meta["stages"] == {"tiny": STAGES} and meta["status"] == "ok" and meta["config"]["n"] == 256
+    assert meta["plan"] == [["tiny", 1], ["tiny", 2]] and meta["kind"] == "run"
     assert {"numba", "numpy", "python", "cpu_model", "cpu_count", "threads", "start", "end", "git_commit"} <= set(meta)
 
 
@@ -170,7 +171,7 @@ def test_jit_modes(jit, tmp_path, monkeypatch):
     assert (frames["compile_ns"] == 0).all()  # cached loads, warm compiled before frame 1, off never compiles
     if jit == "cached":
         assert frames["warmup"].iloc[0] and frames["jit_ns"].iloc[0] > 0  # frame 1 paid cache loading
-        assert "primed" in json.loads((out / "meta.json").read_text())["numba_cache"]
+        assert "primed" in json.loads((out / "meta.json").read_text())["numba_cache"]["tiny"]
     else:
         assert not frames["warmup"].any() and (frames["jit_ns"] == 0).all()
 

@@ -1,12 +1,21 @@
-"""``fluidsim report``: report.md and its tables from the results folders under a directory."""
+"""``fluidsim report``: report.md, its tables as CSV, and its figures, from results folders.
+
+Reads through ``results.py`` only (never runner, solvers or kernels), so it compiles nothing.
+Failed trials (a status other than ok) and missing ones (planned in meta.json, absent from
+runs.csv: a killed sweep) are listed in the report, never a reason to fail.
+"""
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from ..results import ResultsFolder, atomic_write_text
-from .tables import table1
+from . import tables
+
+ESSAY_N = 12544
+"""The N of the essay's raw tables (Tables 2-5)."""
 
 
 class ReportError(ValueError):
@@ -14,23 +23,39 @@ class ReportError(ValueError):
 
 
 def find_results(root: Path) -> list[ResultsFolder]:
-    """Every results folder (one holding runs.csv) at or under ``root``, sorted by path."""
+    """Every results folder (one holding meta.json) at or under ``root``, sorted by path."""
     root = Path(root)
     if not root.is_dir():
-        raise ReportError(f"{root}: not a folder; pass a results folder written by `fluidsim run`")
-    found = sorted({p.parent for p in root.rglob("runs.csv")})
+        raise ReportError(f"{root}: not a folder; pass a results folder written by `fluidsim run` or `fluidsim sweep`")
+    found = sorted({p.parent for p in root.rglob("meta.json")})
     if not found:
-        raise ReportError(f"{root}: no results here (no runs.csv at or below it); run `fluidsim run CONFIG` first")
+        raise ReportError(f"{root}: no results here (no meta.json at or below it); run `fluidsim sweep` first")
     return [ResultsFolder(p) for p in found]
 
 
-def _markdown(df: pd.DataFrame, floats: str = "{:.2f}") -> str:
+def load(root: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, dict]]:
+    """frames and runs of every folder under ``root`` (with a ``source`` column), and their metas."""
+    root = Path(root)
+    frames, runs, metas = [], [], {}
+    for folder in find_results(root):
+        source = str(folder.path.relative_to(root)) if folder.path != root else "."
+        metas[source] = folder.read_meta()
+        if (folder.path / "runs.csv").is_file():
+            runs.append(folder.read_runs().assign(source=source))
+        if (folder.path / "frames.csv").is_file():
+            frames.append(folder.read_frames().assign(source=source))
+    frames_df = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    runs_df = pd.concat(runs, ignore_index=True) if runs else pd.DataFrame(columns=["source", "run", "trial", "status", "algorithm", "n"])
+    return frames_df, runs_df, metas
+
+
+def markdown(df: pd.DataFrame, floats: str = "{:.3g}") -> str:
     cols = list(df.columns)
-    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    lines = ["| " + " | ".join(map(str, cols)) + " |", "|" + "|".join("---" for _ in cols) + "|"]
     for row in df.itertuples(index=False):
         cells = []
         for value in row:
-            if isinstance(value, float):
+            if isinstance(value, (float, np.floating)):
                 cells.append("" if pd.isna(value) else floats.format(value))
             else:
                 cells.append(str(value))
@@ -38,38 +63,166 @@ def _markdown(df: pd.DataFrame, floats: str = "{:.2f}") -> str:
     return "\n".join(lines)
 
 
-def build(root: Path, out: Path) -> Path:
-    """Write ``out/report.md`` and ``out/table1.csv``; returns the report's path."""
-    folders = find_results(root)
-    frames = pd.concat([f.read_frames() for f in folders], ignore_index=True)
-    runs = pd.concat([f.read_runs() for f in folders], ignore_index=True)
-    metas = [f.read_meta() for f in folders]
-    table = table1(frames, runs)
+def chosen_n(frames: pd.DataFrame, requested: int | None) -> int:
+    """The N of the raw tables, warm-up and stage figures: the one asked for, else the essay's
+    12544 where every algorithm ran it, else the largest N every algorithm ran, else the largest."""
+    sizes = frames.groupby("algorithm")["n"].apply(set)
+    if requested is not None:
+        if requested not in set(frames["n"]):
+            raise ReportError(f"--n: no trial ran at n = {requested}; sizes here: {sorted(set(frames['n']))}")
+        return requested
+    common = set.intersection(*sizes) if len(sizes) else set()
+    if ESSAY_N in common:
+        return ESSAY_N
+    return int(max(common)) if common else int(frames["n"].max())
+
+
+def _write_csv(out: Path, name: str, df: pd.DataFrame) -> str:
+    atomic_write_text(out / f"{name}.csv", df.to_csv(index=False))
+    return f"{name}.csv"
+
+
+def _image(names: list[str], alt: str) -> str:
+    png = next(n for n in names if n.endswith(".png"))
+    svg = next(n for n in names if n.endswith(".svg"))
+    return f"![{alt}]({png})  \n([SVG]({svg}))"
+
+
+def build(root: Path, out: Path, n: int | None = None, pyperf: Path | None = None) -> Path:
+    """Write ``out/report.md``, its CSV tables and figures; returns the report's path."""
+    from . import plots
+
+    if pyperf is not None:
+        try:
+            import pyperf as _pyperf  # noqa: F401  (checked before anything is written)
+        except ImportError:
+            raise ReportError("--pyperf: pyperf is not installed; pip install 'fluidsim[pyperf]'") from None
+    frames, runs, metas = load(root)
+    at = None if frames.empty else chosen_n(frames, n)  # a bad --n fails before anything is written
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / "table1.csv", table.to_csv(index=False))
-    first = metas[0]
-    failed = runs[runs["status"] != "ok"]
-    lines = [
-        "# fluidsim report", "",
-        f"{len(folders)} results folder(s), {len(runs)} trial(s), {len(frames)} frame(s).", "",
-        "## Table 1: time per frame", "",
-        "Mean over all frames of all trials (the essay's statistic, warm-up frames included), "
-        "beside the median, the mean of steady-state frames (no JIT work in the frame), the first "
-        "frame and the compile time per trial. `essay_mean_ms` is the essay's Java figure (its mean "
-        "also includes Java's warm-up frames); `speedup` = essay mean / this mean, and "
-        "`steady_speedup` = essay mean / this run's steady-state mean. A cold numba frame 1 compiles "
-        "for seconds, far longer than Java's tiered JIT warmed up, so by the essay's own statistic "
-        "a 10-frame cold trial can be slower than the essay while every steady frame is faster.", "",
-        _markdown(table), "",
-    ]
-    if len(failed):
-        lines += ["## Failed trials", "", _markdown(failed[["run", "algorithm", "n", "trial", "status"]]), ""]
-    lines += ["## Machine", "",
-              f"- CPU: {first.get('cpu_model')} ({first.get('cpu_count')} cores), numba threads {first.get('threads')}",
-              f"- python {first.get('python')}, numpy {first.get('numpy')}, numba {first.get('numba')}, "
-              f"fluidsim {first.get('fluidsim')} ({first.get('git_commit')})",
-              f"- platform: {first.get('platform')}", ""]
+    missing = tables.missing_trials(metas, runs)
+    failed = runs[runs["status"] != "ok"] if len(runs) else runs
+    lines = ["# fluidsim report", "",
+             f"{len(metas)} results folder(s), {len(runs)} trial(s) recorded, {len(frames)} frame(s); "
+             f"{len(failed)} failed trial(s), {len(missing)} missing.", ""]
+    if len(failed) or len(missing):
+        lines += _problems(failed, missing, out)
+    if frames.empty:
+        lines += ["No trial recorded any frame, so there is nothing to tabulate.", ""]
+    else:
+        lines += _sections(frames, runs, out, at, plots)
+    lines += _machine(metas)
+    if pyperf is not None:
+        from .pyperf_export import PyperfMissing, export
+
+        try:
+            count = export(frames, runs, pyperf)
+        except PyperfMissing as exc:
+            raise ReportError(str(exc)) from None
+        lines += ["", f"pyperf: {count} benchmark(s) written to `{pyperf}` (steady frames as values, "
+                  "warm-up frames as warm-ups).", ""]
     path = out / "report.md"
-    atomic_write_text(path, "\n".join(lines))
+    atomic_write_text(path, "\n".join(lines) + "\n")
     return path
+
+
+def _problems(failed: pd.DataFrame, missing: pd.DataFrame, out: Path) -> list[str]:
+    lines = []
+    if len(failed):
+        cols = ["source", "run", "algorithm", "n", "trial", "status"]
+        lines += ["## Failed trials", "", "These trials ended with a status other than `ok`; the frames they "
+                  "finished are in the tables below.", "", markdown(failed[cols]), "",
+                  f"CSV: [{_write_csv(out, 'failed', failed[cols])}](failed.csv)", ""]
+    if len(missing):
+        lines += ["## Missing trials", "", "Planned in meta.json but absent from runs.csv (the sweep was "
+                  "stopped); `fluidsim sweep --resume DIR` runs them.", "", markdown(missing), "",
+                  f"CSV: [{_write_csv(out, 'missing', missing)}](missing.csv)", ""]
+    return lines
+
+
+def _sections(frames, runs, out: Path, at: int, plots) -> list[str]:
+    keys = tables.point_keys(runs)
+    frames = tables.with_keys(frames, runs, keys)
+    stats = tables.trial_stats(frames, keys)
+    t1 = tables.table1(frames, runs, keys)
+    lines = ["## Table 1: time per frame", "",
+             "Mean over all frames of all trials (the essay's statistic, warm-up frames included), beside the "
+             "median, the mean of steady-state frames (no JIT work in the frame), the first frame and the "
+             "compile time per trial. `essay_mean_ms` is the essay's Java figure (its mean also includes Java's "
+             "warm-up frames); `speedup` = essay mean / this mean, `steady_speedup` = essay mean / this steady "
+             "mean. A cold numba frame 1 compiles for seconds, far longer than Java's tiered JIT took to warm "
+             "up, so by the essay's own statistic a 10-frame cold trial can be slower than the essay while "
+             "every steady frame is faster.", "", markdown(t1), "",
+             f"CSV: [{_write_csv(out, 'table1', t1)}](table1.csv)", ""]
+
+    fits = tables.fits_table(frames, keys)
+    _write_csv(out, "fits", fits)
+    lines += ["## Graphs 1-4: time per frame against N", "",
+              "Left: the essay's graph, the mean of all frames of each trial with the trend line of the "
+              "algorithm's theoretical order (`a f(N) + b`), its equation and R². Right: the steady median of "
+              "each trial on log-log axes, the fitted exponent with its 95% confidence interval (Student's t, "
+              "one point per trial), and the theoretical order's slope over the same range.", ""]
+    shown = fits[fits["sizes"] >= 2]
+    cols = [c for c in fits.columns if c not in ("trend_a", "trend_b_ms")]
+    lines += [markdown(fits[cols]), "", "CSV: [fits.csv](fits.csv)", ""]
+    others = [k for k in keys if k != "n"]
+    essay = tables.essay_table1()
+    for k, fit in enumerate(shown.to_dict("records"), start=1):
+        mask = np.logical_and.reduce([stats[c] == fit[c] for c in others])
+        stem = "graph_" + "_".join(str(fit[c]) for c in others)
+        names = plots.graph(stats[mask], fit, essay, keys, out, stem)
+        lines += [f"### Graph {k}: {plots._label(fit, keys)}", "", _image(names, f"Graph {k}"), ""]
+    if len(shown):
+        lines += ["### All algorithms", "", _image(plots.scaling(stats, keys, out), "scaling"), ""]
+    else:
+        lines += ["(Fewer than two sizes per algorithm: no trend lines.)", ""]
+
+    raw = tables.raw_table(frames, keys)
+    _write_csv(out, "raw", raw)
+    lines += [f"## Tables 2-5: raw time per frame at N = {at}", "",
+              "ms of each frame of each trial (all sizes: [raw.csv](raw.csv)).", ""]
+    for key, df in raw[raw["n"] == at].groupby(others, sort=True):
+        row = dict(zip(others, key if isinstance(key, tuple) else (key,)))
+        body = df.drop(columns=keys).dropna(axis=1, how="all")
+        lines += [f"### {plots._label({**row, 'n': at}, keys)}", "", markdown(body, "{:.2f}"), ""]
+    warm = tables.warmup_table(frames, keys)
+    _write_csv(out, "warmup", warm)
+    lines += ["## The JIT question: warm-up", "",
+              "First-frame cost, the share of it spent in numba's JIT (`jit_share`: compiling or loading from "
+              "the cache; `compile_share`: compiling only), frames with JIT work, and frames until steady state "
+              f"(frames before the first from which every frame is within {tables.STEADY_WITHIN:g}x the median "
+              "of the trial's second half; the same rule reads the essay's Java tables).", "",
+              markdown(warm), "", "CSV: [warmup.csv](warmup.csv)", "",
+              _image(plots.warmup(frames, tables.essay_raw(), keys, at, out), "warm-up"), ""]
+    if "jit" in keys:
+        lines += ["### JIT modes", "", _image(plots.jit_modes(warm, out), "JIT modes"), ""]
+
+    stage = tables.stages_table(frames, keys)
+    _write_csv(out, "stages", stage)
+    lines += [f"## Time per stage at N = {at}", "", "Median steady ms of each stage (all sizes: "
+              "[stages.csv](stages.csv)).", "", _image(plots.stages(stage, keys, at, out), "stages"), "",
+              markdown(stage[stage["n"] == at]), ""]
+    mem = tables.memory_table(frames, runs, keys)
+    lines += ["## Memory per parcel", "", "The solver's state arrays (`nbytes()`) per live parcel at the last "
+              "frame (quadtree: leaves), and the trial process's peak RSS.", "", markdown(mem), "",
+              f"CSV: [{_write_csv(out, 'memory', mem)}](memory.csv)", "",
+              _image(plots.memory(mem, keys, out), "memory"), ""]
+    return lines
+
+
+def _machine(metas: dict[str, dict]) -> list[str]:
+    lines = ["## Machine", ""]
+    seen = set()
+    for source, meta in metas.items():
+        desc = (f"- `{source}`: {meta.get('cpu_model')} ({meta.get('cpu_count')} cores); python {meta.get('python')}, "
+                f"numpy {meta.get('numpy')}, numba {meta.get('numba')}, llvmlite {meta.get('llvmlite')}, fluidsim "
+                f"{meta.get('fluidsim')} ({meta.get('git_commit')}); {meta.get('platform')}; executor "
+                f"{meta.get('executor', 'local')}; started {meta.get('start')}, ended {meta.get('end')}, "
+                f"status {meta.get('status')}")
+        key = desc.split(": ", 1)[1].split("; started")[0]
+        if key in seen and len(metas) > 4:
+            continue
+        seen.add(key)
+        lines.append(desc)
+    return lines + [""]

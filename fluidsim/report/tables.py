@@ -1,42 +1,228 @@
-"""Tables computed from results files (pandas only)."""
+"""Tables computed from results files (pandas only).
+
+Every function takes ``frames`` (frames.csv rows) and/or ``runs`` (runs.csv rows) with a
+``source`` column naming the results folder, so trials of several folders never mix, and
+``keys``: the columns that tell one measured point from another (``algorithm``, ``n``, and any
+parameter that varies within an algorithm, such as ``jit``).
+"""
 from __future__ import annotations
 
 from importlib import resources
 
+import numpy as np
 import pandas as pd
+
+from .fits import THEORY, power_law, theoretical_slope, trend_line
+
+TRIAL = ["source", "run", "trial"]
+PARAMETERS = ("scene", "jit", "dt", "threads", "frames", "seed")
+"""runs.csv columns that may tell points apart (besides algorithm, n and solver.*)."""
+NOT_STAGES = ("time_ns", "compile_ns", "jit_ns")
+STEADY_WITHIN = 1.25
+"""A frame is at steady state when it is within 25% of the trial's late median (frames_to_steady)."""
+
+
+def _data(name: str) -> pd.DataFrame:
+    with resources.files("fluidsim.data").joinpath(name).open() as handle:
+        return pd.read_csv(handle, comment="#")
 
 
 def essay_table1() -> pd.DataFrame:
     """The essay's Table 1 (shipped as fluidsim/data/essay_table1.csv, source in its header)."""
-    with resources.files("fluidsim.data").joinpath("essay_table1.csv").open() as handle:
-        return pd.read_csv(handle, comment="#")
+    return _data("essay_table1.csv")
 
 
-def table1(frames: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
-    """Per (algorithm, n): the essay's mean ms per frame (all frames of all trials) and more.
+def essay_raw() -> pd.DataFrame:
+    """The essay's Tables 2-5 (fluidsim/data/essay_raw.csv): ms per frame, 3 trials, N = 12544."""
+    return _data("essay_raw.csv")
+
+
+def point_keys(runs: pd.DataFrame) -> list[str]:
+    """algorithm, n, then each parameter column that takes more than one value within an algorithm."""
+    keys = ["algorithm", "n"]
+    candidates = [c for c in runs.columns if c in PARAMETERS or c.startswith("solver.")]
+    for column in candidates:
+        if runs.groupby("algorithm")[column].nunique(dropna=False).max() > 1:
+            keys.append(column)
+    return keys
+
+
+def with_keys(frames: pd.DataFrame, runs: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+    """frames with the key columns of their trial (from runs) and ``ms`` = time_ns / 1e6."""
+    extra = [k for k in keys if k not in frames.columns]
+    out = frames.merge(runs[TRIAL + extra], on=TRIAL, how="left") if extra else frames.copy()
+    out["ms"] = out["time_ns"] / 1e6
+    out["warmup"] = out["warmup"].astype(str).str.lower().isin(("true", "1"))
+    return out
+
+
+def frames_to_steady(ms: np.ndarray, within: float = STEADY_WITHIN) -> int:
+    """Frames before the first frame from which every frame is within ``within`` x the median of
+    the trial's second half (0: steady from frame 1). The same rule reads the essay's Java tables."""
+    ms = np.asarray(ms, dtype=float)
+    if ms.size == 0:
+        return 0
+    reference = np.median(ms[ms.size // 2:])
+    above = np.nonzero(ms > within * reference)[0]
+    return int(above[-1] + 1) if above.size else 0
+
+
+def trial_stats(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+    """One row per trial: mean (the essay's statistic), median, steady mean/median, first frame, JIT."""
+    rows = []
+    for key, df in frames.sort_values("frame").groupby(keys + TRIAL, sort=True):
+        steady = df.loc[~df["warmup"], "ms"]
+        first = df.iloc[0]
+        rows.append({**dict(zip(keys + TRIAL, key)), "frames": len(df), "mean_ms": df["ms"].mean(),
+                     "median_ms": df["ms"].median(), "steady_mean_ms": steady.mean() if len(steady) else np.nan,
+                     "steady_median_ms": steady.median() if len(steady) else np.nan,
+                     "first_frame_ms": first["ms"], "first_frame_jit_ms": first["jit_ns"] / 1e6,
+                     "first_frame_compile_ms": first["compile_ns"] / 1e6, "compile_ms": df["compile_ns"].sum() / 1e6,
+                     "jit_ms": df["jit_ns"].sum() / 1e6, "warmup_frames": int(df["warmup"].sum()),
+                     "frames_to_steady": frames_to_steady(df["ms"].to_numpy())})
+    return pd.DataFrame(rows)
+
+
+def table1(frames: pd.DataFrame, runs: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+    """Per point: the essay's mean ms per frame (all frames of all trials) and more.
 
     Columns: trials, mean_ms, frame_rate_hz, median_ms, steady_mean_ms, first_frame_ms,
     compile_ms (mean per trial), failed (trials whose status is not ok), and, where the essay
     measured the same point, essay_mean_ms, speedup = essay_mean_ms / mean_ms (the essay's
     statistic on both sides, warm-up included) and steady_speedup = essay_mean_ms / steady_mean_ms.
     """
-    frames = frames.assign(ms=frames["time_ns"] / 1e6)
-    keys = ["algorithm", "n"]
     by = frames.groupby(keys)
+    trials = trial_stats(frames, keys).groupby(keys)
     out = pd.DataFrame({
-        "trials": by["trial"].nunique(),
+        "trials": by[TRIAL].apply(lambda df: len(df.drop_duplicates())),
         "mean_ms": by["ms"].mean(),
         "median_ms": by["ms"].median(),
-        "steady_mean_ms": frames[~frames["warmup"].astype(bool)].groupby(keys)["ms"].mean(),
-        "first_frame_ms": frames[frames["frame"] == 1].groupby(keys)["ms"].mean(),
-        "compile_ms": frames.groupby(keys + ["trial"])["compile_ns"].sum().groupby(keys).mean() / 1e6,
+        "steady_mean_ms": frames[~frames["warmup"]].groupby(keys)["ms"].mean(),
+        "first_frame_ms": trials["first_frame_ms"].mean(),
+        "compile_ms": trials["compile_ms"].mean(),
     })
     out["frame_rate_hz"] = 1000.0 / out["mean_ms"]
     failed = runs.assign(failed=runs["status"] != "ok").groupby(keys)["failed"].sum()
     out["failed"] = failed.reindex(out.index).fillna(0).astype(int)
-    out = out.reset_index().merge(essay_table1()[["algorithm", "n", "essay_mean_ms"]], on=keys, how="left")
+    out = out.reset_index().merge(essay_table1()[["algorithm", "n", "essay_mean_ms"]], on=["algorithm", "n"], how="left")
     out["speedup"] = out["essay_mean_ms"] / out["mean_ms"]
     out["steady_speedup"] = out["essay_mean_ms"] / out["steady_mean_ms"]
-    order = ["algorithm", "n", "trials", "mean_ms", "frame_rate_hz", "median_ms", "steady_mean_ms",
+    order = [*keys, "trials", "mean_ms", "frame_rate_hz", "median_ms", "steady_mean_ms",
              "first_frame_ms", "compile_ms", "essay_mean_ms", "speedup", "steady_speedup", "failed"]
     return out[order].sort_values(keys).reset_index(drop=True)
+
+
+def raw_table(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+    """The essay's Tables 2-5: ms of each frame (rows) of each trial (columns trial_1 ...) per point."""
+    rows = []
+    for key, df in frames.groupby(keys, sort=True):
+        labels = {t: k + 1 for k, t in enumerate(df[TRIAL].drop_duplicates().itertuples(index=False))}
+        wide = df.assign(column=[f"trial_{labels[t]}" for t in df[TRIAL].itertuples(index=False)])
+        wide = wide.pivot_table(index="frame", columns="column", values="ms", aggfunc="first").reset_index()
+        for column, value in zip(keys, key):
+            wide[column] = value
+        rows.append(wide)
+    out = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=[*keys, "frame"])
+    return out[[*keys, "frame", *sorted((c for c in out.columns if str(c).startswith("trial_")),
+                                        key=lambda c: int(c.split("_")[1]))]]
+
+
+def warmup_table(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+    """The JIT question per point: first-frame cost, the compile share of it, frames to steady state.
+
+    Means over trials, except frames_to_steady (median). ``jit_share`` counts compiling and
+    loading from numba's cache; ``compile_share`` compiling only. Essay rows (Java, N = 12544,
+    its Tables 2-5) are added, read with the same frames_to_steady rule.
+    """
+    stats = trial_stats(frames, keys)
+    by = stats.groupby(keys)
+    out = pd.DataFrame({
+        "trials": by["trial"].size(),
+        "first_frame_ms": by["first_frame_ms"].mean(),
+        "first_frame_jit_ms": by["first_frame_jit_ms"].mean(),
+        "first_frame_compile_ms": by["first_frame_compile_ms"].mean(),
+        "steady_median_ms": by["steady_median_ms"].median(),
+        "warmup_frames": by["warmup_frames"].mean(),
+        "frames_to_steady": by["frames_to_steady"].median(),
+    })
+    out["jit_share"] = out["first_frame_jit_ms"] / out["first_frame_ms"]
+    out["compile_share"] = out["first_frame_compile_ms"] / out["first_frame_ms"]
+    out["first_over_steady"] = out["first_frame_ms"] / out["steady_median_ms"]
+    out = out.reset_index()
+    out.insert(0, "source", "fluidsim")
+    essay = []
+    for (algorithm, n), df in essay_raw().groupby(["algorithm", "n"]):
+        per = [g.sort_values("frame")["ms"].to_numpy() for _, g in df.groupby("trial")]
+        late = float(np.median([np.median(p[len(p) // 2:]) for p in per]))
+        first = float(np.mean([p[0] for p in per]))
+        essay.append({"source": "essay (Java)", "algorithm": algorithm, "n": n, "trials": len(per),
+                      "first_frame_ms": first, "steady_median_ms": late, "first_over_steady": first / late,
+                      "frames_to_steady": float(np.median([frames_to_steady(p) for p in per]))})
+    return pd.concat([out, pd.DataFrame(essay)], ignore_index=True)
+
+
+def stage_columns(frames: pd.DataFrame) -> list[str]:
+    return [c for c in frames.columns if c.endswith("_ns") and c not in NOT_STAGES]
+
+
+def stages_table(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+    """Per point and stage: median ms over steady frames, and its share of the frame's median."""
+    rows = []
+    stages = stage_columns(frames)
+    for key, df in frames.groupby(keys, sort=True):
+        steady = df[~df["warmup"]]
+        steady = steady if len(steady) else df
+        frame_ms = steady["ms"].median()
+        for stage in stages:
+            values = steady[stage].dropna()
+            if values.empty:
+                continue
+            ms = float(values.median()) / 1e6
+            rows.append({**dict(zip(keys, key)), "stage": stage.removesuffix("_ns"), "median_ms": ms,
+                         "share": ms / frame_ms if frame_ms > 0 else np.nan})
+    return pd.DataFrame(rows, columns=[*keys, "stage", "median_ms", "share"])
+
+
+def memory_table(frames: pd.DataFrame, runs: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+    """Per point: state bytes (median over trials), live parcels at the last frame, bytes per parcel, peak RSS."""
+    last = frames.sort_values("frame").groupby(TRIAL).tail(1)[TRIAL + ["parcels"]]
+    df = runs.merge(last, on=TRIAL, how="left")
+    by = df.groupby(keys)
+    out = pd.DataFrame({"state_bytes": by["state_bytes"].median(), "parcels": by["parcels"].median(),
+                        "peak_rss_mb": by["peak_rss_bytes"].median() / 2 ** 20}).reset_index()
+    out["bytes_per_parcel"] = out["state_bytes"] / out["parcels"]
+    out["bytes_per_n"] = out["state_bytes"] / out["n"]
+    return out[[*keys, "state_bytes", "parcels", "bytes_per_parcel", "bytes_per_n", "peak_rss_mb"]]
+
+
+def fits_table(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+    """Per algorithm (and other keys but n): the essay's trend line of the mean ms per frame against
+    N (its order's form, equation, R^2), and the log-log exponent of the steady median with its 95% CI,
+    beside the theoretical exponent. One point per trial."""
+    stats = trial_stats(frames, keys)
+    others = [k for k in keys if k != "n"]
+    rows = []
+    for key, df in stats.groupby(others, sort=True):
+        key = key if isinstance(key, tuple) else (key,)
+        algorithm = dict(zip(others, key))["algorithm"]
+        n = df["n"].to_numpy(dtype=float)
+        trend, equation = trend_line(algorithm, n, df["mean_ms"].to_numpy())
+        steady = df["steady_median_ms"].fillna(df["median_ms"]).to_numpy()
+        power = power_law(n, steady)
+        rows.append({**dict(zip(others, key)), "sizes": int(np.unique(n).size), "points": int(n.size),
+                     "order": THEORY.get(algorithm, ("n", "O(n)", 1.0))[1], "trend_equation": equation,
+                     "trend_a": trend.slope, "trend_b_ms": trend.intercept, "trend_r2": trend.r2,
+                     "exponent": power.slope, "exponent_ci_low": power.ci_low, "exponent_ci_high": power.ci_high,
+                     "exponent_r2": power.r2, "theory_exponent": theoretical_slope(algorithm, n)})
+    return pd.DataFrame(rows)
+
+
+def missing_trials(metas: dict[str, dict], runs: pd.DataFrame) -> pd.DataFrame:
+    """Trials a folder's meta.json planned that its runs.csv lacks (a killed or unfinished sweep)."""
+    rows = []
+    for source, meta in metas.items():
+        plan = meta.get("plan") or [[meta["config"]["name"], t] for t in range(1, meta["config"]["trials"] + 1)]
+        found = set(runs.loc[runs["source"] == source, ["run", "trial"]].itertuples(index=False, name=None))
+        rows += [{"source": source, "run": run, "trial": int(trial)} for run, trial in plan
+                 if (run, int(trial)) not in found]
+    return pd.DataFrame(rows, columns=["source", "run", "trial"])

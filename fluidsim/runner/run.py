@@ -1,8 +1,8 @@
-"""``fluidsim run``: T trials of one configuration, each in a fresh process.
+"""One trial in a fresh process, and what a results folder records about the machine.
 
-The parent process never imports numba: it validates, spawns one worker per trial with the
-JIT mode's environment, streams the worker's frame count into a progress bar, and appends
-each finished trial to the results folder.
+The parent process never imports numba: it spawns one worker process per trial with the JIT
+mode's environment and streams the worker's frame count to a callback. ``runner.sweep`` plans
+the trials and appends each finished one to the results folder.
 """
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import json
 import os
 import platform
 import shutil
+import socket
 import subprocess
 import sys
 import tempfile
@@ -20,7 +21,6 @@ from importlib import metadata
 from pathlib import Path
 
 from ..config import RunConfig
-from ..results import ResultsFolder
 from .timing import fresh_cache_dir, jit_environment, persistent_cache_dir
 
 
@@ -33,10 +33,6 @@ class TrialOutcome:
 
 def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-
-
-def resolved_threads(config: RunConfig) -> int:
-    return config.threads or os.cpu_count() or 1
 
 
 def _cpu_model() -> str:
@@ -114,62 +110,50 @@ def prime_cache(config: RunConfig, threads: int, cache_dir: Path) -> TrialOutcom
     return execute_trial(tiny, 0, threads, cache_dir, jit="cold")
 
 
-def run_config(config: RunConfig, out_dir: Path, save_state: bool = False, progress: bool = True,
-               config_path: str | None = None, console=None) -> int:
-    """Run every trial of ``config`` into ``out_dir``; 0 if all trials ended ok, else 1."""
-    from .frames import TrialResult, summarize
+_PRIMED: set[tuple[str, str]] = set()
+"""(cache folder, kernel key) already primed by this process (a dask worker keeps it)."""
 
-    threads = resolved_threads(config)
-    folder = ResultsFolder.create(out_dir)
-    meta = {"config": config.model_dump(mode="json"), "config_path": config_path, "threads": threads,
-            **environment(), "start": _now(), "end": None, "status": "running", "stages": None}
-    folder.write_meta(meta)
-    cache_state = "empty (fresh folder per trial)" if config.jit in ("cold", "warm") else "none (JIT off)"
-    persistent = None
+
+def _kernel_key(config: RunConfig) -> str:
+    """What decides which kernels a config compiles: everything but size, length, seed and name."""
+    data = config.model_dump(mode="json")
+    for key in ("name", "n", "frames", "trials", "seed", "jit", "sweep"):
+        data.pop(key, None)
+    return json.dumps(data, sort_keys=True)
+
+
+def trial_task(config_json: dict, trial: int, want_state: bool = False, slots: int = 1, on_frame=None) -> dict:
+    """One trial, wherever it runs (this process, or a dask worker): its cache, process and result.
+
+    ``slots`` is how many trials this machine runs at once; numba threads default to the cores
+    divided among them. ``jit: cold``/``warm`` get an empty cache folder (removed after),
+    ``cached`` the persistent cache, primed once per kernel set and process. Returns plain data
+    (picklable): the worker's result, its host and threads, and the final state's bytes if asked.
+    """
+    from ..config import validate
+
+    config = validate(config_json)
+    threads = config.threads or max(1, (os.cpu_count() or 1) // max(slots, 1))
+    fresh, cache_note = None, "none (JIT off)"
     if config.jit == "cached":
-        persistent = persistent_cache_dir()
-        persistent.mkdir(parents=True, exist_ok=True)
-        primed = prime_cache(config, threads, persistent)
-        cache_state = f"primed ({persistent})" if primed.result.get("status") == "ok" else "priming failed"
-    meta["numba_cache"] = cache_state
-
-    statuses: list[str] = []
-    bar = _progress(progress, console)
+        cache_dir = persistent_cache_dir()
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        key = (str(cache_dir), _kernel_key(config))
+        if key not in _PRIMED and prime_cache(config, threads, cache_dir).result.get("status") == "ok":
+            _PRIMED.add(key)
+        cache_note = f"primed ({cache_dir})" if key in _PRIMED else "priming failed"
+    elif config.jit == "off":
+        cache_dir = None
+    else:
+        cache_dir = fresh = fresh_cache_dir()
+        cache_note = "empty (fresh folder per trial)"
     try:
-        with bar:
-            trials_task = bar.add_task(f"{config.name}: trials", total=config.trials)
-            frames_task = bar.add_task("frames", total=config.frames)
-            for trial in range(1, config.trials + 1):
-                bar.reset(frames_task, total=config.frames, description=f"trial {trial}/{config.trials}: frames")
-                cache_dir = persistent if persistent else (fresh_cache_dir() if config.jit != "off" else None)
-                try:
-                    outcome = execute_trial(
-                        config, trial, threads, cache_dir,
-                        state_path=folder.state_path(config.name, trial) if save_state else None,
-                        on_frame=lambda k: bar.update(frames_task, completed=k))
-                finally:
-                    if cache_dir is not None and persistent is None:
-                        shutil.rmtree(cache_dir, ignore_errors=True)
-                result = TrialResult(**outcome.result)
-                meta["stages"] = meta["stages"] or result.stages
-                meta["threading_layer"] = result.threading_layer or meta.get("threading_layer", "")
-                folder.append_trial(result.frames, summarize(config, trial, threads, result))
-                statuses.append(result.status)
-                if result.status != "ok" and outcome.stderr.strip() and console is not None:
-                    console.print(f"[red]trial {trial}: {result.status}[/red]")
-                bar.update(trials_task, advance=1)
-        meta["status"] = "ok" if all(s == "ok" for s in statuses) else "failed"
-    except KeyboardInterrupt:
-        meta["status"] = f"interrupted after {len(statuses)} of {config.trials} trials"
-        raise
+        with tempfile.TemporaryDirectory(prefix="fluidsim-state-") as tmp:
+            state_path = Path(tmp) / "state.npz" if want_state else None
+            outcome = execute_trial(config, trial, threads, cache_dir, state_path=state_path, on_frame=on_frame)
+            state = state_path.read_bytes() if state_path is not None and state_path.exists() else None
     finally:
-        meta["end"] = _now()
-        folder.write_meta(meta)
-    return 0 if meta["status"] == "ok" else 1
-
-
-def _progress(enabled: bool, console):
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                    TimeRemainingColumn(), console=console, disable=not enabled, transient=False)
+        if fresh is not None:
+            shutil.rmtree(fresh, ignore_errors=True)
+    return {"result": outcome.result, "returncode": outcome.returncode, "stderr": outcome.stderr[-4000:],
+            "threads": threads, "host": socket.gethostname(), "numba_cache": cache_note, "state": state}

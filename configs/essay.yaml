@@ -1,0 +1,31 @@
+# The essay's whole experiment (section 4, Table 1): four algorithms x the essay's five sizes x
+# 3 trials x 10 frames, cold JIT (every trial compiles in a fresh process), random scenes.
+# `fluidsim sweep` with no file runs this; `make run` runs it and writes the report.
+# Each case carries its algorithm's parameters (the same as configs/essay-<algorithm>.yaml);
+# n = 32^2, 64^2, 96^2, 112^2, 128^2 grid cells or particles.
+name: essay
+scene: random
+frames: 10
+trials: 3
+seed: 0
+jit: cold
+sweep:
+  cases:
+    - algorithm: eulerian
+      dt: 0.1
+      solver: {iterations: 10, diffusion: 0.0001, viscosity: 0.0001, dtype: float32, ordering: lexicographic}
+      scene_params: {density: [0.0, 100.0], velocity: [-1.0, 1.0]}
+    - algorithm: quadtree
+      dt: 0.1
+      solver: {iterations: 10, diffusion: 0.0001, viscosity: 0.0001, dtype: float32, adapt: true,
+               coarsen_threshold: 0.4, refine_threshold: 40.0}
+      scene_params: {density: [0.0, 100.0], velocity: [-1.0, 1.0]}
+    - algorithm: sph-brute
+      dt: 0.0001           # under the explicit bound at every essay N
+      solver: {substeps: 1, dtype: float64}
+      scene_params: {size: 1.0, velocity: [-1.0, 1.0], gravity: [0.0, -9.81]}
+    - algorithm: sph-grid
+      dt: 0.0001
+      solver: {substeps: 1, dtype: float64}
+      scene_params: {size: 1.0, velocity: [-1.0, 1.0], gravity: [0.0, -9.81]}
+  n: [1024, 4096, 9216, 12544, 16384]

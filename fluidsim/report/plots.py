@@ -1,0 +1,212 @@
+"""The report's figures (matplotlib, Agg): each saved as PNG and SVG, atomically.
+
+Inputs are the tables of ``report.tables``; nothing here computes a number the tables lack,
+except the fitted lines drawn from the fits' own coefficients.
+"""
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..results import atomic_write_bytes
+from .fits import THEORY, order_function
+
+COLOURS = {"eulerian": "#1f77b4", "quadtree": "#ff7f0e", "sph-brute": "#d62728", "sph-grid": "#2ca02c"}
+TITLES = {"eulerian": "Eulerian (uniform grid)", "quadtree": "Quadtree-optimised Eulerian",
+          "sph-brute": "Lagrangian SPH (brute force)", "sph-grid": "Grid-optimised Lagrangian SPH"}
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"figure.dpi": 110, "font.size": 9, "axes.grid": True, "grid.alpha": 0.3,
+                         "svg.hashsalt": "fluidsim", "savefig.bbox": "tight", "figure.constrained_layout.use": True})
+    return plt
+
+
+def _plain_n(ax, log: bool) -> None:
+    """N ticks as plain numbers (16384, not 1.6e4 or 2x10^4), few enough to read."""
+    from matplotlib import ticker
+
+    if log:
+        ax.xaxis.set_major_locator(ticker.LogLocator(base=4))
+        ax.xaxis.set_minor_formatter(ticker.NullFormatter())
+    else:
+        ax.xaxis.set_major_locator(ticker.MaxNLocator(5))
+    ax.xaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:,.0f}"))
+    if ax.get_yscale() == "log":
+        ax.yaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.yaxis.set_minor_formatter(ticker.NullFormatter())
+
+
+def save(fig, out: Path, stem: str) -> list[str]:
+    """Write ``stem.png`` and ``stem.svg`` under ``out``; returns their names."""
+    names = []
+    for ext in ("png", "svg"):
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format=ext, metadata={"Date": None} if ext == "svg" else None)
+        atomic_write_bytes(out / f"{stem}.{ext}", buffer.getvalue())
+        names.append(f"{stem}.{ext}")
+    fig.clf()
+    _pyplot().close(fig)
+    return names
+
+
+def _label(row: dict, keys: list[str]) -> str:
+    extra = [f"{k}={row[k]}" for k in keys if k not in ("algorithm", "n")]
+    return TITLES.get(row["algorithm"], row["algorithm"]) + (f" ({', '.join(extra)})" if extra else "")
+
+
+def graph(stats: pd.DataFrame, fit: dict, essay: pd.DataFrame, keys: list[str], out: Path, stem: str) -> list[str]:
+    """The essay's Graph k for one algorithm: mean ms per frame against N with the trend line, its
+    equation and R^2 (left); the steady median on log-log axes with the fitted exponent and its 95%
+    CI against the theoretical order (right). One point per trial."""
+    plt = _pyplot()
+    algorithm = fit["algorithm"]
+    colour = COLOURS.get(algorithm, "k")
+    fig, (lin, log) = plt.subplots(1, 2, figsize=(10, 4))
+    n = stats["n"].to_numpy(dtype=float)
+    grid = np.linspace(n.min(), n.max(), 200)
+    f = order_function(THEORY.get(algorithm, ("n", "O(n)", 1.0))[0])
+    lin.scatter(n, stats["mean_ms"], color=colour, s=18, label="fluidsim trials (mean of all frames)")
+    lin.plot(grid, fit["trend_a"] * f(grid) + fit["trend_b_ms"], color=colour,
+             label=f"{fit['trend_equation']}, R² = {fit['trend_r2']:.3f}")
+    ess = essay[essay["algorithm"] == algorithm]
+    if len(ess):
+        lin.plot(ess["n"], ess["essay_mean_ms"], "s--", color="0.5", mfc="none", label="essay (Java), Table 1")
+    lin.set(xlabel="N (fluid parcels)", ylabel="time per frame (ms)", title="mean of all frames (the essay's statistic)")
+    _plain_n(lin, log=False)
+    lin.legend(fontsize=7)
+    steady = stats["steady_median_ms"].fillna(stats["median_ms"]).to_numpy()
+    log.loglog(n, steady, "o", color=colour, ms=4, label="fluidsim trials (steady median)")
+    k, c = fit["exponent"], None
+    if np.isfinite(k):
+        c = np.exp(np.mean(np.log(steady)) - k * np.mean(np.log(n)))
+        ci = f" [{fit['exponent_ci_low']:.2f}, {fit['exponent_ci_high']:.2f}]" if np.isfinite(fit["exponent_ci_low"]) else ""
+        log.loglog(grid, c * grid ** k, color=colour, label=f"fit: N^{k:.2f}{ci} (95% CI), R² = {fit['exponent_r2']:.3f}")
+        anchor_n, anchor_t = np.exp(np.mean(np.log(n))), np.exp(np.mean(np.log(steady)))
+        theory = f(grid) / f(anchor_n) * anchor_t
+        log.loglog(grid, theory, ":", color="k", label=f"{fit['order']} (slope {fit['theory_exponent']:.2f})")
+    log.set(xlabel="N (fluid parcels)", ylabel="steady time per frame (ms)", title="log-log: empirical order")
+    _plain_n(log, log=True)
+    log.legend(fontsize=7)
+    fig.suptitle(_label(fit, keys))
+    return save(fig, out, stem)
+
+
+def scaling(stats: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
+    """Every point's steady median against N, log-log, one line per algorithm (and other keys)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    others = [k for k in keys if k != "n"]
+    for key, df in stats.groupby(others, sort=True):
+        row = dict(zip(others, key if isinstance(key, tuple) else (key,)))
+        med = df.groupby("n")["steady_median_ms"].median()
+        ax.loglog(med.index, med.values, "o-", color=COLOURS.get(row["algorithm"]), ms=4, label=_label(row, keys))
+    ax.set(xlabel="N (fluid parcels)", ylabel="steady time per frame (ms, median over trials)",
+           title="Time per frame against N")
+    _plain_n(ax, log=True)
+    ax.legend(fontsize=7)
+    return save(fig, out, "scaling")
+
+
+def warmup(frames: pd.DataFrame, essay_raw: pd.DataFrame, keys: list[str], n: int, out: Path) -> list[str]:
+    """ms per frame against frame number at N = n, one line per trial, JIT time shaded (log y);
+    the essay's Java trials (Tables 2-5) dashed where it measured the same N."""
+    plt = _pyplot()
+    points = frames[frames["n"] == n]
+    groups = list(points.groupby([k for k in keys if k != "n"], sort=True))
+    cols = min(2, len(groups)) or 1
+    rows = (len(groups) + cols - 1) // cols or 1
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.4 * rows), squeeze=False)
+    for ax, (key, df) in zip(axes.flat, groups):
+        row = dict(zip([k for k in keys if k != "n"], key if isinstance(key, tuple) else (key,)))
+        colour = COLOURS.get(row["algorithm"], "k")
+        for k, (_, trial) in enumerate(df.sort_values("frame").groupby(["source", "run", "trial"], sort=True)):
+            x = trial["frame"].to_numpy()
+            ax.semilogy(x, trial["ms"], "o-", color=colour, ms=3, alpha=0.6 + 0.4 / (k + 1),
+                        label="fluidsim trials" if k == 0 else None)
+            jit = trial["jit_ns"].to_numpy() / 1e6
+            ax.bar(x, np.where(jit > 0, jit, np.nan), width=0.6, color=colour, alpha=0.15,
+                   label="JIT (compile or cache load)" if k == 0 else None)
+        java = essay_raw[(essay_raw["algorithm"] == row["algorithm"]) & (essay_raw["n"] == n)]
+        for k, (_, trial) in enumerate(java.groupby("trial")):
+            ax.semilogy(trial["frame"], trial["ms"], "--", color="0.5", lw=1, label="essay (Java)" if k == 0 else None)
+        ax.set(xlabel="frame", ylabel="time per frame (ms)", title=_label(row, keys))
+        from matplotlib import ticker
+
+        ax.xaxis.set_major_locator(ticker.MaxNLocator(integer=True))
+        ax.legend(fontsize=7)
+    for ax in list(axes.flat)[len(groups):]:
+        ax.set_visible(False)
+    fig.suptitle(f"Warm-up at N = {n}")
+    return save(fig, out, "warmup")
+
+
+def stages(table: pd.DataFrame, keys: list[str], n: int, out: Path) -> list[str]:
+    """Stacked bars: median steady ms of each stage, one bar per point at N = n."""
+    plt = _pyplot()
+    table = table[table["n"] == n]
+    others = [k for k in keys if k != "n"]
+    labels, bars = [], []
+    for key, df in table.groupby(others, sort=True):
+        row = dict(zip(others, key if isinstance(key, tuple) else (key,)))
+        labels.append("\n".join([row["algorithm"], *[f"{k}={row[k]}" for k in others if k != "algorithm"]]))
+        bars.append(dict(zip(df["stage"], df["median_ms"])))
+    names = list(dict.fromkeys(stage for bar in bars for stage in bar))
+    cmap = plt.get_cmap("tab20")
+    fig, (absolute, share) = plt.subplots(1, 2, figsize=(max(7, 2.4 * len(labels) + 3), 4.2))
+    totals = np.array([sum(bar.values()) for bar in bars])
+    bottom, bottom_share = np.zeros(len(labels)), np.zeros(len(labels))
+    for j, stage in enumerate(names):
+        heights = np.array([bar.get(stage, 0.0) for bar in bars])
+        absolute.bar(labels, heights, bottom=bottom, color=cmap(j % 20), label=stage)
+        fraction = np.divide(heights, totals, out=np.zeros_like(heights), where=totals > 0)
+        share.bar(labels, 100 * fraction, bottom=bottom_share, color=cmap(j % 20))
+        bottom += heights
+        bottom_share += 100 * fraction
+    absolute.set(ylabel="median steady time (ms)", title=f"Time per stage at N = {n}")
+    share.set(ylabel="share of the frame's stages (%)", title="Each algorithm's frame, as shares")
+    absolute.legend(fontsize=7, loc="upper left")
+    return save(fig, out, "stages")
+
+
+def memory(table: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
+    """State bytes per live parcel against N, one line per algorithm."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    others = [k for k in keys if k != "n"]
+    for key, df in table.groupby(others, sort=True):
+        row = dict(zip(others, key if isinstance(key, tuple) else (key,)))
+        df = df.sort_values("n")
+        ax.semilogx(df["n"], df["bytes_per_parcel"], "o-", color=COLOURS.get(row["algorithm"]), ms=4,
+                    label=_label(row, keys))
+    ax.set(xlabel="N (fluid parcels)", ylabel="state bytes per live parcel", title="Memory per parcel")
+    _plain_n(ax, log=True)
+    ax.legend(fontsize=7)
+    return save(fig, out, "memory")
+
+
+def jit_modes(warm: pd.DataFrame, out: Path) -> list[str]:
+    """First-frame and steady ms of each JIT mode, per algorithm and N (log y)."""
+    plt = _pyplot()
+    warm = warm[warm["source"] == "fluidsim"]
+    points = list(warm.groupby(["algorithm", "n"], sort=True))
+    modes = [m for m in ("off", "cold", "cached", "warm") if m in set(warm["jit"])]
+    fig, axes = plt.subplots(1, len(points), figsize=(3.4 * len(points) + 1, 3.6), squeeze=False)
+    for ax, ((algorithm, n), df) in zip(axes.flat, points):
+        df = df.set_index("jit").reindex(modes)
+        x = np.arange(len(modes))
+        ax.bar(x - 0.2, df["first_frame_ms"], 0.4, label="frame 1", color=COLOURS.get(algorithm), alpha=0.5)
+        ax.bar(x + 0.2, df["steady_median_ms"], 0.4, label="steady median", color=COLOURS.get(algorithm))
+        ax.set_yscale("log")
+        ax.set_xticks(x, modes)
+        ax.set(title=f"{algorithm}, N = {n}", ylabel="time per frame (ms)")
+        ax.legend(fontsize=7)
+    return save(fig, out, "jit_modes")

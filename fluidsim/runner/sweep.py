@@ -1,0 +1,338 @@
+"""Sweeps: a config's ``sweep:`` block expanded into points, and the executors that run them.
+
+``sweep:`` is a mapping of key -> list of values, expanded as a cartesian product (the last key
+varies fastest), or a list of such mappings whose products are run one after another (so the
+brute-force SPH can stop at a smaller n than the rest). Keys are config keys, dotted for nested
+ones (``solver.iterations``); the key ``cases`` takes a list of partial configs, each merged over
+the file's keys (so one sweep holds algorithms whose solver parameters differ). A ``--set`` of a
+swept key fixes that key: the axis is dropped.
+
+Every point is validated before any trial runs, so a bad point is a one-line error (exit 2)
+with nothing written. This module never imports numba: trials run in worker processes.
+"""
+from __future__ import annotations
+
+import copy
+import itertools
+import re
+import uuid
+from typing import Any
+
+from ..config import ConfigError, RunConfig, apply_overrides, validate
+
+CASES = "cases"
+_BARE = ("algorithm", "scene", "jit")  # keys whose value alone names the point
+
+
+def _merge(base: dict[str, Any], patch: dict[str, Any]) -> dict[str, Any]:
+    """``patch`` over ``base``, nested mappings merged key by key (copies; neither is changed)."""
+    out = copy.deepcopy(base)
+    for key, value in patch.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def _set_dotted(data: dict[str, Any], key: str, value: Any) -> dict[str, Any]:
+    parts = key.split(".")
+    patch: dict[str, Any] = {parts[-1]: value}
+    for part in reversed(parts[:-1]):
+        patch = {part: patch}
+    return _merge(data, patch)
+
+
+def _token(key: str, value: Any) -> str:
+    if key == CASES:
+        return str(value.get("algorithm", "case")) if isinstance(value, dict) else "case"
+    leaf = key.split(".")[-1]
+    text = str(value) if leaf in _BARE else f"{leaf}{value}"
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", text)
+
+
+def _blocks(sweep: Any) -> list[dict[str, Any]]:
+    if sweep in (None, {}, []):
+        return [{}]
+    blocks = sweep if isinstance(sweep, list) else [sweep]
+    for k, block in enumerate(blocks):
+        if not isinstance(block, dict):
+            where = f"sweep[{k}]" if isinstance(sweep, list) else "sweep"
+            raise ConfigError(f"{where}: expected a mapping of key -> list of values, got {type(block).__name__}")
+    return blocks
+
+
+def _axes(block: dict[str, Any], where: str, fixed: set[str]) -> list[tuple[str, list[Any]]]:
+    axes = []
+    for key, values in block.items():
+        if key in fixed:
+            continue
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"{where}.{key}: expected a non-empty list of values, e.g. {key}: [1024, 4096]")
+        if key == CASES and not all(isinstance(case, dict) for case in values):
+            raise ConfigError(f"{where}.cases: every case must be a mapping of config keys, e.g. - {{algorithm: eulerian}}")
+        if key == "sweep" or key.startswith("sweep."):
+            raise ConfigError(f"{where}.{key}: a sweep cannot sweep its own sweep: block")
+        axes.append((key, values))
+    return axes
+
+
+def expand(data: dict[str, Any], overrides: list[str] | tuple[str, ...] = ()) -> list[RunConfig]:
+    """The validated points of a sweep file's mapping (one point if it has no ``sweep:``).
+
+    Each point's ``name`` is the file's name plus one token per swept key (``essay-eulerian-n1024``);
+    names are unique. Raises ConfigError naming the point and the field.
+    """
+    data = apply_overrides(data, overrides)
+    fixed = {item.partition("=")[0].strip() for item in overrides}
+    point_overrides = [item for item in overrides if not item.partition("=")[0].strip().startswith("sweep")]
+    sweep = data.pop("sweep", None)
+    blocks = _blocks(sweep)
+    name = str(data.get("name", "sweep"))
+    points: list[RunConfig] = []
+    seen: dict[str, int] = {}
+    for b, block in enumerate(blocks):
+        where = f"sweep[{b}]" if isinstance(sweep, list) else "sweep"
+        axes = _axes(block, where, fixed)
+        for combo in itertools.product(*(values for _, values in axes)):
+            point, tokens = copy.deepcopy(data), [name]
+            for (key, _), value in zip(axes, combo):
+                point = _merge(point, value) if key == CASES else _set_dotted(point, key, value)
+                tokens.append(_token(key, value))
+            point = apply_overrides(point, point_overrides)  # --set wins over cases too
+            point["name"] = "-".join(tokens)
+            seen[point["name"]] = seen.get(point["name"], 0) + 1
+            if seen[point["name"]] > 1:
+                point["name"] += f"-{seen[point['name']]}"
+            try:
+                points.append(validate(point))
+            except ConfigError as exc:
+                label = ", ".join(f"{key}={value.get('algorithm', '...') if key == CASES else value}"
+                                  for (key, _), value in zip(axes, combo))
+                raise ConfigError(f"sweep point {len(points) + 1} ({label or 'base'}): {exc}") from None
+    return points
+
+
+def select(points: list[RunConfig], only: list[str] | tuple[str, ...]) -> list[RunConfig]:
+    """The points whose config has every ``key=value`` of ``only`` (dotted keys; values are YAML)."""
+    import yaml
+
+    wanted = []
+    for item in only:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--only: expected key=value (e.g. --only algorithm=eulerian), got {item!r}")
+        wanted.append((key.strip().split("."), yaml.safe_load(text)))
+
+    def value_of(config: RunConfig, parts: list[str]):
+        node: Any = config.model_dump(mode="json")
+        for part in parts:
+            node = node.get(part) if isinstance(node, dict) else None
+        return node
+
+    chosen = [p for p in points if all(value_of(p, parts) == value for parts, value in wanted)]
+    if not chosen:
+        raise ConfigError(f"--only: no point of the sweep has {', '.join(only)}")
+    return chosen
+
+
+def trials_of(points: list[RunConfig]) -> list[tuple[RunConfig, int]]:
+    """The plan: every (point, trial), in order."""
+    return [(config, trial) for config in points for trial in range(1, config.trials + 1)]
+
+
+# -- executors ---------------------------------------------------------------------------------
+
+class LocalExecutor:
+    """Trials one after another on this machine, each in a fresh process, frames streamed."""
+
+    name = "local"
+
+    def describe(self) -> dict[str, Any]:
+        return {"executor": "local"}
+
+    def run(self, todo, want_state: bool, on_frame):
+        from .run import trial_task
+
+        for config, trial in todo:
+            outcome = trial_task(config.model_dump(mode="json"), trial, want_state,
+                                 on_frame=lambda k, c=config, t=trial: on_frame(c, t, k))
+            yield config, trial, outcome
+
+    def close(self) -> None:
+        pass
+
+
+class DaskExecutor:
+    """Trials on a dask.distributed cluster: one task per trial, each in a fresh process there.
+
+    A worker thread runs one trial at a time, so start workers with ``--nthreads 1`` for clean
+    timings (numba's threads then get the worker's cores). Results come back in completion order
+    and are appended as they arrive; frames are not streamed. Without a scheduler address, a
+    cluster of one single-thread worker inside this process.
+    """
+
+    name = "dask"
+
+    def __init__(self, scheduler: str | None):
+        try:
+            from distributed import Client
+        except ImportError:
+            raise ConfigError("--executor dask: dask.distributed is not installed; "
+                              "pip install 'fluidsim[dask]' or use --executor local") from None
+        try:
+            self.client = (Client(scheduler, timeout="10s") if scheduler
+                           else Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None))
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ConfigError(f"--scheduler: cannot reach a dask scheduler at {scheduler!r} ({exc}); "
+                              "start one with `dask scheduler` and pass its tcp://HOST:PORT") from None
+        self.scheduler = scheduler or self.client.scheduler.address
+
+    def describe(self) -> dict[str, Any]:
+        info = self.client.scheduler_info()
+        workers = info.get("workers", {})
+        return {"executor": "dask", "scheduler": self.scheduler, "dask_workers": len(workers),
+                "dask_threads": sum(w.get("nthreads", 1) for w in workers.values())}
+
+    def run(self, todo, want_state: bool, on_frame):
+        from distributed import as_completed
+
+        del on_frame
+        futures = {}
+        for config, trial in todo:
+            future = self.client.submit(_remote_trial, config.model_dump(mode="json"), trial, want_state,
+                                        pure=False, key=f"{config.name}-trial{trial}-{uuid.uuid4().hex[:8]}")
+            futures[future] = (config, trial)
+        try:
+            for future in as_completed(futures):
+                config, trial = futures.pop(future)
+                try:
+                    outcome = future.result()
+                except Exception as exc:  # the task itself failed (worker lost, ...): record, go on
+                    outcome = {"result": {"frames": [], "stages": [],
+                                          "status": f"error: dask task failed: {type(exc).__name__}: {exc}"},
+                               "returncode": -1, "stderr": "", "threads": 0, "host": "", "numba_cache": "",
+                               "state": None}
+                yield config, trial, outcome
+        finally:
+            for future in futures:
+                future.cancel()
+
+    def close(self) -> None:
+        self.client.close()
+
+
+def _worker_slots() -> int:
+    """Trials this dask worker runs at once: its thread count."""
+    try:
+        from distributed import get_worker
+
+        return max(1, int(get_worker().state.nthreads))
+    except (ImportError, ValueError, AttributeError):
+        return 1
+
+
+def _remote_trial(config_json: dict, trial: int, want_state: bool) -> dict:
+    """A trial on a dask worker, numba's threads defaulting to the cores per worker thread."""
+    from .run import trial_task
+
+    return trial_task(config_json, trial, want_state, slots=_worker_slots())
+
+
+def make_executor(name: str, scheduler: str | None):
+    if name == "local":
+        if scheduler:
+            raise ConfigError("--scheduler: only --executor dask takes a scheduler address")
+        return LocalExecutor()
+    if name == "dask":
+        return DaskExecutor(scheduler)
+    raise ConfigError(f"--executor: unknown executor {name!r}; choose local or dask")
+
+
+# -- the plan, run into a results folder -------------------------------------------------------
+
+def _now() -> str:
+    import datetime as _dt
+
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = False, save_state: bool = False,
+             progress: bool = True, console=None, source: dict[str, Any] | None = None) -> int:
+    """Run every trial of ``points`` not yet in ``out_dir``; 0 if every planned trial ended ok, else 1.
+
+    Each finished trial is appended at once (atomic rewrites), and meta.json is rewritten after
+    it, so a sweep killed at any moment loses at most the trials in flight; ``resume`` skips
+    every trial runs.csv already holds, whatever its status.
+    """
+    from ..results import ResultsFolder
+    from .frames import TrialResult, summarize
+    from .run import environment
+
+    executor = executor or LocalExecutor()
+    plan = trials_of(points)
+    if resume:
+        folder = ResultsFolder.resume(out_dir)
+        meta = folder.read_meta()
+        meta.setdefault("resumed", []).append(_now())
+    else:
+        folder = ResultsFolder.create(out_dir)
+        meta = {"kind": "sweep" if source and source.get("sweep") else "run",
+                "config": points[0].model_dump(mode="json"),
+                "configs": [p.model_dump(mode="json") for p in points],
+                "plan": [[c.name, t] for c, t in plan], **(source or {}), **environment(),
+                "start": _now(), "end": None, "status": "running", "stages": {}, "numba_cache": {}, "threads": {}}
+    meta.update(executor.describe())
+    meta.update(status="running", end=None)
+    folder.write_meta(meta)
+    done = folder.finished_trials()
+    todo = [(c, t) for c, t in plan if (c.name, t) not in done]
+
+    bar = _progress(progress, console)
+    try:
+        with bar:
+            trials_task = bar.add_task(f"{points[0].name if len(points) == 1 else 'sweep'}: trials",
+                                       total=len(plan), completed=len(plan) - len(todo))
+            frames_task = bar.add_task("frames", total=points[0].frames, visible=executor.name == "local")
+
+            def on_frame(config, trial, frame):
+                if frame == 1 or bar.tasks[frames_task].total != config.frames:
+                    bar.reset(frames_task, total=config.frames, description=f"{config.name} trial {trial}: frames")
+                bar.update(frames_task, completed=frame)
+
+            for config, trial, outcome in executor.run(todo, save_state, on_frame):
+                result = TrialResult(**outcome["result"])
+                meta["stages"][config.name] = result.stages or meta["stages"].get(config.name, [])
+                meta["numba_cache"][config.name] = outcome["numba_cache"]
+                meta["threads"][config.name] = outcome["threads"]
+                if result.threading_layer:
+                    meta["threading_layer"] = result.threading_layer
+                if outcome.get("state"):
+                    from ..results import atomic_write_bytes
+
+                    atomic_write_bytes(folder.state_path(config.name, trial), outcome["state"])
+                row = summarize(config, trial, outcome["threads"], result)
+                row["host"] = outcome["host"]
+                folder.append_trial(result.frames, row)
+                folder.write_meta(meta)
+                if result.status != "ok" and console is not None:
+                    console.print(f"[red]{config.name} trial {trial}: {result.status}[/red]")
+                bar.update(trials_task, advance=1)
+        statuses = [str(row["status"]) for row in folder.read_runs().to_dict("records")]
+        missing = len(plan) - len(folder.finished_trials() & {(c.name, t) for c, t in plan})
+        meta["status"] = "ok" if not missing and all(s == "ok" for s in statuses) else "failed"
+    except KeyboardInterrupt:
+        meta["status"] = f"interrupted after {len(folder.finished_trials())} of {len(plan)} trials"
+        raise
+    finally:
+        meta["end"] = _now()
+        folder.write_meta(meta)
+        executor.close()
+    return 0 if meta["status"] == "ok" else 1
+
+
+def _progress(enabled: bool, console):
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    TimeRemainingColumn(), console=console, disable=not enabled, transient=False)

@@ -1,0 +1,177 @@
+"""`fluidsim report`: every table and figure is there, and its numbers are frames.csv's."""
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from fluidsim.cli import app
+from fluidsim.report.fits import linear_fit, power_law, t_quantile, trend_line
+from fluidsim.report.tables import essay_raw, frames_to_steady
+
+runner = CliRunner()
+SWEEP = {"name": "rep", "scene": "random", "frames": 4, "trials": 2, "seed": 0, "jit": "cached",
+         "sweep": {"cases": [{"algorithm": "eulerian", "dt": 0.1, "solver": {"iterations": 4}},
+                             {"algorithm": "sph-grid", "dt": 1e-4, "solver": {"substeps": 1}}],
+                   "n": [64, 256, 1024]}}
+FIGURES = ["graph_eulerian", "graph_sph-grid", "scaling", "warmup", "stages", "memory"]
+TABLES = ["table1", "fits", "raw", "warmup", "stages", "memory"]
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("report")
+    path = tmp / "sweep.yaml"
+    path.write_text(yaml.safe_dump(SWEEP, sort_keys=False))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("FLUIDSIM_CACHE_DIR", str(tmp / "cache"))
+        result = runner.invoke(app, ["sweep", str(path), "--out", str(tmp / "out"), "--no-progress"])
+    assert result.exit_code == 0, result.output
+    report = runner.invoke(app, ["report", str(tmp / "out"), "--out", str(tmp / "report"), "--n", "256",
+                                 "--pyperf", str(tmp / "report" / "frames.json")])
+    assert report.exit_code == 0, report.output
+    frames = pd.read_csv(tmp / "out" / "frames.csv")
+    frames["ms"] = frames["time_ns"] / 1e6
+    return tmp / "out", tmp / "report", frames, pd.read_csv(tmp / "out" / "runs.csv")
+
+
+def test_the_report_has_every_section_table_and_figure(swept):
+    _, report, _, _ = swept
+    text = (report / "report.md").read_text()
+    for heading in ("## Table 1", "## Graphs 1-4", "### Graph 1", "### Graph 2", "## Tables 2-5: raw time per frame at N = 256",
+                    "## The JIT question", "## Time per stage at N = 256", "## Memory per parcel", "## Machine"):
+        assert heading in text, heading
+    for name in TABLES:
+        assert (report / f"{name}.csv").is_file() and f"{name}.csv" in text
+    for name in FIGURES:
+        for ext in ("png", "svg"):
+            path = report / f"{name}.{ext}"
+            assert path.is_file() and path.stat().st_size > 1000 and f"({name}.{ext})" in text
+        assert (report / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "Failed trials" not in text and "Missing trials" not in text
+    meta = json.loads((swept[0] / "meta.json").read_text())
+    assert meta["cpu_model"] in text and meta["numba"] in text
+
+
+def test_table1_equals_frames(swept):
+    _, report, frames, runs = swept
+    table = pd.read_csv(report / "table1.csv")
+    assert len(table) == 6
+    for row in table.itertuples():
+        df = frames[(frames["algorithm"] == row.algorithm) & (frames["n"] == row.n)]
+        assert row.trials == 2 and row.failed == 0
+        assert row.mean_ms == pytest.approx(df["ms"].mean()) and row.median_ms == pytest.approx(df["ms"].median())
+        assert row.steady_mean_ms == pytest.approx(df.loc[~df["warmup"], "ms"].mean())
+        assert row.first_frame_ms == pytest.approx(df.loc[df["frame"] == 1, "ms"].mean())
+        assert row.frame_rate_hz == pytest.approx(1000 / row.mean_ms)
+        assert row.compile_ms == pytest.approx(df.groupby("trial")["compile_ns"].sum().mean() / 1e6)
+
+
+def test_raw_tables_are_the_frames_of_each_trial(swept):
+    _, report, frames, _ = swept
+    raw = pd.read_csv(report / "raw.csv")
+    for (algorithm, n), df in frames.groupby(["algorithm", "n"]):
+        mine = raw[(raw["algorithm"] == algorithm) & (raw["n"] == n)].set_index("frame")
+        for trial in (1, 2):
+            expected = df[df["trial"] == trial].set_index("frame")["ms"]
+            assert np.allclose(mine[f"trial_{trial}"].loc[expected.index], expected)
+
+
+def test_fits_equal_those_recomputed_from_frames(swept):
+    _, report, frames, _ = swept
+    fits = pd.read_csv(report / "fits.csv").set_index("algorithm")
+    for algorithm, df in frames.groupby("algorithm"):
+        per = df.groupby(["n", "trial"])
+        steady = per.apply(lambda g: g.loc[~g["warmup"], "ms"].median()).reset_index(name="ms")
+        slope, _ = np.polyfit(np.log(steady["n"]), np.log(steady["ms"]), 1)
+        assert fits.loc[algorithm, "exponent"] == pytest.approx(slope)
+        assert fits.loc[algorithm, "exponent_ci_low"] < slope < fits.loc[algorithm, "exponent_ci_high"]
+        means = per["ms"].mean().reset_index()
+        a, b = np.polyfit(means["n"].astype(float), means["ms"], 1)
+        assert fits.loc[algorithm, "trend_a"] == pytest.approx(a) and fits.loc[algorithm, "trend_b_ms"] == pytest.approx(b)
+        assert fits.loc[algorithm, "points"] == 6 and fits.loc[algorithm, "theory_exponent"] == 1.0
+
+
+def test_warmup_stages_and_memory_equal_frames(swept):
+    _, report, frames, runs = swept
+    warm = pd.read_csv(report / "warmup.csv")
+    ours = warm[warm["source"] == "fluidsim"]
+    for row in ours.itertuples():
+        df = frames[(frames["algorithm"] == row.algorithm) & (frames["n"] == row.n)]
+        first = df[df["frame"] == 1]
+        assert row.first_frame_ms == pytest.approx(first["ms"].mean())
+        assert row.jit_share == pytest.approx((first["jit_ns"] / 1e6).mean() / first["ms"].mean())
+        assert row.warmup_frames == pytest.approx(df.groupby("trial")["warmup"].sum().mean())
+        assert 0 < row.jit_share < 1  # cached: frame 1 loaded kernels, and computed
+    assert set(warm["source"]) == {"fluidsim", "essay (Java)"}
+    stages = pd.read_csv(report / "stages.csv")
+    row = stages[(stages["algorithm"] == "eulerian") & (stages["n"] == 256) & (stages["stage"] == "project")].iloc[0]
+    df = frames[(frames["algorithm"] == "eulerian") & (frames["n"] == 256) & ~frames["warmup"]]
+    assert row["median_ms"] == pytest.approx(df["project_ns"].median() / 1e6)
+    assert set(stages.loc[stages["algorithm"] == "sph-grid", "stage"]) == {"neighbours", "density", "forces", "integrate"}
+    memory = pd.read_csv(report / "memory.csv")
+    for row in memory.itertuples():
+        mine = runs[(runs["algorithm"] == row.algorithm) & (runs["n"] == row.n)]
+        assert row.state_bytes == mine["state_bytes"].median() and row.bytes_per_parcel == pytest.approx(row.state_bytes / row.n)
+
+
+def test_pyperf_export_holds_steady_values_and_warmups_and_compares(swept, tmp_path):
+    import pyperf
+
+    _, report, frames, _ = swept
+    suite = pyperf.BenchmarkSuite.load(str(report / "frames.json"))
+    assert len(suite.get_benchmarks()) == 6
+    for bench in suite.get_benchmarks():
+        df = frames[frames["run"] == bench.get_name()].sort_values(["trial", "frame"])
+        assert sorted(bench.get_values()) == pytest.approx(sorted(df.loc[~df["warmup"], "time_ns"] / 1e9))
+        warmups = [value for run in bench.get_runs() for _, value in run.warmups]
+        assert sorted(warmups) == pytest.approx(sorted(df.loc[df["warmup"], "time_ns"] / 1e9))
+    out = subprocess.run([sys.executable, "-m", "pyperf", "compare_to", str(report / "frames.json"),
+                          str(report / "frames.json")], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+
+
+def test_report_errors_are_one_line_exit_2(swept, tmp_path):
+    out, _, _, _ = swept
+    for args, message in (([tmp_path / "none"], "not a folder"), ([tmp_path], "no results here"),
+                          ([out, "--n", "999"], "--n: no trial ran at n = 999")):
+        result = runner.invoke(app, ["report", *map(str, args), "--out", str(tmp_path / "r")])
+        assert result.exit_code == 2 and message in result.output and len(result.output.strip().splitlines()) == 1
+    assert not (tmp_path / "r").exists()
+
+
+# -- the numbers behind the fits -----------------------------------------------------------------
+
+def test_student_t_quantiles_match_the_tables():
+    for df, expected in ((1, 12.7062047), (2, 4.30265273), (5, 2.57058184), (10, 2.22813885), (30, 2.04227246)):
+        assert t_quantile(0.975, df) == pytest.approx(expected, abs=1e-6)
+    assert t_quantile(0.025, 4) == pytest.approx(-2.77644511, abs=1e-6)
+    assert t_quantile(0.975, 1e6) == pytest.approx(1.959966, abs=1e-5)
+
+
+def test_fits_recover_known_laws_and_their_intervals():
+    n = np.array([1024, 4096, 9216, 12544, 16384] * 3, dtype=float)
+    exact = power_law(n, 3e-4 * n ** 1.5)
+    assert exact.slope == pytest.approx(1.5) and exact.r2 == pytest.approx(1.0) and exact.ci_high - exact.ci_low < 1e-9
+    rng = np.random.default_rng(7)
+    noisy = power_law(n, 3e-4 * n ** 1.5 * np.exp(rng.normal(0, 0.05, n.size)))
+    x, y = np.log(n), np.log(3e-4 * n ** 1.5 * np.exp(rng.normal(0, 0.05, n.size)))
+    assert noisy.ci_low < noisy.slope < noisy.ci_high and 1.3 < noisy.slope < 1.7
+    fit = linear_fit(x, y)  # the interval is slope +- t * SE with SE from the residuals
+    residual = y - (fit.slope * x + fit.intercept)
+    se = math.sqrt((residual @ residual) / (x.size - 2) / ((x - x.mean()) ** 2).sum())
+    assert fit.ci_high - fit.slope == pytest.approx(t_quantile(0.975, x.size - 2) * se)
+    trend, equation = trend_line("sph-brute", n, 2e-6 * n ** 2 + 5.0)
+    assert trend.slope == pytest.approx(2e-6) and trend.intercept == pytest.approx(5.0) and "N^2" in equation
+
+
+def test_frames_to_steady_reads_the_essays_tables():
+    raw = essay_raw()
+    table2 = raw[(raw["algorithm"] == "eulerian") & (raw["trial"] == 1)].sort_values("frame")["ms"].to_numpy()
+    assert frames_to_steady(table2) == 3  # 53.8, 25.4, 12.4 ms, then within 25% of the late median (9.4 ms)
+    assert frames_to_steady(np.array([5.0, 1.0, 1.0, 1.1])) == 1 and frames_to_steady(np.ones(4)) == 0

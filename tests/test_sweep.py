@@ -1,0 +1,184 @@
+"""`fluidsim sweep`: expansion, one-line errors, resume after a kill, failures, the dask executor."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from fluidsim.cli import app
+from fluidsim.config import ConfigError, load
+from fluidsim.runner.sweep import expand, select
+
+from .conftest import ROOT
+
+runner = CliRunner()
+BASE = {"name": "sw", "algorithm": "eulerian", "scene": "random", "n": 64, "frames": 2, "trials": 2, "dt": 0.1,
+        "seed": 1, "jit": "cold", "solver": {"iterations": 4, "dtype": "float64"}}
+
+
+def write(tmp_path, data, name="sweep.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+# -- expansion -----------------------------------------------------------------------------------
+
+def test_a_sweep_is_the_cartesian_product_in_key_order_with_unique_names():
+    points = expand({**BASE, "sweep": {"n": [64, 256], "solver.iterations": [2, 3, 5]}})
+    assert [(p.n, p.solver["iterations"]) for p in points] == [(64, 2), (64, 3), (64, 5), (256, 2), (256, 3), (256, 5)]
+    assert [p.name for p in points][:2] == ["sw-n64-iterations2", "sw-n64-iterations3"]
+    assert len({p.name for p in points}) == 6
+    assert all(p.solver["dtype"] == "float64" and not p.sweep for p in points)  # dotted keys merge, sweep is gone
+
+
+def test_cases_merge_over_the_file_and_a_list_of_blocks_is_their_union():
+    data = {**BASE, "sweep": [
+        {"cases": [{"algorithm": "eulerian", "solver": {"iterations": 7}},
+                   {"algorithm": "sph-grid", "dt": 1e-4, "solver": {"substeps": 1}}], "n": [64, 256]},
+        {"cases": [{"algorithm": "sph-brute", "dt": 1e-4, "solver": {"substeps": 1}}], "n": [100]},
+    ]}
+    data.pop("solver")
+    points = expand(data)
+    assert [(p.algorithm, p.n) for p in points] == [("eulerian", 64), ("eulerian", 256), ("sph-grid", 64),
+                                                    ("sph-grid", 256), ("sph-brute", 100)]
+    assert points[0].solver["iterations"] == 7 and points[2].dt == 1e-4 and points[0].dt == 0.1
+    assert points[0].name == "sw-eulerian-n64" and points[-1].name == "sw-sph-brute-n100"
+
+
+def test_set_wins_and_fixes_a_swept_key():
+    data = {**BASE, "sweep": {"n": [64, 256], "seed": [1, 2]}}
+    points = expand(data, ["n=1024", "trials=1"])
+    assert [(p.n, p.seed, p.trials) for p in points] == [(1024, 1, 1), (1024, 2, 1)]
+    assert [p.name for p in expand(data, ["sweep.n=[16]"])] == ["sw-n16-seed1", "sw-n16-seed2"]
+    assert [p.seed for p in select(expand(data), ["seed=2"])] == [2, 2]
+
+
+def test_the_essay_sweep_runs_the_per_algorithm_essay_configs_at_the_essay_sizes():
+    points = expand(yaml.safe_load((ROOT / "configs" / "essay.yaml").read_text()))
+    assert len(points) == 20 and {p.n for p in points} == {1024, 4096, 9216, 12544, 16384}
+    assert all(p.trials == 3 and p.frames == 10 and p.jit == "cold" for p in points)
+    for point in points:
+        if point.n == 16384:
+            alone = load(ROOT / "configs" / f"essay-{point.algorithm}.yaml")
+            assert point.model_dump(exclude={"name"}) == alone.model_dump(exclude={"name"})
+    for name in ("scaling", "jit"):  # the other shipped sweeps expand and validate
+        assert expand(yaml.safe_load((ROOT / "configs" / f"{name}.yaml").read_text()))
+
+
+BAD = {
+    "not a list": ({"sweep": {"n": 64}}, "sweep.n: expected a non-empty list"),
+    "empty list": ({"sweep": {"n": []}}, "sweep.n: expected a non-empty list"),
+    "block not a mapping": ({"sweep": [[64]]}, "sweep[0]: expected a mapping"),
+    "case not a mapping": ({"sweep": {"cases": ["eulerian"]}}, "sweep.cases: every case must be a mapping"),
+    "bad point": ({"sweep": {"n": [64, 1000]}}, "sweep point 2 (n=1000): n: 1000 is not a square number"),
+    "unknown key in a case": ({"sweep": {"cases": [{"colour": 1}]}}, "sweep point 1 (cases=...): colour: unknown key"),
+    "bad value": ({"sweep": {"dt": [0.1, "nan"]}}, "sweep point 2 (dt=nan): dt: input should be a finite number"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD), ids=list(BAD))
+def test_bad_sweep_files_exit_2_with_one_line_and_write_nothing(case, tmp_path):
+    changes, message = BAD[case]
+    out = tmp_path / "out"
+    result = invoke("sweep", write(tmp_path, {**BASE, **changes}), "--out", out, "--no-progress")
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in result.output
+    assert not out.exists()
+
+
+def test_bad_sweep_flags_exit_2(tmp_path):
+    path = write(tmp_path, {**BASE, "sweep": {"n": [64]}})
+    for args, message in ((["--only", "algorithm=lbm"], "--only: no point"), (["--executor", "mpi"], "--executor"),
+                          (["--scheduler", "tcp://x:1"], "--scheduler: only --executor dask"),
+                          (["--resume", tmp_path / "nowhere"], "--resume"),
+                          (["--resume", tmp_path, "--out", tmp_path / "o"], "--out")):
+        result = invoke("sweep", path, "--no-progress", *args)
+        assert result.exit_code == 2 and message in result.output, (args, result.output)
+    assert not (tmp_path / "o").exists()
+
+
+# -- execution -----------------------------------------------------------------------------------
+
+def _fluidsim(*args, **kwargs):
+    return subprocess.Popen([sys.executable, "-m", "fluidsim", *map(str, args)], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kwargs)
+
+
+@pytest.mark.slow
+def test_a_killed_sweep_resumes_without_losing_or_repeating_a_trial(tmp_path, worker_env):
+    path = write(tmp_path, {**BASE, "frames": 3, "sweep": {"seed": [1, 2]}})
+    out = tmp_path / "out"
+    proc = _fluidsim("sweep", path, "--out", out, "--no-progress", env=worker_env, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (out / "runs.csv").is_file():
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its trial process, mid-way
+    proc.wait()
+    runs = pd.read_csv(out / "runs.csv")
+    assert 1 <= len(runs) < 4, "the kill should land mid-sweep"
+    kept_frames = (out / "frames.csv").read_text()
+    assert json.loads((out / "meta.json").read_text())["status"] == "running"
+
+    report = invoke("report", out, "--out", tmp_path / "partial")  # a partial folder reports what is missing
+    assert report.exit_code == 0, report.output
+    text = (tmp_path / "partial" / "report.md").read_text()
+    assert "## Missing trials" in text and f"{4 - len(runs)} missing" in text
+
+    resumed = _fluidsim("sweep", "--resume", out, "--no-progress", env=worker_env)
+    _, err = resumed.communicate(timeout=300)
+    assert resumed.returncode == 0, err
+    runs = pd.read_csv(out / "runs.csv")
+    assert sorted(zip(runs["run"], runs["trial"])) == [("sw-seed1", 1), ("sw-seed1", 2), ("sw-seed2", 1), ("sw-seed2", 2)]
+    assert (out / "frames.csv").read_text().startswith(kept_frames)  # what was written stays, byte for byte
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["status"] == "ok" and len(meta["resumed"]) == 1
+    again = invoke("sweep", "--resume", out, "--no-progress")  # nothing left: runs no trial
+    assert again.exit_code == 0 and len(pd.read_csv(out / "runs.csv")) == 4
+
+
+@pytest.mark.slow
+def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path):
+    data = {**BASE, "trials": 1, "frames": 3, "solver": {"dtype": "float32"},
+            "sweep": {"scene_params.velocity": [[-1.0, 1.0], [-3e38, 3e38]]}}  # the second overflows float32
+    out = tmp_path / "out"
+    result = invoke("sweep", write(tmp_path, data), "--out", out, "--no-progress")
+    assert result.exit_code == 1
+    runs = pd.read_csv(out / "runs.csv")
+    assert list(runs["status"].str.split().str[0]) == ["ok", "unstable"]
+    assert invoke("report", out).exit_code == 0
+    text = (out / "report.md").read_text()
+    assert "## Failed trials" in text and "unstable at frame 1" in text and "## Table 1" in text
+
+
+@pytest.mark.slow
+def test_the_dask_executor_runs_every_trial_on_a_cluster(tmp_path, worker_env):
+    from distributed import LocalCluster
+
+    path = write(tmp_path, {**BASE, "sweep": {"seed": [1, 2]}})
+    out = tmp_path / "out"
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        proc = _fluidsim("sweep", path, "--out", out, "--no-progress", "--executor", "dask",
+                         "--scheduler", cluster.scheduler_address, env=worker_env)
+        _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    runs = pd.read_csv(out / "runs.csv")
+    assert sorted(zip(runs["run"], runs["trial"])) == [("sw-seed1", 1), ("sw-seed1", 2), ("sw-seed2", 1), ("sw-seed2", 2)]
+    assert (runs["status"] == "ok").all() and runs["host"].notna().all()
+    frames = pd.read_csv(out / "frames.csv")
+    assert frames.groupby(["run", "trial"])["frame"].apply(list).map(lambda f: f == [1, 2]).all()
+    assert frames.loc[frames["frame"] == 1, "compile_ns"].gt(0).all()  # cold: each trial compiled afresh
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["executor"] == "dask" and meta["scheduler"] == cluster.scheduler_address and meta["dask_workers"] == 1
