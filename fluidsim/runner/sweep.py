@@ -122,7 +122,7 @@ def select(points: list[RunConfig], only: list[str] | tuple[str, ...]) -> list[R
         key, sep, text = item.partition("=")
         if not sep or not key.strip():
             raise ConfigError(f"--only: expected key=value (e.g. --only algorithm=eulerian), got {item!r}")
-        wanted.append((key.strip().split("."), yaml.safe_load(text)))
+        wanted.append((key.strip().split("."), yaml.safe_load(text), text.strip()))
 
     def value_of(config: RunConfig, parts: list[str]):
         node: Any = config.model_dump(mode="json")
@@ -130,7 +130,7 @@ def select(points: list[RunConfig], only: list[str] | tuple[str, ...]) -> list[R
             node = node.get(part) if isinstance(node, dict) else None
         return node
 
-    chosen = [p for p in points if all(value_of(p, parts) == value for parts, value in wanted)]
+    chosen = [p for p in points if all(value_of(p, parts) in (value, text) for parts, value, text in wanted)]
     if not chosen:
         raise ConfigError(f"--only: no point of the sweep has {', '.join(only)}")
     return chosen
