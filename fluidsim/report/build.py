@@ -49,14 +49,23 @@ def load(root: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, dict]]:
     return frames_df, runs_df, metas
 
 
-def markdown(df: pd.DataFrame, floats: str = "{:.3g}") -> str:
+def _number(value: float) -> str:
+    """Three significant figures, but never an exponent for a count of milliseconds or bytes."""
+    if abs(value) >= 1000:
+        return f"{value:,.0f}"
+    if abs(value) >= 100:
+        return f"{value:.0f}"
+    return f"{value:.3g}"
+
+
+def markdown(df: pd.DataFrame, floats: str | None = None) -> str:
     cols = list(df.columns)
     lines = ["| " + " | ".join(map(str, cols)) + " |", "|" + "|".join("---" for _ in cols) + "|"]
     for row in df.itertuples(index=False):
         cells = []
         for value in row:
             if isinstance(value, (float, np.floating)):
-                cells.append("" if pd.isna(value) else floats.format(value))
+                cells.append("" if pd.isna(value) else floats.format(value) if floats else _number(value))
             else:
                 cells.append(str(value))
         lines.append("| " + " | ".join(cells) + " |")
