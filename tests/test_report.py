@@ -175,3 +175,12 @@ def test_frames_to_steady_reads_the_essays_tables():
     table2 = raw[(raw["algorithm"] == "eulerian") & (raw["trial"] == 1)].sort_values("frame")["ms"].to_numpy()
     assert frames_to_steady(table2) == 3  # 53.8, 25.4, 12.4 ms, then within 25% of the late median (9.4 ms)
     assert frames_to_steady(np.array([5.0, 1.0, 1.0, 1.1])) == 1 and frames_to_steady(np.ones(4)) == 0
+
+
+def test_report_compiles_nothing(swept, tmp_path, worker_env):
+    out, _, _, _ = swept
+    code = ("import sys; from fluidsim.report.build import build; "
+            f"build({str(out)!r}, {str(tmp_path)!r}); assert 'numba' not in sys.modules, 'report imported numba'")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=worker_env)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "report.md").is_file()
