@@ -191,8 +191,7 @@ def _sections(frames, runs, out: Path, at: int, plots) -> list[str]:
     _write_csv(out, "raw", raw)
     lines += [f"## Tables 2-5: raw time per frame at N = {at}", "",
               "ms of each frame of each trial (all sizes: [raw.csv](raw.csv)).", ""]
-    for key, df in raw[raw["n"] == at].groupby(others, sort=True):
-        row = dict(zip(others, key if isinstance(key, tuple) else (key,)))
+    for row, df in tables.groups(raw[raw["n"] == at], keys):
         body = df.drop(columns=keys).dropna(axis=1, how="all")
         lines += [f"### {plots._label({**row, 'n': at}, keys)}", "", markdown(body, "{:.2f}"), ""]
     warm = tables.warmup_table(frames, keys)

@@ -13,6 +13,7 @@ import pandas as pd
 
 from ..results import atomic_write_bytes
 from .fits import THEORY, order_function
+from .tables import groups
 
 COLOURS = {"eulerian": "#1f77b4", "quadtree": "#ff7f0e", "sph-brute": "#d62728", "sph-grid": "#2ca02c"}
 TITLES = {"eulerian": "Eulerian (uniform grid)", "quadtree": "Quadtree-optimised Eulerian",
@@ -104,9 +105,7 @@ def scaling(stats: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
     """Every point's steady median against N, log-log, one line per algorithm (and other keys)."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    others = [k for k in keys if k != "n"]
-    for key, df in stats.groupby(others, sort=True):
-        row = dict(zip(others, key if isinstance(key, tuple) else (key,)))
+    for row, df in groups(stats, keys):
         med = df.groupby("n")["steady_median_ms"].median()
         ax.loglog(med.index, med.values, "o-", color=COLOURS.get(row["algorithm"]), ms=4, label=_label(row, keys))
     ax.set(xlabel="N (fluid parcels)", ylabel="steady time per frame (ms, median over trials)",
@@ -121,12 +120,11 @@ def warmup(frames: pd.DataFrame, essay_raw: pd.DataFrame, keys: list[str], n: in
     the essay's Java trials (Tables 2-5) dashed where it measured the same N."""
     plt = _pyplot()
     points = frames[frames["n"] == n]
-    groups = list(points.groupby([k for k in keys if k != "n"], sort=True))
-    cols = min(2, len(groups)) or 1
-    rows = (len(groups) + cols - 1) // cols or 1
+    panels = list(groups(points, keys))
+    cols = min(2, len(panels)) or 1
+    rows = (len(panels) + cols - 1) // cols or 1
     fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 3.4 * rows), squeeze=False)
-    for ax, (key, df) in zip(axes.flat, groups):
-        row = dict(zip([k for k in keys if k != "n"], key if isinstance(key, tuple) else (key,)))
+    for ax, (row, df) in zip(axes.flat, panels):
         colour = COLOURS.get(row["algorithm"], "k")
         for k, (_, trial) in enumerate(df.sort_values("frame").groupby(["source", "run", "trial"], sort=True)):
             x = trial["frame"].to_numpy()
@@ -143,7 +141,7 @@ def warmup(frames: pd.DataFrame, essay_raw: pd.DataFrame, keys: list[str], n: in
 
         ax.xaxis.set_major_locator(ticker.MaxNLocator(integer=True))
         ax.legend(fontsize=7)
-    for ax in list(axes.flat)[len(groups):]:
+    for ax in list(axes.flat)[len(panels):]:
         ax.set_visible(False)
     fig.suptitle(f"Warm-up at N = {n}")
     return save(fig, out, "warmup")
@@ -153,11 +151,9 @@ def stages(table: pd.DataFrame, keys: list[str], n: int, out: Path) -> list[str]
     """Stacked bars: median steady ms of each stage, one bar per point at N = n."""
     plt = _pyplot()
     table = table[table["n"] == n]
-    others = [k for k in keys if k != "n"]
     labels, bars = [], []
-    for key, df in table.groupby(others, sort=True):
-        row = dict(zip(others, key if isinstance(key, tuple) else (key,)))
-        labels.append("\n".join([row["algorithm"], *[f"{k}={row[k]}" for k in others if k != "algorithm"]]))
+    for row, df in groups(table, keys):
+        labels.append("\n".join([row["algorithm"], *[f"{k}={v}" for k, v in row.items() if k != "algorithm"]]))
         bars.append(dict(zip(df["stage"], df["median_ms"])))
     names = list(dict.fromkeys(stage for bar in bars for stage in bar))
     cmap = plt.get_cmap("tab20")
@@ -181,9 +177,7 @@ def memory(table: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
     """State bytes per live parcel against N, one line per algorithm."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
-    others = [k for k in keys if k != "n"]
-    for key, df in table.groupby(others, sort=True):
-        row = dict(zip(others, key if isinstance(key, tuple) else (key,)))
+    for row, df in groups(table, keys):
         df = df.sort_values("n")
         ax.semilogx(df["n"], df["bytes_per_parcel"], "o-", color=COLOURS.get(row["algorithm"]), ms=4,
                     label=_label(row, keys))

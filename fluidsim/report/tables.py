@@ -47,6 +47,13 @@ def point_keys(runs: pd.DataFrame) -> list[str]:
     return keys
 
 
+def groups(df: pd.DataFrame, keys: list[str], drop: tuple[str, ...] = ("n",)):
+    """(key values as a dict, rows) for each combination of ``keys`` but ``drop``, sorted."""
+    others = [k for k in keys if k not in drop]
+    for key, rows in df.groupby(others, sort=True):
+        yield dict(zip(others, key if isinstance(key, tuple) else (key,))), rows
+
+
 def with_keys(frames: pd.DataFrame, runs: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     """frames with the key columns of their trial (from runs) and ``ms`` = time_ns / 1e6."""
     extra = [k for k in keys if k not in frames.columns]
@@ -200,16 +207,14 @@ def fits_table(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     N (its order's form, equation, R^2), and the log-log exponent of the steady median with its 95% CI,
     beside the theoretical exponent. One point per trial."""
     stats = trial_stats(frames, keys)
-    others = [k for k in keys if k != "n"]
     rows = []
-    for key, df in stats.groupby(others, sort=True):
-        key = key if isinstance(key, tuple) else (key,)
-        algorithm = dict(zip(others, key))["algorithm"]
+    for point, df in groups(stats, keys):
+        algorithm = point["algorithm"]
         n = df["n"].to_numpy(dtype=float)
         trend, equation = trend_line(algorithm, n, df["mean_ms"].to_numpy())
         steady = df["steady_median_ms"].fillna(df["median_ms"]).to_numpy()
         power = power_law(n, steady)
-        rows.append({**dict(zip(others, key)), "sizes": int(np.unique(n).size), "points": int(n.size),
+        rows.append({**point, "sizes": int(np.unique(n).size), "points": int(n.size),
                      "order": THEORY.get(algorithm, ("n", "O(n)", 1.0))[1], "trend_equation": equation,
                      "trend_a": trend.slope, "trend_b_ms": trend.intercept, "trend_r2": trend.r2,
                      "exponent": power.slope, "exponent_ci_low": power.ci_low, "exponent_ci_high": power.ci_high,
