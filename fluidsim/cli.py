@@ -159,6 +159,40 @@ def sweep(
     raise typer.Exit(code=code)
 
 
+@app.command()
+def scenes(
+    name: Annotated[Optional[str], typer.Argument(help="Show one scene (default: all).", show_default=False)] = None,
+) -> None:
+    """List the scenes: their parameters, what they require, and the stages each algorithm runs.
+
+    Stages are those of the solver's default (the essay's) parameters; zero viscosity or diffusion
+    in solver: drops the matching diffusion solve.
+    """
+    from .scenes import FAMILY, SCENES
+    from .solvers.params import PARAMS
+    from .solvers.stages import stage_names
+
+    if name is not None and name not in SCENES:
+        _fail(f"scene: unknown scene {name!r}; choose one of {', '.join(SCENES)}")
+    for scene in ([SCENES[name]] if name else SCENES.values()):
+        typer.echo(f"{scene.name}: {scene.description}")
+        for family, variant in scene.variants.items():
+            params = variant.params()
+            requires = variant.requires(params)
+            typer.echo(f"  on {dict(grid='grids').get(family, family)} ({', '.join(a for a, f in FAMILY.items() if f == family)}):")
+            typer.echo(f"    requires: {', '.join(requires.words()) or 'nothing beyond a closed box'}")
+            typer.echo("    scene_params:")
+            for key, field in variant.params.model_fields.items():
+                typer.echo(f"      {key} = {getattr(params, key)!r}: {field.description}")
+            for algorithm in (a for a, f in FAMILY.items() if f == family):
+                names = stage_names(algorithm, PARAMS[algorithm](), requires)
+                typer.echo(f"    {algorithm} frame: {' -> '.join(names)}")
+        refused = [a for a in FAMILY if scene.refusal(a)]
+        if refused:
+            typer.echo(f"  not on: {', '.join(refused)}")
+        typer.echo("")
+
+
 def _print_sweep_summary(out: Path, console) -> None:
     from rich.table import Table
 

@@ -96,14 +96,18 @@ def validate(data: dict[str, Any]) -> RunConfig:
     except ValidationError as exc:
         raise ConfigError(_first_error(exc, "solver", PARAMS[config.algorithm])) from None
     scene_def = SCENES[config.scene]
-    if config.algorithm not in scene_def.algorithms():
-        able = ", ".join(scene_def.algorithms())
-        raise ConfigError(f"scene: {config.scene!r} cannot run on algorithm {config.algorithm!r}; it runs on: {able}")
+    refusal = scene_def.refusal(config.algorithm)
+    if refusal:
+        raise ConfigError(f"scene: {refusal}")
     scene_model = scene_def.params_model(config.algorithm)
     try:
         scene = scene_model.model_validate(config.scene_params)
     except ValidationError as exc:
         raise ConfigError(_first_error(exc, "scene_params", scene_model)) from None
+    requires = scene_def.requires(config.algorithm, scene)
+    if config.algorithm == "quadtree" and solver.adapt and solver.criterion == "spread" and not requires.density:
+        raise ConfigError(f"solver.criterion: spread adapts to the density, which scene {config.scene!r} does not "
+                          "carry; use criterion: activity (or adapt: false)")
     if config.algorithm in GRID_ALGORITHMS and config.side ** 2 != config.n:
         side = config.side
         raise ConfigError(

@@ -59,6 +59,14 @@ class PlumeParams(BaseModel):
     lift: FiniteFloat = Field(5.0, description="upward acceleration inside the source (box lengths / time^2)")
 
 
+class CavityParams(BaseModel):
+    """The lid-driven cavity: fluid at rest in a closed box with no-slip walls whose top wall
+    slides at unit speed (one box length per unit time), so Re = 1 / solver.viscosity
+    (Ghia, Ghia & Shin 1982 tabulate Re = 100 at viscosity 0.01). Velocity only: no density."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
 class RandomParticleParams(BaseModel):
     """The essay's particle scene: N particles at uniform random positions in a box of side L,
     with h = 0.5 L / sqrt(N), so that N particles at spacing h would cover a quarter of the box."""
@@ -115,6 +123,11 @@ def _plume_grid(params: PlumeParams, n: int, rng: np.random.Generator) -> dict:
             "u_source": zero.copy(), "v_source": params.lift * inside}
 
 
+def _cavity_grid(params: CavityParams, n: int, rng: np.random.Generator) -> dict:
+    side = math.isqrt(n)
+    return {"u": np.zeros((side, side)), "v": np.zeros((side, side))}
+
+
 def _random_particles(params: RandomParticleParams, n: int, rng: np.random.Generator) -> dict:
     size = params.size
     h = 0.5 * size / math.sqrt(n)
@@ -154,43 +167,100 @@ def _dam_break(params: DamBreakParams, n: int, rng: np.random.Generator) -> dict
 
 
 @dataclass(frozen=True)
+class Requirements:
+    """What a scene needs a solver to model. Each solver builds its frame from this and its own
+    parameters (zero viscosity or diffusion: no diffusion solve), never more (``fluidsim scenes``)."""
+
+    density: bool = True
+    """a density (dye) field carried by the flow: else no density stages"""
+    sources: bool = False
+    """density or momentum added inside a region every frame (Stam's add_source)"""
+    gravity: bool = False
+    """a body force on every parcel"""
+    lid: bool = False
+    """a moving lid (the top wall slides at unit speed) and no-slip walls"""
+    free_surface: bool = False
+    """fluid with empty space around it (particles only)"""
+
+    def words(self) -> list[str]:
+        return [name.replace("_", " ") for name, value in self.__dict__.items() if value]
+
+
+CAPABILITIES = {"grid": {"density", "sources", "lid"}, "particles": {"gravity", "free_surface"}}
+"""Requirement -> the families that can model it."""
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A scene on one algorithm family: its parameters, initial state and requirements."""
+
+    params: type[BaseModel]
+    initial: Callable[[BaseModel, int, np.random.Generator], dict]
+    requires: Callable[[BaseModel], Requirements]
+
+
+@dataclass(frozen=True)
 class Scene:
-    """A scene: what it requires, and per algorithm family its parameters and initial state."""
+    """A scene: per algorithm family its parameters, initial state and requirements."""
 
     name: str
     description: str
-    requires: tuple[str, ...]
-    variants: dict[str, tuple[type[BaseModel], Callable[[BaseModel, int, np.random.Generator], dict]]]
+    variants: dict[str, Variant]
 
     def algorithms(self) -> list[str]:
         return [a for a, family in FAMILY.items() if family in self.variants]
 
+    def refusal(self, algorithm: str) -> str:
+        """Why ``algorithm`` cannot run this scene (one line), or '' if it can."""
+        family = FAMILY[algorithm]
+        if family in self.variants:
+            return ""
+        needs = set()
+        for variant in self.variants.values():
+            needs |= set(variant.requires(variant.params()).words())
+        missing = sorted(w for w in needs if w.replace(" ", "_") not in CAPABILITIES[family])
+        why = f"it needs {', '.join(missing)}, which {algorithm} does not model" if missing else \
+            f"it has no {family} form"
+        return f"scene {self.name!r} cannot run on {algorithm!r}: {why}; it runs on: {', '.join(self.algorithms())}"
+
     def params_model(self, algorithm: str) -> type[BaseModel]:
-        return self.variants[FAMILY[algorithm]][0]
+        return self.variants[FAMILY[algorithm]].params
+
+    def requires(self, algorithm: str, params: BaseModel) -> Requirements:
+        return self.variants[FAMILY[algorithm]].requires(params)
 
     def initial(self, algorithm: str, params: BaseModel, n: int, seed: int) -> dict:
         """Initial state of this scene for ``algorithm`` with ``n`` parcels."""
-        return self.variants[FAMILY[algorithm]][1](params, n, np.random.default_rng(seed))
+        return self.variants[FAMILY[algorithm]].initial(params, n, np.random.default_rng(seed))
+
+
+def _gravity(params) -> Requirements:
+    return Requirements(density=False, gravity=any(params.gravity))
 
 
 SCENES: dict[str, Scene] = {
     "random": Scene(
         name="random",
         description="the essay's scene: uniform random density and velocity per cell, or random particles",
-        requires=("density", "velocity", "viscosity", "diffusion", "closed box"),
-        variants={"grid": (RandomGridParams, _random_grid), "particles": (RandomParticleParams, _random_particles)},
+        variants={"grid": Variant(RandomGridParams, _random_grid, lambda p: Requirements()),
+                  "particles": Variant(RandomParticleParams, _random_particles, _gravity)},
     ),
     "plume": Scene(
         name="plume",
         description="a small density and velocity source in a large, mostly empty box",
-        requires=("density", "velocity", "viscosity", "diffusion", "sources", "closed box"),
-        variants={"grid": (PlumeParams, _plume_grid)},
+        variants={"grid": Variant(PlumeParams, _plume_grid,
+                                  lambda p: Requirements(sources=p.density_rate != 0 or p.lift != 0))},
+    ),
+    "cavity": Scene(
+        name="cavity",
+        description="the lid-driven cavity: a closed box whose top wall slides at unit speed (Re = 1/viscosity)",
+        variants={"grid": Variant(CavityParams, _cavity_grid, lambda p: Requirements(density=False, lid=True))},
     ),
     "dam_break": Scene(
         name="dam_break",
         description="a block of fluid at rest spacing collapsing under gravity in a closed box",
-        requires=("velocity", "gravity", "viscosity", "closed box", "free surface"),
-        variants={"particles": (DamBreakParams, _dam_break)},
+        variants={"particles": Variant(DamBreakParams, _dam_break,
+                                       lambda p: Requirements(density=False, gravity=any(p.gravity), free_surface=True))},
     ),
 }
 """Every scene, by the name used in configs."""

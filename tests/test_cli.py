@@ -225,5 +225,5 @@ def test_a_particle_count_is_not_held_to_squares_but_a_grid_is(tmp_path):
     assert validate({**BASE, "algorithm": "sph-grid", "n": 1000, "solver": {}}).n == 1000
     with pytest.raises(ConfigError, match="not a square number"):
         validate({**BASE, "n": 1000})
-    with pytest.raises(ConfigError, match="cannot run on algorithm 'eulerian'"):
+    with pytest.raises(ConfigError, match="scene 'dam_break' cannot run on 'eulerian': it needs free surface, gravity, which eulerian does not model"):
         validate({**BASE, "scene": "dam_break"})

@@ -95,7 +95,7 @@ def _project(u, v, iterations):
     p, div = np.zeros_like(u), np.zeros_like(u)
     divergence(u, v, div, p, 0.5 / side)
     gauss_seidel(SCALAR, p, div, 1.0, 0.25, iterations)
-    subtract_gradient(u, v, p, 0.5 * side)
+    subtract_gradient(u, v, p, 0.5 * side, X_COMPONENT, Y_COMPONENT)
     return p, div
 
 

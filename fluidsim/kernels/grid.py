@@ -20,28 +20,44 @@ X_COMPONENT = 1
 """``b`` for the x velocity: reflected (negated) at the left and right walls."""
 Y_COMPONENT = 2
 """``b`` for the y velocity: reflected at the bottom and top walls."""
+LID_X = 3
+"""``b`` for the x velocity of a lid-driven box: no-slip walls (every wall's ghost is the
+negated fluid cell, so the wall value is zero) and a top wall sliding at unit speed (the top
+ghost is 2 - the fluid cell, so the wall value is 1)."""
+NO_SLIP_Y = 4
+"""``b`` for the y velocity of a lid-driven box: zero on every wall."""
 
 
 @jit
 def set_bnd(b, x):
     """Stam's boundary: copy (b=0) or reflect the normal component (b=1, 2); corners averaged.
+    A lid-driven box (b=3, 4) reflects both components at every wall, plus the lid's unit speed
+    for x at the top.
 
     x: (n+2, n+2), written in place on its boundary cells only.
     """
     n = x.shape[0] - 2
-    for k in range(1, n + 1):
-        if b == Y_COMPONENT:
+    if b >= LID_X:
+        lid = x.dtype.type(2.0) if b == LID_X else x.dtype.type(0.0)
+        for k in range(1, n + 1):
             x[0, k] = -x[1, k]
-            x[n + 1, k] = -x[n, k]
-        else:
-            x[0, k] = x[1, k]
-            x[n + 1, k] = x[n, k]
-        if b == X_COMPONENT:
+            x[n + 1, k] = lid - x[n, k]
             x[k, 0] = -x[k, 1]
             x[k, n + 1] = -x[k, n]
-        else:
-            x[k, 0] = x[k, 1]
-            x[k, n + 1] = x[k, n]
+    else:
+        for k in range(1, n + 1):
+            if b == Y_COMPONENT:
+                x[0, k] = -x[1, k]
+                x[n + 1, k] = -x[n, k]
+            else:
+                x[0, k] = x[1, k]
+                x[n + 1, k] = x[n, k]
+            if b == X_COMPONENT:
+                x[k, 0] = -x[k, 1]
+                x[k, n + 1] = -x[k, n]
+            else:
+                x[k, 0] = x[k, 1]
+                x[k, n + 1] = x[k, n]
     x[0, 0] = 0.5 * (x[1, 0] + x[0, 1])
     x[n + 1, 0] = 0.5 * (x[n + 1, 1] + x[n, 0])
     x[0, n + 1] = 0.5 * (x[0, n] + x[1, n + 1])
@@ -132,8 +148,9 @@ def divergence(u, v, div, p, half_h):
 
 
 @jit
-def subtract_gradient(u, v, p, half_n):
-    """Last half of Stam's project: (u, v) -= grad p by central differences; walls reset.
+def subtract_gradient(u, v, p, half_n, bx, by):
+    """Last half of Stam's project: (u, v) -= grad p by central differences; walls reset
+    (set_bnd with bx for u, by for v).
 
     half_n is 0.5 * n in the state's dtype.
     """
@@ -142,8 +159,8 @@ def subtract_gradient(u, v, p, half_n):
         for i in range(1, n + 1):
             u[j, i] -= half_n * (p[j, i + 1] - p[j, i - 1])
             v[j, i] -= half_n * (p[j + 1, i] - p[j - 1, i])
-    set_bnd(np.int64(X_COMPONENT), u)
-    set_bnd(np.int64(Y_COMPONENT), v)
+    set_bnd(bx, u)
+    set_bnd(by, v)
 
 
 @jit

@@ -354,13 +354,18 @@ def scatter(target, source, leaves, count):
 @jit
 def set_border(b, x, n, base, border_leaf):
     """Stam's set_bnd on the border slots: copy the adjacent leaf (b = 0) or reflect the normal
-    component (b = 1: x velocity at E/W, b = 2: y velocity at N/S); corners averaged."""
+    component (b = 1: x velocity at E/W, b = 2: y velocity at N/S); a lid-driven box (b = 3, 4,
+    as grid.LID_X, NO_SLIP_Y) reflects both at every wall, plus unit speed for x at the north
+    wall. Corners averaged."""
+    lid = x.dtype.type(2.0)
     for cell in range(n):
         for direction in range(4):
             slot = base + direction * n + cell
             value = x[border_leaf[direction * n + cell]]
             normal_x = direction == EAST or direction == WEST
-            if (b == 1 and normal_x) or (b == 2 and not normal_x):
+            if b >= 3:
+                value = lid - value if (b == 3 and direction == NORTH) else -value
+            elif (b == 1 and normal_x) or (b == 2 and not normal_x):
                 value = -value
             x[slot] = value
     corner = base + 4 * n
@@ -420,15 +425,15 @@ def divergence_leaves(u, v, rhs, p, count, offsets, ids, length, direction_of, h
 
 
 @jit
-def subtract_gradient_leaves(u, v, p, count, offsets, ids, length, direction_of, half_n, areas, n, border_leaf):
+def subtract_gradient_leaves(u, v, p, count, offsets, ids, length, direction_of, half_n, areas, n, border_leaf, bx, by):
     """(u, v) -= Green-Gauss grad p = half_n / A_i (sum_E l p - sum_W l p, sum_N l p - sum_S l p)."""
     for i in range(count):
         east, west, north, south = _face_sums(p, p, i, offsets, ids, length, direction_of)
         scale = half_n / areas[i]
         u[i] -= scale * (east - west)
         v[i] -= scale * (north - south)
-    set_border(np.int64(1), u, n, count, border_leaf)
-    set_border(np.int64(2), v, n, count, border_leaf)
+    set_border(bx, u, n, count, border_leaf)
+    set_border(by, v, n, count, border_leaf)
 
 
 @jit
@@ -521,15 +526,15 @@ def advect_leaves(b, d, d0, u, v, dt0, nodes, leaves, count, n, position_of, bor
 
 
 @jit
-def advect_velocity_leaves(u, v, u0, v0, dt0, nodes, leaves, count, n, position_of, border_leaf):
+def advect_velocity_leaves(u, v, u0, v0, dt0, nodes, leaves, count, n, position_of, border_leaf, bx, by):
     """advect_leaves of u0 into u and v0 into v, both traced through (u0, v0): one point search
     serves both components (the uniform solver's two advect calls, fused; same arithmetic)."""
     for i in range(count):
         a, b, c, e, s0, s1, t0, t1 = _trace(nodes, leaves, i, u0, v0, dt0, n, position_of, count)
         u[i] = s0 * (t0 * u0[a] + t1 * u0[b]) + s1 * (t0 * u0[c] + t1 * u0[e])
         v[i] = s0 * (t0 * v0[a] + t1 * v0[b]) + s1 * (t0 * v0[c] + t1 * v0[e])
-    set_border(np.int64(1), u, n, count, border_leaf)
-    set_border(np.int64(2), v, n, count, border_leaf)
+    set_border(bx, u, n, count, border_leaf)
+    set_border(by, v, n, count, border_leaf)
 
 
 # -- adaptation: decide on the current tree, then change it once ------------------------------

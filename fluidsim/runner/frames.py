@@ -37,8 +37,10 @@ def build_solver(config: RunConfig, threads: int, n: int | None = None, seed: in
     """The configured solver on the configured scene (optionally at another size or seed)."""
     scene = SCENES[config.scene]
     n = config.n if n is None else n
-    fields = scene.initial(config.algorithm, config.scene_params_model(), n, config.seed if seed is None else seed)
-    return solver_class(config.algorithm)(fields, config.solver_params(), threads=threads)
+    params = config.scene_params_model()
+    fields = scene.initial(config.algorithm, params, n, config.seed if seed is None else seed)
+    return solver_class(config.algorithm)(fields, config.solver_params(), threads=threads,
+                                          requires=scene.requires(config.algorithm, params))
 
 
 def warm_up(config: RunConfig, threads: int) -> None:

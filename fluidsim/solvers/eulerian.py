@@ -26,6 +26,8 @@ import numpy as np
 
 from ..kernels.advection import advect
 from ..kernels.grid import (
+    LID_X,
+    NO_SLIP_Y,
     SCALAR,
     X_COMPONENT,
     Y_COMPONENT,
@@ -40,8 +42,10 @@ from ..kernels.grid import (
     set_bnd,
     subtract_gradient,
 )
+from ..scenes import Requirements
 from .base import Solver, Stage
 from .params import EulerianParams
+from .stages import stage_names
 
 
 def _threaded_solve(b, x, x0, a, c_recip, iterations, blocks):
@@ -53,15 +57,21 @@ class EulerianSolver(Solver):
 
     name = "eulerian"
 
-    def __init__(self, fields: dict[str, np.ndarray], params: EulerianParams, threads: int = 1):
+    def __init__(self, fields: dict[str, np.ndarray], params: EulerianParams, threads: int = 1,
+                 requires: Requirements = Requirements()):
         self.params = params
+        self.requires = requires
+        self.names = stage_names(self.name, params, requires)
         dtype = np.dtype(params.dtype)
         self.ftype = dtype.type
-        density = fields["density"]
+        density = fields["density"] if "density" in fields else np.zeros_like(fields["u"])
         side = density.shape[0]
         if density.shape != (side, side) or fields["u"].shape != (side, side) or fields["v"].shape != (side, side):
             raise ValueError(f"fields must be square (side, side) arrays, got {density.shape}")
         self.side = side
+        # set_bnd codes of u and v: Stam's walls, or a lid-driven box (no-slip, sliding top)
+        self.bx, self.by = (np.int64(LID_X), np.int64(NO_SLIP_Y)) if requires.lid else \
+            (np.int64(X_COMPONENT), np.int64(Y_COMPONENT))
         shape = (side + 2, side + 2)
         self.d, self.u, self.v = (np.zeros(shape, dtype) for _ in range(3))
         self.d0, self.u0, self.v0 = (np.zeros(shape, dtype) for _ in range(3))
@@ -69,8 +79,8 @@ class EulerianSolver(Solver):
         self.u[1:-1, 1:-1] = fields["u"]
         self.v[1:-1, 1:-1] = fields["v"]
         set_bnd(SCALAR, self.d)
-        set_bnd(X_COMPONENT, self.u)
-        set_bnd(Y_COMPONENT, self.v)
+        set_bnd(self.bx, self.u)
+        set_bnd(self.by, self.v)
         # sources (the plume): rates per cell, zero on the boundary; none means no add_sources stage
         self.sources = {}
         for key, name in (("density_source", "d"), ("u_source", "u"), ("v_source", "v")):
@@ -106,15 +116,7 @@ class EulerianSolver(Solver):
 
     # -- stages -------------------------------------------------------------------------
     def stages(self) -> list[Stage]:
-        sources = [("add_sources", self.add_sources)] if self.sources else []
-        return sources + [
-            ("diffuse_velocity", self.diffuse_velocity),
-            ("project", self.project),
-            ("advect_velocity", self.advect_velocity),
-            ("reproject", self.reproject),
-            ("diffuse_density", self.diffuse_density),
-            ("advect_density", self.advect_density),
-        ]
+        return [(name, getattr(self, name)) for name in self.names]
 
     def add_sources(self, dt: float) -> None:
         """Stam's add_source for every sourced field: x += dt * rate."""
@@ -126,21 +128,24 @@ class EulerianSolver(Solver):
         a, c_recip, _, _, _ = self._coeffs(dt)
         copy_into(self.u0, self.u)
         copy_into(self.v0, self.v)
-        self._solve(X_COMPONENT, self.u0, self.u, a, c_recip, self.params.iterations)
-        self._solve(Y_COMPONENT, self.v0, self.v, a, c_recip, self.params.iterations)
+        self._solve(self.bx, self.u0, self.u, a, c_recip, self.params.iterations)
+        self._solve(self.by, self.v0, self.v, a, c_recip, self.params.iterations)
 
     def _project(self, u, v, p, div) -> None:
         divergence(u, v, div, p, self._half_h)
         self._solve(SCALAR, p, div, self._one, self._quarter, self.params.iterations)
-        subtract_gradient(u, v, p, self._half_n)
+        subtract_gradient(u, v, p, self._half_n, self.bx, self.by)
 
     def project(self, dt: float) -> None:
+        if "diffuse_velocity" not in self.names:  # no viscosity: project the velocity itself
+            copy_into(self.u0, self.u)
+            copy_into(self.v0, self.v)
         self._project(self.u0, self.v0, self.u, self.v)
 
     def advect_velocity(self, dt: float) -> None:
         dt0 = self._coeffs(dt)[4]
-        advect(X_COMPONENT, self.u, self.u0, self.u0, self.v0, dt0)
-        advect(Y_COMPONENT, self.v, self.v0, self.u0, self.v0, dt0)
+        advect(self.bx, self.u, self.u0, self.u0, self.v0, dt0)
+        advect(self.by, self.v, self.v0, self.u0, self.v0, dt0)
 
     def reproject(self, dt: float) -> None:
         self._project(self.u, self.v, self.u0, self.v0)
@@ -151,6 +156,8 @@ class EulerianSolver(Solver):
         self._solve(SCALAR, self.d0, self.d, a, c_recip, self.params.iterations)
 
     def advect_density(self, dt: float) -> None:
+        if "diffuse_density" not in self.names:  # no diffusion: carry the density itself
+            copy_into(self.d0, self.d)
         advect(SCALAR, self.d, self.d0, self.u, self.v, self._coeffs(dt)[4])
 
     # -- observation --------------------------------------------------------------------

@@ -18,8 +18,10 @@ import numpy as np
 
 from ..kernels import quadtree as qt
 from ..kernels.grid import add_source
+from ..scenes import Requirements
 from .base import Solver, Stage
 from .params import QuadtreeParams
+from .stages import stage_names
 
 
 class QuadtreeSolver(Solver):
@@ -37,12 +39,18 @@ class QuadtreeSolver(Solver):
     SOURCES = {"density_source": ("d", "sd"), "u_source": ("u", "su"), "v_source": ("v", "sv")}
     """scene key -> (field, its rate row)."""
 
-    def __init__(self, fields: dict[str, np.ndarray], params: QuadtreeParams, threads: int = 1):
+    def __init__(self, fields: dict[str, np.ndarray], params: QuadtreeParams, threads: int = 1,
+                 requires: Requirements = Requirements()):
         self.params = params
+        self.requires = requires
+        self.names = stage_names(self.name, params, requires)
         dtype = np.dtype(params.dtype)
         self.ftype = dtype.type
-        density = fields["density"]
+        fields = dict(fields)
+        density = fields.setdefault("density", np.zeros_like(fields["u"]))
         n = self.side = density.shape[0]
+        # set_border codes of u and v: Stam's walls, or a lid-driven box (no-slip, sliding top)
+        self.bx, self.by = (np.int64(3), np.int64(4)) if requires.lid else (np.int64(1), np.int64(2))
         self.nodes, self.meta, self.free = qt.new_tree(n)
         self.capacity = self.nodes.shape[0]
         self.fields = np.zeros((len(self.FIELDS), self.capacity), dtype)
@@ -92,8 +100,8 @@ class QuadtreeSolver(Solver):
         self._coefficients = {}
 
     def _set_borders(self) -> None:
-        for b, row in ((0, self.d), (1, self.u), (2, self.v)):
-            qt.set_border(np.int64(b), row, self.side, self.count, self.border_leaf)
+        for b, row in ((np.int64(0), self.d), (self.bx, self.u), (self.by, self.v)):
+            qt.set_border(b, row, self.side, self.count, self.border_leaf)
 
     @property
     def _live(self) -> int:
@@ -126,14 +134,7 @@ class QuadtreeSolver(Solver):
 
     # -- stages -------------------------------------------------------------------------
     def stages(self) -> list[Stage]:
-        stages = [("add_sources", self.add_sources)] if self.sourced else []
-        if self.params.adapt:
-            stages.append(("adapt", self.adapt))
-        return stages + [
-            ("neighbours", self.neighbours), ("diffuse_velocity", self.diffuse_velocity), ("project", self.project),
-            ("advect_velocity", self.advect_velocity), ("reproject", self.reproject),
-            ("diffuse_density", self.diffuse_density), ("advect_density", self.advect_density),
-        ]
+        return [(name, getattr(self, name)) for name in self.names]
 
     def adapt(self, dt: float) -> None:
         """Mark from the current tree and its faces, grade the marks if asked, change the tree
@@ -179,8 +180,8 @@ class QuadtreeSolver(Solver):
         live = self._live
         self.u0[:live] = self.u[:live]
         self.v0[:live] = self.v[:live]
-        self._solve(1, self.u0, self.u, a, c)
-        self._solve(2, self.v0, self.v, a, c)
+        self._solve(self.bx, self.u0, self.u, a, c)
+        self._solve(self.by, self.v0, self.v, a, c)
 
     def _project(self, u, v, p, div) -> None:
         qt.divergence_leaves(u, v, div, p, self.count, self.offsets, self.ids, self.length, self.direction,
@@ -188,15 +189,19 @@ class QuadtreeSolver(Solver):
         a, c = self._pressure_coefficients()
         self._solve(0, p, div, a, c)
         qt.subtract_gradient_leaves(u, v, p, self.count, self.offsets, self.ids, self.length, self.direction,
-                                    self._half_n, self.areas, self.side, self.border_leaf)
+                                    self._half_n, self.areas, self.side, self.border_leaf, self.bx, self.by)
 
     def project(self, dt: float) -> None:
+        if "diffuse_velocity" not in self.names:  # no viscosity: project the velocity itself
+            live = self._live
+            self.u0[:live] = self.u[:live]
+            self.v0[:live] = self.v[:live]
         self._project(self.u0, self.v0, self.u, self.v)
 
     def advect_velocity(self, dt: float) -> None:
         dt0 = self.ftype(dt * self.side)
         qt.advect_velocity_leaves(self.u, self.v, self.u0, self.v0, dt0, self.nodes, self.leaves, self.count,
-                                  self.side, self.position_of, self.border_leaf)
+                                  self.side, self.position_of, self.border_leaf, self.bx, self.by)
 
     def reproject(self, dt: float) -> None:
         self._project(self.u, self.v, self.u0, self.v0)
@@ -208,6 +213,8 @@ class QuadtreeSolver(Solver):
         self._solve(0, self.d0, self.d, a, c)
 
     def advect_density(self, dt: float) -> None:
+        if "diffuse_density" not in self.names:  # no diffusion: carry the density itself
+            self.d0[:self._live] = self.d[:self._live]
         qt.advect_leaves(np.int64(0), self.d, self.d0, self.u, self.v, self.ftype(dt * self.side), self.nodes,
                          self.leaves, self.count, self.side, self.position_of, self.border_leaf)
 

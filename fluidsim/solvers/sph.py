@@ -21,6 +21,7 @@ import numpy as np
 
 from ..kernels.cells import bin_particles, empty_neighbours, pairs_brute, pairs_cells, permute_particles, prefix_offsets
 from ..kernels.sph import compute_density, compute_forces, integrate, max_value, particle_summary
+from ..scenes import Requirements
 from .base import Solver, Stage
 from .params import SPHParams
 
@@ -34,8 +35,9 @@ MAX_AUTO_SUBSTEPS = 100_000
 class _SPH(Solver):
     """State and stages 2-4, shared by both searches; subclasses provide ``neighbours``."""
 
-    def __init__(self, state: dict, params: SPHParams, threads: int = 1):
+    def __init__(self, state: dict, params: SPHParams, threads: int = 1, requires: Requirements = Requirements()):
         self.params = params
+        self.requires = requires
         dtype = np.dtype(params.dtype)
         f = self.ftype = dtype.type
         n = len(state["x"])

@@ -1,0 +1,132 @@
+"""Scenes declare what they need; solvers run only that, and what they skip changes no bit."""
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from fluidsim.cli import app
+from fluidsim.config import ConfigError, validate
+from fluidsim.runner.frames import build_solver
+from fluidsim.scenes import FAMILY, SCENES, Requirements
+from fluidsim.solvers import solver_class
+from fluidsim.solvers.params import PARAMS
+from fluidsim.solvers.stages import stage_names
+
+runner = CliRunner()
+GRIDS = ("eulerian", "quadtree")
+SIZES = {"eulerian": 256, "quadtree": 256, "sph-brute": 200, "sph-grid": 200}
+
+
+def config(algorithm, scene, **changes):
+    data = {"name": "s", "algorithm": algorithm, "scene": scene, "n": SIZES[algorithm], "frames": 3, "trials": 1,
+            "dt": 1e-4 if FAMILY[algorithm] == "particles" else 0.1, "seed": 2,
+            "solver": {"dtype": "float64"} if FAMILY[algorithm] == "grid" else {}}
+    data.update(changes)
+    if algorithm == "quadtree" and scene == "cavity":  # no density to spread: adapt to the motion
+        data["solver"] = {**data["solver"], "criterion": "activity"}
+    return validate(data)
+
+
+def run_frames(solver, dt, frames):
+    for _ in range(frames):
+        solver.step(dt)
+    return solver
+
+
+CASES = [(scene, algorithm) for scene in SCENES for algorithm in SCENES[scene].algorithms()]
+
+
+@pytest.mark.parametrize("scene,algorithm", CASES, ids=[f"{s}-{a}" for s, a in CASES])
+def test_every_scene_runs_on_every_algorithm_that_accepts_it(scene, algorithm):
+    cfg = config(algorithm, scene)
+    solver = run_frames(build_solver(cfg, threads=1), cfg.dt, 3)
+    assert solver.is_finite()
+    names = [name for name, _ in solver.stages()]
+    requires = SCENES[scene].requires(algorithm, cfg.scene_params_model())
+    assert names == stage_names(algorithm, cfg.solver_params(), requires)
+    if FAMILY[algorithm] == "grid":
+        assert ("advect_density" in names) == requires.density and ("add_sources" in names) == requires.sources
+
+
+def test_the_density_spread_criterion_is_refused_where_there_is_no_density():
+    with pytest.raises(ConfigError, match="solver.criterion: spread adapts to the density, which scene 'cavity'"):
+        validate({"name": "s", "algorithm": "quadtree", "scene": "cavity", "n": 256})
+
+
+def test_a_scene_an_algorithm_cannot_run_is_refused_in_one_line():
+    for scene, algorithm, needs in (("dam_break", "eulerian", "free surface"), ("cavity", "sph-grid", "lid"),
+                                    ("plume", "sph-brute", "sources")):
+        with pytest.raises(ConfigError) as info:
+            config(algorithm, scene)
+        message = str(info.value)
+        assert f"scene {scene!r} cannot run on {algorithm!r}" in message and needs in message and "\n" not in message
+
+
+@pytest.mark.parametrize("algorithm", GRIDS)
+def test_a_scene_without_density_runs_no_density_stage_and_the_same_velocity(algorithm):
+    cfg = config(algorithm, "cavity", solver={"dtype": "float64", "viscosity": 0.01})
+    lean = build_solver(cfg, threads=1)
+    names = [name for name, _ in lean.stages()]
+    assert "diffuse_density" not in names and "advect_density" not in names
+    fields = SCENES["cavity"].initial(algorithm, cfg.scene_params_model(), cfg.n, cfg.seed)
+    full = solver_class(algorithm)({**fields, "density": np.zeros_like(fields["u"])}, cfg.solver_params(),
+                                   requires=Requirements(density=True, lid=True))
+    assert [name for name, _ in full.stages()][-2:] == ["diffuse_density", "advect_density"]
+    run_frames(lean, 0.1, 5)
+    run_frames(full, 0.1, 5)
+    for key in ("u", "v"):
+        assert np.array_equal(lean.export()[key], full.export()[key])
+    assert np.abs(lean.export()["u"]).max() > 0.1  # the lid drove a flow
+
+
+@pytest.mark.parametrize("algorithm", GRIDS)
+@pytest.mark.parametrize("scene", ["random", "plume"])
+def test_zero_viscosity_and_diffusion_skip_their_solves_and_change_no_bit(algorithm, scene):
+    cfg = config(algorithm, scene, solver={"dtype": "float32", "viscosity": 0.0, "diffusion": 0.0})
+    lean = build_solver(cfg, threads=1)
+    names = [name for name, _ in lean.stages()]
+    assert "diffuse_velocity" not in names and "diffuse_density" not in names
+    full = build_solver(cfg, threads=1)  # the same, forced to run both solves with zero coefficients
+    full.names = stage_names(algorithm, PARAMS[algorithm](viscosity=1.0, diffusion=1.0,
+                                                          **({"adapt": cfg.solver["adapt"]} if algorithm == "quadtree" else {})),
+                             full.requires)
+    assert "diffuse_velocity" in full.names and "diffuse_density" in full.names
+    run_frames(lean, cfg.dt, 4)
+    run_frames(full, cfg.dt, 4)
+    for key, value in lean.export().items():
+        assert np.array_equal(value, full.export()[key]), key
+
+
+@pytest.mark.parametrize("algorithm", GRIDS)
+def test_the_lid_slides_at_unit_speed_over_no_slip_walls(algorithm):
+    cfg = config(algorithm, "cavity", n=64, solver={"dtype": "float64", "viscosity": 0.01, "iterations": 30})
+    solver = run_frames(build_solver(cfg, threads=1), 0.05, 40)
+    u, v = solver.export()["u"], solver.export()["v"]
+    if algorithm == "eulerian":  # wall values: the mean of the ghost and its fluid neighbour
+        U, V = solver.u, solver.v
+        assert np.allclose(0.5 * (U[-1, 1:-1] + U[-2, 1:-1]), 1.0) and np.allclose(0.5 * (U[0, 1:-1] + U[1, 1:-1]), 0.0)
+        assert np.allclose(0.5 * (U[1:-1, 0] + U[1:-1, 1]), 0.0) and np.allclose(0.5 * (V[1:-1, 0] + V[1:-1, 1]), 0.0)
+        assert np.allclose(0.5 * (V[-1, 1:-1] + V[-2, 1:-1]), 0.0)
+    centre = 0.5 * (u[:, 3] + u[:, 4])
+    assert centre[-1] > 0.3 and centre[len(centre) // 3] < 0  # one primary vortex: forward on top, back below
+    assert np.abs(v).max() > 0.05
+
+
+def test_the_quadtree_fully_refined_matches_the_uniform_cavity():
+    uniform = run_frames(build_solver(config("eulerian", "cavity", n=256, solver={"dtype": "float64", "viscosity": 0.01}), threads=1), 0.1, 5)
+    tree = run_frames(build_solver(config("quadtree", "cavity", n=256, solver={"dtype": "float64", "viscosity": 0.01, "adapt": False}), threads=1), 0.1, 5)
+    for key in ("u", "v"):  # the same stencils; FMA contraction differs with loop shape, so not bit for bit
+        assert np.allclose(tree.export()[key], uniform.export()[key], rtol=0, atol=1e-12)
+
+
+def test_scenes_lists_every_scene_its_parameters_requirements_and_stages():
+    result = runner.invoke(app, ["scenes"])
+    assert result.exit_code == 0, result.output
+    for scene in SCENES.values():
+        assert f"{scene.name}: {scene.description}" in result.output
+        for variant in scene.variants.values():
+            for key in variant.params.model_fields:
+                assert f"      {key} = " in result.output
+    assert "eulerian frame: project -> advect_velocity -> reproject" not in result.output  # random diffuses
+    cavity = runner.invoke(app, ["scenes", "cavity"]).output
+    assert "requires: lid" in cavity and "eulerian frame: diffuse_velocity -> project -> advect_velocity -> reproject\n" in cavity
+    assert runner.invoke(app, ["scenes", "nope"]).exit_code == 2
