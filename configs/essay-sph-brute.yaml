@@ -7,7 +7,8 @@ scene: random
 n: 16384
 frames: 10
 trials: 3
-dt: 0.0001             # under the explicit bound at every essay N (diagnostic dt_limit)
+dt: 0.0001             # ABOVE the explicit bound (dt_limit: 5e-5 at 1024 down to 6e-6 at 16384): 10 frames
+                       # stay finite, for timing as the essay timed; for physics use substeps: auto
 seed: 0
 jit: cold
 solver:

@@ -21,7 +21,7 @@ sweep:
                coarsen_threshold: 0.4, refine_threshold: 40.0}
       scene_params: {density: [0.0, 100.0], velocity: [-1.0, 1.0]}
     - algorithm: sph-brute
-      dt: 0.0001           # under the explicit bound at every essay N
+      dt: 0.0001           # above the explicit bound (dt_limit 5e-5 .. 6e-6): finite for 10 timed frames
       solver: {substeps: 1, dtype: float64}
       scene_params: {size: 1.0, velocity: [-1.0, 1.0], gravity: [0.0, -9.81]}
     - algorithm: sph-grid

@@ -1,8 +1,11 @@
 # How each algorithm scales far past the essay's 16384 parcels: steady time per frame against N,
 # 3 trials of 10 frames, kernels loaded from numba's cache (jit: cached) so frame 1 is not seconds
-# of compiling. The brute-force SPH is O(n^2), so it stops at 65536; the quadtree (6-7x the uniform
-# grid on this scene) stops at 1M cells; the others go to 4M. `fluidsim report` fits the exponents.
-# Expect tens of minutes on a 2-core machine; `--only algorithm=...` runs one algorithm.
+# of compiling. The brute-force SPH is O(n^2), so it stops at 65536; the quadtree stops at 1M cells;
+# the others go to 4M. The grids run the essay's random scene. SPH runs the dam break (a lattice,
+# one update per frame, dt = 5e-6 under its explicit bound up to 4M particles): the essay's random
+# particles with dt = 1e-4 exceed the bound at every N, and past 16384 they cluster until one
+# frame at 4M took 11 s and 21 GiB. `fluidsim report` fits the exponents. About 20 minutes on a
+# 2-core machine; `--only algorithm=...` runs one algorithm.
 name: scaling
 scene: random
 frames: 10
@@ -15,10 +18,12 @@ sweep:
         dt: 0.1
         solver: {iterations: 10, diffusion: 0.0001, viscosity: 0.0001, dtype: float32, ordering: lexicographic}
         scene_params: {density: [0.0, 100.0], velocity: [-1.0, 1.0]}
+    n: [1024, 4096, 16384, 65536, 262144, 1048576, 4194304]
+  - cases:
       - algorithm: sph-grid
-        dt: 0.0001
+        scene: dam_break   # a lattice within its time-step bound at every N (see the header)
+        dt: 0.000005
         solver: {substeps: 1, dtype: float64}
-        scene_params: {size: 1.0, velocity: [-1.0, 1.0], gravity: [0.0, -9.81]}
     n: [1024, 4096, 16384, 65536, 262144, 1048576, 4194304]
   - cases:
       - algorithm: quadtree
@@ -29,7 +34,7 @@ sweep:
     n: [1024, 4096, 16384, 65536, 262144, 1048576]
   - cases:
       - algorithm: sph-brute
-        dt: 0.0001
+        scene: dam_break
+        dt: 0.000005
         solver: {substeps: 1, dtype: float64}
-        scene_params: {size: 1.0, velocity: [-1.0, 1.0], gravity: [0.0, -9.81]}
     n: [1024, 4096, 16384, 65536]

@@ -193,6 +193,43 @@ def scenes(
         typer.echo("")
 
 
+@app.command()
+def render(
+    config: Annotated[Path, typer.Argument(help="YAML config of one run (no sweep lists).", show_default=False)],
+    set_: SetOption = None,
+    frames: Annotated[Optional[str], typer.Option(
+        "--frames", help="A count (20: frames 0..20, 0 the initial state) or a list (0,5,10); default: the config's frames.")] = None,
+    out: Annotated[Optional[Path], typer.Option(
+        "--out", help="FILE.gif (the animation only) or a folder for PNG frames and animation.gif "
+                      "(default: results/<name>/render-<timestamp>).")] = None,
+    progress: Progress = True,
+) -> None:
+    """Pictures of the fluid: density and streamlines, quadtree leaves, particles by density.
+
+    The solver runs untimed in this process; nothing here is a measurement.
+    """
+    from .config import ConfigError, load
+    from .render import RenderError, parse_frames
+
+    try:
+        cfg = load(config, set_ or [])
+        if cfg.sweep:
+            raise ConfigError(f"{config}: sweep: render takes one configuration; pick one value with --set")
+        wanted = parse_frames(frames if frames is not None else str(cfg.frames))
+    except (ConfigError, RenderError) as exc:
+        _fail(str(exc))
+    target = out or Path("results") / cfg.name / f"render-{_dt.datetime.now().strftime('%Y%m%d-%H%M%S')}"
+    if target.suffix.lower() != ".gif":
+        _check_out(target)
+    elif target.exists():
+        _fail(f"--out: {target} already exists; choose a new file")
+    from .render import render as draw_frames
+
+    err, _ = _consoles()
+    written = draw_frames(cfg, wanted, target, progress=progress, console=err)
+    typer.echo(f"wrote {len(written)} file(s): {written[-1]}" + (f" and {written[0].parent}/frame_*.png" if len(written) > 1 else ""))
+
+
 def _print_sweep_summary(out: Path, console) -> None:
     from rich.table import Table
 
