@@ -58,12 +58,21 @@ def _consoles():
     return Console(stderr=True), stdout if stdout.is_terminal else Console(width=160)
 
 
+RESTART_KEYS = ("algorithm", "scene", "n", "solver", "scene_params")
+"""What a restarted run must share with the run that saved the state."""
+
+
 @app.command()
 def run(
     config: Annotated[Path, typer.Argument(help="YAML config of one run (no sweep lists).", show_default=False)],
     set_: SetOption = None,
     out: Annotated[Optional[Path], typer.Option("--out", help="Results folder (default: results/<name>/<timestamp>).")] = None,
     save_state: SaveState = False,
+    vtk: Annotated[bool, typer.Option(
+        "--vtk", help="Write each trial's frames 0..F as VTK files with a ParaView .pvd (needs the vtk extra).")] = False,
+    restart: Annotated[Optional[Path], typer.Option(
+        "--restart", metavar="STATE.npz", help="Continue from a state saved by --save-state (same algorithm, scene, n, "
+                                              "solver and scene_params), bit for bit.")] = None,
     progress: Progress = True,
 ) -> None:
     """Run T trials of F frames of one configuration, each trial in a fresh process."""
@@ -71,20 +80,47 @@ def run(
 
     try:
         cfg = load(config, set_ or [])
+        if cfg.sweep:
+            raise ConfigError(f"{config}: sweep: `fluidsim run` takes one configuration; remove the sweep: block, "
+                              "pick one value with --set, or use `fluidsim sweep`")
+        if restart is not None:
+            _check_restart(restart, cfg)
+        if vtk:
+            try:
+                import meshio  # noqa: F401
+            except ImportError:
+                raise ConfigError("--vtk: meshio is not installed; pip install 'fluidsim[vtk]'") from None
     except ConfigError as exc:
         _fail(str(exc))
-    if cfg.sweep:
-        _fail(f"{config}: sweep: `fluidsim run` takes one configuration; remove the sweep: block, "
-              "pick one value with --set, or use `fluidsim sweep`")
     out = out or _default_out(cfg.name)
     _check_out(out)
-    from .runner.sweep import run_plan
+    from .runner.sweep import LocalExecutor, run_plan
 
     err, stdout = _consoles()
-    code = run_plan([cfg], out, save_state=save_state, progress=progress, console=err,
-                    source={"config_path": str(config), "overrides": list(set_ or [])})
+    executor = LocalExecutor(restart=str(restart.resolve()) if restart else None,
+                             vtk_dir=str((out / "vtk").resolve()) if vtk else None)
+    code = run_plan([cfg], out, executor=executor, save_state=save_state, progress=progress, console=err,
+                    source={"config_path": str(config), "overrides": list(set_ or []),
+                            "restart": str(restart) if restart else None})
     _print_summary(out, stdout)
     raise typer.Exit(code=code)
+
+
+def _check_restart(path: Path, cfg) -> None:
+    from .config import ConfigError
+    from .results import load_checkpoint
+
+    if not path.is_file():
+        raise ConfigError(f"--restart: {path} not found; pass a state/*.npz written by fluidsim run --save-state")
+    try:
+        saved = load_checkpoint(path)["config"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise ConfigError(f"--restart: {path}: {exc}") from None
+    mine = cfg.model_dump(mode="json")
+    for key in RESTART_KEYS:
+        if saved.get(key) != mine[key]:
+            raise ConfigError(f"--restart: {path} was saved with {key} = {saved.get(key)!r}, this config has "
+                              f"{mine[key]!r}; restart with the config that saved it")
 
 
 @app.command()

@@ -150,5 +150,33 @@ def save_state(path: Path, arrays: dict[str, np.ndarray]) -> None:
 
 
 def load_state(path: Path) -> dict[str, np.ndarray]:
+    """The exported arrays of a state file (``density``, ``u``, ``v`` or ``x``, ``y``, ...)."""
     with np.load(path) as data:
-        return {key: data[key] for key in data.files}
+        return {key: data[key] for key in data.files if not key.startswith(CHECKPOINT)}
+
+
+CHECKPOINT = "checkpoint."
+"""Prefix of a state file's restart keys: the solver's arrays, ``frames``, ``time``, ``config``."""
+
+
+def state_with_checkpoint(export: dict[str, np.ndarray], checkpoint: dict[str, np.ndarray], config: dict,
+                          frames: int, time: float) -> dict[str, np.ndarray]:
+    """What ``--save-state`` writes: the exported arrays, and all a restart needs."""
+    out = dict(export)
+    out.update({CHECKPOINT + key: value for key, value in checkpoint.items()})
+    out[CHECKPOINT + "frames"] = np.asarray(frames)
+    out[CHECKPOINT + "time"] = np.asarray(time)
+    out[CHECKPOINT + "config"] = np.asarray(json.dumps(config, sort_keys=True))
+    return out
+
+
+def load_checkpoint(path: Path) -> dict:
+    """{arrays, frames, time, config} of a state file written by ``--save-state``."""
+    with np.load(path) as data:
+        keys = [k for k in data.files if k.startswith(CHECKPOINT)]
+        if not keys:
+            raise ValueError(f"{path} holds no checkpoint; write one with fluidsim run --save-state")
+        raw = {k[len(CHECKPOINT):]: data[k] for k in keys}
+    meta = {key: raw.pop(key) for key in ("frames", "time", "config")}
+    return {"arrays": raw, "frames": int(meta["frames"]), "time": float(meta["time"]),
+            "config": json.loads(str(meta["config"]))}

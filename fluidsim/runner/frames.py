@@ -31,6 +31,7 @@ class TrialResult:
     warm_jit_ns: int = 0
     peak_rss_bytes: int = 0
     threading_layer: str = ""
+    start_time: float = 0.0
 
 
 def build_solver(config: RunConfig, threads: int, n: int | None = None, seed: int | None = None):
@@ -54,9 +55,13 @@ def warm_up(config: RunConfig, threads: int) -> None:
     solver.is_finite()
 
 
-def run_trial(config: RunConfig, trial: int, threads: int,
-              on_frame: Callable[[int], None] | None = None) -> tuple[TrialResult, object]:
-    """Run ``config.frames`` frames; returns the result and the solver (for its final state)."""
+def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[int], None] | None = None,
+              restart: dict | None = None, vtk=None) -> tuple[TrialResult, object]:
+    """Run ``config.frames`` frames; returns the result and the solver (for its final state).
+
+    ``restart`` (``load_checkpoint``) continues a saved solver state; ``vtk`` (a VtkSeries)
+    receives frame 0 and every frame, written after the frame's timer stopped.
+    """
     from .timing import JitEvents
 
     jit_on = config.jit != "off"
@@ -75,7 +80,15 @@ def run_trial(config: RunConfig, trial: int, threads: int,
         warm_up(config, threads)
         result.warm_jit_ns = take()[1]
     solver = build_solver(config, threads)
+    time0, frame0 = 0.0, 0
+    if restart is not None:
+        solver.restore(restart["arrays"])
+        time0, frame0 = restart["time"], restart["frames"]
     result.setup_jit_ns = take()[1]
+    result.start_time = time0
+    if vtk is not None:
+        vtk.write(frame0, time0, solver.export())
+        take()
     stages = solver.stages()
     result.stages = [name for name, _ in stages]
     dt = config.dt
@@ -103,6 +116,9 @@ def run_trial(config: RunConfig, trial: int, threads: int,
             row.update({f"{name}_ns": ns for name, ns in stage_ns.items()})
             row.update(diagnostics)
             result.frames.append(row)
+            if vtk is not None and finite:
+                vtk.write(frame0 + frame, time0 + frame * dt, solver.export())
+                take()
             if on_frame is not None:
                 on_frame(frame)
             if not finite:

@@ -76,12 +76,14 @@ def environment() -> dict:
 
 
 def execute_trial(config: RunConfig, trial: int, threads: int, cache_dir: str | Path | None,
-                  state_path: Path | None = None, on_frame=None, jit: str | None = None) -> TrialOutcome:
+                  state_path: Path | None = None, on_frame=None, jit: str | None = None,
+                  restart_path: str | None = None, vtk_dir: str | None = None) -> TrialOutcome:
     """Run one trial in a fresh ``python -m fluidsim.runner.worker`` process."""
     with tempfile.TemporaryDirectory(prefix="fluidsim-trial-") as tmp:
         spec_path, out_path = Path(tmp) / "spec.json", Path(tmp) / "result.json"
         spec = {"config": config.model_dump(mode="json"), "trial": trial, "threads": threads,
-                "state_path": str(state_path) if state_path else None}
+                "state_path": str(state_path) if state_path else None, "restart_path": restart_path,
+                "vtk_dir": vtk_dir}
         spec_path.write_text(json.dumps(spec))
         env = jit_environment(jit or config.jit, threads, cache_dir)
         proc = subprocess.Popen([sys.executable, "-m", "fluidsim.runner.worker", str(spec_path), str(out_path)],
@@ -122,7 +124,8 @@ def _kernel_key(config: RunConfig) -> str:
     return json.dumps(data, sort_keys=True)
 
 
-def trial_task(config_json: dict, trial: int, want_state: bool = False, slots: int = 1, on_frame=None) -> dict:
+def trial_task(config_json: dict, trial: int, want_state: bool = False, slots: int = 1, on_frame=None,
+               restart_path: str | None = None, vtk_dir: str | None = None) -> dict:
     """One trial, wherever it runs (this process, or a dask worker): its cache, process and result.
 
     ``slots`` is how many trials this machine runs at once; numba threads default to the cores
@@ -150,7 +153,8 @@ def trial_task(config_json: dict, trial: int, want_state: bool = False, slots: i
     try:
         with tempfile.TemporaryDirectory(prefix="fluidsim-state-") as tmp:
             state_path = Path(tmp) / "state.npz" if want_state else None
-            outcome = execute_trial(config, trial, threads, cache_dir, state_path=state_path, on_frame=on_frame)
+            outcome = execute_trial(config, trial, threads, cache_dir, state_path=state_path, on_frame=on_frame,
+                                    restart_path=restart_path, vtk_dir=vtk_dir)
             state = state_path.read_bytes() if state_path is not None and state_path.exists() else None
     finally:
         if fresh is not None:

@@ -151,12 +151,16 @@ class LocalExecutor:
     def describe(self) -> dict[str, Any]:
         return {"executor": "local"}
 
+    def __init__(self, restart: str | None = None, vtk_dir: str | None = None):
+        self.restart, self.vtk_dir = restart, vtk_dir
+
     def run(self, todo, want_state: bool, on_frame):
         from .run import trial_task
 
         for config, trial in todo:
             outcome = trial_task(config.model_dump(mode="json"), trial, want_state,
-                                 on_frame=lambda k, c=config, t=trial: on_frame(c, t, k))
+                                 on_frame=lambda k, c=config, t=trial: on_frame(c, t, k),
+                                 restart_path=self.restart, vtk_dir=self.vtk_dir)
             yield config, trial, outcome
 
     def close(self) -> None:
@@ -301,7 +305,8 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                 bar.update(frames_task, completed=frame)
 
             for config, trial, outcome in executor.run(todo, save_state, on_frame):
-                result = TrialResult(**outcome["result"])
+                known = TrialResult.__dataclass_fields__  # a worker of another version may send more
+                result = TrialResult(**{k: v for k, v in outcome["result"].items() if k in known})
                 meta["stages"][config.name] = result.stages or meta["stages"].get(config.name, [])
                 meta["numba_cache"][config.name] = outcome["numba_cache"]
                 meta["threads"][config.name] = outcome["threads"]

@@ -1,6 +1,6 @@
 """Entry point of one trial's fresh process: ``python -m fluidsim.runner.worker SPEC OUT``.
 
-SPEC is a JSON file {config, trial, threads, state_path}; OUT receives the TrialResult as
+SPEC is a JSON file {config, trial, threads, state_path, restart_path, vtk_dir}; OUT receives the TrialResult as
 JSON, written atomically. Each finished frame prints ``frame K`` on stdout for the parent's
 progress bar (after the frame's timer has stopped).
 """
@@ -17,7 +17,7 @@ def main(argv: list[str]) -> int:
     spec_path, out_path = Path(argv[0]), Path(argv[1])
     spec = json.loads(spec_path.read_text())
     from ..config import validate
-    from ..results import atomic_write_text, save_state
+    from ..results import atomic_write_text, load_checkpoint, save_state, state_with_checkpoint
     from .frames import TrialResult, run_trial
 
     config = validate(spec["config"])
@@ -26,9 +26,18 @@ def main(argv: list[str]) -> int:
         print(f"frame {frame}", flush=True)
 
     try:
-        result, solver = run_trial(config, spec["trial"], spec["threads"], on_frame=on_frame)
+        restart = load_checkpoint(Path(spec["restart_path"])) if spec.get("restart_path") else None
+        vtk = None
+        if spec.get("vtk_dir"):
+            from ..vtk import VtkSeries
+
+            vtk = VtkSeries(Path(spec["vtk_dir"]), f"{config.name}-trial{spec['trial']}")
+        result, solver = run_trial(config, spec["trial"], spec["threads"], on_frame=on_frame, restart=restart, vtk=vtk)
         if spec.get("state_path"):
-            save_state(Path(spec["state_path"]), solver.export())
+            frames = len(result.frames) + (restart["frames"] if restart else 0)
+            time = result.start_time + len(result.frames) * config.dt
+            save_state(Path(spec["state_path"]), state_with_checkpoint(
+                solver.export(), solver.checkpoint(), config.model_dump(mode="json"), frames, time))
     except Exception as exc:  # recorded as the trial's status; the sweep goes on
         traceback.print_exc(file=sys.stderr)
         result = TrialResult(status=f"error: {type(exc).__name__}: {exc}".replace("\n", " "))

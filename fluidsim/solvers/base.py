@@ -22,6 +22,8 @@ class Solver(ABC):
     """Base class of the four algorithms; see the module docstring for the contract."""
 
     name: ClassVar[str]
+    SCALARS: ClassVar[tuple[str, ...]] = ()
+    """Attributes besides the state arrays that a restart must restore (counts, flags)."""
 
     @abstractmethod
     def stages(self) -> list[Stage]:
@@ -58,6 +60,24 @@ class Solver(ABC):
     @abstractmethod
     def state_arrays(self) -> dict[str, np.ndarray]:
         """Every array the solver keeps between frames, by name."""
+
+    def checkpoint(self) -> dict[str, np.ndarray]:
+        """Everything a restart needs to continue bit for bit: copies of the state arrays, and
+        ``SCALARS`` as 0-d arrays under ``scalar.<name>``."""
+        out = {name: np.array(array, copy=True) for name, array in self.state_arrays().items()}
+        out.update({f"scalar.{name}": np.asarray(getattr(self, name)) for name in self.SCALARS})
+        return out
+
+    def restore(self, saved: dict[str, np.ndarray]) -> None:
+        """Load a ``checkpoint()`` of a solver built from the same config (same shapes and dtypes)."""
+        for name, array in self.state_arrays().items():
+            value = saved[name]
+            if value.shape != array.shape or value.dtype != array.dtype:
+                raise ValueError(f"checkpoint array {name!r} is {value.dtype}{value.shape}, this solver's is "
+                                 f"{array.dtype}{array.shape}")
+            np.copyto(array, value)
+        for name in self.SCALARS:
+            setattr(self, name, saved[f"scalar.{name}"].item())
 
     def nbytes(self) -> int:
         """Bytes held by the state arrays."""

@@ -33,6 +33,7 @@ class QuadtreeSolver(Solver):
     """
 
     name = "quadtree"
+    SCALARS = ("count", "_dirty")
     FIELDS = ("d", "u", "v", "d0", "u0", "v0", "sd", "su", "sv")
     """Rows of ``fields``: state, scratch, and source rates (split copies and merge averages
     every row, so a source's integral is kept through any adaptation)."""
@@ -258,6 +259,10 @@ class QuadtreeSolver(Solver):
                 "weight": self.weight, "length": self.length, "direction": self.direction,
                 "border_leaf": self.border_leaf, "areas": self.areas, "weight_sums": self.weight_sums,
                 "hot": self._hot, "delta": self._delta}
+
+    def restore(self, saved: dict[str, np.ndarray]) -> None:
+        super().restore(saved)
+        self._coefficients = {}  # per-leaf coefficients follow the restored tree
 
     def export(self) -> dict[str, np.ndarray]:
         leaves = self.leaves[:self.count]

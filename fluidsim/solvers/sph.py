@@ -35,6 +35,8 @@ MAX_AUTO_SUBSTEPS = 100_000
 class _SPH(Solver):
     """State and stages 2-4, shared by both searches; subclasses provide ``neighbours``."""
 
+    SCALARS = ("last_substeps", "frame_dt")
+
     def __init__(self, state: dict, params: SPHParams, threads: int = 1, requires: Requirements = Requirements()):
         self.params = params
         self.requires = requires
@@ -149,6 +151,11 @@ class _SPH(Solver):
 
     def _search_arrays(self) -> dict[str, np.ndarray]:
         return {}
+
+    def restore(self, saved: dict[str, np.ndarray]) -> None:
+        if saved["neighbours"].shape != self.neighbours.shape:  # the list grows with the pairs found
+            self.neighbours = np.empty_like(saved["neighbours"])
+        super().restore(saved)
 
     def export(self) -> dict[str, np.ndarray]:
         """x, y, vx, vy, rho in the particles' original order (the grid search reorders them)."""
