@@ -32,6 +32,22 @@ def parse_frames(text: str) -> list[int]:
     return list(range(values[0] + 1)) if len(values) == 1 and "," not in text else sorted(set(values))
 
 
+_BLUE = np.array([0.15, 0.35, 1.0])
+_YELLOW = np.array([1.0, 0.85, 0.1])
+
+
+def _two_fluids():
+    from matplotlib.colors import ListedColormap
+
+    return ListedColormap([_BLUE, _YELLOW])
+
+
+def _circle(cx, cy, r):
+    from matplotlib.patches import Circle
+
+    return Circle((cx, cy), r, facecolor="0.6", edgecolor="k", linewidth=0.8)
+
+
 def _pyplot():
     import matplotlib
 
@@ -45,18 +61,31 @@ def draw(ax, algorithm: str, state: dict, extent: float, title: str) -> None:
     """One picture of ``state`` (as ``export()`` gives it) on ``ax``."""
     if FAMILY[algorithm] == "particles":
         rho = state["rho"]
-        dots = ax.scatter(state["x"], state["y"], c=rho, s=max(0.2, 4000 / max(len(rho), 1)), cmap="viridis",
-                          vmin=float(np.min(rho)), vmax=float(np.max(rho)) + 1e-12, linewidths=0)
-        ax.figure.colorbar(dots, ax=ax, label="density (kg/m²)")
+        size = max(0.2, 4000 / max(len(rho), 1))
+        if "fluid" in state:  # two fluids: blue and yellow, as the essay's Figure 1
+            ax.scatter(state["x"], state["y"], c=np.where(state["fluid"] == 0, 0, 1), s=size, linewidths=0,
+                       cmap=_two_fluids(), vmin=0, vmax=1)
+        else:
+            dots = ax.scatter(state["x"], state["y"], c=rho, s=size, cmap="viridis",
+                              vmin=float(np.min(rho)), vmax=float(np.max(rho)) + 1e-12, linewidths=0)
+            ax.figure.colorbar(dots, ax=ax, label="density (kg/m²)")
+        for cx, cy, r in state.get("obstacles", ()):
+            ax.add_patch(_circle(cx, cy, r))
         ax.set(xlim=(0, extent), ylim=(0, extent), xlabel="x (m)", ylabel="y (m)")
     else:
         density, u, v = state["density"], state["u"], state["v"]
         side = density.shape[0]
         carried = bool(np.any(density))
-        image = density if carried else np.hypot(u, v)
-        shown = ax.imshow(image, origin="lower", extent=(0, 1, 0, 1), cmap="magma" if carried else "viridis",
-                          interpolation="nearest")
-        ax.figure.colorbar(shown, ax=ax, label="density" if carried else "speed (box lengths / time)")
+        if "dye" in state:  # two fluids: hue = the second fluid's share, brightness = density
+            share = np.clip(np.divide(state["dye"], density, out=np.zeros_like(density), where=density > 1e-12), 0, 1)
+            light = np.clip(density / max(float(density.max()), 1e-12), 0, 1)[..., None]
+            rgb = light * (_BLUE + (_YELLOW - _BLUE) * share[..., None])
+            ax.imshow(rgb, origin="lower", extent=(0, 1, 0, 1), interpolation="nearest")
+        else:
+            image = density if carried else np.hypot(u, v)
+            shown = ax.imshow(image, origin="lower", extent=(0, 1, 0, 1), cmap="magma" if carried else "viridis",
+                              interpolation="nearest")
+            ax.figure.colorbar(shown, ax=ax, label="density" if carried else "speed (box lengths / time)")
         step = max(1, side // 32)
         centres = (np.arange(0, side, step) + 0.5 * step) / side
         us, vs = u[::step, ::step][:len(centres), :len(centres)], v[::step, ::step][:len(centres), :len(centres)]
@@ -102,7 +131,10 @@ def render(config: RunConfig, frames: list[int], out: Path, progress: bool = Tru
             if frame not in wanted:
                 continue
             fig, ax = plt.subplots(figsize=(5.2, 4.4), dpi=100, layout="constrained")
-            draw(ax, config.algorithm, solver.export(), extent,
+            state = solver.export()
+            if getattr(solver, "circles", None) is not None and len(solver.circles):
+                state["obstacles"] = [tuple(map(float, c)) for c in solver.circles]
+            draw(ax, config.algorithm, state, extent,
                  f"{config.algorithm}, {config.scene}, n = {config.n}: frame {frame}, t = {frame * config.dt:.4g}")
             buffer = io.BytesIO()
             fig.savefig(buffer, format="png")

@@ -67,6 +67,61 @@ class CavityParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+class CollideGridParams(BaseModel):
+    """The essay's Figure 1: two round bodies of fluid thrown at each other in a still box. The
+    density is the fluid, the dye the second body's share of it (0 in the first, 1 in the second)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    radius: FiniteFloat = Field(0.15, gt=0, le=0.25, description="radius of each body (fraction of the box)")
+    gap: FiniteFloat = Field(0.1, ge=0, le=0.5, description="distance between the bodies (fraction of the box)")
+    speed: FiniteFloat = Field(0.5, ge=0, description="each body's speed towards the other (box lengths / time)")
+    density: FiniteFloat = Field(1.0, gt=0, description="density inside the bodies")
+
+
+class BlockParams(BaseModel):
+    """Blocks of particles at rest spacing (shared by the particle scenes)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    size: FiniteFloat = Field(1.0, gt=0, description="side L of the square box (m)")
+    h_over_spacing: FiniteFloat = Field(2.7, gt=0, description="support radius / particle spacing (~23 neighbours)")
+    gravity: tuple[FiniteFloat, FiniteFloat] = Field((0.0, -9.81), description="body acceleration (m/s^2)")
+
+
+class DropParams(BlockParams):
+    """A square block of fluid let go in the air above the floor (the essay's Figures 7-9)."""
+
+    width: FiniteFloat = Field(0.3, gt=0, le=1, description="block side as a fraction of L")
+    center: FiniteFloat = Field(0.5, gt=0, lt=1, description="block centre x as a fraction of L")
+    bottom: FiniteFloat = Field(0.5, ge=0, lt=1, description="height of the block's base as a fraction of L")
+
+    @model_validator(mode="after")
+    def _fits(self):
+        if self.bottom + self.width > 1 or not self.width / 2 <= self.center <= 1 - self.width / 2:
+            raise ValueError("the block must fit in the box: bottom + width <= 1 and width/2 <= center <= 1 - width/2")
+        return self
+
+
+class CollideParticleParams(BlockParams):
+    """Two square blocks of fluid thrown at each other (fluid 0 on the left, fluid 1 on the right)."""
+
+    gravity: tuple[FiniteFloat, FiniteFloat] = Field((0.0, 0.0), description="body acceleration (m/s^2)")
+    width: FiniteFloat = Field(0.25, gt=0, le=0.4, description="block side as a fraction of L")
+    speed: FiniteFloat = Field(1.0, ge=0, description="each block's speed towards the other (m/s)")
+
+
+class ObstacleParams(BlockParams):
+    """Flow past a cylinder: a block of fluid moving right at ``speed`` meets a solid circle."""
+
+    gravity: tuple[FiniteFloat, FiniteFloat] = Field((0.0, 0.0), description="body acceleration (m/s^2)")
+    width: FiniteFloat = Field(0.25, gt=0, le=0.5, description="block width as a fraction of L")
+    height: FiniteFloat = Field(0.5, gt=0, le=1, description="block height as a fraction of L")
+    speed: FiniteFloat = Field(1.0, ge=0, description="the block's speed to the right (m/s)")
+    cylinder: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = Field(
+        (0.55, 0.5, 0.08), description="the cylinder: centre x, centre y and radius, as fractions of L")
+
+
 class RandomParticleParams(BaseModel):
     """The essay's particle scene: N particles at uniform random positions in a box of side L,
     with h = 0.5 L / sqrt(N), so that N particles at spacing h would cover a quarter of the box."""
@@ -128,6 +183,65 @@ def _cavity_grid(params: CavityParams, n: int, rng: np.random.Generator) -> dict
     return {"u": np.zeros((side, side)), "v": np.zeros((side, side))}
 
 
+def _collide_grid(params: CollideGridParams, n: int, rng: np.random.Generator) -> dict:
+    side = math.isqrt(n)
+    centres = (np.arange(side) + 0.5) / side
+    X, Y = np.meshgrid(centres, centres)
+    offset = params.radius + params.gap / 2
+    left = (X - (0.5 - offset)) ** 2 + (Y - 0.5) ** 2 <= params.radius ** 2
+    right = (X - (0.5 + offset)) ** 2 + (Y - 0.5) ** 2 <= params.radius ** 2
+    density = params.density * (left | right)
+    u = params.speed * (left.astype(float) - right.astype(float))
+    return {"density": density, "u": u, "v": np.zeros_like(u), "dye": params.density * right}
+
+
+def _lattice(n: int, blocks: list[tuple[float, float, float, float]], h_over_spacing: float):
+    """n particles at one spacing filling the rectangles (x0, y0, width, height), in order."""
+    area = sum(w * h for _, _, w, h in blocks)
+    spacing = math.sqrt(area / n)
+    xs, ys, which, placed = [], [], [], 0
+    for b, (x0, y0, w, h) in enumerate(blocks):
+        count = n - placed if b == len(blocks) - 1 else round(n * w * h / area)
+        placed += count
+        columns = max(1, round(w / spacing))
+        k = np.arange(count)
+        xs.append(x0 + (k % columns + 0.5) * spacing)
+        ys.append(y0 + (k // columns + 0.5) * spacing)
+        which.append(np.full(count, b))
+    return np.concatenate(xs), np.concatenate(ys), np.concatenate(which), spacing
+
+
+def _blocks_state(params, n, blocks, velocities=None, obstacles=()):
+    x, y, fluid, spacing = _lattice(n, blocks, params.h_over_spacing)
+    size = params.size
+    h = params.h_over_spacing * spacing
+    vx, vy = np.zeros(n), np.zeros(n)
+    if velocities:
+        for b, (bx, by) in enumerate(velocities):
+            vx[fluid == b], vy[fluid == b] = bx, by
+    fall = math.sqrt(2 * math.hypot(*params.gravity) * max(float(y.max()), spacing))
+    speed = max(fall, float(np.abs(vx).max()), float(np.abs(vy).max()), 1e-3)
+    return {"x": x * size, "y": y * size, "vx": vx, "vy": vy, "size": size, "h": h * size,
+            "area": lattice_area(spacing * size, h * size), "gravity": params.gravity, "reference_speed": speed,
+            "walls": True, "fluid": fluid, "obstacles": tuple((cx * size, cy * size, r * size) for cx, cy, r in obstacles)}
+
+
+def _drop(params: DropParams, n: int, rng: np.random.Generator) -> dict:
+    w = params.width
+    return _blocks_state(params, n, [(params.center - w / 2, params.bottom, w, w)])
+
+
+def _collide_particles(params: CollideParticleParams, n: int, rng: np.random.Generator) -> dict:
+    w = params.width
+    return _blocks_state(params, n, [(0.5 - 0.05 - w, 0.5 - w / 2, w, w), (0.55, 0.5 - w / 2, w, w)],
+                         velocities=[(params.speed, 0.0), (-params.speed, 0.0)])
+
+
+def _obstacle_particles(params: ObstacleParams, n: int, rng: np.random.Generator) -> dict:
+    return _blocks_state(params, n, [(0.02, 0.5 - params.height / 2, params.width, params.height)],
+                         velocities=[(params.speed, 0.0)], obstacles=(params.cylinder,))
+
+
 def _random_particles(params: RandomParticleParams, n: int, rng: np.random.Generator) -> dict:
     size = params.size
     h = 0.5 * size / math.sqrt(n)
@@ -181,12 +295,18 @@ class Requirements:
     """a moving lid (the top wall slides at unit speed) and no-slip walls"""
     free_surface: bool = False
     """fluid with empty space around it (particles only)"""
+    two_fluids: bool = False
+    """two fluids told apart (grids: a second dye, the second fluid's share of the density;
+    particles: a fluid id per particle)"""
+    obstacles: tuple[tuple[float, float, float], ...] = ()
+    """solid circles (x, y, radius) the fluid flows around (particles: collisions with the shape)"""
 
     def words(self) -> list[str]:
         return [name.replace("_", " ") for name, value in self.__dict__.items() if value]
 
 
-CAPABILITIES = {"grid": {"density", "sources", "lid"}, "particles": {"gravity", "free_surface"}}
+CAPABILITIES = {"grid": {"density", "sources", "lid", "two_fluids"},
+                "particles": {"gravity", "free_surface", "two_fluids", "obstacles"}}
 """Requirement -> the families that can model it."""
 
 
@@ -255,6 +375,27 @@ SCENES: dict[str, Scene] = {
         name="cavity",
         description="the lid-driven cavity: a closed box whose top wall slides at unit speed (Re = 1/viscosity)",
         variants={"grid": Variant(CavityParams, _cavity_grid, lambda p: Requirements(density=False, lid=True))},
+    ),
+    "collide": Scene(
+        name="collide",
+        description="two bodies of fluid thrown at each other (the essay's Figure 1); two fluids told apart",
+        variants={"grid": Variant(CollideGridParams, _collide_grid, lambda p: Requirements(two_fluids=True)),
+                  "particles": Variant(CollideParticleParams, _collide_particles,
+                                       lambda p: Requirements(density=False, gravity=any(p.gravity), free_surface=True,
+                                                              two_fluids=True))},
+    ),
+    "obstacle": Scene(
+        name="obstacle",
+        description="flow past a cylinder: a block of fluid moving right meets a solid circle",
+        variants={"particles": Variant(ObstacleParams, _obstacle_particles,
+                                       lambda p: Requirements(density=False, gravity=any(p.gravity), free_surface=True,
+                                                              obstacles=(p.cylinder,)))},
+    ),
+    "drop": Scene(
+        name="drop",
+        description="a block of fluid let go in the air, falling and splashing on the floor (Figures 7-9)",
+        variants={"particles": Variant(DropParams, _drop,
+                                       lambda p: Requirements(density=False, gravity=any(p.gravity), free_surface=True))},
     ),
     "dam_break": Scene(
         name="dam_break",

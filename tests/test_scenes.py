@@ -160,3 +160,48 @@ def test_render_refuses_bad_frames_in_one_line(tmp_path):
         result = runner.invoke(app, ["render", str(path), "--frames", frames, "--out", str(tmp_path / "r")])
         assert result.exit_code == 2 and "--frames" in result.output and len(result.output.strip().splitlines()) == 1
     assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("algorithm", GRIDS)
+def test_sources_add_exactly_the_mass_they_declare(algorithm):
+    cfg = config(algorithm, "plume", solver={"dtype": "float64", "criterion": "activity"} if algorithm == "quadtree"
+                 else {"dtype": "float64"})
+    solver = build_solver(cfg, threads=1)
+    params = cfg.scene_params_model()
+    declared = params.density_rate * (SCENES["plume"].initial(algorithm, params, cfg.n, 0)["density_source"] > 0).sum() / cfg.n
+    for _ in range(3):
+        before = solver.diagnostics()["mass"]
+        solver.add_sources(0.05)
+        assert solver.diagnostics()["mass"] - before == pytest.approx(0.05 * declared, rel=1e-12)
+        solver.step(0.05)
+
+
+@pytest.mark.parametrize("algorithm", GRIDS)
+def test_the_second_fluid_is_carried_like_the_first(algorithm):
+    cfg = config(algorithm, "collide", n=1024, solver={"dtype": "float64"})
+    solver = run_frames(build_solver(cfg, threads=1), 0.02, 20)
+    state = solver.export()
+    density, dye = state["density"], state["dye"]
+    assert np.all(dye >= -1e-12) and np.all(dye <= density + 1e-12)  # the same linear, positive operators
+    left, right = dye[:, : dye.shape[1] // 2].sum(), dye[:, dye.shape[1] // 2:].sum()
+    assert right > 5 * left and left > 0  # the second body came from the right and has begun to mix
+
+
+@pytest.mark.parametrize("algorithm", ["sph-brute", "sph-grid"])
+def test_no_particle_enters_the_obstacle_and_fluid_ids_follow_their_particles(algorithm):
+    cfg = config(algorithm, "obstacle", n=400, dt=0.002, solver={"substeps": "auto"})
+    solver = build_solver(cfg, threads=1)
+    cx, cy, r = SCENES["obstacle"].requires(algorithm, cfg.scene_params_model()).obstacles[0]
+    assert [name for name, _ in solver.stages()][-1] == "obstacles"
+    hit = False
+    for _ in range(150):  # 0.3 s at 1 m/s: the block's front passes the cylinder
+        solver.step(cfg.dt)
+        s = solver.export()
+        distance = np.hypot(s["x"] - cx, s["y"] - cy)
+        assert distance.min() >= r * (1 - 1e-9)
+        hit |= bool((distance < r + 0.02).any())
+    assert hit  # the fluid did reach the cylinder
+    collide = build_solver(config(algorithm, "collide", n=400), threads=1)
+    start = collide.export()["fluid"].copy()
+    run_frames(collide, 1e-4, 5)
+    assert np.array_equal(collide.export()["fluid"], start) and set(start) == {0, 1}

@@ -167,3 +167,26 @@ def particle_summary(x, y, vx, vy, rho, mass, rest_density, size):
         if not (0.0 <= x[i] <= size and 0.0 <= y[i] <= size):
             outside += 1
     return energy, worst, total / max(n, 1), outside, px, py, finite
+
+
+@jit
+def collide_circles(x, y, vx, vy, circles, damping):
+    """Solid circles (rows cx, cy, r): a particle inside one is put back on its surface and its
+    inward normal velocity reflected and scaled by damping (as the walls do)."""
+    for c in range(circles.shape[0]):
+        cx, cy, r = circles[c, 0], circles[c, 1], circles[c, 2]
+        for i in range(x.shape[0]):
+            dx, dy = x[i] - cx, y[i] - cy
+            d2 = dx * dx + dy * dy
+            if d2 < r * r:
+                d = np.sqrt(d2)
+                if d > 0:
+                    nx, ny = dx / d, dy / d
+                else:
+                    nx, ny = x.dtype.type(1.0), x.dtype.type(0.0)
+                x[i] = cx + r * nx
+                y[i] = cy + r * ny
+                vn = vx[i] * nx + vy[i] * ny
+                if vn < 0:
+                    vx[i] -= (1 + damping) * vn * nx
+                    vy[i] -= (1 + damping) * vn * ny

@@ -78,6 +78,10 @@ class EulerianSolver(Solver):
         self.d[1:-1, 1:-1] = density
         self.u[1:-1, 1:-1] = fields["u"]
         self.v[1:-1, 1:-1] = fields["v"]
+        if requires.two_fluids:  # the second fluid's dye, carried like the density
+            self.e, self.e0 = np.zeros(shape, dtype), np.zeros(shape, dtype)
+            self.e[1:-1, 1:-1] = fields["dye"]
+            set_bnd(SCALAR, self.e)
         set_bnd(SCALAR, self.d)
         set_bnd(self.bx, self.u)
         set_bnd(self.by, self.v)
@@ -160,6 +164,16 @@ class EulerianSolver(Solver):
             copy_into(self.d0, self.d)
         advect(SCALAR, self.d, self.d0, self.u, self.v, self._coeffs(dt)[4])
 
+    def diffuse_dye(self, dt: float) -> None:
+        _, _, a, c_recip, _ = self._coeffs(dt)
+        copy_into(self.e0, self.e)
+        self._solve(SCALAR, self.e0, self.e, a, c_recip, self.params.iterations)
+
+    def advect_dye(self, dt: float) -> None:
+        if "diffuse_dye" not in self.names:
+            copy_into(self.e0, self.e)
+        advect(SCALAR, self.e, self.e0, self.u, self.v, self._coeffs(dt)[4])
+
     # -- observation --------------------------------------------------------------------
     def diagnostics(self) -> dict[str, float]:
         mass, energy, d_min, d_max, speed, _ = field_summary(self.d, self.u, self.v)
@@ -179,12 +193,12 @@ class EulerianSolver(Solver):
         return self.side * self.side
 
     def state_arrays(self) -> dict[str, np.ndarray]:
-        return {"d": self.d, "u": self.u, "v": self.v, "d0": self.d0, "u0": self.u0, "v0": self.v0,
+        dye = {"e": self.e, "e0": self.e0} if self.requires.two_fluids else {}
+        return {"d": self.d, "u": self.u, "v": self.v, "d0": self.d0, "u0": self.u0, "v0": self.v0, **dye,
                 **{f"{name}_source": rate for name, rate in self.sources.items()}}
 
     def export(self) -> dict[str, np.ndarray]:
-        return {
-            "density": self.d[1:-1, 1:-1].copy(),
-            "u": self.u[1:-1, 1:-1].copy(),
-            "v": self.v[1:-1, 1:-1].copy(),
-        }
+        out = {"density": self.d[1:-1, 1:-1].copy(), "u": self.u[1:-1, 1:-1].copy(), "v": self.v[1:-1, 1:-1].copy()}
+        if self.requires.two_fluids:
+            out["dye"] = self.e[1:-1, 1:-1].copy()
+        return out

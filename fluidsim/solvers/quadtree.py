@@ -54,9 +54,10 @@ class QuadtreeSolver(Solver):
         self.bx, self.by = (np.int64(3), np.int64(4)) if requires.lid else (np.int64(1), np.int64(2))
         self.nodes, self.meta, self.free = qt.new_tree(n)
         self.capacity = self.nodes.shape[0]
-        self.fields = np.zeros((len(self.FIELDS), self.capacity), dtype)
-        self.pf = np.zeros((len(self.FIELDS), n * n + 4 * n + 4), dtype)
-        for row, name in enumerate(self.FIELDS):
+        self.rows = self.FIELDS + (("e", "e0") if requires.two_fluids else ())  # e: the second fluid's dye
+        self.fields = np.zeros((len(self.rows), self.capacity), dtype)
+        self.pf = np.zeros((len(self.rows), n * n + 4 * n + 4), dtype)
+        for row, name in enumerate(self.rows):
             setattr(self, name, self.pf[row])
         qt.refine_all(self.nodes, self.meta, self.free, self.fields)
         max_leaves, max_faces = n * n, 4 * n * n + 4 * n + 16
@@ -72,7 +73,7 @@ class QuadtreeSolver(Solver):
         self.weight_sums = np.zeros(max_leaves, dtype)
         self.count = 0
         self._rebuild()
-        for name, key in (("d", "density"), ("u", "u"), ("v", "v")):
+        for name, key in (("d", "density"), ("u", "u"), ("v", "v")) + ((("e", "dye"),) if requires.two_fluids else ()):
             qt.load_cells(self.nodes, self.leaves, self.count, np.ascontiguousarray(fields[key], np.float64),
                           getattr(self, name))
         self.sourced = []
@@ -82,7 +83,7 @@ class QuadtreeSolver(Solver):
                               getattr(self, row))
                 self.sourced.append((field, row))
         self._set_borders()
-        self._keep_rows = np.array([self.FIELDS.index(rate) for _, rate in self.sourced], np.int64)
+        self._keep_rows = np.array([self.rows.index(rate) for _, rate in self.sourced], np.int64)
         self._half_h = self.ftype(0.5 / n)
         self._half_n = self.ftype(0.5 * n)
         self._dirty = False
@@ -103,6 +104,8 @@ class QuadtreeSolver(Solver):
     def _set_borders(self) -> None:
         for b, row in ((np.int64(0), self.d), (self.bx, self.u), (self.by, self.v)):
             qt.set_border(b, row, self.side, self.count, self.border_leaf)
+        if self.requires.two_fluids:
+            qt.set_border(np.int64(0), self.e, self.side, self.count, self.border_leaf)
 
     @property
     def _live(self) -> int:
@@ -219,6 +222,18 @@ class QuadtreeSolver(Solver):
         qt.advect_leaves(np.int64(0), self.d, self.d0, self.u, self.v, self.ftype(dt * self.side), self.nodes,
                          self.leaves, self.count, self.side, self.position_of, self.border_leaf)
 
+    def diffuse_dye(self, dt: float) -> None:
+        a, c = self._solve_coefficients(self.params.diffusion, dt)
+        live = self._live
+        self.e0[:live] = self.e[:live]
+        self._solve(0, self.e0, self.e, a, c)
+
+    def advect_dye(self, dt: float) -> None:
+        if "diffuse_dye" not in self.names:
+            self.e0[:self._live] = self.e[:self._live]
+        qt.advect_leaves(np.int64(0), self.e, self.e0, self.u, self.v, self.ftype(dt * self.side), self.nodes,
+                         self.leaves, self.count, self.side, self.position_of, self.border_leaf)
+
     # -- observation --------------------------------------------------------------------
     def _uniform(self, row: np.ndarray) -> np.ndarray:
         """A leaf field (position space) resampled onto the finest uniform grid (side, side), row = y."""
@@ -266,5 +281,8 @@ class QuadtreeSolver(Solver):
 
     def export(self) -> dict[str, np.ndarray]:
         leaves = self.leaves[:self.count]
-        return {"density": self._uniform(self.d), "u": self._uniform(self.u), "v": self._uniform(self.v),
-                "leaves": self.nodes[leaves][:, [qt.I0, qt.I1, qt.J0, qt.J1]].copy()}
+        out = {"density": self._uniform(self.d), "u": self._uniform(self.u), "v": self._uniform(self.v),
+               "leaves": self.nodes[leaves][:, [qt.I0, qt.I1, qt.J0, qt.J1]].copy()}
+        if self.requires.two_fluids:
+            out["dye"] = self._uniform(self.e)
+        return out

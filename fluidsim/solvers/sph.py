@@ -20,10 +20,11 @@ import math
 import numpy as np
 
 from ..kernels.cells import bin_particles, empty_neighbours, pairs_brute, pairs_cells, permute_particles, prefix_offsets
-from ..kernels.sph import compute_density, compute_forces, integrate, max_value, particle_summary
+from ..kernels.sph import collide_circles, compute_density, compute_forces, integrate, max_value, particle_summary
 from ..scenes import Requirements
 from .base import Solver, Stage
 from .params import SPHParams
+from .stages import stage_names
 
 AUTO_VISCOSITY_ALPHA = 0.5
 """``viscosity: auto`` is nu = alpha h c0 / 8; 0.1 left a resting column jittering forever."""
@@ -63,6 +64,8 @@ class _SPH(Solver):
         self.sound_speed = math.sqrt(stiffness)
         self.nu = AUTO_VISCOSITY_ALPHA * h * self.sound_speed / 8 if params.viscosity == "auto" else float(params.viscosity)
         self.walls = bool(state["walls"])
+        self.circles = np.array(state.get("obstacles", ()), dtype=dtype).reshape(-1, 3)
+        self.fluid = np.asarray(state["fluid"], np.int64) if requires.two_fluids else None
         # scalars in the state's dtype, cast once
         self.size, self.h, self.h2, self.mass = f(size), f(h), f(h * h), f(self.mass_value)
         self.poly6 = f(4.0 / (math.pi * h ** 8))
@@ -81,8 +84,13 @@ class _SPH(Solver):
 
     # -- stages -------------------------------------------------------------------------
     def stages(self) -> list[Stage]:
-        return [("neighbours", self.find_neighbours), ("density", self.density), ("forces", self.forces),
-                ("integrate", self.integrate)]
+        stages = {"neighbours": self.find_neighbours, "density": self.density, "forces": self.forces,
+                  "integrate": self.integrate, "obstacles": self.obstacles}
+        return [(name, stages[name]) for name in stage_names(self.name, self.params, self.requires)]
+
+    def obstacles(self, dt: float) -> None:
+        """Collisions with the scene's solid circles, after the walls."""
+        collide_circles(self.x, self.y, self.vx, self.vy, self.circles, self.damping)
 
     def substeps(self, dt: float) -> tuple[int, float]:
         if self.params.substeps != "auto":
@@ -161,7 +169,10 @@ class _SPH(Solver):
         """x, y, vx, vy, rho in the particles' original order (the grid search reorders them)."""
         back = np.empty(self.n, np.int64)
         back[self.ids] = np.arange(self.n)
-        return {k: getattr(self, k)[back].copy() for k in ("x", "y", "vx", "vy", "rho")}
+        out = {k: getattr(self, k)[back].copy() for k in ("x", "y", "vx", "vy", "rho")}
+        if self.fluid is not None:
+            out["fluid"] = self.fluid.copy()
+        return out
 
     def neighbour_sets(self) -> list[set[int]]:
         """Each particle's neighbours, by original particle id (for tests)."""

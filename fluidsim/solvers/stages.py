@@ -2,7 +2,8 @@
 
 One function per family, used by the solvers to build their frame and by ``fluidsim scenes``
 to show it, so the list shown is the list run. A stage is left out where the scene does not need
-it: no density stages without density, no diffusion solve where viscosity or diffusion is zero
+it: no density stages without density, no dye stages without a second fluid, no obstacle stage
+without obstacles, no diffusion solve where viscosity or diffusion is zero
 (the next stage then reads the field itself, bit for bit what a solve with a zero coefficient
 returns), no add_sources without sources, no adapt when the quadtree does not adapt.
 """
@@ -16,13 +17,15 @@ def _stam(params, requires: Requirements) -> list[str]:
     names += ["project", "advect_velocity", "reproject"]
     if requires.density:
         names += (["diffuse_density"] if params.diffusion > 0 else []) + ["advect_density"]
+    if requires.two_fluids:
+        names += (["diffuse_dye"] if params.diffusion > 0 else []) + ["advect_dye"]
     return names
 
 
 def stage_names(algorithm: str, params, requires: Requirements) -> list[str]:
     """The ordered stage names of one frame of ``algorithm`` on a scene with ``requires``."""
     if FAMILY[algorithm] == "particles":
-        return ["neighbours", "density", "forces", "integrate"]
+        return ["neighbours", "density", "forces", "integrate"] + (["obstacles"] if requires.obstacles else [])
     names = ["add_sources"] if requires.sources else []
     if algorithm == "quadtree":
         names += (["adapt"] if params.adapt else []) + ["neighbours"]
