@@ -220,7 +220,7 @@ def scenes(
             typer.echo("    scene_params:")
             for key, field in variant.params.model_fields.items():
                 typer.echo(f"      {key} = {getattr(params, key)!r}: {field.description}")
-            for algorithm in (a for a, f in FAMILY.items() if f == family):
+            for algorithm in (a for a, f in FAMILY.items() if f == family and not scene.refusal(a)):
                 names = stage_names(algorithm, PARAMS[algorithm](), requires)
                 typer.echo(f"    {algorithm} frame: {' -> '.join(names)}")
         refused = [a for a in FAMILY if scene.refusal(a)]

@@ -13,7 +13,7 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, ValidationError, field_validator
 
-from .scenes import SCENES
+from .scenes import FAMILY, SCENES
 from .solvers.params import PARAMS
 
 JIT_MODES = ("cold", "cached", "warm", "off")
@@ -96,14 +96,19 @@ def validate(data: dict[str, Any]) -> RunConfig:
     except ValidationError as exc:
         raise ConfigError(_first_error(exc, "solver", PARAMS[config.algorithm])) from None
     scene_def = SCENES[config.scene]
-    refusal = scene_def.refusal(config.algorithm)
-    if refusal:
-        raise ConfigError(f"scene: {refusal}")
+    if FAMILY[config.algorithm] not in scene_def.variants:
+        raise ConfigError(f"scene: {scene_def.refusal(config.algorithm)}")
     scene_model = scene_def.params_model(config.algorithm)
     try:
         scene = scene_model.model_validate(config.scene_params)
     except ValidationError as exc:
         raise ConfigError(_first_error(exc, "scene_params", scene_model)) from None
+    refusal = scene_def.refusal(config.algorithm, scene)
+    if refusal:
+        raise ConfigError(f"scene: {refusal}")
+    if config.algorithm == "eulerian" and solver.ordering != "lexicographic" and scene_def.requires(config.algorithm, scene).obstacles:
+        raise ConfigError("solver.ordering: obstacles are modelled with lexicographic Gauss-Seidel only; "
+                          "use ordering: lexicographic")
     requires = scene_def.requires(config.algorithm, scene)
     if config.algorithm == "quadtree" and solver.adapt and solver.criterion == "spread" and not requires.density:
         raise ConfigError(f"solver.criterion: spread adapts to the density, which scene {config.scene!r} does not "

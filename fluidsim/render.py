@@ -86,6 +86,9 @@ def draw(ax, algorithm: str, state: dict, extent: float, title: str) -> None:
             shown = ax.imshow(image, origin="lower", extent=(0, 1, 0, 1), cmap="magma" if carried else "viridis",
                               interpolation="nearest")
             ax.figure.colorbar(shown, ax=ax, label="density" if carried else "speed (box lengths / time)")
+        if "solid" in state:  # obstacles: masked cells, drawn as solid grey
+            ax.imshow(np.ma.masked_where(~state["solid"], np.ones_like(density)), origin="lower", extent=(0, 1, 0, 1),
+                      cmap="Greys", vmin=0, vmax=2.5, interpolation="nearest")
         step = max(1, side // 32)
         centres = (np.arange(0, side, step) + 0.5 * step) / side
         us, vs = u[::step, ::step][:len(centres), :len(centres)], v[::step, ::step][:len(centres), :len(centres)]

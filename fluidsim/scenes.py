@@ -122,6 +122,20 @@ class ObstacleParams(BlockParams):
         (0.55, 0.5, 0.08), description="the cylinder: centre x, centre y and radius, as fractions of L")
 
 
+class ObstacleGridParams(BaseModel):
+    """Flow past a cylinder on a grid: a jet of dyed fluid from the left wall meets a solid circle
+    (masked cells) in the middle of the still box."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    jet: tuple[FiniteFloat, FiniteFloat] = Field((0.08, 0.5), description="jet centre (fractions of the box)")
+    radius: FiniteFloat = Field(0.05, gt=0, le=0.5, description="jet radius (fraction of the box)")
+    density_rate: FiniteFloat = Field(50.0, ge=0, description="density added per unit time inside the jet")
+    push: FiniteFloat = Field(10.0, description="rightward acceleration inside the jet (box lengths / time^2)")
+    cylinder: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = Field(
+        (0.45, 0.5, 0.1), description="the cylinder: centre x, centre y and radius, as fractions of the box")
+
+
 class RandomParticleParams(BaseModel):
     """The essay's particle scene: N particles at uniform random positions in a box of side L,
     with h = 0.5 L / sqrt(N), so that N particles at spacing h would cover a quarter of the box."""
@@ -193,6 +207,16 @@ def _collide_grid(params: CollideGridParams, n: int, rng: np.random.Generator) -
     density = params.density * (left | right)
     u = params.speed * (left.astype(float) - right.astype(float))
     return {"density": density, "u": u, "v": np.zeros_like(u), "dye": params.density * right}
+
+
+def _obstacle_grid(params: ObstacleGridParams, n: int, rng: np.random.Generator) -> dict:
+    side = math.isqrt(n)
+    centres = (np.arange(side) + 0.5) / side
+    X, Y = np.meshgrid(centres, centres)
+    inside = (X - params.jet[0]) ** 2 + (Y - params.jet[1]) ** 2 <= params.radius ** 2
+    zero = np.zeros((side, side))
+    return {"density": zero, "u": zero.copy(), "v": zero.copy(), "density_source": params.density_rate * inside,
+            "u_source": params.push * inside, "v_source": zero.copy()}
 
 
 def _lattice(n: int, blocks: list[tuple[float, float, float, float]], h_over_spacing: float):
@@ -305,9 +329,11 @@ class Requirements:
         return [name.replace("_", " ") for name, value in self.__dict__.items() if value]
 
 
-CAPABILITIES = {"grid": {"density", "sources", "lid", "two_fluids"},
-                "particles": {"gravity", "free_surface", "two_fluids", "obstacles"}}
-"""Requirement -> the families that can model it."""
+CAPABILITIES = {"eulerian": {"density", "sources", "lid", "two_fluids", "obstacles"},
+                "quadtree": {"density", "sources", "lid", "two_fluids"},
+                "sph-brute": {"gravity", "free_surface", "two_fluids", "obstacles"},
+                "sph-grid": {"gravity", "free_surface", "two_fluids", "obstacles"}}
+"""Algorithm -> the requirements it can model."""
 
 
 @dataclass(frozen=True)
@@ -328,19 +354,26 @@ class Scene:
     variants: dict[str, Variant]
 
     def algorithms(self) -> list[str]:
-        return [a for a, family in FAMILY.items() if family in self.variants]
+        return [a for a in FAMILY if self._why_not(a) is None]
 
-    def refusal(self, algorithm: str) -> str:
-        """Why ``algorithm`` cannot run this scene (one line), or '' if it can."""
+    def _why_not(self, algorithm: str, params: BaseModel | None = None) -> str | None:
+        """None if ``algorithm`` can run this scene (with ``params``), else the reason."""
         family = FAMILY[algorithm]
-        if family in self.variants:
-            return ""
+        variants = [self.variants[family]] if family in self.variants else list(self.variants.values())
         needs = set()
-        for variant in self.variants.values():
-            needs |= set(variant.requires(variant.params()).words())
-        missing = sorted(w for w in needs if w.replace(" ", "_") not in CAPABILITIES[family])
-        why = f"it needs {', '.join(missing)}, which {algorithm} does not model" if missing else \
-            f"it has no {family} form"
+        for variant in variants:
+            chosen = params if params is not None and family in self.variants else variant.params()
+            needs |= {name for name, value in variant.requires(chosen).__dict__.items() if value}
+        missing = sorted(w.replace("_", " ") for w in needs if w not in CAPABILITIES[algorithm])
+        if missing:
+            return f"it needs {', '.join(missing)}, which {algorithm} does not model"
+        return None if family in self.variants else f"it has no {family} form"
+
+    def refusal(self, algorithm: str, params: BaseModel | None = None) -> str:
+        """Why ``algorithm`` cannot run this scene (one line), or '' if it can."""
+        why = self._why_not(algorithm, params)
+        if why is None:
+            return ""
         return f"scene {self.name!r} cannot run on {algorithm!r}: {why}; it runs on: {', '.join(self.algorithms())}"
 
     def params_model(self, algorithm: str) -> type[BaseModel]:
@@ -387,7 +420,9 @@ SCENES: dict[str, Scene] = {
     "obstacle": Scene(
         name="obstacle",
         description="flow past a cylinder: a block of fluid moving right meets a solid circle",
-        variants={"particles": Variant(ObstacleParams, _obstacle_particles,
+        variants={"grid": Variant(ObstacleGridParams, _obstacle_grid,
+                                  lambda p: Requirements(sources=True, obstacles=(p.cylinder,))),
+                  "particles": Variant(ObstacleParams, _obstacle_particles,
                                        lambda p: Requirements(density=False, gravity=any(p.gravity), free_surface=True,
                                                               obstacles=(p.cylinder,)))},
     ),

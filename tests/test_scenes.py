@@ -205,3 +205,31 @@ def test_no_particle_enters_the_obstacle_and_fluid_ids_follow_their_particles(al
     start = collide.export()["fluid"].copy()
     run_frames(collide, 1e-4, 5)
     assert np.array_equal(collide.export()["fluid"], start) and set(start) == {0, 1}
+
+
+def test_grid_obstacles_stay_empty_and_stop_the_normal_flow():
+    cfg = config("eulerian", "obstacle", n=4096, dt=0.02, solver={"dtype": "float64", "iterations": 20})
+    solver = build_solver(cfg, threads=1)
+    assert "obstacles" not in [name for name, _ in build_solver(config("eulerian", "plume"), threads=1).stages()]
+    run_frames(solver, cfg.dt, 60)
+    state, fluid, u, v = solver.export(), solver.fluid, solver.u, solver.v
+    assert state["solid"].sum() > 50 and np.all(state["density"][state["solid"]] == 0)
+    assert solver.diagnostics()["mass"] == pytest.approx(state["density"].sum() / cfg.n)
+    faces = 0
+    for j, i in solver.solids:  # a solid cell with one fluid neighbour along x: zero normal velocity there
+        for di in (-1, 1):
+            if fluid[j, i + di] and not fluid[j, i - di]:
+                assert 0.5 * (u[j, i] + u[j, i + di]) == pytest.approx(0.0, abs=1e-12)
+                faces += 1
+        for dj in (-1, 1):
+            if fluid[j + dj, i] and not fluid[j - dj, i]:
+                assert 0.5 * (v[j, i] + v[j + dj, i]) == pytest.approx(0.0, abs=1e-12)
+    assert faces > 10
+    near = np.zeros_like(fluid)
+    for j, i in solver.solids:
+        near[j - 2:j + 3, i - 2:i + 3] = True
+    assert state["density"][near[1:-1, 1:-1] & ~state["solid"]].max() > 0.1  # the jet did reach the cylinder
+    with pytest.raises(ConfigError, match="cannot run on 'quadtree': it needs obstacles"):
+        config("quadtree", "obstacle")
+    with pytest.raises(ConfigError, match="solver.ordering: obstacles are modelled with lexicographic"):
+        config("eulerian", "obstacle", solver={"ordering": "red-black"})

@@ -24,6 +24,7 @@ from functools import partial
 
 import numpy as np
 
+from ..kernels import obstacles as ob
 from ..kernels.advection import advect
 from ..kernels.grid import (
     LID_X,
@@ -92,7 +93,17 @@ class EulerianSolver(Solver):
                 rate = np.zeros(shape, dtype)
                 rate[1:-1, 1:-1] = fields[key]
                 self.sources[name] = rate
-        if params.ordering == "lexicographic":
+        self._advect, self._divergence, self._subtract = advect, divergence, subtract_gradient
+        self.fluid = None
+        if requires.obstacles:
+            self._mask_obstacles(requires.obstacles)
+        if self.fluid is not None:
+            fluid, solids = self.fluid, self.solids
+            self._solve = lambda b, x, x0, a, c, it: ob.gauss_seidel_masked(b, x, x0, a, c, it, fluid, solids)
+            self._advect = lambda b, d, d0, u, v, dt0: ob.advect_masked(b, d, d0, u, v, dt0, fluid, solids)
+            self._divergence = lambda u, v, div, p, h: ob.divergence_masked(u, v, div, p, h, fluid, solids)
+            self._subtract = lambda u, v, p, h, bx, by: ob.subtract_gradient_masked(u, v, p, h, bx, by, fluid, solids)
+        elif params.ordering == "lexicographic":
             self._solve = gauss_seidel
         elif threads > 1:
             self._solve = partial(_threaded_solve, blocks=int(threads))
@@ -104,6 +115,26 @@ class EulerianSolver(Solver):
         self._quarter = self.ftype(0.25)
         self._one = self.ftype(1.0)
         self._coefficients: dict[float, tuple] = {}
+
+    def _mask_obstacles(self, circles) -> None:
+        """Cells whose centre lies in a circle (x, y, r in box lengths) become solid: empty, still."""
+        side = self.side
+        centres = (np.arange(side + 2) - 0.5) / side
+        X, Y = np.meshgrid(centres, centres)
+        solid = np.zeros((side + 2, side + 2), bool)
+        for cx, cy, r in circles:
+            solid |= (X - cx) ** 2 + (Y - cy) ** 2 <= r * r
+        solid[0, :] = solid[-1, :] = solid[:, 0] = solid[:, -1] = False  # the box's walls are set_bnd's
+        self.fluid = ~solid
+        self.fluid[0, :] = self.fluid[-1, :] = self.fluid[:, 0] = self.fluid[:, -1] = False
+        self.solids = np.argwhere(solid).astype(np.int64)
+        for name in ("d", "u", "v"):
+            getattr(self, name)[solid] = 0
+        for rate in self.sources.values():
+            rate[solid] = 0
+        ob.apply_solids(np.int64(SCALAR), self.d, self.fluid, self.solids)
+        ob.apply_solids(self.bx, self.u, self.fluid, self.solids)
+        ob.apply_solids(self.by, self.v, self.fluid, self.solids)
 
     # -- coefficients -------------------------------------------------------------------
     def _coeffs(self, dt: float):
@@ -136,9 +167,9 @@ class EulerianSolver(Solver):
         self._solve(self.by, self.v0, self.v, a, c_recip, self.params.iterations)
 
     def _project(self, u, v, p, div) -> None:
-        divergence(u, v, div, p, self._half_h)
+        self._divergence(u, v, div, p, self._half_h)
         self._solve(SCALAR, p, div, self._one, self._quarter, self.params.iterations)
-        subtract_gradient(u, v, p, self._half_n, self.bx, self.by)
+        self._subtract(u, v, p, self._half_n, self.bx, self.by)
 
     def project(self, dt: float) -> None:
         if "diffuse_velocity" not in self.names:  # no viscosity: project the velocity itself
@@ -148,8 +179,8 @@ class EulerianSolver(Solver):
 
     def advect_velocity(self, dt: float) -> None:
         dt0 = self._coeffs(dt)[4]
-        advect(self.bx, self.u, self.u0, self.u0, self.v0, dt0)
-        advect(self.by, self.v, self.v0, self.u0, self.v0, dt0)
+        self._advect(self.bx, self.u, self.u0, self.u0, self.v0, dt0)
+        self._advect(self.by, self.v, self.v0, self.u0, self.v0, dt0)
 
     def reproject(self, dt: float) -> None:
         self._project(self.u, self.v, self.u0, self.v0)
@@ -162,7 +193,7 @@ class EulerianSolver(Solver):
     def advect_density(self, dt: float) -> None:
         if "diffuse_density" not in self.names:  # no diffusion: carry the density itself
             copy_into(self.d0, self.d)
-        advect(SCALAR, self.d, self.d0, self.u, self.v, self._coeffs(dt)[4])
+        self._advect(SCALAR, self.d, self.d0, self.u, self.v, self._coeffs(dt)[4])
 
     def diffuse_dye(self, dt: float) -> None:
         _, _, a, c_recip, _ = self._coeffs(dt)
@@ -172,19 +203,31 @@ class EulerianSolver(Solver):
     def advect_dye(self, dt: float) -> None:
         if "diffuse_dye" not in self.names:
             copy_into(self.e0, self.e)
-        advect(SCALAR, self.e, self.e0, self.u, self.v, self._coeffs(dt)[4])
+        self._advect(SCALAR, self.e, self.e0, self.u, self.v, self._coeffs(dt)[4])
 
     # -- observation --------------------------------------------------------------------
     def diagnostics(self) -> dict[str, float]:
         mass, energy, d_min, d_max, speed, _ = field_summary(self.d, self.u, self.v)
+        if self.fluid is not None:  # solids hold ghost values, not fluid
+            fluid = self.fluid
+            d, u, v = (a[fluid].astype(np.float64) for a in (self.d, self.u, self.v))
+            n2 = float(self.side) ** 2
+            mass, energy = d.sum() / n2, 0.5 * (u * u + v * v).sum() / n2
+            d_min, d_max, speed = d.min(), d.max(), max(np.abs(u).max(), np.abs(v).max())
         return {
             "mass": mass,
-            "max_divergence": max_abs_divergence(self.u, self.v),
+            "max_divergence": max_abs_divergence(self.u, self.v) if self.fluid is None else self._fluid_divergence(),
             "kinetic_energy": energy,
             "density_min": d_min,
             "density_max": d_max,
             "max_speed": speed,
         }
+
+    def _fluid_divergence(self) -> float:
+        """max |div u| (central differences, as max_abs_divergence) over fluid cells only."""
+        u, v, n = self.u.astype(np.float64), self.v.astype(np.float64), self.side
+        div = 0.5 * n * (u[1:-1, 2:] - u[1:-1, :-2] + v[2:, 1:-1] - v[:-2, 1:-1])
+        return float(np.abs(div[self.fluid[1:-1, 1:-1]]).max())
 
     def is_finite(self) -> bool:
         return bool(field_summary(self.d, self.u, self.v)[5])
@@ -201,4 +244,9 @@ class EulerianSolver(Solver):
         out = {"density": self.d[1:-1, 1:-1].copy(), "u": self.u[1:-1, 1:-1].copy(), "v": self.v[1:-1, 1:-1].copy()}
         if self.requires.two_fluids:
             out["dye"] = self.e[1:-1, 1:-1].copy()
+        if self.fluid is not None:  # solid cells hold ghost values: report them empty and still
+            solid = ~self.fluid[1:-1, 1:-1]
+            for value in out.values():
+                value[solid] = 0
+            out["solid"] = solid
         return out

@@ -1,0 +1,105 @@
+"""Solid obstacles on the uniform grid: masked cells that act as internal walls.
+
+A solid cell is never updated as fluid. After every sweep (where Stam's code calls set_bnd),
+each solid cell takes a ghost value from its fluid neighbours, as the box's boundary cells do:
+a scalar copies their mean (no flux through the wall: pressure and density see a Neumann
+wall); a velocity component is the negated mean of the fluid neighbours along its own axis, so
+the wall value of the normal velocity is zero, or where there is none along that axis the negated
+mean of the others (no slip). These kernels run only where a scene has obstacles; the essay's
+kernels are untouched.
+
+``fluid``: (n+2, n+2) bool, True where fluid; ``solids``: (m, 2) int64 rows (j, i) of solid cells.
+"""
+import numpy as np
+
+from ._jit import jit
+from .advection import backtrace_weights
+from .grid import set_bnd
+
+
+@jit
+def apply_solids(b, x, fluid, solids):
+    """Ghost values of the solid cells (b = 0 scalar, 1 or 3 x velocity, 2 or 4 y velocity)."""
+    zero = x.dtype.type(0.0)
+    for k in range(solids.shape[0]):
+        j, i = solids[k, 0], solids[k, 1]
+        along_x, nx, along_y, ny = zero, 0, zero, 0
+        for di in (-1, 1):
+            if fluid[j, i + di]:
+                along_x += x[j, i + di]
+                nx += 1
+        for dj in (-1, 1):
+            if fluid[j + dj, i]:
+                along_y += x[j + dj, i]
+                ny += 1
+        if b == 0:
+            x[j, i] = (along_x + along_y) / (nx + ny) if nx + ny > 0 else zero
+        else:
+            own, own_n, other, other_n = (along_x, nx, along_y, ny) if b == 1 or b == 3 else (along_y, ny, along_x, nx)
+            if own_n > 0:
+                x[j, i] = -own / own_n
+            elif other_n > 0:
+                x[j, i] = -other / other_n
+            else:
+                x[j, i] = zero
+
+
+@jit
+def gauss_seidel_masked(b, x, x0, a, c_recip, iterations, fluid, solids):
+    """gauss_seidel on fluid cells only; after each sweep, the walls and the solids' ghosts."""
+    n = x.shape[0] - 2
+    for _ in range(iterations):
+        for j in range(1, n + 1):
+            for i in range(1, n + 1):
+                if fluid[j, i]:
+                    x[j, i] = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
+        set_bnd(b, x)
+        apply_solids(b, x, fluid, solids)
+
+
+@jit
+def advect_masked(b, d, d0, u, v, dt0, fluid, solids):
+    """advect into fluid cells only (a back-trace into a solid reads its ghost), then ghosts."""
+    n = d.shape[0] - 2
+    ftype = d0.dtype.type
+    half = ftype(0.5)
+    one = ftype(1.0)
+    upper = ftype(n) + half
+    for j in range(1, n + 1):
+        fj = ftype(j)
+        for i in range(1, n + 1):
+            if fluid[j, i]:
+                i0, j0, s0, s1, t0, t1 = backtrace_weights(ftype(i) - dt0 * u[j, i], fj - dt0 * v[j, i], half, upper, one)
+                d[j, i] = (s0 * (t0 * d0[j0, i0] + t1 * d0[j0 + 1, i0])
+                           + s1 * (t0 * d0[j0, i0 + 1] + t1 * d0[j0 + 1, i0 + 1]))
+    set_bnd(b, d)
+    apply_solids(b, d, fluid, solids)
+
+
+@jit
+def divergence_masked(u, v, div, p, half_h, fluid, solids):
+    """divergence over fluid cells (zero in solids), p = 0; walls and ghosts set."""
+    n = u.shape[0] - 2
+    for j in range(1, n + 1):
+        for i in range(1, n + 1):
+            div[j, i] = -half_h * (u[j, i + 1] - u[j, i - 1] + v[j + 1, i] - v[j - 1, i]) if fluid[j, i] else 0.0
+            p[j, i] = 0.0
+    zero = np.int64(0)
+    set_bnd(zero, div)
+    set_bnd(zero, p)
+    apply_solids(zero, div, fluid, solids)
+
+
+@jit
+def subtract_gradient_masked(u, v, p, half_n, bx, by, fluid, solids):
+    """subtract_gradient on fluid cells; walls (bx, by) and the solids' no-flux ghosts."""
+    n = u.shape[0] - 2
+    for j in range(1, n + 1):
+        for i in range(1, n + 1):
+            if fluid[j, i]:
+                u[j, i] -= half_n * (p[j, i + 1] - p[j, i - 1])
+                v[j, i] -= half_n * (p[j + 1, i] - p[j - 1, i])
+    set_bnd(bx, u)
+    set_bnd(by, v)
+    apply_solids(bx, u, fluid, solids)
+    apply_solids(by, v, fluid, solids)
