@@ -57,6 +57,10 @@ class PlumeParams(BaseModel):
     radius: FiniteFloat = Field(0.02, gt=0, le=0.5, description="source radius (fraction of the box)")
     density_rate: FiniteFloat = Field(100.0, ge=0, description="density added per unit time inside the source")
     lift: FiniteFloat = Field(5.0, description="upward acceleration inside the source (box lengths / time^2)")
+    buoyancy: FiniteFloat = Field(0.0, ge=0, description="upward acceleration per unit density, everywhere (0: none)")
+    sink_rate: FiniteFloat = Field(0.0, ge=0, description="fraction of the density removed per unit time in the sink (0: none)")
+    sink_center: tuple[FiniteFloat, FiniteFloat] = Field((0.5, 0.9), description="sink centre (fractions of the box)")
+    sink_radius: FiniteFloat = Field(0.1, gt=0, le=0.5, description="sink radius (fraction of the box)")
 
 
 class CavityParams(BaseModel):
@@ -123,17 +127,20 @@ class ObstacleParams(BlockParams):
 
 
 class ObstacleGridParams(BaseModel):
-    """Flow past a cylinder on a grid: a jet of dyed fluid from the left wall meets a solid circle
-    (masked cells) in the middle of the still box."""
+    """Flow past a cylinder in a channel: fluid enters through the west wall at unit speed (one box
+    length per unit time; Re = 2 r / viscosity) and leaves through the east wall; the cylinder is
+    masked cells; dye is injected in a band at the inlet to show the wake."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    jet: tuple[FiniteFloat, FiniteFloat] = Field((0.08, 0.5), description="jet centre (fractions of the box)")
-    radius: FiniteFloat = Field(0.05, gt=0, le=0.5, description="jet radius (fraction of the box)")
-    density_rate: FiniteFloat = Field(50.0, ge=0, description="density added per unit time inside the jet")
-    push: FiniteFloat = Field(10.0, description="rightward acceleration inside the jet (box lengths / time^2)")
     cylinder: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = Field(
-        (0.45, 0.5, 0.1), description="the cylinder: centre x, centre y and radius, as fractions of the box")
+        (0.3, 0.5, 0.08), description="the cylinder: centre x, centre y and radius, as fractions of the box")
+    dye_rate: FiniteFloat = Field(20.0, ge=0, description="density added per unit time in the inlet band")
+    dye_band: tuple[FiniteFloat, FiniteFloat] = Field((0.4, 0.6), description="[low, high] y of the inlet band")
+
+    @model_validator(mode="after")
+    def _check(self):
+        return _ordered(self, "dye_band")
 
 
 class RandomParticleParams(BaseModel):
@@ -188,8 +195,10 @@ def _plume_grid(params: PlumeParams, n: int, rng: np.random.Generator) -> dict:
     if not inside.any():  # a source smaller than a cell still covers the cell it sits in
         inside[min(int(params.center[1] * side), side - 1), min(int(params.center[0] * side), side - 1)] = True
     zero = np.zeros((side, side))
+    sink = (X - params.sink_center[0]) ** 2 + (Y - params.sink_center[1]) ** 2 <= params.sink_radius ** 2
     return {"density": zero, "u": zero.copy(), "v": zero.copy(), "density_source": params.density_rate * inside,
-            "u_source": zero.copy(), "v_source": params.lift * inside}
+            "u_source": zero.copy(), "v_source": params.lift * inside, "density_sink": params.sink_rate * sink,
+            "buoyancy": params.buoyancy}
 
 
 def _cavity_grid(params: CavityParams, n: int, rng: np.random.Generator) -> dict:
@@ -213,10 +222,9 @@ def _obstacle_grid(params: ObstacleGridParams, n: int, rng: np.random.Generator)
     side = math.isqrt(n)
     centres = (np.arange(side) + 0.5) / side
     X, Y = np.meshgrid(centres, centres)
-    inside = (X - params.jet[0]) ** 2 + (Y - params.jet[1]) ** 2 <= params.radius ** 2
+    band = (X < 0.05) & (Y >= params.dye_band[0]) & (Y <= params.dye_band[1])
     zero = np.zeros((side, side))
-    return {"density": zero, "u": zero.copy(), "v": zero.copy(), "density_source": params.density_rate * inside,
-            "u_source": params.push * inside, "v_source": zero.copy()}
+    return {"density": zero, "u": np.ones((side, side)), "v": zero.copy(), "density_source": params.dye_rate * band}
 
 
 def _lattice(n: int, blocks: list[tuple[float, float, float, float]], h_over_spacing: float):
@@ -315,8 +323,14 @@ class Requirements:
     """density or momentum added inside a region every frame (Stam's add_source)"""
     gravity: bool = False
     """a body force on every parcel"""
+    buoyancy: bool = False
+    """an upward force on the fluid in proportion to its density (grids)"""
+    sinks: bool = False
+    """density removed inside a region every frame (grids)"""
     lid: bool = False
     """a moving lid (the top wall slides at unit speed) and no-slip walls"""
+    inflow: bool = False
+    """a channel: fluid flows in at unit speed through the west wall and out through the east"""
     free_surface: bool = False
     """fluid with empty space around it (particles only)"""
     two_fluids: bool = False
@@ -329,8 +343,8 @@ class Requirements:
         return [name.replace("_", " ") for name, value in self.__dict__.items() if value]
 
 
-CAPABILITIES = {"eulerian": {"density", "sources", "lid", "two_fluids", "obstacles"},
-                "quadtree": {"density", "sources", "lid", "two_fluids"},
+CAPABILITIES = {"eulerian": {"density", "sources", "buoyancy", "sinks", "lid", "inflow", "two_fluids", "obstacles"},
+                "quadtree": {"density", "sources", "buoyancy", "sinks", "lid", "two_fluids"},
                 "sph-brute": {"gravity", "free_surface", "two_fluids", "obstacles"},
                 "sph-grid": {"gravity", "free_surface", "two_fluids", "obstacles"}}
 """Algorithm -> the requirements it can model."""
@@ -402,7 +416,8 @@ SCENES: dict[str, Scene] = {
         name="plume",
         description="a small density and velocity source in a large, mostly empty box",
         variants={"grid": Variant(PlumeParams, _plume_grid,
-                                  lambda p: Requirements(sources=p.density_rate != 0 or p.lift != 0))},
+                                  lambda p: Requirements(sources=p.density_rate != 0 or p.lift != 0, buoyancy=p.buoyancy > 0,
+                                         sinks=p.sink_rate > 0))},
     ),
     "cavity": Scene(
         name="cavity",
@@ -419,9 +434,9 @@ SCENES: dict[str, Scene] = {
     ),
     "obstacle": Scene(
         name="obstacle",
-        description="flow past a cylinder: a block of fluid moving right meets a solid circle",
+        description="flow past a cylinder: a channel (grids) or a block of fluid moving right (particles)",
         variants={"grid": Variant(ObstacleGridParams, _obstacle_grid,
-                                  lambda p: Requirements(sources=True, obstacles=(p.cylinder,))),
+                                  lambda p: Requirements(sources=p.dye_rate > 0, inflow=True, obstacles=(p.cylinder,))),
                   "particles": Variant(ObstacleParams, _obstacle_particles,
                                        lambda p: Requirements(density=False, gravity=any(p.gravity), free_surface=True,
                                                               obstacles=(p.cylinder,)))},

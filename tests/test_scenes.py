@@ -228,8 +228,42 @@ def test_grid_obstacles_stay_empty_and_stop_the_normal_flow():
     near = np.zeros_like(fluid)
     for j, i in solver.solids:
         near[j - 2:j + 3, i - 2:i + 3] = True
-    assert state["density"][near[1:-1, 1:-1] & ~state["solid"]].max() > 0.1  # the jet did reach the cylinder
-    with pytest.raises(ConfigError, match="cannot run on 'quadtree': it needs obstacles"):
-        config("quadtree", "obstacle")
+    assert state["density"][near[1:-1, 1:-1] & ~state["solid"]].max() > 0.1  # the dye did reach the cylinder
     with pytest.raises(ConfigError, match="solver.ordering: obstacles are modelled with lexicographic"):
         config("eulerian", "obstacle", solver={"ordering": "red-black"})
+
+
+@pytest.mark.parametrize("algorithm", GRIDS)
+def test_sinks_remove_exactly_their_share_and_buoyancy_lifts_dense_fluid(algorithm):
+    solver_params = {"dtype": "float64"} | ({"adapt": False} if algorithm == "quadtree" else {})
+    scene = {"lift": 0.0, "sink_rate": 5.0, "sink_center": [0.5, 0.1], "sink_radius": 0.1}
+    cfg = config(algorithm, "plume", n=1024, solver=solver_params, scene_params=scene)
+    solver = run_frames(build_solver(cfg, threads=1), 0.05, 5)
+    names = [name for name, _ in solver.stages()]
+    assert "sinks" in names and "buoyancy" not in names
+    inside = SCENES["plume"].initial(algorithm, cfg.scene_params_model(), cfg.n, 0)["density_sink"] > 0
+    before = solver.export()["density"]
+    solver.sinks(0.05)
+    after = solver.export()["density"]
+    assert np.allclose(after[inside], 0.75 * before[inside], rtol=1e-14) and np.array_equal(after[~inside], before[~inside])
+    assert before[inside].max() > 1
+
+    def height(buoyancy):
+        s = run_frames(build_solver(config(algorithm, "plume", n=1024, solver=solver_params,
+                                           scene_params={"lift": 0.0, "buoyancy": buoyancy}), threads=1), 0.05, 30)
+        d = s.export()["density"]
+        return (d.sum(axis=1) * (np.arange(d.shape[0]) + 0.5)).sum() / d.sum() / d.shape[0], s
+    still, _ = height(0.0)
+    risen, lifted = height(2.0)
+    assert "buoyancy" in [name for name, _ in lifted.stages()] and risen > still + 0.05
+
+
+def test_a_channel_carries_its_inflow_through_to_the_outflow():
+    cfg = config("eulerian", "obstacle", n=1024, dt=0.02, solver={"dtype": "float64", "iterations": 200})
+    solver = run_frames(build_solver(cfg, threads=1), cfg.dt, 60)
+    u = solver.u
+    flux = [float(0.5 * (u[1:-1, c] + u[1:-1, c + 1]).mean()) for c in range(0, 33, 4)]  # per column face
+    assert flux[0] == pytest.approx(1.0, abs=1e-12)  # the inflow's wall value is its unit speed
+    assert all(abs(f - 1.0) < 0.05 for f in flux), flux  # incompressible: what enters leaves
+    with pytest.raises(ConfigError, match="cannot run on 'quadtree': it needs inflow, obstacles"):
+        config("quadtree", "obstacle")

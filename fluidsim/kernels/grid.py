@@ -26,18 +26,46 @@ negated fluid cell, so the wall value is zero) and a top wall sliding at unit sp
 ghost is 2 - the fluid cell, so the wall value is 1)."""
 NO_SLIP_Y = 4
 """``b`` for the y velocity of a lid-driven box: zero on every wall."""
+CHANNEL_X = 5
+"""``b`` for the x velocity of a channel: inflow at unit speed through the west wall (its ghost
+is 2 - the fluid cell), outflow through the east wall (zero gradient), free-slip south/north."""
+CHANNEL_Y = 6
+"""``b`` for the y velocity of a channel: zero at the inflow, zero gradient at the outflow,
+reflected at the south and north walls."""
+CHANNEL_P = 7
+"""``b`` for the pressure of a channel: no flux through the inflow and walls, p = 0 at the
+outflow (its ghost is minus the fluid cell), so the flow can leave."""
 
 
 @jit
 def set_bnd(b, x):
     """Stam's boundary: copy (b=0) or reflect the normal component (b=1, 2); corners averaged.
     A lid-driven box (b=3, 4) reflects both components at every wall, plus the lid's unit speed
-    for x at the top.
+    for x at the top; a channel (b=5, 6, 7: u, v, pressure) flows in at unit speed through the
+    west wall and out through the east one.
 
     x: (n+2, n+2), written in place on its boundary cells only.
     """
     n = x.shape[0] - 2
-    if b >= LID_X:
+    if b >= CHANNEL_X:
+        two = x.dtype.type(2.0)
+        for k in range(1, n + 1):
+            if b == CHANNEL_Y:
+                x[0, k] = -x[1, k]
+                x[n + 1, k] = -x[n, k]
+            else:
+                x[0, k] = x[1, k]
+                x[n + 1, k] = x[n, k]
+            if b == CHANNEL_X:
+                x[k, 0] = two - x[k, 1]
+                x[k, n + 1] = x[k, n]
+            elif b == CHANNEL_Y:
+                x[k, 0] = -x[k, 1]
+                x[k, n + 1] = x[k, n]
+            else:
+                x[k, 0] = x[k, 1]
+                x[k, n + 1] = -x[k, n]
+    elif b >= LID_X:
         lid = x.dtype.type(2.0) if b == LID_X else x.dtype.type(0.0)
         for k in range(1, n + 1):
             x[0, k] = -x[1, k]
@@ -170,6 +198,18 @@ def add_source(x, source, dt):
     rate = source.reshape(-1)
     for k in range(flat.shape[0]):
         flat[k] += dt * rate[k]
+
+
+@jit
+def decay(x, rate, dt):
+    """A sink: x *= max(0, 1 - dt * rate), element by element (the same shape as add_source's)."""
+    flat = x.reshape(-1)
+    k_rate = rate.reshape(-1)
+    zero = x.dtype.type(0.0)
+    one = x.dtype.type(1.0)
+    for k in range(flat.shape[0]):
+        keep = one - dt * k_rate[k]
+        flat[k] *= keep if keep > zero else zero
 
 
 @jit

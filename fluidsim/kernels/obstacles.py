@@ -19,7 +19,7 @@ from .grid import set_bnd
 
 @jit
 def apply_solids(b, x, fluid, solids):
-    """Ghost values of the solid cells (b = 0 scalar, 1 or 3 x velocity, 2 or 4 y velocity)."""
+    """Ghost values of the solid cells (b = 0 or 7 scalar, 1, 3 or 5 x velocity, 2, 4 or 6 y velocity)."""
     zero = x.dtype.type(0.0)
     for k in range(solids.shape[0]):
         j, i = solids[k, 0], solids[k, 1]
@@ -32,10 +32,11 @@ def apply_solids(b, x, fluid, solids):
             if fluid[j + dj, i]:
                 along_y += x[j + dj, i]
                 ny += 1
-        if b == 0:
+        if b == 0 or b == 7:
             x[j, i] = (along_x + along_y) / (nx + ny) if nx + ny > 0 else zero
         else:
-            own, own_n, other, other_n = (along_x, nx, along_y, ny) if b == 1 or b == 3 else (along_y, ny, along_x, nx)
+            own, own_n, other, other_n = (along_x, nx, along_y, ny) if b == 1 or b == 3 or b == 5 else \
+                (along_y, ny, along_x, nx)
             if own_n > 0:
                 x[j, i] = -own / own_n
             elif other_n > 0:

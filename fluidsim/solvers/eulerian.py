@@ -27,6 +27,9 @@ import numpy as np
 from ..kernels import obstacles as ob
 from ..kernels.advection import advect
 from ..kernels.grid import (
+    CHANNEL_P,
+    CHANNEL_X,
+    CHANNEL_Y,
     LID_X,
     NO_SLIP_Y,
     SCALAR,
@@ -34,6 +37,7 @@ from ..kernels.grid import (
     Y_COMPONENT,
     add_source,
     copy_into,
+    decay,
     divergence,
     field_summary,
     gauss_seidel,
@@ -72,7 +76,9 @@ class EulerianSolver(Solver):
         self.side = side
         # set_bnd codes of u and v: Stam's walls, or a lid-driven box (no-slip, sliding top)
         self.bx, self.by = (np.int64(LID_X), np.int64(NO_SLIP_Y)) if requires.lid else \
+            (np.int64(CHANNEL_X), np.int64(CHANNEL_Y)) if requires.inflow else \
             (np.int64(X_COMPONENT), np.int64(Y_COMPONENT))
+        self.bp = np.int64(CHANNEL_P if requires.inflow else SCALAR)  # the pressure's walls
         shape = (side + 2, side + 2)
         self.d, self.u, self.v = (np.zeros(shape, dtype) for _ in range(3))
         self.d0, self.u0, self.v0 = (np.zeros(shape, dtype) for _ in range(3))
@@ -93,6 +99,11 @@ class EulerianSolver(Solver):
                 rate = np.zeros(shape, dtype)
                 rate[1:-1, 1:-1] = fields[key]
                 self.sources[name] = rate
+        self.sink = None
+        if requires.sinks:  # decay rate per cell, zero on the boundary
+            self.sink = np.zeros(shape, dtype)
+            self.sink[1:-1, 1:-1] = fields["density_sink"]
+        self._buoyancy = float(fields.get("buoyancy", 0.0))
         self._advect, self._divergence, self._subtract = advect, divergence, subtract_gradient
         self.fluid = None
         if requires.obstacles:
@@ -159,6 +170,14 @@ class EulerianSolver(Solver):
         for name, rate in self.sources.items():
             add_source(getattr(self, name), rate, step)
 
+    def sinks(self, dt: float) -> None:
+        """Density removed in the sink: d *= max(0, 1 - dt * rate)."""
+        decay(self.d, self.sink, self.ftype(dt))
+
+    def buoyancy(self, dt: float) -> None:
+        """v += dt * buoyancy * d: lighter-than-air smoke rises where it is dense (Stam 2003)."""
+        add_source(self.v, self.d, self.ftype(dt * self._buoyancy))
+
     def diffuse_velocity(self, dt: float) -> None:
         a, c_recip, _, _, _ = self._coeffs(dt)
         copy_into(self.u0, self.u)
@@ -168,7 +187,7 @@ class EulerianSolver(Solver):
 
     def _project(self, u, v, p, div) -> None:
         self._divergence(u, v, div, p, self._half_h)
-        self._solve(SCALAR, p, div, self._one, self._quarter, self.params.iterations)
+        self._solve(self.bp, p, div, self._one, self._quarter, self.params.iterations)
         self._subtract(u, v, p, self._half_n, self.bx, self.by)
 
     def project(self, dt: float) -> None:
@@ -237,6 +256,7 @@ class EulerianSolver(Solver):
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         dye = {"e": self.e, "e0": self.e0} if self.requires.two_fluids else {}
+        dye.update({"sink": self.sink} if self.sink is not None else {})
         return {"d": self.d, "u": self.u, "v": self.v, "d0": self.d0, "u0": self.u0, "v0": self.v0, **dye,
                 **{f"{name}_source": rate for name, rate in self.sources.items()}}
 

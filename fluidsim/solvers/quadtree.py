@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels import quadtree as qt
-from ..kernels.grid import add_source
+from ..kernels.grid import add_source, decay
 from ..scenes import Requirements
 from .base import Solver, Stage
 from .params import QuadtreeParams
@@ -54,7 +54,8 @@ class QuadtreeSolver(Solver):
         self.bx, self.by = (np.int64(3), np.int64(4)) if requires.lid else (np.int64(1), np.int64(2))
         self.nodes, self.meta, self.free = qt.new_tree(n)
         self.capacity = self.nodes.shape[0]
-        self.rows = self.FIELDS + (("e", "e0") if requires.two_fluids else ())  # e: the second fluid's dye
+        # e: the second fluid's dye; sk: the sink's decay rate (carried through adaptation like a source)
+        self.rows = self.FIELDS + (("e", "e0") if requires.two_fluids else ()) + (("sk",) if requires.sinks else ())
         self.fields = np.zeros((len(self.rows), self.capacity), dtype)
         self.pf = np.zeros((len(self.rows), n * n + 4 * n + 4), dtype)
         for row, name in enumerate(self.rows):
@@ -76,6 +77,10 @@ class QuadtreeSolver(Solver):
         for name, key in (("d", "density"), ("u", "u"), ("v", "v")) + ((("e", "dye"),) if requires.two_fluids else ()):
             qt.load_cells(self.nodes, self.leaves, self.count, np.ascontiguousarray(fields[key], np.float64),
                           getattr(self, name))
+        if requires.sinks:
+            qt.load_cells(self.nodes, self.leaves, self.count, np.ascontiguousarray(fields["density_sink"], np.float64),
+                          self.sk)
+        self._buoyancy = float(fields.get("buoyancy", 0.0))
         self.sourced = []
         for key, (field, row) in self.SOURCES.items():
             if key in fields and np.any(fields[key]):
@@ -83,7 +88,8 @@ class QuadtreeSolver(Solver):
                               getattr(self, row))
                 self.sourced.append((field, row))
         self._set_borders()
-        self._keep_rows = np.array([self.rows.index(rate) for _, rate in self.sourced], np.int64)
+        self._keep_rows = np.array([self.rows.index(rate) for _, rate in self.sourced]
+                                   + ([self.rows.index("sk")] if requires.sinks else []), np.int64)
         self._half_h = self.ftype(0.5 / n)
         self._half_n = self.ftype(0.5 * n)
         self._dirty = False
@@ -168,6 +174,16 @@ class QuadtreeSolver(Solver):
         live = self._live
         for field, rate in self.sourced:
             add_source(getattr(self, field)[:live], getattr(self, rate)[:live], step)
+
+    def sinks(self, dt: float) -> None:
+        """Density removed in the sink: d *= max(0, 1 - dt * rate), per leaf."""
+        live = self._live
+        decay(self.d[:live], self.sk[:live], self.ftype(dt))
+
+    def buoyancy(self, dt: float) -> None:
+        """v += dt * buoyancy * d, per leaf (ghost slots are reset by the next set_border)."""
+        live = self._live
+        add_source(self.v[:live], self.d[:live], self.ftype(dt * self._buoyancy))
 
     def neighbours(self, dt: float) -> None:
         """Rebuild leaves and faces if the tree changed, and refill the border slots from the

@@ -27,6 +27,7 @@ def stage_names(algorithm: str, params, requires: Requirements) -> list[str]:
     if FAMILY[algorithm] == "particles":
         return ["neighbours", "density", "forces", "integrate"] + (["obstacles"] if requires.obstacles else [])
     names = ["add_sources"] if requires.sources else []
+    names += (["sinks"] if requires.sinks else []) + (["buoyancy"] if requires.buoyancy else [])
     if algorithm == "quadtree":
         names += (["adapt"] if params.adapt else []) + ["neighbours"]
     return names + _stam(params, requires)
