@@ -72,14 +72,15 @@ class CavityParams(BaseModel):
 
 
 class CollideGridParams(BaseModel):
-    """The essay's Figure 1: two round bodies of fluid thrown at each other in a still box. The
-    density is the fluid, the dye the second body's share of it (0 in the first, 1 in the second)."""
+    """The essay's Figure 1: two square bodies of fluid thrown at each other in a still box (the
+    same description as on particles). The density is the fluid, the dye the second body's share
+    of it (0 in the first, 1 in the second)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    radius: FiniteFloat = Field(0.15, gt=0, le=0.25, description="radius of each body (fraction of the box)")
-    gap: FiniteFloat = Field(0.1, ge=0, le=0.5, description="distance between the bodies (fraction of the box)")
-    speed: FiniteFloat = Field(0.5, ge=0, description="each body's speed towards the other (box lengths / time)")
+    width: FiniteFloat = Field(0.25, gt=0, le=0.4, description="side of each body (fraction of the box)")
+    gap: FiniteFloat = Field(0.1, ge=0, le=0.2, description="distance between the bodies (fraction of the box)")
+    speed: FiniteFloat = Field(1.0, ge=0, description="each body's speed towards the other (box lengths / time)")
     density: FiniteFloat = Field(1.0, gt=0, description="density inside the bodies")
 
 
@@ -111,7 +112,8 @@ class CollideParticleParams(BlockParams):
     """Two square blocks of fluid thrown at each other (fluid 0 on the left, fluid 1 on the right)."""
 
     gravity: tuple[FiniteFloat, FiniteFloat] = Field((0.0, 0.0), description="body acceleration (m/s^2)")
-    width: FiniteFloat = Field(0.25, gt=0, le=0.4, description="block side as a fraction of L")
+    width: FiniteFloat = Field(0.25, gt=0, le=0.4, description="side of each block (fraction of L)")
+    gap: FiniteFloat = Field(0.1, ge=0, le=0.2, description="distance between the blocks (fraction of L)")
     speed: FiniteFloat = Field(1.0, ge=0, description="each block's speed towards the other (m/s)")
 
 
@@ -210,9 +212,10 @@ def _collide_grid(params: CollideGridParams, n: int, rng: np.random.Generator) -
     side = math.isqrt(n)
     centres = (np.arange(side) + 0.5) / side
     X, Y = np.meshgrid(centres, centres)
-    offset = params.radius + params.gap / 2
-    left = (X - (0.5 - offset)) ** 2 + (Y - 0.5) ** 2 <= params.radius ** 2
-    right = (X - (0.5 + offset)) ** 2 + (Y - 0.5) ** 2 <= params.radius ** 2
+    w, half_gap = params.width, params.gap / 2
+    rows = np.abs(Y - 0.5) <= w / 2
+    left = rows & (X >= 0.5 - half_gap - w) & (X <= 0.5 - half_gap)
+    right = rows & (X >= 0.5 + half_gap) & (X <= 0.5 + half_gap + w)
     density = params.density * (left | right)
     u = params.speed * (left.astype(float) - right.astype(float))
     return {"density": density, "u": u, "v": np.zeros_like(u), "dye": params.density * right}
@@ -264,8 +267,8 @@ def _drop(params: DropParams, n: int, rng: np.random.Generator) -> dict:
 
 
 def _collide_particles(params: CollideParticleParams, n: int, rng: np.random.Generator) -> dict:
-    w = params.width
-    return _blocks_state(params, n, [(0.5 - 0.05 - w, 0.5 - w / 2, w, w), (0.55, 0.5 - w / 2, w, w)],
+    w, half_gap = params.width, params.gap / 2
+    return _blocks_state(params, n, [(0.5 - half_gap - w, 0.5 - w / 2, w, w), (0.5 + half_gap, 0.5 - w / 2, w, w)],
                          velocities=[(params.speed, 0.0), (-params.speed, 0.0)])
 
 

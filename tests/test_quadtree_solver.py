@@ -268,3 +268,20 @@ def test_the_activity_tree_tracks_the_uniform_plume_and_the_error_grows_as_the_t
     assert errors[0] < errors[1] < errors[2]  # the trade: fewer leaves, more error
     assert leaves[0] > leaves[1] > leaves[2]
     assert leaves[0] < 0.75 * 128 * 128
+
+
+def test_warm_and_cached_quadtree_trials_compile_nothing_in_any_frame(tmp_path):
+    """The 4x4 warm-up scene never adapts; without exercising adaptation, the first frame that
+    merged compiled its kernels (0.7-0.9 s measured at 16384) inside a 'warm' trial."""
+    from fluidsim.runner.run import execute_trial, prime_cache
+
+    config = validate({"name": "w", "algorithm": "quadtree", "scene": "random", "n": 4096, "frames": 6, "trials": 1,
+                       "dt": 0.1, "jit": "warm", "solver": {"dtype": "float32"}})
+    for jit in ("warm", "cached"):
+        cache = tmp_path / jit
+        cache.mkdir()
+        if jit == "cached":
+            assert prime_cache(config, 1, cache).result["status"] == "ok"
+        frames = execute_trial(config.model_copy(update={"jit": jit}), 1, 1, cache).result["frames"]
+        assert [f["compile_ns"] for f in frames] == [0] * 6, jit  # the first merge comes in frame 5
+        assert min(f["parcels"] for f in frames) < 4096  # the tree did adapt during the trial

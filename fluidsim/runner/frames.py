@@ -50,6 +50,7 @@ def warm_up(config: RunConfig, threads: int) -> None:
     Kernel signatures depend on dtypes only, never on n, so 16 parcels compile them all.
     """
     solver = build_solver(config, threads, n=16)
+    solver.exercise()
     solver.step(config.dt)
     solver.diagnostics()
     solver.is_finite()

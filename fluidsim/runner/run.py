@@ -107,9 +107,10 @@ def execute_trial(config: RunConfig, trial: int, threads: int, cache_dir: str | 
 
 
 def prime_cache(config: RunConfig, threads: int, cache_dir: Path) -> TrialOutcome:
-    """Fill the persistent cache with every kernel of ``config`` (a one-frame run at 4x4)."""
-    tiny = config.model_copy(update={"n": 16, "frames": 1, "trials": 1, "jit": "cold"})
-    return execute_trial(tiny, 0, threads, cache_dir, jit="cold")
+    """Fill the persistent cache with every kernel of ``config``: a one-frame run at 4x4 whose
+    ``warm`` pre-compilation also reaches the code paths a tiny frame does not (adaptation)."""
+    tiny = config.model_copy(update={"n": 16, "frames": 1, "trials": 1, "jit": "warm"})
+    return execute_trial(tiny, 0, threads, cache_dir, jit="warm")
 
 
 _PRIMED: set[tuple[str, str]] = set()

@@ -41,6 +41,10 @@ class Solver(ABC):
             for _, stage in stages:
                 stage(sub_dt)
 
+    def exercise(self) -> None:
+        """Call every kernel a later frame may need that one frame on a tiny scene need not reach
+        (``jit: warm`` compiles with it). Leaves the state as it was."""
+
     def explain_instability(self) -> str:
         """Why the state may have blown up (e.g. a time step beyond the bound), or ''."""
         return ""

@@ -167,6 +167,14 @@ class QuadtreeSolver(Solver):
                                              self._delta)
         self._dirty = bool(merges or splits)
 
+    def exercise(self) -> None:
+        """Adaptation's kernels (grading, scatter, split/merge, gather) with no mark set: a tiny
+        warm-up scene rarely adapts, and a frame that first does would compile them."""
+        self._delta[:self.count] = 0
+        self._apply_marks(balance=True)
+        self._dirty = True
+        self.neighbours(0.0)
+
     def add_sources(self, dt: float) -> None:
         """Stam's add_source per node: every row of a sourced field gains dt * rate (empty and
         border slots have zero rate)."""
