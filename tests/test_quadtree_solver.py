@@ -285,3 +285,15 @@ def test_warm_and_cached_quadtree_trials_compile_nothing_in_any_frame(tmp_path):
         frames = execute_trial(config.model_copy(update={"jit": jit}), 1, 1, cache).result["frames"]
         assert [f["compile_ns"] for f in frames] == [0] * 6, jit  # the first merge comes in frame 5
         assert min(f["parcels"] for f in frames) < 4096  # the tree did adapt during the trial
+
+
+def test_adapt_every_k_frames_changes_the_tree_on_those_frames_only():
+    config = validate({"name": "k", "algorithm": "quadtree", "scene": "plume", "n": 64 * 64, "dt": 0.05,
+                       "solver": {"dtype": "float64", "criterion": "activity", "adapt_every": 3}})
+    solver = build_solver(config, threads=1)
+    counts = []
+    for _ in range(9):
+        solver.step(config.dt)
+        counts.append(solver.count)
+    assert counts[0] == counts[1] == counts[2] and counts[3] == counts[4] == counts[5]
+    assert counts[6] == counts[7] == counts[8] and len(set(counts)) > 1  # it did adapt, on frames 1, 4 and 7

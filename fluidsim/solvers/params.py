@@ -69,6 +69,8 @@ class QuadtreeParams(StamParams):
     velocity_tolerance: FiniteFloat = Field(
         3e-3, ge=0, le=1, description="activity: fluid moves where |u| or |v| exceeds this fraction of the largest")
     balance: bool = Field(False, description="keep face neighbours within one level of each other (2:1 grading)")
+    adapt_every: int = Field(1, ge=1, description="adapt on every k-th frame only (1: every frame, the essay's); "
+                                                  "the regrid interval of adaptive mesh codes")
 
 
 PARAMS: dict[str, type[BaseModel]] = {"eulerian": EulerianParams, "quadtree": QuadtreeParams, "sph-brute": SPHParams,

@@ -33,7 +33,7 @@ class QuadtreeSolver(Solver):
     """
 
     name = "quadtree"
-    SCALARS = ("count", "_dirty")
+    SCALARS = ("count", "_dirty", "_frames_seen")
     FIELDS = ("d", "u", "v", "d0", "u0", "v0", "sd", "su", "sv")
     """Rows of ``fields``: state, scratch, and source rates (split copies and merge averages
     every row, so a source's integral is kept through any adaptation)."""
@@ -93,6 +93,7 @@ class QuadtreeSolver(Solver):
         self._half_h = self.ftype(0.5 / n)
         self._half_n = self.ftype(0.5 * n)
         self._dirty = False
+        self._frames_seen = 0
         self._criterion = np.int64(qt.ACTIVITY if params.criterion == "activity" else qt.SPREAD)
         self._hot = np.zeros(n * n, np.bool_)
         self._delta = np.zeros(n * n, np.int8)
@@ -150,6 +151,9 @@ class QuadtreeSolver(Solver):
         """Mark from the current tree and its faces, grade the marks if asked, change the tree
         once; the neighbours stage then rebuilds the faces."""
         p = self.params
+        self._frames_seen += 1
+        if (self._frames_seen - 1) % p.adapt_every:
+            return
         marks = qt.mark_adaptation(self.nodes, self.pf, self.leaves, self.count, self.offsets, self.ids,
                                    self.position_of, self._criterion, p.coarsen_threshold, p.refine_threshold, p.density_tolerance,
                                    p.velocity_tolerance, self._keep_rows, self._hot, self._delta)
