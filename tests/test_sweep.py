@@ -13,7 +13,7 @@ import yaml
 from typer.testing import CliRunner
 
 from fluidsim.cli import app
-from fluidsim.config import ConfigError, load
+from fluidsim.config import load
 from fluidsim.runner.sweep import expand, select
 
 from .conftest import ROOT

@@ -25,9 +25,21 @@ class Solver(ABC):
     SCALARS: ClassVar[tuple[str, ...]] = ()
     """Attributes besides the state arrays that a restart must restore (counts, flags)."""
 
-    @abstractmethod
+    def _plan(self, params, requires) -> np.dtype:
+        """Keep the parameters and the scene's requirements, and the frame's stage names built
+        from them; returns the state's dtype (``self.ftype`` its scalar type)."""
+        from .stages import stage_names
+
+        self.params, self.requires = params, requires
+        self.names = stage_names(self.name, params, requires)
+        dtype = np.dtype(params.dtype)
+        self.ftype = dtype.type
+        return dtype
+
     def stages(self) -> list[Stage]:
-        """(name, callable(dt)) in the order one frame runs them."""
+        """(name, callable(dt)) in the order one frame runs them: by default the method of each
+        stage name ``_plan`` chose."""
+        return [(name, getattr(self, name)) for name in self.names]
 
     def substeps(self, dt: float) -> tuple[int, float]:
         """(count, sub_dt): a frame of dt runs every stage ``count`` times with ``sub_dt``."""

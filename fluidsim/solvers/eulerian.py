@@ -48,9 +48,8 @@ from ..kernels.grid import (
     subtract_gradient,
 )
 from ..scenes import Requirements
-from .base import Solver, Stage
+from .base import Solver
 from .params import EulerianParams
-from .stages import stage_names
 
 
 def _threaded_solve(b, x, x0, a, c_recip, iterations, blocks):
@@ -64,11 +63,7 @@ class EulerianSolver(Solver):
 
     def __init__(self, fields: dict[str, np.ndarray], params: EulerianParams, threads: int = 1,
                  requires: Requirements = Requirements()):
-        self.params = params
-        self.requires = requires
-        self.names = stage_names(self.name, params, requires)
-        dtype = np.dtype(params.dtype)
-        self.ftype = dtype.type
+        dtype = self._plan(params, requires)
         density = fields["density"] if "density" in fields else np.zeros_like(fields["u"])
         side = density.shape[0]
         if density.shape != (side, side) or fields["u"].shape != (side, side) or fields["v"].shape != (side, side):
@@ -161,9 +156,6 @@ class EulerianSolver(Solver):
         return found
 
     # -- stages -------------------------------------------------------------------------
-    def stages(self) -> list[Stage]:
-        return [(name, getattr(self, name)) for name in self.names]
-
     def add_sources(self, dt: float) -> None:
         """Stam's add_source for every sourced field: x += dt * rate."""
         step = self.ftype(dt)

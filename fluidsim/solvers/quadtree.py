@@ -19,9 +19,8 @@ import numpy as np
 from ..kernels import quadtree as qt
 from ..kernels.grid import add_source, decay
 from ..scenes import Requirements
-from .base import Solver, Stage
+from .base import Solver
 from .params import QuadtreeParams
-from .stages import stage_names
 
 
 class QuadtreeSolver(Solver):
@@ -42,11 +41,7 @@ class QuadtreeSolver(Solver):
 
     def __init__(self, fields: dict[str, np.ndarray], params: QuadtreeParams, threads: int = 1,
                  requires: Requirements = Requirements()):
-        self.params = params
-        self.requires = requires
-        self.names = stage_names(self.name, params, requires)
-        dtype = np.dtype(params.dtype)
-        self.ftype = dtype.type
+        dtype = self._plan(params, requires)
         fields = dict(fields)
         density = fields.setdefault("density", np.zeros_like(fields["u"]))
         n = self.side = density.shape[0]
@@ -144,9 +139,6 @@ class QuadtreeSolver(Solver):
                                self.params.iterations, self.side, self.border_leaf)
 
     # -- stages -------------------------------------------------------------------------
-    def stages(self) -> list[Stage]:
-        return [(name, getattr(self, name)) for name in self.names]
-
     def adapt(self, dt: float) -> None:
         """Mark from the current tree and its faces, grade the marks if asked, change the tree
         once; the neighbours stage then rebuilds the faces."""

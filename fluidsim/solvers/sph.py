@@ -24,7 +24,6 @@ from ..kernels.sph import collide_circles, compute_density, compute_forces, inte
 from ..scenes import Requirements
 from .base import Solver, Stage
 from .params import SPHParams
-from .stages import stage_names
 
 AUTO_VISCOSITY_ALPHA = 0.5
 """``viscosity: auto`` is nu = alpha h c0 / 8; 0.1 left a resting column jittering forever."""
@@ -39,10 +38,8 @@ class _SPH(Solver):
     SCALARS = ("last_substeps", "frame_dt")
 
     def __init__(self, state: dict, params: SPHParams, threads: int = 1, requires: Requirements = Requirements()):
-        self.params = params
-        self.requires = requires
-        dtype = np.dtype(params.dtype)
-        f = self.ftype = dtype.type
+        dtype = self._plan(params, requires)
+        f = self.ftype
         n = len(state["x"])
         self.n = n
         # copies: the solver owns its state (ascontiguousarray would alias the scene's arrays)
@@ -86,7 +83,7 @@ class _SPH(Solver):
     def stages(self) -> list[Stage]:
         stages = {"neighbours": self.find_neighbours, "density": self.density, "forces": self.forces,
                   "integrate": self.integrate, "obstacles": self.obstacles}
-        return [(name, stages[name]) for name in stage_names(self.name, self.params, self.requires)]
+        return [(name, stages[name]) for name in self.names]
 
     def obstacles(self, dt: float) -> None:
         """Collisions with the scene's solid circles, after the walls."""
