@@ -196,25 +196,29 @@ class EulerianSolver(Solver):
     def reproject(self, dt: float) -> None:
         self._project(self.u, self.v, self.u0, self.v0)
 
-    def diffuse_density(self, dt: float) -> None:
+    def _diffuse_scalar(self, x, x0, dt: float) -> None:
+        """x0 <- implicit diffusion of x (the density's or the dye's)."""
         _, _, a, c_recip, _ = self._coeffs(dt)
-        copy_into(self.d0, self.d)
-        self._solve(SCALAR, self.d0, self.d, a, c_recip, self.params.iterations)
+        copy_into(x0, x)
+        self._solve(SCALAR, x0, x, a, c_recip, self.params.iterations)
+
+    def _advect_scalar(self, x, x0, diffused: bool, dt: float) -> None:
+        """x <- x0 carried along (u, v); without a diffusion stage, x itself is carried."""
+        if not diffused:
+            copy_into(x0, x)
+        self._advect(SCALAR, x, x0, self.u, self.v, self._coeffs(dt)[4])
+
+    def diffuse_density(self, dt: float) -> None:
+        self._diffuse_scalar(self.d, self.d0, dt)
 
     def advect_density(self, dt: float) -> None:
-        if "diffuse_density" not in self.names:  # no diffusion: carry the density itself
-            copy_into(self.d0, self.d)
-        self._advect(SCALAR, self.d, self.d0, self.u, self.v, self._coeffs(dt)[4])
+        self._advect_scalar(self.d, self.d0, "diffuse_density" in self.names, dt)
 
     def diffuse_dye(self, dt: float) -> None:
-        _, _, a, c_recip, _ = self._coeffs(dt)
-        copy_into(self.e0, self.e)
-        self._solve(SCALAR, self.e0, self.e, a, c_recip, self.params.iterations)
+        self._diffuse_scalar(self.e, self.e0, dt)
 
     def advect_dye(self, dt: float) -> None:
-        if "diffuse_dye" not in self.names:
-            copy_into(self.e0, self.e)
-        self._advect(SCALAR, self.e, self.e0, self.u, self.v, self._coeffs(dt)[4])
+        self._advect_scalar(self.e, self.e0, "diffuse_dye" in self.names, dt)
 
     # -- observation --------------------------------------------------------------------
     def diagnostics(self) -> dict[str, float]:

@@ -230,29 +230,31 @@ class QuadtreeSolver(Solver):
     def reproject(self, dt: float) -> None:
         self._project(self.u, self.v, self.u0, self.v0)
 
-    def diffuse_density(self, dt: float) -> None:
+    def _diffuse_scalar(self, x, x0, dt: float) -> None:
+        """x0 <- implicit diffusion of x (the density's or the dye's), per leaf."""
         a, c = self._solve_coefficients(self.params.diffusion, dt)
         live = self._live
-        self.d0[:live] = self.d[:live]
-        self._solve(0, self.d0, self.d, a, c)
+        x0[:live] = x[:live]
+        self._solve(0, x0, x, a, c)
+
+    def _advect_scalar(self, x, x0, diffused: bool, dt: float) -> None:
+        """x <- x0 carried along (u, v); without a diffusion stage, x itself is carried."""
+        if not diffused:
+            x0[:self._live] = x[:self._live]
+        qt.advect_leaves(np.int64(0), x, x0, self.u, self.v, self.ftype(dt * self.side), self.nodes,
+                         self.leaves, self.count, self.side, self.position_of, self.border_leaf)
+
+    def diffuse_density(self, dt: float) -> None:
+        self._diffuse_scalar(self.d, self.d0, dt)
 
     def advect_density(self, dt: float) -> None:
-        if "diffuse_density" not in self.names:  # no diffusion: carry the density itself
-            self.d0[:self._live] = self.d[:self._live]
-        qt.advect_leaves(np.int64(0), self.d, self.d0, self.u, self.v, self.ftype(dt * self.side), self.nodes,
-                         self.leaves, self.count, self.side, self.position_of, self.border_leaf)
+        self._advect_scalar(self.d, self.d0, "diffuse_density" in self.names, dt)
 
     def diffuse_dye(self, dt: float) -> None:
-        a, c = self._solve_coefficients(self.params.diffusion, dt)
-        live = self._live
-        self.e0[:live] = self.e[:live]
-        self._solve(0, self.e0, self.e, a, c)
+        self._diffuse_scalar(self.e, self.e0, dt)
 
     def advect_dye(self, dt: float) -> None:
-        if "diffuse_dye" not in self.names:
-            self.e0[:self._live] = self.e[:self._live]
-        qt.advect_leaves(np.int64(0), self.e, self.e0, self.u, self.v, self.ftype(dt * self.side), self.nodes,
-                         self.leaves, self.count, self.side, self.position_of, self.border_leaf)
+        self._advect_scalar(self.e, self.e0, "diffuse_dye" in self.names, dt)
 
     # -- observation --------------------------------------------------------------------
     def _uniform(self, row: np.ndarray) -> np.ndarray:
