@@ -277,6 +277,12 @@ def _obstacle_particles(params: ObstacleParams, n: int, rng: np.random.Generator
                          velocities=[(params.speed, 0.0)], obstacles=(params.cylinder,))
 
 
+def _cavity_metrics(state: dict) -> dict:
+    from .metrics import cavity_error
+
+    return cavity_error(state["u"], state["v"])
+
+
 def _random_particles(params: RandomParticleParams, n: int, rng: np.random.Generator) -> dict:
     size = params.size
     h = 0.5 * size / math.sqrt(n)
@@ -360,6 +366,8 @@ class Variant:
     params: type[BaseModel]
     initial: Callable[[BaseModel, int, np.random.Generator], dict]
     requires: Callable[[BaseModel], Requirements]
+    metrics: Callable[[dict], dict] | None = None
+    """errors of an exported state against published data (recorded per frame, untimed)"""
 
 
 @dataclass(frozen=True)
@@ -399,6 +407,10 @@ class Scene:
     def requires(self, algorithm: str, params: BaseModel) -> Requirements:
         return self.variants[FAMILY[algorithm]].requires(params)
 
+    def metrics(self, algorithm: str):
+        """The scene's validation metrics on ``algorithm``'s exported state, or None."""
+        return self.variants[FAMILY[algorithm]].metrics
+
     def initial(self, algorithm: str, params: BaseModel, n: int, seed: int) -> dict:
         """Initial state of this scene for ``algorithm`` with ``n`` parcels."""
         return self.variants[FAMILY[algorithm]].initial(params, n, np.random.default_rng(seed))
@@ -425,7 +437,8 @@ SCENES: dict[str, Scene] = {
     "cavity": Scene(
         name="cavity",
         description="the lid-driven cavity: a closed box whose top wall slides at unit speed (Re = 1/viscosity)",
-        variants={"grid": Variant(CavityParams, _cavity_grid, lambda p: Requirements(density=False, lid=True))},
+        variants={"grid": Variant(CavityParams, _cavity_grid, lambda p: Requirements(density=False, lid=True),
+                                  metrics=_cavity_metrics)},
     ),
     "collide": Scene(
         name="collide",

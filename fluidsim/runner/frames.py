@@ -92,6 +92,7 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
         take()
     stages = solver.stages()
     result.stages = [name for name, _ in stages]
+    validation = SCENES[config.scene].metrics(config.algorithm)
     dt = config.dt
     clock = time.perf_counter_ns
     try:
@@ -108,6 +109,8 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
             compile_ns, jit_ns = take()
             finite = solver.is_finite()
             diagnostics = solver.diagnostics() if finite else {}
+            if finite and validation is not None:  # against published data, after the timer stopped
+                diagnostics.update(validation(solver.export()))
             take()  # JIT work of the diagnostics belongs to no frame
             row = {
                 "run": config.name, "algorithm": config.algorithm, "scene": config.scene, "n": config.n,

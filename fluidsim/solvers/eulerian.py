@@ -100,6 +100,8 @@ class EulerianSolver(Solver):
             self.sink[1:-1, 1:-1] = fields["density_sink"]
         self._buoyancy = float(fields.get("buoyancy", 0.0))
         self._advect, self._divergence, self._subtract = advect, divergence, subtract_gradient
+        # warm start: one persistent pressure per projection, kept from frame to frame
+        self.pressures = (np.zeros(shape, dtype), np.zeros(shape, dtype)) if params.warm_start else None
         self.fluid = None
         if requires.obstacles:
             self._mask_obstacles(requires.obstacles)
@@ -177,8 +179,10 @@ class EulerianSolver(Solver):
         self._solve(self.bx, self.u0, self.u, a, c_recip, self.params.iterations)
         self._solve(self.by, self.v0, self.v, a, c_recip, self.params.iterations)
 
-    def _project(self, u, v, p, div) -> None:
-        self._divergence(u, v, div, p, self._half_h)
+    def _project(self, u, v, p, div, which: int) -> None:
+        self._divergence(u, v, div, p, self._half_h)  # p is zeroed: Stam's cold start
+        if self.pressures is not None:
+            p = self.pressures[which]  # warm start: last frame's pressure of this projection
         self._solve(self.bp, p, div, self._one, self._quarter, self.params.iterations)
         self._subtract(u, v, p, self._half_n, self.bx, self.by)
 
@@ -186,7 +190,7 @@ class EulerianSolver(Solver):
         if "diffuse_velocity" not in self.names:  # no viscosity: project the velocity itself
             copy_into(self.u0, self.u)
             copy_into(self.v0, self.v)
-        self._project(self.u0, self.v0, self.u, self.v)
+        self._project(self.u0, self.v0, self.u, self.v, 0)
 
     def advect_velocity(self, dt: float) -> None:
         dt0 = self._coeffs(dt)[4]
@@ -194,7 +198,7 @@ class EulerianSolver(Solver):
         self._advect(self.by, self.v, self.v0, self.u0, self.v0, dt0)
 
     def reproject(self, dt: float) -> None:
-        self._project(self.u, self.v, self.u0, self.v0)
+        self._project(self.u, self.v, self.u0, self.v0, 1)
 
     def _diffuse_scalar(self, x, x0, dt: float) -> None:
         """x0 <- implicit diffusion of x (the density's or the dye's)."""
@@ -253,6 +257,7 @@ class EulerianSolver(Solver):
     def state_arrays(self) -> dict[str, np.ndarray]:
         dye = {"e": self.e, "e0": self.e0} if self.requires.two_fluids else {}
         dye.update({"sink": self.sink} if self.sink is not None else {})
+        dye.update({"p_project": self.pressures[0], "p_reproject": self.pressures[1]} if self.pressures else {})
         return {"d": self.d, "u": self.u, "v": self.v, "d0": self.d0, "u0": self.u0, "v0": self.v0, **dye,
                 **{f"{name}_source": rate for name, rate in self.sources.items()}}
 

@@ -22,6 +22,8 @@ class EulerianParams(StamParams):
 
     ordering: Literal["lexicographic", "red-black"] = Field(
         "lexicographic", description="Gauss-Seidel sweep order; red-black vectorises and threads")
+    warm_start: bool = Field(False, description="start each pressure solve from the previous frame's pressure "
+                                                "(false: from zero, as Stam's code does)")
 
 
 class SPHParams(BaseModel):

@@ -1,0 +1,54 @@
+"""Accuracy metrics computed from exported states, outside any timed frame (numpy only).
+
+``cavity_profiles`` reads the lid-driven cavity's centreline velocities at Ghia, Ghia & Shin's
+(1982) points (shipped as fluidsim/data/ghia1982_re100.csv), and ``cavity_error`` their RMS
+difference, in units of the lid speed (1).
+"""
+from __future__ import annotations
+
+from importlib import resources
+
+import numpy as np
+
+
+def ghia_re100() -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """{'u': (y, u at x = 0.5), 'v': (x, v at y = 0.5)}, Ghia et al. 1982, Re = 100."""
+    import csv
+
+    with resources.files("fluidsim.data").joinpath("ghia1982_re100.csv").open() as handle:
+        rows = list(csv.DictReader(line for line in handle if not line.startswith("#")))
+    out = {}
+    for profile in ("u", "v"):
+        pairs = sorted((float(r["position"]), float(r["velocity"])) for r in rows if r["profile"] == profile)
+        out[profile] = (np.array([p for p, _ in pairs]), np.array([v for _, v in pairs]))
+    return out
+
+
+def _centreline(field: np.ndarray, axis: int, wall_low: float, wall_high: float):
+    """A cell-centred (side, side) field on the line through the box's centre, as (positions,
+    values) from wall to wall: the centre line's two middle rows/columns averaged, the walls added."""
+    side = field.shape[0]
+    line = field[:, side // 2 - 1:side // 2 + 1].mean(axis=1) if axis == 0 else \
+        field[side // 2 - 1:side // 2 + 1, :].mean(axis=0)
+    if side % 2:
+        line = field[:, side // 2] if axis == 0 else field[side // 2, :]
+    positions = np.concatenate([[0.0], (np.arange(side) + 0.5) / side, [1.0]])
+    return positions, np.concatenate([[wall_low], line, [wall_high]])
+
+
+def cavity_profiles(u: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
+    """The computed centreline velocities at Ghia's points (linear between cell centres; the wall
+    values are 0, and 1 for u at the lid) beside Ghia's."""
+    ref = ghia_re100()
+    y, u_line = _centreline(u, 0, 0.0, 1.0)
+    x, v_line = _centreline(v, 1, 0.0, 0.0)
+    return {"u_position": ref["u"][0], "u_ghia": ref["u"][1], "u": np.interp(ref["u"][0], y, u_line),
+            "v_position": ref["v"][0], "v_ghia": ref["v"][1], "v": np.interp(ref["v"][0], x, v_line)}
+
+
+def cavity_error(u: np.ndarray, v: np.ndarray) -> dict[str, float]:
+    """RMS of the computed minus Ghia's centreline velocities (u profile, v profile, both), lid speed 1."""
+    p = cavity_profiles(u, v)
+    du, dv = p["u"] - p["u_ghia"], p["v"] - p["v_ghia"]
+    return {"ghia_rms_u": float(np.sqrt(np.mean(du ** 2))), "ghia_rms_v": float(np.sqrt(np.mean(dv ** 2))),
+            "ghia_rms": float(np.sqrt(np.mean(np.concatenate([du, dv]) ** 2)))}
