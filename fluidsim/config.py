@@ -106,10 +106,12 @@ def validate(data: dict[str, Any]) -> RunConfig:
     refusal = scene_def.refusal(config.algorithm, scene)
     if refusal:
         raise ConfigError(f"scene: {refusal}")
-    if config.algorithm == "eulerian" and solver.ordering != "lexicographic" and scene_def.requires(config.algorithm, scene).obstacles:
+    requires = scene_def.requires(config.algorithm, scene)
+    if config.algorithm == "eulerian" and solver.linear_solver == "multigrid" and requires.obstacles:
+        raise ConfigError("solver.linear_solver: multigrid does not model obstacles yet; use gauss-seidel")
+    if config.algorithm == "eulerian" and solver.ordering != "lexicographic" and requires.obstacles:
         raise ConfigError("solver.ordering: obstacles are modelled with lexicographic Gauss-Seidel only; "
                           "use ordering: lexicographic")
-    requires = scene_def.requires(config.algorithm, scene)
     if config.algorithm == "quadtree" and solver.adapt and solver.criterion == "spread" and not requires.density:
         raise ConfigError(f"solver.criterion: spread adapts to the density, which scene {config.scene!r} does not "
                           "carry; use criterion: activity (or adapt: false)")

@@ -35,6 +35,12 @@ reflected at the south and north walls."""
 CHANNEL_P = 7
 """``b`` for the pressure of a channel: no flux through the inflow and walls, p = 0 at the
 outflow (its ghost is minus the fluid cell), so the flow can leave."""
+CHANNEL_X0 = 8
+"""``b`` of a correction to a channel's x velocity (multigrid's coarse levels): CHANNEL_X with
+an inflow of zero."""
+HOMOGENEOUS = (0, 1, 2, 4, 4, 8, 6, 7, 8)
+"""The code whose walls a correction obeys, by code: a lid or an inflow moves the field's wall
+value, never its error's."""
 
 
 @jit
@@ -48,7 +54,7 @@ def set_bnd(b, x):
     """
     n = x.shape[0] - 2
     if b >= CHANNEL_X:
-        two = x.dtype.type(2.0)
+        two = x.dtype.type(2.0) if b == CHANNEL_X else x.dtype.type(0.0)
         for k in range(1, n + 1):
             if b == CHANNEL_Y:
                 x[0, k] = -x[1, k]
@@ -56,7 +62,7 @@ def set_bnd(b, x):
             else:
                 x[0, k] = x[1, k]
                 x[n + 1, k] = x[n, k]
-            if b == CHANNEL_X:
+            if b == CHANNEL_X or b == CHANNEL_X0:
                 x[k, 0] = two - x[k, 1]
                 x[k, n + 1] = x[k, n]
             elif b == CHANNEL_Y:

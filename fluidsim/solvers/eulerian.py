@@ -24,10 +24,12 @@ from functools import partial
 
 import numpy as np
 
+from ..kernels import multigrid as mg
 from ..kernels import obstacles as ob
 from ..kernels.advection import advect
 from ..kernels.grid import (
     CHANNEL_P,
+    HOMOGENEOUS,
     CHANNEL_X,
     CHANNEL_Y,
     LID_X,
@@ -117,6 +119,14 @@ class EulerianSolver(Solver):
             self._solve = partial(_threaded_solve, blocks=int(threads))
         else:
             self._solve = gauss_seidel_rb
+        if params.linear_solver == "multigrid":
+            self._smooth = self._solve
+            self._levels = []  # (x, rhs) of each coarser grid, while the side halves evenly
+            size = side
+            while size % 2 == 0 and size > 4:
+                size //= 2
+                self._levels.append((np.zeros((size + 2, size + 2), dtype), np.zeros((size + 2, size + 2), dtype)))
+            self._solve = self._multigrid
         # Scalars cast once to the state's dtype so that float32 stays float32 in the kernels.
         self._half_h = self.ftype(0.5 / side)
         self._half_n = self.ftype(0.5 * side)
@@ -143,6 +153,31 @@ class EulerianSolver(Solver):
         ob.apply_solids(np.int64(SCALAR), self.d, self.fluid, self.solids)
         ob.apply_solids(self.bx, self.u, self.fluid, self.solids)
         ob.apply_solids(self.by, self.v, self.fluid, self.solids)
+
+    # -- multigrid ----------------------------------------------------------------------
+    PRE, POST, COARSEST = 2, 2, 30
+    """Gauss-Seidel sweeps before and after each coarse correction, and on the coarsest grid."""
+
+    def _multigrid(self, b, x, rhs, a, c_recip, iterations) -> None:
+        """``cycles`` V-cycles for (k + 4a) x - a sum = rhs, the signature of a Gauss-Seidel solve
+        (``iterations`` is unused): k is 1 for diffusion, 0 for the pressure."""
+        k = float(np.rint(1.0 / float(c_recip) - 4.0 * float(a)))
+        for _ in range(self.params.cycles):
+            self._vcycle(np.int64(b), x, rhs, float(a), k, 0)
+
+    def _vcycle(self, b, x, rhs, a: float, k: float, level: int) -> None:
+        f = self.ftype
+        diag = k + 4.0 * a
+        if level == len(self._levels):
+            self._smooth(b, x, rhs, f(a), f(1.0 / diag), self.COARSEST)
+            return
+        self._smooth(b, x, rhs, f(a), f(1.0 / diag), self.PRE)
+        coarse_x, coarse_rhs = self._levels[level]
+        correction = np.int64(HOMOGENEOUS[int(b)])
+        mg.restrict_residual(correction, x, rhs, f(a), f(diag), coarse_rhs, coarse_x)
+        self._vcycle(correction, coarse_x, coarse_rhs, a / 4.0, k, level + 1)
+        mg.prolong_add(b, coarse_x, x)
+        self._smooth(b, x, rhs, f(a), f(1.0 / diag), self.POST)
 
     # -- coefficients -------------------------------------------------------------------
     def _coeffs(self, dt: float):

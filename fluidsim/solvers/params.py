@@ -24,6 +24,10 @@ class EulerianParams(StamParams):
         "lexicographic", description="Gauss-Seidel sweep order; red-black vectorises and threads")
     warm_start: bool = Field(False, description="start each pressure solve from the previous frame's pressure "
                                                 "(false: from zero, as Stam's code does)")
+    linear_solver: Literal["gauss-seidel", "multigrid"] = Field(
+        "gauss-seidel", description="gauss-seidel: `iterations` sweeps per solve (the essay's); multigrid: `cycles` "
+                                    "V(2,2)-cycles per solve, Gauss-Seidel smoothing in the chosen ordering")
+    cycles: int = Field(1, ge=1, description="multigrid V-cycles per linear solve")
 
 
 class SPHParams(BaseModel):
