@@ -102,3 +102,20 @@ class Solver(ABC):
     @abstractmethod
     def export(self) -> dict[str, np.ndarray]:
         """The state as plain arrays with the names of DESIGN's results contract."""
+
+
+class CarriedScalars:
+    """The density's and the second fluid's dye's stages of a grid solver (fields d, d0, e, e0),
+    over its ``_diffuse_scalar(x, x0, dt)`` and ``_advect_scalar(x, x0, diffused, dt)``."""
+
+    def diffuse_density(self, dt: float) -> None:
+        self._diffuse_scalar(self.d, self.d0, dt)
+
+    def advect_density(self, dt: float) -> None:
+        self._advect_scalar(self.d, self.d0, "diffuse_density" in self.names, dt)
+
+    def diffuse_dye(self, dt: float) -> None:
+        self._diffuse_scalar(self.e, self.e0, dt)
+
+    def advect_dye(self, dt: float) -> None:
+        self._advect_scalar(self.e, self.e0, "diffuse_dye" in self.names, dt)

@@ -50,7 +50,7 @@ from ..kernels.grid import (
     subtract_gradient,
 )
 from ..scenes import Requirements
-from .base import Solver
+from .base import CarriedScalars, Solver
 from .params import EulerianParams
 
 
@@ -58,7 +58,7 @@ def _threaded_solve(b, x, x0, a, c_recip, iterations, blocks):
     gauss_seidel_rb_parallel(b, x, x0, a, c_recip, iterations, blocks)
 
 
-class EulerianSolver(Solver):
+class EulerianSolver(CarriedScalars, Solver):
     """Uniform-grid stable fluids; fields are ``(side+2, side+2)`` arrays indexed ``[y, x]``."""
 
     name = "eulerian"
@@ -246,18 +246,6 @@ class EulerianSolver(Solver):
         if not diffused:
             copy_into(x0, x)
         self._advect(SCALAR, x, x0, self.u, self.v, self._coeffs(dt)[4])
-
-    def diffuse_density(self, dt: float) -> None:
-        self._diffuse_scalar(self.d, self.d0, dt)
-
-    def advect_density(self, dt: float) -> None:
-        self._advect_scalar(self.d, self.d0, "diffuse_density" in self.names, dt)
-
-    def diffuse_dye(self, dt: float) -> None:
-        self._diffuse_scalar(self.e, self.e0, dt)
-
-    def advect_dye(self, dt: float) -> None:
-        self._advect_scalar(self.e, self.e0, "diffuse_dye" in self.names, dt)
 
     # -- observation --------------------------------------------------------------------
     def diagnostics(self) -> dict[str, float]:

@@ -19,11 +19,11 @@ import numpy as np
 from ..kernels import quadtree as qt
 from ..kernels.grid import add_source, decay
 from ..scenes import Requirements
-from .base import Solver
+from .base import CarriedScalars, Solver
 from .params import QuadtreeParams
 
 
-class QuadtreeSolver(Solver):
+class QuadtreeSolver(CarriedScalars, Solver):
     """The tree's fields live in two spaces. Node space, ``fields[rows, capacity]``,
     holds a value per node for split and merge. Position space, ``pf[rows, n^2 + ghosts]``, holds
     leaf ``position`` (row-major) at index position and Stam's ghost cells right after the live
@@ -243,18 +243,6 @@ class QuadtreeSolver(Solver):
             x0[:self._live] = x[:self._live]
         qt.advect_leaves(np.int64(0), x, x0, self.u, self.v, self.ftype(dt * self.side), self.nodes,
                          self.leaves, self.count, self.side, self.position_of, self.border_leaf)
-
-    def diffuse_density(self, dt: float) -> None:
-        self._diffuse_scalar(self.d, self.d0, dt)
-
-    def advect_density(self, dt: float) -> None:
-        self._advect_scalar(self.d, self.d0, "diffuse_density" in self.names, dt)
-
-    def diffuse_dye(self, dt: float) -> None:
-        self._diffuse_scalar(self.e, self.e0, dt)
-
-    def advect_dye(self, dt: float) -> None:
-        self._advect_scalar(self.e, self.e0, "diffuse_dye" in self.names, dt)
 
     # -- observation --------------------------------------------------------------------
     def _uniform(self, row: np.ndarray) -> np.ndarray:
