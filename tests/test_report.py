@@ -184,3 +184,28 @@ def test_report_compiles_nothing(swept, tmp_path, worker_env):
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=worker_env)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "report.md").is_file()
+
+
+def test_the_trade_table_marks_the_pareto_frontier_and_the_cheapest_setting_per_error():
+    from fluidsim.report.tables import cheapest_table, trade_table, with_keys
+
+    points = [(5, 1.0, 0.10), (10, 2.0, 0.05), (20, 3.0, 0.20), (40, 4.0, 0.01)]  # iterations, ms, error
+    rows, runs = [], []
+    for iterations, ms, error in points:
+        run = f"t-{iterations}"
+        runs.append({"source": ".", "run": run, "trial": 1, "algorithm": "eulerian", "n": 256,
+                     "solver.iterations": iterations, "status": "ok"})
+        for frame in (1, 2, 3):
+            rows.append({"source": ".", "run": run, "trial": 1, "frame": frame, "algorithm": "eulerian", "n": 256,
+                         "time_ns": ms * 1e6 * (50 if frame == 1 else 1), "compile_ns": 0,
+                         "jit_ns": 1 if frame == 1 else 0, "warmup": frame == 1,
+                         "ghia_rms": error * (3 if frame < 3 else 1)})  # the last frame's error counts
+    runs = pd.DataFrame(runs)
+    keys = ["algorithm", "n", "solver.iterations"]
+    trade = trade_table(with_keys(pd.DataFrame(rows), runs, keys), keys)
+    assert list(trade["steady_median_ms"]) == [1.0, 2.0, 3.0, 4.0]
+    assert list(trade["error"]) == pytest.approx([0.10, 0.05, 0.20, 0.01])
+    assert list(trade["pareto"]) == [True, True, False, True]
+    cheapest = cheapest_table(trade, keys, tolerances=(0.1, 0.05, 0.02, 0.001)).set_index("error_at_most")
+    assert cheapest.loc[0.05, "steady_median_ms"] == 2.0 and cheapest.loc[0.02, "setting"] == "solver.iterations=40".removeprefix("solver.")
+    assert cheapest.loc[0.001, "setting"] == "none measured"

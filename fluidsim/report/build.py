@@ -211,6 +211,15 @@ def _sections(frames, runs, out: Path, at: int, plots) -> list[str]:
     lines += [f"## Time per stage at N = {at}", "", "Median steady ms of each stage (all sizes: "
               "[stages.csv](stages.csv)).", "", _image(plots.stages(stage, keys, at, out), "stages"), "",
               markdown(stage[stage["n"] == at]), ""]
+    trade = tables.trade_table(frames, keys)
+    if len(trade):
+        cheapest = tables.cheapest_table(trade, keys)
+        lines += ["## Speed against accuracy", "",
+                  f"Each point's steady median ms per frame against its error at the last frame ({trade['metric'].iloc[0]}, "
+                  "against published data), and the Pareto frontier: no cheaper setting is as accurate.", "",
+                  _image(plots.trade(trade, keys, out), "trade"), "", "### Cheapest setting per error", "",
+                  markdown(cheapest), "", markdown(trade), "",
+                  f"CSV: [{_write_csv(out, 'trade', trade)}](trade.csv), [{_write_csv(out, 'cheapest', cheapest)}](cheapest.csv)", ""]
     mem = tables.memory_table(frames, runs, keys)
     lines += ["## Memory per parcel", "", "The solver's state arrays (`nbytes()`) per live parcel at the last "
               "frame (quadtree: leaves), and the trial process's peak RSS.", "", markdown(mem), "",

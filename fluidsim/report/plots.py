@@ -204,3 +204,32 @@ def jit_modes(warm: pd.DataFrame, out: Path) -> list[str]:
         ax.set(title=f"{algorithm}, N = {n}", ylabel="time per frame (ms)")
         ax.legend(fontsize=7)
     return save(fig, out, "jit_modes")
+
+
+def trade(table: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
+    """ms per frame against error, log-log, one panel per algorithm, the Pareto frontier drawn."""
+    plt = _pyplot()
+    algorithms = list(table.groupby("algorithm"))
+    fig, axes = plt.subplots(1, len(algorithms), figsize=(6.2 * len(algorithms), 4.6), squeeze=False)
+    settings = [k for k in keys if k not in ("algorithm", "n")]
+    for ax, (algorithm, points) in zip(axes.flat, algorithms):
+        colour = COLOURS.get(algorithm, "k")
+        ax.loglog(points["steady_median_ms"], points["error"], "o", color=colour, alpha=0.5, label="settings")
+        front = points[points["pareto"]].sort_values("steady_median_ms")
+        ax.loglog(front["steady_median_ms"], front["error"], "-o", color=colour, label="Pareto frontier")
+        varying = [k for k in settings if front[k].nunique() > 1] or settings[:1]
+        for k, row in enumerate(front.itertuples(index=False)):
+            values = dict(zip(points.columns, row))
+            label = "\n".join(f"{key.removeprefix('solver.')}={values[key]}" for key in varying)
+            ax.annotate(label, (values["steady_median_ms"], values["error"]), fontsize=6,
+                        xytext=(6, 10 + 24 * (k % 2)), textcoords="offset points",
+                        arrowprops={"arrowstyle": "-", "color": "0.6", "lw": 0.5})
+        from matplotlib import ticker
+
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+            axis.set_minor_formatter(ticker.NullFormatter())
+        ax.set(xlabel="steady time per frame (ms)", ylabel=f"error ({points['metric'].iloc[0]})",
+               title=f"{TITLES.get(algorithm, algorithm)}: speed against accuracy")
+        ax.legend(fontsize=7)
+    return save(fig, out, "trade")

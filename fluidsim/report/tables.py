@@ -231,3 +231,50 @@ def missing_trials(metas: dict[str, dict], runs: pd.DataFrame) -> pd.DataFrame:
         rows += [{"source": source, "run": run, "trial": int(trial)} for run, trial in plan
                  if (run, int(trial)) not in found]
     return pd.DataFrame(rows, columns=["source", "run", "trial"])
+
+
+ERROR_COLUMNS = ("ghia_rms",)
+"""frames.csv columns that measure an error against published data (the lower the better)."""
+
+
+def trade_table(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+    """Per point with an error column: steady median ms, the error at its last frame (median over
+    trials), and whether it is on the Pareto frontier of its algorithm (no cheaper point is as
+    accurate). Empty where no frame measured an error."""
+    columns = [c for c in ERROR_COLUMNS if c in frames.columns and frames[c].notna().any()]
+    if not columns:
+        return pd.DataFrame()
+    error = columns[0]
+    stats = trial_stats(frames, keys)
+    last = frames.sort_values("frame").groupby(TRIAL).tail(1)[TRIAL + [error]]
+    stats = stats.merge(last, on=TRIAL)
+    by = stats.groupby(keys)
+    out = pd.DataFrame({"steady_median_ms": by["steady_median_ms"].median(), "error": by[error].median(),
+                        "trials": by["trial"].size()}).reset_index()
+    out.insert(len(keys), "metric", error)
+    out["pareto"] = False
+    for _, rows in out.groupby("algorithm"):
+        best = np.inf
+        for index in rows.sort_values(["steady_median_ms", "error"]).index:
+            if out.at[index, "error"] < best:
+                best = out.at[index, "error"]
+                out.at[index, "pareto"] = True
+    return out.sort_values(["algorithm", "steady_median_ms"]).reset_index(drop=True)
+
+
+def cheapest_table(trade: pd.DataFrame, keys: list[str], tolerances=(0.1, 0.05, 0.02, 0.01, 0.005)) -> pd.DataFrame:
+    """Per algorithm and error tolerance e: the cheapest point whose error is at most e."""
+    rows = []
+    for algorithm, points in trade.groupby("algorithm"):
+        settings = [k for k in keys if k != "algorithm" and points[k].nunique() > 1]
+        for e in tolerances:
+            ok = points[points["error"] <= e]
+            if ok.empty:
+                rows.append({"algorithm": algorithm, "error_at_most": e, "steady_median_ms": np.nan, "error": np.nan,
+                             "setting": "none measured"})
+                continue
+            best = ok.loc[ok["steady_median_ms"].idxmin()]
+            rows.append({"algorithm": algorithm, "error_at_most": e, "steady_median_ms": best["steady_median_ms"],
+                         "error": best["error"],
+                         "setting": ", ".join(f"{k.removeprefix('solver.')}={best[k]}" for k in settings)})
+    return pd.DataFrame(rows)
