@@ -1,5 +1,6 @@
 """Accuracy against published data: the lid-driven cavity's centrelines (Ghia et al. 1982)."""
 import numpy as np
+import pandas as pd
 import pytest
 
 from fluidsim.config import validate
@@ -113,3 +114,50 @@ def test_multigrid_and_warm_starts_bring_the_128_cavity_under_one_percent():
         solver.step(0.05)
     state = solver.export()
     assert cavity_error(state["u"], state["v"])["ghia_rms"] < 0.01
+
+
+EXTREMES = [{"dt": 1e3}, {"dt": 1e-6}, {"solver": {"viscosity": 1e6, "diffusion": 1e6}},
+            {"solver": {"viscosity": 0.0, "diffusion": 0.0}},
+            {"scene_params": {"density": [0.0, 1e30], "velocity": [-1e6, 1e6]}},
+            {"scene_params": {"density": [0.0, 1e30], "velocity": [-1e6, 1e6]}, "solver": {"dtype": "float64"}},
+            {"n": 4}]
+
+
+@pytest.mark.parametrize("algorithm", ["eulerian", "quadtree"])
+@pytest.mark.parametrize("case", range(len(EXTREMES)))
+def test_the_grid_solvers_stay_finite_and_bounded_at_the_extremes(algorithm, case):
+    """Stam's method is unconditionally stable: diffusion and advection are convex combinations,
+    so no value leaves the initial range, whatever dt, viscosity or magnitude."""
+    extreme = EXTREMES[case]
+    data = {"name": "x", "algorithm": algorithm, "scene": "random", "n": 256, "dt": 0.1,
+            "solver": {"dtype": "float32"}, **{k: v for k, v in extreme.items() if k != "solver"}}
+    data["solver"] = {**data["solver"], **extreme.get("solver", {})}
+    cfg = validate(data)
+    solver = build_solver(cfg, threads=1)
+    low, high = cfg.scene_params_model().density
+    for _ in range(3):
+        solver.step(cfg.dt)
+        assert solver.is_finite()
+        state = solver.export()
+        assert state["density"].min() >= low - 1e-6 * max(1.0, high) and state["density"].max() <= high * (1 + 1e-6)
+    speed = max(abs(v) for v in cfg.scene_params_model().velocity)
+    assert np.abs(state["u"]).max() <= 2 * speed and np.abs(state["v"]).max() <= 2 * speed
+
+
+def test_the_stability_map_says_stable_beyond_the_bound_or_the_failure():
+    from fluidsim.report.tables import stability_table
+
+    runs = pd.DataFrame([
+        {"source": ".", "run": "a", "trial": 1, "algorithm": "sph-grid", "n": 10, "dt": 1e-3, "status": "ok"},
+        {"source": ".", "run": "b", "trial": 1, "algorithm": "sph-grid", "n": 10, "dt": 1e-3, "status": "ok"},
+        {"source": ".", "run": "c", "trial": 1, "algorithm": "eulerian", "n": 16, "dt": 0.1,
+         "status": "unstable at frame 2: the state became non-finite (NaN or inf)"}])
+    frames = pd.DataFrame([
+        {"source": ".", "run": "a", "frame": 1, "dt_limit": 2e-3, "substeps": 1.0},
+        {"source": ".", "run": "a", "frame": 2, "dt_limit": 2e-3, "substeps": 1.0},
+        {"source": ".", "run": "b", "frame": 1, "dt_limit": 2e-3, "substeps": 1.0},
+        {"source": ".", "run": "b", "frame": 2, "dt_limit": 4e-4, "substeps": 2.0},  # 5e-4 > 4e-4
+        {"source": ".", "run": "c", "frame": 1, "dt_limit": np.nan, "substeps": np.nan}])
+    table = stability_table(frames, runs).set_index("run")["outcome"]
+    assert table["a"] == "stable" and table["b"] == "finite, but the step exceeded its bound in 1 of 2 frames"
+    assert table["c"].startswith("unstable at frame 2")

@@ -178,8 +178,8 @@ def _sections(frames, runs, out: Path, at: int, plots) -> list[str]:
     others = [k for k in keys if k != "n"]
     essay = tables.essay_table1()
     for k, fit in enumerate(shown.to_dict("records"), start=1):
-        mask = np.logical_and.reduce([stats[c] == fit[c] for c in others])
-        stem = "graph_" + "_".join(str(fit[c]) for c in others)
+        mask = np.logical_and.reduce([(stats[c] == fit[c]) | (stats[c].isna() & pd.isna(fit[c])) for c in others])
+        stem = "graph_" + "_".join(str(fit[c]) for c in others if not pd.isna(fit[c]))
         names = plots.graph(stats[mask], fit, essay, keys, out, stem)
         lines += [f"### Graph {k}: {plots._label(fit, keys)}", "", _image(names, f"Graph {k}"), ""]
     if len(shown):
@@ -220,6 +220,10 @@ def _sections(frames, runs, out: Path, at: int, plots) -> list[str]:
                   _image(plots.trade(trade, keys, out), "trade"), "", "### Cheapest setting per error", "",
                   markdown(cheapest), "", markdown(trade), "",
                   f"CSV: [{_write_csv(out, 'trade', trade)}](trade.csv), [{_write_csv(out, 'cheapest', cheapest)}](cheapest.csv)", ""]
+    stability = tables.stability_table(frames, runs)
+    lines += ["## Stability", "", "Every point's outcome: stable (every trial finite), finite with an explicit "
+              "step beyond its bound in some frames, or the status of its first failed trial.", "",
+              markdown(stability), "", f"CSV: [{_write_csv(out, 'stability', stability)}](stability.csv)", ""]
     mem = tables.memory_table(frames, runs, keys)
     lines += ["## Memory per parcel", "", "The solver's state arrays (`nbytes()`) per live parcel at the last "
               "frame (quadtree: leaves), and the trial process's peak RSS.", "", markdown(mem), "",

@@ -3,7 +3,8 @@
 Every function takes ``frames`` (frames.csv rows) and/or ``runs`` (runs.csv rows) with a
 ``source`` column naming the results folder, so trials of several folders never mix, and
 ``keys``: the columns that tell one measured point from another (``algorithm``, ``n``, and any
-parameter that varies within an algorithm, such as ``jit``).
+parameter that varies within an algorithm, such as ``jit``). A parameter another algorithm does
+not have is NaN there, so every grouping keeps NaN keys (``dropna=False``).
 """
 from __future__ import annotations
 
@@ -50,7 +51,7 @@ def point_keys(runs: pd.DataFrame) -> list[str]:
 def groups(df: pd.DataFrame, keys: list[str], drop: tuple[str, ...] = ("n",)):
     """(key values as a dict, rows) for each combination of ``keys`` but ``drop``, sorted."""
     others = [k for k in keys if k not in drop]
-    for key, rows in df.groupby(others, sort=True):
+    for key, rows in df.groupby(others, sort=True, dropna=False):
         yield dict(zip(others, key if isinstance(key, tuple) else (key,))), rows
 
 
@@ -77,7 +78,7 @@ def frames_to_steady(ms: np.ndarray, within: float = STEADY_WITHIN) -> int:
 def trial_stats(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     """One row per trial: mean (the essay's statistic), median, steady mean/median, first frame, JIT."""
     rows = []
-    for key, df in frames.sort_values("frame").groupby(keys + TRIAL, sort=True):
+    for key, df in frames.sort_values("frame").groupby(keys + TRIAL, sort=True, dropna=False):
         steady = df.loc[~df["warmup"], "ms"]
         first = df.iloc[0]
         rows.append({**dict(zip(keys + TRIAL, key)), "frames": len(df), "mean_ms": df["ms"].mean(),
@@ -98,18 +99,18 @@ def table1(frames: pd.DataFrame, runs: pd.DataFrame, keys: list[str]) -> pd.Data
     measured the same point, essay_mean_ms, speedup = essay_mean_ms / mean_ms (the essay's
     statistic on both sides, warm-up included) and steady_speedup = essay_mean_ms / steady_mean_ms.
     """
-    by = frames.groupby(keys)
-    trials = trial_stats(frames, keys).groupby(keys)
+    by = frames.groupby(keys, dropna=False)
+    trials = trial_stats(frames, keys).groupby(keys, dropna=False)
     out = pd.DataFrame({
         "trials": by[TRIAL].apply(lambda df: len(df.drop_duplicates())),
         "mean_ms": by["ms"].mean(),
         "median_ms": by["ms"].median(),
-        "steady_mean_ms": frames[~frames["warmup"]].groupby(keys)["ms"].mean(),
+        "steady_mean_ms": frames[~frames["warmup"]].groupby(keys, dropna=False)["ms"].mean(),
         "first_frame_ms": trials["first_frame_ms"].mean(),
         "compile_ms": trials["compile_ms"].mean(),
     })
     out["frame_rate_hz"] = 1000.0 / out["mean_ms"]
-    failed = runs.assign(failed=runs["status"] != "ok").groupby(keys)["failed"].sum()
+    failed = runs.assign(failed=runs["status"] != "ok").groupby(keys, dropna=False)["failed"].sum()
     out["failed"] = failed.reindex(out.index).fillna(0).astype(int)
     out = out.reset_index().merge(essay_table1()[["algorithm", "n", "essay_mean_ms"]], on=["algorithm", "n"], how="left")
     out["speedup"] = out["essay_mean_ms"] / out["mean_ms"]
@@ -122,7 +123,7 @@ def table1(frames: pd.DataFrame, runs: pd.DataFrame, keys: list[str]) -> pd.Data
 def raw_table(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     """The essay's Tables 2-5: ms of each frame (rows) of each trial (columns trial_1 ...) per point."""
     rows = []
-    for key, df in frames.groupby(keys, sort=True):
+    for key, df in frames.groupby(keys, sort=True, dropna=False):
         labels = {t: k + 1 for k, t in enumerate(df[TRIAL].drop_duplicates().itertuples(index=False))}
         wide = df.assign(column=[f"trial_{labels[t]}" for t in df[TRIAL].itertuples(index=False)])
         wide = wide.pivot_table(index="frame", columns="column", values="ms", aggfunc="first").reset_index()
@@ -142,7 +143,7 @@ def warmup_table(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     its Tables 2-5) are added, read with the same frames_to_steady rule.
     """
     stats = trial_stats(frames, keys)
-    by = stats.groupby(keys)
+    by = stats.groupby(keys, dropna=False)
     out = pd.DataFrame({
         "trials": by["trial"].size(),
         "first_frame_ms": by["first_frame_ms"].mean(),
@@ -176,7 +177,7 @@ def stages_table(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     """Per point and stage: median ms over steady frames, and its share of the frame's median."""
     rows = []
     stages = stage_columns(frames)
-    for key, df in frames.groupby(keys, sort=True):
+    for key, df in frames.groupby(keys, sort=True, dropna=False):
         steady = df[~df["warmup"]]
         steady = steady if len(steady) else df
         frame_ms = steady["ms"].median()
@@ -194,7 +195,7 @@ def memory_table(frames: pd.DataFrame, runs: pd.DataFrame, keys: list[str]) -> p
     """Per point: state bytes (median over trials), live parcels at the last frame, bytes per parcel, peak RSS."""
     last = frames.sort_values("frame").groupby(TRIAL).tail(1)[TRIAL + ["parcels"]]
     df = runs.merge(last, on=TRIAL, how="left")
-    by = df.groupby(keys)
+    by = df.groupby(keys, dropna=False)
     out = pd.DataFrame({"state_bytes": by["state_bytes"].median(), "parcels": by["parcels"].median(),
                         "peak_rss_mb": by["peak_rss_bytes"].median() / 2 ** 20}).reset_index()
     out["bytes_per_parcel"] = out["state_bytes"] / out["parcels"]
@@ -248,7 +249,7 @@ def trade_table(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     stats = trial_stats(frames, keys)
     last = frames.sort_values("frame").groupby(TRIAL).tail(1)[TRIAL + [error]]
     stats = stats.merge(last, on=TRIAL)
-    by = stats.groupby(keys)
+    by = stats.groupby(keys, dropna=False)
     out = pd.DataFrame({"steady_median_ms": by["steady_median_ms"].median(), "error": by[error].median(),
                         "trials": by["trial"].size()}).reset_index()
     out.insert(len(keys), "metric", error)
@@ -277,4 +278,24 @@ def cheapest_table(trade: pd.DataFrame, keys: list[str], tolerances=(0.1, 0.05, 
             rows.append({"algorithm": algorithm, "error_at_most": e, "steady_median_ms": best["steady_median_ms"],
                          "error": best["error"],
                          "setting": ", ".join(f"{k.removeprefix('solver.')}={best[k]}" for k in settings)})
+    return pd.DataFrame(rows)
+
+
+def stability_table(frames: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
+    """The stability map: per run (sweep point), whether every trial stayed finite, and where an
+    explicit method's step (dt / substeps) exceeded its bound (``dt_limit``) in some frames even
+    though it stayed finite; otherwise the first failed trial's status."""
+    rows = []
+    for (source, run), trials in runs.groupby(["source", "run"], sort=False):
+        bad = trials[trials["status"] != "ok"]
+        outcome = "stable" if bad.empty else str(bad["status"].iloc[0])
+        mine = frames[(frames["source"] == source) & (frames["run"] == run)]
+        if bad.empty and "dt_limit" in mine and mine["dt_limit"].notna().any():
+            dt = float(trials["dt"].iloc[0])
+            step = dt / mine["substeps"].where(mine["substeps"] > 0, 1)
+            over = int((step > mine["dt_limit"]).sum())
+            if over:
+                outcome = f"finite, but the step exceeded its bound in {over} of {len(mine)} frames"
+        rows.append({"run": run, "algorithm": trials["algorithm"].iloc[0], "n": int(trials["n"].iloc[0]),
+                     "trials": len(trials), "outcome": outcome})
     return pd.DataFrame(rows)
