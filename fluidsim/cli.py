@@ -83,6 +83,8 @@ def run(
         if cfg.sweep:
             raise ConfigError(f"{config}: sweep: `fluidsim run` takes one configuration; remove the sweep: block, "
                               "pick one value with --set, or use `fluidsim sweep`")
+        if cfg.reference:
+            raise ConfigError(f"{config}: reference: only `fluidsim sweep` runs a reference; remove it for `fluidsim run`")
         if restart is not None:
             _check_restart(restart, cfg)
         if vtk:
@@ -147,10 +149,10 @@ def sweep(
     continue it with --resume DIR. --set KEY=VALUE on a swept key fixes that key.
     """
     from .config import ConfigError, read_yaml, validate
-    from .runner.sweep import expand, make_executor, run_plan, select
+    from .runner.sweep import expand, make_executor, reference_of, run_plan, select
 
     try:
-        points, source = None, {}
+        points, source, reference = None, {}, None
         if resume is not None:
             if out is not None:
                 raise ConfigError("--out: --resume continues in its own folder; drop --out")
@@ -161,6 +163,8 @@ def sweep(
 
             meta = json.loads(meta_path.read_text())
             points = [validate(c) for c in meta.get("configs", [meta.get("config")])]
+            if meta.get("reference"):
+                reference = validate(meta["reference"]["config"])
         if config is not None or resume is None:
             path = config or ROOT_CONFIGS / "essay.yaml"
             data = read_yaml(path)
@@ -168,6 +172,7 @@ def sweep(
                       "sweep": data.get("sweep")}
             try:
                 planned = expand(data, set_ or [])
+                reference = reference_of(data, set_ or []) or reference
             except ConfigError as exc:
                 raise ConfigError(f"{path}: {exc}") from None
             planned = select(planned, only) if only else planned
@@ -190,7 +195,7 @@ def sweep(
         _check_out(target)
     err, stdout = _consoles()
     code = run_plan(points, target, executor=runner, resume=resume is not None, save_state=save_state,
-                    progress=progress, console=err, source=source)
+                    progress=progress, console=err, source=source, reference=reference)
     _print_sweep_summary(target, stdout)
     raise typer.Exit(code=code)
 

@@ -42,6 +42,8 @@ class RunConfig(BaseModel):
     solver: dict[str, Any] = Field(default_factory=dict, description="the algorithm's parameters")
     scene_params: dict[str, Any] = Field(default_factory=dict, description="the scene's parameters")
     sweep: dict[str, list[Any]] = Field(default_factory=dict, description="key -> list of values (fluidsim sweep)")
+    reference: dict[str, Any] = Field(default_factory=dict, description="a sweep's reference run: config keys that "
+                                                                         "replace the file's (fluidsim sweep)")
 
     @field_validator("jit", mode="before")
     @classmethod

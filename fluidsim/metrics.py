@@ -52,3 +52,24 @@ def cavity_error(u: np.ndarray, v: np.ndarray) -> dict[str, float]:
     du, dv = p["u"] - p["u_ghia"], p["v"] - p["v_ghia"]
     return {"ghia_rms_u": float(np.sqrt(np.mean(du ** 2))), "ghia_rms_v": float(np.sqrt(np.mean(dv ** 2))),
             "ghia_rms": float(np.sqrt(np.mean(np.concatenate([du, dv]) ** 2)))}
+
+
+def reference_error(state: dict[str, np.ndarray], reference: dict[str, np.ndarray]) -> dict[str, float]:
+    """Relative L2 errors of a grid state's density and velocity against a reference run's, the
+    reference averaged down onto the state's grid (its side a multiple of the state's)."""
+    side, ref_side = state["u"].shape[0], reference["u"].shape[0]
+    if ref_side % side:
+        raise ValueError(f"the reference grid ({ref_side}^2) is not a multiple of this grid ({side}^2)")
+    k = ref_side // side
+
+    def down(a):
+        return np.asarray(a, np.float64).reshape(side, k, side, k).mean(axis=(1, 3))
+
+    def relative(mine, theirs):
+        norm = np.linalg.norm(theirs)
+        return float(np.linalg.norm(mine - theirs) / norm) if norm > 0 else float(np.linalg.norm(mine - theirs))
+
+    velocity = relative(np.stack([state["u"], state["v"]]).astype(np.float64),
+                        np.stack([down(reference["u"]), down(reference["v"])]))
+    return {"reference_l2_density": relative(np.asarray(state["density"], np.float64), down(reference["density"])),
+            "reference_l2_velocity": velocity}

@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 import yaml
@@ -186,3 +187,37 @@ def test_the_dask_executor_runs_every_trial_on_a_cluster(tmp_path, worker_env):
     assert frames.loc[frames["frame"] == 1, "compile_ns"].gt(0).all()  # cold: each trial compiled afresh
     meta = json.loads((out / "meta.json").read_text())
     assert meta["executor"] == "dask" and meta["scheduler"] == cluster.scheduler_address and meta["dask_workers"] == 1
+
+
+def test_reference_error_averages_the_finer_reference_down_and_refuses_a_mismatch():
+    from fluidsim.metrics import reference_error
+
+    rng = np.random.default_rng(0)
+    fine = {k: rng.random((8, 8)) for k in ("density", "u", "v")}
+    coarse = {k: v.reshape(4, 2, 4, 2).mean(axis=(1, 3)) for k, v in fine.items()}
+    assert reference_error(coarse, fine) == {"reference_l2_density": 0.0, "reference_l2_velocity": 0.0}
+    off = {**coarse, "density": coarse["density"] * 1.1}
+    assert reference_error(off, fine)["reference_l2_density"] == pytest.approx(0.1)
+    with pytest.raises(ValueError, match="not a multiple"):
+        reference_error({k: np.zeros((3, 3)) for k in fine}, fine)
+
+
+@pytest.mark.slow
+def test_a_sweep_compares_every_point_with_its_reference_run_once(tmp_path):
+    data = {"name": "ref", "algorithm": "eulerian", "scene": "cavity", "n": 256, "frames": 5, "trials": 1, "dt": 0.05,
+            "jit": "cold", "solver": {"viscosity": 0.01, "dtype": "float64"},
+            "reference": {"n": 1024, "solver": {"viscosity": 0.01, "dtype": "float64", "iterations": 60}},
+            "sweep": {"solver.iterations": [2, 60]}}
+    out = tmp_path / "out"
+    result = invoke("sweep", write(tmp_path, data), "--out", out, "--no-progress")
+    assert result.exit_code == 0, result.output
+    runs = pd.read_csv(out / "runs.csv")
+    errors = dict(zip(runs["solver.iterations"], runs["reference_l2_velocity"]))
+    assert errors[60] < errors[2]  # converged solves land nearer the converged, finer reference
+    assert (out / "reference" / "ref-reference.npz").is_file() and not (out / "state").exists()
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["reference"]["config"]["n"] == 1024 and meta["reference"]["steady_median_ms"] > 0
+    assert "ref-reference" not in set(runs["run"])  # the reference is not a point of the sweep
+    bad = {**data, "reference": {"algorithm": "sph-grid", "solver": {}}}
+    refused = invoke("sweep", write(tmp_path, bad, "bad.yaml"), "--out", tmp_path / "bad", "--no-progress")
+    assert refused.exit_code == 2 and "reference:" in refused.output and not (tmp_path / "bad").exists()

@@ -120,7 +120,7 @@ def build(root: Path, out: Path, n: int | None = None, pyperf: Path | None = Non
     if frames.empty:
         lines += ["No trial recorded any frame, so there is nothing to tabulate.", ""]
     else:
-        lines += _sections(frames, runs, out, at, plots)
+        lines += _sections(frames, runs, out, at, plots, metas)
     lines += _machine(metas)
     if pyperf is not None:
         from .pyperf_export import PyperfMissing, export
@@ -150,7 +150,7 @@ def _problems(failed: pd.DataFrame, missing: pd.DataFrame, out: Path) -> list[st
     return lines
 
 
-def _sections(frames, runs, out: Path, at: int, plots) -> list[str]:
+def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]:
     keys = tables.point_keys(runs)
     frames = tables.with_keys(frames, runs, keys)
     stats = tables.trial_stats(frames, keys)
@@ -211,13 +211,21 @@ def _sections(frames, runs, out: Path, at: int, plots) -> list[str]:
     lines += [f"## Time per stage at N = {at}", "", "Median steady ms of each stage (all sizes: "
               "[stages.csv](stages.csv)).", "", _image(plots.stages(stage, keys, at, out), "stages"), "",
               markdown(stage[stage["n"] == at]), ""]
-    trade = tables.trade_table(frames, keys)
+    trade = tables.trade_table(frames, keys, runs)
     if len(trade):
         cheapest = tables.cheapest_table(trade, keys)
         lines += ["## Speed against accuracy", "",
-                  f"Each point's steady median ms per frame against its error at the last frame ({trade['metric'].iloc[0]}, "
-                  "against published data), and the Pareto frontier: no cheaper setting is as accurate.", "",
-                  _image(plots.trade(trade, keys, out), "trade"), "", "### Cheapest setting per error", "",
+                  f"Each point's steady median ms per frame against its error at the last frame ({trade['metric'].iloc[0]}: "
+                  "`ghia_rms` is against published data, `reference_l2_*` the relative L2 difference from the sweep's "
+                  "reference run), and the Pareto frontier: no cheaper setting is as accurate.", "",
+                  _image(plots.trade(trade, keys, out), "trade"), ""]
+        for meta in metas.values():
+            ref = meta.get("reference")
+            if ref:
+                c = ref["config"]
+                lines += [f"Reference run: {c['algorithm']}, n = {c['n']}, {c['frames']} frames; steady median "
+                          f"{ref.get('steady_median_ms') or float('nan'):.3g} ms per frame.", ""]
+        lines += ["### Cheapest setting per error", "",
                   markdown(cheapest), "", markdown(trade), "",
                   f"CSV: [{_write_csv(out, 'trade', trade)}](trade.csv), [{_write_csv(out, 'cheapest', cheapest)}](cheapest.csv)", ""]
     stability = tables.stability_table(frames, runs)

@@ -238,16 +238,24 @@ ERROR_COLUMNS = ("ghia_rms",)
 """frames.csv columns that measure an error against published data (the lower the better)."""
 
 
-def trade_table(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
-    """Per point with an error column: steady median ms, the error at its last frame (median over
-    trials), and whether it is on the Pareto frontier of its algorithm (no cheaper point is as
-    accurate). Empty where no frame measured an error."""
+REFERENCE_COLUMNS = ("reference_l2_density", "reference_l2_velocity")
+"""runs.csv columns of a trial's final error against the sweep's reference run."""
+
+
+def trade_table(frames: pd.DataFrame, keys: list[str], runs: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Per point with an error: steady median ms, the error (median over trials) at its last frame
+    against published data, else against the sweep's reference run, and whether it is on the
+    Pareto frontier of its algorithm (no cheaper point is as accurate). Empty without an error."""
     columns = [c for c in ERROR_COLUMNS if c in frames.columns and frames[c].notna().any()]
-    if not columns:
-        return pd.DataFrame()
-    error = columns[0]
     stats = trial_stats(frames, keys)
-    last = frames.sort_values("frame").groupby(TRIAL).tail(1)[TRIAL + [error]]
+    if columns:
+        error = columns[0]
+        last = frames.sort_values("frame").groupby(TRIAL).tail(1)[TRIAL + [error]]
+    elif runs is not None and REFERENCE_COLUMNS[0] in runs.columns and runs[REFERENCE_COLUMNS[0]].notna().any():
+        error = REFERENCE_COLUMNS[0]
+        last = runs[TRIAL + [error]]
+    else:
+        return pd.DataFrame()
     stats = stats.merge(last, on=TRIAL)
     by = stats.groupby(keys, dropna=False)
     out = pd.DataFrame({"steady_median_ms": by["steady_median_ms"].median(), "error": by[error].median(),

@@ -87,6 +87,7 @@ def expand(data: dict[str, Any], overrides: list[str] | tuple[str, ...] = ()) ->
     fixed = {item.partition("=")[0].strip() for item in overrides}
     point_overrides = [item for item in overrides if not item.partition("=")[0].strip().startswith("sweep")]
     sweep = data.pop("sweep", None)
+    data.pop("reference", None)  # see reference_of
     blocks = _blocks(sweep)
     name = str(data.get("name", "sweep"))
     points: list[RunConfig] = []
@@ -111,6 +112,27 @@ def expand(data: dict[str, Any], overrides: list[str] | tuple[str, ...] = ()) ->
                                   for (key, _), value in zip(axes, combo))
                 raise ConfigError(f"sweep point {len(points) + 1} ({label or 'base'}): {exc}") from None
     return points
+
+
+def reference_of(data: dict[str, Any], overrides: list[str] | tuple[str, ...] = ()) -> RunConfig | None:
+    """The sweep's reference run, or None: ``reference:``'s keys replace the file's (``solver:`` and
+    ``scene_params:`` whole, so the reference may be another algorithm), one trial."""
+    data = apply_overrides(data, overrides)
+    patch = data.pop("reference", None)
+    data.pop("sweep", None)
+    if not patch:
+        return None
+    if not isinstance(patch, dict):
+        raise ConfigError("reference: expected a mapping of config keys, e.g. reference: {n: 65536, solver: {iterations: 100}}")
+    point = {**copy.deepcopy(data), **copy.deepcopy(patch)}
+    point.update(name=f"{data.get('name', 'sweep')}-reference", trials=1)
+    try:
+        config = validate(point)
+    except ConfigError as exc:
+        raise ConfigError(f"reference: {exc}") from None
+    if config.algorithm not in ("eulerian", "quadtree"):
+        raise ConfigError("reference: a reference run compares grid fields; use algorithm: eulerian or quadtree")
+    return config
 
 
 def select(points: list[RunConfig], only: list[str] | tuple[str, ...]) -> list[RunConfig]:
@@ -262,7 +284,8 @@ def _now() -> str:
 
 
 def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = False, save_state: bool = False,
-             progress: bool = True, console=None, source: dict[str, Any] | None = None) -> int:
+             progress: bool = True, console=None, source: dict[str, Any] | None = None,
+             reference: RunConfig | None = None) -> int:
     """Run every trial of ``points`` not yet in ``out_dir``; 0 if every planned trial ended ok, else 1.
 
     Each finished trial is appended at once (atomic rewrites), and meta.json is rewritten after
@@ -291,6 +314,16 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
     folder.write_meta(meta)
     done = folder.finished_trials()
     todo = [(c, t) for c, t in plan if (c.name, t) not in done]
+    reference_state = None
+    if reference is not None:
+        try:
+            reference_state = _reference_state(reference, folder, executor, meta)
+        except RuntimeError as exc:
+            meta.update(status=f"failed: {exc}", end=_now())
+            folder.write_meta(meta)
+            if console is not None:
+                console.print(f"[red]{exc}[/red]")
+            return 1
 
     bar = _progress(progress, console)
     try:
@@ -304,7 +337,7 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                     bar.reset(frames_task, total=config.frames, description=f"{config.name} trial {trial}: frames")
                 bar.update(frames_task, completed=frame)
 
-            for config, trial, outcome in executor.run(todo, save_state, on_frame):
+            for config, trial, outcome in executor.run(todo, save_state or reference is not None, on_frame):
                 known = TrialResult.__dataclass_fields__  # a worker of another version may send more
                 result = TrialResult(**{k: v for k, v in outcome["result"].items() if k in known})
                 meta["stages"][config.name] = result.stages or meta["stages"].get(config.name, [])
@@ -312,12 +345,14 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                 meta["threads"][config.name] = outcome["threads"]
                 if result.threading_layer:
                     meta["threading_layer"] = result.threading_layer
-                if outcome.get("state"):
+                if outcome.get("state") and save_state:
                     from ..results import atomic_write_bytes
 
                     atomic_write_bytes(folder.state_path(config.name, trial), outcome["state"])
                 row = summarize(config, trial, outcome["threads"], result)
                 row["host"] = outcome["host"]
+                if reference_state is not None and outcome.get("state") and result.status == "ok":
+                    row.update(_against(reference_state, outcome["state"]))
                 folder.append_trial(result.frames, row)
                 folder.write_meta(meta)
                 if result.status != "ok" and console is not None:
@@ -334,6 +369,42 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
         folder.write_meta(meta)
         executor.close()
     return 0 if meta["status"] == "ok" else 1
+
+
+def _reference_state(reference: RunConfig, folder, executor, meta: dict) -> dict:
+    """Run the sweep's reference once (or find it from a previous run) and return its exported state."""
+    import io
+
+    import numpy as np
+
+    from ..results import atomic_write_bytes
+
+    path = folder.path / "reference" / f"{reference.name}.npz"
+    if not path.is_file():  # on --resume the reference is already there
+        import statistics
+
+        for _, _, outcome in executor.run([(reference, 1)], True, lambda *args: None):
+            if outcome["result"].get("status") != "ok" or not outcome.get("state"):
+                raise RuntimeError(f"the reference run failed: {outcome['result'].get('status')}")
+            atomic_write_bytes(path, outcome["state"])
+            steady = [f["time_ns"] / 1e6 for f in outcome["result"]["frames"] if not f["warmup"]]
+            meta["reference"] = {"config": reference.model_dump(mode="json"),
+                                 "state": str(path.relative_to(folder.path)),
+                                 "steady_median_ms": statistics.median(steady) if steady else None}
+        folder.write_meta(meta)
+    with np.load(io.BytesIO(path.read_bytes())) as data:
+        return {k: data[k] for k in ("density", "u", "v")}
+
+
+def _against(reference: dict, state_bytes: bytes) -> dict:
+    import io
+
+    import numpy as np
+
+    from ..metrics import reference_error
+
+    with np.load(io.BytesIO(state_bytes)) as data:
+        return reference_error({k: data[k] for k in ("density", "u", "v")}, reference)
 
 
 def _progress(enabled: bool, console):

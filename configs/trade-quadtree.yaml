@@ -1,0 +1,21 @@
+# Speed against accuracy on the quadtree: the plume at a finest resolution of 256^2, 100 frames,
+# against the uniform grid at the same resolution (the reference, run once), for the activity
+# criterion's velocity tolerance and the regrid interval. The report plots ms per frame against
+# the density's relative L2 error with the Pareto frontier (benchmarks/bench_quadtree.py
+# measures the same at 1024^2 and 2048^2).
+name: trade-quadtree
+algorithm: quadtree
+scene: plume
+n: 65536
+frames: 100
+trials: 1
+dt: 0.05
+jit: cached
+threads: 1
+solver: {criterion: activity, balance: true, dtype: float32}
+reference:
+  algorithm: eulerian
+  solver: {dtype: float32}
+sweep:
+  solver.velocity_tolerance: [0.1, 0.03, 0.01, 0.003, 0.001]
+  solver.adapt_every: [1, 2]
