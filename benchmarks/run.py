@@ -8,12 +8,13 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_cavity  # noqa: E402
+import bench_denormals  # noqa: E402
 import bench_eulerian  # noqa: E402
 import bench_quadtree  # noqa: E402
 import bench_sph  # noqa: E402
 
 BENCHMARKS = {"eulerian": bench_eulerian.main, "quadtree": bench_quadtree.main, "sph": bench_sph.main,
-              "cavity": bench_cavity.main}
+              "cavity": bench_cavity.main, "denormals": bench_denormals.main}
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__)
