@@ -73,3 +73,31 @@ def reference_error(state: dict[str, np.ndarray], reference: dict[str, np.ndarra
                         np.stack([down(reference["u"]), down(reference["v"])]))
     return {"reference_l2_density": relative(np.asarray(state["density"], np.float64), down(reference["density"])),
             "reference_l2_velocity": velocity}
+
+
+def martin_moyce() -> tuple[np.ndarray, np.ndarray]:
+    """(T, Z) of Martin & Moyce's (1952) surge front, column height twice its width."""
+    with resources.files("fluidsim.data").joinpath("martin_moyce1952.csv").open() as handle:
+        data = np.loadtxt((line for line in handle if not line.startswith("#")), delimiter=",", skiprows=1)
+    return data[:, 0], data[:, 1]
+
+
+def surge_front(x: np.ndarray, h: float) -> float:
+    """The largest x of the fluid body: particles thrown ahead of it (a gap wider than h to the
+    next one behind) are spray, not front."""
+    xs = np.sort(np.asarray(x, np.float64))
+    k = xs.size - 1
+    while k > 0 and xs[k] - xs[k - 1] > h:
+        k -= 1
+    return float(xs[k])
+
+
+def dam_break_front(state: dict, time: float, width: float, gravity: float, h: float) -> dict[str, float]:
+    """Martin & Moyce's variables for a column of width ``width``: T = t sqrt(2 g / a), Z = front / a,
+    and Z's relative error against their data at T (NaN outside the data's range)."""
+    scale = np.sqrt(2.0 * gravity / width)
+    T = time * scale
+    Z = surge_front(state["x"], h) / width
+    data_t, data_z = martin_moyce()
+    error = (Z - np.interp(T, data_t, data_z)) / np.interp(T, data_t, data_z) if data_t[0] <= T <= data_t[-1] else np.nan
+    return {"surge_T": float(T), "surge_Z": Z, "martin_moyce_error": float(error)}

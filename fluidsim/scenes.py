@@ -277,10 +277,19 @@ def _obstacle_particles(params: ObstacleParams, n: int, rng: np.random.Generator
                          velocities=[(params.speed, 0.0)], obstacles=(params.cylinder,))
 
 
-def _cavity_metrics(state: dict) -> dict:
+def _cavity_metrics(state: dict, time: float, params: CavityParams) -> dict:
     from .metrics import cavity_error
 
     return cavity_error(state["u"], state["v"])
+
+
+def _dam_break_metrics(state: dict, time: float, params: "DamBreakParams") -> dict:
+    """The surge front against Martin & Moyce (1952), whose columns were twice as tall as wide."""
+    from .metrics import dam_break_front
+
+    width = params.width * params.size
+    spacing = math.sqrt(params.width * params.height * params.size ** 2 / len(state["x"]))
+    return dam_break_front(state, time, width, math.hypot(*params.gravity), params.h_over_spacing * spacing)
 
 
 def _random_particles(params: RandomParticleParams, n: int, rng: np.random.Generator) -> dict:
@@ -366,8 +375,9 @@ class Variant:
     params: type[BaseModel]
     initial: Callable[[BaseModel, int, np.random.Generator], dict]
     requires: Callable[[BaseModel], Requirements]
-    metrics: Callable[[dict], dict] | None = None
-    """errors of an exported state against published data (recorded per frame, untimed)"""
+    metrics: Callable[[dict, float, BaseModel], dict] | None = None
+    """errors of an exported state (at simulated time t, with the scene's parameters) against
+    published data (recorded per frame, untimed)"""
 
 
 @dataclass(frozen=True)
@@ -467,7 +477,8 @@ SCENES: dict[str, Scene] = {
         name="dam_break",
         description="a block of fluid at rest spacing collapsing under gravity in a closed box",
         variants={"particles": Variant(DamBreakParams, _dam_break,
-                                       lambda p: Requirements(density=False, gravity=any(p.gravity), free_surface=True))},
+                                       lambda p: Requirements(density=False, gravity=any(p.gravity), free_surface=True),
+                                       metrics=_dam_break_metrics)},
     ),
 }
 """Every scene, by the name used in configs."""

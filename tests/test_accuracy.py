@@ -161,3 +161,39 @@ def test_the_stability_map_says_stable_beyond_the_bound_or_the_failure():
     table = stability_table(frames, runs).set_index("run")["outcome"]
     assert table["a"] == "stable" and table["b"] == "finite, but the step exceeded its bound in 1 of 2 frames"
     assert table["c"].startswith("unstable at frame 2")
+
+
+def test_martin_moyce_is_shipped_and_spray_is_not_the_front():
+    from fluidsim.metrics import martin_moyce, surge_front
+
+    T, Z = martin_moyce()
+    assert T.size == Z.size == 15 and np.all(np.diff(T) > 0) and Z[0] == pytest.approx(1.217)
+    assert surge_front(np.array([0.0, 0.1, 0.2, 0.3, 0.9]), h=0.15) == 0.3  # 0.9 is a lone droplet
+    assert surge_front(np.array([0.0, 0.1, 0.2, 0.3]), h=0.15) == 0.3
+
+
+def test_the_dam_break_front_follows_martin_and_moyce_within_five_percent():
+    """Issue 7's target: within 5% RMS for T <= 3 at 40 particles across the column (n = 3200,
+    a column twice as tall as wide, as theirs). The 'auto' artificial viscosity (0.033 m^2/s
+    here) slows the surge to 7.1% RMS; 0.01 m^2/s gives 3.6%."""
+    from fluidsim.metrics import martin_moyce
+
+    cfg = validate({"name": "db", "algorithm": "sph-grid", "scene": "dam_break", "n": 3200, "dt": 0.002,
+                    "solver": {"substeps": "auto", "viscosity": 0.01}})
+    solver = build_solver(cfg, threads=1)
+    from fluidsim.scenes import SCENES
+
+    metric = SCENES["dam_break"].metrics("sph-grid")
+    params = cfg.scene_params_model()
+    errors, frame = [], 0
+    data_t, _ = martin_moyce()
+    while True:
+        solver.step(cfg.dt)
+        frame += 1
+        values = metric(solver.export(), frame * cfg.dt, params)
+        if values["surge_T"] > 3.0:
+            break
+        if np.isfinite(values["martin_moyce_error"]):
+            errors.append(values["martin_moyce_error"])
+    rms = float(np.sqrt(np.mean(np.square(errors))))
+    assert len(errors) > 50 and rms < 0.05, rms

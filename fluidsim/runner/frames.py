@@ -110,7 +110,7 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
             finite = solver.is_finite()
             diagnostics = solver.diagnostics() if finite else {}
             if finite and validation is not None:  # against published data, after the timer stopped
-                diagnostics.update(validation(solver.export()))
+                diagnostics.update(validation(solver.export(), time0 + frame * dt, config.scene_params_model()))
             take()  # JIT work of the diagnostics belongs to no frame
             row = {
                 "run": config.name, "algorithm": config.algorithm, "scene": config.scene, "n": config.n,
