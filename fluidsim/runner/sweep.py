@@ -18,7 +18,7 @@ import re
 import uuid
 from typing import Any
 
-from ..config import ConfigError, RunConfig, apply_overrides, validate
+from ..config import ConfigError, RunConfig, apply_overrides, set_dotted, validate
 
 CASES = "cases"
 _BARE = ("algorithm", "scene", "jit")  # keys whose value alone names the point
@@ -33,14 +33,6 @@ def _merge(base: dict[str, Any], patch: dict[str, Any]) -> dict[str, Any]:
         else:
             out[key] = copy.deepcopy(value)
     return out
-
-
-def _set_dotted(data: dict[str, Any], key: str, value: Any) -> dict[str, Any]:
-    parts = key.split(".")
-    patch: dict[str, Any] = {parts[-1]: value}
-    for part in reversed(parts[:-1]):
-        patch = {part: patch}
-    return _merge(data, patch)
 
 
 def _token(key: str, value: Any) -> str:
@@ -98,7 +90,7 @@ def expand(data: dict[str, Any], overrides: list[str] | tuple[str, ...] = ()) ->
         for combo in itertools.product(*(values for _, values in axes)):
             point, tokens = copy.deepcopy(data), [name]
             for (key, _), value in zip(axes, combo):
-                point = _merge(point, value) if key == CASES else _set_dotted(point, key, value)
+                point = _merge(point, value) if key == CASES else set_dotted(point, key, copy.deepcopy(value))
                 tokens.append(_token(key, value))
             point = apply_overrides(point, point_overrides)  # --set wins over cases too
             point["name"] = "-".join(tokens)
@@ -373,10 +365,6 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
 
 def _reference_state(reference: RunConfig, folder, executor, meta: dict) -> dict:
     """Run the sweep's reference once (or find it from a previous run) and return its exported state."""
-    import io
-
-    import numpy as np
-
     from ..results import atomic_write_bytes
 
     path = folder.path / "reference" / f"{reference.name}.npz"
@@ -392,19 +380,23 @@ def _reference_state(reference: RunConfig, folder, executor, meta: dict) -> dict
                                  "state": str(path.relative_to(folder.path)),
                                  "steady_median_ms": statistics.median(steady) if steady else None}
         folder.write_meta(meta)
-    with np.load(io.BytesIO(path.read_bytes())) as data:
-        return {k: data[k] for k in ("density", "u", "v")}
+    return _grid_fields(path)
 
 
-def _against(reference: dict, state_bytes: bytes) -> dict:
+def _grid_fields(source) -> dict:
+    """density, u and v of a state file (a path, or its bytes)."""
     import io
 
     import numpy as np
 
+    with np.load(io.BytesIO(source) if isinstance(source, bytes) else source) as data:
+        return {k: data[k] for k in ("density", "u", "v")}
+
+
+def _against(reference: dict, state_bytes: bytes) -> dict:
     from ..metrics import reference_error
 
-    with np.load(io.BytesIO(state_bytes)) as data:
-        return reference_error({k: data[k] for k in ("density", "u", "v")}, reference)
+    return reference_error(_grid_fields(state_bytes), reference)
 
 
 def _progress(enabled: bool, console):
