@@ -35,6 +35,13 @@ def backtrace_weights(x, y, half, upper, one):
 
 
 @jit
+def sample_back(d0, u, v, j, i, fj, fi, dt0, half, upper, one):
+    """d0 bilinearly interpolated at the point cell (i, j)'s centre came from one step ago."""
+    i0, j0, s0, s1, t0, t1 = backtrace_weights(fi - dt0 * u[j, i], fj - dt0 * v[j, i], half, upper, one)
+    return s0 * (t0 * d0[j0, i0] + t1 * d0[j0 + 1, i0]) + s1 * (t0 * d0[j0, i0 + 1] + t1 * d0[j0 + 1, i0 + 1])
+
+
+@jit
 def advect(b, d, d0, u, v, dt0):
     """d = d0 carried along (u, v) for one step; dt0 = dt * n (cells per unit speed per step).
 
@@ -50,7 +57,5 @@ def advect(b, d, d0, u, v, dt0):
     for j in range(1, n + 1):
         fj = ftype(j)
         for i in range(1, n + 1):
-            i0, j0, s0, s1, t0, t1 = backtrace_weights(ftype(i) - dt0 * u[j, i], fj - dt0 * v[j, i], half, upper, one)
-            d[j, i] = (s0 * (t0 * d0[j0, i0] + t1 * d0[j0 + 1, i0])
-                       + s1 * (t0 * d0[j0, i0 + 1] + t1 * d0[j0 + 1, i0 + 1]))
+            d[j, i] = sample_back(d0, u, v, j, i, fj, ftype(i), dt0, half, upper, one)
     set_bnd(b, d)

@@ -13,7 +13,7 @@ kernels are untouched.
 import numpy as np
 
 from ._jit import jit
-from .advection import backtrace_weights
+from .advection import sample_back
 from .grid import set_bnd
 
 
@@ -70,9 +70,7 @@ def advect_masked(b, d, d0, u, v, dt0, fluid, solids):
         fj = ftype(j)
         for i in range(1, n + 1):
             if fluid[j, i]:
-                i0, j0, s0, s1, t0, t1 = backtrace_weights(ftype(i) - dt0 * u[j, i], fj - dt0 * v[j, i], half, upper, one)
-                d[j, i] = (s0 * (t0 * d0[j0, i0] + t1 * d0[j0 + 1, i0])
-                           + s1 * (t0 * d0[j0, i0 + 1] + t1 * d0[j0 + 1, i0 + 1]))
+                d[j, i] = sample_back(d0, u, v, j, i, fj, ftype(i), dt0, half, upper, one)
     set_bnd(b, d)
     apply_solids(b, d, fluid, solids)
 
