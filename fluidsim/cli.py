@@ -149,7 +149,7 @@ def sweep(
     continue it with --resume DIR. --set KEY=VALUE on a swept key fixes that key.
     """
     from .config import ConfigError, read_yaml, validate
-    from .runner.sweep import expand, make_executor, reference_of, run_plan, select
+    from .runner.sweep import check_reference, expand, make_executor, reference_of, run_plan, select
 
     try:
         points, source, reference = None, {}, None
@@ -182,6 +182,7 @@ def sweep(
             points = planned
         elif only:
             points = select(points, only)
+        check_reference(reference, points)
         runner = None if dry_run else make_executor(executor, scheduler)
     except ConfigError as exc:
         _fail(str(exc))

@@ -6,6 +6,7 @@ difference, in units of the lid speed (1).
 """
 from __future__ import annotations
 
+import math
 from importlib import resources
 
 import numpy as np
@@ -75,6 +76,34 @@ def reference_error(state: dict[str, np.ndarray], reference: dict[str, np.ndarra
             "reference_l2_velocity": velocity}
 
 
+def particle_bins(n: int, m: int) -> int:
+    """Boxes per side for comparing n particles with m: about four of the fewer per box if they
+    filled the box (a count's noise is 1/sqrt(count)), from 4 to 32."""
+    return max(4, min(32, math.isqrt(max(min(n, m), 1) // 4)))
+
+
+def particle_reference_error(state: dict[str, np.ndarray], reference: dict[str, np.ndarray], size: float,
+                             bins: int | None = None) -> dict[str, float]:
+    """An SPH state against a reference run's: the relative L2 difference of the share of the
+    fluid in each of bins x bins boxes (any two particle counts compare; ``particle_bins`` by
+    default), and, where both hold the same particles, their RMS distance in units of the box side."""
+    bins = bins or particle_bins(len(state["x"]), len(reference["x"]))
+
+    def share(x, y):
+        counts, _, _ = np.histogram2d(np.asarray(y, np.float64), np.asarray(x, np.float64), bins=bins,
+                                      range=[[0.0, size], [0.0, size]])
+        return counts / max(len(x), 1)
+
+    mine, theirs = share(state["x"], state["y"]), share(reference["x"], reference["y"])
+    norm = np.linalg.norm(theirs)
+    out = {"reference_l2_density": float(np.linalg.norm(mine - theirs) / norm) if norm > 0 else float("nan")}
+    if len(state["x"]) == len(reference["x"]):
+        dx = np.asarray(state["x"], np.float64) - reference["x"]
+        dy = np.asarray(state["y"], np.float64) - reference["y"]
+        out["reference_rms_position"] = float(np.sqrt(np.mean(dx * dx + dy * dy))) / size
+    return out
+
+
 def martin_moyce() -> tuple[np.ndarray, np.ndarray]:
     """(T, Z) of Martin & Moyce's (1952) surge front, column height twice its width."""
     with resources.files("fluidsim.data").joinpath("martin_moyce1952.csv").open() as handle:
@@ -101,3 +130,16 @@ def dam_break_front(state: dict, time: float, width: float, gravity: float, h: f
     data_t, data_z = martin_moyce()
     error = (Z - np.interp(T, data_t, data_z)) / np.interp(T, data_t, data_z) if data_t[0] <= T <= data_t[-1] else np.nan
     return {"surge_T": float(T), "surge_Z": Z, "martin_moyce_error": float(error)}
+
+
+SURGE_WINDOW = 3.0
+"""The dam break's error is read over T <= 3 (issue 7's target), where the surge is a body of fluid."""
+
+
+def trial_summary(frames: list[dict]) -> dict[str, float]:
+    """Trial-level errors from a trial's frame rows: ``martin_moyce_rms``, the RMS of the surge
+    front's relative error over the frames with T <= SURGE_WINDOW (where a dam break recorded it)."""
+    errors = [row["martin_moyce_error"] for row in frames
+              if "martin_moyce_error" in row and row.get("surge_T", np.inf) <= SURGE_WINDOW
+              and np.isfinite(row["martin_moyce_error"])]
+    return {"martin_moyce_rms": float(np.sqrt(np.mean(np.square(errors))))} if errors else {}

@@ -197,3 +197,113 @@ def test_the_dam_break_front_follows_martin_and_moyce_within_five_percent():
             errors.append(values["martin_moyce_error"])
     rms = float(np.sqrt(np.mean(np.square(errors))))
     assert len(errors) > 50 and rms < 0.05, rms
+
+
+# -- diagnostics: mass book-keeping, core divergence, energy, errors against a reference -----------
+
+def _frames(config: dict):
+    from fluidsim.runner.frames import run_trial
+
+    result, _ = run_trial(validate({"name": "m", "jit": "cached", **config}), 1, 1)
+    assert result.status == "ok", result.status
+    return result.frames
+
+
+@pytest.mark.parametrize("algorithm", ["eulerian", "quadtree"])
+def test_mass_drift_books_the_sources_and_sees_what_advection_loses(algorithm):
+    """A still plume (no lift, nothing diffuses) holds exactly the mass its source declared:
+    drift 0 to float64 rounding. With the lift on, the semi-Lagrangian advection of the sharp
+    source loses mass (Stam's method is not conservative), and the drift says how much."""
+    base = {"algorithm": algorithm, "scene": "plume", "n": 32 * 32, "dt": 0.05, "frames": 6,
+            "solver": {"dtype": "float64", "viscosity": 0.0, "diffusion": 0.0}}
+    still = _frames({**base, "scene_params": {"lift": 0.0}})
+    assert max(abs(f["mass_drift"]) for f in still) < 1e-12
+    moving = _frames(base)
+    assert abs(moving[-1]["mass_drift"]) > 1e-3
+    assert "mass_drift" not in _frames({"algorithm": algorithm, "scene": "cavity", "n": 256, "dt": 0.05,
+                                        "frames": 2, "solver": {"adapt": False} if algorithm == "quadtree" else {}
+                                        })[-1]  # no density, nothing to book
+
+
+@pytest.mark.parametrize("algorithm", ["eulerian", "quadtree"])
+def test_the_core_divergence_leaves_out_the_walls_and_is_what_projection_fixes(algorithm):
+    """In the cavity the divergence after projection is largest at the lid's corners, so the core
+    (an eighth of the side away from every wall) has less; both fall as the solves converge."""
+    def last(iterations):
+        return _frames({"algorithm": algorithm, "scene": "cavity", "n": 32 * 32, "dt": 0.05, "frames": 5,
+                        "solver": {"dtype": "float64", "viscosity": 0.01, "iterations": iterations,
+                                   **({"adapt": False} if algorithm == "quadtree" else {})}})[-1]
+
+    rough, converged = last(5), last(200)
+    assert rough["core_divergence"] < rough["max_divergence"]
+    assert converged["core_divergence"] < 0.1 * rough["core_divergence"]
+    assert converged["max_divergence"] < rough["max_divergence"]
+
+
+def test_sph_energy_is_dissipated_within_the_bound_and_grows_beyond_it():
+    """Total energy (kinetic + potential in gravity) of a collapsing column only falls when every
+    step keeps the explicit bound (viscosity and the walls dissipate it); one step a frame far
+    beyond the bound pumps energy in, and the diagnostic shows it."""
+    base = {"algorithm": "sph-grid", "scene": "dam_break", "n": 400, "dt": 0.002, "frames": 20}
+    within = _frames({**base, "solver": {"substeps": "auto"}})
+    energy = [f["total_energy"] for f in within]
+    assert energy[-1] < energy[0] and max(energy) <= energy[0] * 1.001
+    assert within[-1]["potential_energy"] < within[0]["potential_energy"]  # the column falls
+    beyond = _frames({**base, "frames": 5, "solver": {"substeps": 1}})
+    assert beyond[-1]["total_energy"] > 10 * beyond[0]["total_energy"]
+
+
+def test_particle_states_compare_by_fluid_share_and_by_particle():
+    from fluidsim.metrics import particle_reference_error
+
+    rng = np.random.default_rng(1)
+    ref = {"x": rng.uniform(0, 2, 4000), "y": rng.uniform(0, 1, 4000)}
+    same = particle_reference_error(ref, ref, size=2.0)
+    assert same == {"reference_l2_density": 0.0, "reference_rms_position": 0.0}
+    shifted = particle_reference_error({"x": ref["x"] + 0.02, "y": ref["y"]}, ref, size=2.0)
+    assert shifted["reference_rms_position"] == pytest.approx(0.01)
+    other = particle_reference_error({"x": rng.uniform(0, 2, 1000), "y": rng.uniform(0, 1, 1000)}, ref, size=2.0)
+    assert "reference_rms_position" not in other  # other particles: only the shares compare
+    moved = particle_reference_error({"x": rng.uniform(0, 2, 1000), "y": rng.uniform(1, 2, 1000)}, ref, size=2.0)
+    assert other["reference_l2_density"] < 0.5 < moved["reference_l2_density"]  # the fluid went elsewhere
+
+
+def test_the_dam_break_trial_error_reads_only_its_window_and_only_a_finite_history():
+    from fluidsim.metrics import SURGE_WINDOW, trial_summary
+
+    rows = [{"surge_T": 1.0, "martin_moyce_error": 0.03}, {"surge_T": 2.0, "martin_moyce_error": -0.04},
+            {"surge_T": SURGE_WINDOW + 1, "martin_moyce_error": 0.9}, {"surge_T": 0.1, "martin_moyce_error": np.nan}]
+    assert trial_summary(rows)["martin_moyce_rms"] == pytest.approx(np.sqrt((0.03 ** 2 + 0.04 ** 2) / 2))
+    assert trial_summary([{"mass": 1.0}]) == {}
+
+
+def test_each_algorithm_trades_against_its_own_error():
+    """A report over a cavity sweep and a dam-break sweep: the grid's points by ghia_rms, the
+    particles' by martin_moyce_rms, each with its own Pareto frontier."""
+    from fluidsim.report.tables import trade_table
+
+    frames = pd.DataFrame([
+        {"source": "a", "run": r, "trial": 1, "frame": f, "algorithm": "eulerian", "n": 256, "ms": ms,
+         "warmup": f == 1, "jit_ns": 0, "compile_ns": 0, "ghia_rms": err, "knob": k}
+        for r, k, ms, err in (("g1", 1, 1.0, 0.1), ("g2", 2, 2.0, 0.01)) for f in (1, 2, 3)] + [
+        {"source": "b", "run": r, "trial": 1, "frame": f, "algorithm": "sph-grid", "n": n, "ms": ms,
+         "warmup": f == 1, "jit_ns": 0, "compile_ns": 0, "knob": k}
+        for r, n, k, ms in (("s1", 800, 1, 4.0), ("s2", 3200, 1, 30.0), ("s3", 3200, 2, 40.0)) for f in (1, 2, 3)])
+    runs = pd.DataFrame([{"source": "b", "run": r, "trial": 1, "martin_moyce_rms": e}
+                         for r, e in (("s1", 0.2), ("s2", 0.04), ("s3", 0.05))]
+                        + [{"source": "a", "run": r, "trial": 1} for r in ("g1", "g2")])
+    table = trade_table(frames, ["algorithm", "n", "knob"], runs).set_index(["algorithm", "steady_median_ms"])
+    assert table.loc[("eulerian", 2.0), "metric"] == "ghia_rms" and table.loc[("eulerian", 2.0), "error"] == 0.01
+    assert table.loc[("sph-grid", 30.0), "metric"] == "martin_moyce_rms"
+    assert table["pareto"].tolist() == [True, True, True, True, False]
+
+
+def test_a_reference_of_the_other_kind_is_refused():
+    from fluidsim.config import ConfigError
+    from fluidsim.runner.sweep import check_reference
+
+    grid = validate({"name": "g", "algorithm": "eulerian", "scene": "cavity", "n": 256})
+    particles = validate({"name": "p", "algorithm": "sph-grid", "scene": "dam_break", "n": 400})
+    check_reference(particles, [validate({"name": "q", "algorithm": "sph-brute", "scene": "dam_break", "n": 100})])
+    with pytest.raises(ConfigError, match="reference: p is a particle run"):
+        check_reference(grid, [particles])

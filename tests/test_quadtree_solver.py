@@ -297,3 +297,54 @@ def test_adapt_every_k_frames_changes_the_tree_on_those_frames_only():
         counts.append(solver.count)
     assert counts[0] == counts[1] == counts[2] and counts[3] == counts[4] == counts[5]
     assert counts[6] == counts[7] == counts[8] and len(set(counts)) > 1  # it did adapt, on frames 1, 4 and 7
+
+
+def _smooth_fields(side):
+    """A smooth swirl, a drift upwards and a Gaussian blob of density, sampled at cell centres."""
+    c = (np.arange(side) + 0.5) / side
+    X, Y = np.meshgrid(c, c)
+    return {"u": 0.5 * np.sin(np.pi * X) * np.cos(np.pi * Y), "v": 0.2 - 0.5 * np.cos(np.pi * X) * np.sin(np.pi * Y),
+            "density": np.exp(-((X - 0.5) ** 2 + (Y - 0.3) ** 2) / 0.02)}
+
+
+def test_a_tree_of_coarse_leaves_is_stams_solver_on_the_coarse_grid():
+    """Interpolation between leaves: a tree held at max_level 5 over 64^2 finest cells has 32^2
+    leaves of 2 x 2 cells, and its back-trace interpolates on the lattice of the leaves' own
+    spacing, so it is Stam's solver at 32^2 up to the ghost values of its finer border (measured
+    2e-3 in density after 10 frames). Sampling the piecewise-constant leaves at finest-cell
+    centres instead left every displacement under a quarter leaf without effect: 0.35."""
+    from fluidsim.solvers import solver_class
+    from fluidsim.solvers.params import EulerianParams, QuadtreeParams
+
+    coarse = _smooth_fields(32)
+    fine = {k: np.kron(v, np.ones((2, 2))) for k, v in coarse.items()}
+    grid = solver_class("eulerian")(coarse, EulerianParams(dtype="float64"))
+    tree = solver_class("quadtree")(fine, QuadtreeParams(dtype="float64", adapt=False, max_level=5))
+    assert tree.count == 32 * 32
+    for _ in range(10):
+        grid.step(0.02)
+        tree.step(0.02)
+    mine = {k: tree.export()[k].reshape(32, 2, 32, 2).mean(axis=(1, 3)) for k in ("density", "u", "v")}
+    for key, tolerance in (("density", 5e-3), ("u", 1e-2), ("v", 1e-2)):
+        assert np.abs(mine[key] - grid.export()[key]).max() < tolerance, key
+
+
+def test_max_level_bounds_the_tree_at_every_frame_and_the_default_is_the_finest():
+    """No leaf is ever deeper than max_level; the tree starts refined to it; adaptation still
+    conserves mass and keeps a graded partition; max_level = log2(side) is the default, bit for bit."""
+    base = {"name": "x", "algorithm": "quadtree", "scene": "plume", "n": 64 * 64, "dt": 0.05}
+    solver_base = {"dtype": "float64", "criterion": "activity", "balance": True}
+    runs = {}
+    for level in (None, 6, 4):
+        solver = build_solver(validate({**base, "solver": {**solver_base, "max_level": level}}), threads=1)
+        if level == 4:
+            assert solver.count == 16 * 16  # refined to level 4, not to the finest cell
+        for _ in range(12):
+            _step_checking_that_adaptation_conserves_mass(solver, 0.05)
+            assert solver.nodes[solver.leaves[:solver.count], qt.LEVEL].max() <= (level or 6)
+            assert _leaf_partition_ok(solver) and _graded(solver)
+        runs[level] = solver.export()
+    assert all(np.array_equal(runs[None][k], runs[6][k]) for k in ("density", "u", "v", "leaves"))
+    assert not np.array_equal(runs[None]["density"], runs[4]["density"])
+    with pytest.raises(Exception, match="max_level"):
+        validate({**base, "solver": {"max_level": -1}})

@@ -227,12 +227,13 @@ def copy_into(dst, src):
 
 
 @jit
-def max_abs_divergence(u, v):
-    """max over fluid cells of |du/dx + dv/dy| by central differences, in 1/time (h = 1/n)."""
+def max_abs_divergence(u, v, margin=0):
+    """max over fluid cells of |du/dx + dv/dy| by central differences, in 1/time (h = 1/n);
+    ``margin`` > 0 leaves out the cells within that many cells of a wall (the core's divergence)."""
     n = u.shape[0] - 2
     worst = 0.0
-    for j in range(1, n + 1):
-        for i in range(1, n + 1):
+    for j in range(1 + margin, n + 1 - margin):
+        for i in range(1 + margin, n + 1 - margin):
             d = abs(0.5 * n * (np.float64(u[j, i + 1]) - u[j, i - 1] + np.float64(v[j + 1, i]) - v[j - 1, i]))
             if d > worst:
                 worst = d

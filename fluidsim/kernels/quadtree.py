@@ -18,7 +18,6 @@ finest cell along the edge (the ghost cells of Stam's grid), numbered after the 
 import numpy as np
 
 from ._jit import jit
-from .advection import backtrace_weights
 
 I0, I1, J0, J1, PARENT, CHILD, LEVEL = 0, 1, 2, 3, 4, 5, 6
 """Columns of the node table."""
@@ -70,6 +69,12 @@ def area(nodes, k):
 def can_split(nodes, k):
     """A leaf can split when it covers more than one finest cell."""
     return area(nodes, k) > 1
+
+
+@jit
+def may_split(nodes, k, max_level):
+    """A leaf may split when it can and its children would be no deeper than ``max_level``."""
+    return area(nodes, k) > 1 and nodes[k, LEVEL] < max_level
 
 
 @jit
@@ -473,17 +478,18 @@ def _slot(nodes, top, si, sj, n, position_of, base):
 
 
 @jit
-def _stencil_slots(nodes, start, si, sj, n, position_of, base):
-    """Slots of the bilinear stencil's points (si, sj), (si, sj+1), (si+1, sj), (si+1, sj+1).
+def _stencil_slots(nodes, start, si0, si1, sj0, sj1, n, position_of, base):
+    """Slots of the bilinear stencil's points (si0, sj0), (si0, sj1), (si1, sj0), (si1, sj1)
+    (Stam grid points, 0 and n + 1 the ghosts).
 
-    The O(log n) point search, shared: climb from ``start`` (the traced leaf: a back-trace
-    rarely goes far) to the first node holding every interior cell of the 2 x 2 block, descend
-    to the smallest such node, then a short descent per point from there.
+    The O(log n) point search, shared: climb from ``start`` (a back-trace rarely goes far) to
+    the first node holding every interior cell of the block, descend to the smallest such
+    node, then a short descent per point from there.
     """
-    lo_i = max(si - 1, 0)
-    hi_i = min(si, n - 1)
-    lo_j = max(sj - 1, 0)
-    hi_j = min(sj, n - 1)
+    lo_i = max(si0 - 1, 0)
+    hi_i = min(si1 - 1, n - 1)
+    lo_j = max(sj0 - 1, 0)
+    hi_j = min(sj1 - 1, n - 1)
     top = start
     while top != ROOT and not (nodes[top, I0] <= lo_i and hi_i < nodes[top, I1]
                                and nodes[top, J0] <= lo_j and hi_j < nodes[top, J1]):
@@ -496,22 +502,62 @@ def _stencil_slots(nodes, start, si, sj, n, position_of, base):
         if q != (0 if hi_i < mi else 1) + (0 if hi_j < mj else 2):
             break
         top = first + q
-    return (_slot(nodes, top, si, sj, n, position_of, base), _slot(nodes, top, si, sj + 1, n, position_of, base),
-            _slot(nodes, top, si + 1, sj, n, position_of, base),
-            _slot(nodes, top, si + 1, sj + 1, n, position_of, base))
+    return (_slot(nodes, top, si0, sj0, n, position_of, base), _slot(nodes, top, si0, sj1, n, position_of, base),
+            _slot(nodes, top, si1, sj0, n, position_of, base),
+            _slot(nodes, top, si1, sj1, n, position_of, base))
+
+
+@jit
+def _climb_to(nodes, k, i, j):
+    """The leaf containing finest cell (i, j), searched up from node k and down again."""
+    while k != ROOT and not (nodes[k, I0] <= i < nodes[k, I1] and nodes[k, J0] <= j < nodes[k, J1]):
+        k = nodes[k, PARENT]
+    return _descend(nodes, k, i, j)
+
+
+@jit
+def _lattice(x, low, high, n, ftype):
+    """On one axis, for a point x (Stam units) in the leaf spanning finest cells [low, high):
+    the two lattice points of the leaf's own spacing around x (one is the leaf's centre) as
+    Stam grid indices of the cells holding them (0 and n + 1: the ghosts beyond the walls),
+    and x's weight towards the upper one."""
+    width = ftype(high - low)
+    centre = ftype(0.5) * ftype(low + high) + ftype(0.5)
+    lower = centre if x >= centre else centre - width
+    upper = lower + width
+    s1 = (x - lower) / width
+    a = 0 if lower < 0.5 else int(lower - ftype(0.5)) + 1
+    b = n + 1 if upper > n + 0.5 else int(upper - ftype(0.5)) + 1
+    return a, b, s1
 
 
 @jit
 def _trace(nodes, leaves, position, u, v, dt0, n, position_of, base):
-    """Back-trace from the centre of the leaf at ``position``: stencil slots and bilinear weights."""
+    """Back-trace from the centre of the leaf at ``position``, clamped as Stam's advect; find
+    the leaf holding the point (O(log n)), and interpolate between leaves: bilinearly on the
+    lattice of that leaf's own spacing through its centre, each lattice point's value read from
+    the leaf holding it (a ghost beyond a wall). Returns stencil slots and weights. On a
+    uniform tree this is Stam's bilinear interpolation, operation for operation."""
     ftype = u.dtype.type
     half = ftype(0.5)
-    i = leaves[position]
-    i0, j0, s0, s1, t0, t1 = backtrace_weights(ftype(0.5 * (nodes[i, I0] + nodes[i, I1]) + 0.5) - dt0 * u[position],
-                                               ftype(0.5 * (nodes[i, J0] + nodes[i, J1]) + 0.5) - dt0 * v[position],
-                                               half, ftype(n) + half, ftype(1.0))
-    a, b, c, d = _stencil_slots(nodes, i, i0, j0, n, position_of, base)
-    return a, b, c, d, s0, s1, t0, t1
+    one = ftype(1.0)
+    k = leaves[position]
+    x = ftype(0.5 * (nodes[k, I0] + nodes[k, I1]) + 0.5) - dt0 * u[position]
+    y = ftype(0.5 * (nodes[k, J0] + nodes[k, J1]) + 0.5) - dt0 * v[position]
+    upper = ftype(n) + half
+    if not x >= half:  # comparisons that also catch a NaN trace: never index out of range
+        x = half
+    if x > upper:
+        x = upper
+    if not y >= half:
+        y = half
+    if y > upper:
+        y = upper
+    leaf = _climb_to(nodes, k, min(int(x - half), n - 1), min(int(y - half), n - 1))
+    si0, si1, s1 = _lattice(x, nodes[leaf, I0], nodes[leaf, I1], n, ftype)
+    sj0, sj1, t1 = _lattice(y, nodes[leaf, J0], nodes[leaf, J1], n, ftype)
+    a, b, c, d = _stencil_slots(nodes, leaf, si0, si1, sj0, sj1, n, position_of, base)
+    return a, b, c, d, one - s1, s1, one - t1, t1
 
 
 @jit
@@ -590,7 +636,7 @@ def _active(values, k, density_level, velocity_level, keep_rows):
 
 @jit
 def mark_adaptation(nodes, values, leaves, count, offsets, ids, position_of, criterion, coarsen_threshold,
-                    refine_threshold, density_tolerance, velocity_tolerance, keep_rows, hot, delta):
+                    refine_threshold, density_tolerance, velocity_tolerance, keep_rows, max_level, hot, delta):
     """Fill delta[position] for every leaf from the current tree; returns the marks made.
 
     SPREAD (the essay's): split a leaf when the density spread over it and its face neighbours
@@ -599,7 +645,8 @@ def mark_adaptation(nodes, values, leaves, count, offsets, ids, position_of, cri
     above density_tolerance x max |d|, a velocity component above velocity_tolerance x the
     largest, or a source); hot leaves split, and four leaf siblings none of which is hot merge.
     Either way no sibling set merges if one of them splits or their source rates differ, so a
-    source keeps its resolution and its integral. values, hot and delta are in position space.
+    source keeps its resolution and its integral. No leaf splits below ``max_level``. values,
+    hot and delta are in position space.
     """
     density_level = 0.0
     velocity_level = 0.0
@@ -625,7 +672,7 @@ def mark_adaptation(nodes, values, leaves, count, offsets, ids, position_of, cri
                 high = max(high, value)
             flag = high - low > refine_threshold
         hot[i] = flag
-        delta[i] = 1 if flag and can_split(nodes, leaves[i]) else 0
+        delta[i] = 1 if flag and may_split(nodes, leaves[i], max_level) else 0
     marks = 0
     for i in range(count):
         k = leaves[i]
@@ -660,7 +707,7 @@ def mark_adaptation(nodes, values, leaves, count, offsets, ids, position_of, cri
 
 
 @jit
-def balance_marks(nodes, leaves, count, offsets, ids, position_of, delta):
+def balance_marks(nodes, leaves, count, offsets, ids, position_of, max_level, delta):
     """Raise marks until no two face neighbours end more than one level apart (2:1 grading):
     a neighbour that would end two levels coarser splits instead, or its merge is cancelled.
     Marks only rise, each leaf by one level at most, so this ends; if the tree was graded it
@@ -693,14 +740,14 @@ def balance_marks(nodes, leaves, count, offsets, ids, position_of, delta):
                                 queued[sibling] = True
                                 pending[top] = sibling
                                 top += 1
-                elif delta[t] == 0 and can_split(nodes, leaves[t]):
+                elif delta[t] == 0 and may_split(nodes, leaves[t], max_level):
                     delta[t] = 1
                     if not queued[t]:
                         queued[t] = True
                         pending[top] = t
                         top += 1
                 else:
-                    break  # cannot rise further (a finest leaf)
+                    break  # cannot rise further (a finest leaf, or at max_level)
                 raised += 1
     return raised
 
@@ -724,8 +771,9 @@ def apply_adaptation(nodes, meta, free, values, leaves, count, delta):
 
 
 @jit
-def refine_all(nodes, meta, free, values):
-    """Split every leaf until each covers one finest cell (the essay's starting tree)."""
+def refine_all(nodes, meta, free, values, max_level):
+    """Split every leaf until each covers one finest cell (the essay's starting tree), or lies
+    at ``max_level``."""
     stack = np.empty(STACK_SIZE, np.int64)
     top = 0
     stack[top] = ROOT
@@ -734,7 +782,7 @@ def refine_all(nodes, meta, free, values):
         top -= 1
         k = stack[top]
         if nodes[k, CHILD] == LEAF:
-            if not can_split(nodes, k):
+            if not may_split(nodes, k, max_level):
                 continue
             split(nodes, meta, free, k, values)
         for q in range(4):

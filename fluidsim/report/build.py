@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..metrics import SURGE_WINDOW
 from ..results import ResultsFolder, atomic_write_text
 from . import tables
 
@@ -215,9 +216,11 @@ def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]
     if len(trade):
         cheapest = tables.cheapest_table(trade, keys)
         lines += ["## Speed against accuracy", "",
-                  f"Each point's steady median ms per frame against its error at the last frame ({trade['metric'].iloc[0]}: "
-                  "`ghia_rms` is against published data, `reference_l2_*` the relative L2 difference from the sweep's "
-                  "reference run), and the Pareto frontier: no cheaper setting is as accurate.", "",
+                  "Each point's steady median ms per frame against its error "
+                  f"({', '.join(sorted(set(trade['metric'])))}: `ghia_rms` is the last frame's centreline RMS against "
+                  "Ghia et al. (1982), `martin_moyce_rms` the surge front's relative RMS against Martin & Moyce (1952) "
+                  f"over T <= {SURGE_WINDOW:g}, `reference_l2_*` the last frame's relative L2 difference from the "
+                  "sweep's reference run), and the Pareto frontier: no cheaper setting is as accurate.", "",
                   _image(plots.trade(trade, keys, out), "trade"), ""]
         for meta in metas.values():
             ref = meta.get("reference")

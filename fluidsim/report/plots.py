@@ -211,7 +211,7 @@ def trade(table: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
     plt = _pyplot()
     algorithms = list(table.groupby("algorithm"))
     fig, axes = plt.subplots(1, len(algorithms), figsize=(6.2 * len(algorithms), 4.6), squeeze=False)
-    settings = [k for k in keys if k not in ("algorithm", "n")]
+    settings = [k for k in keys if k != "algorithm"]  # n too: the particle count is one of SPH's knobs
     for ax, (algorithm, points) in zip(axes.flat, algorithms):
         colour = COLOURS.get(algorithm, "k")
         ax.loglog(points["steady_median_ms"], points["error"], "o", color=colour, alpha=0.5, label="settings")
@@ -220,7 +220,7 @@ def trade(table: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
         varying = [k for k in settings if front[k].nunique() > 1] or settings[:1]
         for k, row in enumerate(front.itertuples(index=False)):
             values = dict(zip(points.columns, row))
-            label = "\n".join(f"{key.removeprefix('solver.')}={values[key]}" for key in varying)
+            label = "\n".join(f"{key.removeprefix('solver.').removeprefix('scene_params.')}={values[key]}" for key in varying)
             ax.annotate(label, (values["steady_median_ms"], values["error"]), fontsize=6,
                         xytext=(6, 10 + 24 * (k % 2)), textcoords="offset points",
                         arrowprops={"arrowstyle": "-", "color": "0.6", "lw": 0.5})

@@ -41,7 +41,7 @@ def essay_raw() -> pd.DataFrame:
 def point_keys(runs: pd.DataFrame) -> list[str]:
     """algorithm, n, then each parameter column that takes more than one value within an algorithm."""
     keys = ["algorithm", "n"]
-    candidates = [c for c in runs.columns if c in PARAMETERS or c.startswith("solver.")]
+    candidates = [c for c in runs.columns if c in PARAMETERS or c.startswith(("solver.", "scene_params."))]
     for column in candidates:
         if runs.groupby("algorithm")[column].nunique(dropna=False).max() > 1:
             keys.append(column)
@@ -238,37 +238,47 @@ ERROR_COLUMNS = ("ghia_rms",)
 """frames.csv columns that measure an error against published data (the lower the better)."""
 
 
+TRIAL_ERROR_COLUMNS = ("martin_moyce_rms",)
+"""runs.csv columns of a trial's error against published data over its whole history."""
+
+
 REFERENCE_COLUMNS = ("reference_l2_density", "reference_l2_velocity")
 """runs.csv columns of a trial's final error against the sweep's reference run."""
 
 
 def trade_table(frames: pd.DataFrame, keys: list[str], runs: pd.DataFrame | None = None) -> pd.DataFrame:
-    """Per point with an error: steady median ms, the error (median over trials) at its last frame
-    against published data, else against the sweep's reference run, and whether it is on the
-    Pareto frontier of its algorithm (no cheaper point is as accurate). Empty without an error."""
-    columns = [c for c in ERROR_COLUMNS if c in frames.columns and frames[c].notna().any()]
+    """Per point with an error: steady median ms, the error (median over trials), and whether it
+    is on the Pareto frontier of its algorithm (no cheaper point is as accurate). Each algorithm's
+    error is the first it has of: its last frame's error against published data (``ghia_rms``),
+    its history's against published data (``martin_moyce_rms``), its end's against the sweep's
+    reference run (``reference_l2_density``). Empty without an error."""
     stats = trial_stats(frames, keys)
-    if columns:
-        error = columns[0]
-        last = frames.sort_values("frame").groupby(TRIAL).tail(1)[TRIAL + [error]]
-    elif runs is not None and REFERENCE_COLUMNS[0] in runs.columns and runs[REFERENCE_COLUMNS[0]].notna().any():
-        error = REFERENCE_COLUMNS[0]
-        last = runs[TRIAL + [error]]
-    else:
-        return pd.DataFrame()
-    stats = stats.merge(last, on=TRIAL)
-    by = stats.groupby(keys, dropna=False)
-    out = pd.DataFrame({"steady_median_ms": by["steady_median_ms"].median(), "error": by[error].median(),
-                        "trials": by["trial"].size()}).reset_index()
-    out.insert(len(keys), "metric", error)
-    out["pareto"] = False
-    for _, rows in out.groupby("algorithm"):
+    last = frames.sort_values("frame").groupby(TRIAL).tail(1)
+    tables = []
+    for algorithm, mine in stats.groupby("algorithm", sort=True):
+        sources = [(c, last) for c in ERROR_COLUMNS] + [(c, runs) for c in TRIAL_ERROR_COLUMNS + REFERENCE_COLUMNS[:1]]
+        for error, table in sources:
+            if table is None or error not in table.columns:
+                continue
+            values = mine.merge(table[TRIAL + [error]], on=TRIAL)
+            if values[error].notna().any():
+                break
+        else:
+            continue
+        by = values.groupby(keys, dropna=False)
+        out = pd.DataFrame({"steady_median_ms": by["steady_median_ms"].median(), "error": by[error].median(),
+                            "trials": by["trial"].size()}).reset_index()
+        out.insert(len(keys), "metric", error)
+        out["pareto"] = False
         best = np.inf
-        for index in rows.sort_values(["steady_median_ms", "error"]).index:
+        for index in out.sort_values(["steady_median_ms", "error"]).index:
             if out.at[index, "error"] < best:
                 best = out.at[index, "error"]
                 out.at[index, "pareto"] = True
-    return out.sort_values(["algorithm", "steady_median_ms"]).reset_index(drop=True)
+        tables.append(out)
+    if not tables:
+        return pd.DataFrame()
+    return pd.concat(tables).sort_values(["algorithm", "steady_median_ms"]).reset_index(drop=True)
 
 
 def cheapest_table(trade: pd.DataFrame, keys: list[str], tolerances=(0.1, 0.05, 0.02, 0.01, 0.005)) -> pd.DataFrame:
@@ -285,7 +295,7 @@ def cheapest_table(trade: pd.DataFrame, keys: list[str], tolerances=(0.1, 0.05, 
             best = ok.loc[ok["steady_median_ms"].idxmin()]
             rows.append({"algorithm": algorithm, "error_at_most": e, "steady_median_ms": best["steady_median_ms"],
                          "error": best["error"],
-                         "setting": ", ".join(f"{k.removeprefix('solver.')}={best[k]}" for k in settings)})
+                         "setting": ", ".join(f"{k.removeprefix('solver.').removeprefix('scene_params.')}={best[k]}" for k in settings)})
     return pd.DataFrame(rows)
 
 

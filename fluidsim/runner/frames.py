@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..config import RunConfig
+from ..metrics import trial_summary
 from ..scenes import SCENES
 from ..solvers import solver_class
 
@@ -87,6 +88,9 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
         time0, frame0 = restart["time"], restart["frames"]
     result.setup_jit_ns = take()[1]
     result.start_time = time0
+    inflow = solver.mass_inflow()  # mass book-keeping: drift from the start's mass plus the sources'
+    mass0 = solver.diagnostics()["mass"] if inflow is not None else None
+    take()
     if vtk is not None:
         vtk.write(frame0, time0, solver.export())
         take()
@@ -109,6 +113,10 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
             compile_ns, jit_ns = take()
             finite = solver.is_finite()
             diagnostics = solver.diagnostics() if finite else {}
+            if finite and mass0 is not None:
+                expected = mass0 + inflow * frame * dt
+                drift = diagnostics["mass"] - expected
+                diagnostics["mass_drift"] = drift / expected if expected > 0 else drift
             if finite and validation is not None:  # against published data, after the timer stopped
                 diagnostics.update(validation(solver.export(), time0 + frame * dt, config.scene_params_model()))
             take()  # JIT work of the diagnostics belongs to no frame
@@ -160,6 +168,8 @@ def summarize(config: RunConfig, trial: int, threads: int, result: TrialResult) 
         "seed": config.seed, "jit": config.jit, "threads": threads,
     }
     row.update({f"solver.{key}": value for key, value in config.solver.items()})
+    row.update({f"scene_params.{key}": str(list(value)) if isinstance(value, (list, tuple)) else value
+                for key, value in config.scene_params_model().model_dump(mode="json").items()})
     mean = stat(times, np.mean)
     row.update({
         "mean_ms": mean, "median_ms": stat(times, np.median), "min_ms": stat(times, np.min),
@@ -173,4 +183,6 @@ def summarize(config: RunConfig, trial: int, threads: int, result: TrialResult) 
         "state_bytes": result.state_bytes, "bytes_per_parcel": result.state_bytes / max(config.n, 1),
         "peak_rss_bytes": result.peak_rss_bytes,
     })
+    if result.status == "ok":  # an error over a history that blew up would flatter it
+        row.update(trial_summary(result.frames))
     return row

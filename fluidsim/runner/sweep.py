@@ -122,9 +122,23 @@ def reference_of(data: dict[str, Any], overrides: list[str] | tuple[str, ...] = 
         config = validate(point)
     except ConfigError as exc:
         raise ConfigError(f"reference: {exc}") from None
-    if config.algorithm not in ("eulerian", "quadtree"):
-        raise ConfigError("reference: a reference run compares grid fields; use algorithm: eulerian or quadtree")
     return config
+
+
+GRIDS = ("eulerian", "quadtree")
+
+
+def check_reference(reference: RunConfig | None, points: list[RunConfig]) -> None:
+    """ConfigError unless every point compares with the reference: grid fields with a grid run's,
+    particles with a particle run's."""
+    if reference is None:
+        return
+    for point in points:
+        if (point.algorithm in GRIDS) != (reference.algorithm in GRIDS):
+            kind = "grid" if point.algorithm in GRIDS else "particle"
+            choices = "eulerian or quadtree" if point.algorithm in GRIDS else "sph-brute or sph-grid"
+            raise ConfigError(f"reference: {point.name} is a {kind} run and compares only with a {kind} run; "
+                              f"use algorithm: {choices}")
 
 
 def select(points: list[RunConfig], only: list[str] | tuple[str, ...]) -> list[RunConfig]:
@@ -380,23 +394,38 @@ def _reference_state(reference: RunConfig, folder, executor, meta: dict) -> dict
                                  "state": str(path.relative_to(folder.path)),
                                  "steady_median_ms": statistics.median(steady) if steady else None}
         folder.write_meta(meta)
-    return _grid_fields(path)
+    return _comparable(path)
 
 
-def _grid_fields(source) -> dict:
-    """density, u and v of a state file (a path, or its bytes)."""
+def _comparable(source) -> dict:
+    """What a state file (a path, or its bytes) is compared by: a grid's density, u and v, or
+    the particles' x and y with the box side (``size``) of the scene it ran."""
     import io
+    import json
 
     import numpy as np
 
     with np.load(io.BytesIO(source) if isinstance(source, bytes) else source) as data:
-        return {k: data[k] for k in ("density", "u", "v")}
+        if "x" not in data.files:
+            return {k: data[k] for k in ("density", "u", "v")}
+        config = json.loads(str(data["checkpoint.config"]))
+        return {"x": data["x"], "y": data["y"],
+                "size": float(config.get("scene_params", {}).get("size", _default_size(config)))}
+
+
+def _default_size(config: dict) -> float:
+    from ..config import validate
+
+    return float(getattr(validate(config).scene_params_model(), "size", 1.0))
 
 
 def _against(reference: dict, state_bytes: bytes) -> dict:
-    from ..metrics import reference_error
+    from ..metrics import particle_reference_error, reference_error
 
-    return reference_error(_grid_fields(state_bytes), reference)
+    state = _comparable(state_bytes)
+    if "x" in state:
+        return particle_reference_error(state, reference, reference["size"])
+    return reference_error(state, reference)
 
 
 def _progress(enabled: bool, console):

@@ -57,6 +57,12 @@ class Solver(ABC):
         """Call every kernel a later frame may need that one frame on a tiny scene need not reach
         (``jit: warm`` compiles with it). Leaves the state as it was."""
 
+    def mass_inflow(self) -> float | None:
+        """Density mass the scene's sources add per unit time, so that the runner can book-keep
+        the mass (``mass_drift``); None where the scene has no density, or sinks or an outflow
+        remove an amount only the state decides."""
+        return None
+
     def explain_instability(self) -> str:
         """Why the state may have blown up (e.g. a time step beyond the bound), or ''."""
         return ""
@@ -102,6 +108,12 @@ class Solver(ABC):
     @abstractmethod
     def export(self) -> dict[str, np.ndarray]:
         """The state as plain arrays with the names of DESIGN's results contract."""
+
+
+def core_margin(side: int) -> int:
+    """Cells left out next to each wall when a diagnostic reads only the core of the box: an
+    eighth of the side, so the core is the same region at every resolution."""
+    return max(1, side // 8)
 
 
 class CarriedScalars:

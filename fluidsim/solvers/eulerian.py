@@ -50,7 +50,7 @@ from ..kernels.grid import (
     subtract_gradient,
 )
 from ..scenes import Requirements
-from .base import CarriedScalars, Solver
+from .base import CarriedScalars, Solver, core_margin
 from .params import EulerianParams
 
 
@@ -256,20 +256,33 @@ class EulerianSolver(CarriedScalars, Solver):
             n2 = float(self.side) ** 2
             mass, energy = d.sum() / n2, 0.5 * (u * u + v * v).sum() / n2
             d_min, d_max, speed = d.min(), d.max(), max(np.abs(u).max(), np.abs(v).max())
+        margin = core_margin(self.side)
         return {
             "mass": mass,
-            "max_divergence": max_abs_divergence(self.u, self.v) if self.fluid is None else self._fluid_divergence(),
+            "max_divergence": max_abs_divergence(self.u, self.v, 0) if self.fluid is None else self._fluid_divergence(0),
+            "core_divergence": (max_abs_divergence(self.u, self.v, margin) if self.fluid is None
+                                else self._fluid_divergence(margin)),
             "kinetic_energy": energy,
             "density_min": d_min,
             "density_max": d_max,
             "max_speed": speed,
         }
 
-    def _fluid_divergence(self) -> float:
-        """max |div u| (central differences, as max_abs_divergence) over fluid cells only."""
+    def _fluid_divergence(self, margin: int) -> float:
+        """max |div u| (central differences, as max_abs_divergence) over fluid cells only, those
+        within ``margin`` cells of a wall left out."""
         u, v, n = self.u.astype(np.float64), self.v.astype(np.float64), self.side
         div = 0.5 * n * (u[1:-1, 2:] - u[1:-1, :-2] + v[2:, 1:-1] - v[:-2, 1:-1])
-        return float(np.abs(div[self.fluid[1:-1, 1:-1]]).max())
+        keep = self.fluid[1:-1, 1:-1].copy()
+        if margin:
+            keep[:margin] = keep[-margin:] = keep[:, :margin] = keep[:, -margin:] = False
+        return float(np.abs(div[keep]).max()) if keep.any() else 0.0
+
+    def mass_inflow(self) -> float | None:
+        if not self.requires.density or self.requires.sinks or self.requires.inflow:
+            return None
+        rate = self.sources.get("d")
+        return 0.0 if rate is None else float(rate.astype(np.float64).sum()) / float(self.side) ** 2
 
     def is_finite(self) -> bool:
         return bool(field_summary(self.d, self.u, self.v)[5])

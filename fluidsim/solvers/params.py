@@ -75,6 +75,9 @@ class QuadtreeParams(StamParams):
     velocity_tolerance: FiniteFloat = Field(
         3e-3, ge=0, le=1, description="activity: fluid moves where |u| or |v| exceeds this fraction of the largest")
     balance: bool = Field(False, description="keep face neighbours within one level of each other (2:1 grading)")
+    max_level: int | None = Field(None, ge=0, description="deepest level a leaf may reach, the root being level 0 "
+                                                      "(null: the finest, leaves of one cell; log2(side) for a "
+                                                      "power-of-two side); the tree starts refined to it")
     adapt_every: int = Field(1, ge=1, description="adapt on every k-th frame only (1: every frame, the essay's); "
                                                   "the regrid interval of adaptive mesh codes")
 

@@ -19,7 +19,7 @@ import numpy as np
 from ..kernels import quadtree as qt
 from ..kernels.grid import add_source, decay
 from ..scenes import Requirements
-from .base import CarriedScalars, Solver
+from .base import CarriedScalars, Solver, core_margin
 from .params import QuadtreeParams
 
 
@@ -55,7 +55,8 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self.pf = np.zeros((len(self.rows), n * n + 4 * n + 4), dtype)
         for row, name in enumerate(self.rows):
             setattr(self, name, self.pf[row])
-        qt.refine_all(self.nodes, self.meta, self.free, self.fields)
+        self._max_level = np.int64(64 if params.max_level is None else params.max_level)  # 64: no limit
+        qt.refine_all(self.nodes, self.meta, self.free, self.fields, self._max_level)
         max_leaves, max_faces = n * n, 4 * n * n + 4 * n + 16
         self.position_of = np.zeros(self.capacity, np.int64)
         self.leaves = np.zeros(max_leaves, np.int64)
@@ -148,7 +149,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
             return
         marks = qt.mark_adaptation(self.nodes, self.pf, self.leaves, self.count, self.offsets, self.ids,
                                    self.position_of, self._criterion, p.coarsen_threshold, p.refine_threshold, p.density_tolerance,
-                                   p.velocity_tolerance, self._keep_rows, self._hot, self._delta)
+                                   p.velocity_tolerance, self._keep_rows, self._max_level, self._hot, self._delta)
         if marks:
             self._apply_marks(p.balance)
 
@@ -157,7 +158,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         fields to node space, merge and split there; the neighbours stage gathers them back."""
         if balance:
             qt.balance_marks(self.nodes, self.leaves, self.count, self.offsets, self.ids, self.position_of,
-                             self._delta)
+                             self._max_level, self._delta)
         qt.scatter(self.fields, self.pf, self.leaves, self.count)
         merges, splits = qt.apply_adaptation(self.nodes, self.meta, self.free, self.fields, self.leaves, self.count,
                                              self._delta)
@@ -264,13 +265,23 @@ class QuadtreeSolver(CarriedScalars, Solver):
         p = np.zeros_like(self.u)
         qt.divergence_leaves(self.u, self.v, div, p, count, self.offsets, self.ids, self.length, self.direction,
                              self._half_h, self.side, self.border_leaf)
-        physical = -div[:count].astype(np.float64) * n2 / area  # rhs = -A h^2 div
+        physical = np.abs(-div[:count].astype(np.float64) * n2 / area)  # rhs = -A h^2 div
+        box = self.nodes[self.leaves[:count]][:, [qt.I0, qt.I1, qt.J0, qt.J1]]
+        low, high = core_margin(self.side), self.side - core_margin(self.side)
+        core = (box[:, 0] >= low) & (box[:, 1] <= high) & (box[:, 2] >= low) & (box[:, 3] <= high)
         return {
-            "mass": float((area * d).sum() / n2), "max_divergence": float(np.abs(physical).max()),
+            "mass": float((area * d).sum() / n2), "max_divergence": float(physical.max()),
+            "core_divergence": float(physical[core].max()) if core.any() else 0.0,
             "kinetic_energy": float(0.5 * (area * (u * u + v * v)).sum() / n2),
             "density_min": float(d.min()), "density_max": float(d.max()),
             "max_speed": float(max(np.abs(u).max(), np.abs(v).max())), "leaves": float(count),
         }
+
+    def mass_inflow(self) -> float | None:
+        if not self.requires.density or self.requires.sinks:
+            return None
+        count = self.count  # split copies a rate, merge averages it: sum(area * rate) is kept
+        return float((self.areas[:count].astype(np.float64) * self.sd[:count]).sum()) / float(self.side) ** 2
 
     def is_finite(self) -> bool:
         return bool(np.isfinite(self.pf[:3, :self.count]).all())

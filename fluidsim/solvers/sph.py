@@ -130,8 +130,12 @@ class _SPH(Solver):
     def diagnostics(self) -> dict[str, float]:
         energy, worst, mean, outside, px, py, _ = particle_summary(
             self.x, self.y, self.vx, self.vy, self.rho, self.mass_value, self.params.rest_density, self.size_value)
+        # potential energy in the body force, from the origin (the box's lower-left corner)
+        potential = -self.mass_value * (float(self.gx) * float(self.x.sum(dtype=np.float64))
+                                        + float(self.gy) * float(self.y.sum(dtype=np.float64)))
         return {
-            "kinetic_energy": energy, "max_density_error": worst, "mean_density_error": mean,
+            "kinetic_energy": energy, "potential_energy": potential, "total_energy": energy + potential,
+            "max_density_error": worst, "mean_density_error": mean,
             "mean_neighbours": float(self.offsets[self.n]) / max(self.n, 1), "outside": float(outside),
             "dt_limit": self.dt_limit(), "substeps": float(self.last_substeps), "momentum_x": px, "momentum_y": py,
         }
