@@ -1,11 +1,13 @@
-"""Subnormal (denormal) float32 values: how many a decaying field makes, and what they cost.
+"""Subnormal (denormal) floats: how many a decaying float32 field makes, what they cost, and what
+flushing them to zero (``flush_subnormals: true``, x86 FTZ + DAZ) buys, side by side in one run.
 
-1. The plume at 256^2, float32, 400 frames: the share of subnormal values in the state arrays
-   every 50 frames (diffusion's far field decays through the subnormal range before the plume
-   fills it), beside the frame time.
-2. Ten lexicographic Gauss-Seidel sweeps at 256^2 on a field of normal values (1e-30) and on
-   one of subnormals (1e-39): the slowdown if a whole field fell into that range.
-Writes benchmarks/out/denormals.csv.
+1. The uniform plume at 1024^2, float32, 100 frames, with IEEE gradual underflow and with the
+   flush: the share of subnormal values in the state arrays every 20 frames (diffusion's empty
+   far field decays through the subnormal range), and the median frame of each half.
+2. Ten lexicographic Gauss-Seidel sweeps at 256^2 over a field of normal values (1e-30) and over
+   one of subnormals (1e-39), with and without the flush: what a CPU charges for them.
+Writes benchmarks/out/denormals.{csv,md}; the CPU model goes in the table, since the penalty is
+the core's (measured: 1.46x on an AMD EPYC, 23x for a bare loop on an Intel Xeon).
 """
 from __future__ import annotations
 
@@ -14,48 +16,81 @@ import time
 
 import numpy as np
 
-from common import time_frames, write_tables
+from common import OUT, markdown_table, time_frames, write_tables
 
-TINY = np.finfo(np.float32).tiny
-
-
-def subnormal_share(arrays) -> float:
-    total = sum(a.size for a in arrays)
-    return sum(int(((a != 0) & (np.abs(a) < TINY)).sum()) for a in arrays) / total
+PLUME_SIDE = 1024
+FRAMES = 100
 
 
-def main(cc: str = "cc") -> list[dict]:
-    del cc
+def cpu_model() -> str:
+    from fluidsim.runner.run import _cpu_model
+
+    return _cpu_model()
+
+
+def plume_rows(flush: bool) -> list[dict]:
     from fluidsim.config import validate
-    from fluidsim.kernels.grid import gauss_seidel
+    from fluidsim.kernels.fpmode import subnormal_share
     from fluidsim.runner.frames import build_solver
 
-    rows = []
-    cfg = validate({"name": "d", "algorithm": "eulerian", "scene": "plume", "n": 256 * 256, "dt": 0.05, "threads": 1,
-                    "solver": {"dtype": "float32"}})
+    cfg = validate({"name": "d", "algorithm": "eulerian", "scene": "plume", "n": PLUME_SIDE ** 2, "dt": 0.05,
+                    "threads": 1, "solver": {"dtype": "float32"}})
     state = build_solver(cfg, threads=1)
-    state.step(0.05)
-    for block in range(8):
-        frames = time_frames(lambda: state.step(0.05), 50)
-        share = subnormal_share([state.d, state.u, state.v, state.d0, state.u0, state.v0])
-        rows.append({"test": "plume 256^2", "frame": 50 * (block + 1) + 1, "median_ms": statistics.median(frames),
-                     "subnormal_share": share})
+    rows, times = [], []
+    for block in range(FRAMES // 20):
+        times += time_frames(lambda: state.step(cfg.dt), 20)
+        rows.append({"test": f"plume {PLUME_SIDE}^2", "flush": flush, "frames": f"{20 * block + 1}-{20 * block + 20}",
+                     "median_ms": statistics.median(times[-20:]),
+                     "subnormal_share": subnormal_share(state.state_arrays().values())})
         print(rows[-1], flush=True)
+    return rows
+
+
+def sweep_rows(flush: bool) -> list[dict]:
+    from fluidsim.kernels.fpmode import subnormal_share
+    from fluidsim.kernels.grid import gauss_seidel
+
     f = np.float32
+    rows = []
     for value in (1e-30, 1e-39):
         x0 = np.full((258, 258), value, np.float32)
         x = x0.copy()
         gauss_seidel(np.int64(0), x, x0, f(0.01), f(1 / 1.04), 1)
         times = []
         for _ in range(7):
-            x[:] = value
+            x[:] = x0
             start = time.perf_counter()
             gauss_seidel(np.int64(0), x, x0, f(0.01), f(1 / 1.04), 10)
             times.append(time.perf_counter() - start)
-        rows.append({"test": f"10 sweeps, field of {value:g}", "frame": "", "median_ms": 1e3 * statistics.median(times),
-                     "subnormal_share": subnormal_share([x])})
+        rows.append({"test": f"10 sweeps 256^2, field of {value:g}", "flush": flush, "frames": "",
+                     "median_ms": 1e3 * statistics.median(times), "subnormal_share": subnormal_share([x0])})
         print(rows[-1], flush=True)
+    return rows
+
+
+def main(cc: str = "cc") -> list[dict]:
+    del cc  # no C baseline: the same kernels with and without the flush
+    from fluidsim.kernels.fpmode import SUPPORTED, set_flush
+
+    modes = (False, True) if SUPPORTED else (False,)
+    rows = []
+    for flush in modes:
+        if SUPPORTED:
+            set_flush(flush)
+        rows += sweep_rows(flush)
+    for flush in modes:
+        if SUPPORTED:
+            set_flush(flush)
+        rows += plume_rows(flush)
+    if SUPPORTED:
+        set_flush(False)
+    for row in rows:
+        row["cpu"] = cpu_model()
     write_tables({"denormals": rows})
+    text = "### Subnormal floats, float32 (ms)\n\n" + markdown_table(rows, list(rows[0]))
+    OUT.mkdir(exist_ok=True)
+    (OUT / "denormals.md").write_text(text + "\n")
+    print(text)
     return rows
 
 

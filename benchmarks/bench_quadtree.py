@@ -72,32 +72,43 @@ def l2_error(state, reference) -> float:
 
 def main(cc: str = "cc") -> None:
     del cc  # no C baseline here: the uniform solver is the baseline
+    from fluidsim.kernels.fpmode import SUPPORTED, set_flush
+
     plume_run(64, "eulerian")
     plume_run(64, "quadtree")  # compile (or load) the kernels before timing
     random = random_rows()
     plume, trade = [], []
-    for side in PLUME_SIDES:
-        uniform = plume_run(side, "eulerian")
-        reference = uniform["state"].export()["density"].astype(np.float64)
-        tree = plume_run(side, "quadtree")
-        plume.append({
-            "finest": f"{side}^2", "uniform_ms": uniform["median_ms"], "quadtree_ms": tree["median_ms"],
-            "speedup_median": uniform["median_ms"] / tree["median_ms"],
-            "speedup_total": uniform["total_s"] / tree["total_s"], "l2_error": l2_error(tree["state"], reference),
-            "leaves": tree["parcels"], "leaf_fraction": tree["parcels"] / side ** 2,
-            "uniform_bytes_per_cell": uniform["bytes"] / uniform["parcels"],
-            "quadtree_bytes_per_leaf": tree["bytes"] / tree["parcels"],
-            "memory_ratio": tree["bytes"] / uniform["bytes"]})
-        print(plume[-1], flush=True)
-        if side == TRADE_SIDE:
-            for tolerance in TOLERANCES:
-                run = plume_run(side, "quadtree", velocity_tolerance=tolerance)
-                trade.append({"finest": side, "velocity_tolerance": tolerance, "median_ms": run["median_ms"],
-                              "total_s": run["total_s"], "uniform_median_ms": uniform["median_ms"],
-                              "uniform_total_s": uniform["total_s"], "l2_error": l2_error(run["state"], reference),
-                              "leaves": run["parcels"]})
-                print(trade[-1], flush=True)
-        del uniform, tree
+    # Both solvers with IEEE gradual underflow and with subnormals flushed (flush_subnormals):
+    # the uniform grid's empty far field decays through the subnormal range, which some CPUs
+    # charge for (benchmarks/bench_denormals.py), so the ratio depends on it.
+    for flush in (False, True) if SUPPORTED else (False,):
+        if SUPPORTED:
+            set_flush(flush)
+        for side in PLUME_SIDES:
+            uniform = plume_run(side, "eulerian")
+            reference = uniform["state"].export()["density"].astype(np.float64)
+            tree = plume_run(side, "quadtree")
+            plume.append({
+                "finest": f"{side}^2", "flush": flush, "uniform_ms": uniform["median_ms"],
+                "quadtree_ms": tree["median_ms"], "speedup_median": uniform["median_ms"] / tree["median_ms"],
+                "speedup_total": uniform["total_s"] / tree["total_s"], "l2_error": l2_error(tree["state"], reference),
+                "leaves": tree["parcels"], "leaf_fraction": tree["parcels"] / side ** 2,
+                "uniform_bytes_per_cell": uniform["bytes"] / uniform["parcels"],
+                "quadtree_bytes_per_leaf": tree["bytes"] / tree["parcels"],
+                "memory_ratio": tree["bytes"] / uniform["bytes"]})
+            print(plume[-1], flush=True)
+            if side == TRADE_SIDE and flush == SUPPORTED:
+                for tolerance in TOLERANCES:
+                    run = plume_run(side, "quadtree", velocity_tolerance=tolerance)
+                    trade.append({"finest": side, "flush": flush, "velocity_tolerance": tolerance,
+                                  "median_ms": run["median_ms"], "total_s": run["total_s"],
+                                  "uniform_median_ms": uniform["median_ms"], "uniform_total_s": uniform["total_s"],
+                                  "speedup_median": uniform["median_ms"] / run["median_ms"],
+                                  "l2_error": l2_error(run["state"], reference), "leaves": run["parcels"]})
+                    print(trade[-1], flush=True)
+            del uniform, tree
+    if SUPPORTED:
+        set_flush(False)
     write_tables({"quadtree_random": random, "quadtree_plume": plume, "quadtree_trade": trade})
     text = "\n\n".join([
         "### Quadtree on `random` (essay settings), median steady frame, ms", markdown_table(

@@ -10,6 +10,7 @@ trials: 1
 dt: 0.05
 seed: 0
 jit: cold
+flush_subnormals: true   # the empty far field decays through float32's subnormals; see benchmarks/bench_denormals.py
 solver:
   iterations: 10
   dtype: float32

@@ -11,6 +11,7 @@ frames: 100
 trials: 1
 dt: 0.05
 jit: cached
+flush_subnormals: true   # the empty far field decays through float32's subnormals; see benchmarks/bench_denormals.py
 threads: 1
 solver: {criterion: activity, balance: true, dtype: float32}
 reference:

@@ -7,6 +7,7 @@ kernels never meet an int where they compiled for a float.
 from __future__ import annotations
 
 import math
+import platform
 from pathlib import Path
 from typing import Any, Literal
 
@@ -39,6 +40,9 @@ class RunConfig(BaseModel):
     seed: int = Field(0, ge=0, description="seed of the scene's random draws")
     jit: Literal[JIT_MODES] = Field("cold", description="cold | cached | warm | off")  # type: ignore[valid-type]
     threads: int | None = Field(None, ge=1, description="numba threads (default: all cores)")
+    flush_subnormals: bool = Field(False, description="flush subnormal floats to zero in every operation (x86 FTZ "
+                                                      "and DAZ, as C's -ffast-math start-up), in every thread of the "
+                                                      "trial; false: IEEE gradual underflow")
     solver: dict[str, Any] = Field(default_factory=dict, description="the algorithm's parameters")
     scene_params: dict[str, Any] = Field(default_factory=dict, description="the scene's parameters")
     sweep: dict[str, list[Any]] = Field(default_factory=dict, description="key -> list of values (fluidsim sweep)")
@@ -117,6 +121,10 @@ def validate(data: dict[str, Any]) -> RunConfig:
     if config.algorithm == "quadtree" and solver.adapt and solver.criterion == "spread" and not requires.density:
         raise ConfigError(f"solver.criterion: spread adapts to the density, which scene {config.scene!r} does not "
                           "carry; use criterion: activity (or adapt: false)")
+    if config.flush_subnormals and config.jit == "off":
+        raise ConfigError("flush_subnormals: the flush is set by a compiled kernel; use jit: cold, cached or warm")
+    if config.flush_subnormals and platform.machine().lower() not in ("x86_64", "amd64"):
+        raise ConfigError(f"flush_subnormals: needs an x86-64 CPU (this is {platform.machine()}); use false")
     if config.algorithm in GRID_ALGORITHMS and config.side ** 2 != config.n:
         side = config.side
         raise ConfigError(

@@ -235,6 +235,13 @@ def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]
     lines += ["## Stability", "", "Every point's outcome: stable (every trial finite), finite with an explicit "
               "step beyond its bound in some frames, or the status of its first failed trial.", "",
               markdown(stability), "", f"CSV: [{_write_csv(out, 'stability', stability)}](stability.csv)", ""]
+    subnormal = tables.subnormal_table(frames, runs)
+    if len(subnormal):
+        lines += ["## Subnormal values", "", f"Runs whose state held more than {tables.SUBNORMAL_NOTICE:.1%} subnormal "
+                  "values in some frame (float32 below 1.2e-38: a decaying field's far end). Many x86 cores take a "
+                  "slow path for every operation on one; `flush_subnormals: true` makes them zero (x86 FTZ and DAZ). "
+                  "What they cost on a CPU: `benchmarks/bench_denormals.py`.", "", markdown(subnormal), "",
+                  f"CSV: [{_write_csv(out, 'subnormals', subnormal)}](subnormals.csv)", ""]
     mem = tables.memory_table(frames, runs, keys)
     lines += ["## Memory per parcel", "", "The solver's state arrays (`nbytes()`) per live parcel at the last "
               "frame (quadtree: leaves), and the trial process's peak RSS.", "", markdown(mem), "",

@@ -16,7 +16,7 @@ import pandas as pd
 from .fits import THEORY, power_law, theoretical_slope, trend_line
 
 TRIAL = ["source", "run", "trial"]
-PARAMETERS = ("scene", "jit", "dt", "threads", "frames", "seed")
+PARAMETERS = ("scene", "jit", "dt", "threads", "frames", "seed", "flush_subnormals")
 """runs.csv columns that may tell points apart (besides algorithm, n and solver.*)."""
 NOT_STAGES = ("time_ns", "compile_ns", "jit_ns")
 STEADY_WITHIN = 1.25
@@ -316,4 +316,26 @@ def stability_table(frames: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
                 outcome = f"finite, but the step exceeded its bound in {over} of {len(mine)} frames"
         rows.append({"run": run, "algorithm": trials["algorithm"].iloc[0], "n": int(trials["n"].iloc[0]),
                      "trials": len(trials), "outcome": outcome})
+    return pd.DataFrame(rows)
+
+
+SUBNORMAL_NOTICE = 0.001
+"""A run whose state held more than this share of subnormal values is listed in the report."""
+
+
+def subnormal_table(frames: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
+    """Per run whose state held subnormal values in some frame (share above SUBNORMAL_NOTICE):
+    whether it flushed them, the largest share and its frame, and the steady median ms."""
+    if "subnormal_share" not in frames.columns or not (frames["subnormal_share"] > SUBNORMAL_NOTICE).any():
+        return pd.DataFrame()
+    rows = []
+    for (source, run), mine in frames.groupby(["source", "run"], sort=False):
+        if not (mine["subnormal_share"] > SUBNORMAL_NOTICE).any():
+            continue
+        worst = mine.loc[mine["subnormal_share"].idxmax()]
+        trials = runs[(runs["source"] == source) & (runs["run"] == run)]
+        flushed = bool(trials["flush_subnormals"].iloc[0]) if "flush_subnormals" in trials else False
+        rows.append({"run": run, "algorithm": worst["algorithm"], "n": int(worst["n"]), "flush_subnormals": flushed,
+                     "max_subnormal_share": float(worst["subnormal_share"]), "at_frame": int(worst["frame"]),
+                     "steady_median_ms": float(trials["steady_median_ms"].median())})
     return pd.DataFrame(rows)

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..config import RunConfig
+from ..kernels.fpmode import subnormal_share
 from ..metrics import trial_summary
 from ..scenes import SCENES
 from ..solvers import solver_class
@@ -77,7 +78,20 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
 
         numba.set_num_threads(threads)
         runtime_probe(np.zeros(1))  # numba's one-off runtime start-up, recorded as init_jit_ms
+        if config.flush_subnormals:
+            from ..kernels.fpmode import set_flush
+
+            flushed_before = set_flush(True)
         result.init_jit_ns = take()[1]
+    try:
+        return _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on)
+    finally:
+        if config.flush_subnormals:
+            set_flush(flushed_before)
+
+
+def _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on):
+    """run_trial's body, once the JIT runtime (and the flush mode) are set."""
     if config.jit == "warm":
         warm_up(config, threads)
         result.warm_jit_ns = take()[1]
@@ -113,6 +127,8 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
             compile_ns, jit_ns = take()
             finite = solver.is_finite()
             diagnostics = solver.diagnostics() if finite else {}
+            if finite:
+                diagnostics["subnormal_share"] = subnormal_share(solver.state_arrays().values())
             if finite and mass0 is not None:
                 expected = mass0 + inflow * frame * dt
                 drift = diagnostics["mass"] - expected
@@ -165,7 +181,7 @@ def summarize(config: RunConfig, trial: int, threads: int, result: TrialResult) 
     row = {
         "run": config.name, "algorithm": config.algorithm, "scene": config.scene, "n": config.n, "trial": trial,
         "status": result.status, "frames": config.frames, "frames_run": int(times.size), "dt": config.dt,
-        "seed": config.seed, "jit": config.jit, "threads": threads,
+        "seed": config.seed, "jit": config.jit, "threads": threads, "flush_subnormals": config.flush_subnormals,
     }
     row.update({f"solver.{key}": value for key, value in config.solver.items()})
     row.update({f"scene_params.{key}": str(list(value)) if isinstance(value, (list, tuple)) else value

@@ -283,6 +283,10 @@ def make_executor(name: str, scheduler: str | None):
 
 # -- the plan, run into a results folder -------------------------------------------------------
 
+SUBNORMAL_WARNING = 0.01
+"""A trial whose state held more than this share of subnormal values is named on the console."""
+
+
 def _now() -> str:
     import datetime as _dt
 
@@ -363,6 +367,11 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                 folder.write_meta(meta)
                 if result.status != "ok" and console is not None:
                     console.print(f"[red]{config.name} trial {trial}: {result.status}[/red]")
+                share = max((f.get("subnormal_share", 0.0) for f in result.frames), default=0.0)
+                if share > SUBNORMAL_WARNING and not config.flush_subnormals and console is not None:
+                    console.print(f"[yellow]{config.name} trial {trial}: up to {share:.1%} of the state's values were "
+                                  "subnormal; where the CPU penalises them (benchmarks/bench_denormals.py), set "
+                                  "flush_subnormals: true[/yellow]")
                 bar.update(trials_task, advance=1)
         statuses = [str(row["status"]) for row in folder.read_runs().to_dict("records")]
         missing = len(plan) - len(folder.finished_trials() & {(c.name, t) for c, t in plan})
