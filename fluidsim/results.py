@@ -2,6 +2,8 @@
 
 Format history (bump SCHEMA_VERSION on any change a reader must know about):
   1  meta.json, frames.csv (one row per frame), runs.csv (one row per trial), state/*.npz.
+     profiles.csv (final profiles against published data) where a scene has them; a reader
+     that does not know it loses nothing else.
 
 Every file is written atomically (a temporary file in the same folder, then os.replace),
 and the CSV files are rewritten whole after each finished trial, so a crash or Ctrl-C loses
@@ -27,6 +29,9 @@ FRAME_COLUMNS = ("run", "algorithm", "scene", "n", "trial", "frame", "time_ns", 
 
 RUN_COLUMNS = ("run", "algorithm", "scene", "n", "trial", "status")
 """Leading columns of runs.csv; the run's parameters and statistics follow."""
+
+PROFILE_COLUMNS = ("run", "algorithm", "scene", "n", "trial", "profile", "position", "value", "published")
+"""Columns of profiles.csv: a final state's profile beside the published data (e.g. Ghia's)."""
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -88,6 +93,7 @@ class ResultsFolder:
         self.path = Path(path)
         self._frames: list[dict[str, Any]] = []
         self._runs: list[dict[str, Any]] = []
+        self._profiles: list[dict[str, Any]] = []
 
     @classmethod
     def resume(cls, path: str | Path) -> "ResultsFolder":
@@ -97,6 +103,7 @@ class ResultsFolder:
             raise FileNotFoundError(f"{folder.path}: no meta.json here; --resume takes a folder written by `fluidsim sweep`")
         folder._frames = _read_rows(folder.path / "frames.csv")
         folder._runs = _read_rows(folder.path / "runs.csv")
+        folder._profiles = _read_rows(folder.path / "profiles.csv")
         return folder
 
     def finished_trials(self) -> set[tuple[str, int]]:
@@ -117,11 +124,17 @@ class ResultsFolder:
         meta = {"schema_version": SCHEMA_VERSION, **meta}
         atomic_write_text(self.path / "meta.json", json.dumps(meta, indent=2, sort_keys=False, default=str) + "\n")
 
-    def append_trial(self, frame_rows: list[dict[str, Any]], run_row: dict[str, Any]) -> None:
-        """Add one finished trial's frames and summary; both CSV files are rewritten atomically."""
+    def append_trial(self, frame_rows: list[dict[str, Any]], run_row: dict[str, Any],
+                     profile_rows: list[dict[str, Any]] = ()) -> None:
+        """Add one finished trial's frames, summary and profiles; each CSV file is rewritten
+        atomically (profiles.csv, written only once a trial has profiles, before runs.csv, so
+        a trial in runs.csv has all its files)."""
         self._frames.extend(frame_rows)
         self._runs.append(run_row)
         atomic_write_text(self.path / "frames.csv", _csv_text(self._frames, FRAME_COLUMNS))
+        if profile_rows:
+            self._profiles.extend(profile_rows)
+            atomic_write_text(self.path / "profiles.csv", _csv_text(self._profiles, PROFILE_COLUMNS))
         atomic_write_text(self.path / "runs.csv", _csv_text(self._runs, RUN_COLUMNS))
 
     def state_path(self, run: str, trial: int) -> Path:
@@ -135,6 +148,13 @@ class ResultsFolder:
         import pandas as pd
 
         return pd.read_csv(self.path / "frames.csv")
+
+    def read_profiles(self):
+        """profiles.csv as a DataFrame (empty where no trial had profiles)."""
+        import pandas as pd
+
+        path = self.path / "profiles.csv"
+        return pd.read_csv(path) if path.is_file() else pd.DataFrame(columns=list(PROFILE_COLUMNS))
 
     def read_runs(self):
         import pandas as pd

@@ -283,6 +283,16 @@ def _cavity_metrics(state: dict, time: float, params: CavityParams) -> dict:
     return cavity_error(state["u"], state["v"])
 
 
+def _cavity_profiles(state: dict, params: CavityParams) -> list[dict]:
+    """The centreline velocities at Ghia et al.'s points, beside theirs."""
+    from .metrics import cavity_profiles
+
+    p = cavity_profiles(state["u"], state["v"])
+    return [{"profile": f"{axis} on the centreline", "position": float(x), "value": float(value), "published": float(ref)}
+            for axis in ("u", "v")
+            for x, value, ref in zip(p[f"{axis}_position"], p[axis], p[f"{axis}_ghia"])]
+
+
 def _dam_break_metrics(state: dict, time: float, params: "DamBreakParams") -> dict:
     """The surge front against Martin & Moyce (1952), whose columns were twice as tall as wide."""
     from .metrics import dam_break_front
@@ -378,6 +388,9 @@ class Variant:
     metrics: Callable[[dict, float, BaseModel], dict] | None = None
     """errors of an exported state (at simulated time t, with the scene's parameters) against
     published data (recorded per frame, untimed)"""
+    profiles: Callable[[dict, BaseModel], list[dict]] | None = None
+    """the final state's profiles beside the published data they are checked against, as rows
+    (profile, position, value, published): written to profiles.csv, plotted by the report"""
 
 
 @dataclass(frozen=True)
@@ -421,6 +434,10 @@ class Scene:
         """The scene's validation metrics on ``algorithm``'s exported state, or None."""
         return self.variants[FAMILY[algorithm]].metrics
 
+    def profiles(self, algorithm: str):
+        """The scene's final-state profiles against published data on ``algorithm``, or None."""
+        return self.variants[FAMILY[algorithm]].profiles
+
     def initial(self, algorithm: str, params: BaseModel, n: int, seed: int) -> dict:
         """Initial state of this scene for ``algorithm`` with ``n`` parcels."""
         return self.variants[FAMILY[algorithm]].initial(params, n, np.random.default_rng(seed))
@@ -448,7 +465,7 @@ SCENES: dict[str, Scene] = {
         name="cavity",
         description="the lid-driven cavity: a closed box whose top wall slides at unit speed (Re = 1/viscosity)",
         variants={"grid": Variant(CavityParams, _cavity_grid, lambda p: Requirements(density=False, lid=True),
-                                  metrics=_cavity_metrics)},
+                                  metrics=_cavity_metrics, profiles=_cavity_profiles)},
     ),
     "collide": Scene(
         name="collide",

@@ -209,3 +209,38 @@ def test_the_trade_table_marks_the_pareto_frontier_and_the_cheapest_setting_per_
     cheapest = cheapest_table(trade, keys, tolerances=(0.1, 0.05, 0.02, 0.001)).set_index("error_at_most")
     assert cheapest.loc[0.05, "steady_median_ms"] == 2.0 and cheapest.loc[0.02, "setting"] == "solver.iterations=40".removeprefix("solver.")
     assert cheapest.loc[0.001, "setting"] == "none measured"
+
+
+def test_validation_profiles_are_the_final_states_and_the_report_draws_them_over_the_data(tmp_path):
+    """A cavity run writes its final centreline profiles beside Ghia's (profiles.csv), equal to
+    those recomputed from its saved state; a dam break's surge front is in frames.csv; the report
+    draws both over the published data and tabulates each trial's error."""
+    from fluidsim.metrics import cavity_profiles
+    from fluidsim.results import load_state
+
+    cavity = {"name": "cav", "algorithm": "eulerian", "scene": "cavity", "n": 256, "frames": 3, "trials": 1,
+              "dt": 0.05, "jit": "cached", "solver": {"viscosity": 0.01}}
+    dam = {"name": "dam", "algorithm": "sph-grid", "scene": "dam_break", "n": 200, "frames": 40, "trials": 1,
+           "dt": 0.004, "jit": "cached", "solver": {"substeps": "auto"}}
+    for config in (cavity, dam):
+        path = tmp_path / f"{config['name']}.yaml"
+        path.write_text(yaml.safe_dump(config))
+        result = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / "runs" / config["name"]),
+                                     "--save-state"])
+        assert result.exit_code == 0, result.output
+    profiles = pd.read_csv(tmp_path / "runs" / "cav" / "profiles.csv")
+    state = load_state(tmp_path / "runs" / "cav" / "state" / "cav-trial1.npz")
+    expected = cavity_profiles(state["u"], state["v"])
+    u = profiles[profiles["profile"] == "u on the centreline"]
+    assert np.allclose(u["value"], expected["u"], rtol=0, atol=1e-12)
+    assert np.allclose(u["published"], expected["u_ghia"]) and len(u) == len(expected["u_position"])
+    assert not (tmp_path / "runs" / "dam" / "profiles.csv").exists()
+    report = runner.invoke(app, ["report", str(tmp_path / "runs"), "--out", str(tmp_path / "report")])
+    assert report.exit_code == 0, report.output
+    text = (tmp_path / "report" / "report.md").read_text()
+    assert "## Validation against published data" in text and (tmp_path / "report" / "validation.png").stat().st_size > 10_000
+    table = pd.read_csv(tmp_path / "report" / "validation.csv").set_index("run")
+    frames = pd.read_csv(tmp_path / "runs" / "cav" / "frames.csv")
+    assert table.loc["cav", "ghia_rms"] == pytest.approx(frames["ghia_rms"].iloc[-1])
+    runs = pd.read_csv(tmp_path / "runs" / "dam" / "runs.csv")
+    assert table.loc["dam", "martin_moyce_rms"] == pytest.approx(runs["martin_moyce_rms"].iloc[0])

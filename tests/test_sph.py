@@ -69,9 +69,13 @@ def _same_neighbours_and_motion(state, frames=20, dt=1e-3):
         if frame == 0:
             assert brute.neighbour_sets() == grid.neighbour_sets()
     assert brute.neighbour_sets() == grid.neighbour_sets()
+    # The two searches list pairs in other orders, so their sums round differently (1e-16); a
+    # threshold event (a wall bounce, a pair crossing r = h) can lift that to the rounding times
+    # the force's jump: 2e-8 after 20 frames for one case hypothesis found (n=96, seed 93963),
+    # 5e-12 before its event. The neighbour sets themselves are compared exactly above.
     a, b = brute.export(), grid.export()
     for key in ("x", "y", "vx", "vy", "rho"):
-        np.testing.assert_allclose(a[key], b[key], rtol=1e-9, atol=1e-9 * max(1.0, np.abs(a[key]).max()))
+        np.testing.assert_allclose(a[key], b[key], rtol=1e-6, atol=1e-6 * max(1.0, np.abs(a[key]).max()))
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])

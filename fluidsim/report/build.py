@@ -50,6 +50,18 @@ def load(root: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, dict]]:
     return frames_df, runs_df, metas
 
 
+def load_profiles(root: Path) -> pd.DataFrame:
+    """profiles.csv of every folder under ``root`` that has one (with a ``source`` column)."""
+    root = Path(root)
+    found = []
+    for folder in find_results(root):
+        rows = folder.read_profiles()
+        if len(rows):
+            source = str(folder.path.relative_to(root)) if folder.path != root else "."
+            found.append(rows.assign(source=source))
+    return pd.concat(found, ignore_index=True) if found else pd.DataFrame()
+
+
 def _number(value: float) -> str:
     """Three significant figures, but never an exponent for a count of milliseconds or bytes."""
     if abs(value) >= 1000:
@@ -122,6 +134,7 @@ def build(root: Path, out: Path, n: int | None = None, pyperf: Path | None = Non
         lines += ["No trial recorded any frame, so there is nothing to tabulate.", ""]
     else:
         lines += _sections(frames, runs, out, at, plots, metas)
+        lines += _validation(frames, runs, load_profiles(root), out, plots)
     lines += _machine(metas)
     if pyperf is not None:
         from .pyperf_export import PyperfMissing, export
@@ -149,6 +162,21 @@ def _problems(failed: pd.DataFrame, missing: pd.DataFrame, out: Path) -> list[st
                   "stopped); `fluidsim sweep --resume DIR` runs them.", "", markdown(missing), "",
                   f"CSV: [{_write_csv(out, 'missing', missing)}](missing.csv)", ""]
     return lines
+
+
+def _validation(frames, runs, profiles: pd.DataFrame, out: Path, plots) -> list[str]:
+    """Profiles and surge fronts over the published data, and each run's error against it."""
+    fronts = frames[frames["surge_Z"].notna()] if "surge_Z" in frames.columns else frames.iloc[:0]
+    if not len(profiles) and not len(fronts):
+        return []
+    table = tables.validation_table(frames, runs)
+    return ["## Validation against published data", "",
+            "The final state's profiles (`profiles.csv`) and the surge front's history (`frames.csv`) over the "
+            "published data: the lid-driven cavity's centreline velocities against Ghia, Ghia & Shin (1982, "
+            "Re = 100), the dam break's front against Martin & Moyce (1952). Each run's first trial is drawn; "
+            f"the table has every trial's error (`martin_moyce_rms` over T <= {SURGE_WINDOW:g}).", "",
+            _image(plots.validation(profiles, fronts, out), "validation"), "", markdown(table), "",
+            f"CSV: [{_write_csv(out, 'validation', table)}](validation.csv)", ""]
 
 
 def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]:

@@ -233,3 +233,35 @@ def trade(table: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
                title=f"{TITLES.get(algorithm, algorithm)}: speed against accuracy")
         ax.legend(fontsize=7)
     return save(fig, out, "trade")
+
+
+def validation(profiles: pd.DataFrame, fronts: pd.DataFrame, out: Path) -> list[str]:
+    """Computed profiles over the published data they are checked against: one panel per
+    profile of profiles.csv (e.g. the cavity's centreline velocities over Ghia et al.'s points)
+    and, where runs recorded a surge front, Z against T over Martin & Moyce's. One line per run."""
+    from ..metrics import martin_moyce
+
+    plt = _pyplot()
+    panels = list(profiles.groupby("profile", sort=True)) if len(profiles) else []
+    count = len(panels) + (1 if len(fronts) else 0)
+    fig, axes = plt.subplots(1, count, figsize=(5.2 * count, 4.4), squeeze=False)
+    for ax, (profile, rows) in zip(axes.flat, panels):
+        first = rows.drop_duplicates("position").sort_values("position")
+        ax.plot(first["position"], first["published"], "ks", ms=4, mfc="none", label="published (Ghia et al. 1982)")
+        for (source, run), mine in rows.groupby(["source", "run"], sort=False):
+            trial = mine[mine["trial"] == mine["trial"].min()].sort_values("position")
+            ax.plot(trial["position"], trial["value"], "-", lw=1, label=run)
+        ax.set(xlabel="position along the line (box lengths)", ylabel="velocity (lid speeds)", title=profile)
+        ax.legend(fontsize=6)
+    if len(fronts):
+        ax = axes.flat[count - 1]
+        t, z = martin_moyce()
+        right = max(3.5, float(fronts["surge_T"].max()))
+        ax.plot(t[t <= right], z[t <= right], "ks", ms=4, mfc="none", label="Martin & Moyce (1952)")
+        for (source, run), mine in fronts.groupby(["source", "run"], sort=False):
+            trial = mine[mine["trial"] == mine["trial"].min()].sort_values("surge_T")
+            ax.plot(trial["surge_T"], trial["surge_Z"], "-", lw=1, label=run)
+        ax.set(xlabel="T = t sqrt(2g / a)", ylabel="Z = surge front / a", title="dam break: surge front",
+               xlim=(0, right))
+        ax.legend(fontsize=6)
+    return save(fig, out, "validation")

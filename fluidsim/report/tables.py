@@ -339,3 +339,14 @@ def subnormal_table(frames: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
                      "max_subnormal_share": float(worst["subnormal_share"]), "at_frame": int(worst["frame"]),
                      "steady_median_ms": float(trials["steady_median_ms"].median())})
     return pd.DataFrame(rows)
+
+
+def validation_table(frames: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
+    """Per trial with an error against published data: its last frame's ``ghia_rms`` and its
+    ``martin_moyce_rms``, where recorded."""
+    columns = [c for c in ERROR_COLUMNS if c in frames.columns]
+    last = frames.sort_values("frame").groupby(TRIAL).tail(1)[TRIAL + columns]
+    extra = [c for c in TRIAL_ERROR_COLUMNS if c in runs.columns]
+    table = runs[TRIAL + ["algorithm", "n"] + extra].merge(last, on=TRIAL, how="left")
+    errors = columns + extra
+    return table[table[errors].notna().any(axis=1)].reset_index(drop=True) if errors else table.iloc[:0]

@@ -34,6 +34,8 @@ class TrialResult:
     peak_rss_bytes: int = 0
     threading_layer: str = ""
     start_time: float = 0.0
+    profiles: list[dict] = field(default_factory=list)
+    """the final state's profiles against published data (scenes that have them)"""
 
 
 def build_solver(config: RunConfig, threads: int, n: int | None = None, seed: int | None = None):
@@ -157,6 +159,9 @@ def _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on
     except Exception as exc:  # a kernel raised: keep the frames done, record why it stopped
         frame_no = len(result.frames) + 1
         result.status = f"error at frame {frame_no}: {type(exc).__name__}: {exc}".replace("\n", " ")
+    profiles = SCENES[config.scene].profiles(config.algorithm)
+    if profiles is not None and result.frames and result.status == "ok":  # untimed, after the last frame
+        result.profiles = profiles(solver.export(), config.scene_params_model())
     result.state_bytes = solver.nbytes()
     result.peak_rss_bytes = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     if jit_on and threads > 1:

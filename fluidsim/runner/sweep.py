@@ -363,7 +363,8 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                 row["host"] = outcome["host"]
                 if reference_state is not None and outcome.get("state") and result.status == "ok":
                     row.update(_against(reference_state, outcome["state"]))
-                folder.append_trial(result.frames, row)
+                keys = {k: row[k] for k in ("run", "algorithm", "scene", "n", "trial")}
+                folder.append_trial(result.frames, row, [{**keys, **p} for p in result.profiles])
                 folder.write_meta(meta)
                 if result.status != "ok" and console is not None:
                     console.print(f"[red]{config.name} trial {trial}: {result.status}[/red]")
