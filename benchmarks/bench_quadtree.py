@@ -1,10 +1,12 @@
 """Quadtree against the uniform grid, side by side in one run.
 
 1. random, the essay's sizes and settings (configs/essay-*.yaml): median steady frame of each
-   solver, each trial in a fresh process with a primed cache, and their ratio.
-2. plume (configs/plume.yaml, configs/plume-quadtree.yaml) at finest resolution 1024^2 and 2048^2: 100 frames of each solver
-   in this process (kernels compiled beforehand), median frame, total time, the quadtree
-   density's relative L2 error against the uniform run, leaves, and memory per parcel.
+   solver (the quadtree with Samet's search and with the cell map), each trial in a fresh
+   process with a primed cache, and their ratios.
+2. plume (configs/plume.yaml, configs/plume-quadtree.yaml) at finest resolution 1024^2 and
+   2048^2, with IEEE subnormals and flushed: 100 frames of each solver in this process (kernels
+   compiled beforehand), median frame, total time, the quadtree density's relative L2 error
+   against the uniform run, leaves, and memory per parcel, for both leaf lookups.
 3. the trade curve: velocity_tolerance against time and error at 1024^2 (quadtree_trade.csv).
 """
 from __future__ import annotations
@@ -24,6 +26,8 @@ PLUME_SIDES = (1024, 2048)
 TRADE_SIDE = 1024
 TOLERANCES = (1e-1, 3e-2, 1e-2, 3e-3, 1e-3)
 FRAMES = 100
+LOOKUPS = ("tree", "cell-map")
+"""The quadtree's leaf lookups, side by side: Samet's search and point search (the essay's), the cell map."""
 
 
 def load(name: str) -> dict:
@@ -34,12 +38,15 @@ def random_rows() -> list[dict]:
     rows = []
     for side in ESSAY_SIDES:
         row = {"n": side * side}
-        for name in ("essay-eulerian", "essay-quadtree"):
-            config = {**load(name), "n": side * side, "trials": 1}
+        for column, name, solver in (("eulerian", "essay-eulerian", {}), ("quadtree", "essay-quadtree", {}),
+                                     ("quadtree_map", "essay-quadtree", {"lookup": "cell-map"})):
+            config = load(name)
+            config = {**config, "n": side * side, "trials": 1, "solver": {**config.get("solver", {}), **solver}}
             cache = primed_cache(config)
             medians = [fluidsim_trial(config, "cached", cache)["steady_median_ms"] for _ in range(3)]
-            row[f"{name.split('-')[1]}_ms"] = statistics.median(medians)
+            row[f"{column}_ms"] = statistics.median(medians)
         row["ratio"] = row["quadtree_ms"] / row["eulerian_ms"]
+        row["ratio_map"] = row["quadtree_map_ms"] / row["eulerian_ms"]
         rows.append(row)
         print(row, flush=True)
     return rows
@@ -76,6 +83,7 @@ def main(cc: str = "cc") -> None:
 
     plume_run(64, "eulerian")
     plume_run(64, "quadtree")  # compile (or load) the kernels before timing
+    plume_run(64, "quadtree", lookup="cell-map")
     random = random_rows()
     plume, trade = [], []
     # Both solvers with IEEE gradual underflow and with subnormals flushed (flush_subnormals):
@@ -87,16 +95,19 @@ def main(cc: str = "cc") -> None:
         for side in PLUME_SIDES:
             uniform = plume_run(side, "eulerian")
             reference = uniform["state"].export()["density"].astype(np.float64)
-            tree = plume_run(side, "quadtree")
-            plume.append({
-                "finest": f"{side}^2", "flush": flush, "uniform_ms": uniform["median_ms"],
-                "quadtree_ms": tree["median_ms"], "speedup_median": uniform["median_ms"] / tree["median_ms"],
-                "speedup_total": uniform["total_s"] / tree["total_s"], "l2_error": l2_error(tree["state"], reference),
-                "leaves": tree["parcels"], "leaf_fraction": tree["parcels"] / side ** 2,
-                "uniform_bytes_per_cell": uniform["bytes"] / uniform["parcels"],
-                "quadtree_bytes_per_leaf": tree["bytes"] / tree["parcels"],
-                "memory_ratio": tree["bytes"] / uniform["bytes"]})
-            print(plume[-1], flush=True)
+            for lookup in LOOKUPS:
+                tree = plume_run(side, "quadtree", lookup=lookup)
+                plume.append({
+                    "finest": f"{side}^2", "flush": flush, "lookup": lookup, "uniform_ms": uniform["median_ms"],
+                    "quadtree_ms": tree["median_ms"], "speedup_median": uniform["median_ms"] / tree["median_ms"],
+                    "speedup_total": uniform["total_s"] / tree["total_s"],
+                    "l2_error": l2_error(tree["state"], reference),
+                    "leaves": tree["parcels"], "leaf_fraction": tree["parcels"] / side ** 2,
+                    "uniform_bytes_per_cell": uniform["bytes"] / uniform["parcels"],
+                    "quadtree_bytes_per_leaf": tree["bytes"] / tree["parcels"],
+                    "memory_ratio": tree["bytes"] / uniform["bytes"]})
+                print(plume[-1], flush=True)
+                del tree
             if side == TRADE_SIDE and flush == SUPPORTED:
                 for tolerance in TOLERANCES:
                     run = plume_run(side, "quadtree", velocity_tolerance=tolerance)
@@ -106,13 +117,13 @@ def main(cc: str = "cc") -> None:
                                   "speedup_median": uniform["median_ms"] / run["median_ms"],
                                   "l2_error": l2_error(run["state"], reference), "leaves": run["parcels"]})
                     print(trade[-1], flush=True)
-            del uniform, tree
+            del uniform
     if SUPPORTED:
         set_flush(False)
     write_tables({"quadtree_random": random, "quadtree_plume": plume, "quadtree_trade": trade})
     text = "\n\n".join([
         "### Quadtree on `random` (essay settings), median steady frame, ms", markdown_table(
-            random, ["n", "eulerian_ms", "quadtree_ms", "ratio"]),
+            random, ["n", "eulerian_ms", "quadtree_ms", "ratio", "quadtree_map_ms", "ratio_map"]),
         f"### Quadtree on `plume`, {FRAMES} frames (median of the second half; total includes the tree's warm-up)",
         markdown_table(plume, list(plume[0])),
         f"### Trade curve at {TRADE_SIDE}^2 (velocity_tolerance)", markdown_table(trade, list(trade[0])),

@@ -2,8 +2,10 @@
 # the activity criterion: leaves split where fluid is (density above 1% of the largest) or moves
 # (a velocity component above 0.3% of the largest), or at a source; four leaf siblings merge
 # where none of them nor their neighbours is active; neighbours stay within one level (2:1).
-# velocity_tolerance is the trade knob: benchmarks/bench_quadtree.py measures time and error
-# against the uniform run for 1e-3 .. 1e-1 (the essay's spread thresholds lose ~99% here).
+# lookup: cell-map finds leaves from a map of the finest cells instead of Samet's search (the
+# essay's, lookup: tree): the same leaves and results, O(1). velocity_tolerance is the trade
+# knob: benchmarks/bench_quadtree.py measures time and error against the uniform run for
+# 1e-3 .. 1e-1 (the essay's spread thresholds lose ~99% here).
 name: plume-quadtree
 algorithm: quadtree
 scene: plume
@@ -21,6 +23,7 @@ solver:
   density_tolerance: 0.01
   velocity_tolerance: 0.003
   balance: true
+  lookup: cell-map     # leaves found from a map of the finest cells: same results, O(1) lookups
 scene_params:
   center: [0.5, 0.1]
   radius: 0.02

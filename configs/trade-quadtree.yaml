@@ -13,7 +13,7 @@ dt: 0.05
 jit: cached
 flush_subnormals: true   # the empty far field decays through float32's subnormals; see benchmarks/bench_denormals.py
 threads: 1
-solver: {criterion: activity, balance: true, dtype: float32}
+solver: {criterion: activity, balance: true, dtype: float32, lookup: cell-map}
 reference:
   algorithm: eulerian
   solver: {dtype: float32}

@@ -98,6 +98,42 @@ def test_samet_neighbours_equal_brute_force_adjacency_border_nodes_included(n, o
             assert set(found) == brute_neighbours(nodes, leaves, s, direction, n), (int(s), direction)
 
 
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=SIZES, operations=OPERATIONS, seed=st.integers(0, 1000))
+def test_the_cell_map_gives_samets_faces_in_samets_order(n, operations, seed):
+    """lookup: cell-map reads each leaf's neighbours off a map of the leaf over every finest cell:
+    the CSR faces (ids, weights, lengths, directions, border map) equal Samet's exactly, in the
+    same order, on random (ungraded) trees of any size; map_neighbours alone agrees too."""
+    nodes, _, _, _ = random_tree(n, operations, np.random.default_rng(seed))
+    capacity = nodes.shape[0]
+    leaves = np.zeros(n * n, np.int64)
+    count = qt.collect_leaves(nodes, leaves)
+    built = {}
+    for use_map in (False, True):
+        arrays = {"offsets": np.zeros(n * n + 1, np.int64), "ids": np.zeros(4 * n * n + 4 * n + 16, np.int64),
+                  "weight": np.zeros(4 * n * n + 4 * n + 16), "length": np.zeros(4 * n * n + 4 * n + 16),
+                  "direction": np.zeros(4 * n * n + 4 * n + 16, np.int64), "border_leaf": np.zeros(4 * n, np.int64),
+                  "position_of": np.zeros(capacity, np.int64), "boxes": np.zeros((n * n, 4), np.int64),
+                  "leaf_at": np.full((n, n), -1, np.int32)}
+        faces = qt.build_faces(nodes, leaves, count, capacity, arrays["offsets"], arrays["ids"], arrays["weight"],
+                               arrays["length"], arrays["direction"], arrays["border_leaf"], arrays["position_of"],
+                               arrays["boxes"], arrays["leaf_at"], use_map)
+        built[use_map] = (faces, arrays)
+    assert built[False][0] == built[True][0]
+    for name in ("offsets", "ids", "weight", "length", "direction", "border_leaf", "boxes"):
+        assert np.array_equal(built[False][1][name], built[True][1][name]), name
+    leaf_at, position_of = built[True][1]["leaf_at"], built[True][1]["position_of"]
+    out, stack = np.empty(4 * n + 4, np.int64), np.empty(qt.STACK_SIZE, np.int64)
+    for position in range(count):
+        k = leaves[position]
+        assert (leaf_at[nodes[k, qt.J0]:nodes[k, qt.J1], nodes[k, qt.I0]:nodes[k, qt.I1]] == position).all()
+        for direction in DIRECTIONS:
+            samet = out[:qt.face_neighbours(nodes, k, direction, capacity, out, stack)].copy()
+            samet = [int(position_of[t]) if t < capacity else int(t) for t in samet]
+            mapped = out[:qt.map_neighbours(built[True][1]["boxes"], leaf_at, position, direction, n, capacity, out)]
+            assert samet == mapped.tolist()
+
+
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(n=SIZES, operations=OPERATIONS, seed=st.integers(0, 1000))
 def test_split_and_merge_conserve_every_fields_integral(n, operations, seed):

@@ -348,3 +348,22 @@ def test_max_level_bounds_the_tree_at_every_frame_and_the_default_is_the_finest(
     assert not np.array_equal(runs[None]["density"], runs[4]["density"])
     with pytest.raises(Exception, match="max_level"):
         validate({**base, "solver": {"max_level": -1}})
+
+
+@pytest.mark.parametrize("scene,solver,side", [
+    ("plume", {"criterion": "activity", "balance": True}, 64),
+    ("plume", {"criterion": "activity", "balance": False}, 96),  # ungraded, not a power of two
+    ("random", {"diffusion": 1e-2, "viscosity": 1e-2}, 48),     # the essay's spread criterion
+])
+def test_the_cell_map_lookup_changes_no_bit(scene, solver, side):
+    """lookup: cell-map finds the same leaves as Samet's search and the point search (O(1) from a
+    map of the leaf over each finest cell), so every field and the tree are bit for bit the same."""
+    runs = {}
+    for lookup in ("tree", "cell-map"):
+        state = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": scene, "n": side * side, "dt": 0.05,
+                                       "solver": {"dtype": "float64", **solver, "lookup": lookup}}), threads=1)
+        for _ in range(12):
+            state.step(0.05)
+        runs[lookup] = state.export()
+    assert runs["tree"]["leaves"].shape[0] < side * side  # it adapted
+    assert all(np.array_equal(runs["tree"][k], runs["cell-map"][k]) for k in ("density", "u", "v", "leaves"))

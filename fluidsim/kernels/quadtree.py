@@ -279,6 +279,56 @@ def face_neighbours(nodes, s, direction, border_base, out, stack):
     return _leaves_below(nodes, t, direction, out, 0, stack)  # an equal-level non-leaf: its leaves along the face
 
 
+@jit
+def paint_leaves(boxes, count, leaf_at):
+    """leaf_at[j, i] = the position of the leaf over finest cell (i, j): the cell map, O(n^2)."""
+    for position in range(count):
+        value = np.int32(position)
+        for j in range(boxes[position, 2], boxes[position, 3]):
+            for i in range(boxes[position, 0], boxes[position, 1]):
+                leaf_at[j, i] = value
+
+
+@jit
+def _map_run(leaf_at, line, lo, hi, vertical, out):
+    """The distinct values of the cell map along one line of cells, from hi - 1 down to lo."""
+    count = 0
+    previous = -1
+    cell = hi - 1
+    while cell >= lo:  # a while loop: a variable negative range step costs numba a division per call
+        t = leaf_at[cell, line] if vertical else leaf_at[line, cell]
+        if t != previous:
+            out[count] = t
+            count += 1
+            previous = t
+        cell -= 1
+    return count
+
+
+@jit
+def _map_border(border_base, direction, n, lo, hi, out):
+    """Border ids of the cells lo..hi-1 along the domain's edge in ``direction``."""
+    for cell in range(lo, hi):
+        out[cell - lo] = border_base + direction * n + cell
+    return hi - lo
+
+
+@jit
+def map_neighbours(boxes, leaf_at, position, direction, n, border_base, out):
+    """face_neighbours from the cell map: the positions of the leaves across the face in
+    ``direction`` of the leaf at ``position``, read along the finest cells beyond it, each written
+    once, in Samet's order (descending along the face: his depth-first walk pops the upper or
+    right child first); border ids at the domain's edge."""
+    i0, i1, j0, j1 = boxes[position, 0], boxes[position, 1], boxes[position, 2], boxes[position, 3]
+    if direction == EAST:
+        return _map_run(leaf_at, i1, j0, j1, True, out) if i1 < n else _map_border(border_base, EAST, n, j0, j1, out)
+    if direction == SOUTH:
+        return _map_run(leaf_at, j0 - 1, i0, i1, False, out) if j0 > 0 else _map_border(border_base, SOUTH, n, i0, i1, out)
+    if direction == NORTH:
+        return _map_run(leaf_at, j1, i0, i1, False, out) if j1 < n else _map_border(border_base, NORTH, n, i0, i1, out)
+    return _map_run(leaf_at, i0 - 1, j0, j1, True, out) if i0 > 0 else _map_border(border_base, WEST, n, j0, j1, out)
+
+
 # -- the solver's operations on leaves -------------------------------------------------------
 # Field arrays have one slot per node, then 4n border slots (direction * n + cell) and 4 corner
 # slots (SW, SE, NW, NE): the ghost cells of Stam's grid, so neighbour ids index them directly.
@@ -287,28 +337,54 @@ CORNER_SW, CORNER_SE, CORNER_NW, CORNER_NE = 0, 1, 2, 3
 
 
 @jit
-def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, direction_of, border_leaf, position_of):
+def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, direction_of, border_leaf, position_of,
+                boxes, leaf_at, use_map):
     """CSR faces of every leaf, in the order E, S, N, W (the uniform stencil's summation order),
     in position space: the solver's arrays hold leaf ``position`` (row-major) at index position
     and the ghost slots after the leaves, at count + direction * n + cell (then 4 corners).
+    Neighbours come from Samet's search, or with ``use_map`` from the cell map ``leaf_at``
+    (painted here first): the same faces in the same order.
 
     For face f between leaf i and neighbour j: weight = face length / centre distance (cell
     units), length = face length. border_leaf[direction * n + cell] = the position of the leaf
-    along each border slot; position_of[node] = position of each leaf. Returns the faces written.
+    along each border slot; position_of[node] = position of each leaf; boxes[position] = its
+    cells [I0, I1) x [J0, J1), in position order, so that neighbours' geometry is read from
+    nearby memory. Returns the faces written.
     """
     n = nodes[ROOT, I1]
     for position in range(count):
-        position_of[leaves[position]] = position
+        k = leaves[position]
+        position_of[k] = position
+        boxes[position, 0] = nodes[k, I0]
+        boxes[position, 1] = nodes[k, I1]
+        boxes[position, 2] = nodes[k, J0]
+        boxes[position, 3] = nodes[k, J1]
+    if use_map:
+        paint_leaves(boxes, count, leaf_at)
     out = np.empty(4 * n + 4, np.int64)
     stack = np.empty(STACK_SIZE, np.int64)
     m = 0
     for position in range(count):
-        s = leaves[position]
         offsets[position] = m
-        cx = 0.5 * (nodes[s, I0] + nodes[s, I1])
-        cy = 0.5 * (nodes[s, J0] + nodes[s, J1])
+        i0, i1, j0, j1 = boxes[position, 0], boxes[position, 1], boxes[position, 2], boxes[position, 3]
+        cx = 0.5 * (i0 + i1)
+        cy = 0.5 * (j0 + j1)
         for direction in range(4):
-            found = face_neighbours(nodes, s, direction, capacity, out, stack)
+            if use_map:  # map_neighbours, written out here: as a call it ran 10x slower
+                if direction == EAST:
+                    found = _map_run(leaf_at, i1, j0, j1, True, out) if i1 < n else \
+                        _map_border(capacity, EAST, n, j0, j1, out)
+                elif direction == SOUTH:
+                    found = _map_run(leaf_at, j0 - 1, i0, i1, False, out) if j0 > 0 else \
+                        _map_border(capacity, SOUTH, n, i0, i1, out)
+                elif direction == NORTH:
+                    found = _map_run(leaf_at, j1, i0, i1, False, out) if j1 < n else \
+                        _map_border(capacity, NORTH, n, i0, i1, out)
+                else:
+                    found = _map_run(leaf_at, i0 - 1, j0, j1, True, out) if i0 > 0 else \
+                        _map_border(capacity, WEST, n, j0, j1, out)
+            else:
+                found = face_neighbours(nodes, leaves[position], direction, capacity, out, stack)
             for q in range(found):
                 t = out[q]
                 if t >= capacity:  # a border slot: a ghost cell one finest cell beyond the edge
@@ -325,13 +401,14 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
                         distance = cy + 0.5
                     ids[m] = count + direction * n + cell
                 else:
+                    pt = t if use_map else position_of[t]
                     if direction == EAST or direction == WEST:
-                        face = min(nodes[s, J1], nodes[t, J1]) - max(nodes[s, J0], nodes[t, J0])
-                        distance = abs(0.5 * (nodes[t, I0] + nodes[t, I1]) - cx)
+                        face = min(j1, boxes[pt, 3]) - max(j0, boxes[pt, 2])
+                        distance = abs(0.5 * (boxes[pt, 0] + boxes[pt, 1]) - cx)
                     else:
-                        face = min(nodes[s, I1], nodes[t, I1]) - max(nodes[s, I0], nodes[t, I0])
-                        distance = abs(0.5 * (nodes[t, J0] + nodes[t, J1]) - cy)
-                    ids[m] = position_of[t]
+                        face = min(i1, boxes[pt, 1]) - max(i0, boxes[pt, 0])
+                        distance = abs(0.5 * (boxes[pt, 2] + boxes[pt, 3]) - cy)
+                    ids[m] = pt
                 weight[m] = face / distance
                 length[m] = face
                 direction_of[m] = direction
@@ -532,18 +609,18 @@ def _lattice(x, low, high, n, ftype):
 
 
 @jit
-def _trace(nodes, leaves, position, u, v, dt0, n, position_of, base):
+def _trace(nodes, leaves, position, u, v, dt0, n, position_of, base, boxes, leaf_at, use_map):
     """Back-trace from the centre of the leaf at ``position``, clamped as Stam's advect; find
     the leaf holding the point (O(log n)), and interpolate between leaves: bilinearly on the
     lattice of that leaf's own spacing through its centre, each lattice point's value read from
     the leaf holding it (a ghost beyond a wall). Returns stencil slots and weights. On a
-    uniform tree this is Stam's bilinear interpolation, operation for operation."""
+    uniform tree this is Stam's bilinear interpolation, operation for operation. With ``use_map``
+    every leaf is read from the cell map instead of searched for: the same leaves, O(1)."""
     ftype = u.dtype.type
     half = ftype(0.5)
     one = ftype(1.0)
-    k = leaves[position]
-    x = ftype(0.5 * (nodes[k, I0] + nodes[k, I1]) + 0.5) - dt0 * u[position]
-    y = ftype(0.5 * (nodes[k, J0] + nodes[k, J1]) + 0.5) - dt0 * v[position]
+    x = ftype(0.5 * (boxes[position, 0] + boxes[position, 1]) + 0.5) - dt0 * u[position]  # boxes: in position order
+    y = ftype(0.5 * (boxes[position, 2] + boxes[position, 3]) + 0.5) - dt0 * v[position]
     upper = ftype(n) + half
     if not x >= half:  # comparisons that also catch a NaN trace: never index out of range
         x = half
@@ -553,30 +630,53 @@ def _trace(nodes, leaves, position, u, v, dt0, n, position_of, base):
         y = half
     if y > upper:
         y = upper
-    leaf = _climb_to(nodes, k, min(int(x - half), n - 1), min(int(y - half), n - 1))
-    si0, si1, s1 = _lattice(x, nodes[leaf, I0], nodes[leaf, I1], n, ftype)
-    sj0, sj1, t1 = _lattice(y, nodes[leaf, J0], nodes[leaf, J1], n, ftype)
-    a, b, c, d = _stencil_slots(nodes, leaf, si0, si1, sj0, sj1, n, position_of, base)
+    ci = min(int(x - half), n - 1)
+    cj = min(int(y - half), n - 1)
+    if use_map:
+        p = leaf_at[cj, ci]
+        si0, si1, s1 = _lattice(x, boxes[p, 0], boxes[p, 1], n, ftype)
+        sj0, sj1, t1 = _lattice(y, boxes[p, 2], boxes[p, 3], n, ftype)
+        a, b, c, d = (_map_slot(leaf_at, si0, sj0, n, base), _map_slot(leaf_at, si0, sj1, n, base),
+                      _map_slot(leaf_at, si1, sj0, n, base), _map_slot(leaf_at, si1, sj1, n, base))
+    else:
+        leaf = _climb_to(nodes, leaves[position], ci, cj)
+        si0, si1, s1 = _lattice(x, nodes[leaf, I0], nodes[leaf, I1], n, ftype)
+        sj0, sj1, t1 = _lattice(y, nodes[leaf, J0], nodes[leaf, J1], n, ftype)
+        a, b, c, d = _stencil_slots(nodes, leaf, si0, si1, sj0, sj1, n, position_of, base)
     return a, b, c, d, one - s1, s1, one - t1, t1
 
 
 @jit
-def advect_leaves(b, d, d0, u, v, dt0, nodes, leaves, count, n, position_of, border_leaf):
+def _map_slot(leaf_at, si, sj, n, base):
+    """_slot from the cell map (which holds positions): O(1)."""
+    if si == 0 or si == n + 1 or sj == 0 or sj == n + 1:
+        corner = base + 4 * n
+        if si == 0:
+            return corner + CORNER_SW if sj == 0 else corner + CORNER_NW if sj == n + 1 else base + WEST * n + sj - 1
+        if si == n + 1:
+            return corner + CORNER_SE if sj == 0 else corner + CORNER_NE if sj == n + 1 else base + EAST * n + sj - 1
+        return base + SOUTH * n + si - 1 if sj == 0 else base + NORTH * n + si - 1
+    return leaf_at[sj - 1, si - 1]
+
+
+@jit
+def advect_leaves(b, d, d0, u, v, dt0, nodes, leaves, count, n, position_of, border_leaf, boxes, leaf_at, use_map):
     """Stam's semi-Lagrangian advect from each leaf centre: back-trace, clamp to [0.5, n + 0.5],
     bilinear interpolation of d0 sampled at the four surrounding finest-cell centres (found by
     the point search). A convex combination: no new extremum, for any dt. Position space."""
     for i in range(count):
-        a, bb, c, e, s0, s1, t0, t1 = _trace(nodes, leaves, i, u, v, dt0, n, position_of, count)
+        a, bb, c, e, s0, s1, t0, t1 = _trace(nodes, leaves, i, u, v, dt0, n, position_of, count, boxes, leaf_at, use_map)
         d[i] = s0 * (t0 * d0[a] + t1 * d0[bb]) + s1 * (t0 * d0[c] + t1 * d0[e])
     set_border(b, d, n, count, border_leaf)
 
 
 @jit
-def advect_velocity_leaves(u, v, u0, v0, dt0, nodes, leaves, count, n, position_of, border_leaf, bx, by):
+def advect_velocity_leaves(u, v, u0, v0, dt0, nodes, leaves, count, n, position_of, border_leaf, bx, by, boxes,
+                           leaf_at, use_map):
     """advect_leaves of u0 into u and v0 into v, both traced through (u0, v0): one point search
     serves both components (the uniform solver's two advect calls, fused; same arithmetic)."""
     for i in range(count):
-        a, b, c, e, s0, s1, t0, t1 = _trace(nodes, leaves, i, u0, v0, dt0, n, position_of, count)
+        a, b, c, e, s0, s1, t0, t1 = _trace(nodes, leaves, i, u0, v0, dt0, n, position_of, count, boxes, leaf_at, use_map)
         u[i] = s0 * (t0 * u0[a] + t1 * u0[b]) + s1 * (t0 * u0[c] + t1 * u0[e])
         v[i] = s0 * (t0 * v0[a] + t1 * v0[b]) + s1 * (t0 * v0[c] + t1 * v0[e])
     set_border(bx, u, n, count, border_leaf)

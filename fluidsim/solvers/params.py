@@ -75,6 +75,10 @@ class QuadtreeParams(StamParams):
     velocity_tolerance: FiniteFloat = Field(
         3e-3, ge=0, le=1, description="activity: fluid moves where |u| or |v| exceeds this fraction of the largest")
     balance: bool = Field(False, description="keep face neighbours within one level of each other (2:1 grading)")
+    lookup: Literal["tree", "cell-map"] = Field(
+        "tree", description="how leaves are found: tree: Samet's neighbour finding and the O(log n) point search (the "
+                            "essay's); cell-map: a map of the leaf over each finest cell (4 bytes a cell), repainted "
+                            "when the tree changes, read in O(1): the same leaves, the same results")
     max_level: int | None = Field(None, ge=0, description="deepest level a leaf may reach, the root being level 0 "
                                                       "(null: the finest, leaves of one cell; log2(side) for a "
                                                       "power-of-two side); the tree starts refined to it")

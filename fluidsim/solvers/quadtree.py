@@ -69,6 +69,11 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self.areas = np.zeros(max_leaves, dtype)
         self.weight_sums = np.zeros(max_leaves, dtype)
         self.count = 0
+        # the cell map (lookup: cell-map): the position of the leaf over each finest cell; 1 x 1 and
+        # unused for the tree's searches
+        self._use_map = params.lookup == "cell-map"
+        self.leaf_at = np.zeros((n, n) if self._use_map else (1, 1), np.int32)
+        self.boxes = np.zeros((max_leaves, 4), np.int64)  # each leaf's cells, in position order
         self._rebuild()
         for name, key in (("d", "density"), ("u", "u"), ("v", "v")) + ((("e", "dye"),) if requires.two_fluids else ()):
             qt.load_cells(self.nodes, self.leaves, self.count, np.ascontiguousarray(fields[key], np.float64),
@@ -100,7 +105,8 @@ class QuadtreeSolver(CarriedScalars, Solver):
         """Leaves in row-major order, their faces and the border map, after the tree changed."""
         self.count = qt.collect_leaves(self.nodes, self.leaves)
         qt.build_faces(self.nodes, self.leaves, self.count, self.capacity, self.offsets, self.ids, self.weight,
-                       self.length, self.direction, self.border_leaf, self.position_of)
+                       self.length, self.direction, self.border_leaf, self.position_of, self.boxes, self.leaf_at,
+                       self._use_map)
         qt.leaf_sums(self.leaves, self.count, self.offsets, self.weight, self.nodes, self.areas, self.weight_sums)
         self._coefficients = {}
 
@@ -226,7 +232,8 @@ class QuadtreeSolver(CarriedScalars, Solver):
     def advect_velocity(self, dt: float) -> None:
         dt0 = self.ftype(dt * self.side)
         qt.advect_velocity_leaves(self.u, self.v, self.u0, self.v0, dt0, self.nodes, self.leaves, self.count,
-                                  self.side, self.position_of, self.border_leaf, self.bx, self.by)
+                                  self.side, self.position_of, self.border_leaf, self.bx, self.by, self.boxes,
+                                  self.leaf_at, self._use_map)
 
     def reproject(self, dt: float) -> None:
         self._project(self.u, self.v, self.u0, self.v0)
@@ -243,7 +250,8 @@ class QuadtreeSolver(CarriedScalars, Solver):
         if not diffused:
             x0[:self._live] = x[:self._live]
         qt.advect_leaves(np.int64(0), x, x0, self.u, self.v, self.ftype(dt * self.side), self.nodes,
-                         self.leaves, self.count, self.side, self.position_of, self.border_leaf)
+                         self.leaves, self.count, self.side, self.position_of, self.border_leaf, self.boxes,
+                         self.leaf_at, self._use_map)
 
     # -- observation --------------------------------------------------------------------
     def _uniform(self, row: np.ndarray) -> np.ndarray:
@@ -294,7 +302,8 @@ class QuadtreeSolver(CarriedScalars, Solver):
                 "leaves": self.leaves, "position_of": self.position_of, "offsets": self.offsets, "ids": self.ids,
                 "weight": self.weight, "length": self.length, "direction": self.direction,
                 "border_leaf": self.border_leaf, "areas": self.areas, "weight_sums": self.weight_sums,
-                "hot": self._hot, "delta": self._delta}
+                "hot": self._hot, "delta": self._delta, "leaf_at": self.leaf_at,
+                "boxes": self.boxes}
 
     def restore(self, saved: dict[str, np.ndarray]) -> None:
         super().restore(saved)
