@@ -418,17 +418,19 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
 
 
 @jit
-def gather(target, source, leaves, count):
-    """target[:, position] = source[:, leaves[position]]: node space -> position space."""
-    for r in range(source.shape[0]):
+def gather(target, source, rows, leaves, count):
+    """target[r, position] = source[r, leaves[position]] for each row r of ``rows``: node space ->
+    position space."""
+    for r in rows:
         for position in range(count):
             target[r, position] = source[r, leaves[position]]
 
 
 @jit
-def scatter(target, source, leaves, count):
-    """target[:, leaves[position]] = source[:, position]: position space -> node space."""
-    for r in range(source.shape[0]):
+def scatter(target, source, rows, leaves, count):
+    """target[r, leaves[position]] = source[r, position] for each row r of ``rows``: position
+    space -> node space (only the rows a frame carries; scratch rows are rewritten before use)."""
+    for r in rows:
         for position in range(count):
             target[r, leaves[position]] = source[r, position]
 
@@ -756,13 +758,17 @@ def mark_adaptation(nodes, values, leaves, count, offsets, ids, position_of, cri
             velocity_level = max(velocity_level, abs(values[1, i]), abs(values[2, i]))
         density_level *= density_tolerance
         velocity_level *= velocity_tolerance
+    active = np.zeros(count if criterion == ACTIVITY else 0, np.bool_)  # each leaf judged once, not per face
+    if criterion == ACTIVITY:
+        for i in range(count):
+            active[i] = _active(values, i, density_level, velocity_level, keep_rows)
     for i in range(count):
         if criterion == ACTIVITY:
-            flag = _active(values, i, density_level, velocity_level, keep_rows)
+            flag = active[i]
             for f in range(offsets[i], offsets[i + 1]):
                 t = ids[f]
                 if not flag and t < count:
-                    flag = _active(values, t, density_level, velocity_level, keep_rows)
+                    flag = active[t]
         else:
             low = values[0, i]
             high = values[0, i]

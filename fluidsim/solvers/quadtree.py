@@ -61,7 +61,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self.position_of = np.zeros(self.capacity, np.int64)
         self.leaves = np.zeros(max_leaves, np.int64)
         self.offsets = np.zeros(max_leaves + 1, np.int64)
-        self.ids = np.zeros(max_faces, np.int64)
+        self.ids = np.zeros(max_faces, np.int32)  # half the index traffic of the CSR sweeps
         self.weight = np.zeros(max_faces, dtype)
         self.length = np.zeros(max_faces, dtype)
         self.direction = np.zeros(max_faces, np.int64)
@@ -91,6 +91,10 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self._set_borders()
         self._keep_rows = np.array([self.rows.index(rate) for _, rate in self.sourced]
                                    + ([self.rows.index("sk")] if requires.sinks else []), np.int64)
+        # rows a frame carries to the next (state, live source rates); d0, u0, v0 and e0 are
+        # scratch, rewritten before they are read, so adaptation need not move them
+        self._carried = np.array([self.rows.index(r) for r in ("d", "u", "v") + (("e",) if requires.two_fluids else ())]
+                                 + list(self._keep_rows), np.int64)
         self._half_h = self.ftype(0.5 / n)
         self._half_n = self.ftype(0.5 * n)
         self._dirty = False
@@ -165,7 +169,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         if balance:
             qt.balance_marks(self.nodes, self.leaves, self.count, self.offsets, self.ids, self.position_of,
                              self._max_level, self._delta)
-        qt.scatter(self.fields, self.pf, self.leaves, self.count)
+        qt.scatter(self.fields, self.pf, self._carried, self.leaves, self.count)
         merges, splits = qt.apply_adaptation(self.nodes, self.meta, self.free, self.fields, self.leaves, self.count,
                                              self._delta)
         self._dirty = bool(merges or splits)
@@ -201,7 +205,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         new leaves along the edge (a merged leaf's ghosts take its mean)."""
         if self._dirty:
             self._rebuild()
-            qt.gather(self.pf, self.fields, self.leaves, self.count)
+            qt.gather(self.pf, self.fields, self._carried, self.leaves, self.count)
             self.pf[:, self.count:self._live] = 0  # the ghost slots moved: no stale values, no stale rates
             self._set_borders()
             self._dirty = False
