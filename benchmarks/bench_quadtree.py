@@ -7,7 +7,8 @@
    2048^2, with IEEE subnormals and flushed: 100 frames of each solver in this process (kernels
    compiled beforehand), median frame, total time, the quadtree density's relative L2 error
    against the uniform run, leaves, and memory per parcel, for both leaf lookups.
-3. the trade curve: velocity_tolerance against time and error at 1024^2 (quadtree_trade.csv).
+3. the trade curve: velocity_tolerance against time and error at 1024^2 and 2048^2, subnormals
+   flushed (quadtree_trade.csv).
 """
 from __future__ import annotations
 
@@ -23,8 +24,8 @@ from common import OUT, fluidsim_trial, markdown_table, primed_cache, time_frame
 ROOT = Path(__file__).resolve().parent.parent
 ESSAY_SIDES = (32, 64, 96, 112, 128)
 PLUME_SIDES = (1024, 2048)
-TRADE_SIDE = 1024
-TOLERANCES = (1e-1, 3e-2, 1e-2, 3e-3, 1e-3)
+TRADE = {1024: (1e-1, 3e-2, 1e-2, 7e-3, 5e-3, 3e-3, 1e-3), 2048: (3e-3, 1e-3, 3e-4)}
+"""velocity_tolerance values of the trade curve at each finest resolution (subnormals flushed)."""
 FRAMES = 100
 LOOKUPS = ("tree", "cell-map")
 """The quadtree's leaf lookups, side by side: Samet's search and point search (the essay's), the cell map."""
@@ -108,8 +109,8 @@ def main(cc: str = "cc") -> None:
                     "memory_ratio": tree["bytes"] / uniform["bytes"]})
                 print(plume[-1], flush=True)
                 del tree
-            if side == TRADE_SIDE and flush == SUPPORTED:
-                for tolerance in TOLERANCES:
+            if flush == SUPPORTED:
+                for tolerance in TRADE.get(side, ()):
                     run = plume_run(side, "quadtree", velocity_tolerance=tolerance)
                     trade.append({"finest": side, "flush": flush, "velocity_tolerance": tolerance,
                                   "median_ms": run["median_ms"], "total_s": run["total_s"],
@@ -126,7 +127,7 @@ def main(cc: str = "cc") -> None:
             random, ["n", "eulerian_ms", "quadtree_ms", "ratio", "quadtree_map_ms", "ratio_map"]),
         f"### Quadtree on `plume`, {FRAMES} frames (median of the second half; total includes the tree's warm-up)",
         markdown_table(plume, list(plume[0])),
-        f"### Trade curve at {TRADE_SIDE}^2 (velocity_tolerance)", markdown_table(trade, list(trade[0])),
+        "### Trade curve (velocity_tolerance)", markdown_table(trade, list(trade[0])),
     ])
     OUT.mkdir(exist_ok=True)
     (OUT / "quadtree.md").write_text(text + "\n")
