@@ -12,13 +12,10 @@ from .grid import set_bnd
 
 
 @jit
-def backtrace_weights(x, y, half, upper, one):
-    """Clamp a back-traced point (cell units, 1-based with ghost cells at 0 and n+1) to
-    [0.5, n + 0.5] and return its lower-left cell and bilinear weights (i0, j0, s0, s1, t0, t1).
-
-    Written as comparisons so that a NaN trace also lands in range: a non-finite velocity must
-    never index outside the array (bounds checks are off).
-    """
+def clamp_trace(x, y, half, upper):
+    """A back-traced point (cell units, 1-based with ghost cells at 0 and n+1) clamped to
+    [0.5, n + 0.5]. Written as comparisons so that a NaN trace also lands in range: a non-finite
+    velocity must never index outside the array (bounds checks are off)."""
     if not x >= half:
         x = half
     if x > upper:
@@ -27,6 +24,14 @@ def backtrace_weights(x, y, half, upper, one):
         y = half
     if y > upper:
         y = upper
+    return x, y
+
+
+@jit
+def backtrace_weights(x, y, half, upper, one):
+    """Clamp a back-traced point to [0.5, n + 0.5] (``clamp_trace``) and return its lower-left
+    cell and bilinear weights (i0, j0, s0, s1, t0, t1)."""
+    x, y = clamp_trace(x, y, half, upper)
     x_floor = np.floor(x)
     y_floor = np.floor(y)
     s1 = x - x_floor

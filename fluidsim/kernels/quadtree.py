@@ -18,6 +18,7 @@ finest cell along the edge (the ghost cells of Stam's grid), numbered after the 
 import numpy as np
 
 from ._jit import jit
+from .advection import clamp_trace
 
 I0, I1, J0, J1, PARENT, CHILD, LEVEL = 0, 1, 2, 3, 4, 5, 6
 """Columns of the node table."""
@@ -623,15 +624,7 @@ def _trace(nodes, leaves, position, u, v, dt0, n, position_of, base, boxes, leaf
     one = ftype(1.0)
     x = ftype(0.5 * (boxes[position, 0] + boxes[position, 1]) + 0.5) - dt0 * u[position]  # boxes: in position order
     y = ftype(0.5 * (boxes[position, 2] + boxes[position, 3]) + 0.5) - dt0 * v[position]
-    upper = ftype(n) + half
-    if not x >= half:  # comparisons that also catch a NaN trace: never index out of range
-        x = half
-    if x > upper:
-        x = upper
-    if not y >= half:
-        y = half
-    if y > upper:
-        y = upper
+    x, y = clamp_trace(x, y, half, ftype(n) + half)
     ci = min(int(x - half), n - 1)
     cj = min(int(y - half), n - 1)
     if use_map:
