@@ -41,7 +41,7 @@ def plume_rows(flush: bool) -> list[dict]:
         times += time_frames(lambda: state.step(cfg.dt), 20)
         rows.append({"test": f"plume {PLUME_SIDE}^2", "flush": flush, "frames": f"{20 * block + 1}-{20 * block + 20}",
                      "median_ms": statistics.median(times[-20:]),
-                     "subnormal_share": subnormal_share(state.state_arrays().values())})
+                     "subnormal_share": subnormal_share(state.live_arrays())})
         print(rows[-1], flush=True)
     return rows
 

@@ -13,7 +13,7 @@ import pandas as pd
 
 from ..results import atomic_write_bytes
 from .fits import THEORY, order_function
-from .tables import groups
+from .tables import groups, short_key
 
 COLOURS = {"eulerian": "#1f77b4", "quadtree": "#ff7f0e", "sph-brute": "#d62728", "sph-grid": "#2ca02c"}
 TITLES = {"eulerian": "Eulerian (uniform grid)", "quadtree": "Quadtree-optimised Eulerian",
@@ -220,7 +220,7 @@ def trade(table: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
         varying = [k for k in settings if front[k].nunique() > 1] or settings[:1]
         for k, row in enumerate(front.itertuples(index=False)):
             values = dict(zip(points.columns, row))
-            label = "\n".join(f"{key.removeprefix('solver.').removeprefix('scene_params.')}={values[key]}" for key in varying)
+            label = "\n".join(f"{short_key(key)}={values[key]}" for key in varying)
             ax.annotate(label, (values["steady_median_ms"], values["error"]), fontsize=6,
                         xytext=(6, 10 + 24 * (k % 2)), textcoords="offset points",
                         arrowprops={"arrowstyle": "-", "color": "0.6", "lw": 0.5})

@@ -38,6 +38,11 @@ def essay_raw() -> pd.DataFrame:
     return _data("essay_raw.csv")
 
 
+def short_key(key: str) -> str:
+    """A parameter column's name without its ``solver.`` or ``scene_params.`` prefix, for labels."""
+    return key.removeprefix("solver.").removeprefix("scene_params.")
+
+
 def point_keys(runs: pd.DataFrame) -> list[str]:
     """algorithm, n, then each parameter column that takes more than one value within an algorithm."""
     keys = ["algorithm", "n"]
@@ -295,7 +300,7 @@ def cheapest_table(trade: pd.DataFrame, keys: list[str], tolerances=(0.1, 0.05, 
             best = ok.loc[ok["steady_median_ms"].idxmin()]
             rows.append({"algorithm": algorithm, "error_at_most": e, "steady_median_ms": best["steady_median_ms"],
                          "error": best["error"],
-                         "setting": ", ".join(f"{k.removeprefix('solver.').removeprefix('scene_params.')}={best[k]}" for k in settings)})
+                         "setting": ", ".join(f"{short_key(k)}={best[k]}" for k in settings)})
     return pd.DataFrame(rows)
 
 

@@ -130,7 +130,7 @@ def _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on
             finite = solver.is_finite()
             diagnostics = solver.diagnostics() if finite else {}
             if finite:
-                diagnostics["subnormal_share"] = subnormal_share(solver.state_arrays().values())
+                diagnostics["subnormal_share"] = subnormal_share(solver.live_arrays())
             if finite and mass0 is not None:
                 expected = mass0 + inflow * frame * dt
                 drift = diagnostics["mass"] - expected

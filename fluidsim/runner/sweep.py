@@ -18,7 +18,7 @@ import re
 import uuid
 from typing import Any
 
-from ..config import ConfigError, RunConfig, apply_overrides, set_dotted, validate
+from ..config import GRID_ALGORITHMS, ConfigError, RunConfig, apply_overrides, set_dotted, validate
 
 CASES = "cases"
 _BARE = ("algorithm", "scene", "jit")  # keys whose value alone names the point
@@ -125,18 +125,15 @@ def reference_of(data: dict[str, Any], overrides: list[str] | tuple[str, ...] = 
     return config
 
 
-GRIDS = ("eulerian", "quadtree")
-
-
 def check_reference(reference: RunConfig | None, points: list[RunConfig]) -> None:
     """ConfigError unless every point compares with the reference: grid fields with a grid run's,
     particles with a particle run's."""
     if reference is None:
         return
     for point in points:
-        if (point.algorithm in GRIDS) != (reference.algorithm in GRIDS):
-            kind = "grid" if point.algorithm in GRIDS else "particle"
-            choices = "eulerian or quadtree" if point.algorithm in GRIDS else "sph-brute or sph-grid"
+        if (point.algorithm in GRID_ALGORITHMS) != (reference.algorithm in GRID_ALGORITHMS):
+            kind = "grid" if point.algorithm in GRID_ALGORITHMS else "particle"
+            choices = "eulerian or quadtree" if point.algorithm in GRID_ALGORITHMS else "sph-brute or sph-grid"
             raise ConfigError(f"reference: {point.name} is a {kind} run and compares only with a {kind} run; "
                               f"use algorithm: {choices}")
 
@@ -418,15 +415,8 @@ def _comparable(source) -> dict:
     with np.load(io.BytesIO(source) if isinstance(source, bytes) else source) as data:
         if "x" not in data.files:
             return {k: data[k] for k in ("density", "u", "v")}
-        config = json.loads(str(data["checkpoint.config"]))
-        return {"x": data["x"], "y": data["y"],
-                "size": float(config.get("scene_params", {}).get("size", _default_size(config)))}
-
-
-def _default_size(config: dict) -> float:
-    from ..config import validate
-
-    return float(getattr(validate(config).scene_params_model(), "size", 1.0))
+        scene = validate(json.loads(str(data["checkpoint.config"]))).scene_params_model()
+        return {"x": data["x"], "y": data["y"], "size": float(getattr(scene, "size", 1.0))}
 
 
 def _against(reference: dict, state_bytes: bytes) -> dict:

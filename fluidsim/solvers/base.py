@@ -83,6 +83,11 @@ class Solver(ABC):
     def state_arrays(self) -> dict[str, np.ndarray]:
         """Every array the solver keeps between frames, by name."""
 
+    def live_arrays(self) -> list[np.ndarray]:
+        """The arrays that hold the fluid's values now (for diagnostics over values, such as the
+        share of subnormals): by default every state array."""
+        return list(self.state_arrays().values())
+
     def checkpoint(self) -> dict[str, np.ndarray]:
         """Everything a restart needs to continue bit for bit: copies of the state arrays, and
         ``SCALARS`` as 0-d arrays under ``scalar.<name>``."""

@@ -289,6 +289,9 @@ class QuadtreeSolver(CarriedScalars, Solver):
             "max_speed": float(max(np.abs(u).max(), np.abs(v).max())), "leaves": float(count),
         }
 
+    def live_arrays(self) -> list[np.ndarray]:
+        return [self.pf[:, :self._live]]  # the live leaves and ghosts; node space and spare capacity hold no fluid
+
     def mass_inflow(self) -> float | None:
         if not self.requires.density or self.requires.sinks:
             return None
