@@ -103,7 +103,7 @@ def test_samet_neighbours_equal_brute_force_adjacency_border_nodes_included(n, o
 def test_the_cell_map_gives_samets_faces_in_samets_order(n, operations, seed):
     """lookup: cell-map reads each leaf's neighbours off a map of the leaf over every finest cell:
     the CSR faces (ids, weights, lengths, directions, border map) equal Samet's exactly, in the
-    same order, on random (ungraded) trees of any size; map_neighbours alone agrees too."""
+    same order, on random (ungraded) trees of any size, and the map holds each leaf's position."""
     nodes, _, _, _ = random_tree(n, operations, np.random.default_rng(seed))
     capacity = nodes.shape[0]
     leaves = np.zeros(n * n, np.int64)
@@ -122,16 +122,10 @@ def test_the_cell_map_gives_samets_faces_in_samets_order(n, operations, seed):
     assert built[False][0] == built[True][0]
     for name in ("offsets", "ids", "weight", "length", "direction", "border_leaf", "boxes"):
         assert np.array_equal(built[False][1][name], built[True][1][name]), name
-    leaf_at, position_of = built[True][1]["leaf_at"], built[True][1]["position_of"]
-    out, stack = np.empty(4 * n + 4, np.int64), np.empty(qt.STACK_SIZE, np.int64)
+    leaf_at = built[True][1]["leaf_at"]
     for position in range(count):
         k = leaves[position]
         assert (leaf_at[nodes[k, qt.J0]:nodes[k, qt.J1], nodes[k, qt.I0]:nodes[k, qt.I1]] == position).all()
-        for direction in DIRECTIONS:
-            samet = out[:qt.face_neighbours(nodes, k, direction, capacity, out, stack)].copy()
-            samet = [int(position_of[t]) if t < capacity else int(t) for t in samet]
-            mapped = out[:qt.map_neighbours(built[True][1]["boxes"], leaf_at, position, direction, n, capacity, out)]
-            assert samet == mapped.tolist()
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -314,22 +314,6 @@ def _map_border(border_base, direction, n, lo, hi, out):
     return hi - lo
 
 
-@jit
-def map_neighbours(boxes, leaf_at, position, direction, n, border_base, out):
-    """face_neighbours from the cell map: the positions of the leaves across the face in
-    ``direction`` of the leaf at ``position``, read along the finest cells beyond it, each written
-    once, in Samet's order (descending along the face: his depth-first walk pops the upper or
-    right child first); border ids at the domain's edge."""
-    i0, i1, j0, j1 = boxes[position, 0], boxes[position, 1], boxes[position, 2], boxes[position, 3]
-    if direction == EAST:
-        return _map_run(leaf_at, i1, j0, j1, True, out) if i1 < n else _map_border(border_base, EAST, n, j0, j1, out)
-    if direction == SOUTH:
-        return _map_run(leaf_at, j0 - 1, i0, i1, False, out) if j0 > 0 else _map_border(border_base, SOUTH, n, i0, i1, out)
-    if direction == NORTH:
-        return _map_run(leaf_at, j1, i0, i1, False, out) if j1 < n else _map_border(border_base, NORTH, n, i0, i1, out)
-    return _map_run(leaf_at, i0 - 1, j0, j1, True, out) if i0 > 0 else _map_border(border_base, WEST, n, j0, j1, out)
-
-
 # -- the solver's operations on leaves -------------------------------------------------------
 # Field arrays have one slot per node, then 4n border slots (direction * n + cell) and 4 corner
 # slots (SW, SE, NW, NE): the ghost cells of Stam's grid, so neighbour ids index them directly.
@@ -371,7 +355,7 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
         cx = 0.5 * (i0 + i1)
         cy = 0.5 * (j0 + j1)
         for direction in range(4):
-            if use_map:  # map_neighbours, written out here: as a call it ran 10x slower
+            if use_map:  # the leaves across each face, read off the map (a helper called per direction ran 10x slower)
                 if direction == EAST:
                     found = _map_run(leaf_at, i1, j0, j1, True, out) if i1 < n else \
                         _map_border(capacity, EAST, n, j0, j1, out)
@@ -660,7 +644,8 @@ def advect_leaves(b, d, d0, u, v, dt0, nodes, leaves, count, n, position_of, bor
     bilinear interpolation of d0 sampled at the four surrounding finest-cell centres (found by
     the point search). A convex combination: no new extremum, for any dt. Position space."""
     for i in range(count):
-        a, bb, c, e, s0, s1, t0, t1 = _trace(nodes, leaves, i, u, v, dt0, n, position_of, count, boxes, leaf_at, use_map)
+        a, bb, c, e, s0, s1, t0, t1 = _trace(nodes, leaves, i, u, v, dt0, n, position_of, count, boxes, leaf_at,
+                                             use_map)
         d[i] = s0 * (t0 * d0[a] + t1 * d0[bb]) + s1 * (t0 * d0[c] + t1 * d0[e])
     set_border(b, d, n, count, border_leaf)
 
@@ -671,7 +656,8 @@ def advect_velocity_leaves(u, v, u0, v0, dt0, nodes, leaves, count, n, position_
     """advect_leaves of u0 into u and v0 into v, both traced through (u0, v0): one point search
     serves both components (the uniform solver's two advect calls, fused; same arithmetic)."""
     for i in range(count):
-        a, b, c, e, s0, s1, t0, t1 = _trace(nodes, leaves, i, u0, v0, dt0, n, position_of, count, boxes, leaf_at, use_map)
+        a, b, c, e, s0, s1, t0, t1 = _trace(nodes, leaves, i, u0, v0, dt0, n, position_of, count, boxes, leaf_at,
+                                            use_map)
         u[i] = s0 * (t0 * u0[a] + t1 * u0[b]) + s1 * (t0 * u0[c] + t1 * u0[e])
         v[i] = s0 * (t0 * v0[a] + t1 * v0[b]) + s1 * (t0 * v0[c] + t1 * v0[e])
     set_border(bx, u, n, count, border_leaf)
