@@ -174,3 +174,35 @@ def test_refining_fully_gives_the_uniform_grid_and_cycles_reuse_memory(n):
                     qt.merge(nodes, meta, free, p, values)
         assert meta[qt.META_FREE] == meta[qt.META_BLOCKS]
     assert high_water[0] == high_water[1] == high_water[2] <= qt.max_internal_nodes(n)
+
+
+def lattice_by_definition(x, low, high, n):
+    """The back-trace's lattice on one axis, as defined: the leaf's centre and the point one leaf
+    width below or above it, whichever pair brackets x; their Stam grid indices, the ghosts 0 and
+    n + 1 beyond the walls; and x's weight towards the upper point (float32 arithmetic)."""
+    f = np.float32
+    width = f(high - low)
+    centre = f(0.5) * f(low + high) + f(0.5)
+    lower = centre if x >= centre else centre - width
+    upper = lower + width
+    a = 0 if lower < 0.5 else int(lower - f(0.5)) + 1
+    b = n + 1 if upper > n + 0.5 else int(upper - f(0.5)) + 1
+    return a, b, (x - lower) / width
+
+
+@settings(max_examples=300, deadline=None)
+@given(n=st.sampled_from([1, 2, 3, 7, 12, 16, 96, 112]), data=st.data())
+def test_the_branch_free_lattice_is_the_lattice_bit_for_bit(n, data):
+    """_lattice takes floor(x) for finest leaves and max/min clamps for wider ones instead of the
+    definition's branches: every leaf of a power-of-two or odd split, every traced point in
+    [0.5, n + 0.5] (walls and centres included), gives the same indices and the same weight."""
+    width = data.draw(st.integers(1, n))
+    low = data.draw(st.integers(0, n - width))
+    # the leaf holds [low + 0.5, low + width + 0.5) in Stam units, and the wall's x = n + 0.5
+    edges = [low + 0.5, 0.5 * (2 * low + width) + 0.5] + ([n + 0.5] if low + width == n else [])
+    inside = st.floats(low + 0.5, low + width + 0.5, exclude_max=True, width=32)
+    x = np.float32(data.draw(st.one_of(st.sampled_from(edges), inside)))
+    got = qt._lattice(x, np.int64(low), np.int64(low + width), np.int64(n), np.float32)
+    want = lattice_by_definition(x, low, low + width, n)
+    assert got[:2] == want[:2]
+    assert np.float32(got[2]) == np.float32(want[2])

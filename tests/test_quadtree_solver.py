@@ -367,3 +367,41 @@ def test_the_cell_map_lookup_changes_no_bit(scene, solver, side):
         runs[lookup] = state.export()
     assert runs["tree"]["leaves"].shape[0] < side * side  # it adapted
     assert all(np.array_equal(runs["tree"][k], runs["cell-map"][k]) for k in ("density", "u", "v", "leaves"))
+
+
+@pytest.mark.parametrize("scene,solver,fast_kind", [
+    ("random", {}, qt.UNIT_FINEST),
+    ("plume", {"criterion": "activity", "balance": True}, qt.UNIT_FINEST),
+    ("random", {"adapt": False, "max_level": 5}, qt.UNIT_COARSE),  # 2 x 2 leaves: coarse unit stencils
+])
+def test_the_uniform_stencil_fast_path_is_the_weighted_face_sum(scene, solver, fast_kind):
+    """gauss_seidel_leaves sums a leaf flagged unit (four faces of weight 1, west = the previous
+    leaf) without weights, the west value from a register and, for a finest leaf, with scalar
+    coefficients. On adapted trees holding leaves of both kinds and general ones, the sweep
+    equals the general weighted CSR sum over every leaf (unit flags cleared) to rounding (FMA
+    contraction fuses the two forms differently), and every flag is right by its definition."""
+    config = {"name": "x", "algorithm": "quadtree", "scene": scene, "n": 64 * 64, "dt": 0.1, "seed": 3,
+              "solver": {"dtype": "float64", **solver}}
+    tree = build_solver(validate(config), threads=1)
+    for _ in range(6):
+        tree.step(0.1)
+    count = tree.count
+    kinds = np.bincount(tree.unit[:count], minlength=3)
+    assert kinds[0] > 0 and kinds[fast_kind] > 0, kinds
+    for position in range(count):
+        faces = slice(tree.offsets[position], tree.offsets[position + 1])
+        uniform = (faces.stop - faces.start == 4 and np.all(tree.weight[faces] == 1.0)
+                   and tree.ids[faces.stop - 1] == position - 1)
+        want = 0 if not uniform else qt.UNIT_FINEST if tree.areas[position] == 1 else qt.UNIT_COARSE
+        assert tree.unit[position] == want
+    for coefficients in (tree._solve_coefficients(1e-2, 0.1), tree._pressure_coefficients()):
+        a, c, a1, c1 = coefficients
+        finest = tree.unit[:count] == qt.UNIT_FINEST
+        assert np.all(a[finest] == a1) and np.all(c[finest] == c1)  # the scalars are the per-leaf values
+        rhs = tree.d.copy()
+        fast, general = tree.u.copy(), tree.u.copy()
+        args = (count, tree.offsets, tree.ids, tree.weight, 10, tree.side, tree.border_leaf)
+        qt.gauss_seidel_leaves(np.int64(0), fast, rhs, a, c, *args, tree.unit, a1, c1)
+        qt.gauss_seidel_leaves(np.int64(0), general, rhs, a, c, *args, np.zeros_like(tree.unit), a1, c1)
+        scale = np.abs(general[:count]).max()
+        assert np.abs(fast[:count] - general[:count]).max() <= 1e-12 * scale

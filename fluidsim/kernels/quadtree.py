@@ -161,31 +161,44 @@ def _leaves_below(nodes, top_node, direction, out, start, stack):
 
 
 @jit
-def _counting_sort(nodes, source, target, count, column, n):
-    """Stable counting sort of node ids by nodes[:, column] (values in 0..n-1): O(count + n)."""
-    start = np.zeros(n + 1, np.int64)
-    for m in range(count):
-        start[nodes[source[m], column] + 1] += 1
-    for key in range(n):
-        start[key + 1] += start[key]
-    for m in range(count):
-        key = nodes[source[m], column]
-        target[start[key]] = source[m]
-        start[key] += 1
-
-
-@jit
 def collect_leaves(nodes, out):
     """Write the non-empty leaves into out (row-major by lower-left cell); returns the count.
 
     Row-major order makes a fully refined tree's sweeps visit cells in the uniform grid's order.
-    Two stable counting sorts (by column, then by row) give it in O(leaves + n).
+    A depth-first walk in Z order (SW, SE, NW, NE) lists the leaves of any one row of lower
+    edges from west to east (two leaves with the same lower edge lie in the same half of every
+    common ancestor), so one stable counting sort by the lower edge gives row-major order, in
+    O(nodes + n), reading the node table once, in the walk.
     """
-    count = _leaves_below(nodes, ROOT, -1, out, 0, np.empty(STACK_SIZE, np.int64))
     n = nodes[ROOT, I1]
-    by_column = np.empty(count, np.int64)
-    _counting_sort(nodes, out, by_column, count, I0, n)
-    _counting_sort(nodes, by_column, out, count, J0, n)
+    z_order = np.empty(out.shape[0], np.int64)
+    row = np.empty(out.shape[0], np.int64)
+    start = np.zeros(n + 1, np.int64)
+    stack = np.empty(STACK_SIZE, np.int64)
+    count = 0
+    top = 0
+    stack[top] = ROOT
+    top += 1
+    while top > 0:
+        top -= 1
+        k = stack[top]
+        first = nodes[k, CHILD]
+        if first == LEAF:
+            if nodes[k, I1] > nodes[k, I0] and nodes[k, J1] > nodes[k, J0]:  # non-empty
+                z_order[count] = k
+                row[count] = nodes[k, J0]
+                start[nodes[k, J0] + 1] += 1
+                count += 1
+        else:
+            for q in range(3, -1, -1):  # pushed NE first, so SW is walked first
+                stack[top] = first + q
+                top += 1
+    for key in range(n):
+        start[key + 1] += start[key]
+    for m in range(count):
+        key = row[m]
+        out[start[key]] = z_order[m]
+        start[key] += 1
     return count
 
 
@@ -446,17 +459,39 @@ def set_border(b, x, n, base, border_leaf):
     x[corner + CORNER_NE] = 0.5 * (x[north + n - 1] + x[east + n - 1])
 
 
+UNIT_FINEST, UNIT_COARSE = 1, 2
+"""leaf_sums' codes of a leaf whose stencil is the uniform grid's (one face per side, each of
+weight 1, the west one the previous position): a finest cell (whose solve coefficients are the
+same for all such leaves) or a wider leaf among equals; 0 otherwise."""
+
+
 @jit
-def gauss_seidel_leaves(b, x, rhs, a, c, count, offsets, ids, weight, iterations, n, border_leaf):
+def gauss_seidel_leaves(b, x, rhs, a, c, count, offsets, ids, weight, iterations, n, border_leaf, unit, a1, c1):
     """x_i = (rhs_i + a_i sum_f w_f x_f) c_i over the leaves in row-major order, ``iterations``
     sweeps each followed by set_border: Stam's lin_solve on leaves (identical when uniform).
-    Position space: leaf i is x[i], its ghosts follow at count."""
+    Position space: leaf i is x[i], its ghosts follow at count.
+
+    A leaf with a uniform stencil (``unit``, from leaf_sums) sums it as the grid does, its west
+    value from a register; a finest one also takes the grid's scalar coefficients (a1, c1: a_i
+    and c_i of every such leaf). The same arithmetic, without the weight loads, the reload of
+    the value just stored, or the per-leaf coefficient streams (whose addresses, relative to
+    x's, made the sweep up to 1.5x slower through 4K aliasing) on the sweep's path."""
     for _ in range(iterations):
+        previous = x.dtype.type(0)  # a float64 literal would promote a float32 sum
         for i in range(count):
-            acc = x.dtype.type(0)  # a float64 literal would promote a float32 sum
-            for f in range(offsets[i], offsets[i + 1]):
-                acc += weight[f] * x[ids[f]]
-            x[i] = (rhs[i] + a[i] * acc) * c[i]
+            f0 = offsets[i]
+            kind = unit[i]
+            if kind == UNIT_FINEST:
+                previous = (rhs[i] + a1 * (x[ids[f0]] + x[ids[f0 + 1]] + x[ids[f0 + 2]] + previous)) * c1
+            else:
+                if kind == UNIT_COARSE:
+                    acc = x[ids[f0]] + x[ids[f0 + 1]] + x[ids[f0 + 2]] + previous
+                else:
+                    acc = x.dtype.type(0)
+                    for f in range(f0, offsets[i + 1]):
+                        acc += weight[f] * x[ids[f]]
+                previous = (rhs[i] + a[i] * acc) * c[i]
+            x[i] = previous
         set_border(b, x, n, count, border_leaf)
 
 
@@ -584,44 +619,67 @@ def _lattice(x, low, high, n, ftype):
     """On one axis, for a point x (Stam units) in the leaf spanning finest cells [low, high):
     the two lattice points of the leaf's own spacing around x (one is the leaf's centre) as
     Stam grid indices of the cells holding them (0 and n + 1: the ghosts beyond the walls),
-    and x's weight towards the upper one."""
+    and x's weight towards the upper one.
+
+    Written without unpredictable branches (a trace falls on either side of a centre at random,
+    and a mispredicted branch per axis cost more than the rest of the trace): a finest leaf's
+    lattice is the integers, so its lower point is floor(x); a wider leaf's is clamped with
+    max/min. Both give what the lattice's definition gives, bit for bit (tested)."""
+    half = ftype(0.5)
+    if high - low == 1:
+        lower = np.floor(x)
+        a = int(lower)
+        return a, a + 1, x - lower
     width = ftype(high - low)
-    centre = ftype(0.5) * ftype(low + high) + ftype(0.5)
+    centre = half * ftype(low + high) + half
     lower = centre if x >= centre else centre - width
-    upper = lower + width
-    s1 = (x - lower) / width
-    a = 0 if lower < 0.5 else int(lower - ftype(0.5)) + 1
-    b = n + 1 if upper > n + 0.5 else int(upper - ftype(0.5)) + 1
-    return a, b, s1
+    a = max(int(np.floor(lower - half)) + 1, 0)
+    b = min(int(lower + width - half) + 1, n + 1)
+    return a, b, (x - lower) / width
 
 
 @jit
-def _trace(nodes, leaves, position, u, v, dt0, n, position_of, base, boxes, leaf_at, use_map):
+def _start(boxes, position, u, v, dt0, n, ftype):
+    """The back-traced point from the centre of the leaf at ``position``, clamped as Stam's advect."""
+    half = ftype(0.5)
+    x = ftype(0.5 * (boxes[position, 0] + boxes[position, 1]) + 0.5) - dt0 * u[position]  # boxes: in position order
+    y = ftype(0.5 * (boxes[position, 2] + boxes[position, 3]) + 0.5) - dt0 * v[position]
+    return clamp_trace(x, y, half, ftype(n) + half)
+
+
+@jit
+def _tree_trace(nodes, leaves, position, u, v, dt0, n, position_of, base, boxes):
     """Back-trace from the centre of the leaf at ``position``, clamped as Stam's advect; find
     the leaf holding the point (O(log n)), and interpolate between leaves: bilinearly on the
     lattice of that leaf's own spacing through its centre, each lattice point's value read from
     the leaf holding it (a ghost beyond a wall). Returns stencil slots and weights. On a
-    uniform tree this is Stam's bilinear interpolation, operation for operation. With ``use_map``
-    every leaf is read from the cell map instead of searched for: the same leaves, O(1)."""
+    uniform tree this is Stam's bilinear interpolation, operation for operation."""
     ftype = u.dtype.type
-    half = ftype(0.5)
     one = ftype(1.0)
-    x = ftype(0.5 * (boxes[position, 0] + boxes[position, 1]) + 0.5) - dt0 * u[position]  # boxes: in position order
-    y = ftype(0.5 * (boxes[position, 2] + boxes[position, 3]) + 0.5) - dt0 * v[position]
-    x, y = clamp_trace(x, y, half, ftype(n) + half)
-    ci = min(int(x - half), n - 1)
-    cj = min(int(y - half), n - 1)
-    if use_map:
-        p = leaf_at[cj, ci]
-        si0, si1, s1 = _lattice(x, boxes[p, 0], boxes[p, 1], n, ftype)
-        sj0, sj1, t1 = _lattice(y, boxes[p, 2], boxes[p, 3], n, ftype)
-        a, b, c, d = (_map_slot(leaf_at, si0, sj0, n, base), _map_slot(leaf_at, si0, sj1, n, base),
-                      _map_slot(leaf_at, si1, sj0, n, base), _map_slot(leaf_at, si1, sj1, n, base))
+    x, y = _start(boxes, position, u, v, dt0, n, ftype)
+    leaf = _climb_to(nodes, leaves[position], min(int(x - ftype(0.5)), n - 1), min(int(y - ftype(0.5)), n - 1))
+    si0, si1, s1 = _lattice(x, nodes[leaf, I0], nodes[leaf, I1], n, ftype)
+    sj0, sj1, t1 = _lattice(y, nodes[leaf, J0], nodes[leaf, J1], n, ftype)
+    a, b, c, d = _stencil_slots(nodes, leaf, si0, si1, sj0, sj1, n, position_of, base)
+    return a, b, c, d, one - s1, s1, one - t1, t1
+
+
+@jit
+def _map_trace(position, u, v, dt0, n, base, boxes, leaf_at):
+    """_tree_trace with every leaf read from the cell map instead of searched for: the same
+    leaves and weights, O(1). A stencil inside the walls reads the map directly."""
+    ftype = u.dtype.type
+    one = ftype(1.0)
+    x, y = _start(boxes, position, u, v, dt0, n, ftype)
+    p = leaf_at[min(int(y - ftype(0.5)), n - 1), min(int(x - ftype(0.5)), n - 1)]
+    si0, si1, s1 = _lattice(x, boxes[p, 0], boxes[p, 1], n, ftype)
+    sj0, sj1, t1 = _lattice(y, boxes[p, 2], boxes[p, 3], n, ftype)
+    if si0 >= 1 and sj0 >= 1 and si1 <= n and sj1 <= n:
+        a, b = leaf_at[sj0 - 1, si0 - 1], leaf_at[sj1 - 1, si0 - 1]
+        c, d = leaf_at[sj0 - 1, si1 - 1], leaf_at[sj1 - 1, si1 - 1]
     else:
-        leaf = _climb_to(nodes, leaves[position], ci, cj)
-        si0, si1, s1 = _lattice(x, nodes[leaf, I0], nodes[leaf, I1], n, ftype)
-        sj0, sj1, t1 = _lattice(y, nodes[leaf, J0], nodes[leaf, J1], n, ftype)
-        a, b, c, d = _stencil_slots(nodes, leaf, si0, si1, sj0, sj1, n, position_of, base)
+        a, b = _map_slot(leaf_at, si0, sj0, n, base), _map_slot(leaf_at, si0, sj1, n, base)
+        c, d = _map_slot(leaf_at, si1, sj0, n, base), _map_slot(leaf_at, si1, sj1, n, base)
     return a, b, c, d, one - s1, s1, one - t1, t1
 
 
@@ -643,10 +701,14 @@ def advect_leaves(b, d, d0, u, v, dt0, nodes, leaves, count, n, position_of, bor
     """Stam's semi-Lagrangian advect from each leaf centre: back-trace, clamp to [0.5, n + 0.5],
     bilinear interpolation of d0 sampled at the four surrounding finest-cell centres (found by
     the point search). A convex combination: no new extremum, for any dt. Position space."""
-    for i in range(count):
-        a, bb, c, e, s0, s1, t0, t1 = _trace(nodes, leaves, i, u, v, dt0, n, position_of, count, boxes, leaf_at,
-                                             use_map)
-        d[i] = s0 * (t0 * d0[a] + t1 * d0[bb]) + s1 * (t0 * d0[c] + t1 * d0[e])
+    if use_map:  # one loop per lookup: a loop that branches between them per leaf ran 2x slower
+        for i in range(count):
+            a, bb, c, e, s0, s1, t0, t1 = _map_trace(i, u, v, dt0, n, count, boxes, leaf_at)
+            d[i] = s0 * (t0 * d0[a] + t1 * d0[bb]) + s1 * (t0 * d0[c] + t1 * d0[e])
+    else:
+        for i in range(count):
+            a, bb, c, e, s0, s1, t0, t1 = _tree_trace(nodes, leaves, i, u, v, dt0, n, position_of, count, boxes)
+            d[i] = s0 * (t0 * d0[a] + t1 * d0[bb]) + s1 * (t0 * d0[c] + t1 * d0[e])
     set_border(b, d, n, count, border_leaf)
 
 
@@ -655,11 +717,16 @@ def advect_velocity_leaves(u, v, u0, v0, dt0, nodes, leaves, count, n, position_
                            leaf_at, use_map):
     """advect_leaves of u0 into u and v0 into v, both traced through (u0, v0): one point search
     serves both components (the uniform solver's two advect calls, fused; same arithmetic)."""
-    for i in range(count):
-        a, b, c, e, s0, s1, t0, t1 = _trace(nodes, leaves, i, u0, v0, dt0, n, position_of, count, boxes, leaf_at,
-                                            use_map)
-        u[i] = s0 * (t0 * u0[a] + t1 * u0[b]) + s1 * (t0 * u0[c] + t1 * u0[e])
-        v[i] = s0 * (t0 * v0[a] + t1 * v0[b]) + s1 * (t0 * v0[c] + t1 * v0[e])
+    if use_map:
+        for i in range(count):
+            a, b, c, e, s0, s1, t0, t1 = _map_trace(i, u0, v0, dt0, n, count, boxes, leaf_at)
+            u[i] = s0 * (t0 * u0[a] + t1 * u0[b]) + s1 * (t0 * u0[c] + t1 * u0[e])
+            v[i] = s0 * (t0 * v0[a] + t1 * v0[b]) + s1 * (t0 * v0[c] + t1 * v0[e])
+    else:
+        for i in range(count):
+            a, b, c, e, s0, s1, t0, t1 = _tree_trace(nodes, leaves, i, u0, v0, dt0, n, position_of, count, boxes)
+            u[i] = s0 * (t0 * u0[a] + t1 * u0[b]) + s1 * (t0 * u0[c] + t1 * u0[e])
+            v[i] = s0 * (t0 * v0[a] + t1 * v0[b]) + s1 * (t0 * v0[c] + t1 * v0[e])
     set_border(bx, u, n, count, border_leaf)
     set_border(by, v, n, count, border_leaf)
 
@@ -888,11 +955,19 @@ def load_cells(nodes, leaves, count, cells, row):
 
 
 @jit
-def leaf_sums(leaves, count, offsets, weight, nodes, areas, weight_sums):
-    """Per leaf position: its area (finest cells) and the sum of its face weights."""
+def leaf_sums(count, offsets, ids, weight, boxes, areas, weight_sums, unit):
+    """Per leaf position: its area (finest cells), the sum of its face weights, and whether its
+    stencil is the uniform grid's (``unit``: UNIT_FINEST, UNIT_COARSE or 0), which
+    gauss_seidel_leaves sums without weights."""
     for position in range(count):
+        first, last = offsets[position], offsets[position + 1]
         total = 0.0
-        for f in range(offsets[position], offsets[position + 1]):
+        ones = True
+        for f in range(first, last):
             total += weight[f]
+            ones = ones and weight[f] == 1.0
         weight_sums[position] = total
-        areas[position] = area(nodes, leaves[position])
+        cells = (boxes[position, 1] - boxes[position, 0]) * (boxes[position, 3] - boxes[position, 2])
+        areas[position] = cells
+        uniform = last - first == 4 and ones and ids[first + 3] == position - 1
+        unit[position] = 0 if not uniform else UNIT_FINEST if cells == 1 else UNIT_COARSE

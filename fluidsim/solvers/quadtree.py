@@ -68,6 +68,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self.border_leaf = np.zeros(4 * n, np.int64)
         self.areas = np.zeros(max_leaves, dtype)
         self.weight_sums = np.zeros(max_leaves, dtype)
+        self.unit = np.zeros(max_leaves, np.int8)
         self.count = 0
         # the cell map (lookup: cell-map): the position of the leaf over each finest cell; 1 x 1 and
         # unused for the tree's searches
@@ -111,7 +112,8 @@ class QuadtreeSolver(CarriedScalars, Solver):
         qt.build_faces(self.nodes, self.leaves, self.count, self.capacity, self.offsets, self.ids, self.weight,
                        self.length, self.direction, self.border_leaf, self.position_of, self.boxes, self.leaf_at,
                        self._use_map)
-        qt.leaf_sums(self.leaves, self.count, self.offsets, self.weight, self.nodes, self.areas, self.weight_sums)
+        qt.leaf_sums(self.count, self.offsets, self.ids, self.weight, self.boxes, self.areas, self.weight_sums,
+                     self.unit)
         self._coefficients = {}
 
     def _set_borders(self) -> None:
@@ -126,14 +128,17 @@ class QuadtreeSolver(CarriedScalars, Solver):
         return self.count + 4 * self.side + 4
 
     def _solve_coefficients(self, coefficient: float, dt: float):
-        """(a, c) per leaf for (1 + a sum w) x - a sum w x_f = x0 with a = dt coeff n^2 / area."""
+        """(a, c) per leaf for (1 + a sum w) x - a sum w x_f = x0 with a = dt coeff n^2 / area,
+        and (a, c) of a finest leaf with four unit faces (the uniform stencil's scalars)."""
         key = (coefficient, dt)
         found = self._coefficients.get(key)
         if found is None:
             count = self.count
             a = dt * coefficient * float(self.side) ** 2 / self.areas[:count].astype(np.float64)
             c = 1.0 / (1.0 + a * self.weight_sums[:count].astype(np.float64))
-            found = (a.astype(self.ftype), c.astype(self.ftype))
+            a1 = dt * coefficient * float(self.side) ** 2 / 1.0  # the same expressions at area 1, weights 4
+            c1 = 1.0 / (1.0 + a1 * 4.0)
+            found = (a.astype(self.ftype), c.astype(self.ftype), self.ftype(a1), self.ftype(c1))
             self._coefficients[key] = found
         return found
 
@@ -141,13 +146,15 @@ class QuadtreeSolver(CarriedScalars, Solver):
         found = self._coefficients.get("pressure")
         if found is None:
             count = self.count
-            found = (np.ones(count, self.ftype), (1.0 / self.weight_sums[:count].astype(np.float64)).astype(self.ftype))
+            found = (np.ones(count, self.ftype), (1.0 / self.weight_sums[:count].astype(np.float64)).astype(self.ftype),
+                     self.ftype(1.0), self.ftype(1.0 / 4.0))
             self._coefficients["pressure"] = found
         return found
 
-    def _solve(self, b, x, rhs, a, c):
+    def _solve(self, b, x, rhs, coefficients):
+        a, c, a1, c1 = coefficients
         qt.gauss_seidel_leaves(np.int64(b), x, rhs, a, c, self.count, self.offsets, self.ids, self.weight,
-                               self.params.iterations, self.side, self.border_leaf)
+                               self.params.iterations, self.side, self.border_leaf, self.unit, a1, c1)
 
     # -- stages -------------------------------------------------------------------------
     def adapt(self, dt: float) -> None:
@@ -211,18 +218,17 @@ class QuadtreeSolver(CarriedScalars, Solver):
             self._dirty = False
 
     def diffuse_velocity(self, dt: float) -> None:
-        a, c = self._solve_coefficients(self.params.viscosity, dt)
+        coefficients = self._solve_coefficients(self.params.viscosity, dt)
         live = self._live
         self.u0[:live] = self.u[:live]
         self.v0[:live] = self.v[:live]
-        self._solve(self.bx, self.u0, self.u, a, c)
-        self._solve(self.by, self.v0, self.v, a, c)
+        self._solve(self.bx, self.u0, self.u, coefficients)
+        self._solve(self.by, self.v0, self.v, coefficients)
 
     def _project(self, u, v, p, div) -> None:
         qt.divergence_leaves(u, v, div, p, self.count, self.offsets, self.ids, self.length, self.direction,
                              self._half_h, self.side, self.border_leaf)
-        a, c = self._pressure_coefficients()
-        self._solve(0, p, div, a, c)
+        self._solve(0, p, div, self._pressure_coefficients())
         qt.subtract_gradient_leaves(u, v, p, self.count, self.offsets, self.ids, self.length, self.direction,
                                     self._half_n, self.areas, self.side, self.border_leaf, self.bx, self.by)
 
@@ -244,10 +250,10 @@ class QuadtreeSolver(CarriedScalars, Solver):
 
     def _diffuse_scalar(self, x, x0, dt: float) -> None:
         """x0 <- implicit diffusion of x (the density's or the dye's), per leaf."""
-        a, c = self._solve_coefficients(self.params.diffusion, dt)
+        coefficients = self._solve_coefficients(self.params.diffusion, dt)
         live = self._live
         x0[:live] = x[:live]
-        self._solve(0, x0, x, a, c)
+        self._solve(0, x0, x, coefficients)
 
     def _advect_scalar(self, x, x0, diffused: bool, dt: float) -> None:
         """x <- x0 carried along (u, v); without a diffusion stage, x itself is carried."""
@@ -308,7 +314,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         return {"nodes": self.nodes, "meta": self.meta, "free": self.free, "fields": self.fields, "pf": self.pf,
                 "leaves": self.leaves, "position_of": self.position_of, "offsets": self.offsets, "ids": self.ids,
                 "weight": self.weight, "length": self.length, "direction": self.direction,
-                "border_leaf": self.border_leaf, "areas": self.areas, "weight_sums": self.weight_sums,
+                "border_leaf": self.border_leaf, "areas": self.areas, "weight_sums": self.weight_sums, "unit": self.unit,
                 "hot": self._hot, "delta": self._delta, "leaf_at": self.leaf_at,
                 "boxes": self.boxes}
 
