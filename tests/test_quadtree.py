@@ -105,6 +105,27 @@ def test_the_cell_map_gives_samets_faces_in_samets_order(n, operations, seed):
     the CSR faces (ids, weights, lengths, directions, border map) equal Samet's exactly, in the
     same order, on random (ungraded) trees of any size, and the map holds each leaf's position."""
     nodes, _, _, _ = random_tree(n, operations, np.random.default_rng(seed))
+    _assert_map_faces_equal_samets(nodes, n)
+
+
+@pytest.mark.parametrize("n,merges", [(16, 0), (16, 9), (24, 20), (32, 40)])
+def test_the_cell_maps_fast_path_among_finest_cells_gives_samets_faces(n, merges):
+    """build_faces writes an interior finest cell among finest cells as the grid's stencil
+    straight from the map: on fully refined trees with some sibling sets merged (so that fast
+    and general leaves mix), the faces still equal Samet's exactly."""
+    nodes, meta, free = qt.new_tree(n)
+    values = np.zeros((1, nodes.shape[0]))
+    qt.refine_all(nodes, meta, free, values, np.int64(64))
+    rng = np.random.default_rng(n + merges)
+    for _ in range(merges):
+        leaves = leaves_of(nodes)
+        parents = sorted({int(nodes[k, qt.PARENT]) for k in leaves if nodes[k, qt.PARENT] >= 0})
+        parents = [p for p in parents if all(nodes[nodes[p, qt.CHILD] + q, qt.CHILD] == qt.LEAF for q in range(4))]
+        qt.merge(nodes, meta, free, parents[rng.integers(len(parents))], values)
+    _assert_map_faces_equal_samets(nodes, n)
+
+
+def _assert_map_faces_equal_samets(nodes, n):
     capacity = nodes.shape[0]
     leaves = np.zeros(n * n, np.int64)
     count = qt.collect_leaves(nodes, leaves)

@@ -379,7 +379,9 @@ def test_the_uniform_stencil_fast_path_is_the_weighted_face_sum(scene, solver, f
     leaf) without weights, the west value from a register and, for a finest leaf, with scalar
     coefficients. On adapted trees holding leaves of both kinds and general ones, the sweep
     equals the general weighted CSR sum over every leaf (unit flags cleared) to rounding (FMA
-    contraction fuses the two forms differently), and every flag is right by its definition."""
+    contraction fuses the two forms differently), and every flag is right by its definition.
+    Divergence and gradient, which read a finest unit leaf's four faces directly, equal the face
+    sums exactly."""
     config = {"name": "x", "algorithm": "quadtree", "scene": scene, "n": 64 * 64, "dt": 0.1, "seed": 3,
               "solver": {"dtype": "float64", **solver}}
     tree = build_solver(validate(config), threads=1)
@@ -405,3 +407,14 @@ def test_the_uniform_stencil_fast_path_is_the_weighted_face_sum(scene, solver, f
         qt.gauss_seidel_leaves(np.int64(0), general, rhs, a, c, *args, np.zeros_like(tree.unit), a1, c1)
         scale = np.abs(general[:count]).max()
         assert np.abs(fast[:count] - general[:count]).max() <= 1e-12 * scale
+    # divergence and gradient read a finest unit leaf's four faces directly: exactly the face sums
+    results = []
+    for unit in (tree.unit, np.zeros_like(tree.unit)):
+        u, v, div, p = tree.u.copy(), tree.v.copy(), np.zeros_like(tree.u), np.zeros_like(tree.u)
+        faces = (count, tree.offsets, tree.ids, tree.length, tree.direction)
+        qt.divergence_leaves(u, v, div, p, *faces, tree._half_h, tree.side, tree.border_leaf, unit)
+        qt.subtract_gradient_leaves(u, v, tree.d.copy(), *faces, tree._half_n, tree.areas, tree.side, tree.border_leaf,
+                                    tree.bx, tree.by, unit)
+        results.append((div, u, v))
+    for fast, general in zip(*results):
+        assert np.array_equal(fast[:tree._live], general[:tree._live])

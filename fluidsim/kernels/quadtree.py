@@ -304,6 +304,12 @@ def paint_leaves(boxes, count, leaf_at):
 
 
 @jit
+def _is_cell(boxes, position):
+    """Does the leaf at ``position`` cover a single finest cell?"""
+    return boxes[position, 1] - boxes[position, 0] == 1 and boxes[position, 3] - boxes[position, 2] == 1
+
+
+@jit
 def _map_run(leaf_at, line, lo, hi, vertical, out):
     """The distinct values of the cell map along one line of cells, from hi - 1 down to lo."""
     count = 0
@@ -365,6 +371,17 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
     for position in range(count):
         offsets[position] = m
         i0, i1, j0, j1 = boxes[position, 0], boxes[position, 1], boxes[position, 2], boxes[position, 3]
+        if use_map and i1 - i0 == 1 and j1 - j0 == 1 and 0 < i0 and i1 < n and 0 < j0 and j1 < n:
+            # a finest cell inside the walls among finest cells: the grid's stencil, read off the map
+            east, south, north, west = leaf_at[j0, i1], leaf_at[j0 - 1, i0], leaf_at[j1, i0], leaf_at[j0, i0 - 1]
+            if _is_cell(boxes, east) and _is_cell(boxes, south) and _is_cell(boxes, north) and _is_cell(boxes, west):
+                ids[m], ids[m + 1], ids[m + 2], ids[m + 3] = east, south, north, west
+                for direction in range(4):
+                    weight[m + direction] = 1.0
+                    length[m + direction] = 1.0
+                    direction_of[m + direction] = direction
+                m += 4
+                continue
         cx = 0.5 * (i0 + i1)
         cy = 0.5 * (j0 + j1)
         for direction in range(4):
@@ -517,11 +534,16 @@ def _face_sums(along_x, along_y, position, offsets, ids, length, direction_of):
 
 
 @jit
-def divergence_leaves(u, v, rhs, p, count, offsets, ids, length, direction_of, half_h, n, border_leaf):
+def divergence_leaves(u, v, rhs, p, count, offsets, ids, length, direction_of, half_h, n, border_leaf, unit):
     """rhs_i = -h/2 (sum_E l u - sum_W l u + sum_N l v - sum_S l v), p = 0: the cell's own value
-    cancels from the Green-Gauss sum since a rectangle's opposite faces have equal length."""
+    cancels from the Green-Gauss sum since a rectangle's opposite faces have equal length. A
+    finest leaf with a uniform stencil (``unit``) reads its four faces directly."""
     for i in range(count):
-        east, west, north, south = _face_sums(u, v, i, offsets, ids, length, direction_of)
+        if unit[i] == UNIT_FINEST:  # unit lengths, one face per side in the order E, S, N, W
+            f0 = offsets[i]
+            east, south, north, west = u[ids[f0]], v[ids[f0 + 1]], v[ids[f0 + 2]], u[ids[f0 + 3]]
+        else:
+            east, west, north, south = _face_sums(u, v, i, offsets, ids, length, direction_of)
         rhs[i] = -half_h * (east - west + north - south)
         p[i] = 0.0
     set_border(np.int64(0), rhs, n, count, border_leaf)
@@ -529,10 +551,15 @@ def divergence_leaves(u, v, rhs, p, count, offsets, ids, length, direction_of, h
 
 
 @jit
-def subtract_gradient_leaves(u, v, p, count, offsets, ids, length, direction_of, half_n, areas, n, border_leaf, bx, by):
+def subtract_gradient_leaves(u, v, p, count, offsets, ids, length, direction_of, half_n, areas, n, border_leaf, bx, by,
+                             unit):
     """(u, v) -= Green-Gauss grad p = half_n / A_i (sum_E l p - sum_W l p, sum_N l p - sum_S l p)."""
     for i in range(count):
-        east, west, north, south = _face_sums(p, p, i, offsets, ids, length, direction_of)
+        if unit[i] == UNIT_FINEST:
+            f0 = offsets[i]
+            east, south, north, west = p[ids[f0]], p[ids[f0 + 1]], p[ids[f0 + 2]], p[ids[f0 + 3]]
+        else:
+            east, west, north, south = _face_sums(p, p, i, offsets, ids, length, direction_of)
         scale = half_n / areas[i]
         u[i] -= scale * (east - west)
         v[i] -= scale * (north - south)
@@ -665,13 +692,19 @@ def _tree_trace(nodes, leaves, position, u, v, dt0, n, position_of, base, boxes)
 
 
 @jit
-def _map_trace(position, u, v, dt0, n, base, boxes, leaf_at):
-    """_tree_trace with every leaf read from the cell map instead of searched for: the same
-    leaves and weights, O(1). A stencil inside the walls reads the map directly."""
+def _map_point(position, u, v, dt0, n, boxes, leaf_at):
+    """The back-traced point of the leaf at ``position`` (as _tree_trace) and the position of the
+    leaf holding it, read from the cell map."""
     ftype = u.dtype.type
-    one = ftype(1.0)
     x, y = _start(boxes, position, u, v, dt0, n, ftype)
-    p = leaf_at[min(int(y - ftype(0.5)), n - 1), min(int(x - ftype(0.5)), n - 1)]
+    return x, y, leaf_at[min(int(y - ftype(0.5)), n - 1), min(int(x - ftype(0.5)), n - 1)]
+
+
+@jit
+def _map_stencil(x, y, p, n, base, boxes, leaf_at):
+    """_tree_trace's stencil slots and upper weights (s1, t1) for point (x, y) in leaf p, every
+    leaf read from the cell map instead of searched for: the same leaves and weights, O(1)."""
+    ftype = type(x)
     si0, si1, s1 = _lattice(x, boxes[p, 0], boxes[p, 1], n, ftype)
     sj0, sj1, t1 = _lattice(y, boxes[p, 2], boxes[p, 3], n, ftype)
     if si0 >= 1 and sj0 >= 1 and si1 <= n and sj1 <= n:
@@ -680,7 +713,7 @@ def _map_trace(position, u, v, dt0, n, base, boxes, leaf_at):
     else:
         a, b = _map_slot(leaf_at, si0, sj0, n, base), _map_slot(leaf_at, si0, sj1, n, base)
         c, d = _map_slot(leaf_at, si1, sj0, n, base), _map_slot(leaf_at, si1, sj1, n, base)
-    return a, b, c, d, one - s1, s1, one - t1, t1
+    return a, b, c, d, s1, t1
 
 
 @jit
@@ -701,9 +734,20 @@ def advect_leaves(b, d, d0, u, v, dt0, nodes, leaves, count, n, position_of, bor
     """Stam's semi-Lagrangian advect from each leaf centre: back-trace, clamp to [0.5, n + 0.5],
     bilinear interpolation of d0 sampled at the four surrounding finest-cell centres (found by
     the point search). A convex combination: no new extremum, for any dt. Position space."""
+    one = d0.dtype.type(1.0)
     if use_map:  # one loop per lookup: a loop that branches between them per leaf ran 2x slower
         for i in range(count):
-            a, bb, c, e, s0, s1, t0, t1 = _map_trace(i, u, v, dt0, n, count, boxes, leaf_at)
+            x, y, p = _map_point(i, u, v, dt0, n, boxes, leaf_at)
+            # a point in a finest cell, its stencil inside the walls: Stam's, read off the map.
+            # Written in the loop: as a helper returning either stencil, the loop ran 2x slower.
+            xf, yf = np.floor(x), np.floor(y)
+            si, sj = int(xf), int(yf)
+            if 1 <= si < n and 1 <= sj < n and _is_cell(boxes, p):
+                a, bb, c, e, s1, t1 = (leaf_at[sj - 1, si - 1], leaf_at[sj, si - 1], leaf_at[sj - 1, si],
+                                       leaf_at[sj, si], x - xf, y - yf)
+            else:
+                a, bb, c, e, s1, t1 = _map_stencil(x, y, p, n, count, boxes, leaf_at)
+            s0, t0 = one - s1, one - t1
             d[i] = s0 * (t0 * d0[a] + t1 * d0[bb]) + s1 * (t0 * d0[c] + t1 * d0[e])
     else:
         for i in range(count):
@@ -717,9 +761,18 @@ def advect_velocity_leaves(u, v, u0, v0, dt0, nodes, leaves, count, n, position_
                            leaf_at, use_map):
     """advect_leaves of u0 into u and v0 into v, both traced through (u0, v0): one point search
     serves both components (the uniform solver's two advect calls, fused; same arithmetic)."""
-    if use_map:
+    one = u0.dtype.type(1.0)
+    if use_map:  # as advect_leaves
         for i in range(count):
-            a, b, c, e, s0, s1, t0, t1 = _map_trace(i, u0, v0, dt0, n, count, boxes, leaf_at)
+            x, y, p = _map_point(i, u0, v0, dt0, n, boxes, leaf_at)
+            xf, yf = np.floor(x), np.floor(y)
+            si, sj = int(xf), int(yf)
+            if 1 <= si < n and 1 <= sj < n and _is_cell(boxes, p):
+                a, b, c, e, s1, t1 = (leaf_at[sj - 1, si - 1], leaf_at[sj, si - 1], leaf_at[sj - 1, si],
+                                      leaf_at[sj, si], x - xf, y - yf)
+            else:
+                a, b, c, e, s1, t1 = _map_stencil(x, y, p, n, count, boxes, leaf_at)
+            s0, t0 = one - s1, one - t1
             u[i] = s0 * (t0 * u0[a] + t1 * u0[b]) + s1 * (t0 * u0[c] + t1 * u0[e])
             v[i] = s0 * (t0 * v0[a] + t1 * v0[b]) + s1 * (t0 * v0[c] + t1 * v0[e])
     else:

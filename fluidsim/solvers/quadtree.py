@@ -227,10 +227,10 @@ class QuadtreeSolver(CarriedScalars, Solver):
 
     def _project(self, u, v, p, div) -> None:
         qt.divergence_leaves(u, v, div, p, self.count, self.offsets, self.ids, self.length, self.direction,
-                             self._half_h, self.side, self.border_leaf)
+                             self._half_h, self.side, self.border_leaf, self.unit)
         self._solve(0, p, div, self._pressure_coefficients())
         qt.subtract_gradient_leaves(u, v, p, self.count, self.offsets, self.ids, self.length, self.direction,
-                                    self._half_n, self.areas, self.side, self.border_leaf, self.bx, self.by)
+                                    self._half_n, self.areas, self.side, self.border_leaf, self.bx, self.by, self.unit)
 
     def project(self, dt: float) -> None:
         if "diffuse_velocity" not in self.names:  # no viscosity: project the velocity itself
@@ -282,7 +282,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         div = np.zeros_like(self.u)
         p = np.zeros_like(self.u)
         qt.divergence_leaves(self.u, self.v, div, p, count, self.offsets, self.ids, self.length, self.direction,
-                             self._half_h, self.side, self.border_leaf)
+                             self._half_h, self.side, self.border_leaf, self.unit)
         physical = np.abs(-div[:count].astype(np.float64) * n2 / area)  # rhs = -A h^2 div
         box = self.nodes[self.leaves[:count]][:, [qt.I0, qt.I1, qt.J0, qt.J1]]
         low, high = core_margin(self.side), self.side - core_margin(self.side)
