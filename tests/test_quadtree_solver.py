@@ -14,7 +14,7 @@ from fluidsim.runner.frames import build_solver
 QUADTREE_KERNELS = [qt.split, qt.merge, qt.collect_leaves, qt.face_neighbours, qt.build_faces,
                     qt.set_border, qt.gauss_seidel_leaves, qt.divergence_leaves, qt.subtract_gradient_leaves,
                     qt.advect_leaves, qt.advect_velocity_leaves, qt.gather, qt.scatter, qt.mark_adaptation, qt.balance_marks, qt.apply_adaptation, qt.refine_all,
-                    qt.load_cells, qt.leaf_sums]
+                    qt.load_cells]
 
 EQUAL_SCRIPT = """
 import sys, numpy as np

@@ -340,9 +340,15 @@ CORNER_SW, CORNER_SE, CORNER_NW, CORNER_NE = 0, 1, 2, 3
 """Corner slots after the 4n border slots."""
 
 
+UNIT_FINEST, UNIT_COARSE = 1, 2
+"""build_faces' codes of a leaf whose stencil is the uniform grid's (one face per side, each of
+weight 1, the west one the previous position): a finest cell (whose solve coefficients are the
+same for all such leaves) or a wider leaf among equals; 0 otherwise."""
+
+
 @jit
 def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, direction_of, border_leaf, position_of,
-                boxes, leaf_at, use_map):
+                boxes, leaf_at, use_map, areas, weight_sums, unit):
     """CSR faces of every leaf, in the order E, S, N, W (the uniform stencil's summation order),
     in position space: the solver's arrays hold leaf ``position`` (row-major) at index position
     and the ghost slots after the leaves, at count + direction * n + cell (then 4 corners).
@@ -353,7 +359,10 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
     units), length = face length. border_leaf[direction * n + cell] = the position of the leaf
     along each border slot; position_of[node] = position of each leaf; boxes[position] = its
     cells [I0, I1) x [J0, J1), in position order, so that neighbours' geometry is read from
-    nearby memory. Returns the faces written.
+    nearby memory. Per leaf also its area (finest cells), the sum of its face weights and whether
+    its stencil is the uniform grid's (``unit``: UNIT_FINEST, UNIT_COARSE or 0: one face per
+    side, each of weight 1, the west one the previous position), which the sweeps sum without
+    weights. Returns the faces written.
     """
     n = nodes[ROOT, I1]
     for position in range(count):
@@ -381,6 +390,9 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
                     length[m + direction] = 1.0
                     direction_of[m + direction] = direction
                 m += 4
+                areas[position] = 1.0
+                weight_sums[position] = 4.0
+                unit[position] = UNIT_FINEST if west == position - 1 else 0
                 continue
         cx = 0.5 * (i0 + i1)
         cy = 0.5 * (j0 + j1)
@@ -428,6 +440,16 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
                 length[m] = face
                 direction_of[m] = direction
                 m += 1
+        total = 0.0
+        ones = True
+        for f in range(offsets[position], m):
+            total += weight[f]
+            ones = ones and weight[f] == 1.0
+        cells = (i1 - i0) * (j1 - j0)
+        areas[position] = cells
+        weight_sums[position] = total
+        uniform = m - offsets[position] == 4 and ones and ids[m - 1] == position - 1
+        unit[position] = 0 if not uniform else UNIT_FINEST if cells == 1 else UNIT_COARSE
     offsets[count] = m
     return m
 
@@ -476,19 +498,13 @@ def set_border(b, x, n, base, border_leaf):
     x[corner + CORNER_NE] = 0.5 * (x[north + n - 1] + x[east + n - 1])
 
 
-UNIT_FINEST, UNIT_COARSE = 1, 2
-"""leaf_sums' codes of a leaf whose stencil is the uniform grid's (one face per side, each of
-weight 1, the west one the previous position): a finest cell (whose solve coefficients are the
-same for all such leaves) or a wider leaf among equals; 0 otherwise."""
-
-
 @jit
 def gauss_seidel_leaves(b, x, rhs, a, c, count, offsets, ids, weight, iterations, n, border_leaf, unit, a1, c1):
     """x_i = (rhs_i + a_i sum_f w_f x_f) c_i over the leaves in row-major order, ``iterations``
     sweeps each followed by set_border: Stam's lin_solve on leaves (identical when uniform).
     Position space: leaf i is x[i], its ghosts follow at count.
 
-    A leaf with a uniform stencil (``unit``, from leaf_sums) sums it as the grid does, its west
+    A leaf with a uniform stencil (``unit``, from build_faces) sums it as the grid does, its west
     value from a register; a finest one also takes the grid's scalar coefficients (a1, c1: a_i
     and c_i of every such leaf). The same arithmetic, without the weight loads, the reload of
     the value just stored, or the per-leaf coefficient streams (whose addresses, relative to
@@ -1005,22 +1021,3 @@ def load_cells(nodes, leaves, count, cells, row):
             for i in range(nodes[k, I0], nodes[k, I1]):
                 total += cells[j, i]
         row[position] = total / area(nodes, k)
-
-
-@jit
-def leaf_sums(count, offsets, ids, weight, boxes, areas, weight_sums, unit):
-    """Per leaf position: its area (finest cells), the sum of its face weights, and whether its
-    stencil is the uniform grid's (``unit``: UNIT_FINEST, UNIT_COARSE or 0), which
-    gauss_seidel_leaves sums without weights."""
-    for position in range(count):
-        first, last = offsets[position], offsets[position + 1]
-        total = 0.0
-        ones = True
-        for f in range(first, last):
-            total += weight[f]
-            ones = ones and weight[f] == 1.0
-        weight_sums[position] = total
-        cells = (boxes[position, 1] - boxes[position, 0]) * (boxes[position, 3] - boxes[position, 2])
-        areas[position] = cells
-        uniform = last - first == 4 and ones and ids[first + 3] == position - 1
-        unit[position] = 0 if not uniform else UNIT_FINEST if cells == 1 else UNIT_COARSE

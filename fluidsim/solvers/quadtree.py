@@ -111,9 +111,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self.count = qt.collect_leaves(self.nodes, self.leaves)
         qt.build_faces(self.nodes, self.leaves, self.count, self.capacity, self.offsets, self.ids, self.weight,
                        self.length, self.direction, self.border_leaf, self.position_of, self.boxes, self.leaf_at,
-                       self._use_map)
-        qt.leaf_sums(self.count, self.offsets, self.ids, self.weight, self.boxes, self.areas, self.weight_sums,
-                     self.unit)
+                       self._use_map, self.areas, self.weight_sums, self.unit)
         self._coefficients = {}
 
     def _set_borders(self) -> None:
