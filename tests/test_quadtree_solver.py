@@ -418,3 +418,22 @@ def test_the_uniform_stencil_fast_path_is_the_weighted_face_sum(scene, solver, f
         results.append((div, u, v))
     for fast, general in zip(*results):
         assert np.array_equal(fast[:tree._live], general[:tree._live])
+
+
+@pytest.mark.parametrize("scene,solver", [("random", {}), ("plume", {"criterion": "activity", "balance": True})])
+def test_the_adaptations_relisted_leaves_are_the_trees_leaves_in_row_major_order(scene, solver):
+    """apply_adaptation lists the new leaves from the old ones and the marks (no walk of the tree):
+    after every adapting frame, the list equals collect_leaves' walk of the changed tree."""
+    config = {"name": "x", "algorithm": "quadtree", "scene": scene, "n": 48 * 48, "dt": 0.1, "seed": 1,
+              "solver": {"dtype": "float64", **solver}}
+    tree = build_solver(validate(config), threads=1)
+    changed = 0
+    for _ in range(8):
+        before = tree.count
+        tree.step(0.1)
+        walked = np.zeros_like(tree.leaves)
+        count = qt.collect_leaves(tree.nodes, walked)
+        assert count == tree.count
+        assert np.array_equal(walked[:count], tree.leaves[:count])
+        changed += tree.count != before
+    assert changed >= 3  # the tree did change on most frames

@@ -974,21 +974,64 @@ def balance_marks(nodes, leaves, count, offsets, ids, position_of, max_level, de
 
 
 @jit
-def apply_adaptation(nodes, meta, free, values, leaves, count, delta):
+def apply_adaptation(nodes, meta, free, values, leaves, count, delta, boxes, relisted):
     """Merge the marked sibling sets, then split the marked leaves (reusing the freed blocks).
-    values are in node space. Returns (merges, splits)."""
+    values are in node space. The new leaves go into ``relisted`` in row-major order, built from
+    the old ones (``leaves``, their cells ``boxes``) changed only where marked: no walk of the
+    tree, and a two-pass radix sort by lower-left cell on compact keys (collect_leaves' order).
+    Returns (merges, splits, the new leaf count)."""
+    marked = 0
+    for i in range(count):
+        if delta[i] == 1:
+            marked += 1
+    emitted = np.empty(count + 3 * marked, np.int64)
+    key_i = np.empty(count + 3 * marked, np.int64)
+    key_j = np.empty(count + 3 * marked, np.int64)
+    m = 0
     merges = 0
     for i in range(count):
         k = leaves[i]
-        if delta[i] == -1 and _judged_by(nodes, k) == k:
-            merge(nodes, meta, free, nodes[k, PARENT], values)
-            merges += 1
+        if delta[i] == -1:
+            if _judged_by(nodes, k) == k:
+                parent = nodes[k, PARENT]
+                merge(nodes, meta, free, parent, values)
+                merges += 1
+                emitted[m], key_i[m], key_j[m] = parent, nodes[parent, I0], nodes[parent, J0]
+                m += 1
+        elif delta[i] == 0:
+            emitted[m], key_i[m], key_j[m] = k, boxes[i, 0], boxes[i, 2]
+            m += 1
     splits = 0
     for i in range(count):
         if delta[i] == 1:
-            split(nodes, meta, free, leaves[i], values)
+            first = split(nodes, meta, free, leaves[i], values)
             splits += 1
-    return merges, splits
+            for q in range(4):
+                c = first + q
+                if area(nodes, c) > 0:
+                    emitted[m], key_i[m], key_j[m] = c, nodes[c, I0], nodes[c, J0]
+                    m += 1
+    n = nodes[ROOT, I1]
+    start = np.zeros(n + 1, np.int64)  # pass 1: stable by column
+    for r in range(m):
+        start[key_i[r] + 1] += 1
+    for key in range(n):
+        start[key + 1] += start[key]
+    by_column = np.empty(m, np.int64)
+    row_of = np.empty(m, np.int64)
+    for r in range(m):
+        slot = start[key_i[r]]
+        by_column[slot], row_of[slot] = emitted[r], key_j[r]
+        start[key_i[r]] = slot + 1
+    start[:] = 0  # pass 2: stable by row
+    for r in range(m):
+        start[row_of[r] + 1] += 1
+    for key in range(n):
+        start[key + 1] += start[key]
+    for r in range(m):
+        relisted[start[row_of[r]]] = by_column[r]
+        start[row_of[r]] += 1
+    return merges, splits, m
 
 
 @jit

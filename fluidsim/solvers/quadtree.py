@@ -75,6 +75,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self._use_map = params.lookup == "cell-map"
         self.leaf_at = np.zeros((n, n) if self._use_map else (1, 1), np.int32)
         self.boxes = np.zeros((max_leaves, 4), np.int64)  # each leaf's cells, in position order
+        self._relisted: int | None = None  # the leaf count an adaptation listed, until the faces follow
         self._rebuild()
         for name, key in (("d", "density"), ("u", "u"), ("v", "v")) + ((("e", "dye"),) if requires.two_fluids else ()):
             qt.load_cells(self.nodes, self.leaves, self.count, np.ascontiguousarray(fields[key], np.float64),
@@ -107,8 +108,12 @@ class QuadtreeSolver(CarriedScalars, Solver):
 
     # -- tree ---------------------------------------------------------------------------
     def _rebuild(self) -> None:
-        """Leaves in row-major order, their faces and the border map, after the tree changed."""
-        self.count = qt.collect_leaves(self.nodes, self.leaves)
+        """Leaves in row-major order (relisted by the adaptation that changed the tree, or
+        collected from it), their faces and the border map."""
+        if self._relisted is None:
+            self.count = qt.collect_leaves(self.nodes, self.leaves)
+        else:
+            self.count, self._relisted = self._relisted, None
         qt.build_faces(self.nodes, self.leaves, self.count, self.capacity, self.offsets, self.ids, self.weight,
                        self.length, self.direction, self.border_leaf, self.position_of, self.boxes, self.leaf_at,
                        self._use_map, self.areas, self.weight_sums, self.unit)
@@ -175,9 +180,12 @@ class QuadtreeSolver(CarriedScalars, Solver):
             qt.balance_marks(self.nodes, self.leaves, self.count, self.offsets, self.ids, self.position_of,
                              self._max_level, self._delta)
         qt.scatter(self.fields, self.pf, self._carried, self.leaves, self.count)
-        merges, splits = qt.apply_adaptation(self.nodes, self.meta, self.free, self.fields, self.leaves, self.count,
-                                             self._delta)
+        # the new leaves overwrite the old list (read only before the kernel writes it); count,
+        # faces and position space follow in the neighbours stage, next
+        merges, splits, listed = qt.apply_adaptation(self.nodes, self.meta, self.free, self.fields, self.leaves,
+                                                     self.count, self._delta, self.boxes, self.leaves)
         self._dirty = bool(merges or splits)
+        self._relisted = listed if self._dirty else None
 
     def exercise(self) -> None:
         """Adaptation's kernels (grading, scatter, split/merge, gather) with no mark set: a tiny
@@ -318,6 +326,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
 
     def restore(self, saved: dict[str, np.ndarray]) -> None:
         super().restore(saved)
+        self._relisted = None
         self._coefficients = {}  # per-leaf coefficients follow the restored tree
 
     def export(self) -> dict[str, np.ndarray]:
