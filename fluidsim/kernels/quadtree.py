@@ -895,11 +895,16 @@ def mark_adaptation(nodes, values, leaves, count, offsets, ids, position_of, cri
         hot[i] = flag
         delta[i] = 1 if flag and may_split(nodes, leaves[i], max_level) else 0
     marks = 0
+    n = nodes[ROOT, I1]
+    halves_evenly = n & (n - 1) == 0  # a power of two: no split makes an empty child
     for i in range(count):
         k = leaves[i]
         if delta[i] == 1:
             marks += 1
-        if _judged_by(nodes, k) != k:
+        if halves_evenly:  # the judge is the first child of its block (blocks start at 1 + 4b)
+            if k == ROOT or (k - 1) % 4 != 0:
+                continue
+        elif _judged_by(nodes, k) != k:
             continue  # a sibling set is judged once
         first = nodes[nodes[k, PARENT], CHILD]
         ok = True
