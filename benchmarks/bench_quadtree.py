@@ -2,7 +2,8 @@
 
 1. random, the essay's sizes and settings (configs/essay-*.yaml): median steady frame of each
    solver (the quadtree with Samet's search and with the cell map), each trial in a fresh
-   process with a primed cache, and their ratios.
+   process with a primed cache, in ROUNDS rounds of one trial per solver; the ratios are the
+   median over rounds of each round's ratio, with their range.
 2. plume (configs/plume.yaml, configs/plume-quadtree.yaml) at finest resolution 1024^2 and
    2048^2, with IEEE subnormals and flushed: 100 frames of each solver in this process (kernels
    compiled beforehand), median frame, total time, the quadtree density's relative L2 error
@@ -35,19 +36,33 @@ def load(name: str) -> dict:
     return yaml.safe_load((ROOT / "configs" / f"{name}.yaml").read_text())
 
 
+ROUNDS = 5
+"""Rounds of the random-scene comparison: each round runs one fresh-process trial of every solver
+in turn, so that the ratio of a round compares trials taken seconds apart (this VM's speed drifts
+by 1.5x over minutes, and a slow spell taken by one solver alone would read as a ratio)."""
+
+
 def random_rows() -> list[dict]:
     rows = []
+    solvers = (("eulerian", "essay-eulerian", {}), ("quadtree", "essay-quadtree", {}),
+               ("quadtree_map", "essay-quadtree", {"lookup": "cell-map"}))
     for side in ESSAY_SIDES:
-        row = {"n": side * side}
-        for column, name, solver in (("eulerian", "essay-eulerian", {}), ("quadtree", "essay-quadtree", {}),
-                                     ("quadtree_map", "essay-quadtree", {"lookup": "cell-map"})):
+        configs = {}
+        for column, name, solver in solvers:
             config = load(name)
             config = {**config, "n": side * side, "trials": 1, "solver": {**config.get("solver", {}), **solver}}
-            cache = primed_cache(config)
-            medians = [fluidsim_trial(config, "cached", cache)["steady_median_ms"] for _ in range(3)]
-            row[f"{column}_ms"] = statistics.median(medians)
-        row["ratio"] = row["quadtree_ms"] / row["eulerian_ms"]
-        row["ratio_map"] = row["quadtree_map_ms"] / row["eulerian_ms"]
+            configs[column] = (config, primed_cache(config))
+        medians = {column: [] for column in configs}
+        for _ in range(ROUNDS):
+            for column, (config, cache) in configs.items():
+                medians[column].append(fluidsim_trial(config, "cached", cache)["steady_median_ms"])
+        row = {"n": side * side, "rounds": ROUNDS}
+        for column in configs:
+            row[f"{column}_ms"] = statistics.median(medians[column])
+        for column, key in (("quadtree", "ratio"), ("quadtree_map", "ratio_map")):
+            ratios = [q / e for q, e in zip(medians[column], medians["eulerian"])]
+            row[key] = statistics.median(ratios)
+            row[f"{key}_range"] = f"{min(ratios):.2f}-{max(ratios):.2f}"
         rows.append(row)
         print(row, flush=True)
     return rows
@@ -124,7 +139,8 @@ def main(cc: str = "cc") -> None:
     write_tables({"quadtree_random": random, "quadtree_plume": plume, "quadtree_trade": trade})
     text = "\n\n".join([
         "### Quadtree on `random` (essay settings), median steady frame, ms", markdown_table(
-            random, ["n", "eulerian_ms", "quadtree_ms", "ratio", "quadtree_map_ms", "ratio_map"]),
+            random, ["n", "eulerian_ms", "quadtree_ms", "ratio", "ratio_range", "quadtree_map_ms", "ratio_map",
+                     "ratio_map_range"]),
         f"### Quadtree on `plume`, {FRAMES} frames (median of the second half; total includes the tree's warm-up)",
         markdown_table(plume, list(plume[0])),
         "### Trade curve (velocity_tolerance)", markdown_table(trade, list(trade[0])),

@@ -348,7 +348,7 @@ same for all such leaves) or a wider leaf among equals; 0 otherwise."""
 
 @jit
 def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, direction_of, border_leaf, position_of,
-                boxes, leaf_at, use_map, areas, weight_sums, unit):
+                boxes, leaf_at, use_map, areas, weight_sums, unit, centres):
     """CSR faces of every leaf, in the order E, S, N, W (the uniform stencil's summation order),
     in position space: the solver's arrays hold leaf ``position`` (row-major) at index position
     and the ghost slots after the leaves, at count + direction * n + cell (then 4 corners).
@@ -362,7 +362,8 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
     nearby memory. Per leaf also its area (finest cells), the sum of its face weights and whether
     its stencil is the uniform grid's (``unit``: UNIT_FINEST, UNIT_COARSE or 0: one face per
     side, each of weight 1, the west one the previous position), which the sweeps sum without
-    weights. Returns the faces written.
+    weights, and its centre in Stam units (``centres[0]``, ``centres[1]``, in the fields' dtype,
+    where back-traces start). Returns the faces written.
     """
     n = nodes[ROOT, I1]
     for position in range(count):
@@ -372,6 +373,8 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
         boxes[position, 1] = nodes[k, I1]
         boxes[position, 2] = nodes[k, J0]
         boxes[position, 3] = nodes[k, J1]
+        centres[0, position] = 0.5 * (boxes[position, 0] + boxes[position, 1]) + 0.5  # Stam units
+        centres[1, position] = 0.5 * (boxes[position, 2] + boxes[position, 3]) + 0.5
     if use_map:
         paint_leaves(boxes, count, leaf_at)
     out = np.empty(4 * n + 4, np.int64)
@@ -682,16 +685,15 @@ def _lattice(x, low, high, n, ftype):
 
 
 @jit
-def _start(boxes, position, u, v, dt0, n, ftype):
+def _start(centres, position, u, v, dt0, n, ftype):
     """The back-traced point from the centre of the leaf at ``position``, clamped as Stam's advect."""
     half = ftype(0.5)
-    x = ftype(0.5 * (boxes[position, 0] + boxes[position, 1]) + 0.5) - dt0 * u[position]  # boxes: in position order
-    y = ftype(0.5 * (boxes[position, 2] + boxes[position, 3]) + 0.5) - dt0 * v[position]
-    return clamp_trace(x, y, half, ftype(n) + half)
+    return clamp_trace(centres[0, position] - dt0 * u[position], centres[1, position] - dt0 * v[position], half,
+                       ftype(n) + half)
 
 
 @jit
-def _tree_trace(nodes, leaves, position, u, v, dt0, n, position_of, base, boxes):
+def _tree_trace(nodes, leaves, position, u, v, dt0, n, position_of, base, centres):
     """Back-trace from the centre of the leaf at ``position``, clamped as Stam's advect; find
     the leaf holding the point (O(log n)), and interpolate between leaves: bilinearly on the
     lattice of that leaf's own spacing through its centre, each lattice point's value read from
@@ -699,7 +701,7 @@ def _tree_trace(nodes, leaves, position, u, v, dt0, n, position_of, base, boxes)
     uniform tree this is Stam's bilinear interpolation, operation for operation."""
     ftype = u.dtype.type
     one = ftype(1.0)
-    x, y = _start(boxes, position, u, v, dt0, n, ftype)
+    x, y = _start(centres, position, u, v, dt0, n, ftype)
     leaf = _climb_to(nodes, leaves[position], min(int(x - ftype(0.5)), n - 1), min(int(y - ftype(0.5)), n - 1))
     si0, si1, s1 = _lattice(x, nodes[leaf, I0], nodes[leaf, I1], n, ftype)
     sj0, sj1, t1 = _lattice(y, nodes[leaf, J0], nodes[leaf, J1], n, ftype)
@@ -708,11 +710,11 @@ def _tree_trace(nodes, leaves, position, u, v, dt0, n, position_of, base, boxes)
 
 
 @jit
-def _map_point(position, u, v, dt0, n, boxes, leaf_at):
+def _map_point(position, u, v, dt0, n, centres, leaf_at):
     """The back-traced point of the leaf at ``position`` (as _tree_trace) and the position of the
     leaf holding it, read from the cell map."""
     ftype = u.dtype.type
-    x, y = _start(boxes, position, u, v, dt0, n, ftype)
+    x, y = _start(centres, position, u, v, dt0, n, ftype)
     return x, y, leaf_at[min(int(y - ftype(0.5)), n - 1), min(int(x - ftype(0.5)), n - 1)]
 
 
@@ -746,19 +748,21 @@ def _map_slot(leaf_at, si, sj, n, base):
 
 
 @jit
-def advect_leaves(b, d, d0, u, v, dt0, nodes, leaves, count, n, position_of, border_leaf, boxes, leaf_at, use_map):
+def advect_leaves(b, d, d0, u, v, dt0, nodes, leaves, count, n, position_of, border_leaf, boxes, leaf_at, use_map,
+                  centres, areas):
     """Stam's semi-Lagrangian advect from each leaf centre: back-trace, clamp to [0.5, n + 0.5],
-    bilinear interpolation of d0 sampled at the four surrounding finest-cell centres (found by
-    the point search). A convex combination: no new extremum, for any dt. Position space."""
+    bilinear interpolation of d0 on the lattice of the leaf holding the traced point (_tree_trace;
+    with ``use_map`` every leaf read off the cell map). A convex combination: no new extremum,
+    for any dt. Position space."""
     one = d0.dtype.type(1.0)
     if use_map:  # one loop per lookup: a loop that branches between them per leaf ran 2x slower
         for i in range(count):
-            x, y, p = _map_point(i, u, v, dt0, n, boxes, leaf_at)
+            x, y, p = _map_point(i, u, v, dt0, n, centres, leaf_at)
             # a point in a finest cell, its stencil inside the walls: Stam's, read off the map.
             # Written in the loop: as a helper returning either stencil, the loop ran 2x slower.
             xf, yf = np.floor(x), np.floor(y)
             si, sj = int(xf), int(yf)
-            if 1 <= si < n and 1 <= sj < n and _is_cell(boxes, p):
+            if 1 <= si < n and 1 <= sj < n and areas[p] == 1:
                 a, bb, c, e, s1, t1 = (leaf_at[sj - 1, si - 1], leaf_at[sj, si - 1], leaf_at[sj - 1, si],
                                        leaf_at[sj, si], x - xf, y - yf)
             else:
@@ -767,23 +771,23 @@ def advect_leaves(b, d, d0, u, v, dt0, nodes, leaves, count, n, position_of, bor
             d[i] = s0 * (t0 * d0[a] + t1 * d0[bb]) + s1 * (t0 * d0[c] + t1 * d0[e])
     else:
         for i in range(count):
-            a, bb, c, e, s0, s1, t0, t1 = _tree_trace(nodes, leaves, i, u, v, dt0, n, position_of, count, boxes)
+            a, bb, c, e, s0, s1, t0, t1 = _tree_trace(nodes, leaves, i, u, v, dt0, n, position_of, count, centres)
             d[i] = s0 * (t0 * d0[a] + t1 * d0[bb]) + s1 * (t0 * d0[c] + t1 * d0[e])
     set_border(b, d, n, count, border_leaf)
 
 
 @jit
 def advect_velocity_leaves(u, v, u0, v0, dt0, nodes, leaves, count, n, position_of, border_leaf, bx, by, boxes,
-                           leaf_at, use_map):
+                           leaf_at, use_map, centres, areas):
     """advect_leaves of u0 into u and v0 into v, both traced through (u0, v0): one point search
     serves both components (the uniform solver's two advect calls, fused; same arithmetic)."""
     one = u0.dtype.type(1.0)
     if use_map:  # as advect_leaves
         for i in range(count):
-            x, y, p = _map_point(i, u0, v0, dt0, n, boxes, leaf_at)
+            x, y, p = _map_point(i, u0, v0, dt0, n, centres, leaf_at)
             xf, yf = np.floor(x), np.floor(y)
             si, sj = int(xf), int(yf)
-            if 1 <= si < n and 1 <= sj < n and _is_cell(boxes, p):
+            if 1 <= si < n and 1 <= sj < n and areas[p] == 1:
                 a, b, c, e, s1, t1 = (leaf_at[sj - 1, si - 1], leaf_at[sj, si - 1], leaf_at[sj - 1, si],
                                       leaf_at[sj, si], x - xf, y - yf)
             else:
@@ -793,7 +797,7 @@ def advect_velocity_leaves(u, v, u0, v0, dt0, nodes, leaves, count, n, position_
             v[i] = s0 * (t0 * v0[a] + t1 * v0[b]) + s1 * (t0 * v0[c] + t1 * v0[e])
     else:
         for i in range(count):
-            a, b, c, e, s0, s1, t0, t1 = _tree_trace(nodes, leaves, i, u0, v0, dt0, n, position_of, count, boxes)
+            a, b, c, e, s0, s1, t0, t1 = _tree_trace(nodes, leaves, i, u0, v0, dt0, n, position_of, count, centres)
             u[i] = s0 * (t0 * u0[a] + t1 * u0[b]) + s1 * (t0 * u0[c] + t1 * u0[e])
             v[i] = s0 * (t0 * v0[a] + t1 * v0[b]) + s1 * (t0 * v0[c] + t1 * v0[e])
     set_border(bx, u, n, count, border_leaf)

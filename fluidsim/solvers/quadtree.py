@@ -64,11 +64,12 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self.ids = np.zeros(max_faces, np.int32)  # half the index traffic of the CSR sweeps
         self.weight = np.zeros(max_faces, dtype)
         self.length = np.zeros(max_faces, dtype)
-        self.direction = np.zeros(max_faces, np.int64)
+        self.direction = np.zeros(max_faces, np.int8)
         self.border_leaf = np.zeros(4 * n, np.int64)
         self.areas = np.zeros(max_leaves, dtype)
         self.weight_sums = np.zeros(max_leaves, dtype)
         self.unit = np.zeros(max_leaves, np.int8)
+        self.centres = np.zeros((2, max_leaves), dtype)
         self.count = 0
         # the cell map (lookup: cell-map): the position of the leaf over each finest cell; 1 x 1 and
         # unused for the tree's searches
@@ -116,7 +117,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
             self.count, self._relisted = self._relisted, None
         qt.build_faces(self.nodes, self.leaves, self.count, self.capacity, self.offsets, self.ids, self.weight,
                        self.length, self.direction, self.border_leaf, self.position_of, self.boxes, self.leaf_at,
-                       self._use_map, self.areas, self.weight_sums, self.unit)
+                       self._use_map, self.areas, self.weight_sums, self.unit, self.centres)
         self._coefficients = {}
 
     def _set_borders(self) -> None:
@@ -249,7 +250,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         dt0 = self.ftype(dt * self.side)
         qt.advect_velocity_leaves(self.u, self.v, self.u0, self.v0, dt0, self.nodes, self.leaves, self.count,
                                   self.side, self.position_of, self.border_leaf, self.bx, self.by, self.boxes,
-                                  self.leaf_at, self._use_map)
+                                  self.leaf_at, self._use_map, self.centres, self.areas)
 
     def reproject(self, dt: float) -> None:
         self._project(self.u, self.v, self.u0, self.v0)
@@ -267,7 +268,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
             x0[:self._live] = x[:self._live]
         qt.advect_leaves(np.int64(0), x, x0, self.u, self.v, self.ftype(dt * self.side), self.nodes,
                          self.leaves, self.count, self.side, self.position_of, self.border_leaf, self.boxes,
-                         self.leaf_at, self._use_map)
+                         self.leaf_at, self._use_map, self.centres, self.areas)
 
     # -- observation --------------------------------------------------------------------
     def _uniform(self, row: np.ndarray) -> np.ndarray:
@@ -321,6 +322,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
                 "leaves": self.leaves, "position_of": self.position_of, "offsets": self.offsets, "ids": self.ids,
                 "weight": self.weight, "length": self.length, "direction": self.direction,
                 "border_leaf": self.border_leaf, "areas": self.areas, "weight_sums": self.weight_sums, "unit": self.unit,
+                "centres": self.centres,
                 "hot": self._hot, "delta": self._delta, "leaf_at": self.leaf_at,
                 "boxes": self.boxes}
 
