@@ -383,22 +383,29 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
     for position in range(count):
         offsets[position] = m
         i0, i1, j0, j1 = boxes[position, 0], boxes[position, 1], boxes[position, 2], boxes[position, 3]
-        if use_map and i1 - i0 == 1 and j1 - j0 == 1 and 0 < i0 and i1 < n and 0 < j0 and j1 < n:
-            # a finest cell inside the walls among finest cells: the grid's stencil, read off the map
-            east, south, north, west = leaf_at[j0, i1], leaf_at[j0 - 1, i0], leaf_at[j1, i0], leaf_at[j0, i0 - 1]
-            if _is_cell(boxes, east) and _is_cell(boxes, south) and _is_cell(boxes, north) and _is_cell(boxes, west):
-                ids[m], ids[m + 1], ids[m + 2], ids[m + 3] = east, south, north, west
-                for direction in range(4):
-                    weight[m + direction] = 1.0
-                    length[m + direction] = 1.0
-                    direction_of[m + direction] = direction
-                m += 4
-                areas[position] = 1.0
-                weight_sums[position] = 4.0
-                unit[position] = UNIT_FINEST if west == position - 1 else 0
-                continue
         cx = 0.5 * (i0 + i1)
         cy = 0.5 * (j0 + j1)
+        if use_map and i1 - i0 == 1 and j1 - j0 == 1 and 0 < i0 and i1 < n and 0 < j0 and j1 < n:
+            # a finest cell inside the walls: one neighbour per side (none is finer), read off the
+            # map; the general formulas below with face length 1 (weight 1 among finest cells)
+            east, south, north, west = leaf_at[j0, i1], leaf_at[j0 - 1, i0], leaf_at[j1, i0], leaf_at[j0, i0 - 1]
+            ids[m], ids[m + 1], ids[m + 2], ids[m + 3] = east, south, north, west
+            total = 0.0
+            for direction in range(4):
+                pt = ids[m + direction]
+                if direction == EAST or direction == WEST:
+                    distance = abs(0.5 * (boxes[pt, 0] + boxes[pt, 1]) - cx)
+                else:
+                    distance = abs(0.5 * (boxes[pt, 2] + boxes[pt, 3]) - cy)
+                weight[m + direction] = 1.0 if distance == 1.0 else 1.0 / distance
+                length[m + direction] = 1.0
+                direction_of[m + direction] = direction
+                total += weight[m + direction]
+            m += 4
+            areas[position] = 1.0
+            weight_sums[position] = total
+            unit[position] = UNIT_FINEST if total == 4.0 and west == position - 1 else 0
+            continue
         for direction in range(4):
             if use_map:  # the leaves across each face, read off the map (a helper called per direction ran 10x slower)
                 if direction == EAST:
@@ -905,12 +912,22 @@ def mark_adaptation(nodes, values, leaves, count, offsets, ids, position_of, cri
         k = leaves[i]
         if delta[i] == 1:
             marks += 1
-        if halves_evenly:  # the judge is the first child of its block (blocks start at 1 + 4b)
-            if k == ROOT or (k - 1) % 4 != 0:
+        # a sibling set is judged once, by its first non-empty child (_judged_by), found from k's
+        # place in its block (blocks start at 1 + 4b) without reading the parent
+        if k == ROOT:
+            continue
+        q = (k - 1) % 4
+        if halves_evenly:
+            if q != 0:
                 continue
-        elif _judged_by(nodes, k) != k:
-            continue  # a sibling set is judged once
-        first = nodes[nodes[k, PARENT], CHILD]
+        else:
+            judge = True
+            for r in range(q):
+                if area(nodes, k - q + r) > 0:
+                    judge = False
+            if not judge:
+                continue
+        first = k - q  # the block of k (its parent's children)
         ok = True
         low = np.inf
         high = -np.inf
