@@ -377,7 +377,7 @@ def test_the_cell_map_lookup_changes_no_bit(scene, solver, side):
 def test_the_uniform_stencil_fast_path_is_the_weighted_face_sum(scene, solver, fast_kind):
     """gauss_seidel_leaves sums a leaf flagged unit (four faces of weight 1, west = the previous
     leaf) without weights, the west value from a register and, for a finest leaf, with scalar
-    coefficients. On adapted trees holding leaves of both kinds and general ones, the sweep
+    coefficients, and a leaf of four faces of other weights unrolled. On adapted trees holding leaves of both kinds and general ones, the sweep
     equals the general weighted CSR sum over every leaf (unit flags cleared) to rounding (FMA
     contraction fuses the two forms differently), and every flag is right by its definition.
     Divergence and gradient, which read a finest unit leaf's four faces directly, equal the face
@@ -388,13 +388,16 @@ def test_the_uniform_stencil_fast_path_is_the_weighted_face_sum(scene, solver, f
     for _ in range(6):
         tree.step(0.1)
     count = tree.count
-    kinds = np.bincount(tree.unit[:count], minlength=3)
-    assert kinds[0] > 0 and kinds[fast_kind] > 0, kinds
+    kinds = np.bincount(tree.unit[:count], minlength=4)
+    assert kinds[0] + kinds[qt.FOUR_FACES] > 0 and kinds[fast_kind] > 0, kinds
     for position in range(count):
         faces = slice(tree.offsets[position], tree.offsets[position + 1])
         uniform = (faces.stop - faces.start == 4 and np.all(tree.weight[faces] == 1.0)
                    and tree.ids[faces.stop - 1] == position - 1)
-        want = 0 if not uniform else qt.UNIT_FINEST if tree.areas[position] == 1 else qt.UNIT_COARSE
+        if uniform:
+            want = qt.UNIT_FINEST if tree.areas[position] == 1 else qt.UNIT_COARSE
+        else:
+            want = qt.FOUR_FACES if faces.stop - faces.start == 4 else 0
         assert tree.unit[position] == want
     for coefficients in (tree._solve_coefficients(1e-2, 0.1), tree._pressure_coefficients()):
         a, c, a1, c1 = coefficients

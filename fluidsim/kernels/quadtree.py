@@ -340,10 +340,11 @@ CORNER_SW, CORNER_SE, CORNER_NW, CORNER_NE = 0, 1, 2, 3
 """Corner slots after the 4n border slots."""
 
 
-UNIT_FINEST, UNIT_COARSE = 1, 2
-"""build_faces' codes of a leaf whose stencil is the uniform grid's (one face per side, each of
-weight 1, the west one the previous position): a finest cell (whose solve coefficients are the
-same for all such leaves) or a wider leaf among equals; 0 otherwise."""
+UNIT_FINEST, UNIT_COARSE, FOUR_FACES = 1, 2, 3
+"""build_faces' codes of a leaf's stencil: the uniform grid's (one face per side, each of weight 1,
+the west one the previous position) for a finest cell (whose solve coefficients are the same for
+all such leaves) or for a wider leaf among equals; else one face per side of any weights (a
+leaf beside coarser ones); 0 otherwise."""
 
 
 @jit
@@ -404,7 +405,7 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
             m += 4
             areas[position] = 1.0
             weight_sums[position] = total
-            unit[position] = UNIT_FINEST if total == 4.0 and west == position - 1 else 0
+            unit[position] = UNIT_FINEST if total == 4.0 and west == position - 1 else FOUR_FACES
             continue
         for direction in range(4):
             if use_map:  # the leaves across each face, read off the map (a helper called per direction ran 10x slower)
@@ -458,8 +459,9 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
         cells = (i1 - i0) * (j1 - j0)
         areas[position] = cells
         weight_sums[position] = total
-        uniform = m - offsets[position] == 4 and ones and ids[m - 1] == position - 1
-        unit[position] = 0 if not uniform else UNIT_FINEST if cells == 1 else UNIT_COARSE
+        four = m - offsets[position] == 4
+        uniform = four and ones and ids[m - 1] == position - 1
+        unit[position] = (UNIT_FINEST if cells == 1 else UNIT_COARSE) if uniform else FOUR_FACES if four else 0
     offsets[count] = m
     return m
 
@@ -529,6 +531,11 @@ def gauss_seidel_leaves(b, x, rhs, a, c, count, offsets, ids, weight, iterations
             else:
                 if kind == UNIT_COARSE:
                     acc = x[ids[f0]] + x[ids[f0 + 1]] + x[ids[f0 + 2]] + previous
+                elif kind == FOUR_FACES:  # the loop below, unrolled: no loop exit to mispredict
+                    acc = weight[f0] * x[ids[f0]]
+                    acc += weight[f0 + 1] * x[ids[f0 + 1]]
+                    acc += weight[f0 + 2] * x[ids[f0 + 2]]
+                    acc += weight[f0 + 3] * x[ids[f0 + 3]]
                 else:
                     acc = x.dtype.type(0)
                     for f in range(f0, offsets[i + 1]):
