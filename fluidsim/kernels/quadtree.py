@@ -871,7 +871,7 @@ def _active(values, k, density_level, velocity_level, keep_rows):
 
 @jit
 def mark_adaptation(nodes, values, leaves, count, offsets, ids, position_of, criterion, coarsen_threshold,
-                    refine_threshold, density_tolerance, velocity_tolerance, keep_rows, max_level, hot, delta):
+                    refine_threshold, density_tolerance, velocity_tolerance, keep_rows, max_level, hot, delta, unit):
     """Fill delta[position] for every leaf from the current tree; returns the marks made.
 
     SPREAD (the essay's): split a leaf when the density spread over it and its face neighbours
@@ -905,10 +905,16 @@ def mark_adaptation(nodes, values, leaves, count, offsets, ids, position_of, cri
         else:
             low = values[0, i]
             high = values[0, i]
-            for f in range(offsets[i], offsets[i + 1]):
-                value = values[0, ids[f]]  # ghost slots hold copies of the leaf along them
-                low = min(low, value)
-                high = max(high, value)
+            f0 = offsets[i]
+            if unit[i] != 0:  # four faces (build_faces' codes): unrolled
+                e, s, nn, w = values[0, ids[f0]], values[0, ids[f0 + 1]], values[0, ids[f0 + 2]], values[0, ids[f0 + 3]]
+                low = min(low, min(min(e, s), min(nn, w)))
+                high = max(high, max(max(e, s), max(nn, w)))
+            else:
+                for f in range(f0, offsets[i + 1]):
+                    value = values[0, ids[f]]  # ghost slots hold copies of the leaf along them
+                    low = min(low, value)
+                    high = max(high, value)
             flag = high - low > refine_threshold
         hot[i] = flag
         delta[i] = 1 if flag and may_split(nodes, leaves[i], max_level) else 0

@@ -170,7 +170,8 @@ class QuadtreeSolver(CarriedScalars, Solver):
             return
         marks = qt.mark_adaptation(self.nodes, self.pf, self.leaves, self.count, self.offsets, self.ids,
                                    self.position_of, self._criterion, p.coarsen_threshold, p.refine_threshold, p.density_tolerance,
-                                   p.velocity_tolerance, self._keep_rows, self._max_level, self._hot, self._delta)
+                                   p.velocity_tolerance, self._keep_rows, self._max_level, self._hot, self._delta,
+                                   self.unit)
         if marks:
             self._apply_marks(p.balance)
 
