@@ -274,10 +274,11 @@ class QuadtreeSolver(CarriedScalars, Solver):
     # -- observation --------------------------------------------------------------------
     def _uniform(self, row: np.ndarray) -> np.ndarray:
         """A leaf field (position space) resampled onto the finest uniform grid (side, side), row = y."""
+        if self._use_map:
+            return row[:self.count][self.leaf_at]  # the map holds each cell's leaf position
         out = np.empty((self.side, self.side), row.dtype)
-        nodes = self.nodes
-        for position, k in enumerate(self.leaves[:self.count]):
-            out[nodes[k, qt.J0]:nodes[k, qt.J1], nodes[k, qt.I0]:nodes[k, qt.I1]] = row[position]
+        for position, (i0, i1, j0, j1) in enumerate(self.boxes[:self.count]):
+            out[j0:j1, i0:i1] = row[position]
         return out
 
     def diagnostics(self) -> dict[str, float]:
@@ -292,7 +293,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         qt.divergence_leaves(self.u, self.v, div, p, count, self.offsets, self.ids, self.length, self.direction,
                              self._half_h, self.side, self.border_leaf, self.unit)
         physical = np.abs(-div[:count].astype(np.float64) * n2 / area)  # rhs = -A h^2 div
-        box = self.nodes[self.leaves[:count]][:, [qt.I0, qt.I1, qt.J0, qt.J1]]
+        box = self.boxes[:count]  # each leaf's [I0, I1) x [J0, J1), in position order
         low, high = core_margin(self.side), self.side - core_margin(self.side)
         core = (box[:, 0] >= low) & (box[:, 1] <= high) & (box[:, 2] >= low) & (box[:, 3] <= high)
         return {
@@ -333,9 +334,8 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self._coefficients = {}  # per-leaf coefficients follow the restored tree
 
     def export(self) -> dict[str, np.ndarray]:
-        leaves = self.leaves[:self.count]
         out = {"density": self._uniform(self.d), "u": self._uniform(self.u), "v": self._uniform(self.v),
-               "leaves": self.nodes[leaves][:, [qt.I0, qt.I1, qt.J0, qt.J1]].copy()}
+               "leaves": self.boxes[:self.count].copy()}
         if self.requires.two_fluids:
             out["dye"] = self._uniform(self.e)
         return out
