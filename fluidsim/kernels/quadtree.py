@@ -570,11 +570,15 @@ def _face_sums(along_x, along_y, position, offsets, ids, length, direction_of):
 def divergence_leaves(u, v, rhs, p, count, offsets, ids, length, direction_of, half_h, n, border_leaf, unit):
     """rhs_i = -h/2 (sum_E l u - sum_W l u + sum_N l v - sum_S l v), p = 0: the cell's own value
     cancels from the Green-Gauss sum since a rectangle's opposite faces have equal length. A
-    finest leaf with a uniform stencil (``unit``) reads its four faces directly."""
+    leaf of one face per side (``unit`` nonzero) reads its four faces directly."""
     for i in range(count):
-        if unit[i] == UNIT_FINEST:  # unit lengths, one face per side in the order E, S, N, W
-            f0 = offsets[i]
+        kind = unit[i]
+        f0 = offsets[i]
+        if kind == UNIT_FINEST:  # unit lengths, one face per side in the order E, S, N, W
             east, south, north, west = u[ids[f0]], v[ids[f0 + 1]], v[ids[f0 + 2]], u[ids[f0 + 3]]
+        elif kind != 0:  # one face per side: _face_sums unrolled
+            east, south = length[f0] * u[ids[f0]], length[f0 + 1] * v[ids[f0 + 1]]
+            north, west = length[f0 + 2] * v[ids[f0 + 2]], length[f0 + 3] * u[ids[f0 + 3]]
         else:
             east, west, north, south = _face_sums(u, v, i, offsets, ids, length, direction_of)
         rhs[i] = -half_h * (east - west + north - south)
@@ -588,9 +592,13 @@ def subtract_gradient_leaves(u, v, p, count, offsets, ids, length, direction_of,
                              unit):
     """(u, v) -= Green-Gauss grad p = half_n / A_i (sum_E l p - sum_W l p, sum_N l p - sum_S l p)."""
     for i in range(count):
-        if unit[i] == UNIT_FINEST:
-            f0 = offsets[i]
+        kind = unit[i]
+        f0 = offsets[i]
+        if kind == UNIT_FINEST:
             east, south, north, west = p[ids[f0]], p[ids[f0 + 1]], p[ids[f0 + 2]], p[ids[f0 + 3]]
+        elif kind != 0:
+            east, south = length[f0] * p[ids[f0]], length[f0 + 1] * p[ids[f0 + 1]]
+            north, west = length[f0 + 2] * p[ids[f0 + 2]], length[f0 + 3] * p[ids[f0 + 3]]
         else:
             east, west, north, south = _face_sums(p, p, i, offsets, ids, length, direction_of)
         scale = half_n / areas[i]
