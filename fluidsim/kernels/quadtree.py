@@ -304,12 +304,6 @@ def paint_leaves(boxes, count, leaf_at):
 
 
 @jit
-def _is_cell(boxes, position):
-    """Does the leaf at ``position`` cover a single finest cell?"""
-    return boxes[position, 1] - boxes[position, 0] == 1 and boxes[position, 3] - boxes[position, 2] == 1
-
-
-@jit
 def _map_run(leaf_at, line, lo, hi, vertical, out):
     """The distinct values of the cell map along one line of cells, from hi - 1 down to lo."""
     count = 0
