@@ -136,14 +136,14 @@ def _assert_map_faces_equal_samets(nodes, n):
                   "direction": np.zeros(4 * n * n + 4 * n + 16, np.int8), "border_leaf": np.zeros(4 * n, np.int64),
                   "position_of": np.zeros(capacity, np.int64), "boxes": np.zeros((n * n, 4), np.int64),
                   "leaf_at": np.full((n, n), -1, np.int32), "areas": np.zeros(n * n), "weight_sums": np.zeros(n * n),
-                  "unit": np.zeros(n * n, np.int8), "centres": np.zeros((2, n * n))}
+                  "stencil": np.zeros(n * n, np.int8), "centres": np.zeros((2, n * n))}
         faces = qt.build_faces(nodes, leaves, count, capacity, arrays["offsets"], arrays["ids"], arrays["weight"],
                                arrays["length"], arrays["direction"], arrays["border_leaf"], arrays["position_of"],
                                arrays["boxes"], arrays["leaf_at"], use_map, arrays["areas"], arrays["weight_sums"],
-                               arrays["unit"], arrays["centres"])
+                               arrays["stencil"], arrays["centres"])
         built[use_map] = (faces, arrays)
     assert built[False][0] == built[True][0]
-    for name in ("offsets", "ids", "weight", "length", "direction", "border_leaf", "boxes", "areas", "weight_sums", "unit",
+    for name in ("offsets", "ids", "weight", "length", "direction", "border_leaf", "boxes", "areas", "weight_sums", "stencil",
                  "centres"):
         assert np.array_equal(built[False][1][name], built[True][1][name]), name
     leaf_at = built[True][1]["leaf_at"]

@@ -378,7 +378,7 @@ def test_the_uniform_stencil_fast_path_is_the_weighted_face_sum(scene, solver, f
     """gauss_seidel_leaves sums a leaf flagged unit (four faces of weight 1, west = the previous
     leaf) without weights, the west value from a register and, for a finest leaf, with scalar
     coefficients, and a leaf of four faces of other weights unrolled. On adapted trees holding leaves of both kinds and general ones, the sweep
-    equals the general weighted CSR sum over every leaf (unit flags cleared) to rounding (FMA
+    equals the general weighted CSR sum over every leaf (stencil codes cleared) to rounding (FMA
     contraction fuses the two forms differently), and every flag is right by its definition.
     Divergence and gradient, which read a finest unit leaf's four faces directly, equal the face
     sums exactly."""
@@ -388,7 +388,7 @@ def test_the_uniform_stencil_fast_path_is_the_weighted_face_sum(scene, solver, f
     for _ in range(6):
         tree.step(0.1)
     count = tree.count
-    kinds = np.bincount(tree.unit[:count], minlength=4)
+    kinds = np.bincount(tree.stencil[:count], minlength=4)
     assert kinds[0] + kinds[qt.FOUR_FACES] > 0 and kinds[fast_kind] > 0, kinds
     for position in range(count):
         faces = slice(tree.offsets[position], tree.offsets[position + 1])
@@ -398,26 +398,26 @@ def test_the_uniform_stencil_fast_path_is_the_weighted_face_sum(scene, solver, f
             want = qt.UNIT_FINEST if tree.areas[position] == 1 else qt.UNIT_COARSE
         else:
             want = qt.FOUR_FACES if faces.stop - faces.start == 4 else 0
-        assert tree.unit[position] == want
+        assert tree.stencil[position] == want
     for coefficients in (tree._solve_coefficients(1e-2, 0.1), tree._pressure_coefficients()):
         a, c, a1, c1 = coefficients
-        finest = tree.unit[:count] == qt.UNIT_FINEST
+        finest = tree.stencil[:count] == qt.UNIT_FINEST
         assert np.all(a[finest] == a1) and np.all(c[finest] == c1)  # the scalars are the per-leaf values
         rhs = tree.d.copy()
         fast, general = tree.u.copy(), tree.u.copy()
         args = (count, tree.offsets, tree.ids, tree.weight, 10, tree.side, tree.border_leaf)
-        qt.gauss_seidel_leaves(np.int64(0), fast, rhs, a, c, *args, tree.unit, a1, c1)
-        qt.gauss_seidel_leaves(np.int64(0), general, rhs, a, c, *args, np.zeros_like(tree.unit), a1, c1)
+        qt.gauss_seidel_leaves(np.int64(0), fast, rhs, a, c, *args, tree.stencil, a1, c1)
+        qt.gauss_seidel_leaves(np.int64(0), general, rhs, a, c, *args, np.zeros_like(tree.stencil), a1, c1)
         scale = np.abs(general[:count]).max()
         assert np.abs(fast[:count] - general[:count]).max() <= 1e-12 * scale
     # divergence and gradient read a finest unit leaf's four faces directly: exactly the face sums
     results = []
-    for unit in (tree.unit, np.zeros_like(tree.unit)):
+    for stencil in (tree.stencil, np.zeros_like(tree.stencil)):
         u, v, div, p = tree.u.copy(), tree.v.copy(), np.zeros_like(tree.u), np.zeros_like(tree.u)
         faces = (count, tree.offsets, tree.ids, tree.length, tree.direction)
-        qt.divergence_leaves(u, v, div, p, *faces, tree._half_h, tree.side, tree.border_leaf, unit)
+        qt.divergence_leaves(u, v, div, p, *faces, tree._half_h, tree.side, tree.border_leaf, stencil)
         qt.subtract_gradient_leaves(u, v, tree.d.copy(), *faces, tree._half_n, tree.areas, tree.side, tree.border_leaf,
-                                    tree.bx, tree.by, unit)
+                                    tree.bx, tree.by, stencil)
         results.append((div, u, v))
     for fast, general in zip(*results):
         assert np.array_equal(fast[:tree._live], general[:tree._live])

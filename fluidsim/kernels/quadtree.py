@@ -343,7 +343,7 @@ leaf beside coarser ones); 0 otherwise."""
 
 @jit
 def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, direction_of, border_leaf, position_of,
-                boxes, leaf_at, use_map, areas, weight_sums, unit, centres):
+                boxes, leaf_at, use_map, areas, weight_sums, stencil, centres):
     """CSR faces of every leaf, in the order E, S, N, W (the uniform stencil's summation order),
     in position space: the solver's arrays hold leaf ``position`` (row-major) at index position
     and the ghost slots after the leaves, at count + direction * n + cell (then 4 corners).
@@ -354,10 +354,9 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
     units), length = face length. border_leaf[direction * n + cell] = the position of the leaf
     along each border slot; position_of[node] = position of each leaf; boxes[position] = its
     cells [I0, I1) x [J0, J1), in position order, so that neighbours' geometry is read from
-    nearby memory. Per leaf also its area (finest cells), the sum of its face weights and whether
-    its stencil is the uniform grid's (``unit``: UNIT_FINEST, UNIT_COARSE or 0: one face per
-    side, each of weight 1, the west one the previous position), which the sweeps sum without
-    weights, and its centre in Stam units (``centres[0]``, ``centres[1]``, in the fields' dtype,
+    nearby memory. Per leaf also its area (finest cells), the sum of its face weights, its
+    stencil's code (``stencil``: UNIT_FINEST, UNIT_COARSE, FOUR_FACES or 0), which the sweeps'
+    fast paths read, and its centre in Stam units (``centres[0]``, ``centres[1]``, in the fields' dtype,
     where back-traces start). Returns the faces written.
     """
     n = nodes[ROOT, I1]
@@ -399,7 +398,7 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
             m += 4
             areas[position] = 1.0
             weight_sums[position] = total
-            unit[position] = UNIT_FINEST if total == 4.0 and west == position - 1 else FOUR_FACES
+            stencil[position] = UNIT_FINEST if total == 4.0 and west == position - 1 else FOUR_FACES
             continue
         for direction in range(4):
             if use_map:  # the leaves across each face, read off the map (a helper called per direction ran 10x slower)
@@ -455,7 +454,7 @@ def build_faces(nodes, leaves, count, capacity, offsets, ids, weight, length, di
         weight_sums[position] = total
         four = m - offsets[position] == 4
         uniform = four and ones and ids[m - 1] == position - 1
-        unit[position] = (UNIT_FINEST if cells == 1 else UNIT_COARSE) if uniform else FOUR_FACES if four else 0
+        stencil[position] = (UNIT_FINEST if cells == 1 else UNIT_COARSE) if uniform else FOUR_FACES if four else 0
     offsets[count] = m
     return m
 
@@ -505,12 +504,12 @@ def set_border(b, x, n, base, border_leaf):
 
 
 @jit
-def gauss_seidel_leaves(b, x, rhs, a, c, count, offsets, ids, weight, iterations, n, border_leaf, unit, a1, c1):
+def gauss_seidel_leaves(b, x, rhs, a, c, count, offsets, ids, weight, iterations, n, border_leaf, stencil, a1, c1):
     """x_i = (rhs_i + a_i sum_f w_f x_f) c_i over the leaves in row-major order, ``iterations``
     sweeps each followed by set_border: Stam's lin_solve on leaves (identical when uniform).
     Position space: leaf i is x[i], its ghosts follow at count.
 
-    A leaf with a uniform stencil (``unit``, from build_faces) sums it as the grid does, its west
+    A leaf with a uniform stencil (``stencil``, from build_faces) sums it as the grid does, its west
     value from a register; a finest one also takes the grid's scalar coefficients (a1, c1: a_i
     and c_i of every such leaf). The same arithmetic, without the weight loads, the reload of
     the value just stored, or the per-leaf coefficient streams (whose addresses, relative to
@@ -519,7 +518,7 @@ def gauss_seidel_leaves(b, x, rhs, a, c, count, offsets, ids, weight, iterations
         previous = x.dtype.type(0)  # a float64 literal would promote a float32 sum
         for i in range(count):
             f0 = offsets[i]
-            kind = unit[i]
+            kind = stencil[i]
             if kind == UNIT_FINEST:
                 previous = (rhs[i] + a1 * (x[ids[f0]] + x[ids[f0 + 1]] + x[ids[f0 + 2]] + previous)) * c1
             else:
@@ -561,12 +560,12 @@ def _face_sums(along_x, along_y, position, offsets, ids, length, direction_of):
 
 
 @jit
-def divergence_leaves(u, v, rhs, p, count, offsets, ids, length, direction_of, half_h, n, border_leaf, unit):
+def divergence_leaves(u, v, rhs, p, count, offsets, ids, length, direction_of, half_h, n, border_leaf, stencil):
     """rhs_i = -h/2 (sum_E l u - sum_W l u + sum_N l v - sum_S l v), p = 0: the cell's own value
     cancels from the Green-Gauss sum since a rectangle's opposite faces have equal length. A
-    leaf of one face per side (``unit`` nonzero) reads its four faces directly."""
+    leaf of one face per side (``stencil`` nonzero) reads its four faces directly."""
     for i in range(count):
-        kind = unit[i]
+        kind = stencil[i]
         f0 = offsets[i]
         if kind == UNIT_FINEST:  # unit lengths, one face per side in the order E, S, N, W
             east, south, north, west = u[ids[f0]], v[ids[f0 + 1]], v[ids[f0 + 2]], u[ids[f0 + 3]]
@@ -583,10 +582,10 @@ def divergence_leaves(u, v, rhs, p, count, offsets, ids, length, direction_of, h
 
 @jit
 def subtract_gradient_leaves(u, v, p, count, offsets, ids, length, direction_of, half_n, areas, n, border_leaf, bx, by,
-                             unit):
+                             stencil):
     """(u, v) -= Green-Gauss grad p = half_n / A_i (sum_E l p - sum_W l p, sum_N l p - sum_S l p)."""
     for i in range(count):
-        kind = unit[i]
+        kind = stencil[i]
         f0 = offsets[i]
         if kind == UNIT_FINEST:
             east, south, north, west = p[ids[f0]], p[ids[f0 + 1]], p[ids[f0 + 2]], p[ids[f0 + 3]]
@@ -873,7 +872,7 @@ def _active(values, k, density_level, velocity_level, keep_rows):
 
 @jit
 def mark_adaptation(nodes, values, leaves, count, offsets, ids, position_of, criterion, coarsen_threshold,
-                    refine_threshold, density_tolerance, velocity_tolerance, keep_rows, max_level, hot, delta, unit):
+                    refine_threshold, density_tolerance, velocity_tolerance, keep_rows, max_level, hot, delta, stencil):
     """Fill delta[position] for every leaf from the current tree; returns the marks made.
 
     SPREAD (the essay's): split a leaf when the density spread over it and its face neighbours
@@ -908,7 +907,7 @@ def mark_adaptation(nodes, values, leaves, count, offsets, ids, position_of, cri
             low = values[0, i]
             high = values[0, i]
             f0 = offsets[i]
-            if unit[i] != 0:  # four faces (build_faces' codes): unrolled
+            if stencil[i] != 0:  # four faces (build_faces' codes): unrolled
                 e, s, nn, w = values[0, ids[f0]], values[0, ids[f0 + 1]], values[0, ids[f0 + 2]], values[0, ids[f0 + 3]]
                 low = min(low, min(min(e, s), min(nn, w)))
                 high = max(high, max(max(e, s), max(nn, w)))

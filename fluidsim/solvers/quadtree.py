@@ -68,7 +68,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self.border_leaf = np.zeros(4 * n, np.int64)
         self.areas = np.zeros(max_leaves, dtype)
         self.weight_sums = np.zeros(max_leaves, dtype)
-        self.unit = np.zeros(max_leaves, np.int8)
+        self.stencil = np.zeros(max_leaves, np.int8)
         self.centres = np.zeros((2, max_leaves), dtype)
         self.count = 0
         # the cell map (lookup: cell-map): the position of the leaf over each finest cell; 1 x 1 and
@@ -117,7 +117,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
             self.count, self._relisted = self._relisted, None
         qt.build_faces(self.nodes, self.leaves, self.count, self.capacity, self.offsets, self.ids, self.weight,
                        self.length, self.direction, self.border_leaf, self.position_of, self.boxes, self.leaf_at,
-                       self._use_map, self.areas, self.weight_sums, self.unit, self.centres)
+                       self._use_map, self.areas, self.weight_sums, self.stencil, self.centres)
         self._coefficients = {}
 
     def _set_borders(self) -> None:
@@ -158,7 +158,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
     def _solve(self, b, x, rhs, coefficients):
         a, c, a1, c1 = coefficients
         qt.gauss_seidel_leaves(np.int64(b), x, rhs, a, c, self.count, self.offsets, self.ids, self.weight,
-                               self.params.iterations, self.side, self.border_leaf, self.unit, a1, c1)
+                               self.params.iterations, self.side, self.border_leaf, self.stencil, a1, c1)
 
     # -- stages -------------------------------------------------------------------------
     def adapt(self, dt: float) -> None:
@@ -171,7 +171,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         marks = qt.mark_adaptation(self.nodes, self.pf, self.leaves, self.count, self.offsets, self.ids,
                                    self.position_of, self._criterion, p.coarsen_threshold, p.refine_threshold, p.density_tolerance,
                                    p.velocity_tolerance, self._keep_rows, self._max_level, self._hot, self._delta,
-                                   self.unit)
+                                   self.stencil)
         if marks:
             self._apply_marks(p.balance)
 
@@ -235,10 +235,10 @@ class QuadtreeSolver(CarriedScalars, Solver):
 
     def _project(self, u, v, p, div) -> None:
         qt.divergence_leaves(u, v, div, p, self.count, self.offsets, self.ids, self.length, self.direction,
-                             self._half_h, self.side, self.border_leaf, self.unit)
+                             self._half_h, self.side, self.border_leaf, self.stencil)
         self._solve(0, p, div, self._pressure_coefficients())
         qt.subtract_gradient_leaves(u, v, p, self.count, self.offsets, self.ids, self.length, self.direction,
-                                    self._half_n, self.areas, self.side, self.border_leaf, self.bx, self.by, self.unit)
+                                    self._half_n, self.areas, self.side, self.border_leaf, self.bx, self.by, self.stencil)
 
     def project(self, dt: float) -> None:
         if "diffuse_velocity" not in self.names:  # no viscosity: project the velocity itself
@@ -291,7 +291,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         div = np.zeros_like(self.u)
         p = np.zeros_like(self.u)
         qt.divergence_leaves(self.u, self.v, div, p, count, self.offsets, self.ids, self.length, self.direction,
-                             self._half_h, self.side, self.border_leaf, self.unit)
+                             self._half_h, self.side, self.border_leaf, self.stencil)
         physical = np.abs(-div[:count].astype(np.float64) * n2 / area)  # rhs = -A h^2 div
         box = self.boxes[:count]  # each leaf's [I0, I1) x [J0, J1), in position order
         low, high = core_margin(self.side), self.side - core_margin(self.side)
@@ -323,7 +323,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         return {"nodes": self.nodes, "meta": self.meta, "free": self.free, "fields": self.fields, "pf": self.pf,
                 "leaves": self.leaves, "position_of": self.position_of, "offsets": self.offsets, "ids": self.ids,
                 "weight": self.weight, "length": self.length, "direction": self.direction,
-                "border_leaf": self.border_leaf, "areas": self.areas, "weight_sums": self.weight_sums, "unit": self.unit,
+                "border_leaf": self.border_leaf, "areas": self.areas, "weight_sums": self.weight_sums, "stencil": self.stencil,
                 "centres": self.centres,
                 "hot": self._hot, "delta": self._delta, "leaf_at": self.leaf_at,
                 "boxes": self.boxes}
