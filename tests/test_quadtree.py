@@ -131,11 +131,11 @@ def _assert_map_faces_equal_samets(nodes, n):
     count = qt.collect_leaves(nodes, leaves)
     built = {}
     for use_map in (False, True):
-        arrays = {"offsets": np.zeros(n * n + 1, np.int64), "ids": np.zeros(4 * n * n + 4 * n + 16, np.int64),
+        arrays = {"offsets": np.zeros(n * n + 1, qt.INDEX), "ids": np.zeros(4 * n * n + 4 * n + 16, qt.INDEX),
                   "weight": np.zeros(4 * n * n + 4 * n + 16), "length": np.zeros(4 * n * n + 4 * n + 16),
-                  "direction": np.zeros(4 * n * n + 4 * n + 16, np.int8), "border_leaf": np.zeros(4 * n, np.int64),
+                  "direction": np.zeros(4 * n * n + 4 * n + 16, np.int8), "border_leaf": np.zeros(4 * n, qt.INDEX),
                   "position_of": np.zeros(capacity, np.int64), "boxes": np.zeros((n * n, 4), np.int64),
-                  "leaf_at": np.full((n, n), -1, np.int32), "areas": np.zeros(n * n), "weight_sums": np.zeros(n * n),
+                  "leaf_at": np.full((n, n), np.iinfo(qt.INDEX).max, qt.INDEX), "areas": np.zeros(n * n), "weight_sums": np.zeros(n * n),
                   "stencil": np.zeros(n * n, np.int8), "centres": np.zeros((2, n * n))}
         faces = qt.build_faces(nodes, leaves, count, capacity, arrays["offsets"], arrays["ids"], arrays["weight"],
                                arrays["length"], arrays["direction"], arrays["border_leaf"], arrays["position_of"],

@@ -33,6 +33,11 @@ STACK_SIZE = 64 * 3 + 4
 """Depth-first stack bound: three siblings wait per level, and a tree over int64 ranges has < 64 levels."""
 META_BLOCKS, META_FREE = 0, 1
 """meta[0]: child blocks ever allocated (high-water mark); meta[1]: blocks on the free stack."""
+INDEX = np.uint32
+"""Position-space indices the sweeps load and index with (faces' ``ids`` and ``offsets``, the cell
+map ``leaf_at``, ``border_leaf``): unsigned, so numba indexes with them without its
+negative-index wraparound (a shift, an and and an add per load, on the sweeps' path; as
+kernels/cells.py found for SPH), and 4 bytes each (up to 4.29e9 faces)."""
 
 
 def max_internal_nodes(n: int) -> int:
@@ -297,7 +302,7 @@ def face_neighbours(nodes, s, direction, border_base, out, stack):
 def paint_leaves(boxes, count, leaf_at):
     """leaf_at[j, i] = the position of the leaf over finest cell (i, j): the cell map, O(n^2)."""
     for position in range(count):
-        value = np.int32(position)
+        value = INDEX(position)
         for j in range(boxes[position, 2], boxes[position, 3]):
             for i in range(boxes[position, 0], boxes[position, 1]):
                 leaf_at[j, i] = value

@@ -60,12 +60,12 @@ class QuadtreeSolver(CarriedScalars, Solver):
         max_leaves, max_faces = n * n, 4 * n * n + 4 * n + 16
         self.position_of = np.zeros(self.capacity, np.int64)
         self.leaves = np.zeros(max_leaves, np.int64)
-        self.offsets = np.zeros(max_leaves + 1, np.int64)
-        self.ids = np.zeros(max_faces, np.int32)  # half the index traffic of the CSR sweeps
+        self.offsets = np.zeros(max_leaves + 1, qt.INDEX)
+        self.ids = np.zeros(max_faces, qt.INDEX)  # unsigned 4 bytes: no wraparound, half the index traffic
         self.weight = np.zeros(max_faces, dtype)
         self.length = np.zeros(max_faces, dtype)
         self.direction = np.zeros(max_faces, np.int8)
-        self.border_leaf = np.zeros(4 * n, np.int64)
+        self.border_leaf = np.zeros(4 * n, qt.INDEX)
         self.areas = np.zeros(max_leaves, dtype)
         self.weight_sums = np.zeros(max_leaves, dtype)
         self.stencil = np.zeros(max_leaves, np.int8)
@@ -74,7 +74,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         # the cell map (lookup: cell-map): the position of the leaf over each finest cell; 1 x 1 and
         # unused for the tree's searches
         self._use_map = params.lookup == "cell-map"
-        self.leaf_at = np.zeros((n, n) if self._use_map else (1, 1), np.int32)
+        self.leaf_at = np.zeros((n, n) if self._use_map else (1, 1), qt.INDEX)
         self.boxes = np.zeros((max_leaves, 4), np.int64)  # each leaf's cells, in position order
         self._relisted: int | None = None  # the leaf count an adaptation listed, until the faces follow
         self._rebuild()
