@@ -735,7 +735,7 @@ def _map_point(position, u, v, dt0, n, centres, leaf_at):
     leaf holding it, read from the cell map."""
     ftype = u.dtype.type
     x, y = _start(centres, position, u, v, dt0, n, ftype)
-    return x, y, leaf_at[min(int(y - ftype(0.5)), n - 1), min(int(x - ftype(0.5)), n - 1)]
+    return x, y, leaf_at[INDEX(min(int(y - ftype(0.5)), n - 1)), INDEX(min(int(x - ftype(0.5)), n - 1))]
 
 
 @jit
@@ -760,10 +760,12 @@ def _map_slot(leaf_at, si, sj, n, base):
     if si == 0 or si == n + 1 or sj == 0 or sj == n + 1:
         corner = base + 4 * n
         if si == 0:
-            return corner + CORNER_SW if sj == 0 else corner + CORNER_NW if sj == n + 1 else base + WEST * n + sj - 1
-        if si == n + 1:
-            return corner + CORNER_SE if sj == 0 else corner + CORNER_NE if sj == n + 1 else base + EAST * n + sj - 1
-        return base + SOUTH * n + si - 1 if sj == 0 else base + NORTH * n + si - 1
+            slot = corner + CORNER_SW if sj == 0 else corner + CORNER_NW if sj == n + 1 else base + WEST * n + sj - 1
+        elif si == n + 1:
+            slot = corner + CORNER_SE if sj == 0 else corner + CORNER_NE if sj == n + 1 else base + EAST * n + sj - 1
+        else:
+            slot = base + SOUTH * n + si - 1 if sj == 0 else base + NORTH * n + si - 1
+        return INDEX(slot)  # the map's type, so the caller's loads stay unsigned
     return leaf_at[sj - 1, si - 1]
 
 
