@@ -127,14 +127,14 @@ def test_the_cell_maps_fast_path_among_finest_cells_gives_samets_faces(n, merges
 
 def _assert_map_faces_equal_samets(nodes, n):
     capacity = nodes.shape[0]
-    leaves = np.zeros(n * n, np.int64)
+    leaves = np.zeros(n * n, qt.INDEX)  # the solver's types: the signatures it compiles
     count = qt.collect_leaves(nodes, leaves)
     built = {}
     for use_map in (False, True):
         arrays = {"offsets": np.zeros(n * n + 1, qt.INDEX), "ids": np.zeros(4 * n * n + 4 * n + 16, qt.INDEX),
                   "weight": np.zeros(4 * n * n + 4 * n + 16), "length": np.zeros(4 * n * n + 4 * n + 16),
                   "direction": np.zeros(4 * n * n + 4 * n + 16, np.int8), "border_leaf": np.zeros(4 * n, qt.INDEX),
-                  "position_of": np.zeros(capacity, np.int64), "boxes": np.zeros((n * n, 4), np.int64),
+                  "position_of": np.zeros(capacity, qt.INDEX), "boxes": np.zeros((n * n, 4), np.int64),
                   "leaf_at": np.full((n, n), np.iinfo(qt.INDEX).max, qt.INDEX), "areas": np.zeros(n * n), "weight_sums": np.zeros(n * n),
                   "stencil": np.zeros(n * n, np.int8), "centres": np.zeros((2, n * n))}
         faces = qt.build_faces(nodes, leaves, count, capacity, arrays["offsets"], arrays["ids"], arrays["weight"],

@@ -34,10 +34,10 @@ STACK_SIZE = 64 * 3 + 4
 META_BLOCKS, META_FREE = 0, 1
 """meta[0]: child blocks ever allocated (high-water mark); meta[1]: blocks on the free stack."""
 INDEX = np.uint32
-"""Position-space indices the sweeps load and index with (faces' ``ids`` and ``offsets``, the cell
-map ``leaf_at``, ``border_leaf``): unsigned, so numba indexes with them without its
-negative-index wraparound (a shift, an and and an add per load, on the sweeps' path; as
-kernels/cells.py found for SPH), and 4 bytes each (up to 4.29e9 faces)."""
+"""The solver's index arrays (faces' ``ids`` and ``offsets``, the cell map ``leaf_at``,
+``border_leaf``, ``leaves``, ``position_of``): unsigned, so numba indexes with the values they
+hold without its negative-index wraparound (a shift, an and and an add per load, on the
+sweeps' path; as kernels/cells.py found for SPH), and 4 bytes each (up to 4.29e9 faces)."""
 
 
 def max_internal_nodes(n: int) -> int:

@@ -58,8 +58,8 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self._max_level = np.int64(64 if params.max_level is None else params.max_level)  # 64: no limit
         qt.refine_all(self.nodes, self.meta, self.free, self.fields, self._max_level)
         max_leaves, max_faces = n * n, 4 * n * n + 4 * n + 16
-        self.position_of = np.zeros(self.capacity, np.int64)
-        self.leaves = np.zeros(max_leaves, np.int64)
+        self.position_of = np.zeros(self.capacity, qt.INDEX)
+        self.leaves = np.zeros(max_leaves, qt.INDEX)
         self.offsets = np.zeros(max_leaves + 1, qt.INDEX)
         self.ids = np.zeros(max_faces, qt.INDEX)  # unsigned 4 bytes: no wraparound, half the index traffic
         self.weight = np.zeros(max_faces, dtype)
