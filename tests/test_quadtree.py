@@ -230,3 +230,35 @@ def test_the_branch_free_lattice_is_the_lattice_bit_for_bit(n, data):
     want = lattice_by_definition(x, low, low + width, n)
     assert got[:2] == want[:2]
     assert np.float32(got[2]) == np.float32(want[2])
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=SIZES, operations=OPERATIONS, seed=st.integers(0, 1000))
+def test_an_adaptations_relisted_leaves_are_a_walk_of_the_changed_tree(n, operations, seed):
+    """apply_adaptation lists the new leaves from the old list and the marks (kept order, split
+    children above their parent's bottom row sorted and merged in): on random trees, sizes that
+    are not powers of two included, after random splits and merges, the list is exactly
+    collect_leaves' row-major walk of the changed tree."""
+    rng = np.random.default_rng(seed)
+    nodes, meta, free, values = random_tree(n, operations, rng)
+    leaves = np.zeros(n * n, qt.INDEX)
+    count = qt.collect_leaves(nodes, leaves)
+    position = {int(k): p for p, k in enumerate(leaves[:count])}
+    boxes = np.array([[nodes[k, qt.I0], nodes[k, qt.I1], nodes[k, qt.J0], nodes[k, qt.J1]] for k in leaves[:count]],
+                     np.int64)
+    delta = np.zeros(count, np.int8)
+    for p, k in enumerate(leaves[:count]):
+        if qt.can_split(nodes, k) and rng.uniform() < 0.3:
+            delta[p] = 1
+    parents = {int(nodes[k, qt.PARENT]) for k in leaves[:count] if nodes[k, qt.PARENT] >= 0}
+    for parent in sorted(parents):
+        children = [nodes[parent, qt.CHILD] + q for q in range(4)]
+        real = [c for c in children if qt.area(nodes, c) > 0]
+        if all(nodes[c, qt.CHILD] == qt.LEAF for c in children) and all(delta[position[c]] == 0 for c in real) \
+                and rng.uniform() < 0.5:
+            delta[[position[c] for c in real]] = -1
+    merges, splits, listed = qt.apply_adaptation(nodes, meta, free, values, leaves, count, delta, boxes, leaves)
+    assert splits == int((delta == 1).sum())
+    walked = np.zeros(n * n, qt.INDEX)
+    assert qt.collect_leaves(nodes, walked) == listed
+    assert np.array_equal(walked[:listed], leaves[:listed])

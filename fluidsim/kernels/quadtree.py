@@ -1024,18 +1024,27 @@ def balance_marks(nodes, leaves, count, offsets, ids, position_of, max_level, de
 def apply_adaptation(nodes, meta, free, values, leaves, count, delta, boxes, relisted):
     """Merge the marked sibling sets, then split the marked leaves (reusing the freed blocks).
     values are in node space. The new leaves go into ``relisted`` in row-major order, built from
-    the old ones (``leaves``, their cells ``boxes``) changed only where marked: no walk of the
-    tree, and a two-pass radix sort by lower-left cell on compact keys (collect_leaves' order).
-    Returns (merges, splits, the new leaf count)."""
+    the old ones (``leaves``, their cells ``boxes``) changed only where marked, with no walk of
+    the tree and no sort of the whole list. Returns (merges, splits, the new leaf count).
+
+    Row-major order is by lower-left cell (row, then column), and a change keeps most of it: a
+    merged parent has its judge's lower-left cell (the first non-empty child), and a split
+    leaf's children in its own bottom row follow one another from its lower-left cell, so the
+    old list with each judge replaced by its parent, the other merged siblings dropped, and
+    each split leaf replaced by its bottom-row children is still in order. Only the split
+    children in a higher row (two per split) are sorted, then merged in: O(leaves + s log s)
+    for s splits, reading the old list and its boxes in order."""
+    n = nodes[ROOT, I1]
     marked = 0
     for i in range(count):
         if delta[i] == 1:
             marked += 1
-    emitted = np.empty(count + 3 * marked, np.int64)
-    key_i = np.empty(count + 3 * marked, np.int64)
-    key_j = np.empty(count + 3 * marked, np.int64)
+    kept = np.empty(count + marked, np.int64)  # the old order, two slots per split leaf (-1: empty)
+    kept_key = np.empty(count + marked, np.int64)  # lower-left cell, row * n + column
+    split_at = np.empty(marked, np.int64)  # the first of each split leaf's two slots in kept
     m = 0
     merges = 0
+    splits = 0
     for i in range(count):
         k = leaves[i]
         if delta[i] == -1:
@@ -1043,42 +1052,52 @@ def apply_adaptation(nodes, meta, free, values, leaves, count, delta, boxes, rel
                 parent = nodes[k, PARENT]
                 merge(nodes, meta, free, parent, values)
                 merges += 1
-                emitted[m], key_i[m], key_j[m] = parent, nodes[parent, I0], nodes[parent, J0]
+                kept[m], kept_key[m] = parent, boxes[i, 2] * n + boxes[i, 0]
                 m += 1
         elif delta[i] == 0:
-            emitted[m], key_i[m], key_j[m] = k, boxes[i, 0], boxes[i, 2]
+            kept[m], kept_key[m] = k, boxes[i, 2] * n + boxes[i, 0]
             m += 1
-    splits = 0
+        else:
+            kept[m], kept[m + 1] = -1, -1
+            split_at[splits] = m
+            splits += 1
+            m += 2
+    raised = np.empty(2 * marked, np.int64)  # split children above their parent's bottom row
+    raised_key = np.empty(2 * marked, np.int64)
+    r = 0
+    done = 0
     for i in range(count):
         if delta[i] == 1:
             first = split(nodes, meta, free, leaves[i], values)
-            splits += 1
+            slot = split_at[done]
+            done += 1
             for q in range(4):
                 c = first + q
                 if area(nodes, c) > 0:
-                    emitted[m], key_i[m], key_j[m] = c, nodes[c, I0], nodes[c, J0]
-                    m += 1
-    n = nodes[ROOT, I1]
-    start = np.zeros(n + 1, np.int64)  # pass 1: stable by column
-    for r in range(m):
-        start[key_i[r] + 1] += 1
-    for key in range(n):
-        start[key + 1] += start[key]
-    by_column = np.empty(m, np.int64)
-    row_of = np.empty(m, np.int64)
-    for r in range(m):
-        slot = start[key_i[r]]
-        by_column[slot], row_of[slot] = emitted[r], key_j[r]
-        start[key_i[r]] = slot + 1
-    start[:] = 0  # pass 2: stable by row
-    for r in range(m):
-        start[row_of[r] + 1] += 1
-    for key in range(n):
-        start[key + 1] += start[key]
-    for r in range(m):
-        relisted[start[row_of[r]]] = by_column[r]
-        start[row_of[r]] += 1
-    return merges, splits, m
+                    key = nodes[c, J0] * n + nodes[c, I0]
+                    if nodes[c, J0] == boxes[i, 2]:
+                        kept[slot], kept_key[slot] = c, key
+                        slot += 1
+                    else:
+                        raised[r], raised_key[r] = c, key
+                        r += 1
+    order = np.argsort(raised_key[:r])
+    listed = 0
+    b = 0
+    for a in range(m):
+        if kept[a] < 0:
+            continue
+        while b < r and raised_key[order[b]] < kept_key[a]:
+            relisted[listed] = raised[order[b]]
+            listed += 1
+            b += 1
+        relisted[listed] = kept[a]
+        listed += 1
+    while b < r:
+        relisted[listed] = raised[order[b]]
+        listed += 1
+        b += 1
+    return merges, splits, listed
 
 
 @jit
