@@ -14,7 +14,7 @@ from fluidsim.runner.frames import build_solver
 QUADTREE_KERNELS = [qt.split, qt.merge, qt.collect_leaves, qt.face_neighbours, qt.build_faces,
                     qt.set_border, qt.gauss_seidel_leaves, qt.divergence_leaves, qt.subtract_gradient_leaves,
                     qt.advect_leaves, qt.advect_velocity_leaves, qt.gather, qt.scatter, qt.mark_adaptation, qt.balance_marks, qt.apply_adaptation, qt.refine_all,
-                    qt.load_cells]
+                    qt.load_cells, qt.solve_coefficients, qt.pressure_coefficients]
 
 EQUAL_SCRIPT = """
 import sys, numpy as np
@@ -440,3 +440,28 @@ def test_the_adaptations_relisted_leaves_are_the_trees_leaves_in_row_major_order
         assert np.array_equal(walked[:count], tree.leaves[:count])
         changed += tree.count != before
     assert changed >= 3  # the tree did change on most frames
+
+
+def test_solve_coefficients_follow_dt_and_the_tree():
+    """The per-leaf (a, c) are kept in buffers while the tree and dt stay: a new dt recomputes
+    them, an adapted tree too, and they are always the formula's values for the current leaves."""
+    config = {"name": "x", "algorithm": "quadtree", "scene": "random", "n": 48 * 48, "dt": 0.1, "seed": 2,
+              "solver": {"dtype": "float64"}}
+    tree = build_solver(validate(config), threads=1)
+
+    def expected(dt):
+        a = dt * 1e-2 * 48.0 ** 2 / tree.areas[:tree.count]
+        return a, 1.0 / (1.0 + a * tree.weight_sums[:tree.count])
+
+    for _ in range(3):
+        for dt in (0.1, 0.25, 0.1):
+            a, c, a1, c1 = tree._solve_coefficients(1e-2, dt)
+            want_a, want_c = expected(dt)
+            assert a.shape == (tree.count,) and np.array_equal(a, want_a)
+            np.testing.assert_allclose(c, want_c, rtol=1e-15)  # an FMA may round 1 + a w once
+            assert a1 == dt * 1e-2 * 48.0 ** 2
+        a, c, _, c1 = tree._pressure_coefficients()
+        assert np.all(a == 1.0) and np.array_equal(c, 1.0 / tree.weight_sums[:tree.count])
+        count = tree.count
+        tree.step(0.1)
+        assert tree.count != count  # the random scene merges: the next round sees a new tree

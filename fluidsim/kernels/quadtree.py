@@ -509,6 +509,27 @@ def set_border(b, x, n, base, border_leaf):
 
 
 @jit
+def solve_coefficients(areas, weight_sums, count, scale, a, c):
+    """Per-leaf coefficients of (1 + a sum w) x - a sum w x_f = x0: a_i = scale / area_i and
+    c_i = 1 / (1 + a_i sum_f w_f), in float64, stored in a's and c's dtype. Where area_i = 1 and
+    the weights sum to 4 (the uniform stencil) a_i * 4 is exact, so an FMA rounds as the
+    solver's own scalars do: such leaves' (a_i, c_i) are those scalars, bit for bit (tested)."""
+    for i in range(count):
+        ai = scale / np.float64(areas[i])
+        a[i] = ai
+        c[i] = 1.0 / (1.0 + ai * np.float64(weight_sums[i]))
+
+
+@jit
+def pressure_coefficients(weight_sums, count, a, c):
+    """The pressure solve's (sum w) x - sum w x_f = rhs as solve_coefficients' form: a_i = 1 and
+    c_i = 1 / sum_f w_f (float64, stored in a's and c's dtype)."""
+    for i in range(count):
+        a[i] = 1.0
+        c[i] = 1.0 / np.float64(weight_sums[i])
+
+
+@jit
 def gauss_seidel_leaves(b, x, rhs, a, c, count, offsets, ids, weight, iterations, n, border_leaf, stencil, a1, c1):
     """x_i = (rhs_i + a_i sum_f w_f x_f) c_i over the leaves in row-major order, ``iterations``
     sweeps each followed by set_border: Stam's lin_solve on leaves (identical when uniform).

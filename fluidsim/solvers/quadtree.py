@@ -105,7 +105,8 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self._criterion = np.int64(qt.ACTIVITY if params.criterion == "activity" else qt.SPREAD)
         self._hot = np.zeros(n * n, np.bool_)
         self._delta = np.zeros(n * n, np.int8)
-        self._coefficients: dict[tuple[float, float], tuple] = {}
+        self._coefficients: dict = {}  # coefficient or "pressure" -> (dt, a, c, a1, c1) of the current tree
+        self._coefficient_buffers: dict = {}  # the same keys -> (a, c) arrays, reused as the tree changes
 
     # -- tree ---------------------------------------------------------------------------
     def _rebuild(self) -> None:
@@ -133,26 +134,32 @@ class QuadtreeSolver(CarriedScalars, Solver):
 
     def _solve_coefficients(self, coefficient: float, dt: float):
         """(a, c) per leaf for (1 + a sum w) x - a sum w x_f = x0 with a = dt coeff n^2 / area,
-        and (a, c) of a finest leaf with four unit faces (the uniform stencil's scalars)."""
-        key = (coefficient, dt)
-        found = self._coefficients.get(key)
-        if found is None:
-            count = self.count
-            a = dt * coefficient * float(self.side) ** 2 / self.areas[:count].astype(np.float64)
-            c = 1.0 / (1.0 + a * self.weight_sums[:count].astype(np.float64))
-            a1 = dt * coefficient * float(self.side) ** 2 / 1.0  # the same expressions at area 1, weights 4
+        and (a, c) of a finest leaf with four unit faces (the uniform stencil's scalars). Kept
+        until the tree or dt changes, in one pair of buffers per coefficient."""
+        found = self._coefficients.get(coefficient)
+        if found is None or found[0] != dt:
+            a, c = self._buffers(coefficient)
+            scale = dt * coefficient * float(self.side) ** 2
+            qt.solve_coefficients(self.areas, self.weight_sums, self.count, scale, a, c)
+            a1 = scale / 1.0  # the same expressions at area 1, weights 4
             c1 = 1.0 / (1.0 + a1 * 4.0)
-            found = (a.astype(self.ftype), c.astype(self.ftype), self.ftype(a1), self.ftype(c1))
-            self._coefficients[key] = found
-        return found
+            found = self._coefficients[coefficient] = (dt, a[:self.count], c[:self.count], self.ftype(a1), self.ftype(c1))
+        return found[1:]
 
     def _pressure_coefficients(self):
+        """The pressure solve's: a = 1, c = 1 / sum w (Stam's a = 1, c = 4 where uniform)."""
         found = self._coefficients.get("pressure")
         if found is None:
-            count = self.count
-            found = (np.ones(count, self.ftype), (1.0 / self.weight_sums[:count].astype(np.float64)).astype(self.ftype),
-                     self.ftype(1.0), self.ftype(1.0 / 4.0))
-            self._coefficients["pressure"] = found
+            a, c = self._buffers("pressure")
+            qt.pressure_coefficients(self.weight_sums, self.count, a, c)
+            found = self._coefficients["pressure"] = (None, a[:self.count], c[:self.count], self.ftype(1.0),
+                                                      self.ftype(1.0 / 4.0))
+        return found[1:]
+
+    def _buffers(self, role):
+        found = self._coefficient_buffers.get(role)
+        if found is None:
+            found = self._coefficient_buffers[role] = (np.empty_like(self.areas), np.empty_like(self.areas))
         return found
 
     def _solve(self, b, x, rhs, coefficients):
