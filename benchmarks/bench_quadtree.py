@@ -25,7 +25,7 @@ from common import OUT, fluidsim_trial, markdown_table, primed_cache, time_frame
 ROOT = Path(__file__).resolve().parent.parent
 ESSAY_SIDES = (32, 64, 96, 112, 128)
 PLUME_SIDES = (1024, 2048)
-TRADE = {1024: (1e-1, 3e-2, 1e-2, 7e-3, 5e-3, 3e-3, 1e-3), 2048: (3e-3, 1e-3, 3e-4)}
+TRADE = {1024: (1e-1, 3e-2, 1e-2, 7e-3, 5e-3, 3e-3, 1e-3, 3e-4), 2048: (3e-3, 1e-3, 3e-4)}
 """velocity_tolerance values of the trade curve at each finest resolution (subnormals flushed)."""
 FRAMES = 100
 LOOKUPS = ("tree", "cell-map")

@@ -1,11 +1,12 @@
 # The plume (configs/plume.yaml) on the adaptive quadtree at the same finest resolution, with
 # the activity criterion: leaves split where fluid is (density above 1% of the largest) or moves
-# (a velocity component above 0.3% of the largest), or at a source; four leaf siblings merge
+# (a velocity component above 0.1% of the largest), or at a source; four leaf siblings merge
 # where none of them nor their neighbours is active; neighbours stay within one level (2:1).
 # lookup: cell-map finds leaves from a map of the finest cells instead of Samet's search (the
 # essay's, lookup: tree): the same leaves and results, O(1). velocity_tolerance is the trade
 # knob: benchmarks/bench_quadtree.py measures time and error against the uniform run for
-# 1e-3 .. 1e-1 (the essay's spread thresholds lose ~99% here).
+# 3e-4 .. 1e-1 (the essay's spread thresholds lose ~99% here); 1e-3 keeps the density within 5%
+# of the uniform run's after 100 frames at 1024^2 and 2048^2 (3e-3: 2.2% and 9.5%).
 name: plume-quadtree
 algorithm: quadtree
 scene: plume
@@ -21,7 +22,7 @@ solver:
   dtype: float32
   criterion: activity
   density_tolerance: 0.01
-  velocity_tolerance: 0.003
+  velocity_tolerance: 0.001
   balance: true
   lookup: cell-map     # leaves found from a map of the finest cells: same results, O(1) lookups
 scene_params:

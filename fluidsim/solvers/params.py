@@ -73,7 +73,8 @@ class QuadtreeParams(StamParams):
     density_tolerance: FiniteFloat = Field(
         1e-2, ge=0, le=1, description="activity: fluid is present where |d| exceeds this fraction of the largest |d|")
     velocity_tolerance: FiniteFloat = Field(
-        3e-3, ge=0, le=1, description="activity: fluid moves where |u| or |v| exceeds this fraction of the largest")
+        1e-3, ge=0, le=1, description="activity: fluid moves where |u| or |v| exceeds this fraction of the largest "
+                                      "(1e-3: the plume's density within 5% of the uniform run's at 1024^2 and 2048^2)")
     balance: bool = Field(False, description="keep face neighbours within one level of each other (2:1 grading)")
     lookup: Literal["tree", "cell-map"] = Field(
         "tree", description="how leaves are found: tree: Samet's neighbour finding and the O(log n) point search (the "
