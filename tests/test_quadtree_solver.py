@@ -14,7 +14,8 @@ from fluidsim.runner.frames import build_solver
 QUADTREE_KERNELS = [qt.split, qt.merge, qt.collect_leaves, qt.face_neighbours, qt.build_faces,
                     qt.set_border, qt.gauss_seidel_leaves, qt.divergence_leaves, qt.subtract_gradient_leaves,
                     qt.advect_leaves, qt.advect_velocity_leaves, qt.gather, qt.scatter, qt.mark_adaptation, qt.balance_marks, qt.apply_adaptation, qt.refine_all,
-                    qt.load_cells, qt.solve_coefficients, qt.pressure_coefficients]
+                    qt.load_cells, qt.solve_coefficients, qt.pressure_coefficients, qt.count_refinement,
+                    qt.refine_where]
 
 EQUAL_SCRIPT = """
 import sys, numpy as np
@@ -330,15 +331,18 @@ def test_a_tree_of_coarse_leaves_is_stams_solver_on_the_coarse_grid():
 
 
 def test_max_level_bounds_the_tree_at_every_frame_and_the_default_is_the_finest():
-    """No leaf is ever deeper than max_level; the tree starts refined to it; adaptation still
-    conserves mass and keeps a graded partition; max_level = log2(side) is the default, bit for bit."""
+    """No leaf is ever deeper than max_level; the tree starts refined to it where the scene is
+    active (the activity criterion); adaptation still conserves mass and keeps a graded
+    partition; max_level = log2(side) is the default, bit for bit."""
     base = {"name": "x", "algorithm": "quadtree", "scene": "plume", "n": 64 * 64, "dt": 0.05}
     solver_base = {"dtype": "float64", "criterion": "activity", "balance": True}
     runs = {}
     for level in (None, 6, 4):
         solver = build_solver(validate({**base, "solver": {**solver_base, "max_level": level}}), threads=1)
-        if level == 4:
-            assert solver.count == 16 * 16  # refined to level 4, not to the finest cell
+        depth = solver.nodes[solver.leaves[:solver.count], qt.LEVEL]
+        assert depth.max() == (level or 6)  # refined to max_level at the source, not past it
+        assert solver.count < 16 * 16  # and coarser away from it (a fully refined level 4 has 256)
+        assert _leaf_partition_ok(solver) and _graded(solver)  # the starting tree is graded too
         for _ in range(12):
             _step_checking_that_adaptation_conserves_mass(solver, 0.05)
             assert solver.nodes[solver.leaves[:solver.count], qt.LEVEL].max() <= (level or 6)
@@ -465,3 +469,28 @@ def test_solve_coefficients_follow_dt_and_the_tree():
         count = tree.count
         tree.step(0.1)
         assert tree.count != count  # the random scene merges: the next round sees a new tree
+
+
+def test_the_arrays_grow_with_the_tree_and_growing_changes_no_bit():
+    """The activity tree starts refined only where the scene is active (its source), in arrays
+    sized for that tree, and they grow as it does: the run equals, bit for bit, one whose
+    arrays were sized for the fully refined tree from the start, and holds far less."""
+    config = validate({"name": "x", "algorithm": "quadtree", "scene": "plume", "n": 128 * 128, "dt": 0.05,
+                       "solver": {"dtype": "float32", "criterion": "activity", "balance": True, "lookup": "cell-map"}})
+    small, full = build_solver(config, threads=1), build_solver(config, threads=1)
+    full._size_leaves(128 * 128)
+    full._size_nodes(full._full_blocks)
+    start = small.leaf_capacity, small.capacity
+    source = small.sd[:small.count] != 0
+    assert source.any() and np.all(small.areas[:small.count][source] == 1)  # the source starts at the finest level
+    assert small.count < 0.1 * 128 * 128 and start[0] < 0.1 * 128 * 128
+    peak = small.count
+    for _ in range(25):
+        small.step(0.05)
+        full.step(0.05)
+        assert small.count <= small.leaf_capacity and small.meta[qt.META_BLOCKS] * 4 + 1 <= small.capacity
+        peak = max(peak, small.count)
+    assert (small.leaf_capacity, small.capacity) != start  # it grew (to 39% of the cells, measured)
+    a, b = small.export(), full.export()
+    assert all(np.array_equal(a[k], b[k]) for k in a)
+    assert small.leaf_capacity < 2 * peak and small.nbytes() < 0.6 * full.nbytes()  # 54% measured

@@ -56,14 +56,25 @@ def max_internal_nodes(n: int) -> int:
     return count(n, n)
 
 
-def new_tree(n: int):
-    """(nodes, meta, free) for an n x n grid, holding only the root (a single leaf)."""
-    capacity = 1 + 4 * max_internal_nodes(n)
-    nodes = np.full((capacity, NODE_FIELDS), -1, np.int64)
+def new_tree(n: int, blocks: int | None = None):
+    """(nodes, meta, free) for an n x n grid, holding only the root (a single leaf), with room
+    for ``blocks`` child blocks (default: the fully refined tree's)."""
+    blocks = max_internal_nodes(n) if blocks is None else blocks
+    nodes = np.full((1 + 4 * blocks, NODE_FIELDS), -1, np.int64)
     nodes[ROOT] = (0, n, 0, n, -1, LEAF, 0)
     meta = np.zeros(2, np.int64)
-    free = np.zeros(max(max_internal_nodes(n), 1), np.int64)
+    free = np.zeros(max(blocks, 1), np.int64)
     return nodes, meta, free
+
+
+def grown_tree(nodes, free, blocks: int):
+    """(nodes, free) with room for ``blocks`` child blocks, holding the same tree: rows are node
+    ids, so a larger table keeps every id, and new rows are unused (-1)."""
+    grown = np.full((1 + 4 * blocks, NODE_FIELDS), -1, np.int64)
+    grown[:nodes.shape[0]] = nodes
+    stack = np.zeros(max(blocks, 1), np.int64)
+    stack[:free.shape[0]] = free
+    return grown, stack
 
 
 @jit
@@ -1119,6 +1130,62 @@ def apply_adaptation(nodes, meta, free, values, leaves, count, delta, boxes, rel
         listed += 1
         b += 1
     return merges, splits, listed
+
+
+@jit
+def _holds_marked(table, i0, i1, j0, j1):
+    """Does the box [i0, i1) x [j0, j1) hold a marked cell? ``table`` is the summed-area table
+    of the marks: table[j, i] = marks in [0, i) x [0, j)."""
+    return table[j1, i1] - table[j0, i1] - table[j1, i0] + table[j0, i0] > 0
+
+
+@jit
+def count_refinement(n, table, max_level):
+    """The child blocks refine_where would create from the root: the splits of every box that
+    holds a marked cell, may split (more than one cell, above ``max_level``), down to the
+    leaves; boxes split at the integer midpoints, as ``split``."""
+    stack = np.empty((STACK_SIZE, 5), np.int64)
+    stack[0] = (0, n, 0, n, 0)
+    top = 1
+    blocks = 0
+    while top > 0:
+        top -= 1
+        i0, i1, j0, j1, level = stack[top, 0], stack[top, 1], stack[top, 2], stack[top, 3], stack[top, 4]
+        if (i1 - i0) * (j1 - j0) <= 1 or level >= max_level or not _holds_marked(table, i0, i1, j0, j1):
+            continue
+        blocks += 1
+        mi = (i0 + i1) // 2
+        mj = (j0 + j1) // 2
+        for q in range(4):
+            stack[top, 0] = i0 if q % 2 == 0 else mi
+            stack[top, 1] = mi if q % 2 == 0 else i1
+            stack[top, 2] = j0 if q < 2 else mj
+            stack[top, 3] = mj if q < 2 else j1
+            stack[top, 4] = level + 1
+            top += 1
+    return blocks
+
+
+@jit
+def refine_where(nodes, meta, free, values, max_level, table):
+    """Split every leaf that holds a marked cell (``table``: their summed-area table) and may
+    split, until none does: the tree a scene's initial activity asks for, built top-down, so the
+    table needs only count_refinement's blocks, not the fully refined tree's."""
+    stack = np.empty(STACK_SIZE, np.int64)
+    top = 0
+    stack[top] = ROOT
+    top += 1
+    while top > 0:
+        top -= 1
+        k = stack[top]
+        if nodes[k, CHILD] == LEAF:
+            if not may_split(nodes, k, max_level) or not _holds_marked(table, nodes[k, I0], nodes[k, I1],
+                                                                       nodes[k, J0], nodes[k, J1]):
+                continue
+            split(nodes, meta, free, k, values)
+        for q in range(4):
+            stack[top] = nodes[k, CHILD] + q
+            top += 1
 
 
 @jit

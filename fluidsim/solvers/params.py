@@ -82,7 +82,8 @@ class QuadtreeParams(StamParams):
                             "when the tree changes, read in O(1): the same leaves, the same results")
     max_level: int | None = Field(None, ge=0, description="deepest level a leaf may reach, the root being level 0 "
                                                       "(null: the finest, leaves of one cell; log2(side) for a "
-                                                      "power-of-two side); the tree starts refined to it")
+                                                      "power-of-two side); the tree starts refined to it "
+                                                      "(adapting on activity: where the scene's fields are active)")
     adapt_every: int = Field(1, ge=1, description="adapt on every k-th frame only (1: every frame, the essay's); "
                                                   "the regrid interval of adaptive mesh codes")
 

@@ -47,37 +47,43 @@ class QuadtreeSolver(CarriedScalars, Solver):
         n = self.side = density.shape[0]
         # set_border codes of u and v: Stam's walls, or a lid-driven box (no-slip, sliding top)
         self.bx, self.by = (np.int64(3), np.int64(4)) if requires.lid else (np.int64(1), np.int64(2))
-        self.nodes, self.meta, self.free = qt.new_tree(n)
-        self.capacity = self.nodes.shape[0]
         # e: the second fluid's dye; sk: the sink's decay rate (carried through adaptation like a source)
         self.rows = self.FIELDS + (("e", "e0") if requires.two_fluids else ()) + (("sk",) if requires.sinks else ())
-        self.fields = np.zeros((len(self.rows), self.capacity), dtype)
-        self.pf = np.zeros((len(self.rows), n * n + 4 * n + 4), dtype)
-        for row, name in enumerate(self.rows):
-            setattr(self, name, self.pf[row])
         self._max_level = np.int64(64 if params.max_level is None else params.max_level)  # 64: no limit
-        qt.refine_all(self.nodes, self.meta, self.free, self.fields, self._max_level)
-        max_leaves, max_faces = n * n, 4 * n * n + 4 * n + 16
+        self._full_blocks = qt.max_internal_nodes(n)
+        self._coefficients: dict = {}  # coefficient or "pressure" -> (dt, a, c, a1, c1) of the current tree
+        self._coefficient_buffers: dict = {}  # the same keys -> (a, c) arrays, reused while the tree fits
+        # the starting tree: the essay's fully refined one, or (adapting on activity) refined where
+        # the scene's fields are active, and the arrays sized for it; they grow as the tree does
+        adapts_to_activity = params.criterion == "activity" and params.adapt
+        marked = self._initially_active(fields, params, requires) if adapts_to_activity else None
+        if marked is None:
+            blocks = self._full_blocks
+        else:
+            table = np.zeros((n + 1, n + 1), np.int32)
+            table[1:, 1:] = marked.cumsum(axis=0, dtype=np.int32).cumsum(axis=1, dtype=np.int32)
+            blocks = qt.count_refinement(np.int64(n), table, self._max_level)
+        self.nodes, self.meta, self.free = qt.new_tree(n, self._room(blocks, self._full_blocks))
+        self.capacity = self.nodes.shape[0]
+        self.fields = np.zeros((len(self.rows), self.capacity), dtype)
         self.position_of = np.zeros(self.capacity, qt.INDEX)
-        self.leaves = np.zeros(max_leaves, qt.INDEX)
-        self.offsets = np.zeros(max_leaves + 1, qt.INDEX)
-        self.ids = np.zeros(max_faces, qt.INDEX)  # unsigned 4 bytes: no wraparound, half the index traffic
-        self.weight = np.zeros(max_faces, dtype)
-        self.length = np.zeros(max_faces, dtype)
-        self.direction = np.zeros(max_faces, np.int8)
-        self.border_leaf = np.zeros(4 * n, qt.INDEX)
-        self.areas = np.zeros(max_leaves, dtype)
-        self.weight_sums = np.zeros(max_leaves, dtype)
-        self.stencil = np.zeros(max_leaves, np.int8)
-        self.centres = np.zeros((2, max_leaves), dtype)
+        if marked is None:
+            qt.refine_all(self.nodes, self.meta, self.free, self.fields, self._max_level)
+        else:
+            qt.refine_where(self.nodes, self.meta, self.free, self.fields, self._max_level, table)
+        self.pf = np.zeros((len(self.rows), 0), dtype)
+        self.leaf_capacity = -1
+        self._size_leaves(self._room(1 + 3 * int(self.meta[qt.META_BLOCKS]), n * n))
         self.count = 0
+        self.border_leaf = np.zeros(4 * n, qt.INDEX)
         # the cell map (lookup: cell-map): the position of the leaf over each finest cell; 1 x 1 and
         # unused for the tree's searches
         self._use_map = params.lookup == "cell-map"
         self.leaf_at = np.zeros((n, n) if self._use_map else (1, 1), qt.INDEX)
-        self.boxes = np.zeros((max_leaves, 4), np.int64)  # each leaf's cells, in position order
         self._relisted: int | None = None  # the leaf count an adaptation listed, until the faces follow
         self._rebuild()
+        if marked is not None and params.balance:
+            self._grade()
         for name, key in (("d", "density"), ("u", "u"), ("v", "v")) + ((("e", "dye"),) if requires.two_fluids else ()):
             qt.load_cells(self.nodes, self.leaves, self.count, np.ascontiguousarray(fields[key], np.float64),
                           getattr(self, name))
@@ -103,12 +109,91 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self._dirty = False
         self._frames_seen = 0
         self._criterion = np.int64(qt.ACTIVITY if params.criterion == "activity" else qt.SPREAD)
-        self._hot = np.zeros(n * n, np.bool_)
-        self._delta = np.zeros(n * n, np.int8)
-        self._coefficients: dict = {}  # coefficient or "pressure" -> (dt, a, c, a1, c1) of the current tree
-        self._coefficient_buffers: dict = {}  # the same keys -> (a, c) arrays, reused as the tree changes
 
-    # -- tree ---------------------------------------------------------------------------
+    # -- tree and its arrays ------------------------------------------------------------
+    @staticmethod
+    def _room(needed: int, full: int) -> int:
+        """Room for ``needed`` items and a quarter more (at least 64) to grow into, at most ``full``."""
+        return min(full, needed + max(needed // 4, 64))
+
+    @staticmethod
+    def _initially_active(fields: dict, params: QuadtreeParams, requires: Requirements) -> np.ndarray:
+        """Finest cells where the activity criterion holds on the scene's fields, or beside such a
+        cell (mark_adaptation's hot leaves, on the finest grid): the starting tree refines there."""
+        density, u, v = (np.abs(fields[key]) for key in ("density", "u", "v"))
+        active = density > params.density_tolerance * density.max()
+        speed = params.velocity_tolerance * max(u.max(), v.max())
+        active |= (u > speed) | (v > speed)
+        for key in tuple(QuadtreeSolver.SOURCES) + (("density_sink",) if requires.sinks else ()):
+            if key in fields:
+                active |= fields[key] != 0
+        near = active.copy()
+        near[1:] |= active[:-1]
+        near[:-1] |= active[1:]
+        near[:, 1:] |= active[:, :-1]
+        near[:, :-1] |= active[:, 1:]
+        return near
+
+    def _grade(self) -> None:
+        """Split leaves until face neighbours are within one level (the starting tree, built
+        top-down, is not graded; balance_marks then keeps it so)."""
+        while True:
+            self._delta[:self.count] = 0
+            if not qt.balance_marks(self.nodes, self.leaves, self.count, self.offsets, self.ids, self.position_of,
+                                    self._max_level, self._delta):
+                return
+            self._reserve()
+            _, _, self._relisted = qt.apply_adaptation(self.nodes, self.meta, self.free, self.fields, self.leaves,
+                                                       self.count, self._delta, self.boxes, self.leaves)
+            self._rebuild()
+
+    def _reserve(self) -> None:
+        """Room for the tree ``_delta`` asks for, before it is made: its leaves (at most 3 more
+        per split) and its child blocks (at most one more per split)."""
+        full = self.side * self.side
+        if self.leaf_capacity == full and self.capacity == 1 + 4 * self._full_blocks:
+            return
+        splits = int(np.count_nonzero(self._delta[:self.count] == 1))
+        if splits:
+            self._size_leaves(self._room(self.count + 3 * splits, full))
+            self._size_nodes(self._room(int(self.meta[qt.META_BLOCKS]) + splits, self._full_blocks))
+
+    def _size_leaves(self, leaves: int) -> None:
+        """Grow the position-space arrays to hold ``leaves`` leaves, keeping their contents. A tree
+        of L leaves has at most 6L + 4n faces (leaves touch as the countries of a planar map,
+        at most 3L pairs, and the 4n border cells), and no tree more than the finest's 4n^2."""
+        if leaves <= self.leaf_capacity:
+            return
+        n = self.side
+        faces = min(6 * leaves + 4 * n + 16, 4 * n * n + 4 * n + 16)
+        dtype = self.pf.dtype
+        shapes = {"pf": ((len(self.rows), leaves + 4 * n + 4), dtype, 1), "leaves": ((leaves,), qt.INDEX, 0),
+                  "offsets": ((leaves + 1,), qt.INDEX, 0), "ids": ((faces,), qt.INDEX, 0),
+                  "weight": ((faces,), dtype, 0), "length": ((faces,), dtype, 0), "direction": ((faces,), np.int8, 0),
+                  "areas": ((leaves,), dtype, 0), "weight_sums": ((leaves,), dtype, 0),
+                  "stencil": ((leaves,), np.int8, 0), "centres": ((2, leaves), dtype, 1),
+                  "boxes": ((leaves, 4), np.int64, 0), "_hot": ((leaves,), np.bool_, 0),
+                  "_delta": ((leaves,), np.int8, 0)}
+        for name, (shape, kind, axis) in shapes.items():
+            setattr(self, name, _resized(getattr(self, name, None), shape, kind, axis))
+        self.leaf_capacity = leaves
+        self._views()
+
+    def _size_nodes(self, blocks: int) -> None:
+        """Grow the node table (and node-space fields) to ``blocks`` child blocks, keeping every id."""
+        if 1 + 4 * blocks <= self.capacity:
+            return
+        self.nodes, self.free = qt.grown_tree(self.nodes, self.free, blocks)
+        self.capacity = self.nodes.shape[0]
+        self.fields = _resized(self.fields, (self.fields.shape[0], self.capacity), self.fields.dtype, 1)
+        self.position_of = _resized(self.position_of, (self.capacity,), qt.INDEX, 0)
+
+    def _views(self) -> None:
+        """Each field's row of position space by name; the coefficient buffers follow the arrays."""
+        for row, name in enumerate(self.rows):
+            setattr(self, name, self.pf[row])
+        self._coefficients, self._coefficient_buffers = {}, {}
+
     def _rebuild(self) -> None:
         """Leaves in row-major order (relisted by the adaptation that changed the tree, or
         collected from it), their faces and the border map."""
@@ -188,6 +273,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
         if balance:
             qt.balance_marks(self.nodes, self.leaves, self.count, self.offsets, self.ids, self.position_of,
                              self._max_level, self._delta)
+        self._reserve()
         qt.scatter(self.fields, self.pf, self._carried, self.leaves, self.count)
         # the new leaves overwrite the old list (read only before the kernel writes it); count,
         # faces and position space follow in the neighbours stage, next
@@ -336,6 +422,13 @@ class QuadtreeSolver(CarriedScalars, Solver):
                 "boxes": self.boxes}
 
     def restore(self, saved: dict[str, np.ndarray]) -> None:
+        # the checkpoint's arrays are as large as its tree had grown: take their sizes first
+        self._size_leaves(saved["leaves"].shape[0])
+        self._size_nodes((saved["nodes"].shape[0] - 1) // 4)
+        if self.leaf_capacity != saved["leaves"].shape[0] or self.capacity != saved["nodes"].shape[0]:
+            raise ValueError(f"checkpoint arrays hold {saved['leaves'].shape[0]} leaves and "
+                             f"{saved['nodes'].shape[0]} nodes; this solver's already hold "
+                             f"{self.leaf_capacity} and {self.capacity}")
         super().restore(saved)
         self._relisted = None
         self._coefficients = {}  # per-leaf coefficients follow the restored tree
@@ -346,3 +439,13 @@ class QuadtreeSolver(CarriedScalars, Solver):
         if self.requires.two_fluids:
             out["dye"] = self._uniform(self.e)
         return out
+
+
+def _resized(old: np.ndarray | None, shape: tuple, dtype, axis: int) -> np.ndarray:
+    """A zeroed array of ``shape`` holding ``old``'s values along the first entries of ``axis``."""
+    new = np.zeros(shape, dtype)
+    if old is not None:
+        keep = min(old.shape[axis], shape[axis])
+        index = (slice(None),) * axis + (slice(0, keep),)
+        new[index] = old[index]
+    return new
