@@ -7,7 +7,8 @@
 2. plume (configs/plume.yaml, configs/plume-quadtree.yaml) at finest resolution 1024^2 and
    2048^2, with IEEE subnormals and flushed: 100 frames of each solver in this process (kernels
    compiled beforehand), median frame, total time, the quadtree density's relative L2 error
-   against the uniform run, leaves, and memory per parcel, for both leaf lookups.
+   against the uniform run, leaves, and memory per parcel, for both leaf lookups and both
+   starting trees (VARIANTS).
 3. the trade curve: velocity_tolerance against time and error at 1024^2 and 2048^2, subnormals
    flushed (quadtree_trade.csv).
 """
@@ -28,8 +29,10 @@ PLUME_SIDES = (1024, 2048)
 TRADE = {1024: (1e-1, 3e-2, 1e-2, 7e-3, 5e-3, 3e-3, 1e-3, 3e-4), 2048: (3e-3, 1e-3, 3e-4)}
 """velocity_tolerance values of the trade curve at each finest resolution (subnormals flushed)."""
 FRAMES = 100
-LOOKUPS = ("tree", "cell-map")
-"""The quadtree's leaf lookups, side by side: Samet's search and point search (the essay's), the cell map."""
+VARIANTS = (("tree", "full"), ("cell-map", "full"), ("cell-map", "active"))
+"""The quadtree's variants on the plume, side by side, as (lookup, start): Samet's search and point
+search (the essay's), the cell map, and the cell map on a tree that starts refined only where the
+scene is active, in arrays that grow with it (start: active)."""
 
 
 def load(name: str) -> dict:
@@ -100,6 +103,7 @@ def main(cc: str = "cc") -> None:
     plume_run(64, "eulerian")
     plume_run(64, "quadtree")  # compile (or load) the kernels before timing
     plume_run(64, "quadtree", lookup="cell-map")
+    plume_run(64, "quadtree", lookup="cell-map", start="active")
     random = random_rows()
     plume, trade = [], []
     # Both solvers with IEEE gradual underflow and with subnormals flushed (flush_subnormals):
@@ -111,10 +115,11 @@ def main(cc: str = "cc") -> None:
         for side in PLUME_SIDES:
             uniform = plume_run(side, "eulerian")
             reference = uniform["state"].export()["density"].astype(np.float64)
-            for lookup in LOOKUPS:
-                tree = plume_run(side, "quadtree", lookup=lookup)
+            for lookup, start in VARIANTS:
+                tree = plume_run(side, "quadtree", lookup=lookup, start=start)
                 plume.append({
-                    "finest": f"{side}^2", "flush": flush, "lookup": lookup, "uniform_ms": uniform["median_ms"],
+                    "finest": f"{side}^2", "flush": flush, "lookup": lookup, "start": start,
+                    "uniform_ms": uniform["median_ms"],
                     "quadtree_ms": tree["median_ms"], "speedup_median": uniform["median_ms"] / tree["median_ms"],
                     "speedup_total": uniform["total_s"] / tree["total_s"],
                     "l2_error": l2_error(tree["state"], reference),

@@ -124,7 +124,7 @@ for algorithm, n in (("sph-brute", 50), ("sph-grid", 50), ("quadtree", 64)):
     solver.step(1e-4)
     solver.diagnostics()
 solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "plume", "n": 256, "dt": 0.05,
-                                "solver": {"criterion": "activity", "balance": True}}), threads=1)
+                                "solver": {"criterion": "activity", "balance": True, "start": "active"}}), threads=1)
 solver.exercise()  # adaptation's kernels, as the runner primes them: the first frame may not adapt
 solver.step(0.05)
 print(json.dumps({k.__name__: [sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values())]

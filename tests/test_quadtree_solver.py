@@ -331,18 +331,15 @@ def test_a_tree_of_coarse_leaves_is_stams_solver_on_the_coarse_grid():
 
 
 def test_max_level_bounds_the_tree_at_every_frame_and_the_default_is_the_finest():
-    """No leaf is ever deeper than max_level; the tree starts refined to it where the scene is
-    active (the activity criterion); adaptation still conserves mass and keeps a graded
-    partition; max_level = log2(side) is the default, bit for bit."""
+    """No leaf is ever deeper than max_level; the tree starts refined to it; adaptation still
+    conserves mass and keeps a graded partition; max_level = log2(side) is the default, bit for bit."""
     base = {"name": "x", "algorithm": "quadtree", "scene": "plume", "n": 64 * 64, "dt": 0.05}
     solver_base = {"dtype": "float64", "criterion": "activity", "balance": True}
     runs = {}
     for level in (None, 6, 4):
         solver = build_solver(validate({**base, "solver": {**solver_base, "max_level": level}}), threads=1)
-        depth = solver.nodes[solver.leaves[:solver.count], qt.LEVEL]
-        assert depth.max() == (level or 6)  # refined to max_level at the source, not past it
-        assert solver.count < 16 * 16  # and coarser away from it (a fully refined level 4 has 256)
-        assert _leaf_partition_ok(solver) and _graded(solver)  # the starting tree is graded too
+        if level == 4:
+            assert solver.count == 16 * 16  # refined to level 4, not to the finest cell
         for _ in range(12):
             _step_checking_that_adaptation_conserves_mass(solver, 0.05)
             assert solver.nodes[solver.leaves[:solver.count], qt.LEVEL].max() <= (level or 6)
@@ -472,11 +469,13 @@ def test_solve_coefficients_follow_dt_and_the_tree():
 
 
 def test_the_arrays_grow_with_the_tree_and_growing_changes_no_bit():
-    """The activity tree starts refined only where the scene is active (its source), in arrays
-    sized for that tree, and they grow as it does: the run equals, bit for bit, one whose
-    arrays were sized for the fully refined tree from the start, and holds far less."""
-    config = validate({"name": "x", "algorithm": "quadtree", "scene": "plume", "n": 128 * 128, "dt": 0.05,
-                       "solver": {"dtype": "float32", "criterion": "activity", "balance": True, "lookup": "cell-map"}})
+    """start: active: the activity tree starts refined only where the scene is active (its
+    source), graded, in arrays sized for that tree, and they grow as it does: the run equals,
+    bit for bit, one whose arrays were sized for the fully refined tree from the start, and
+    holds far less."""
+    solver = {"dtype": "float32", "criterion": "activity", "balance": True, "lookup": "cell-map"}
+    base = {"name": "x", "algorithm": "quadtree", "scene": "plume", "n": 128 * 128, "dt": 0.05}
+    config = validate({**base, "solver": {**solver, "start": "active"}})
     small, full = build_solver(config, threads=1), build_solver(config, threads=1)
     full._size_leaves(128 * 128)
     full._size_nodes(full._full_blocks)
@@ -484,6 +483,9 @@ def test_the_arrays_grow_with_the_tree_and_growing_changes_no_bit():
     source = small.sd[:small.count] != 0
     assert source.any() and np.all(small.areas[:small.count][source] == 1)  # the source starts at the finest level
     assert small.count < 0.1 * 128 * 128 and start[0] < 0.1 * 128 * 128
+    assert _leaf_partition_ok(small) and _graded(small)
+    default = build_solver(validate({**base, "solver": solver}), threads=1)
+    assert default.count == 128 * 128 and default.leaf_capacity == 128 * 128  # the default: the essay's full tree
     peak = small.count
     for _ in range(25):
         small.step(0.05)

@@ -84,6 +84,11 @@ class QuadtreeParams(StamParams):
                                                       "(null: the finest, leaves of one cell; log2(side) for a "
                                                       "power-of-two side); the tree starts refined to it "
                                                       "(adapting on activity: where the scene's fields are active)")
+    start: Literal["full", "active"] = Field(
+        "full", description="the starting tree: full: refined everywhere (to max_level), the essay's; active (with "
+                            "adapt and the activity criterion): refined only where the scene's fields are active, its "
+                            "arrays sized for it and grown with it: far less memory on a sparse scene, a coarser first "
+                            "frame")
     adapt_every: int = Field(1, ge=1, description="adapt on every k-th frame only (1: every frame, the essay's); "
                                                   "the regrid interval of adaptive mesh codes")
 

@@ -53,10 +53,10 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self._full_blocks = qt.max_internal_nodes(n)
         self._coefficients: dict = {}  # coefficient or "pressure" -> (dt, a, c, a1, c1) of the current tree
         self._coefficient_buffers: dict = {}  # the same keys -> (a, c) arrays, reused while the tree fits
-        # the starting tree: the essay's fully refined one, or (adapting on activity) refined where
-        # the scene's fields are active, and the arrays sized for it; they grow as the tree does
-        adapts_to_activity = params.criterion == "activity" and params.adapt
-        marked = self._initially_active(fields, params, requires) if adapts_to_activity else None
+        # the starting tree: the essay's fully refined one, or (start: active, adapting on activity)
+        # refined where the scene's fields are active; the arrays are sized for it and grow with it
+        lean = params.start == "active" and params.criterion == "activity" and params.adapt
+        marked = self._initially_active(fields, params, requires) if lean else None
         if marked is None:
             blocks = self._full_blocks
         else:
