@@ -83,7 +83,7 @@ class QuadtreeParams(StamParams):
     max_level: int | None = Field(None, ge=0, description="deepest level a leaf may reach, the root being level 0 "
                                                       "(null: the finest, leaves of one cell; log2(side) for a "
                                                       "power-of-two side); the tree starts refined to it "
-                                                      "(adapting on activity: where the scene's fields are active)")
+                                                      "(start: active: where the scene's fields are active)")
     start: Literal["full", "active"] = Field(
         "full", description="the starting tree: full: refined everywhere (to max_level), the essay's; active (with "
                             "adapt and the activity criterion): refined only where the scene's fields are active, its "
