@@ -95,6 +95,15 @@ def may_split(nodes, k, max_level):
 
 
 @jit
+def _child_box(i0, i1, j0, j1, q):
+    """The cells of child q (SW, SE, NW, NE) of the box [i0, i1) x [j0, j1): split at the integer
+    midpoints, as the essay's ``search``."""
+    mi = (i0 + i1) // 2
+    mj = (j0 + j1) // 2
+    return (i0 if q % 2 == 0 else mi, mi if q % 2 == 0 else i1, j0 if q < 2 else mj, mj if q < 2 else j1)
+
+
+@jit
 def split(nodes, meta, free, k, values):
     """Split leaf k into four children at its midpoints; each child copies k's values.
 
@@ -107,15 +116,10 @@ def split(nodes, meta, free, k, values):
     else:
         first = 1 + 4 * meta[META_BLOCKS]
         meta[META_BLOCKS] += 1
-    i0, i1, j0, j1 = nodes[k, I0], nodes[k, I1], nodes[k, J0], nodes[k, J1]
-    mi = (i0 + i1) // 2
-    mj = (j0 + j1) // 2
     for q in range(4):
         c = first + q
-        nodes[c, I0] = i0 if q % 2 == 0 else mi
-        nodes[c, I1] = mi if q % 2 == 0 else i1
-        nodes[c, J0] = j0 if q < 2 else mj
-        nodes[c, J1] = mj if q < 2 else j1
+        nodes[c, I0], nodes[c, I1], nodes[c, J0], nodes[c, J1] = _child_box(nodes[k, I0], nodes[k, I1], nodes[k, J0],
+                                                                            nodes[k, J1], q)
         nodes[c, PARENT] = k
         nodes[c, CHILD] = LEAF
         nodes[c, LEVEL] = nodes[k, LEVEL] + 1
@@ -1143,7 +1147,7 @@ def _holds_marked(table, i0, i1, j0, j1):
 def count_refinement(n, table, max_level):
     """The child blocks refine_where would create from the root: the splits of every box that
     holds a marked cell, may split (more than one cell, above ``max_level``), down to the
-    leaves; boxes split at the integer midpoints, as ``split``."""
+    leaves; boxes split as ``split`` splits them (_child_box)."""
     stack = np.empty((STACK_SIZE, 5), np.int64)
     stack[0] = (0, n, 0, n, 0)
     top = 1
@@ -1154,13 +1158,8 @@ def count_refinement(n, table, max_level):
         if (i1 - i0) * (j1 - j0) <= 1 or level >= max_level or not _holds_marked(table, i0, i1, j0, j1):
             continue
         blocks += 1
-        mi = (i0 + i1) // 2
-        mj = (j0 + j1) // 2
         for q in range(4):
-            stack[top, 0] = i0 if q % 2 == 0 else mi
-            stack[top, 1] = mi if q % 2 == 0 else i1
-            stack[top, 2] = j0 if q < 2 else mj
-            stack[top, 3] = mj if q < 2 else j1
+            stack[top, 0], stack[top, 1], stack[top, 2], stack[top, 3] = _child_box(i0, i1, j0, j1, q)
             stack[top, 4] = level + 1
             top += 1
     return blocks
