@@ -1166,31 +1166,9 @@ def count_refinement(n, table, max_level):
 
 
 @jit
-def refine_where(nodes, meta, free, values, max_level, table):
-    """Split every leaf that holds a marked cell (``table``: their summed-area table) and may
-    split, until none does: the tree a scene's initial activity asks for, built top-down, so the
-    table needs only count_refinement's blocks, not the fully refined tree's."""
-    stack = np.empty(STACK_SIZE, np.int64)
-    top = 0
-    stack[top] = ROOT
-    top += 1
-    while top > 0:
-        top -= 1
-        k = stack[top]
-        if nodes[k, CHILD] == LEAF:
-            if not may_split(nodes, k, max_level) or not _holds_marked(table, nodes[k, I0], nodes[k, I1],
-                                                                       nodes[k, J0], nodes[k, J1]):
-                continue
-            split(nodes, meta, free, k, values)
-        for q in range(4):
-            stack[top] = nodes[k, CHILD] + q
-            top += 1
-
-
-@jit
-def refine_all(nodes, meta, free, values, max_level):
-    """Split every leaf until each covers one finest cell (the essay's starting tree), or lies
-    at ``max_level``."""
+def _refine(nodes, meta, free, values, max_level, table, everywhere):
+    """Split, depth-first from the root, every leaf that may split and (unless ``everywhere``)
+    holds a marked cell of ``table``, until none does."""
     stack = np.empty(STACK_SIZE, np.int64)
     top = 0
     stack[top] = ROOT
@@ -1201,10 +1179,27 @@ def refine_all(nodes, meta, free, values, max_level):
         if nodes[k, CHILD] == LEAF:
             if not may_split(nodes, k, max_level):
                 continue
+            if not everywhere and not _holds_marked(table, nodes[k, I0], nodes[k, I1], nodes[k, J0], nodes[k, J1]):
+                continue
             split(nodes, meta, free, k, values)
         for q in range(4):
             stack[top] = nodes[k, CHILD] + q
             top += 1
+
+
+@jit
+def refine_where(nodes, meta, free, values, max_level, table):
+    """Split every leaf that holds a marked cell (``table``: their summed-area table) and may
+    split, until none does: the tree a scene's initial activity asks for, built top-down, so the
+    table needs only count_refinement's blocks, not the fully refined tree's."""
+    _refine(nodes, meta, free, values, max_level, table, False)
+
+
+@jit
+def refine_all(nodes, meta, free, values, max_level):
+    """Split every leaf until each covers one finest cell (the essay's starting tree), or lies
+    at ``max_level``."""
+    _refine(nodes, meta, free, values, max_level, np.zeros((1, 1), np.int32), True)
 
 
 @jit
