@@ -51,8 +51,6 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self.rows = self.FIELDS + (("e", "e0") if requires.two_fluids else ()) + (("sk",) if requires.sinks else ())
         self._max_level = np.int64(64 if params.max_level is None else params.max_level)  # 64: no limit
         self._full_blocks = qt.max_internal_nodes(n)
-        self._coefficients: dict = {}  # coefficient or "pressure" -> (dt, a, c, a1, c1) of the current tree
-        self._coefficient_buffers: dict = {}  # the same keys -> (a, c) arrays, reused while the tree fits
         # the starting tree: the essay's fully refined one, or (start: active, adapting on activity)
         # refined where the scene's fields are active; the arrays are sized for it and grow with it
         lean = params.start == "active" and params.criterion == "activity" and params.adapt
@@ -71,8 +69,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
             qt.refine_all(self.nodes, self.meta, self.free, self.fields, self._max_level)
         else:
             qt.refine_where(self.nodes, self.meta, self.free, self.fields, self._max_level, table)
-        self.pf = np.zeros((len(self.rows), 0), dtype)
-        self.leaf_capacity = -1
+        self.leaf_capacity = 0  # _size_leaves allocates position space (pf and the rest) and the coefficient caches
         self._size_leaves(self._room(1 + 3 * int(self.meta[qt.META_BLOCKS]), n * n))
         self.count = 0
         self.border_leaf = np.zeros(4 * n, qt.INDEX)
@@ -166,7 +163,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
             return
         n = self.side
         faces = min(6 * leaves + 4 * n + 16, 4 * n * n + 4 * n + 16)
-        dtype = self.pf.dtype
+        dtype = self.ftype
         shapes = {"pf": ((len(self.rows), leaves + 4 * n + 4), dtype, 1), "leaves": ((leaves,), qt.INDEX, 0),
                   "offsets": ((leaves + 1,), qt.INDEX, 0), "ids": ((faces,), qt.INDEX, 0),
                   "weight": ((faces,), dtype, 0), "length": ((faces,), dtype, 0), "direction": ((faces,), np.int8, 0),
@@ -192,7 +189,8 @@ class QuadtreeSolver(CarriedScalars, Solver):
         """Each field's row of position space by name; the coefficient buffers follow the arrays."""
         for row, name in enumerate(self.rows):
             setattr(self, name, self.pf[row])
-        self._coefficients, self._coefficient_buffers = {}, {}
+        self._coefficients: dict = {}  # coefficient or "pressure" -> (dt, a, c, a1, c1) of the current tree
+        self._coefficient_buffers: dict = {}  # the same keys -> (a, c) arrays, reused while the arrays fit
 
     def _rebuild(self) -> None:
         """Leaves in row-major order (relisted by the adaptation that changed the tree, or
