@@ -21,7 +21,11 @@ SETTINGS = [{"iterations": 10}, {"iterations": 10, "warm_start": True}, {"iterat
             {"iterations": 40, "warm_start": True},
             {"linear_solver": "multigrid", "cycles": 1},
             {"linear_solver": "multigrid", "cycles": 1, "warm_start": True},
-            {"linear_solver": "multigrid", "cycles": 1, "warm_start": True, "ordering": "red-black"}]
+            {"linear_solver": "multigrid", "cycles": 1, "warm_start": True, "ordering": "red-black"},
+            {"linear_solver": "multigrid", "cycles": 1, "warm_start": True, "ordering": "red-black",
+             "advection": "maccormack"}]  # the defaults
+ESSAY = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "warm_start": False, "advection": "linear"}
+"""What a setting leaves unsaid is the essay's (the defaults are the last setting)."""
 MG_SIDE = 1024
 
 
@@ -30,7 +34,7 @@ def solver(setting: dict, side: int = SIDE, scene: str = "cavity", dtype: str = 
     from fluidsim.runner.frames import build_solver
 
     cfg = validate({"name": "cavity", "algorithm": "eulerian", "scene": scene, "n": side * side, "dt": 0.05,
-                    "threads": 1, "solver": {"viscosity": 0.01, "dtype": dtype, **setting}})
+                    "threads": 1, "solver": {"viscosity": 0.01, "dtype": dtype, **ESSAY, **setting}})
     return build_solver(cfg, threads=1)
 
 
@@ -82,11 +86,12 @@ def main(cc: str = "cc") -> list[dict]:
         median = statistics.median(frames[-200:])
         base = base or median
         exported = state.export()
-        error = cavity_error(exported["u"], exported["v"])
+        error = cavity_error(exported["u"], exported["v"], 100)
         rows.append({"side": SIDE, "linear_solver": setting.get("linear_solver", "gauss-seidel"),
                      "iterations": setting.get("iterations", "") if "cycles" not in setting else "",
                      "cycles": setting.get("cycles", ""), "warm_start": setting.get("warm_start", False),
-                     "ordering": setting.get("ordering", "lexicographic"), "median_ms": median,
+                     "ordering": setting.get("ordering", "lexicographic"),
+                     "advection": setting.get("advection", "linear"), "median_ms": median,
                      "cost_vs_essay": median / base, "rms_u": error["ghia_rms_u"], "rms_v": error["ghia_rms_v"],
                      "rms": error["ghia_rms"]})
         print(rows[-1], flush=True)

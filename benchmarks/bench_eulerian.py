@@ -18,7 +18,8 @@ from common import build_c, fluidsim_trial, load_c, markdown_table, pointer, pri
 SIDES = (32, 64, 128, 256, 512, 1024)
 FRAMES = {32: 400, 64: 200, 128: 150, 256: 50, 512: 16, 1024: 10}
 ESSAY_128_MS = 18.88  # the essay's Table 1, Eulerian, n = 16384
-PARAMS = {"iterations": 10, "diffusion": 1e-4, "viscosity": 1e-4}
+PARAMS = {"iterations": 10, "diffusion": 1e-4, "viscosity": 1e-4, "linear_solver": "gauss-seidel", "warm_start": False,
+          "advection": "linear"}  # the essay's frame, which the C baseline computes
 DT = 0.1
 
 

@@ -16,7 +16,10 @@ solver:
   diffusion: 0.0001
   viscosity: 0.0001
   dtype: float32          # Java float, as in Ash's code
-  ordering: lexicographic
+  ordering: lexicographic   # the essay's (Ash's) settings, pinned: the defaults are the best measured ones
+  linear_solver: gauss-seidel
+  warm_start: false         # each pressure solve from zero, as Stam's code does
+  advection: linear         # Stam's bilinear back-trace
 scene_params:
   density: [0.0, 100.0]
   velocity: [-1.0, 1.0]

@@ -21,7 +21,11 @@ solver:
   adapt: true
   coarsen_threshold: 0.4  # the essay's
   refine_threshold: 40.0  # the essay's
-
+  criterion: spread       # the essay's settings, pinned: the defaults are the best measured ones
+  lookup: tree            # Samet's neighbour finding and the O(log n) point search
+  balance: false
+  start: full
+  adapt_every: 1
 scene_params:
   density: [0.0, 100.0]
   velocity: [-1.0, 1.0]

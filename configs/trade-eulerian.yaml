@@ -11,12 +11,14 @@ trials: 1
 dt: 0.05
 jit: cached
 threads: 1
-solver: {viscosity: 0.01, dtype: float32}
+solver: {viscosity: 0.01, dtype: float32, advection: linear}
 sweep:
   - solver.linear_solver: [gauss-seidel]
+    solver.ordering: [lexicographic]
     solver.iterations: [5, 10, 20, 40]
     solver.warm_start: [false, true]
   - solver.linear_solver: [multigrid]
     solver.cycles: [1, 2]
     solver.warm_start: [false, true]
     solver.ordering: [lexicographic, red-black]
+  - solver.advection: [maccormack]   # the defaults: multigrid, 1 red-black cycle, warm

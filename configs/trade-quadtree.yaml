@@ -15,8 +15,8 @@ flush_subnormals: true   # the empty far field decays through float32's subnorma
 threads: 1
 solver: {criterion: activity, balance: true, dtype: float32, lookup: cell-map}
 reference:
-  algorithm: eulerian
-  solver: {dtype: float32}
+  algorithm: eulerian   # with the tree's solves and advection, so the error is what the tree changes
+  solver: {dtype: float32, linear_solver: gauss-seidel, ordering: lexicographic, warm_start: false, advection: linear}
 sweep:
   - solver.velocity_tolerance: [0.1, 0.03, 0.01, 0.003, 0.001]
     solver.adapt_every: [1, 2]

@@ -207,11 +207,12 @@ def scenes(
 ) -> None:
     """List the scenes: their parameters, what they require, and the stages each algorithm runs.
 
-    Stages are those of the solver's default (the essay's) parameters; zero viscosity or diffusion
-    in solver: drops the matching diffusion solve.
+    Stages are those of the solver's default parameters; zero viscosity or diffusion in solver:
+    drops the matching diffusion solve. Each solver default is listed with where it comes from:
+    the essay's setting, or the measurement that chose it.
     """
     from .scenes import FAMILY, SCENES
-    from .solvers.params import PARAMS
+    from .solvers.params import PARAMS, default_origin
     from .solvers.stages import stage_names
 
     if name is not None and name not in SCENES:
@@ -233,6 +234,13 @@ def scenes(
         if refused:
             typer.echo(f"  not on: {', '.join(refused)}")
         typer.echo("")
+    typer.echo("Solver defaults (each the essay's setting or the best measured one; the essay's own are pinned in "
+               "configs/essay*.yaml):")
+    shown = [a for a in FAMILY if name is None or not SCENES[name].refusal(a)]
+    for algorithm in shown:
+        typer.echo(f"  {algorithm}:")
+        for key, field in PARAMS[algorithm].model_fields.items():
+            typer.echo(f"    {key} = {field.default!r} ({default_origin(algorithm, key)})")
 
 
 @app.command()

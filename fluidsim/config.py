@@ -18,6 +18,9 @@ from .scenes import FAMILY, SCENES
 from .solvers.params import PARAMS
 
 JIT_MODES = ("cold", "cached", "warm", "off")
+OBSTACLE_DEFAULTS = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "advection": "linear"}
+"""What the uniform grid's defaults become on a scene with obstacles, which the masked kernels
+model with lexicographic Gauss-Seidel only (a value set in the config is kept, and refused)."""
 GRID_ALGORITHMS = ("eulerian", "quadtree")
 
 
@@ -113,8 +116,14 @@ def validate(data: dict[str, Any]) -> RunConfig:
     if refusal:
         raise ConfigError(f"scene: {refusal}")
     requires = scene_def.requires(config.algorithm, scene)
+    if config.algorithm == "eulerian" and requires.obstacles:  # the best defaults the obstacles allow
+        fallback = {key: value for key, value in OBSTACLE_DEFAULTS.items() if key not in config.solver}
+        solver = solver.model_copy(update=fallback)
     if config.algorithm == "eulerian" and solver.linear_solver == "multigrid" and requires.obstacles:
         raise ConfigError("solver.linear_solver: multigrid does not model obstacles yet; use gauss-seidel")
+    if config.algorithm == "eulerian" and solver.advection != "linear" and requires.obstacles:
+        raise ConfigError("solver.advection: obstacles are modelled with Stam's linear back-trace only; "
+                          "use advection: linear")
     if config.algorithm == "eulerian" and solver.ordering != "lexicographic" and requires.obstacles:
         raise ConfigError("solver.ordering: obstacles are modelled with lexicographic Gauss-Seidel only; "
                           "use ordering: lexicographic")

@@ -1,28 +1,75 @@
 """Accuracy metrics computed from exported states, outside any timed frame (numpy only).
 
 ``cavity_profiles`` reads the lid-driven cavity's centreline velocities at Ghia, Ghia & Shin's
-(1982) points (shipped as fluidsim/data/ghia1982_re100.csv), and ``cavity_error`` their RMS
-difference, in units of the lid speed (1).
+(1982) points (Tables I and II at every Reynolds number they give, shipped as
+fluidsim/data/ghia1982.csv), and ``cavity_error`` their RMS difference, in units of the lid
+speed (1). ``cavity_reference`` picks the table of the run's own Re, or none.
 """
 from __future__ import annotations
 
+import functools
 import math
 from importlib import resources
 
 import numpy as np
 
 
-def ghia_re100() -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """{'u': (y, u at x = 0.5), 'v': (x, v at y = 0.5)}, Ghia et al. 1982, Re = 100."""
+GHIA_FILE = "ghia1982.csv"
+GHIA_MATCH = 0.01
+"""A cavity run compares with Ghia's table of a Reynolds number within this relative distance of
+its own (1 / viscosity), and with no other."""
+
+
+@functools.lru_cache(maxsize=1)
+def _ghia_rows() -> tuple[tuple[int, str, float, float, bool], ...]:
     import csv
 
-    with resources.files("fluidsim.data").joinpath("ghia1982_re100.csv").open() as handle:
-        rows = list(csv.DictReader(line for line in handle if not line.startswith("#")))
+    with resources.files("fluidsim.data").joinpath(GHIA_FILE).open() as handle:
+        rows = csv.DictReader(line for line in handle if not line.startswith("#"))
+        return tuple((int(r["re"]), r["profile"], float(r["position"]), float(r["velocity"]), r["doubtful"] == "1")
+                     for r in rows)
+
+
+def ghia_reynolds() -> tuple[int, ...]:
+    """The Reynolds numbers Ghia, Ghia & Shin (1982) tabulate, ascending."""
+    return tuple(sorted({row[0] for row in _ghia_rows()}))
+
+
+def ghia(re: int) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """{'u': (y, u at x = 0.5, doubtful), 'v': (x, v at y = 0.5, doubtful)} of Ghia et al. 1982
+    at a tabulated ``re``, sorted by position; ``doubtful`` marks printed values known to be
+    doubtful (see the data file's header), which ``cavity_error`` leaves out."""
+    if re not in ghia_reynolds():
+        raise ValueError(f"Ghia et al. (1982) give no table at Re = {re}; they give Re = "
+                         f"{', '.join(map(str, ghia_reynolds()))}")
     out = {}
     for profile in ("u", "v"):
-        pairs = sorted((float(r["position"]), float(r["velocity"])) for r in rows if r["profile"] == profile)
-        out[profile] = (np.array([p for p, _ in pairs]), np.array([v for _, v in pairs]))
+        rows = sorted((pos, vel, bad) for r, prof, pos, vel, bad in _ghia_rows() if r == re and prof == profile)
+        out[profile] = tuple(np.array(column) for column in zip(*rows))
     return out
+
+
+def ghia_table_for(reynolds: float) -> int | None:
+    """The tabulated Re within GHIA_MATCH (1%) of ``reynolds``, or None: a run is never compared
+    with the table of another Reynolds number."""
+    for re in ghia_reynolds():
+        if abs(reynolds - re) <= GHIA_MATCH * re:
+            return re
+    return None
+
+
+def cavity_reference(viscosity: float) -> tuple[int | None, str]:
+    """(tabulated Re or None, one line saying what a cavity of this viscosity is validated
+    against): the lid moves at 1 in a unit box, so Re = 1 / viscosity."""
+    if not viscosity > 0:
+        return None, ("none: an inviscid cavity (viscosity 0) has no Reynolds number, so no Ghia et al. (1982) "
+                      "table; no ghia_rms is recorded")
+    reynolds = 1.0 / viscosity
+    re = ghia_table_for(reynolds)
+    if re is None:
+        return None, (f"none: Re = {reynolds:.4g} (1 / viscosity) is not within {GHIA_MATCH:.0%} of a Ghia et al. "
+                      f"(1982) table (Re = {', '.join(map(str, ghia_reynolds()))}); no ghia_rms is recorded")
+    return re, f"Ghia et al. (1982), Re = {re}"
 
 
 def _centreline(field: np.ndarray, axis: int, wall_low: float, wall_high: float):
@@ -37,22 +84,65 @@ def _centreline(field: np.ndarray, axis: int, wall_low: float, wall_high: float)
     return positions, np.concatenate([[wall_low], line, [wall_high]])
 
 
-def cavity_profiles(u: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
-    """The computed centreline velocities at Ghia's points (linear between cell centres; the wall
-    values are 0, and 1 for u at the lid) beside Ghia's."""
-    ref = ghia_re100()
+def cavity_profiles(u: np.ndarray, v: np.ndarray, re: int) -> dict[str, np.ndarray]:
+    """The computed centreline velocities at Ghia's points of Re = ``re`` (linear between cell
+    centres; the wall values are 0, and 1 for u at the lid) beside Ghia's, and which of Ghia's
+    values are doubtful."""
+    ref = ghia(re)
     y, u_line = _centreline(u, 0, 0.0, 1.0)
     x, v_line = _centreline(v, 1, 0.0, 0.0)
     return {"u_position": ref["u"][0], "u_ghia": ref["u"][1], "u": np.interp(ref["u"][0], y, u_line),
-            "v_position": ref["v"][0], "v_ghia": ref["v"][1], "v": np.interp(ref["v"][0], x, v_line)}
+            "u_doubtful": ref["u"][2],
+            "v_position": ref["v"][0], "v_ghia": ref["v"][1], "v": np.interp(ref["v"][0], x, v_line),
+            "v_doubtful": ref["v"][2]}
 
 
-def cavity_error(u: np.ndarray, v: np.ndarray) -> dict[str, float]:
-    """RMS of the computed minus Ghia's centreline velocities (u profile, v profile, both), lid speed 1."""
-    p = cavity_profiles(u, v)
-    du, dv = p["u"] - p["u_ghia"], p["v"] - p["v_ghia"]
+def cavity_error(u: np.ndarray, v: np.ndarray, re: int) -> dict[str, float]:
+    """RMS of the computed minus Ghia's centreline velocities at Re = ``re`` (u profile, v
+    profile, both; lid speed 1), over Ghia's points less the doubtful ones."""
+    p = cavity_profiles(u, v, re)
+    du = (p["u"] - p["u_ghia"])[~p["u_doubtful"]]
+    dv = (p["v"] - p["v_ghia"])[~p["v_doubtful"]]
     return {"ghia_rms_u": float(np.sqrt(np.mean(du ** 2))), "ghia_rms_v": float(np.sqrt(np.mean(dv ** 2))),
             "ghia_rms": float(np.sqrt(np.mean(np.concatenate([du, dv]) ** 2)))}
+
+
+def taylor_green(x: np.ndarray, y: np.ndarray, time: float, viscosity: float, speed: float = 1.0, size: float = 1.0):
+    """The Taylor-Green vortex's exact velocity (u, v) at points (x, y) of the periodic box of
+    side ``size`` at ``time``: u = U sin(k x) cos(k y), v = -U cos(k x) sin(k y) with k = 2 pi /
+    size, decaying as exp(-2 k^2 nu t) (exp(-8 pi^2 nu t) in the unit box)."""
+    k = 2.0 * math.pi / size
+    decay = speed * math.exp(-2.0 * k * k * viscosity * time)
+    x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
+    return decay * np.sin(k * x) * np.cos(k * y), -decay * np.cos(k * x) * np.sin(k * y)
+
+
+def taylor_green_pressure(x: np.ndarray, y: np.ndarray, time: float, viscosity: float, speed: float = 1.0,
+                          size: float = 1.0, density: float = 1.0):
+    """Its exact pressure, rho U^2 / 4 (cos(2 k x) + cos(2 k y)) exp(-4 k^2 nu t) (SPH's start)."""
+    k = 2.0 * math.pi / size
+    decay = math.exp(-4.0 * k * k * viscosity * time)
+    x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
+    return 0.25 * density * speed * speed * decay * (np.cos(2.0 * k * x) + np.cos(2.0 * k * y))
+
+
+def taylor_green_error(u: np.ndarray, v: np.ndarray, x: np.ndarray, y: np.ndarray, time: float, viscosity: float,
+                       speed: float = 1.0, size: float = 1.0) -> dict[str, float]:
+    """A state's velocities (u, v) at points (x, y) against the exact vortex at ``time``:
+    ``tg_l2_velocity``, the relative L2 error of the velocity, and (for t > 0 and nu > 0)
+    ``tg_decay_rate_error``, the relative error of the kinetic energy's mean decay rate since
+    t = 0, -ln(E(t) / E(0)) / t against 2 k^2 nu x 2 (E(0) = U^2 / 4 per unit mass)."""
+    ue, ve = taylor_green(x, y, time, viscosity, speed, size)
+    u, v = np.asarray(u, np.float64), np.asarray(v, np.float64)
+    norm = math.sqrt(float(np.sum(ue * ue + ve * ve)))
+    diff = math.sqrt(float(np.sum((u - ue) ** 2 + (v - ve) ** 2)))
+    out = {"tg_l2_velocity": diff / norm if norm > 0 else diff}
+    k = 2.0 * math.pi / size
+    rate = 4.0 * k * k * viscosity
+    energy = 0.5 * float(np.mean(u * u + v * v))
+    if time > 0 and rate > 0 and energy > 0:
+        out["tg_decay_rate_error"] = (-math.log(energy / (0.25 * speed * speed)) / time) / rate - 1.0
+    return out
 
 
 def reference_error(state: dict[str, np.ndarray], reference: dict[str, np.ndarray]) -> dict[str, float]:

@@ -65,10 +65,22 @@ class PlumeParams(BaseModel):
 
 class CavityParams(BaseModel):
     """The lid-driven cavity: fluid at rest in a closed box with no-slip walls whose top wall
-    slides at unit speed (one box length per unit time), so Re = 1 / solver.viscosity
-    (Ghia, Ghia & Shin 1982 tabulate Re = 100 at viscosity 0.01). Velocity only: no density."""
+    slides at unit speed (one box length per unit time), so Re = 1 / solver.viscosity. Ghia, Ghia
+    & Shin (1982) tabulate Re = 100, 400, 1000, 3200, 5000, 7500 and 10000 (viscosity 0.01 is Re =
+    100); a run is compared with the table within 1% of its Re, or with none. Velocity only."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class TaylorGreenParams(BaseModel):
+    """The Taylor-Green vortex in the periodic unit box: u = U sin(2 pi x) cos(2 pi y), v = -U
+    cos(2 pi x) sin(2 pi y), an exact solution of the Navier-Stokes equations that decays as
+    exp(-8 pi^2 nu t) with nu = solver.viscosity, so Re = U / nu (box side 1). Every frame is
+    compared with it at the frame's time (velocity only)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    speed: FiniteFloat = Field(1.0, gt=0, description="the vortex's peak speed U (box lengths per unit time)")
 
 
 class CollideGridParams(BaseModel):
@@ -208,6 +220,45 @@ def _cavity_grid(params: CavityParams, n: int, rng: np.random.Generator) -> dict
     return {"u": np.zeros((side, side)), "v": np.zeros((side, side))}
 
 
+def _taylor_green_grid(params: TaylorGreenParams, n: int, rng: np.random.Generator) -> dict:
+    from .metrics import taylor_green
+
+    side = math.isqrt(n)
+    centres = (np.arange(side) + 0.5) / side
+    X, Y = np.meshgrid(centres, centres)
+    u, v = taylor_green(X, Y, 0.0, 0.0, params.speed)
+    return {"u": u, "v": v}
+
+
+def _taylor_green_validation(params: TaylorGreenParams, solver: BaseModel) -> str:
+    nu = _viscosity(solver)
+    if nu is None:
+        return "none: the exact vortex decays with the viscosity, and solver.viscosity is auto; set a number"
+    re = f"Re = {params.speed / nu:.4g}" if nu > 0 else "inviscid"
+    return f"the exact Taylor-Green vortex (viscosity {nu:g}, {re})"
+
+
+def _viscosity(solver: BaseModel) -> float | None:
+    nu = getattr(solver, "viscosity", None)
+    return float(nu) if isinstance(nu, (int, float)) else None
+
+
+def _taylor_green_metrics(state: dict, time: float, params: TaylorGreenParams, solver: BaseModel) -> dict:
+    """Velocity against the exact vortex at the frame's time: cell centres (grids) or particle
+    positions (particles)."""
+    from .metrics import taylor_green_error
+
+    nu = _viscosity(solver)
+    if nu is None:
+        return {}
+    if "x" in state:
+        return taylor_green_error(state["vx"], state["vy"], state["x"], state["y"], time, nu, params.speed)
+    side = state["u"].shape[0]
+    centres = (np.arange(side) + 0.5) / side
+    X, Y = np.meshgrid(centres, centres)
+    return taylor_green_error(state["u"], state["v"], X, Y, time, nu, params.speed)
+
+
 def _collide_grid(params: CollideGridParams, n: int, rng: np.random.Generator) -> dict:
     side = math.isqrt(n)
     centres = (np.arange(side) + 0.5) / side
@@ -277,23 +328,35 @@ def _obstacle_particles(params: ObstacleParams, n: int, rng: np.random.Generator
                          velocities=[(params.speed, 0.0)], obstacles=(params.cylinder,))
 
 
-def _cavity_metrics(state: dict, time: float, params: CavityParams) -> dict:
-    from .metrics import cavity_error
+def _cavity_validation(params: CavityParams, solver: BaseModel) -> str:
+    from .metrics import cavity_reference
 
-    return cavity_error(state["u"], state["v"])
+    return cavity_reference(solver.viscosity)[1]
 
 
-def _cavity_profiles(state: dict, params: CavityParams) -> list[dict]:
-    """The centreline velocities at Ghia et al.'s points, beside theirs."""
-    from .metrics import cavity_profiles
+def _cavity_metrics(state: dict, time: float, params: CavityParams, solver: BaseModel) -> dict:
+    """The centrelines against Ghia's table of this run's Re (1 / viscosity); nothing where
+    there is none (``_cavity_validation`` says so)."""
+    from .metrics import cavity_error, cavity_reference
 
-    p = cavity_profiles(state["u"], state["v"])
+    re = cavity_reference(solver.viscosity)[0]
+    return {} if re is None else cavity_error(state["u"], state["v"], re)
+
+
+def _cavity_profiles(state: dict, params: CavityParams, solver: BaseModel) -> list[dict]:
+    """The centreline velocities at Ghia et al.'s points of this run's Re, beside theirs."""
+    from .metrics import cavity_profiles, cavity_reference
+
+    re = cavity_reference(solver.viscosity)[0]
+    if re is None:
+        return []
+    p = cavity_profiles(state["u"], state["v"], re)
     return [{"profile": f"{axis} on the centreline", "position": float(x), "value": float(value), "published": float(ref)}
             for axis in ("u", "v")
             for x, value, ref in zip(p[f"{axis}_position"], p[axis], p[f"{axis}_ghia"])]
 
 
-def _dam_break_metrics(state: dict, time: float, params: "DamBreakParams") -> dict:
+def _dam_break_metrics(state: dict, time: float, params: "DamBreakParams", solver: BaseModel) -> dict:
     """The surge front against Martin & Moyce (1952), whose columns were twice as tall as wide."""
     from .metrics import dam_break_front
 
@@ -364,6 +427,8 @@ class Requirements:
     two_fluids: bool = False
     """two fluids told apart (grids: a second dye, the second fluid's share of the density;
     particles: a fluid id per particle)"""
+    periodic: bool = False
+    """a periodic box: what leaves one side enters through the opposite one (no walls)"""
     obstacles: tuple[tuple[float, float, float], ...] = ()
     """solid circles (x, y, radius) the fluid flows around (particles: collisions with the shape)"""
 
@@ -371,7 +436,8 @@ class Requirements:
         return [name.replace("_", " ") for name, value in self.__dict__.items() if value]
 
 
-CAPABILITIES = {"eulerian": {"density", "sources", "buoyancy", "sinks", "lid", "inflow", "two_fluids", "obstacles"},
+CAPABILITIES = {"eulerian": {"density", "sources", "buoyancy", "sinks", "lid", "inflow", "two_fluids", "obstacles",
+                             "periodic"},
                 "quadtree": {"density", "sources", "buoyancy", "sinks", "lid", "two_fluids"},
                 "sph-brute": {"gravity", "free_surface", "two_fluids", "obstacles"},
                 "sph-grid": {"gravity", "free_surface", "two_fluids", "obstacles"}}
@@ -385,12 +451,16 @@ class Variant:
     params: type[BaseModel]
     initial: Callable[[BaseModel, int, np.random.Generator], dict]
     requires: Callable[[BaseModel], Requirements]
-    metrics: Callable[[dict, float, BaseModel], dict] | None = None
-    """errors of an exported state (at simulated time t, with the scene's parameters) against
-    published data (recorded per frame, untimed)"""
-    profiles: Callable[[dict, BaseModel], list[dict]] | None = None
+    metrics: Callable[[dict, float, BaseModel, BaseModel], dict] | None = None
+    """errors of an exported state (at simulated time t, with the scene's and the solver's
+    parameters) against published data or an exact solution (recorded per frame, untimed); {}
+    where no reference matches the run"""
+    profiles: Callable[[dict, BaseModel, BaseModel], list[dict]] | None = None
     """the final state's profiles beside the published data they are checked against, as rows
     (profile, position, value, published): written to profiles.csv, plotted by the report"""
+    validation: Callable[[BaseModel, BaseModel], str] | None = None
+    """one line naming what the metrics compare with for these scene and solver parameters,
+    starting with 'none:' where nothing matches the run (then no metric is recorded)"""
 
 
 @dataclass(frozen=True)
@@ -438,6 +508,12 @@ class Scene:
         """The scene's final-state profiles against published data on ``algorithm``, or None."""
         return self.variants[FAMILY[algorithm]].profiles
 
+    def validation(self, algorithm: str, params: BaseModel, solver: BaseModel) -> str:
+        """What this run's metrics compare with ('none: ...' where no reference matches it), or ''
+        where the scene has no validation."""
+        check = self.variants[FAMILY[algorithm]].validation
+        return check(params, solver) if check is not None else ""
+
     def initial(self, algorithm: str, params: BaseModel, n: int, seed: int) -> dict:
         """Initial state of this scene for ``algorithm`` with ``n`` parcels."""
         return self.variants[FAMILY[algorithm]].initial(params, n, np.random.default_rng(seed))
@@ -465,7 +541,15 @@ SCENES: dict[str, Scene] = {
         name="cavity",
         description="the lid-driven cavity: a closed box whose top wall slides at unit speed (Re = 1/viscosity)",
         variants={"grid": Variant(CavityParams, _cavity_grid, lambda p: Requirements(density=False, lid=True),
-                                  metrics=_cavity_metrics, profiles=_cavity_profiles)},
+                                  metrics=_cavity_metrics, profiles=_cavity_profiles,
+                                  validation=_cavity_validation)},
+    ),
+    "taylor_green": Scene(
+        name="taylor_green",
+        description="the decaying Taylor-Green vortex in a periodic box, against its exact solution (Re = U/viscosity)",
+        variants={"grid": Variant(TaylorGreenParams, _taylor_green_grid,
+                                  lambda p: Requirements(density=False, periodic=True),
+                                  metrics=_taylor_green_metrics, validation=_taylor_green_validation)},
     ),
     "collide": Scene(
         name="collide",

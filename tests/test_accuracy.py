@@ -4,34 +4,74 @@ import pandas as pd
 import pytest
 
 from fluidsim.config import validate
-from fluidsim.metrics import cavity_error, cavity_profiles, ghia_re100
+from fluidsim.metrics import cavity_error, cavity_profiles, cavity_reference, ghia, ghia_reynolds, ghia_table_for
 from fluidsim.runner.frames import build_solver
 
 
 def cavity(side, **solver):
     cfg = validate({"name": "c", "algorithm": "eulerian", "scene": "cavity", "n": side * side, "dt": 0.05,
-                    "solver": {"viscosity": 0.01, "dtype": "float64", **solver}})
+                    "solver": {"viscosity": 0.01, "dtype": "float64", "linear_solver": "gauss-seidel",
+                               "ordering": "lexicographic", **solver}})  # Gauss-Seidel unless told
     return build_solver(cfg, threads=1)
 
 
 def test_the_ghia_table_is_shipped_whole():
-    ref = ghia_re100()
+    ref = ghia(100)
     assert ref["u"][0].size == ref["v"][0].size == 17
     assert ref["u"][1][-1] == 1.0 and ref["u"][1].min() == pytest.approx(-0.21090)  # the lid, the vortex's return
     assert ref["v"][1].max() == pytest.approx(0.17527) and ref["v"][1].min() == pytest.approx(-0.24533)
 
 
+def test_every_reynolds_number_of_ghia_is_shipped_with_its_doubtful_values_marked():
+    assert ghia_reynolds() == (100, 400, 1000, 3200, 5000, 7500, 10000)
+    doubtful = []
+    for re in ghia_reynolds():
+        table = ghia(re)
+        for axis, (positions, values, bad) in table.items():
+            assert positions.size == 17 and positions[0] == 0.0 and positions[-1] == 1.0
+            assert values[0] == 0.0 and values[-1] == (1.0 if axis == "u" else 0.0)  # the walls and the lid
+            doubtful += [(re, axis, float(p)) for p in positions[bad]]
+    assert doubtful == [(400, "v", 0.9063), (10000, "u", 0.5)]
+    # spot values of Tables I and II (the primary vortex's return flow moves down as Re grows)
+    assert ghia(400)["u"][1].min() == pytest.approx(-0.32726) and ghia(1000)["u"][1].min() == pytest.approx(-0.38289)
+    assert ghia(10000)["v"][1].min() == pytest.approx(-0.54302)
+    with pytest.raises(ValueError, match="Re = 100, 400"):
+        ghia(250)
+
+
+def test_a_run_is_matched_only_with_the_table_of_its_own_reynolds_number():
+    assert ghia_table_for(100.0) == 100 and ghia_table_for(1 / 0.0025) == 400 and ghia_table_for(1 / 0.001) == 1000
+    assert ghia_table_for(396.0) == 400 and ghia_table_for(395.0) is None  # within 1%, and not beyond
+    assert ghia_table_for(250.0) is None and ghia_table_for(20000.0) is None
+    re, note = cavity_reference(0.004)
+    assert re is None and note.startswith("none: Re = 250") and "no ghia_rms" in note
+    assert cavity_reference(0.0)[0] is None and cavity_reference(0.01) == (100, "Ghia et al. (1982), Re = 100")
+
+
+def test_the_doubtful_values_are_left_out_of_the_error():
+    side = 64
+    ref = ghia(400)
+    centres = (np.arange(side) + 0.5) / side
+    u = np.tile(np.interp(centres, *ref["u"][:2])[:, None], (1, side))
+    v = np.tile(np.interp(centres, *ref["v"][:2])[None, :], (side, 1))
+    base = cavity_error(u, v, 400)
+    x_bad = ref["v"][0][ref["v"][2]][0]
+    bump = np.where(np.abs(centres - x_bad) < 0.01, 0.5, 0.0)  # moves v only next to x = 0.9063
+    assert cavity_error(u, v + bump[None, :], 400)["ghia_rms_v"] == pytest.approx(base["ghia_rms_v"], abs=1e-12)
+    assert cavity_error(u, v + 0.01, 400)["ghia_rms_v"] > base["ghia_rms_v"] + 5e-3  # every other point counts
+
+
 def test_the_metric_is_zero_on_ghia_itself_and_reads_the_centrelines():
     side = 64
-    ref = ghia_re100()
+    ref = ghia(100)
     centres = (np.arange(side) + 0.5) / side
-    u = np.tile(np.interp(centres, *ref["u"])[:, None], (1, side))  # Ghia's u on every column
-    v = np.tile(np.interp(centres, *ref["v"])[None, :], (side, 1))  # Ghia's v on every row
-    errors = cavity_error(u, v)
+    u = np.tile(np.interp(centres, *ref["u"][:2])[:, None], (1, side))  # Ghia's u on every column
+    v = np.tile(np.interp(centres, *ref["v"][:2])[None, :], (side, 1))  # Ghia's v on every row
+    errors = cavity_error(u, v, 100)
     assert errors["ghia_rms"] < 2e-3  # only the linear resampling between cell centres differs
-    shifted = cavity_error(u + 0.01, v)
+    shifted = cavity_error(u + 0.01, v, 100)
     assert shifted["ghia_rms_u"] == pytest.approx(errors["ghia_rms_u"] + 0.01, abs=2e-3)
-    assert cavity_profiles(u, v)["u"][-1] == 1.0  # the lid's wall value
+    assert cavity_profiles(u, v, 100)["u"][-1] == 1.0  # the lid's wall value
 
 
 @pytest.mark.parametrize("side", [32, 64])
@@ -42,7 +82,7 @@ def test_warm_started_pressure_is_never_worse_than_cold_at_equal_iterations(side
         for _ in range(300):
             solver.step(0.05)
         state = solver.export()
-        errors[warm] = cavity_error(state["u"], state["v"])["ghia_rms"]
+        errors[warm] = cavity_error(state["u"], state["v"], 100)["ghia_rms"]
     assert errors[True] <= errors[False]
     assert errors[True] < 0.6 * errors[False]  # measured 1.0% vs 5.2% at 32^2
 
@@ -52,7 +92,7 @@ def steady_error(side, iterations):
     for _ in range(300):  # t = 15: steady at Re = 100
         solver.step(0.05)
     state = solver.export()
-    return cavity_error(state["u"], state["v"])["ghia_rms"]
+    return cavity_error(state["u"], state["v"], 100)["ghia_rms"]
 
 
 def test_the_cavity_converges_towards_ghia_with_the_solves_and_the_grid():
@@ -113,7 +153,7 @@ def test_multigrid_and_warm_starts_bring_the_128_cavity_under_one_percent():
     for _ in range(400):
         solver.step(0.05)
     state = solver.export()
-    assert cavity_error(state["u"], state["v"])["ghia_rms"] < 0.01
+    assert cavity_error(state["u"], state["v"], 100)["ghia_rms"] < 0.01
 
 
 EXTREMES = [{"dt": 1e3}, {"dt": 1e-6}, {"solver": {"viscosity": 1e6, "diffusion": 1e6}},
@@ -190,7 +230,7 @@ def test_the_dam_break_front_follows_martin_and_moyce_within_five_percent():
     while True:
         solver.step(cfg.dt)
         frame += 1
-        values = metric(solver.export(), frame * cfg.dt, params)
+        values = metric(solver.export(), frame * cfg.dt, params, cfg.solver_params())
         if values["surge_T"] > 3.0:
             break
         if np.isfinite(values["martin_moyce_error"]):
@@ -232,7 +272,7 @@ def test_the_core_divergence_leaves_out_the_walls_and_is_what_projection_fixes(a
     def last(iterations):
         return _frames({"algorithm": algorithm, "scene": "cavity", "n": 32 * 32, "dt": 0.05, "frames": 5,
                         "solver": {"dtype": "float64", "viscosity": 0.01, "iterations": iterations,
-                                   **({"adapt": False} if algorithm == "quadtree" else {})}})[-1]
+                                   **({"adapt": False} if algorithm == "quadtree" else {"linear_solver": "gauss-seidel"})}})[-1]
 
     rough, converged = last(5), last(200)
     assert rough["core_divergence"] < rough["max_divergence"]

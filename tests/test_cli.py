@@ -92,7 +92,7 @@ def test_types_are_normalised_once_and_overrides_win(tmp_path):
     config = load(write_config(tmp_path, dt=1), ["n=1024", "solver.iterations=20", "solver.viscosity=1e-3"])
     assert isinstance(config.dt, float) and config.dt == 1.0
     assert config.n == 1024 and config.solver["iterations"] == 20 and config.solver["viscosity"] == 0.001
-    assert config.solver["ordering"] == "lexicographic"  # defaults filled in and recorded
+    assert config.solver["ordering"] == "red-black"  # defaults filled in and recorded
     with pytest.raises(ConfigError, match="n: 1000"):
         validate({**BASE, "n": 1000})
 
@@ -143,7 +143,7 @@ def test_runs_csv_statistics_equal_those_recomputed_from_frames(cold_run):
         assert row["steady_mean_ms"] == pytest.approx(ms[~group["warmup"]].mean())
         assert row["first_frame_ms"] == pytest.approx(ms.iloc[0])
         assert row["compile_ms"] == pytest.approx(group["compile_ns"].sum() / 1e6)
-        assert row["status"] == "ok" and row["state_bytes"] == 6 * 18 * 18 * 8
+        assert row["status"] == "ok" and row["state_bytes"] == (6 + 2) * 18 * 18 * 8  # + warm-started pressures
 
 
 def test_saved_state_equals_the_same_frames_run_in_process(cold_run):

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fluidsim.kernels import advection, grid
+from fluidsim.kernels import advection, grid, multigrid
 from fluidsim.scenes import SCENES, RandomGridParams
 from fluidsim.solvers.eulerian import EulerianSolver
 from fluidsim.solvers.params import EulerianParams
@@ -75,12 +75,15 @@ def test_export_and_nbytes_follow_the_results_contract():
     exported = solver.export()
     assert set(exported) == {"density", "u", "v"}
     assert all(array.shape == (10, 10) for array in exported.values())
-    assert solver.nbytes() == 6 * 12 * 12 * 8
+    assert solver.nbytes() == (6 + 2) * 12 * 12 * 8  # six fields, and the two warm-started pressures
     assert solver.parcels() == 100
 
 
 KERNELS = [grid.set_bnd, grid.gauss_seidel, grid.gauss_seidel_rb, grid.gauss_seidel_rb_parallel, grid.divergence,
-           grid.subtract_gradient, grid.copy_into, grid.field_summary, grid.max_abs_divergence, advection.advect]
+           grid.subtract_gradient, grid.copy_into, grid.field_summary, grid.max_abs_divergence, advection.advect,
+           advection.advect_maccormack, multigrid.restrict_residual, multigrid.prolong_add]
+ESSAY_SOLVES = {"linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear"}
+"""The essay's frame (with the ordering left to the test): Gauss-Seidel from zero, Stam's back-trace."""
 
 
 def test_kernels_gain_no_signatures_as_n_and_dt_change():
@@ -95,8 +98,9 @@ def test_kernels_gain_no_signatures_as_n_and_dt_change():
 
     for dtype in ("float32", "float64"):
         for ordering, threads in (("lexicographic", 1), ("red-black", 1), ("red-black", 2)):
-            frames(8, 0.1, dtype=dtype, ordering=ordering)
-            make_solver(ordering=ordering, threads=threads, dtype=dtype).step(0.1)
+            frames(8, 0.1, dtype=dtype, ordering=ordering, **ESSAY_SOLVES)
+            make_solver(ordering=ordering, threads=threads, dtype=dtype, **ESSAY_SOLVES).step(0.1)
+        frames(8, 0.1, dtype=dtype)  # the defaults: multigrid, MacCormack
     before = {k.__name__: len(k.signatures) for k in KERNELS}
     assert all(count == 2 for count in before.values()), {k.__name__: k.signatures for k in KERNELS}  # f32, f64
     config_dt = validate({"name": "x", "algorithm": "eulerian", "n": 64, "dt": 1}).dt  # YAML `dt: 1`
@@ -104,7 +108,7 @@ def test_kernels_gain_no_signatures_as_n_and_dt_change():
     for side, dt in ((20, 0.37), (33, config_dt), (5, 1e3)):
         for dtype in ("float32", "float64"):
             frames(side, dt, dtype=dtype)
-            frames(side, dt, dtype=dtype, ordering="red-black")
+            frames(side, dt, dtype=dtype, ordering="lexicographic", **ESSAY_SOLVES)
     assert {k.__name__: len(k.signatures) for k in KERNELS} == before
 
 
@@ -118,6 +122,7 @@ for ordering, threads in (("lexicographic", 1), ("red-black", 1), ("red-black", 
     solver = make_solver(side=8, ordering=ordering, threads=threads)
     solver.step(0.1)
     solver.diagnostics()
+make_solver(side=8, advection="linear").step(0.1)
 from tests.test_quadtree_solver import QUADTREE_KERNELS
 for algorithm, n in (("sph-brute", 50), ("sph-grid", 50), ("quadtree", 64)):
     solver = build_solver(validate({"name": "x", "algorithm": algorithm, "n": n, "dt": 1e-4}), threads=2)

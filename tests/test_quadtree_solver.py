@@ -11,6 +11,11 @@ from fluidsim.config import validate
 from fluidsim.kernels import quadtree as qt
 from fluidsim.runner.frames import build_solver
 
+UNIFORM_AS_TREE = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "warm_start": False, "advection": "linear"}
+"""The uniform grid with what the quadtree models: lexicographic Gauss-Seidel from zero, Stam's back-trace."""
+ESSAY_TREE = {"criterion": "spread", "balance": False, "lookup": "tree"}
+"""The essay's adaptation (the defaults are the activity criterion, graded, with the cell map)."""
+
 QUADTREE_KERNELS = [qt.split, qt.merge, qt.collect_leaves, qt.face_neighbours, qt.build_faces,
                     qt.set_border, qt.gauss_seidel_leaves, qt.divergence_leaves, qt.subtract_gradient_leaves,
                     qt.advect_leaves, qt.advect_velocity_leaves, qt.gather, qt.scatter, qt.mark_adaptation, qt.balance_marks, qt.apply_adaptation, qt.refine_all,
@@ -22,7 +27,8 @@ import sys, numpy as np
 from fluidsim.config import validate
 from fluidsim.runner.frames import build_solver
 base = {"name": "x", "scene": "random", "n": int(sys.argv[2]), "dt": 0.1, "seed": 5}
-e = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": sys.argv[1]}}), threads=1)
+e = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": sys.argv[1], "linear_solver": "gauss-seidel",
+                           "ordering": "lexicographic", "warm_start": False, "advection": "linear"}}), threads=1)
 q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"dtype": sys.argv[1], "adapt": False}}), threads=1)
 for _ in range(4):
     e.step(0.1)
@@ -47,7 +53,7 @@ def test_fully_refined_matches_the_uniform_solver_to_rounding_with_contraction()
     """With FMA contraction each fused operation may round once instead of twice: the two
     solvers then differ by a few ulps per frame, here held to 1e-12 relative over 4 frames."""
     base = {"name": "x", "scene": "random", "n": 256, "dt": 0.1, "seed": 5}
-    e = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": "float64"}}), threads=1)
+    e = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": "float64", **UNIFORM_AS_TREE}}), threads=1)
     q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"dtype": "float64", "adapt": False}}), threads=1)
     for _ in range(4):
         e.step(0.1)
@@ -79,7 +85,7 @@ def _step_checking_that_adaptation_conserves_mass(solver, dt):
 
 def test_adaptation_conserves_mass_exactly_and_keeps_a_partition():
     solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "random", "n": 1024, "dt": 0.1,
-                                    "solver": {"dtype": "float64", "diffusion": 1e-2, "viscosity": 1e-2}}),
+                                    "solver": {"dtype": "float64", "diffusion": 1e-2, "viscosity": 1e-2, **ESSAY_TREE}}),
                           threads=1)  # diffusive enough that a 32^2 random field smooths and coarsens
     counts = []
     for _ in range(12):
@@ -164,7 +170,8 @@ import numpy as np
 from fluidsim.config import validate
 from fluidsim.runner.frames import build_solver
 base = {"name": "x", "scene": "plume", "n": 1024, "dt": 0.05, "scene_params": {"radius": 0.1}}
-e = build_solver(validate({**base, "algorithm": "eulerian"}), threads=1)
+e = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"linear_solver": "gauss-seidel", "ordering": "lexicographic",
+                                                                         "warm_start": False, "advection": "linear"}}), threads=1)
 q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"adapt": False}}), threads=1)
 for _ in range(5):
     e.step(0.05)
@@ -252,7 +259,8 @@ def test_balance_marks_grade_any_sequence_of_random_marks():
 
 def test_the_activity_tree_tracks_the_uniform_plume_and_the_error_grows_as_the_tolerance_loosens():
     base = {"name": "x", "scene": "plume", "n": 128 * 128, "dt": 0.05, "solver": {"dtype": "float64"}}
-    uniform = build_solver(validate({**base, "algorithm": "eulerian"}), threads=1)
+    uniform = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": "float64", **UNIFORM_AS_TREE}}),
+                           threads=1)
     for _ in range(40):
         uniform.step(0.05)
     reference = uniform.export()["density"]
@@ -277,7 +285,7 @@ def test_warm_and_cached_quadtree_trials_compile_nothing_in_any_frame(tmp_path):
     from fluidsim.runner.run import execute_trial, prime_cache
 
     config = validate({"name": "w", "algorithm": "quadtree", "scene": "random", "n": 4096, "frames": 6, "trials": 1,
-                       "dt": 0.1, "jit": "warm", "solver": {"dtype": "float32"}})
+                       "dt": 0.1, "jit": "warm", "solver": {"dtype": "float32", **ESSAY_TREE}})
     for jit in ("warm", "cached"):
         cache = tmp_path / jit
         cache.mkdir()
@@ -319,7 +327,7 @@ def test_a_tree_of_coarse_leaves_is_stams_solver_on_the_coarse_grid():
 
     coarse = _smooth_fields(32)
     fine = {k: np.kron(v, np.ones((2, 2))) for k, v in coarse.items()}
-    grid = solver_class("eulerian")(coarse, EulerianParams(dtype="float64"))
+    grid = solver_class("eulerian")(coarse, EulerianParams(dtype="float64", **UNIFORM_AS_TREE))
     tree = solver_class("quadtree")(fine, QuadtreeParams(dtype="float64", adapt=False, max_level=5))
     assert tree.count == 32 * 32
     for _ in range(10):
@@ -354,7 +362,7 @@ def test_max_level_bounds_the_tree_at_every_frame_and_the_default_is_the_finest(
 @pytest.mark.parametrize("scene,solver,side", [
     ("plume", {"criterion": "activity", "balance": True}, 64),
     ("plume", {"criterion": "activity", "balance": False}, 96),  # ungraded, not a power of two
-    ("random", {"diffusion": 1e-2, "viscosity": 1e-2}, 48),     # the essay's spread criterion
+    ("random", {"diffusion": 1e-2, "viscosity": 1e-2, **ESSAY_TREE}, 48),     # the essay's spread criterion
 ])
 def test_the_cell_map_lookup_changes_no_bit(scene, solver, side):
     """lookup: cell-map finds the same leaves as Samet's search and the point search (O(1) from a
@@ -424,7 +432,7 @@ def test_the_uniform_stencil_fast_path_is_the_weighted_face_sum(scene, solver, f
         assert np.array_equal(fast[:tree._live], general[:tree._live])
 
 
-@pytest.mark.parametrize("scene,solver", [("random", {}), ("plume", {"criterion": "activity", "balance": True})])
+@pytest.mark.parametrize("scene,solver", [("random", ESSAY_TREE), ("plume", {"criterion": "activity", "balance": True})])
 def test_the_adaptations_relisted_leaves_are_the_trees_leaves_in_row_major_order(scene, solver):
     """apply_adaptation lists the new leaves from the old ones and the marks (no walk of the tree):
     after every adapting frame, the list equals collect_leaves' walk of the changed tree."""
@@ -447,7 +455,7 @@ def test_solve_coefficients_follow_dt_and_the_tree():
     """The per-leaf (a, c) are kept in buffers while the tree and dt stay: a new dt recomputes
     them, an adapted tree too, and they are always the formula's values for the current leaves."""
     config = {"name": "x", "algorithm": "quadtree", "scene": "random", "n": 48 * 48, "dt": 0.1, "seed": 2,
-              "solver": {"dtype": "float64"}}
+              "solver": {"dtype": "float64", **ESSAY_TREE}}
     tree = build_solver(validate(config), threads=1)
 
     def expected(dt):

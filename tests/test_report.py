@@ -230,7 +230,7 @@ def test_validation_profiles_are_the_final_states_and_the_report_draws_them_over
         assert result.exit_code == 0, result.output
     profiles = pd.read_csv(tmp_path / "runs" / "cav" / "profiles.csv")
     state = load_state(tmp_path / "runs" / "cav" / "state" / "cav-trial1.npz")
-    expected = cavity_profiles(state["u"], state["v"])
+    expected = cavity_profiles(state["u"], state["v"], 100)
     u = profiles[profiles["profile"] == "u on the centreline"]
     assert np.allclose(u["value"], expected["u"], rtol=0, atol=1e-12)
     assert np.allclose(u["published"], expected["u_ghia"]) and len(u) == len(expected["u_position"])
@@ -244,3 +244,31 @@ def test_validation_profiles_are_the_final_states_and_the_report_draws_them_over
     assert table.loc["cav", "ghia_rms"] == pytest.approx(frames["ghia_rms"].iloc[-1])
     runs = pd.read_csv(tmp_path / "runs" / "dam" / "runs.csv")
     assert table.loc["dam", "martin_moyce_rms"] == pytest.approx(runs["martin_moyce_rms"].iloc[0])
+
+
+def test_a_cavity_run_compares_with_its_own_reynolds_number_or_records_nothing_and_says_so(tmp_path):
+    """Re = 400 (viscosity 0.0025) is checked against Ghia's Re = 400 table, never the Re = 100
+    one; Re = 250 has no table within 1%: no ghia_* column, no profiles.csv, one line saying so in
+    the output and the reason in runs.csv."""
+    from fluidsim.metrics import ghia
+
+    out = {}
+    for name, viscosity in (("re400", 0.0025), ("re250", 0.004)):
+        path = tmp_path / f"{name}.yaml"
+        path.write_text(yaml.safe_dump({"name": name, "algorithm": "eulerian", "scene": "cavity", "n": 256,
+                                        "frames": 2, "trials": 2, "dt": 0.05, "jit": "cached",
+                                        "solver": {"viscosity": viscosity}}))
+        result = runner.invoke(app, ["run", str(path), "--out", str(tmp_path / name)])
+        assert result.exit_code == 0, result.output
+        out[name] = result.output
+    profiles = pd.read_csv(tmp_path / "re400" / "profiles.csv")
+    v = profiles[(profiles["profile"] == "v on the centreline") & (profiles["trial"] == 1)]
+    assert np.allclose(v["published"], ghia(400)["v"][1]) and not np.allclose(v["published"], ghia(100)["v"][1])
+    assert pd.read_csv(tmp_path / "re400" / "frames.csv")["ghia_rms"].notna().all()
+    assert set(pd.read_csv(tmp_path / "re400" / "runs.csv")["validation"]) == {"Ghia et al. (1982), Re = 400"}
+    frames = pd.read_csv(tmp_path / "re250" / "frames.csv")
+    assert not any(c.startswith("ghia") for c in frames.columns)
+    assert not (tmp_path / "re250" / "profiles.csv").exists()
+    note = pd.read_csv(tmp_path / "re250" / "runs.csv")["validation"]
+    assert len(note) == 2 and note.str.startswith("none: Re = 250").all()
+    assert out["re250"].count("none: Re = 250") == 1 and "none:" not in out["re400"]

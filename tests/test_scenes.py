@@ -49,7 +49,7 @@ def test_every_scene_runs_on_every_algorithm_that_accepts_it(scene, algorithm):
 
 def test_the_density_spread_criterion_is_refused_where_there_is_no_density():
     with pytest.raises(ConfigError, match="solver.criterion: spread adapts to the density, which scene 'cavity'"):
-        validate({"name": "s", "algorithm": "quadtree", "scene": "cavity", "n": 256})
+        validate({"name": "s", "algorithm": "quadtree", "scene": "cavity", "n": 256, "solver": {"criterion": "spread"}})
 
 
 def test_a_scene_an_algorithm_cannot_run_is_refused_in_one_line():
@@ -112,7 +112,9 @@ def test_the_lid_slides_at_unit_speed_over_no_slip_walls(algorithm):
 
 
 def test_the_quadtree_fully_refined_matches_the_uniform_cavity():
-    uniform = run_frames(build_solver(config("eulerian", "cavity", n=256, solver={"dtype": "float64", "viscosity": 0.01}), threads=1), 0.1, 5)
+    like_the_tree = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "warm_start": False, "advection": "linear"}
+    uniform = run_frames(build_solver(config("eulerian", "cavity", n=256, solver={"dtype": "float64", "viscosity": 0.01,
+                                                                               **like_the_tree}), threads=1), 0.1, 5)
     tree = run_frames(build_solver(config("quadtree", "cavity", n=256, solver={"dtype": "float64", "viscosity": 0.01, "adapt": False}), threads=1), 0.1, 5)
     for key in ("u", "v"):  # the same stencils; FMA contraction differs with loop shape, so not bit for bit
         assert np.allclose(tree.export()[key], uniform.export()[key], rtol=0, atol=1e-12)
@@ -176,9 +178,11 @@ def test_sources_add_exactly_the_mass_they_declare(algorithm):
         solver.step(0.05)
 
 
-@pytest.mark.parametrize("algorithm", GRIDS)
-def test_the_second_fluid_is_carried_like_the_first(algorithm):
-    cfg = config(algorithm, "collide", n=1024, solver={"dtype": "float64"})
+@pytest.mark.parametrize("algorithm,advection", [("eulerian", "linear"), ("eulerian", "maccormack"), ("quadtree", None)])
+def test_the_second_fluid_is_carried_like_the_first(algorithm, advection):
+    """Stam's operators are linear and positive, so 0 <= dye <= density holds by itself;
+    MacCormack's limiter is not, and the dye is held within the density after it."""
+    cfg = config(algorithm, "collide", n=1024, solver={"dtype": "float64", **({"advection": advection} if advection else {})})
     solver = run_frames(build_solver(cfg, threads=1), 0.02, 20)
     state = solver.export()
     density, dye = state["density"], state["dye"]

@@ -205,8 +205,9 @@ def test_reference_error_averages_the_finer_reference_down_and_refuses_a_mismatc
 @pytest.mark.slow
 def test_a_sweep_compares_every_point_with_its_reference_run_once(tmp_path):
     data = {"name": "ref", "algorithm": "eulerian", "scene": "cavity", "n": 256, "frames": 5, "trials": 1, "dt": 0.05,
-            "jit": "cold", "solver": {"viscosity": 0.01, "dtype": "float64"},
-            "reference": {"n": 1024, "solver": {"viscosity": 0.01, "dtype": "float64", "iterations": 60}},
+            "jit": "cold", "solver": {"viscosity": 0.01, "dtype": "float64", "linear_solver": "gauss-seidel"},
+            "reference": {"n": 1024, "solver": {"viscosity": 0.01, "dtype": "float64", "iterations": 60,
+                                                "linear_solver": "gauss-seidel"}},
             "sweep": {"solver.iterations": [2, 60]}}
     out = tmp_path / "out"
     result = invoke("sweep", write(tmp_path, data), "--out", out, "--no-progress")

@@ -2,13 +2,21 @@
 
 Each fluid cell centre is traced back one step through (u, v); the value there is the
 bilinear interpolation of the four surrounding cells of d0. The back-traced point is
-clamped to [0.5, n + 0.5] in cell units, so the trace never leaves the boundary layer.
-Every new value is a convex combination of old ones: no new extremum can appear, for any dt.
+clamped to [0.5, n + 0.5] in cell units, so the trace never leaves the boundary layer (in a
+periodic box, b = PERIODIC, it is wrapped into [0.5, n + 0.5) instead, the ghosts holding the
+opposite side). Every new value is a convex combination of old ones: no new extremum can
+appear, for any dt.
+
+``advect_maccormack`` is the MacCormack correction of Selle, Fedkiw, Kim, Liu & Rossignac
+(2008, "An unconditionally stable MacCormack method", J. Sci. Comput. 35): the semi-Lagrangian
+step forward, the same step backward from its result, half the round trip's error added back
+(second order in space and time where the field is smooth), then clamped to the extremes of
+the four cells the forward step interpolated, so the maximum principle still holds.
 """
 import numpy as np
 
 from ._jit import jit
-from .grid import set_bnd
+from .grid import PERIODIC, set_bnd
 
 
 @jit
@@ -25,6 +33,21 @@ def clamp_trace(x, y, half, upper):
     if y > upper:
         y = upper
     return x, y
+
+
+@jit
+def wrap_trace(x, y, half, side):
+    """A traced point wrapped into [0.5, n + 0.5) in cell units (a periodic box of side n); a
+    non-finite point lands at 0.5 (bounds checks are off)."""
+    x = x - half
+    y = y - half
+    x = x - side * np.floor(x / side)
+    y = y - side * np.floor(y / side)
+    if not (x >= 0.0 and x < side):
+        x = 0.0 * x
+    if not (y >= 0.0 and y < side):
+        y = 0.0 * y
+    return x + half, y + half
 
 
 @jit
@@ -47,6 +70,14 @@ def sample_back(d0, u, v, j, i, fj, fi, dt0, half, upper, one):
 
 
 @jit
+def sample_wrapped(d0, u, v, j, i, fj, fi, dt0, half, side, one):
+    """sample_back in a periodic box: the traced point wrapped instead of clamped."""
+    x, y = wrap_trace(fi - dt0 * u[j, i], fj - dt0 * v[j, i], half, side)
+    i0, j0, s0, s1, t0, t1 = backtrace_weights(x, y, half, side + half, one)
+    return s0 * (t0 * d0[j0, i0] + t1 * d0[j0 + 1, i0]) + s1 * (t0 * d0[j0, i0 + 1] + t1 * d0[j0 + 1, i0 + 1])
+
+
+@jit
 def advect(b, d, d0, u, v, dt0):
     """d = d0 carried along (u, v) for one step; dt0 = dt * n (cells per unit speed per step).
 
@@ -59,8 +90,52 @@ def advect(b, d, d0, u, v, dt0):
     half = ftype(0.5)
     one = ftype(1.0)
     upper = ftype(n) + half
+    if b == PERIODIC:
+        side = ftype(n)
+        for j in range(1, n + 1):
+            fj = ftype(j)
+            for i in range(1, n + 1):
+                d[j, i] = sample_wrapped(d0, u, v, j, i, fj, ftype(i), dt0, half, side, one)
+    else:
+        for j in range(1, n + 1):
+            fj = ftype(j)
+            for i in range(1, n + 1):
+                d[j, i] = sample_back(d0, u, v, j, i, fj, ftype(i), dt0, half, upper, one)
+    set_bnd(b, d)
+
+
+@jit
+def advect_maccormack(b, d, d0, u, v, dt0, back):
+    """d = d0 carried along (u, v) by the limited MacCormack scheme (Selle et al. 2008); ``back``
+    is scratch of d's shape. Forward: d = A(d0) (``advect``). Backward: back = A(d) along
+    (-u, -v). Corrected: d + (d0 - back) / 2, clamped to [min, max] of the four cells of d0 the
+    forward step interpolated (a convex combination's range: no new extremum, for any dt)."""
+    advect(b, d, d0, u, v, dt0)
+    advect(b, back, d, u, v, -dt0)
+    n = d.shape[0] - 2
+    ftype = d0.dtype.type
+    half = ftype(0.5)
+    one = ftype(1.0)
+    corr = ftype(0.5)
+    upper = ftype(n) + half
+    side = ftype(n)
+    periodic = b == PERIODIC
     for j in range(1, n + 1):
         fj = ftype(j)
         for i in range(1, n + 1):
-            d[j, i] = sample_back(d0, u, v, j, i, fj, ftype(i), dt0, half, upper, one)
+            x = ftype(i) - dt0 * u[j, i]
+            y = fj - dt0 * v[j, i]
+            if periodic:
+                x, y = wrap_trace(x, y, half, side)
+            i0, j0, _, _, _, _ = backtrace_weights(x, y, half, upper, one)
+            a, c = d0[j0, i0], d0[j0 + 1, i0]
+            e, f = d0[j0, i0 + 1], d0[j0 + 1, i0 + 1]
+            low = min(min(a, c), min(e, f))
+            high = max(max(a, c), max(e, f))
+            value = d[j, i] + corr * (d0[j, i] - back[j, i])
+            if value < low:
+                value = low
+            if value > high:
+                value = high
+            d[j, i] = value
     set_bnd(b, d)

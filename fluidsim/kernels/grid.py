@@ -38,7 +38,10 @@ outflow (its ghost is minus the fluid cell), so the flow can leave."""
 CHANNEL_X0 = 8
 """``b`` of a correction to a channel's x velocity (multigrid's coarse levels): CHANNEL_X with
 an inflow of zero."""
-HOMOGENEOUS = (0, 1, 2, 4, 4, 8, 6, 7, 8)
+PERIODIC = 9
+"""``b`` of every field of a periodic box (the Taylor-Green vortex): each ghost row and column
+holds the fluid cells of the opposite side, corners the opposite corner."""
+HOMOGENEOUS = (0, 1, 2, 4, 4, 8, 6, 7, 8, 9)
 """The code whose walls a correction obeys, by code: a lid or an inflow moves the field's wall
 value, never its error's."""
 
@@ -48,11 +51,23 @@ def set_bnd(b, x):
     """Stam's boundary: copy (b=0) or reflect the normal component (b=1, 2); corners averaged.
     A lid-driven box (b=3, 4) reflects both components at every wall, plus the lid's unit speed
     for x at the top; a channel (b=5, 6, 7: u, v, pressure) flows in at unit speed through the
-    west wall and out through the east one.
+    west wall and out through the east one; a periodic box (b=9) wraps every ghost to the
+    opposite side.
 
     x: (n+2, n+2), written in place on its boundary cells only.
     """
     n = x.shape[0] - 2
+    if b == PERIODIC:
+        for k in range(1, n + 1):
+            x[0, k] = x[n, k]
+            x[n + 1, k] = x[1, k]
+            x[k, 0] = x[k, n]
+            x[k, n + 1] = x[k, 1]
+        x[0, 0] = x[n, n]
+        x[0, n + 1] = x[n, 1]
+        x[n + 1, 0] = x[1, n]
+        x[n + 1, n + 1] = x[1, 1]
+        return
     if b >= CHANNEL_X:
         two = x.dtype.type(2.0) if b == CHANNEL_X else x.dtype.type(0.0)
         for k in range(1, n + 1):
@@ -216,6 +231,21 @@ def decay(x, rate, dt):
     for k in range(flat.shape[0]):
         keep = one - dt * k_rate[k]
         flat[k] *= keep if keep > zero else zero
+
+
+@jit
+def clamp_share(part, whole):
+    """0 <= part <= whole, cell by cell (a second fluid's dye within its density): what a
+    nonlinear limiter applied to each field alone (MacCormack's) does not keep."""
+    zero = part.dtype.type(0.0)
+    for j in range(part.shape[0]):
+        for i in range(part.shape[1]):
+            value = part[j, i]
+            if value < zero:
+                value = zero
+            if value > whole[j, i]:
+                value = whole[j, i]
+            part[j, i] = value
 
 
 @jit

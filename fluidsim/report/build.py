@@ -172,11 +172,30 @@ def _validation(frames, runs, profiles: pd.DataFrame, out: Path, plots) -> list[
     table = tables.validation_table(frames, runs)
     return ["## Validation against published data", "",
             "The final state's profiles (`profiles.csv`) and the surge front's history (`frames.csv`) over the "
-            "published data: the lid-driven cavity's centreline velocities against Ghia, Ghia & Shin (1982, "
-            "Re = 100), the dam break's front against Martin & Moyce (1952). Each run's first trial is drawn; "
-            f"the table has every trial's error (`martin_moyce_rms` over T <= {SURGE_WINDOW:g}).", "",
+            "published data: the lid-driven cavity's centreline velocities against Ghia, Ghia & Shin's (1982) "
+            "table of the run's own Reynolds number (1 / viscosity; a run with no table within 1% of it records "
+            "none, and runs.csv's `validation` says so), the dam break's front against Martin & Moyce (1952). "
+            "Each run's first trial is drawn; the table has every trial's error (`martin_moyce_rms` over "
+            f"T <= {SURGE_WINDOW:g}).", "",
             _image(plots.validation(profiles, fronts, out), "validation"), "", markdown(table), "",
-            f"CSV: [{_write_csv(out, 'validation', table)}](validation.csv)", ""]
+            f"CSV: [{_write_csv(out, 'validation', table)}](validation.csv)", ""] + _convergence(frames, runs, out)
+
+
+def _convergence(frames, runs, out: Path) -> list[str]:
+    """The cavity's error against resolution at each Reynolds number, with the fitted order."""
+    table = tables.convergence_table(frames, runs, tables.point_keys(runs))
+    if not len(table):
+        return []
+    return ["### Convergence with the grid", "",
+            "The final `ghia_rms` against Ghia's table of each Reynolds number at every grid side measured "
+            "(median over trials), and the order p of a fit error ~ side^-p with its 95% interval (NaN with two "
+            "sides). Ghia's own grid was 129^2 (257^2 from Re = 5000), so an error near their tables' precision "
+            "is not a smaller error.", "", markdown(table), "",
+            f"CSV: [{_write_csv(out, 'convergence', table)}](convergence.csv)", ""]
+
+
+RAW_FRAMES = 20
+"""Frames of each trial the report's raw tables show (the essay's Tables 2-5 have 10); raw.csv has all."""
 
 
 def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]:
@@ -219,10 +238,14 @@ def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]
     raw = tables.raw_table(frames, keys)
     _write_csv(out, "raw", raw)
     lines += [f"## Tables 2-5: raw time per frame at N = {at}", "",
-              "ms of each frame of each trial (all sizes: [raw.csv](raw.csv)).", ""]
+              f"ms of each frame of each trial, the first {RAW_FRAMES} frames where a trial ran more (every frame "
+              "of all sizes: [raw.csv](raw.csv)).", ""]
     for row, df in tables.groups(raw[raw["n"] == at], keys):
         body = df.drop(columns=keys).dropna(axis=1, how="all")
-        lines += [f"### {plots._label({**row, 'n': at}, keys)}", "", markdown(body, "{:.2f}"), ""]
+        more = len(body) - RAW_FRAMES
+        lines += [f"### {plots._label({**row, 'n': at}, keys)}", "", markdown(body.head(RAW_FRAMES), "{:.2f}"), ""]
+        if more > 0:
+            lines += [f"({more} more frames in raw.csv.)", ""]
     warm = tables.warmup_table(frames, keys)
     _write_csv(out, "warmup", warm)
     lines += ["## The JIT question: warm-up", "",

@@ -239,7 +239,7 @@ def missing_trials(metas: dict[str, dict], runs: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["source", "run", "trial"])
 
 
-ERROR_COLUMNS = ("ghia_rms",)
+ERROR_COLUMNS = ("ghia_rms", "tg_l2_velocity")
 """frames.csv columns that measure an error against published data (the lower the better)."""
 
 
@@ -355,3 +355,36 @@ def validation_table(frames: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     table = runs[TRIAL + ["algorithm", "n"] + extra].merge(last, on=TRIAL, how="left")
     errors = columns + extra
     return table[table[errors].notna().any(axis=1)].reset_index(drop=True) if errors else table.iloc[:0]
+
+
+CONVERGENCE_FIXED = ("n", "dt", "frames", "solver.viscosity")
+"""Keys a convergence study varies with the resolution or the Reynolds number (not settings)."""
+
+
+def convergence_table(frames: pd.DataFrame, runs: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+    """Per algorithm, Reynolds number of a matching Ghia table (runs.csv ``validation``) and
+    setting measured at two or more grid sides: the final ``ghia_rms`` at each side (median over
+    trials, columns ``<side>^2``) and the fitted order p of error ~ side^-p with its 95% interval.
+    Empty without such runs."""
+    if "ghia_rms" not in frames.columns or "validation" not in runs.columns:
+        return pd.DataFrame()
+    from .fits import linear_fit
+
+    last = frames.sort_values("frame").groupby(TRIAL).tail(1)[TRIAL + ["ghia_rms"]]
+    data = runs.merge(last, on=TRIAL)
+    data["re"] = pd.to_numeric(data["validation"].astype(str).str.extract(r"Re = (\d+)$")[0], errors="coerce")
+    data = data[data["ghia_rms"].notna() & data["re"].notna()].copy()
+    data["side"] = np.sqrt(data["n"].astype(float)).round().astype(int)
+    settings = [k for k in keys if k not in CONVERGENCE_FIXED and k != "algorithm" and k in data.columns]
+    rows = []
+    for key, mine in data.groupby(["algorithm", "re"] + settings, sort=True, dropna=False):
+        by_side = mine.groupby("side")["ghia_rms"].median()
+        if len(by_side) < 2:
+            continue
+        row = dict(zip(["algorithm", "re"] + settings, key))
+        row["re"] = int(row["re"])
+        row.update({f"{side}^2": float(error) for side, error in by_side.items()})
+        fit = linear_fit(np.log(by_side.index.to_numpy(float)), np.log(by_side.to_numpy(float)))
+        row.update(order=-fit.slope, order_low=-fit.ci_high, order_high=-fit.ci_low)
+        rows.append(row)
+    return pd.DataFrame(rows)

@@ -113,6 +113,7 @@ def _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on
     stages = solver.stages()
     result.stages = [name for name, _ in stages]
     validation = SCENES[config.scene].metrics(config.algorithm)
+    scene_params, solver_params = config.scene_params_model(), config.solver_params()
     dt = config.dt
     clock = time.perf_counter_ns
     try:
@@ -136,7 +137,7 @@ def _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on
                 drift = diagnostics["mass"] - expected
                 diagnostics["mass_drift"] = drift / expected if expected > 0 else drift
             if finite and validation is not None:  # against published data, after the timer stopped
-                diagnostics.update(validation(solver.export(), time0 + frame * dt, config.scene_params_model()))
+                diagnostics.update(validation(solver.export(), time0 + frame * dt, scene_params, solver_params))
             take()  # JIT work of the diagnostics belongs to no frame
             row = {
                 "run": config.name, "algorithm": config.algorithm, "scene": config.scene, "n": config.n,
@@ -161,7 +162,7 @@ def _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on
         result.status = f"error at frame {frame_no}: {type(exc).__name__}: {exc}".replace("\n", " ")
     profiles = SCENES[config.scene].profiles(config.algorithm)
     if profiles is not None and result.frames and result.status == "ok":  # untimed, after the last frame
-        result.profiles = profiles(solver.export(), config.scene_params_model())
+        result.profiles = profiles(solver.export(), scene_params, solver_params)
     result.state_bytes = solver.nbytes()
     result.peak_rss_bytes = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     if jit_on and threads > 1:
@@ -172,6 +173,12 @@ def _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on
         except ValueError:  # no parallel kernel ran
             result.threading_layer = ""
     return result, solver
+
+
+def validation_note(config: RunConfig) -> str:
+    """What the run's accuracy metrics compare with ('none: ...' where no reference matches it;
+    '' where the scene has no validation)."""
+    return SCENES[config.scene].validation(config.algorithm, config.scene_params_model(), config.solver_params())
 
 
 def summarize(config: RunConfig, trial: int, threads: int, result: TrialResult) -> dict:
@@ -204,6 +211,9 @@ def summarize(config: RunConfig, trial: int, threads: int, result: TrialResult) 
         "state_bytes": result.state_bytes, "bytes_per_parcel": result.state_bytes / max(config.n, 1),
         "peak_rss_bytes": result.peak_rss_bytes,
     })
+    note = validation_note(config)
+    if note:
+        row["validation"] = note
     if result.status == "ok":  # an error over a history that blew up would flatter it
         row.update(trial_summary(result.frames))
     return row

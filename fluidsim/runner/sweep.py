@@ -300,7 +300,7 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
     every trial runs.csv already holds, whatever its status.
     """
     from ..results import ResultsFolder
-    from .frames import TrialResult, summarize
+    from .frames import TrialResult, summarize, validation_note
     from .run import environment
 
     executor = executor or LocalExecutor()
@@ -332,6 +332,10 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                 console.print(f"[red]{exc}[/red]")
             return 1
 
+    if console is not None:  # a comparison that cannot be made is said once, before anything runs
+        for note in dict.fromkeys(validation_note(c) for c in points):
+            if note.startswith("none:"):
+                console.print(f"[yellow]validation {note}[/yellow]")
     bar = _progress(progress, console)
     try:
         with bar:

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..kernels import multigrid as mg
 from ..kernels import obstacles as ob
-from ..kernels.advection import advect
+from ..kernels.advection import advect, advect_maccormack
 from ..kernels.grid import (
     CHANNEL_P,
     HOMOGENEOUS,
@@ -34,10 +34,12 @@ from ..kernels.grid import (
     CHANNEL_Y,
     LID_X,
     NO_SLIP_Y,
+    PERIODIC,
     SCALAR,
     X_COMPONENT,
     Y_COMPONENT,
     add_source,
+    clamp_share,
     copy_into,
     decay,
     divergence,
@@ -74,8 +76,10 @@ class EulerianSolver(CarriedScalars, Solver):
         # set_bnd codes of u and v: Stam's walls, or a lid-driven box (no-slip, sliding top)
         self.bx, self.by = (np.int64(LID_X), np.int64(NO_SLIP_Y)) if requires.lid else \
             (np.int64(CHANNEL_X), np.int64(CHANNEL_Y)) if requires.inflow else \
+            (np.int64(PERIODIC), np.int64(PERIODIC)) if requires.periodic else \
             (np.int64(X_COMPONENT), np.int64(Y_COMPONENT))
-        self.bp = np.int64(CHANNEL_P if requires.inflow else SCALAR)  # the pressure's walls
+        self.bp = np.int64(CHANNEL_P if requires.inflow else PERIODIC if requires.periodic else SCALAR)  # the pressure's
+        self.bd = np.int64(PERIODIC if requires.periodic else SCALAR)  # the density's and the dye's
         shape = (side + 2, side + 2)
         self.d, self.u, self.v = (np.zeros(shape, dtype) for _ in range(3))
         self.d0, self.u0, self.v0 = (np.zeros(shape, dtype) for _ in range(3))
@@ -85,8 +89,8 @@ class EulerianSolver(CarriedScalars, Solver):
         if requires.two_fluids:  # the second fluid's dye, carried like the density
             self.e, self.e0 = np.zeros(shape, dtype), np.zeros(shape, dtype)
             self.e[1:-1, 1:-1] = fields["dye"]
-            set_bnd(SCALAR, self.e)
-        set_bnd(SCALAR, self.d)
+            set_bnd(self.bd, self.e)
+        set_bnd(self.bd, self.d)
         set_bnd(self.bx, self.u)
         set_bnd(self.by, self.v)
         # sources (the plume): rates per cell, zero on the boundary; none means no add_sources stage
@@ -102,6 +106,9 @@ class EulerianSolver(CarriedScalars, Solver):
             self.sink[1:-1, 1:-1] = fields["density_sink"]
         self._buoyancy = float(fields.get("buoyancy", 0.0))
         self._advect, self._divergence, self._subtract = advect, divergence, subtract_gradient
+        if params.advection == "maccormack":
+            back = np.zeros(shape, dtype)  # the backward trace's scratch
+            self._advect = lambda b, d, d0, u, v, dt0: advect_maccormack(b, d, d0, u, v, dt0, back)
         # warm start: one persistent pressure per projection, kept from frame to frame
         self.pressures = (np.zeros(shape, dtype), np.zeros(shape, dtype)) if params.warm_start else None
         self.fluid = None
@@ -153,6 +160,16 @@ class EulerianSolver(CarriedScalars, Solver):
         ob.apply_solids(np.int64(SCALAR), self.d, self.fluid, self.solids)
         ob.apply_solids(self.bx, self.u, self.fluid, self.solids)
         ob.apply_solids(self.by, self.v, self.fluid, self.solids)
+
+    def exercise(self) -> None:
+        """Compile multigrid's restriction and prolongation, which a grid too small to coarsen
+        (the 4x4 warm-up scene) never reaches."""
+        if self.params.linear_solver != "multigrid":
+            return
+        f = self.ftype
+        fine, coarse = np.zeros((6, 6), self.d.dtype), np.zeros((4, 4), self.d.dtype)
+        mg.restrict_residual(self.bp, fine, fine.copy(), f(1.0), f(4.0), coarse, coarse.copy())
+        mg.prolong_add(self.bp, coarse, fine)
 
     # -- multigrid ----------------------------------------------------------------------
     PRE, POST, COARSEST = 2, 2, 30
@@ -239,13 +256,21 @@ class EulerianSolver(CarriedScalars, Solver):
         """x0 <- implicit diffusion of x (the density's or the dye's)."""
         _, _, a, c_recip, _ = self._coeffs(dt)
         copy_into(x0, x)
-        self._solve(SCALAR, x0, x, a, c_recip, self.params.iterations)
+        self._solve(self.bd, x0, x, a, c_recip, self.params.iterations)
 
     def _advect_scalar(self, x, x0, diffused: bool, dt: float) -> None:
         """x <- x0 carried along (u, v); without a diffusion stage, x itself is carried."""
         if not diffused:
             copy_into(x0, x)
-        self._advect(SCALAR, x, x0, self.u, self.v, self._coeffs(dt)[4])
+        self._advect(self.bd, x, x0, self.u, self.v, self._coeffs(dt)[4])
+
+    def advect_dye(self, dt: float) -> None:
+        """The dye carried like the density; with MacCormack, whose limiter bounds each field by its
+        own extremes only, then held within [0, density] (measured: up to 2% of the density's
+        maximum above it otherwise, a share of 1.45 where the density is thin)."""
+        super().advect_dye(dt)
+        if self.params.advection == "maccormack":
+            clamp_share(self.e, self.d)
 
     # -- observation --------------------------------------------------------------------
     def diagnostics(self) -> dict[str, float]:

@@ -7,7 +7,8 @@ from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, field_validator
 
 
 class StamParams(BaseModel):
-    """What both grid solvers share: Stam's stable fluids with the essay's (Ash 2006) settings."""
+    """What both grid solvers share: Stam's stable fluids. Each default is the best measured
+    setting (README, "Defaults"); the essay's own settings are pinned in configs/essay*.yaml."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -21,13 +22,20 @@ class EulerianParams(StamParams):
     """Stam's stable fluids on a uniform grid."""
 
     ordering: Literal["lexicographic", "red-black"] = Field(
-        "lexicographic", description="Gauss-Seidel sweep order; red-black vectorises and threads")
-    warm_start: bool = Field(False, description="start each pressure solve from the previous frame's pressure "
-                                                "(false: from zero, as Stam's code does)")
+        "red-black", description="Gauss-Seidel sweep order; red-black (default, measured) vectorises and threads; "
+                                 "lexicographic is the essay's (obstacles: lexicographic unless set)")
+    warm_start: bool = Field(True, description="start each pressure solve from the previous frame's pressure "
+                                               "(default, measured); false: from zero, as Stam's code does")
     linear_solver: Literal["gauss-seidel", "multigrid"] = Field(
-        "gauss-seidel", description="gauss-seidel: `iterations` sweeps per solve (the essay's); multigrid: `cycles` "
-                                    "V(2,2)-cycles per solve, Gauss-Seidel smoothing in the chosen ordering")
+        "multigrid", description="multigrid (default, measured): `cycles` V(2,2)-cycles per solve, Gauss-Seidel "
+                                 "smoothing in the chosen ordering; gauss-seidel: `iterations` sweeps per solve (the "
+                                 "essay's; obstacles: gauss-seidel unless set)")
     cycles: int = Field(1, ge=1, description="multigrid V-cycles per linear solve")
+    advection: Literal["linear", "maccormack"] = Field(
+        "maccormack", description="maccormack (default, measured): Selle et al.'s (2008) MacCormack correction of "
+                                  "the back-trace, limited to the traced cells' extremes (second order where the "
+                                  "field is smooth; obstacles: linear unless set); linear: Stam's bilinear "
+                                  "back-trace (the essay's)")
 
 
 class SPHParams(BaseModel):
@@ -68,18 +76,20 @@ class QuadtreeParams(StamParams):
     coarsen_threshold: FiniteFloat = Field(0.4, ge=0, description="merge four leaves whose density spread is below this (essay: 0.4)")
     refine_threshold: FiniteFloat = Field(40.0, ge=0, description="split a leaf whose neighbours' density spread exceeds this (essay: 40)")
     criterion: Literal["spread", "activity"] = Field(
-        "spread", description="spread: the essay's density-spread thresholds; activity: refine where fluid is or "
-                              "moves (the tolerances), coarsen where it is not")
+        "activity", description="activity (default, measured): refine where fluid is or moves (the tolerances), "
+                                "coarsen where it is not; spread: the essay's density-spread thresholds")
     density_tolerance: FiniteFloat = Field(
         1e-2, ge=0, le=1, description="activity: fluid is present where |d| exceeds this fraction of the largest |d|")
     velocity_tolerance: FiniteFloat = Field(
         1e-3, ge=0, le=1, description="activity: fluid moves where |u| or |v| exceeds this fraction of the largest "
                                       "(1e-3: the plume's density within 5% of the uniform run's at 1024^2 and 2048^2)")
-    balance: bool = Field(False, description="keep face neighbours within one level of each other (2:1 grading)")
+    balance: bool = Field(True, description="keep face neighbours within one level of each other (2:1 grading; "
+                                            "default, as measured on the plume); false: the essay's ungraded tree")
     lookup: Literal["tree", "cell-map"] = Field(
-        "tree", description="how leaves are found: tree: Samet's neighbour finding and the O(log n) point search (the "
-                            "essay's); cell-map: a map of the leaf over each finest cell (4 bytes a cell), repainted "
-                            "when the tree changes, read in O(1): the same leaves, the same results")
+        "cell-map", description="how leaves are found: cell-map (default, measured): a map of the leaf over each "
+                                "finest cell (4 bytes a cell), repainted when the tree changes, read in O(1); tree: "
+                                "Samet's neighbour finding and the O(log n) point search (the essay's): the same "
+                                "leaves, the same results")
     max_level: int | None = Field(None, ge=0, description="deepest level a leaf may reach, the root being level 0 "
                                                       "(null: the finest, leaves of one cell; log2(side) for a "
                                                       "power-of-two side); the tree starts refined to it "
@@ -96,3 +106,31 @@ class QuadtreeParams(StamParams):
 PARAMS: dict[str, type[BaseModel]] = {"eulerian": EulerianParams, "quadtree": QuadtreeParams, "sph-brute": SPHParams,
                                       "sph-grid": SPHParams}
 """Parameter model of each algorithm, by the name used in configs."""
+
+
+MEASURED_DEFAULTS: dict[tuple[str, str], str] = {
+    ("eulerian", "linear_solver"): "cavity 128^2, Re = 100: one red-black V-cycle, warm, 0.57% from Ghia at 0.53x the "
+                                   "essay's frame cost; the essay's 10 sweeps 11.7%",
+    ("eulerian", "cycles"): "cavity 128^2, Re = 100: 1 cycle 0.57%, 2 cycles 0.555% for 1.8x the time",
+    ("eulerian", "ordering"): "cavity 128^2, Re = 100, multigrid: red-black 0.99 ms and 0.57% against lexicographic "
+                              "1.25 ms and 0.66%",
+    ("eulerian", "warm_start"): "cavity 128^2, Re = 100: 10 warm sweeps 4.7% against 11.7% cold, at 0.94x the cost",
+    ("eulerian", "advection"): "Taylor-Green 128^2, Re = 100, t = 1: 0.89% velocity error against Stam's 8.5% "
+                               "(64^2: 1.8% against 15.6%), converged solves",
+    ("quadtree", "criterion"): "plume 1024^2 and 2048^2: density within 0.57% and 4.3% of the uniform run at 4.9x "
+                               "and 12.6x its speed; the essay's spread thresholds lose 99%",
+    ("quadtree", "velocity_tolerance"): "plume trade curve: the loosest tolerance within 5% of the uniform run at "
+                                        "1024^2 and 2048^2",
+    ("quadtree", "density_tolerance"): "the plume configuration the activity criterion was measured with",
+    ("quadtree", "balance"): "the plume configuration the activity criterion was measured with (2:1 graded)",
+    ("quadtree", "lookup"): "random scene at the essay's N: 1.46-1.72x the uniform frame against Samet's 2.9-6.1x, "
+                            "the same results bit for bit",
+}
+"""(algorithm, parameter) -> the measurement that chose its default; every other default is the
+essay's own setting (or, for SPH, the scaling in fluidsim.scenes). README, "Defaults"."""
+
+
+def default_origin(algorithm: str, key: str) -> str:
+    """Why ``algorithm``'s ``key`` defaults to what it does: 'measured: ...' or 'the essay's'."""
+    found = MEASURED_DEFAULTS.get((algorithm, key))
+    return f"measured: {found}" if found else "the essay's"

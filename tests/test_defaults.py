@@ -1,0 +1,106 @@
+"""Defaults are the best measured settings; the essay's own settings are pinned in its configs.
+
+The essay's reproduction must not move when a default does: its configs resolve to the essay's
+parameters, and their grids give the fields the code gave before the defaults changed
+(tests/data/essay_fields_n256.npz, written by the commit before that change)."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from fluidsim.config import load, validate
+from fluidsim.runner.frames import build_solver
+from fluidsim.runner.sweep import expand
+
+ROOT = Path(__file__).resolve().parents[1]
+
+ESSAY = {
+    "eulerian": {"iterations": 10, "diffusion": 1e-4, "viscosity": 1e-4, "dtype": "float32",
+                 "ordering": "lexicographic", "linear_solver": "gauss-seidel", "warm_start": False,
+                 "advection": "linear"},
+    "quadtree": {"iterations": 10, "diffusion": 1e-4, "viscosity": 1e-4, "dtype": "float32", "adapt": True,
+                 "coarsen_threshold": 0.4, "refine_threshold": 40.0, "criterion": "spread", "lookup": "tree",
+                 "balance": False, "start": "full", "adapt_every": 1, "max_level": None},
+    "sph-brute": {"substeps": 1, "dtype": "float64"},
+    "sph-grid": {"substeps": 1, "dtype": "float64"},
+}
+"""The essay's settings (Ash's Stam solver, the essay's quadtree, Schuermann's SPH, one update a frame)."""
+
+
+def _essay_points():
+    for name in ("essay", "jit", "scaling"):
+        for point in expand(yaml.safe_load((ROOT / "configs" / f"{name}.yaml").read_text())):
+            if point.scene == "random":
+                yield name, point
+    for algorithm in ESSAY:
+        yield f"essay-{algorithm}", load(ROOT / "configs" / f"essay-{algorithm}.yaml")
+
+
+def test_every_essay_config_pins_the_essays_settings():
+    seen = set()
+    for source, point in _essay_points():
+        for key, value in ESSAY[point.algorithm].items():
+            assert point.solver[key] == value, (source, point.name, key)
+        seen.add(point.algorithm)
+    assert seen == set(ESSAY)
+
+
+@pytest.mark.parametrize("algorithm", ["eulerian", "quadtree"])
+def test_the_essay_configs_give_the_fields_they_gave_before_the_defaults_changed(algorithm):
+    data = yaml.safe_load((ROOT / "configs" / f"essay-{algorithm}.yaml").read_text())
+    data.update(n=256, frames=5)
+    cfg = validate(data)
+    solver = build_solver(cfg, threads=1)
+    for _ in range(5):
+        solver.step(cfg.dt)
+    state = solver.export()
+    with np.load(ROOT / "tests" / "data" / "essay_fields_n256.npz") as before:
+        for key in ("density", "u", "v"):
+            old = before[f"{algorithm}_{key}"]
+            # float32; FMA contraction may round differently on another CPU, a setting changes it by far more
+            assert np.linalg.norm(state[key] - old) <= 1e-5 * np.linalg.norm(old), key
+
+
+def test_the_defaults_are_the_measured_ones():
+    grid = validate({"name": "d", "algorithm": "eulerian", "n": 1024}).solver
+    assert (grid["linear_solver"], grid["ordering"], grid["warm_start"], grid["cycles"]) == ("multigrid", "red-black", True, 1)
+    assert grid["advection"] == "maccormack"
+    tree = validate({"name": "d", "algorithm": "quadtree", "n": 1024}).solver
+    assert (tree["criterion"], tree["lookup"], tree["balance"]) == ("activity", "cell-map", True)
+    assert (tree["density_tolerance"], tree["velocity_tolerance"]) == (1e-2, 1e-3)
+    # obstacles are modelled with lexicographic Gauss-Seidel: the defaults fall back, a setting is refused
+    channel = validate({"name": "d", "algorithm": "eulerian", "scene": "obstacle", "n": 1024}).solver
+    assert (channel["linear_solver"], channel["ordering"], channel["advection"]) == ("gauss-seidel", "lexicographic", "linear")
+
+
+SAME_SOLVES = ["solver.linear_solver=gauss-seidel", "solver.ordering=lexicographic", "solver.warm_start=false",
+               "solver.advection=linear"]
+"""The uniform grid with the quadtree's linear solves (10 lexicographic Gauss-Seidel sweeps from
+zero) and advection (Stam's): the reference that matches a quadtree run. Against the converged solve, both are far off
+(README, "Defaults")."""
+
+
+def _plume(sets: list[str], frames: int = 40):
+    solver = build_solver(load(ROOT / "configs" / "plume.yaml", ["n=9216", "flush_subnormals=false", *sets]), threads=1)
+    for _ in range(frames):
+        solver.step(0.05)
+    return solver
+
+
+def test_the_plume_on_the_quadtree_with_its_defaults_keeps_the_fluid():
+    """The plume config's own suggestion, --set algorithm=quadtree, with nothing else set. With the
+    essay's spread thresholds as defaults the tree lost most of the fluid (measured: 105% density
+    error, 39% of the mass at 256^2); the measured defaults keep it within the plume target's 5%."""
+    uniform = _plume(SAME_SOLVES)
+    reference = uniform.export()["density"]
+    errors, mass = {}, {}
+    for name, sets in (("defaults", []), ("essay", ["solver.criterion=spread", "solver.lookup=tree",
+                                                    "solver.balance=false"])):
+        tree = _plume(["algorithm=quadtree", *sets])
+        errors[name] = np.linalg.norm(tree.export()["density"] - reference) / np.linalg.norm(reference)
+        mass[name] = tree.diagnostics()["mass"] / uniform.diagnostics()["mass"]
+        if name == "defaults":
+            assert tree.parcels() < 0.8 * 9216  # still a sparse tree
+    assert errors["defaults"] < 0.05 and mass["defaults"] == pytest.approx(1.0, abs=0.02)  # measured 1.0%
+    assert errors["essay"] > 0.5  # the essay's thresholds: the failure the defaults no longer give
