@@ -127,6 +127,9 @@ def validate(data: dict[str, Any]) -> RunConfig:
     if config.algorithm == "eulerian" and solver.ordering != "lexicographic" and requires.obstacles:
         raise ConfigError("solver.ordering: obstacles are modelled with lexicographic Gauss-Seidel only; "
                           "use ordering: lexicographic")
+    if config.algorithm == "quadtree" and solver.lookup == "tree" and requires.periodic:
+        raise ConfigError("solver.lookup: tree (Samet's neighbour finding and the point search) does not wrap round a "
+                          f"periodic box, which scene {config.scene!r} is; use lookup: cell-map")
     if config.algorithm == "quadtree" and solver.adapt and solver.criterion == "spread" and not requires.density:
         raise ConfigError(f"solver.criterion: spread adapts to the density, which scene {config.scene!r} does not "
                           "carry; use criterion: activity (or adapt: false)")
@@ -134,10 +137,12 @@ def validate(data: dict[str, Any]) -> RunConfig:
         raise ConfigError("flush_subnormals: the flush is set by a compiled kernel; use jit: cold, cached or warm")
     if config.flush_subnormals and platform.machine().lower() not in ("x86_64", "amd64"):
         raise ConfigError(f"flush_subnormals: needs an x86-64 CPU (this is {platform.machine()}); use false")
-    if config.algorithm in GRID_ALGORITHMS and config.side ** 2 != config.n:
+    if (config.algorithm in GRID_ALGORITHMS or requires.periodic) and config.side ** 2 != config.n:
         side = config.side
+        what = f"the {config.algorithm} grid" if config.algorithm in GRID_ALGORITHMS else \
+            f"scene {config.scene!r} on particles (a square lattice in its periodic box)"
         raise ConfigError(
-            f"n: {config.n} is not a square number; the {config.algorithm} grid needs n = side^2, "
+            f"n: {config.n} is not a square number; {what} needs n = side^2, "
             f"e.g. {max(side, 1) ** 2} ({max(side, 1)}^2) or {(side + 1) ** 2} ({side + 1}^2)")
     return config.model_copy(update={"solver": solver.model_dump(), "scene_params": scene.model_dump(mode="json")})
 

@@ -230,6 +230,31 @@ def _taylor_green_grid(params: TaylorGreenParams, n: int, rng: np.random.Generat
     return {"u": u, "v": v}
 
 
+class TaylorGreenParticleParams(TaylorGreenParams):
+    """The Taylor-Green vortex on particles: a square lattice in the periodic unit box (n must be
+    a square number), each particle moving with the exact velocity at its position. Mueller's
+    density sum puts the lattice at rest density, so the pressure starts at zero, not at the
+    vortex's; it builds within a few sound-crossing times of h."""
+
+    h_over_spacing: FiniteFloat = Field(2.7, gt=0, description="support radius / particle spacing (~23 neighbours)")
+
+
+def _taylor_green_particles(params: TaylorGreenParticleParams, n: int, rng: np.random.Generator) -> dict:
+    from .metrics import taylor_green
+
+    side = math.isqrt(n)
+    if side * side != n:
+        raise ValueError(f"taylor_green on particles needs a square lattice: n = side^2, e.g. {side * side} or "
+                         f"{(side + 1) ** 2} (got {n})")
+    spacing = 1.0 / side
+    k = np.arange(n)
+    x, y = (k % side + 0.5) * spacing, (k // side + 0.5) * spacing
+    vx, vy = taylor_green(x, y, 0.0, 0.0, params.speed)
+    h = params.h_over_spacing * spacing
+    return {"x": x, "y": y, "vx": vx, "vy": vy, "size": 1.0, "h": h, "area": lattice_area(spacing, h),
+            "gravity": (0.0, 0.0), "reference_speed": params.speed, "walls": False, "periodic": True}
+
+
 def _taylor_green_validation(params: TaylorGreenParams, solver: BaseModel) -> str:
     nu = _viscosity(solver)
     if nu is None:
@@ -438,9 +463,9 @@ class Requirements:
 
 CAPABILITIES = {"eulerian": {"density", "sources", "buoyancy", "sinks", "lid", "inflow", "two_fluids", "obstacles",
                              "periodic"},
-                "quadtree": {"density", "sources", "buoyancy", "sinks", "lid", "two_fluids"},
-                "sph-brute": {"gravity", "free_surface", "two_fluids", "obstacles"},
-                "sph-grid": {"gravity", "free_surface", "two_fluids", "obstacles"}}
+                "quadtree": {"density", "sources", "buoyancy", "sinks", "lid", "two_fluids", "periodic"},
+                "sph-brute": {"gravity", "free_surface", "two_fluids", "obstacles", "periodic"},
+                "sph-grid": {"gravity", "free_surface", "two_fluids", "obstacles", "periodic"}}
 """Algorithm -> the requirements it can model."""
 
 
@@ -549,7 +574,10 @@ SCENES: dict[str, Scene] = {
         description="the decaying Taylor-Green vortex in a periodic box, against its exact solution (Re = U/viscosity)",
         variants={"grid": Variant(TaylorGreenParams, _taylor_green_grid,
                                   lambda p: Requirements(density=False, periodic=True),
-                                  metrics=_taylor_green_metrics, validation=_taylor_green_validation)},
+                                  metrics=_taylor_green_metrics, validation=_taylor_green_validation),
+                  "particles": Variant(TaylorGreenParticleParams, _taylor_green_particles,
+                                       lambda p: Requirements(density=False, periodic=True),
+                                       metrics=_taylor_green_metrics, validation=_taylor_green_validation)},
     ),
     "collide": Scene(
         name="collide",

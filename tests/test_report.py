@@ -272,3 +272,38 @@ def test_a_cavity_run_compares_with_its_own_reynolds_number_or_records_nothing_a
     note = pd.read_csv(tmp_path / "re250" / "runs.csv")["validation"]
     assert len(note) == 2 and note.str.startswith("none: Re = 250").all()
     assert out["re250"].count("none: Re = 250") == 1 and "none:" not in out["re400"]
+
+
+def test_the_frontier_across_algorithms_and_its_tables():
+    """Points of two algorithms on one metric: the frontier runs over both, each error bound gets
+    the cheapest point that meets it whatever its algorithm, each frame budget the most accurate
+    point within it; a metric only one algorithm has stays out."""
+    from fluidsim.report.tables import across_table, best_within_budget, cheapest_across
+
+    trade = pd.DataFrame([
+        {"algorithm": "eulerian", "n": 1024, "solver.advection": "linear", "metric": "tg_l2_velocity",
+         "steady_median_ms": 0.3, "error": 0.27},
+        {"algorithm": "eulerian", "n": 16384, "solver.advection": "maccormack", "metric": "tg_l2_velocity",
+         "steady_median_ms": 3.0, "error": 0.012},
+        {"algorithm": "eulerian", "n": 16384, "solver.advection": "linear", "metric": "tg_l2_velocity",
+         "steady_median_ms": 2.0, "error": 0.09},
+        {"algorithm": "sph-grid", "n": 4096, "solver.advection": np.nan, "metric": "tg_l2_velocity",
+         "steady_median_ms": 20.0, "error": 0.40},
+        {"algorithm": "sph-grid", "n": 1024, "solver.advection": np.nan, "metric": "tg_l2_velocity",
+         "steady_median_ms": 0.2, "error": 0.76},
+        {"algorithm": "quadtree", "n": 1024, "solver.advection": np.nan, "metric": "ghia_rms",
+         "steady_median_ms": 0.1, "error": 0.001},
+    ])
+    across = across_table(trade)
+    assert set(across["algorithm"]) == {"eulerian", "sph-grid"}  # the quadtree's metric is another
+    frontier = across[across["frontier"]].sort_values("steady_median_ms")
+    assert list(frontier["error"]) == [0.76, 0.27, 0.09, 0.012]  # sph-grid at 0.2 ms, then the grids
+    keys = ["algorithm", "n", "solver.advection"]
+    cheapest = cheapest_across(across, keys, bounds=(0.5, 0.05, 0.001)).set_index("error_at_most")
+    assert cheapest.loc[0.5, "algorithm"] == "eulerian" and cheapest.loc[0.5, "steady_median_ms"] == 0.3
+    assert cheapest.loc[0.05, "setting"] == "n=16384, advection=maccormack"
+    assert cheapest.loc[0.001, "algorithm"] == "none measured"
+    budget = best_within_budget(across, keys, budgets=(1.0, 16.7, 0.1)).set_index("budget_ms")
+    assert budget.loc[1.0, "error"] == 0.27 and budget.loc[16.7, "error"] == 0.012
+    assert budget.loc[0.1, "algorithm"] == "none measured"
+    assert across_table(trade[trade["algorithm"] != "sph-grid"]).empty  # one algorithm per metric: nothing across

@@ -37,7 +37,8 @@ CASES = [(scene, algorithm) for scene in SCENES for algorithm in SCENES[scene].a
 
 @pytest.mark.parametrize("scene,algorithm", CASES, ids=[f"{s}-{a}" for s, a in CASES])
 def test_every_scene_runs_on_every_algorithm_that_accepts_it(scene, algorithm):
-    cfg = config(algorithm, scene)
+    lattice = scene == "taylor_green" and FAMILY[algorithm] == "particles"  # a square lattice
+    cfg = config(algorithm, scene, **({"n": 196} if lattice else {}))
     solver = run_frames(build_solver(cfg, threads=1), cfg.dt, 3)
     assert solver.is_finite()
     names = [name for name, _ in solver.stages()]

@@ -135,6 +135,133 @@ def test_maccormack_translates_a_smooth_field_far_more_accurately_than_the_back_
     assert errors["maccormack"] < 0.2 * errors["linear"]  # measured 0.9% against 5.7%
 
 
-def test_the_vortex_is_refused_where_the_periodic_box_is_not_modelled():
-    with pytest.raises(ConfigError, match="it needs periodic, which quadtree does not model"):
-        validate({"name": "tg", "algorithm": "quadtree", "scene": "taylor_green", "n": 1024})
+def test_samets_search_is_refused_in_the_periodic_box():
+    with pytest.raises(ConfigError, match="solver.lookup: tree .* does not wrap round a periodic box"):
+        validate({"name": "tg", "algorithm": "quadtree", "scene": "taylor_green", "n": 1024,
+                  "solver": {"lookup": "tree"}})
+
+
+LIKE_THE_TREE = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "warm_start": False, "advection": "linear"}
+
+
+@pytest.mark.parametrize("adapt", [False, True])
+def test_the_quadtree_in_the_periodic_box_is_the_uniform_solver_where_it_is_fully_refined(adapt):
+    """Its border slots hold the leaves along the opposite edge and its back-traces wrap (cell
+    map), so a tree of finest leaves is the uniform grid with the same solves, to rounding (FMA
+    contraction fuses the two loop shapes differently). Adapting on activity, the vortex moves
+    everywhere and the tree stays fully refined: issue 14's 1.5x of the uniform grid's error."""
+    side = 32
+    runs = {}
+    for algorithm, solver in (("eulerian", LIKE_THE_TREE), ("quadtree", {"adapt": adapt})):
+        cfg = validate({"name": "tg", "algorithm": algorithm, "scene": "taylor_green", "n": side * side,
+                        "dt": 0.25 / side, "solver": {"viscosity": 0.01, "dtype": "float64", **solver}})
+        state = build_solver(cfg, threads=1)
+        for _ in range(40):
+            state.step(cfg.dt)
+        runs[algorithm] = state
+    for key in ("u", "v"):
+        a, b = runs["eulerian"].export()[key], runs["quadtree"].export()[key]
+        assert np.abs(a - b).max() <= 1e-11 * np.abs(a).max()
+    assert runs["quadtree"].parcels() == side * side
+
+
+def test_a_coarse_tree_in_the_periodic_box_is_the_coarse_uniform_solver():
+    """A tree held at max_level 4 over 32^2 cells has 16^2 leaves of 2 x 2: across the periodic
+    edges too, it is Stam's solver at 16^2 up to its border slots' finest-cell distance."""
+    from fluidsim.solvers import solver_class
+    from fluidsim.solvers.params import QuadtreeParams
+
+    centres = (np.arange(16) + 0.5) / 16
+    X, Y = np.meshgrid(centres, centres)
+    u, v = taylor_green(X, Y, 0.0, 0.0)
+    coarse = {"u": u, "v": v}
+    fine = {k: np.kron(a, np.ones((2, 2))) for k, a in coarse.items()}
+    periodic = Requirements(density=False, periodic=True)
+    grid = EulerianSolver(coarse, EulerianParams(dtype="float64", viscosity=0.01, **LIKE_THE_TREE), requires=periodic)
+    tree = solver_class("quadtree")(fine, QuadtreeParams(dtype="float64", viscosity=0.01, adapt=False, max_level=4),
+                                    requires=periodic)
+    assert tree.count == 16 * 16
+    for _ in range(10):
+        grid.step(0.01)
+        tree.step(0.01)
+    for key in ("u", "v"):
+        mine = tree.export()[key].reshape(16, 2, 16, 2).mean(axis=(1, 3))
+        # measured 0.9% and 1.0% of the peak: the finest-cell ghost distance at every edge, wrapped or not
+        assert np.abs(mine - grid.export()[key]).max() < 0.02 * np.abs(grid.export()[key]).max(), key
+
+
+# -- particles in the periodic box -------------------------------------------------------------
+
+def _periodic_particles(n, h, seed, size=1.0):
+    from fluidsim.solvers.params import SPHParams
+    from fluidsim.solvers.sph import BruteForceSPH, LinkedCellSPH
+
+    rng = np.random.default_rng(seed)
+    state = {"x": rng.uniform(0, size, n), "y": rng.uniform(0, size, n), "vx": rng.uniform(-1, 1, n),
+             "vy": rng.uniform(-1, 1, n), "size": size, "h": h, "area": size * size / n, "gravity": (0.0, 0.0),
+             "reference_speed": 1.0, "walls": False, "periodic": True}
+    params = SPHParams(viscosity=0.01)
+    return BruteForceSPH(dict(state), params), LinkedCellSPH(dict(state), params), state
+
+
+@pytest.mark.parametrize("n,h", [(300, 0.08), (200, 0.3), (150, 0.45), (60, 0.6)])  # 12, 3, 2 and 1 cells a side
+def test_both_searches_find_every_minimum_image_pair_in_the_periodic_box(n, h):
+    brute, grid, state = _periodic_particles(n, h, seed=n)
+    brute.find_neighbours(0.0)
+    grid.find_neighbours(0.0)
+    dx = state["x"][:, None] - state["x"][None, :]
+    dy = state["y"][:, None] - state["y"][None, :]
+    dx -= np.rint(dx)
+    dy -= np.rint(dy)
+    close = (dx * dx + dy * dy < h * h) & ~np.eye(n, dtype=bool)
+    expected = [set(np.flatnonzero(row).tolist()) for row in close]
+    assert brute.neighbour_sets() == expected and grid.neighbour_sets() == expected
+    raw = state["x"][:, None] - state["x"][None, :], state["y"][:, None] - state["y"][None, :]
+    across = close & ((np.abs(raw[0]) > 0.5) | (np.abs(raw[1]) > 0.5))
+    assert across.any()  # pairs across the box's edges are among them
+
+
+def test_periodic_particles_conserve_momentum_move_alike_and_stay_in_the_box():
+    brute, grid, _ = _periodic_particles(400, 0.09, seed=7)
+    momentum = [s.diagnostics()["momentum_x"] for s in (brute, grid)]
+    for _ in range(30):
+        brute.step(2e-4)
+        grid.step(2e-4)
+    for solver, start in zip((brute, grid), momentum):
+        d = solver.diagnostics()
+        assert d["momentum_x"] == pytest.approx(start, abs=1e-12) and d["outside"] == 0
+        x = solver.export()["x"]
+        assert x.min() >= 0.0 and x.max() < 1.0
+    a, b = brute.export(), grid.export()
+    for key in ("x", "y", "vx", "vy"):
+        assert np.allclose(a[key], b[key], rtol=0, atol=1e-10)
+
+
+def test_the_vortex_on_particles_starts_on_the_exact_field_and_stays_a_vortex():
+    for algorithm in ("sph-brute", "sph-grid"):
+        cfg = validate({"name": "tg", "algorithm": algorithm, "scene": "taylor_green", "n": 24 * 24, "dt": 0.01,
+                        "solver": {"viscosity": 0.01, "substeps": "auto"}})
+        solver = build_solver(cfg, threads=1)
+        metric = SCENES["taylor_green"].metrics(algorithm)
+        start = metric(solver.export(), 0.0, cfg.scene_params_model(), cfg.solver_params())
+        assert start["tg_l2_velocity"] < 1e-14
+        for _ in range(5):
+            solver.step(cfg.dt)
+        late = metric(solver.export(), 0.05, cfg.scene_params_model(), cfg.solver_params())
+        assert 0 < late["tg_l2_velocity"] < 0.5 and abs(solver.diagnostics()["momentum_x"]) < 1e-12
+    with pytest.raises(ConfigError, match="n: 500 is not a square number; scene 'taylor_green' on particles"):
+        validate({"name": "tg", "algorithm": "sph-grid", "scene": "taylor_green", "n": 500})
+
+
+@pytest.mark.parametrize("algorithm", ["eulerian", "quadtree"])
+def test_a_grid_frame_of_k_substeps_is_k_steps_of_dt_over_k(algorithm):
+    runs = []
+    for substeps, frames, dt in ((4, 3, 0.02), (1, 12, 0.005)):
+        cfg = validate({"name": "tg", "algorithm": algorithm, "scene": "taylor_green", "n": 256, "dt": dt,
+                        "solver": {"viscosity": 0.01, "dtype": "float64", "substeps": substeps}})
+        solver = build_solver(cfg, threads=1)
+        for _ in range(frames):
+            solver.step(cfg.dt)
+        runs.append(solver.export())
+    for key in ("u", "v"):
+        assert np.array_equal(runs[0][key], runs[1][key])

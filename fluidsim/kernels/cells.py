@@ -7,6 +7,9 @@ kernels read only that list, so the two algorithms differ in nothing but how pai
 Linked cells (Desbrun & Gascuel 1996, the essay's section 2.6) are flat arrays: a cell index per
 particle, a counting sort into ``cell_start``/``cell_count``, and the particle data permuted
 into cell order, so a cell's particles are contiguous in memory.
+
+``period`` > 0 makes the box periodic with that side: distances are minimum images (``wrap``)
+and the cells around a particle wrap round the box, so both searches still find the same pairs.
 """
 import numpy as np
 
@@ -18,6 +21,15 @@ and 4 bytes each, half the memory traffic of int64 (up to 4.29e9 particles)."""
 
 # Hot pair loops index with np.uint64 counters in while loops: numba wraps every signed index
 # (idx < 0 -> idx + len) and that select, in the innermost loop, cost 2x in the candidate search.
+
+
+@jit
+def wrap(d, period, inverse):
+    """The minimum image of a coordinate difference in a periodic box of side ``period``
+    (``inverse`` = 1 / period); d itself where period is 0 (a box with walls, or none)."""
+    if period > 0.0:
+        return d - period * np.rint(d * inverse)
+    return d
 
 
 @jit
@@ -74,14 +86,21 @@ def permute_particles(order, x, y, vx, vy, ids, x_out, y_out, vx_out, vy_out, id
 
 
 @jit_parallel
-def pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, counts, offsets, neighbours, fill):
+def pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, counts, offsets, neighbours, fill,
+                period):
     """Neighbours of every particle over the 3x3 cells around it (particle data in cell order).
 
     fill=False: counts[i] = number of j != i with |x_i - x_j|^2 < h^2.
     fill=True:  write them, in cell order, into neighbours[offsets[i]:offsets[i+1]].
+    period > 0: a periodic box of that side; the 3x3 cells wrap (each cell visited once, however
+    few cells a side has) and distances are minimum images.
     One kernel for both passes: each parallel kernel costs ~0.8 s to compile.
     """
     n = x.shape[0]
+    periodic = period > 0.0
+    inverse = 1.0 / period if periodic else 0.0 * period
+    span_x = min(3, cells_x) if periodic else 3
+    span_y = min(3, cells_y) if periodic else 3
     for i in prange(n):
         xi = x[i]
         yi = y[i]
@@ -90,14 +109,24 @@ def pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, c
         cy = _cell_of(yi, cell_size, cells_y)
         found = 0
         k = np.uint64(offsets[i])
-        for ny in range(max(cy - 1, 0), min(cy + 2, cells_y)):
-            for nx in range(max(cx - 1, 0), min(cx + 2, cells_x)):
+        for oy in range(span_y):
+            ny = cy - 1 + oy
+            if periodic:
+                ny = (ny + cells_y) % cells_y if cells_y >= 3 else oy
+            elif ny < 0 or ny >= cells_y:
+                continue
+            for ox in range(span_x):
+                nx = cx - 1 + ox
+                if periodic:
+                    nx = (nx + cells_x) % cells_x if cells_x >= 3 else ox
+                elif nx < 0 or nx >= cells_x:
+                    continue
                 c = ny * cells_x + nx
                 j = np.uint64(cell_start[c])
                 stop = j + np.uint64(cell_count[c])
                 while j < stop:
-                    dx = xi - x[j]
-                    dy = yi - y[j]
+                    dx = wrap(xi - x[j], period, inverse)
+                    dy = wrap(yi - y[j], period, inverse)
                     if dx * dx + dy * dy < h2 and j != me:
                         if fill:
                             neighbours[k] = j
@@ -110,10 +139,12 @@ def pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, c
 
 
 @jit_parallel
-def pairs_brute(x, y, h2, counts, offsets, neighbours, fill):
+def pairs_brute(x, y, h2, counts, offsets, neighbours, fill, period):
     """Neighbours of every particle by testing every other (the essay's O(n^2) search);
-    fill=False counts them into counts, fill=True writes them, j ascending."""
+    fill=False counts them into counts, fill=True writes them, j ascending; period > 0: minimum
+    images in a periodic box of that side."""
     n = x.shape[0]
+    inverse = 1.0 / period if period > 0.0 else 0.0 * period
     for i in prange(n):
         xi = x[i]
         yi = y[i]
@@ -123,8 +154,8 @@ def pairs_brute(x, y, h2, counts, offsets, neighbours, fill):
         j = np.uint64(0)
         stop = np.uint64(n)
         while j < stop:
-            dx = xi - x[j]
-            dy = yi - y[j]
+            dx = wrap(xi - x[j], period, inverse)
+            dy = wrap(yi - y[j], period, inverse)
             if dx * dx + dy * dy < h2 and j != me:
                 if fill:
                     neighbours[k] = j

@@ -18,7 +18,8 @@ finest cell along the edge (the ghost cells of Stam's grid), numbered after the 
 import numpy as np
 
 from ._jit import jit
-from .advection import clamp_trace
+from .advection import clamp_trace, wrap_trace
+from .grid import PERIODIC
 
 I0, I1, J0, J1, PARENT, CHILD, LEVEL = 0, 1, 2, 3, 4, 5, 6
 """Columns of the node table."""
@@ -502,7 +503,21 @@ def set_border(b, x, n, base, border_leaf):
     """Stam's set_bnd on the border slots: copy the adjacent leaf (b = 0) or reflect the normal
     component (b = 1: x velocity at E/W, b = 2: y velocity at N/S); a lid-driven box (b = 3, 4,
     as grid.LID_X, NO_SLIP_Y) reflects both at every wall, plus unit speed for x at the north
-    wall. Corners averaged."""
+    wall. Corners averaged. A periodic box (b = 9, grid.PERIODIC): each border slot holds the leaf
+    along the opposite edge, each corner the leaf in the opposite corner (exact where those
+    leaves are finest cells, as the uniform grid's ghosts are)."""
+    if b == PERIODIC:
+        for cell in range(n):
+            x[base + EAST * n + cell] = x[border_leaf[WEST * n + cell]]
+            x[base + WEST * n + cell] = x[border_leaf[EAST * n + cell]]
+            x[base + NORTH * n + cell] = x[border_leaf[SOUTH * n + cell]]
+            x[base + SOUTH * n + cell] = x[border_leaf[NORTH * n + cell]]
+        corner = base + 4 * n
+        x[corner + CORNER_SW] = x[border_leaf[EAST * n + n - 1]]  # the leaf holding cell (n - 1, n - 1)
+        x[corner + CORNER_SE] = x[border_leaf[WEST * n + n - 1]]  # (0, n - 1)
+        x[corner + CORNER_NW] = x[border_leaf[EAST * n]]  # (n - 1, 0)
+        x[corner + CORNER_NE] = x[border_leaf[WEST * n]]  # (0, 0)
+        return
     lid = x.dtype.type(2.0)
     for cell in range(n):
         for direction in range(4):
@@ -741,11 +756,14 @@ def _lattice(x, low, high, n, ftype):
 
 
 @jit
-def _start(centres, position, u, v, dt0, n, ftype):
-    """The back-traced point from the centre of the leaf at ``position``, clamped as Stam's advect."""
+def _start(centres, position, u, v, dt0, n, ftype, periodic):
+    """The back-traced point from the centre of the leaf at ``position``, clamped as Stam's advect
+    (wrapped into [0.5, n + 0.5) in a periodic box)."""
     half = ftype(0.5)
-    return clamp_trace(centres[0, position] - dt0 * u[position], centres[1, position] - dt0 * v[position], half,
-                       ftype(n) + half)
+    x, y = centres[0, position] - dt0 * u[position], centres[1, position] - dt0 * v[position]
+    if periodic:
+        return wrap_trace(x, y, half, ftype(n))
+    return clamp_trace(x, y, half, ftype(n) + half)
 
 
 @jit
@@ -757,7 +775,7 @@ def _tree_trace(nodes, leaves, position, u, v, dt0, n, position_of, base, centre
     uniform tree this is Stam's bilinear interpolation, operation for operation."""
     ftype = u.dtype.type
     one = ftype(1.0)
-    x, y = _start(centres, position, u, v, dt0, n, ftype)
+    x, y = _start(centres, position, u, v, dt0, n, ftype, False)  # Samet's search does not wrap: config refuses it
     leaf = _climb_to(nodes, leaves[position], min(int(x - ftype(0.5)), n - 1), min(int(y - ftype(0.5)), n - 1))
     si0, si1, s1 = _lattice(x, nodes[leaf, I0], nodes[leaf, I1], n, ftype)
     sj0, sj1, t1 = _lattice(y, nodes[leaf, J0], nodes[leaf, J1], n, ftype)
@@ -766,11 +784,11 @@ def _tree_trace(nodes, leaves, position, u, v, dt0, n, position_of, base, centre
 
 
 @jit
-def _map_point(position, u, v, dt0, n, centres, leaf_at):
-    """The back-traced point of the leaf at ``position`` (as _tree_trace) and the position of the
-    leaf holding it, read from the cell map."""
+def _map_point(position, u, v, dt0, n, centres, leaf_at, periodic):
+    """The back-traced point of the leaf at ``position`` (as _tree_trace; wrapped in a periodic
+    box) and the position of the leaf holding it, read from the cell map."""
     ftype = u.dtype.type
-    x, y = _start(centres, position, u, v, dt0, n, ftype)
+    x, y = _start(centres, position, u, v, dt0, n, ftype, periodic)
     return x, y, leaf_at[INDEX(min(int(y - ftype(0.5)), n - 1)), INDEX(min(int(x - ftype(0.5)), n - 1))]
 
 
@@ -808,14 +826,16 @@ def _map_slot(leaf_at, si, sj, n, base):
 @jit
 def advect_leaves(b, d, d0, u, v, dt0, nodes, leaves, count, n, position_of, border_leaf, boxes, leaf_at, use_map,
                   centres, areas):
-    """Stam's semi-Lagrangian advect from each leaf centre: back-trace, clamp to [0.5, n + 0.5],
+    """Stam's semi-Lagrangian advect from each leaf centre: back-trace, clamp to [0.5, n + 0.5] (b
+    = PERIODIC: wrap, with ``use_map`` only),
     bilinear interpolation of d0 on the lattice of the leaf holding the traced point (_tree_trace;
     with ``use_map`` every leaf read off the cell map). A convex combination: no new extremum,
     for any dt. Position space."""
     one = d0.dtype.type(1.0)
+    periodic = b == PERIODIC
     if use_map:  # one loop per lookup: a loop that branches between them per leaf ran 2x slower
         for i in range(count):
-            x, y, p = _map_point(i, u, v, dt0, n, centres, leaf_at)
+            x, y, p = _map_point(i, u, v, dt0, n, centres, leaf_at, periodic)
             # a point in a finest cell, its stencil inside the walls: Stam's, read off the map.
             # Written in the loop: as a helper returning either stencil, the loop ran 2x slower.
             xf, yf = np.floor(x), np.floor(y)
@@ -840,9 +860,10 @@ def advect_velocity_leaves(u, v, u0, v0, dt0, nodes, leaves, count, n, position_
     """advect_leaves of u0 into u and v0 into v, both traced through (u0, v0): one point search
     serves both components (the uniform solver's two advect calls, fused; same arithmetic)."""
     one = u0.dtype.type(1.0)
+    periodic = bx == PERIODIC
     if use_map:  # as advect_leaves
         for i in range(count):
-            x, y, p = _map_point(i, u0, v0, dt0, n, centres, leaf_at)
+            x, y, p = _map_point(i, u0, v0, dt0, n, centres, leaf_at, periodic)
             xf, yf = np.floor(x), np.floor(y)
             si, sj = int(xf), int(yf)
             if 1 <= si < n and 1 <= sj < n and areas[p] == 1:

@@ -17,6 +17,7 @@ Applications", SCA 2003; L. Schuermann, "Implementing SPH in 2D", 2017.
 import numpy as np
 
 from ._jit import jit, jit_parallel, prange
+from .cells import wrap
 
 
 @jit
@@ -47,9 +48,11 @@ def viscosity_laplacian(r, h, coefficient):
 
 
 @jit_parallel
-def compute_density(x, y, offsets, neighbours, mass, h2, poly6_coefficient, rest_density, stiffness, rho, p):
-    """rho_i = m W(0) + sum over neighbours m W(r_ij); p_i = k (rho_i - rho0)."""
+def compute_density(x, y, offsets, neighbours, mass, h2, poly6_coefficient, rest_density, stiffness, rho, p, period):
+    """rho_i = m W(0) + sum over neighbours m W(r_ij); p_i = k (rho_i - rho0). period > 0: a
+    periodic box of that side (minimum-image distances)."""
     n = x.shape[0]
+    inverse = 1.0 / period if period > 0.0 else 0.0 * period
     self_term = mass * poly6(0.0 * h2, h2, poly6_coefficient)
     for i in prange(n):
         total = self_term
@@ -59,8 +62,8 @@ def compute_density(x, y, offsets, neighbours, mass, h2, poly6_coefficient, rest
         stop = np.uint64(offsets[i + 1])
         while k < stop:  # unsigned: no negative-index wraparound in the pair loop
             j = neighbours[k]
-            dx = xi - x[j]
-            dy = yi - y[j]
+            dx = wrap(xi - x[j], period, inverse)
+            dy = wrap(yi - y[j], period, inverse)
             total += mass * poly6(dx * dx + dy * dy, h2, poly6_coefficient)
             k += np.uint64(1)
         rho[i] = total
@@ -69,13 +72,15 @@ def compute_density(x, y, offsets, neighbours, mass, h2, poly6_coefficient, rest
 
 @jit_parallel
 def compute_forces(x, y, vx, vy, rho, p, offsets, neighbours, mass, h, spiky_coefficient, viscosity_coefficient,
-                   mu, gx, gy, ax, ay, a2):
+                   mu, gx, gy, ax, ay, a2, period):
     """Accelerations (ax, ay) of every particle; a2 = |a|^2 for the time-step bound.
 
     spiky_coefficient = 30 / (pi h^5), viscosity_coefficient = 40 / (pi h^5), mu = rho0 * nu.
     Coincident particles (r = 0) exchange no pressure force: the direction is undefined.
+    period > 0: a periodic box of that side (minimum-image distances).
     """
     n = x.shape[0]
+    inverse = 1.0 / period if period > 0.0 else 0.0 * period
     for i in prange(n):
         fx = 0.0 * h
         fy = 0.0 * h
@@ -84,8 +89,8 @@ def compute_forces(x, y, vx, vy, rho, p, offsets, neighbours, mass, h, spiky_coe
         stop = np.uint64(offsets[i + 1])
         while k < stop:  # unsigned: no negative-index wraparound in the pair loop
             j = neighbours[k]
-            dx = xi - x[j]
-            dy = yi - y[j]
+            dx = wrap(xi - x[j], period, inverse)
+            dy = wrap(yi - y[j], period, inverse)
             r = np.sqrt(dx * dx + dy * dy)
             rho_ij = rhoi * rho[j]
             pressure = mass * (pi + p[j]) / (2.0 * rho_ij) * spiky_gradient_factor(r, h, spiky_coefficient)
@@ -100,10 +105,15 @@ def compute_forces(x, y, vx, vy, rho, p, offsets, neighbours, mass, h, spiky_coe
         a2[i] = ax[i] * ax[i] + ay[i] * ay[i]
 
 
+WALLS_OPEN, WALLS_REFLECT, WALLS_PERIODIC = 0, 1, 2
+"""``integrate``'s boundary: none (open space), reflecting walls, or a periodic box."""
+
+
 @jit
 def integrate(x, y, vx, vy, ax, ay, dt, size, damping, walls, v2):
-    """v += dt a; x += dt v; at a wall (walls=True) the position is clamped to [0, size] and the
-    normal velocity reflected and scaled by damping. v2 = |v|^2 for the time-step bound.
+    """v += dt a; x += dt v; at a wall (walls=WALLS_REFLECT) the position is clamped to [0, size]
+    and the normal velocity reflected and scaled by damping; in a periodic box (WALLS_PERIODIC)
+    the position is wrapped into [0, size). v2 = |v|^2 for the time-step bound.
 
     Written with comparisons so that a NaN position lands on a wall instead of anywhere:
     the NaN stays in the velocity, where the runner's finiteness check sees it.
@@ -115,7 +125,14 @@ def integrate(x, y, vx, vy, ax, ay, dt, size, damping, walls, v2):
         vy[i] += dt * ay[i]
         x[i] += dt * vx[i]
         y[i] += dt * vy[i]
-        if walls:
+        if walls == WALLS_PERIODIC:
+            x[i] -= size * np.floor(x[i] / size)
+            y[i] -= size * np.floor(y[i] / size)
+            if not x[i] < size:  # rounding (or NaN): land inside
+                x[i] = zero
+            if not y[i] < size:
+                y[i] = zero
+        elif walls == WALLS_REFLECT:
             if not x[i] >= zero:
                 x[i] = zero
                 vx[i] = -damping * vx[i]

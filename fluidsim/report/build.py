@@ -282,6 +282,7 @@ def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]
         lines += ["### Cheapest setting per error", "",
                   markdown(cheapest), "", markdown(trade), "",
                   f"CSV: [{_write_csv(out, 'trade', trade)}](trade.csv), [{_write_csv(out, 'cheapest', cheapest)}](cheapest.csv)", ""]
+    lines += _across(trade, keys, out, plots)
     stability = tables.stability_table(frames, runs)
     lines += ["## Stability", "", "Every point's outcome: stable (every trial finite), finite with an explicit "
               "step beyond its bound in some frames, or the status of its first failed trial.", "",
@@ -299,6 +300,29 @@ def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]
               f"CSV: [{_write_csv(out, 'memory', mem)}](memory.csv)", "",
               _image(plots.memory(mem, keys, out), "memory"), ""]
     return lines
+
+
+def _across(trade: pd.DataFrame, keys: list[str], out: Path, plots) -> list[str]:
+    """The frontier across algorithms where two or more were measured with one error metric."""
+    across = tables.across_table(trade)
+    if not len(across):
+        return []
+    cheapest = tables.cheapest_across(across, keys)
+    budget = tables.best_within_budget(across, keys)
+    metric = across["metric"].iloc[0]
+    return ["## Which algorithm for a given accuracy", "",
+            f"Every algorithm's points on one error (`{metric}`, the last frame's), the frontier across them (no point "
+            "of any algorithm is cheaper and at least as accurate), the cheapest setting for each error bound, and the "
+            "most accurate within a frame budget of 16.7 ms and 33 ms (60 and 30 frames a second). The ms are steady "
+            "medians of one frame, which advances the same simulated time on every algorithm when the sweep runs "
+            "them at one `dt`.", "",
+            _image(plots.across(across, tables.FRAME_BUDGETS_MS, tables.ERROR_BOUNDS, out), "across"), "",
+            "### The cheapest setting per error bound", "", markdown(cheapest), "",
+            "### The most accurate within a frame budget", "", markdown(budget), "",
+            "### The frontier", "", markdown(across[across["frontier"]]), "",
+            f"CSV: [{_write_csv(out, 'across', across)}](across.csv), "
+            f"[{_write_csv(out, 'across_cheapest', cheapest)}](across_cheapest.csv), "
+            f"[{_write_csv(out, 'across_budget', budget)}](across_budget.csv)", ""]
 
 
 def _machine(metas: dict[str, dict]) -> list[str]:

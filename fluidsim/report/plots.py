@@ -235,6 +235,34 @@ def trade(table: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
     return save(fig, out, "trade")
 
 
+def across(table: pd.DataFrame, budgets, bounds, out: Path) -> list[str]:
+    """Every algorithm's points in one log-log panel, ms per frame against error, with the
+    frontier across algorithms, the frame budgets (vertical) and the error bounds (horizontal)."""
+    plt = _pyplot()
+    from matplotlib import ticker
+
+    fig, ax = plt.subplots(figsize=(8.5, 5.6))
+    for algorithm, points in table.groupby("algorithm"):
+        ax.loglog(points["steady_median_ms"], points["error"], "o", color=COLOURS.get(algorithm, "k"), alpha=0.7,
+                  label=TITLES.get(algorithm, algorithm))
+    front = table[table["frontier"]].sort_values("steady_median_ms")
+    ax.step(front["steady_median_ms"], front["error"], "-", where="post", color="k", lw=1.2,
+            label="frontier across algorithms")
+    for budget in budgets:
+        ax.axvline(budget, color="0.5", ls="--", lw=0.8)
+        ax.annotate(f"{budget:.3g} ms ({1000 / budget:.0f} fps)", (budget, 1.0), xycoords=("data", "axes fraction"),
+                    fontsize=7, rotation=90, va="top", ha="right", color="0.4")
+    for bound in bounds:
+        ax.axhline(bound, color="0.7", ls=":", lw=0.8)
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+        axis.set_minor_formatter(ticker.NullFormatter())
+    ax.set(xlabel="steady time per frame (ms)", ylabel=f"error ({table['metric'].iloc[0]})",
+           title="Which algorithm for a given accuracy")
+    ax.legend(fontsize=8)
+    return save(fig, out, "across")
+
+
 def validation(profiles: pd.DataFrame, fronts: pd.DataFrame, out: Path) -> list[str]:
     """Computed profiles over the published data they are checked against: one panel per
     profile of profiles.csv (e.g. the cavity's centreline velocities over Ghia et al.'s points)

@@ -388,3 +388,69 @@ def convergence_table(frames: pd.DataFrame, runs: pd.DataFrame, keys: list[str])
         row.update(order=-fit.slope, order_low=-fit.ci_high, order_high=-fit.ci_low)
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+ERROR_BOUNDS = (0.10, 0.05, 0.02, 0.01)
+"""Error bounds of the cross-algorithm table (the cheapest setting that meets each)."""
+FRAME_BUDGETS_MS = (1000.0 / 60.0, 1000.0 / 30.0)
+"""Frame budgets of the cross-algorithm table: 60 and 30 frames a second."""
+
+
+def across_table(trade: pd.DataFrame) -> pd.DataFrame:
+    """The trade's points of the one error metric that two or more algorithms share (the most
+    common), each marked ``frontier`` where no point of any algorithm is cheaper and at least as
+    accurate. Empty where no two algorithms share a metric."""
+    if not len(trade):
+        return pd.DataFrame()
+    shared = trade.groupby("metric")["algorithm"].nunique()
+    shared = shared[shared >= 2]
+    if shared.empty:
+        return pd.DataFrame()
+    metric = trade[trade["metric"].isin(shared.index)]["metric"].value_counts().index[0]
+    out = trade[(trade["metric"] == metric) & trade["error"].notna()].copy()
+    out["frontier"] = False
+    best = np.inf
+    for index in out.sort_values(["steady_median_ms", "error"]).index:
+        if out.at[index, "error"] < best:
+            best = out.at[index, "error"]
+            out.at[index, "frontier"] = True
+    return out.sort_values("steady_median_ms").reset_index(drop=True)
+
+
+def _setting(row: pd.Series, keys: list[str], points: pd.DataFrame) -> str:
+    """A point's setting: its algorithm's keys that take more than one value there (n always)."""
+    mine = points[points["algorithm"] == row["algorithm"]]
+    shown = [k for k in keys if k != "algorithm" and k in row and pd.notna(row[k])
+             and (k == "n" or mine[k].nunique() > 1)]
+    return ", ".join(f"{short_key(k)}={row[k]}" for k in shown)
+
+
+def cheapest_across(across: pd.DataFrame, keys: list[str], bounds=ERROR_BOUNDS) -> pd.DataFrame:
+    """Per error bound: the cheapest point of any algorithm whose error is within it."""
+    rows = []
+    for bound in bounds:
+        ok = across[across["error"] <= bound]
+        if ok.empty:
+            rows.append({"error_at_most": bound, "algorithm": "none measured", "setting": "", "steady_median_ms": np.nan,
+                         "error": np.nan})
+            continue
+        best = ok.loc[ok["steady_median_ms"].idxmin()]
+        rows.append({"error_at_most": bound, "algorithm": best["algorithm"], "setting": _setting(best, keys, across),
+                     "steady_median_ms": best["steady_median_ms"], "error": best["error"]})
+    return pd.DataFrame(rows)
+
+
+def best_within_budget(across: pd.DataFrame, keys: list[str], budgets=FRAME_BUDGETS_MS) -> pd.DataFrame:
+    """Per frame budget (ms): the most accurate point of any algorithm whose steady median frame
+    fits in it."""
+    rows = []
+    for budget in budgets:
+        ok = across[across["steady_median_ms"] <= budget]
+        if ok.empty:
+            rows.append({"budget_ms": budget, "algorithm": "none measured", "setting": "", "steady_median_ms": np.nan,
+                         "error": np.nan})
+            continue
+        best = ok.loc[ok["error"].idxmin()]
+        rows.append({"budget_ms": budget, "algorithm": best["algorithm"], "setting": _setting(best, keys, across),
+                     "steady_median_ms": best["steady_median_ms"], "error": best["error"]})
+    return pd.DataFrame(rows)

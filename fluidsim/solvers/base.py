@@ -121,6 +121,15 @@ def core_margin(side: int) -> int:
     return max(1, side // 8)
 
 
+class FixedSubsteps:
+    """A grid solver's frame of ``params.substeps`` equal steps (Stam's method is stable at any
+    dt; substeps buy accuracy, as they do a real-time frame of fixed simulated time)."""
+
+    def substeps(self, dt: float) -> tuple[int, float]:
+        count = int(self.params.substeps)
+        return count, dt / count
+
+
 class CarriedScalars:
     """The density's and the second fluid's dye's stages of a grid solver (fields d, d0, e, e0),
     over its ``_diffuse_scalar(x, x0, dt)`` and ``_advect_scalar(x, x0, diffused, dt)``."""

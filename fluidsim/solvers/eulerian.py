@@ -52,7 +52,7 @@ from ..kernels.grid import (
     subtract_gradient,
 )
 from ..scenes import Requirements
-from .base import CarriedScalars, Solver, core_margin
+from .base import CarriedScalars, FixedSubsteps, Solver, core_margin
 from .params import EulerianParams
 
 
@@ -60,7 +60,7 @@ def _threaded_solve(b, x, x0, a, c_recip, iterations, blocks):
     gauss_seidel_rb_parallel(b, x, x0, a, c_recip, iterations, blocks)
 
 
-class EulerianSolver(CarriedScalars, Solver):
+class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
     """Uniform-grid stable fluids; fields are ``(side+2, side+2)`` arrays indexed ``[y, x]``."""
 
     name = "eulerian"

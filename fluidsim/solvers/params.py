@@ -16,6 +16,8 @@ class StamParams(BaseModel):
     diffusion: FiniteFloat = Field(1e-4, ge=0, description="density diffusion coefficient (domain units^2/time)")
     viscosity: FiniteFloat = Field(1e-4, ge=0, description="kinematic viscosity (domain units^2/time)")
     dtype: Literal["float32", "float64"] = Field("float32", description="floating type of the state (Java float: float32)")
+    substeps: int = Field(1, ge=1, description="steps per frame, each of dt / substeps (1: one update a frame, the "
+                                               "essay's); a frame's simulated time stays dt, its Courant number falls")
 
 
 class EulerianParams(StamParams):

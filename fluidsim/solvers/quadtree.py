@@ -17,13 +17,13 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels import quadtree as qt
-from ..kernels.grid import add_source, decay
+from ..kernels.grid import PERIODIC, add_source, decay
 from ..scenes import Requirements
-from .base import CarriedScalars, Solver, core_margin
+from .base import CarriedScalars, FixedSubsteps, Solver, core_margin
 from .params import QuadtreeParams
 
 
-class QuadtreeSolver(CarriedScalars, Solver):
+class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
     """The tree's fields live in two spaces. Node space, ``fields[rows, capacity]``,
     holds a value per node for split and merge. Position space, ``pf[rows, n^2 + ghosts]``, holds
     leaf ``position`` (row-major) at index position and Stam's ghost cells right after the live
@@ -46,7 +46,9 @@ class QuadtreeSolver(CarriedScalars, Solver):
         density = fields.setdefault("density", np.zeros_like(fields["u"]))
         n = self.side = density.shape[0]
         # set_border codes of u and v: Stam's walls, or a lid-driven box (no-slip, sliding top)
-        self.bx, self.by = (np.int64(3), np.int64(4)) if requires.lid else (np.int64(1), np.int64(2))
+        self.bx, self.by = (np.int64(3), np.int64(4)) if requires.lid else \
+            (np.int64(PERIODIC), np.int64(PERIODIC)) if requires.periodic else (np.int64(1), np.int64(2))
+        self.bd = np.int64(PERIODIC if requires.periodic else 0)  # the scalars' and the pressure's
         # e: the second fluid's dye; sk: the sink's decay rate (carried through adaptation like a source)
         self.rows = self.FIELDS + (("e", "e0") if requires.two_fluids else ()) + (("sk",) if requires.sinks else ())
         self._max_level = np.int64(64 if params.max_level is None else params.max_level)  # 64: no limit
@@ -205,10 +207,10 @@ class QuadtreeSolver(CarriedScalars, Solver):
         self._coefficients = {}
 
     def _set_borders(self) -> None:
-        for b, row in ((np.int64(0), self.d), (self.bx, self.u), (self.by, self.v)):
+        for b, row in ((self.bd, self.d), (self.bx, self.u), (self.by, self.v)):
             qt.set_border(b, row, self.side, self.count, self.border_leaf)
         if self.requires.two_fluids:
-            qt.set_border(np.int64(0), self.e, self.side, self.count, self.border_leaf)
+            qt.set_border(self.bd, self.e, self.side, self.count, self.border_leaf)
 
     @property
     def _live(self) -> int:
@@ -327,7 +329,7 @@ class QuadtreeSolver(CarriedScalars, Solver):
     def _project(self, u, v, p, div) -> None:
         qt.divergence_leaves(u, v, div, p, self.count, self.offsets, self.ids, self.length, self.direction,
                              self._half_h, self.side, self.border_leaf, self.stencil)
-        self._solve(0, p, div, self._pressure_coefficients())
+        self._solve(self.bd, p, div, self._pressure_coefficients())
         qt.subtract_gradient_leaves(u, v, p, self.count, self.offsets, self.ids, self.length, self.direction,
                                     self._half_n, self.areas, self.side, self.border_leaf, self.bx, self.by, self.stencil)
 
@@ -352,13 +354,13 @@ class QuadtreeSolver(CarriedScalars, Solver):
         coefficients = self._solve_coefficients(self.params.diffusion, dt)
         live = self._live
         x0[:live] = x[:live]
-        self._solve(0, x0, x, coefficients)
+        self._solve(self.bd, x0, x, coefficients)
 
     def _advect_scalar(self, x, x0, diffused: bool, dt: float) -> None:
         """x <- x0 carried along (u, v); without a diffusion stage, x itself is carried."""
         if not diffused:
             x0[:self._live] = x[:self._live]
-        qt.advect_leaves(np.int64(0), x, x0, self.u, self.v, self.ftype(dt * self.side), self.nodes,
+        qt.advect_leaves(self.bd, x, x0, self.u, self.v, self.ftype(dt * self.side), self.nodes,
                          self.leaves, self.count, self.side, self.position_of, self.border_leaf, self.boxes,
                          self.leaf_at, self._use_map, self.centres, self.areas)
 

@@ -20,7 +20,8 @@ import math
 import numpy as np
 
 from ..kernels.cells import bin_particles, empty_neighbours, pairs_brute, pairs_cells, permute_particles, prefix_offsets
-from ..kernels.sph import collide_circles, compute_density, compute_forces, integrate, max_value, particle_summary
+from ..kernels.sph import (WALLS_OPEN, WALLS_PERIODIC, WALLS_REFLECT, collide_circles, compute_density, compute_forces,
+                           integrate, max_value, particle_summary)
 from ..scenes import Requirements
 from .base import Solver, Stage
 from .params import SPHParams
@@ -61,6 +62,8 @@ class _SPH(Solver):
         self.sound_speed = math.sqrt(stiffness)
         self.nu = AUTO_VISCOSITY_ALPHA * h * self.sound_speed / 8 if params.viscosity == "auto" else float(params.viscosity)
         self.walls = bool(state["walls"])
+        self.periodic = bool(state.get("periodic", False))
+        self.boundary = np.int64(WALLS_PERIODIC if self.periodic else WALLS_REFLECT if self.walls else WALLS_OPEN)
         self.circles = np.array(state.get("obstacles", ()), dtype=dtype).reshape(-1, 3)
         self.fluid = np.asarray(state["fluid"], np.int64) if requires.two_fluids else None
         # scalars in the state's dtype, cast once
@@ -72,6 +75,7 @@ class _SPH(Solver):
         self.mu = f(params.rest_density * self.nu)
         self.gx, self.gy = f(state["gravity"][0]), f(state["gravity"][1])
         self.damping = f(params.wall_damping)
+        self.period = f(size if self.periodic else 0.0)  # the minimum-image box of the pair loops (0: none)
         self.last_substeps = 1
         self.frame_dt = float("nan")
         self._setup_search()
@@ -105,15 +109,15 @@ class _SPH(Solver):
 
     def density(self, dt: float) -> None:
         compute_density(self.x, self.y, self.offsets, self.neighbours, self.mass, self.h2, self.poly6,
-                        self.rest_density, self.stiffness, self.rho, self.p)
+                        self.rest_density, self.stiffness, self.rho, self.p, self.period)
 
     def forces(self, dt: float) -> None:
         compute_forces(self.x, self.y, self.vx, self.vy, self.rho, self.p, self.offsets, self.neighbours, self.mass,
-                       self.h, self.spiky, self.visc, self.mu, self.gx, self.gy, self.ax, self.ay, self.a2)
+                       self.h, self.spiky, self.visc, self.mu, self.gx, self.gy, self.ax, self.ay, self.a2, self.period)
 
     def integrate(self, dt: float) -> None:
         integrate(self.x, self.y, self.vx, self.vy, self.ax, self.ay, self.ftype(dt), self.size, self.damping,
-                  self.walls, self.v2)
+                  self.boundary, self.v2)
 
     # -- observation --------------------------------------------------------------------
     def dt_limit(self) -> float:
@@ -189,9 +193,9 @@ class BruteForceSPH(_SPH):
     name = "sph-brute"
 
     def find_neighbours(self, dt: float) -> None:
-        pairs_brute(self.x, self.y, self.h2, self.counts, self.offsets, self.neighbours, False)
+        pairs_brute(self.x, self.y, self.h2, self.counts, self.offsets, self.neighbours, False, self.period)
         self._ensure_capacity()
-        pairs_brute(self.x, self.y, self.h2, self.counts, self.offsets, self.neighbours, True)
+        pairs_brute(self.x, self.y, self.h2, self.counts, self.offsets, self.neighbours, True, self.period)
 
 
 class LinkedCellSPH(_SPH):
@@ -227,6 +231,6 @@ class LinkedCellSPH(_SPH):
             spare[key] = current
         search = (self.x, self.y, self.h2, self.cell_size, self.cells_x, self.cells_y, self.cell_start, self.cell_count,
                   self.counts)
-        pairs_cells(*search, self.offsets, self.neighbours, False)
+        pairs_cells(*search, self.offsets, self.neighbours, False, self.period)
         self._ensure_capacity()
-        pairs_cells(*search, self.offsets, self.neighbours, True)
+        pairs_cells(*search, self.offsets, self.neighbours, True, self.period)

@@ -1,0 +1,68 @@
+# Which algorithm for a given accuracy: all four on one physics, the Taylor-Green vortex in the
+# periodic unit box at Re = 100 (viscosity 0.01, U = 1), to t = 1 against its exact solution.
+# Every frame advances the same simulated time (dt = 0.01, 100 frames), so ms per frame is the
+# cost of 1/100 of a unit of time on every algorithm, and the error (tg_l2_velocity, the last
+# frame's relative L2 velocity error) is the same measure on cells and on particles. Each
+# algorithm runs over its own knobs at three or more resolutions:
+#   grids     32^2, 64^2, 128^2 (256^2 at the defaults): advection, linear solver and its cycles
+#             or sweeps (the essay's 10 lexicographic sweeps from zero among them), and substeps (a
+#             frame of k steps of dt / k: the grids' answer to a fixed frame time);
+#   quadtree  the same resolutions, sweeps, the activity criterion's velocity tolerance, and trees
+#             held coarser than the finest cells (max_level);
+#   particles 32, 64, 128 across (n = 1024, 4096, 16384), auto and fixed substeps; sph-brute at
+#             the two smaller sizes (its O(n^2) search at 16384 would take minutes a frame).
+# SPH's viscosity is not a knob here: Mueller's viscosity is the physical one, and another value
+# is another Reynolds number. `fluidsim report` draws every point with the frontier across
+# algorithms, and tabulates the cheapest setting per error bound and the most accurate within a
+# frame budget of 16.7 ms and 33 ms. About 6 minutes on 2 cores.
+name: trade-all
+scene: taylor_green
+frames: 100
+trials: 1
+dt: 0.01
+seed: 0
+jit: cached
+threads: 1
+sweep:
+  - cases:
+      - {algorithm: eulerian, solver: {viscosity: 0.01}}
+    n: [1024, 4096, 16384]
+    solver.advection: [linear, maccormack]
+    solver.cycles: [1, 4]
+  - cases:
+      - {algorithm: eulerian, solver: {viscosity: 0.01}}
+    n: [65536]
+  - cases:
+      - {algorithm: eulerian, solver: {viscosity: 0.01}}
+    n: [4096, 16384]
+    solver.cycles: [1, 4]
+    solver.substeps: [2, 4]    # a frame of four steps: the Courant number at 128^2 falls from 1.28 to 0.32
+  - cases:
+      - algorithm: eulerian    # the essay's frame
+        solver: {viscosity: 0.01, linear_solver: gauss-seidel, ordering: lexicographic, warm_start: false,
+                 advection: linear}
+    n: [1024, 4096, 16384]
+    solver.iterations: [10, 40]
+  - cases:
+      - {algorithm: quadtree, solver: {viscosity: 0.01}}
+    n: [1024, 4096, 16384]
+    solver.iterations: [10, 40]
+    solver.velocity_tolerance: [0.001, 0.1]
+  - cases:
+      - {algorithm: quadtree, solver: {viscosity: 0.01, adapt: false, iterations: 40}}
+    n: [16384]
+    solver.max_level: [5, 6]   # leaves of 4 x 4 and 2 x 2 finest cells
+  - cases:
+      - {algorithm: quadtree, solver: {viscosity: 0.01, iterations: 40}}
+    n: [16384]
+    solver.substeps: [4]
+  - cases:
+      - {algorithm: sph-grid, solver: {viscosity: 0.01, substeps: auto}}
+    n: [1024, 4096, 16384]
+  - cases:
+      - {algorithm: sph-grid, solver: {viscosity: 0.01}}
+    n: [4096]
+    solver.substeps: [4, 8]    # fixed, against auto's 7 at 64 across
+  - cases:
+      - {algorithm: sph-brute, solver: {viscosity: 0.01, substeps: auto}}
+    n: [1024, 4096]
