@@ -8,8 +8,9 @@ Linked cells (Desbrun & Gascuel 1996, the essay's section 2.6) are flat arrays: 
 particle, a counting sort into ``cell_start``/``cell_count``, and the particle data permuted
 into cell order, so a cell's particles are contiguous in memory.
 
-``period`` > 0 makes the box periodic with that side: distances are minimum images (``wrap``)
-and the cells around a particle wrap round the box, so both searches still find the same pairs.
+``period`` (a float) makes the box periodic with that side: distances are minimum images
+(``wrap``) and the cells around a particle wrap round the box, so both searches still find the
+same pairs; None (a box with walls, or open space) compiles the same kernels without either.
 """
 import numpy as np
 
@@ -24,12 +25,14 @@ and 4 bytes each, half the memory traffic of int64 (up to 4.29e9 particles)."""
 
 
 @jit
-def wrap(d, period, inverse):
-    """The minimum image of a coordinate difference in a periodic box of side ``period``
-    (``inverse`` = 1 / period); d itself where period is 0 (a box with walls, or none)."""
-    if period > 0.0:
-        return d - period * np.rint(d * inverse)
-    return d
+def wrap(d, period):
+    """The minimum image of a coordinate difference in a periodic box of side ``period``; d
+    itself where period is None (a box with walls, or none). The None test is decided when the
+    kernel compiles (numba prunes a branch on an argument's None type), so a box with walls
+    compiles pair loops without it: a run-time test of a float here cost the pair loops 20-40%."""
+    if period is None:
+        return d
+    return d - period * np.rint(d / period)
 
 
 @jit
@@ -92,13 +95,12 @@ def pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, c
 
     fill=False: counts[i] = number of j != i with |x_i - x_j|^2 < h^2.
     fill=True:  write them, in cell order, into neighbours[offsets[i]:offsets[i+1]].
-    period > 0: a periodic box of that side; the 3x3 cells wrap (each cell visited once, however
-    few cells a side has) and distances are minimum images.
+    period (not None): a periodic box of that side; the 3x3 cells wrap (each cell visited once,
+    however few cells a side has) and distances are minimum images.
     One kernel for both passes: each parallel kernel costs ~0.8 s to compile.
     """
     n = x.shape[0]
-    periodic = period > 0.0
-    inverse = 1.0 / period if periodic else 0.0 * period
+    periodic = period is not None
     span_x = min(3, cells_x) if periodic else 3
     span_y = min(3, cells_y) if periodic else 3
     for i in prange(n):
@@ -125,8 +127,8 @@ def pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, c
                 j = np.uint64(cell_start[c])
                 stop = j + np.uint64(cell_count[c])
                 while j < stop:
-                    dx = wrap(xi - x[j], period, inverse)
-                    dy = wrap(yi - y[j], period, inverse)
+                    dx = wrap(xi - x[j], period)
+                    dy = wrap(yi - y[j], period)
                     if dx * dx + dy * dy < h2 and j != me:
                         if fill:
                             neighbours[k] = j
@@ -141,10 +143,9 @@ def pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, c
 @jit_parallel
 def pairs_brute(x, y, h2, counts, offsets, neighbours, fill, period):
     """Neighbours of every particle by testing every other (the essay's O(n^2) search);
-    fill=False counts them into counts, fill=True writes them, j ascending; period > 0: minimum
-    images in a periodic box of that side."""
+    fill=False counts them into counts, fill=True writes them, j ascending; period (not None):
+    minimum images in a periodic box of that side."""
     n = x.shape[0]
-    inverse = 1.0 / period if period > 0.0 else 0.0 * period
     for i in prange(n):
         xi = x[i]
         yi = y[i]
@@ -154,8 +155,8 @@ def pairs_brute(x, y, h2, counts, offsets, neighbours, fill, period):
         j = np.uint64(0)
         stop = np.uint64(n)
         while j < stop:
-            dx = wrap(xi - x[j], period, inverse)
-            dy = wrap(yi - y[j], period, inverse)
+            dx = wrap(xi - x[j], period)
+            dy = wrap(yi - y[j], period)
             if dx * dx + dy * dy < h2 and j != me:
                 if fill:
                     neighbours[k] = j

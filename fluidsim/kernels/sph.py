@@ -49,10 +49,9 @@ def viscosity_laplacian(r, h, coefficient):
 
 @jit_parallel
 def compute_density(x, y, offsets, neighbours, mass, h2, poly6_coefficient, rest_density, stiffness, rho, p, period):
-    """rho_i = m W(0) + sum over neighbours m W(r_ij); p_i = k (rho_i - rho0). period > 0: a
-    periodic box of that side (minimum-image distances)."""
+    """rho_i = m W(0) + sum over neighbours m W(r_ij); p_i = k (rho_i - rho0). period (not None):
+    a periodic box of that side (minimum-image distances)."""
     n = x.shape[0]
-    inverse = 1.0 / period if period > 0.0 else 0.0 * period
     self_term = mass * poly6(0.0 * h2, h2, poly6_coefficient)
     for i in prange(n):
         total = self_term
@@ -62,8 +61,8 @@ def compute_density(x, y, offsets, neighbours, mass, h2, poly6_coefficient, rest
         stop = np.uint64(offsets[i + 1])
         while k < stop:  # unsigned: no negative-index wraparound in the pair loop
             j = neighbours[k]
-            dx = wrap(xi - x[j], period, inverse)
-            dy = wrap(yi - y[j], period, inverse)
+            dx = wrap(xi - x[j], period)
+            dy = wrap(yi - y[j], period)
             total += mass * poly6(dx * dx + dy * dy, h2, poly6_coefficient)
             k += np.uint64(1)
         rho[i] = total
@@ -77,10 +76,9 @@ def compute_forces(x, y, vx, vy, rho, p, offsets, neighbours, mass, h, spiky_coe
 
     spiky_coefficient = 30 / (pi h^5), viscosity_coefficient = 40 / (pi h^5), mu = rho0 * nu.
     Coincident particles (r = 0) exchange no pressure force: the direction is undefined.
-    period > 0: a periodic box of that side (minimum-image distances).
+    period (not None): a periodic box of that side (minimum-image distances).
     """
     n = x.shape[0]
-    inverse = 1.0 / period if period > 0.0 else 0.0 * period
     for i in prange(n):
         fx = 0.0 * h
         fy = 0.0 * h
@@ -89,8 +87,8 @@ def compute_forces(x, y, vx, vy, rho, p, offsets, neighbours, mass, h, spiky_coe
         stop = np.uint64(offsets[i + 1])
         while k < stop:  # unsigned: no negative-index wraparound in the pair loop
             j = neighbours[k]
-            dx = wrap(xi - x[j], period, inverse)
-            dy = wrap(yi - y[j], period, inverse)
+            dx = wrap(xi - x[j], period)
+            dy = wrap(yi - y[j], period)
             r = np.sqrt(dx * dx + dy * dy)
             rho_ij = rhoi * rho[j]
             pressure = mass * (pi + p[j]) / (2.0 * rho_ij) * spiky_gradient_factor(r, h, spiky_coefficient)

@@ -75,7 +75,7 @@ class _SPH(Solver):
         self.mu = f(params.rest_density * self.nu)
         self.gx, self.gy = f(state["gravity"][0]), f(state["gravity"][1])
         self.damping = f(params.wall_damping)
-        self.period = f(size if self.periodic else 0.0)  # the minimum-image box of the pair loops (0: none)
+        self.period = f(size) if self.periodic else None  # the minimum-image box of the pair loops (None: none)
         self.last_substeps = 1
         self.frame_dt = float("nan")
         self._setup_search()
