@@ -7,14 +7,15 @@
 #   grids     32^2, 64^2, 128^2 (256^2 at the defaults): advection, linear solver and its cycles
 #             or sweeps (the essay's 10 lexicographic sweeps from zero among them), and substeps (a
 #             frame of k steps of dt / k: the grids' answer to a fixed frame time);
-#   quadtree  the same resolutions, sweeps, the activity criterion's velocity tolerance, and trees
-#             held coarser than the finest cells (max_level);
+#   quadtree  the same resolutions, sweeps, advection, the activity criterion's velocity
+#             tolerance, trees held coarser than the finest cells (max_level), and substeps (it has
+#             no multigrid: Gauss-Seidel sweeps are its solves);
 #   particles 32, 64, 128 across (n = 1024, 4096, 16384), auto and fixed substeps; sph-brute at
 #             the two smaller sizes (its O(n^2) search at 16384 would take minutes a frame).
 # SPH's viscosity is not a knob here: Mueller's viscosity is the physical one, and another value
 # is another Reynolds number. `fluidsim report` draws every point with the frontier across
 # algorithms, and tabulates the cheapest setting per error bound and the most accurate within a
-# frame budget of 16.7 ms and 33 ms. About 6 minutes on 2 cores.
+# frame budget of 16.7 ms and 33 ms. About 8 minutes on 2 cores.
 name: trade-all
 scene: taylor_green
 frames: 100
@@ -38,6 +39,10 @@ sweep:
     solver.cycles: [1, 4]
     solver.substeps: [2, 4]    # a frame of four steps: the Courant number at 128^2 falls from 1.28 to 0.32
   - cases:
+      - {algorithm: eulerian, solver: {viscosity: 0.01}}
+    n: [4096]
+    solver.substeps: [8]
+  - cases:
       - algorithm: eulerian    # the essay's frame
         solver: {viscosity: 0.01, linear_solver: gauss-seidel, ordering: lexicographic, warm_start: false,
                  advection: linear}
@@ -55,6 +60,14 @@ sweep:
   - cases:
       - {algorithm: quadtree, solver: {viscosity: 0.01, iterations: 40}}
     n: [16384]
+    solver.substeps: [4]
+  - cases:
+      - {algorithm: quadtree, solver: {viscosity: 0.01, advection: maccormack}}
+    n: [1024, 4096, 16384]
+    solver.iterations: [10, 40]
+  - cases:
+      - {algorithm: quadtree, solver: {viscosity: 0.01, advection: maccormack, iterations: 40}}
+    n: [4096]
     solver.substeps: [4]
   - cases:
       - {algorithm: sph-grid, solver: {viscosity: 0.01, substeps: auto}}

@@ -125,7 +125,8 @@ for ordering, threads in (("lexicographic", 1), ("red-black", 1), ("red-black", 
 make_solver(side=8, advection="linear").step(0.1)
 from tests.test_quadtree_solver import QUADTREE_KERNELS
 for algorithm, n in (("sph-brute", 50), ("sph-grid", 50), ("quadtree", 64)):
-    solver = build_solver(validate({"name": "x", "algorithm": algorithm, "n": n, "dt": 1e-4}), threads=2)
+    solver = build_solver(validate({"name": "x", "algorithm": algorithm, "n": n, "dt": 1e-4,
+                                    "solver": {"advection": "maccormack"} if algorithm == "quadtree" else {}}), threads=2)
     solver.step(1e-4)
     solver.diagnostics()
 solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "plume", "n": 256, "dt": 0.05,

@@ -20,7 +20,7 @@ QUADTREE_KERNELS = [qt.split, qt.merge, qt.collect_leaves, qt.face_neighbours, q
                     qt.set_border, qt.gauss_seidel_leaves, qt.divergence_leaves, qt.subtract_gradient_leaves,
                     qt.advect_leaves, qt.advect_velocity_leaves, qt.gather, qt.scatter, qt.mark_adaptation, qt.balance_marks, qt.apply_adaptation, qt.refine_all,
                     qt.load_cells, qt.solve_coefficients, qt.pressure_coefficients, qt.count_refinement,
-                    qt.refine_where]
+                    qt.refine_where, qt.maccormack_leaves]
 
 EQUAL_SCRIPT = """
 import sys, numpy as np

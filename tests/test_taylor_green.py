@@ -265,3 +265,37 @@ def test_a_grid_frame_of_k_substeps_is_k_steps_of_dt_over_k(algorithm):
         runs.append(solver.export())
     for key in ("u", "v"):
         assert np.array_equal(runs[0][key], runs[1][key])
+
+
+def test_maccormack_on_the_quadtree_is_the_uniform_grids_where_the_tree_is_fully_refined():
+    """The same correction on leaves: a tree of finest leaves in the periodic box gives the uniform
+    grid's MacCormack fields to rounding, and so its error against the exact vortex."""
+    side = 32
+    runs = {}
+    for algorithm, solver in (("eulerian", {**LIKE_THE_TREE, "advection": "maccormack"}),
+                              ("quadtree", {"adapt": False, "advection": "maccormack"})):
+        cfg = validate({"name": "tg", "algorithm": algorithm, "scene": "taylor_green", "n": side * side,
+                        "dt": 0.25 / side, "solver": {"viscosity": 0.01, "dtype": "float64", **solver}})
+        state = build_solver(cfg, threads=1)
+        for _ in range(40):
+            state.step(cfg.dt)
+        runs[algorithm] = state.export()
+    for key in ("u", "v"):
+        a, b = runs["eulerian"][key], runs["quadtree"][key]
+        assert np.abs(a - b).max() <= 1e-11 * np.abs(a).max()
+
+
+@pytest.mark.parametrize("dt", [0.05, 1.0, 100.0])
+def test_maccormack_on_an_adapting_tree_keeps_the_maximum_principle(dt):
+    cfg = validate({"name": "q", "algorithm": "quadtree", "scene": "random", "n": 32 * 32, "dt": dt, "seed": 4,
+                    "solver": {"dtype": "float64", "advection": "maccormack", "criterion": "spread", "balance": False,
+                               "diffusion": 0.0, "viscosity": 0.0}})
+    solver = build_solver(cfg, threads=1)
+    start = solver.diagnostics()
+    counts = set()
+    for _ in range(6):
+        solver.step(dt)
+        counts.add(solver.parcels())
+        d = solver.diagnostics()
+        assert start["density_min"] - 1e-12 <= d["density_min"] and d["density_max"] <= start["density_max"] + 1e-12
+    assert len(counts) > 1  # the tree adapted between the frames

@@ -238,14 +238,15 @@ def clamp_share(part, whole):
     """0 <= part <= whole, cell by cell (a second fluid's dye within its density): what a
     nonlinear limiter applied to each field alone (MacCormack's) does not keep."""
     zero = part.dtype.type(0.0)
-    for j in range(part.shape[0]):
-        for i in range(part.shape[1]):
-            value = part[j, i]
-            if value < zero:
-                value = zero
-            if value > whole[j, i]:
-                value = whole[j, i]
-            part[j, i] = value
+    flat = part.reshape(-1)
+    limit = whole.reshape(-1)
+    for k in range(flat.shape[0]):  # any shape, contiguous (the grid's (n+2)^2, the quadtree's rows)
+        value = flat[k]
+        if value < zero:
+            value = zero
+        if value > limit[k]:
+            value = limit[k]
+        flat[k] = value
 
 
 @jit

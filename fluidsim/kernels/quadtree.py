@@ -883,6 +883,32 @@ def advect_velocity_leaves(u, v, u0, v0, dt0, nodes, leaves, count, n, position_
     set_border(by, v, n, count, border_leaf)
 
 
+@jit
+def maccormack_leaves(b, d, d0, back, u, v, dt0, nodes, leaves, count, n, position_of, border_leaf, boxes, leaf_at,
+                      use_map, centres):
+    """The MacCormack correction on leaves (Selle et al. 2008; grid's advect_maccormack): d holds
+    the forward step A(d0), back the backward step A(d) along (-u, -v); d becomes d + (d0 - back)
+    / 2, clamped to [min, max] of the four stencil values of d0 the forward step interpolated
+    (the same trace, recomputed), so no new extremum appears. Position space."""
+    periodic = b == PERIODIC
+    half = d0.dtype.type(0.5)
+    for i in range(count):
+        if use_map:
+            x, y, p = _map_point(i, u, v, dt0, n, centres, leaf_at, periodic)
+            a, bb, c, e, _, _ = _map_stencil(x, y, p, n, count, boxes, leaf_at)
+        else:
+            a, bb, c, e, _, _, _, _ = _tree_trace(nodes, leaves, i, u, v, dt0, n, position_of, count, centres)
+        low = min(min(d0[a], d0[bb]), min(d0[c], d0[e]))
+        high = max(max(d0[a], d0[bb]), max(d0[c], d0[e]))
+        value = d[i] + half * (d0[i] - back[i])
+        if value < low:
+            value = low
+        if value > high:
+            value = high
+        d[i] = value
+    set_border(b, d, n, count, border_leaf)
+
+
 # -- adaptation: decide on the current tree, then change it once ------------------------------
 # A frame's adaptation marks every leaf with delta = +1 (split), -1 (merge into its parent; all
 # four siblings carry it) or 0, from the current tree and its faces, optionally balances the

@@ -422,7 +422,10 @@ def _setting(row: pd.Series, keys: list[str], points: pd.DataFrame) -> str:
     mine = points[points["algorithm"] == row["algorithm"]]
     shown = [k for k in keys if k != "algorithm" and k in row and pd.notna(row[k])
              and (k == "n" or mine[k].nunique() > 1)]
-    return ", ".join(f"{short_key(k)}={row[k]}" for k in shown)
+    def text(value):
+        return str(int(value)) if isinstance(value, float) and value.is_integer() else str(value)
+
+    return ", ".join(f"{short_key(k)}={text(row[k])}" for k in shown)
 
 
 def cheapest_across(across: pd.DataFrame, keys: list[str], bounds=ERROR_BOUNDS) -> pd.DataFrame:

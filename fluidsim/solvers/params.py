@@ -40,6 +40,7 @@ class EulerianParams(StamParams):
                                   "back-trace (the essay's)")
 
 
+
 class SPHParams(BaseModel):
     """Mueller-style SPH; ``auto`` values are derived from the scene so that every N behaves alike."""
 
@@ -103,6 +104,10 @@ class QuadtreeParams(StamParams):
                             "frame")
     adapt_every: int = Field(1, ge=1, description="adapt on every k-th frame only (1: every frame, the essay's); "
                                                   "the regrid interval of adaptive mesh codes")
+    advection: Literal["linear", "maccormack"] = Field(
+        "linear", description="linear: Stam's bilinear back-trace between leaves (the essay's; the default until "
+                              "maccormack is measured on the plume); maccormack: Selle et al.'s (2008) MacCormack "
+                              "correction, limited to the traced leaves' extremes")
 
 
 PARAMS: dict[str, type[BaseModel]] = {"eulerian": EulerianParams, "quadtree": QuadtreeParams, "sph-brute": SPHParams,

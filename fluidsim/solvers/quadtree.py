@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels import quadtree as qt
-from ..kernels.grid import PERIODIC, add_source, decay
+from ..kernels.grid import PERIODIC, add_source, clamp_share, decay
 from ..scenes import Requirements
 from .base import CarriedScalars, FixedSubsteps, Solver, core_margin
 from .params import QuadtreeParams
@@ -78,6 +78,7 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         # the cell map (lookup: cell-map): the position of the leaf over each finest cell; 1 x 1 and
         # unused for the tree's searches
         self._use_map = params.lookup == "cell-map"
+        self._back = None  # MacCormack's backward trace (scratch, sized on first use)
         self.leaf_at = np.zeros((n, n) if self._use_map else (1, 1), qt.INDEX)
         self._relisted: int | None = None  # the leaf count an adaptation listed, until the faces follow
         self._rebuild()
@@ -342,9 +343,28 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
 
     def advect_velocity(self, dt: float) -> None:
         dt0 = self.ftype(dt * self.side)
+        if self.params.advection == "maccormack":  # each component on its own, traced through (u0, v0)
+            self._advect(self.bx, self.u, self.u0, self.u0, self.v0, dt0)
+            self._advect(self.by, self.v, self.v0, self.u0, self.v0, dt0)
+            return
         qt.advect_velocity_leaves(self.u, self.v, self.u0, self.v0, dt0, self.nodes, self.leaves, self.count,
                                   self.side, self.position_of, self.border_leaf, self.bx, self.by, self.boxes,
                                   self.leaf_at, self._use_map, self.centres, self.areas)
+
+    def _advect(self, b, x, x0, u, v, dt0) -> None:
+        """x <- x0 carried along (u, v): Stam's back-trace, then with maccormack the backward trace
+        of its result and the limited correction."""
+        trace = (self.nodes, self.leaves, self.count, self.side, self.position_of, self.border_leaf)
+        qt.advect_leaves(b, x, x0, u, v, dt0, *trace, self.boxes, self.leaf_at, self._use_map, self.centres,
+                         self.areas)
+        if self.params.advection == "maccormack":
+            if self._back is None or self._back.shape != x.shape:  # the rows grow with the tree (start: active)
+                self._back = np.zeros_like(x)
+            back = self._back
+            qt.advect_leaves(b, back, x, u, v, -dt0, *trace, self.boxes, self.leaf_at, self._use_map, self.centres,
+                             self.areas)
+            qt.maccormack_leaves(b, x, x0, back, u, v, dt0, *trace, self.boxes, self.leaf_at, self._use_map,
+                                 self.centres)
 
     def reproject(self, dt: float) -> None:
         self._project(self.u, self.v, self.u0, self.v0)
@@ -360,9 +380,13 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         """x <- x0 carried along (u, v); without a diffusion stage, x itself is carried."""
         if not diffused:
             x0[:self._live] = x[:self._live]
-        qt.advect_leaves(self.bd, x, x0, self.u, self.v, self.ftype(dt * self.side), self.nodes,
-                         self.leaves, self.count, self.side, self.position_of, self.border_leaf, self.boxes,
-                         self.leaf_at, self._use_map, self.centres, self.areas)
+        self._advect(self.bd, x, x0, self.u, self.v, self.ftype(dt * self.side))
+
+    def advect_dye(self, dt: float) -> None:
+        """As the uniform grid's: with maccormack the dye is then held within [0, density]."""
+        super().advect_dye(dt)
+        if self.params.advection == "maccormack":
+            clamp_share(self.e[:self._live], self.d[:self._live])
 
     # -- observation --------------------------------------------------------------------
     def _uniform(self, row: np.ndarray) -> np.ndarray:
