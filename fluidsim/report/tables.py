@@ -428,32 +428,27 @@ def _setting(row: pd.Series, keys: list[str], points: pd.DataFrame) -> str:
     return ", ".join(f"{short_key(k)}={text(row[k])}" for k in shown)
 
 
-def cheapest_across(across: pd.DataFrame, keys: list[str], bounds=ERROR_BOUNDS) -> pd.DataFrame:
-    """Per error bound: the cheapest point of any algorithm whose error is within it."""
+def _best_per_limit(across: pd.DataFrame, keys: list[str], name: str, limits, within: str, rank: str) -> pd.DataFrame:
+    """Per limit: the point of any algorithm with ``within`` at most the limit and the least ``rank``."""
     rows = []
-    for bound in bounds:
-        ok = across[across["error"] <= bound]
+    for limit in limits:
+        ok = across[across[within] <= limit]
         if ok.empty:
-            rows.append({"error_at_most": bound, "algorithm": "none measured", "setting": "", "steady_median_ms": np.nan,
+            rows.append({name: limit, "algorithm": "none measured", "setting": "", "steady_median_ms": np.nan,
                          "error": np.nan})
             continue
-        best = ok.loc[ok["steady_median_ms"].idxmin()]
-        rows.append({"error_at_most": bound, "algorithm": best["algorithm"], "setting": _setting(best, keys, across),
+        best = ok.loc[ok[rank].idxmin()]
+        rows.append({name: limit, "algorithm": best["algorithm"], "setting": _setting(best, keys, across),
                      "steady_median_ms": best["steady_median_ms"], "error": best["error"]})
     return pd.DataFrame(rows)
+
+
+def cheapest_across(across: pd.DataFrame, keys: list[str], bounds=ERROR_BOUNDS) -> pd.DataFrame:
+    """Per error bound: the cheapest point of any algorithm whose error is within it."""
+    return _best_per_limit(across, keys, "error_at_most", bounds, "error", "steady_median_ms")
 
 
 def best_within_budget(across: pd.DataFrame, keys: list[str], budgets=FRAME_BUDGETS_MS) -> pd.DataFrame:
     """Per frame budget (ms): the most accurate point of any algorithm whose steady median frame
     fits in it."""
-    rows = []
-    for budget in budgets:
-        ok = across[across["steady_median_ms"] <= budget]
-        if ok.empty:
-            rows.append({"budget_ms": budget, "algorithm": "none measured", "setting": "", "steady_median_ms": np.nan,
-                         "error": np.nan})
-            continue
-        best = ok.loc[ok["error"].idxmin()]
-        rows.append({"budget_ms": budget, "algorithm": best["algorithm"], "setting": _setting(best, keys, across),
-                     "steady_median_ms": best["steady_median_ms"], "error": best["error"]})
-    return pd.DataFrame(rows)
+    return _best_per_limit(across, keys, "budget_ms", budgets, "steady_median_ms", "error")
