@@ -10,12 +10,13 @@
 #   quadtree  the same resolutions, sweeps, advection, the activity criterion's velocity
 #             tolerance, trees held coarser than the finest cells (max_level), and substeps (it has
 #             no multigrid: Gauss-Seidel sweeps are its solves);
-#   particles 32, 64, 128 across (n = 1024, 4096, 16384), auto and fixed substeps; sph-brute at
+#   particles 32, 64, 128 across (n = 1024, 4096, 16384), auto and fixed substeps, particle
+#             shifting (Mueller's formulation, the essay's, throughout); sph-brute at
 #             the two smaller sizes (its O(n^2) search at 16384 would take minutes a frame).
 # SPH's viscosity is not a knob here: Mueller's viscosity is the physical one, and another value
 # is another Reynolds number. `fluidsim report` draws every point with the frontier across
 # algorithms, and tabulates the cheapest setting per error bound and the most accurate within a
-# frame budget of 16.7 ms and 33 ms. About 8 minutes on 2 cores.
+# frame budget of 16.7 ms and 33 ms. About 9 minutes on 2 cores.
 name: trade-all
 scene: taylor_green
 frames: 100
@@ -72,6 +73,10 @@ sweep:
   - cases:
       - {algorithm: sph-grid, solver: {viscosity: 0.01, substeps: auto}}
     n: [1024, 4096, 16384]
+  - cases:
+      - {algorithm: sph-grid, solver: {viscosity: 0.01, substeps: auto}}
+    n: [1024, 4096, 16384]
+    solver.shifting: [0.02]    # particle shifting: the particles kept evenly spread
   - cases:
       - {algorithm: sph-grid, solver: {viscosity: 0.01}}
     n: [4096]

@@ -133,6 +133,9 @@ def validate(data: dict[str, Any]) -> RunConfig:
     if config.algorithm == "quadtree" and solver.adapt and solver.criterion == "spread" and not requires.density:
         raise ConfigError(f"solver.criterion: spread adapts to the density, which scene {config.scene!r} does not "
                           "carry; use criterion: activity (or adapt: false)")
+    if config.algorithm in ("sph-brute", "sph-grid") and solver.shifting > 0 and (requires.free_surface or not requires.periodic):
+        raise ConfigError(f"solver.shifting: particle shifting assumes particles all round, and scene {config.scene!r} "
+                          "has walls or a free surface; use shifting: 0 (it is for periodic scenes such as taylor_green)")
     if config.flush_subnormals and config.jit == "off":
         raise ConfigError("flush_subnormals: the flush is set by a compiled kernel; use jit: cold, cached or warm")
     if config.flush_subnormals and platform.machine().lower() not in ("x86_64", "amd64"):

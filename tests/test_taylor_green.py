@@ -299,3 +299,30 @@ def test_maccormack_on_an_adapting_tree_keeps_the_maximum_principle(dt):
         d = solver.diagnostics()
         assert start["density_min"] - 1e-12 <= d["density_min"] and d["density_max"] <= start["density_max"] + 1e-12
     assert len(counts) > 1  # the tree adapted between the frames
+
+
+def test_particle_shifting_moves_positions_only_alike_in_both_searches_and_cuts_the_vortexs_error():
+    """Shifting (Xu et al. 2009) spreads the particles evenly: velocities and so momentum are
+    untouched, both searches shift alike, and the vortex's error at 32 across falls (measured at
+    t = 0.3: 54% plain, 13% with shifting 0.02)."""
+    errors = {}
+    for shifting in (0.0, 0.02):
+        runs = []
+        for algorithm in ("sph-brute", "sph-grid"):
+            cfg = validate({"name": "tg", "algorithm": algorithm, "scene": "taylor_green", "n": 32 * 32, "dt": 0.01,
+                            "solver": {"viscosity": 0.01, "substeps": "auto", "shifting": shifting}})
+            solver = build_solver(cfg, threads=1)
+            assert ("shift" in [name for name, _ in solver.stages()]) == (shifting > 0)
+            for _ in range(30):
+                solver.step(cfg.dt)
+            d = solver.diagnostics()
+            assert abs(d["momentum_x"]) < 1e-12 and abs(d["momentum_y"]) < 1e-12 and d["outside"] == 0
+            runs.append(solver.export())
+            metric = SCENES["taylor_green"].metrics(algorithm)
+            errors[(shifting, algorithm)] = metric(runs[-1], 0.3, cfg.scene_params_model(),
+                                                   cfg.solver_params())["tg_l2_velocity"]
+        for key in ("x", "y", "vx", "vy"):
+            assert np.allclose(runs[0][key], runs[1][key], rtol=0, atol=1e-9)
+    assert errors[(0.02, "sph-grid")] < 0.6 * errors[(0.0, "sph-grid")]
+    with pytest.raises(ConfigError, match="solver.shifting: particle shifting assumes particles all round"):
+        validate({"name": "d", "algorithm": "sph-grid", "scene": "dam_break", "n": 800, "solver": {"shifting": 0.02}})

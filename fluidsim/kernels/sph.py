@@ -146,6 +146,46 @@ def integrate(x, y, vx, vy, ax, ay, dt, size, damping, walls, v2):
         v2[i] = vx[i] * vx[i] + vy[i] * vy[i]
 
 
+@jit_parallel
+def shift_particles(x, y, rho, offsets, neighbours, mass, h, spiky_coefficient, coefficient, period, size, sx, sy):
+    """Particle shifting (Xu, Stansby & Laurence 2009; Lind et al. 2012): each particle moves
+    down the gradient of the particle concentration C_i = sum_j (m / rho_j) W_ij by
+    coefficient * grad C_i (coefficient = D, in length^2), so particles spread evenly instead of
+    clumping along the flow's stretching directions; velocities are not changed. grad W is the
+    spiky kernel's. The shifts are computed for every particle first (sx, sy), then applied, so
+    the result does not depend on the order; a periodic box (period not None, side ``size``)
+    wraps the shifted positions."""
+    n = x.shape[0]
+    for i in prange(n):
+        gx = 0.0 * h
+        gy = 0.0 * h
+        xi = x[i]
+        yi = y[i]
+        k = np.uint64(offsets[i])
+        stop = np.uint64(offsets[i + 1])
+        while k < stop:
+            j = neighbours[k]
+            dx = wrap(xi - x[j], period)
+            dy = wrap(yi - y[j], period)
+            r = np.sqrt(dx * dx + dy * dy)
+            g = mass / rho[j] * spiky_gradient_factor(r, h, spiky_coefficient)  # grad W_ij = -g (dx, dy)
+            gx -= g * dx
+            gy -= g * dy
+            k += np.uint64(1)
+        sx[i] = -coefficient * gx
+        sy[i] = -coefficient * gy
+    for i in prange(n):
+        x[i] += sx[i]
+        y[i] += sy[i]
+        if period is not None:
+            x[i] -= size * np.floor(x[i] / size)
+            y[i] -= size * np.floor(y[i] / size)
+            if not x[i] < size:
+                x[i] = 0.0 * size
+            if not y[i] < size:
+                y[i] = 0.0 * size
+
+
 @jit
 def max_value(values):
     """max of a 1D array as float64 (0 for an empty one); NaN if any value is NaN."""

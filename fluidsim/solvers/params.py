@@ -56,6 +56,10 @@ class SPHParams(BaseModel):
         1, description="integration steps per frame: a count >= 1, or auto (as many as the time-step bound needs)")
     cfl: FiniteFloat = Field(0.4, gt=0, le=1, description="Courant number of the time-step bound")
     dtype: Literal["float32", "float64"] = Field("float64", description="floating type of the particle arrays")
+    shifting: FiniteFloat = Field(0.0, ge=0, description="particle shifting (Xu et al. 2009): each step moves every "
+                                                         "particle by -shifting h^2 grad C (C the particle "
+                                                         "concentration); 0: none, the essay's; not with a free "
+                                                         "surface")
 
     @field_validator("stiffness", "viscosity")
     @classmethod

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..kernels.cells import bin_particles, empty_neighbours, pairs_brute, pairs_cells, permute_particles, prefix_offsets
 from ..kernels.sph import (WALLS_OPEN, WALLS_PERIODIC, WALLS_REFLECT, collide_circles, compute_density, compute_forces,
-                           integrate, max_value, particle_summary)
+                           integrate, max_value, particle_summary, shift_particles)
 from ..scenes import Requirements
 from .base import Solver, Stage
 from .params import SPHParams
@@ -76,6 +76,7 @@ class _SPH(Solver):
         self.gx, self.gy = f(state["gravity"][0]), f(state["gravity"][1])
         self.damping = f(params.wall_damping)
         self.period = f(size) if self.periodic else None  # the minimum-image box of the pair loops (None: none)
+        self._shift = None  # the shifts' scratch, made on first use
         self.last_substeps = 1
         self.frame_dt = float("nan")
         self._setup_search()
@@ -86,8 +87,15 @@ class _SPH(Solver):
     # -- stages -------------------------------------------------------------------------
     def stages(self) -> list[Stage]:
         stages = {"neighbours": self.find_neighbours, "density": self.density, "forces": self.forces,
-                  "integrate": self.integrate, "obstacles": self.obstacles}
+                  "integrate": self.integrate, "shift": self.shift, "obstacles": self.obstacles}
         return [(name, stages[name]) for name in self.names]
+
+    def shift(self, dt: float) -> None:
+        """Particle shifting after the step, over the step's neighbour list (positions only)."""
+        if self._shift is None:
+            self._shift = (np.zeros(self.n, self.x.dtype), np.zeros(self.n, self.x.dtype))
+        shift_particles(self.x, self.y, self.rho, self.offsets, self.neighbours, self.mass, self.h, self.spiky,
+                        self.ftype(self.params.shifting * self.h_value ** 2), self.period, self.size, *self._shift)
 
     def obstacles(self, dt: float) -> None:
         """Collisions with the scene's solid circles, after the walls."""

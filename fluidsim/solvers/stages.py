@@ -5,7 +5,8 @@ to show it, so the list shown is the list run. A stage is left out where the sce
 it: no density stages without density, no dye stages without a second fluid, no obstacle stage
 without obstacles, no diffusion solve where viscosity or diffusion is zero
 (the next stage then reads the field itself, bit for bit what a solve with a zero coefficient
-returns), no add_sources without sources, no adapt when the quadtree does not adapt.
+returns), no add_sources without sources, no adapt when the quadtree does not adapt, no particle shift
+without shifting.
 """
 from __future__ import annotations
 
@@ -25,7 +26,8 @@ def _stam(params, requires: Requirements) -> list[str]:
 def stage_names(algorithm: str, params, requires: Requirements) -> list[str]:
     """The ordered stage names of one frame of ``algorithm`` on a scene with ``requires``."""
     if FAMILY[algorithm] == "particles":
-        return ["neighbours", "density", "forces", "integrate"] + (["obstacles"] if requires.obstacles else [])
+        return (["neighbours", "density", "forces", "integrate"] + (["shift"] if params.shifting > 0 else [])
+                + (["obstacles"] if requires.obstacles else []))
     names = ["add_sources"] if requires.sources else []
     names += (["sinks"] if requires.sinks else []) + (["buoyancy"] if requires.buoyancy else [])
     if algorithm == "quadtree":
