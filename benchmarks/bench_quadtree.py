@@ -71,19 +71,15 @@ def random_rows() -> list[dict]:
     return rows
 
 
-UNIFORM_LIKE_THE_TREE = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "warm_start": False,
-                         "advection": "linear"}
-"""The uniform plume with the quadtree's solves (10 lexicographic sweeps from zero) and advection
-(Stam's): the error measures what the tree changes, not what the solves change (README, "Defaults")."""
-
-
 def plume_solver(side: int, algorithm: str, **solver):
     from fluidsim.config import validate
     from fluidsim.runner.frames import build_solver
 
     config = load("plume" if algorithm == "eulerian" else "plume-quadtree")
     config.update(n=side * side)
-    same = {} if algorithm != "eulerian" else UNIFORM_LIKE_THE_TREE  # the reference that matches the tree's run
+    from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
+
+    same = {} if algorithm != "eulerian" else UNIFORM_AS_QUADTREE  # the reference that matches the tree's run
     config["solver"] = {**config["solver"], **same, **solver}
     cfg = validate(config)
     return build_solver(cfg, threads=1), cfg.dt

@@ -12,6 +12,7 @@ import yaml
 from fluidsim.config import load, validate
 from fluidsim.runner.frames import build_solver
 from fluidsim.runner.sweep import expand
+from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -74,8 +75,7 @@ def test_the_defaults_are_the_measured_ones():
     assert (channel["linear_solver"], channel["ordering"], channel["advection"]) == ("gauss-seidel", "lexicographic", "linear")
 
 
-SAME_SOLVES = ["solver.linear_solver=gauss-seidel", "solver.ordering=lexicographic", "solver.warm_start=false",
-               "solver.advection=linear"]
+SAME_SOLVES = [f"solver.{key}={str(value).lower()}" for key, value in UNIFORM_AS_QUADTREE.items()]
 """The uniform grid with the quadtree's linear solves (10 lexicographic Gauss-Seidel sweeps from
 zero) and advection (Stam's): the reference that matches a quadtree run. Against the converged solve, both are far off
 (README, "Defaults")."""

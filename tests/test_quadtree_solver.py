@@ -10,9 +10,8 @@ from hypothesis import strategies as st
 from fluidsim.config import validate
 from fluidsim.kernels import quadtree as qt
 from fluidsim.runner.frames import build_solver
+from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
 
-UNIFORM_AS_TREE = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "warm_start": False, "advection": "linear"}
-"""The uniform grid with what the quadtree models: lexicographic Gauss-Seidel from zero, Stam's back-trace."""
 ESSAY_TREE = {"criterion": "spread", "balance": False, "lookup": "tree"}
 """The essay's adaptation (the defaults are the activity criterion, graded, with the cell map)."""
 
@@ -26,9 +25,10 @@ EQUAL_SCRIPT = """
 import sys, numpy as np
 from fluidsim.config import validate
 from fluidsim.runner.frames import build_solver
+from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
 base = {"name": "x", "scene": "random", "n": int(sys.argv[2]), "dt": 0.1, "seed": 5}
-e = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": sys.argv[1], "linear_solver": "gauss-seidel",
-                           "ordering": "lexicographic", "warm_start": False, "advection": "linear"}}), threads=1)
+e = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": sys.argv[1], **UNIFORM_AS_QUADTREE}}),
+                 threads=1)
 q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"dtype": sys.argv[1], "adapt": False}}), threads=1)
 for _ in range(4):
     e.step(0.1)
@@ -53,7 +53,7 @@ def test_fully_refined_matches_the_uniform_solver_to_rounding_with_contraction()
     """With FMA contraction each fused operation may round once instead of twice: the two
     solvers then differ by a few ulps per frame, here held to 1e-12 relative over 4 frames."""
     base = {"name": "x", "scene": "random", "n": 256, "dt": 0.1, "seed": 5}
-    e = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": "float64", **UNIFORM_AS_TREE}}), threads=1)
+    e = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": "float64", **UNIFORM_AS_QUADTREE}}), threads=1)
     q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"dtype": "float64", "adapt": False}}), threads=1)
     for _ in range(4):
         e.step(0.1)
@@ -169,9 +169,9 @@ PLUME_SCRIPT = """
 import numpy as np
 from fluidsim.config import validate
 from fluidsim.runner.frames import build_solver
+from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
 base = {"name": "x", "scene": "plume", "n": 1024, "dt": 0.05, "scene_params": {"radius": 0.1}}
-e = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"linear_solver": "gauss-seidel", "ordering": "lexicographic",
-                                                                         "warm_start": False, "advection": "linear"}}), threads=1)
+e = build_solver(validate({**base, "algorithm": "eulerian", "solver": UNIFORM_AS_QUADTREE}), threads=1)
 q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"adapt": False}}), threads=1)
 for _ in range(5):
     e.step(0.05)
@@ -259,7 +259,7 @@ def test_balance_marks_grade_any_sequence_of_random_marks():
 
 def test_the_activity_tree_tracks_the_uniform_plume_and_the_error_grows_as_the_tolerance_loosens():
     base = {"name": "x", "scene": "plume", "n": 128 * 128, "dt": 0.05, "solver": {"dtype": "float64"}}
-    uniform = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": "float64", **UNIFORM_AS_TREE}}),
+    uniform = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": "float64", **UNIFORM_AS_QUADTREE}}),
                            threads=1)
     for _ in range(40):
         uniform.step(0.05)
@@ -327,7 +327,7 @@ def test_a_tree_of_coarse_leaves_is_stams_solver_on_the_coarse_grid():
 
     coarse = _smooth_fields(32)
     fine = {k: np.kron(v, np.ones((2, 2))) for k, v in coarse.items()}
-    grid = solver_class("eulerian")(coarse, EulerianParams(dtype="float64", **UNIFORM_AS_TREE))
+    grid = solver_class("eulerian")(coarse, EulerianParams(dtype="float64", **UNIFORM_AS_QUADTREE))
     tree = solver_class("quadtree")(fine, QuadtreeParams(dtype="float64", adapt=False, max_level=5))
     assert tree.count == 32 * 32
     for _ in range(10):

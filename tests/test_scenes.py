@@ -113,9 +113,10 @@ def test_the_lid_slides_at_unit_speed_over_no_slip_walls(algorithm):
 
 
 def test_the_quadtree_fully_refined_matches_the_uniform_cavity():
-    like_the_tree = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "warm_start": False, "advection": "linear"}
+    from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
+
     uniform = run_frames(build_solver(config("eulerian", "cavity", n=256, solver={"dtype": "float64", "viscosity": 0.01,
-                                                                               **like_the_tree}), threads=1), 0.1, 5)
+                                                                               **UNIFORM_AS_QUADTREE}), threads=1), 0.1, 5)
     tree = run_frames(build_solver(config("quadtree", "cavity", n=256, solver={"dtype": "float64", "viscosity": 0.01, "adapt": False}), threads=1), 0.1, 5)
     for key in ("u", "v"):  # the same stencils; FMA contraction differs with loop shape, so not bit for bit
         assert np.allclose(tree.export()[key], uniform.export()[key], rtol=0, atol=1e-12)

@@ -11,7 +11,7 @@ from fluidsim.metrics import taylor_green, taylor_green_error
 from fluidsim.runner.frames import build_solver
 from fluidsim.scenes import SCENES, Requirements
 from fluidsim.solvers.eulerian import EulerianSolver
-from fluidsim.solvers.params import EulerianParams
+from fluidsim.solvers.params import UNIFORM_AS_QUADTREE, EulerianParams
 
 
 def vortex(side, advection="maccormack", **solver):
@@ -141,7 +141,6 @@ def test_samets_search_is_refused_in_the_periodic_box():
                   "solver": {"lookup": "tree"}})
 
 
-LIKE_THE_TREE = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "warm_start": False, "advection": "linear"}
 
 
 @pytest.mark.parametrize("adapt", [False, True])
@@ -152,7 +151,7 @@ def test_the_quadtree_in_the_periodic_box_is_the_uniform_solver_where_it_is_full
     everywhere and the tree stays fully refined: issue 14's 1.5x of the uniform grid's error."""
     side = 32
     runs = {}
-    for algorithm, solver in (("eulerian", LIKE_THE_TREE), ("quadtree", {"adapt": adapt})):
+    for algorithm, solver in (("eulerian", UNIFORM_AS_QUADTREE), ("quadtree", {"adapt": adapt})):
         cfg = validate({"name": "tg", "algorithm": algorithm, "scene": "taylor_green", "n": side * side,
                         "dt": 0.25 / side, "solver": {"viscosity": 0.01, "dtype": "float64", **solver}})
         state = build_solver(cfg, threads=1)
@@ -177,7 +176,7 @@ def test_a_coarse_tree_in_the_periodic_box_is_the_coarse_uniform_solver():
     coarse = {"u": u, "v": v}
     fine = {k: np.kron(a, np.ones((2, 2))) for k, a in coarse.items()}
     periodic = Requirements(density=False, periodic=True)
-    grid = EulerianSolver(coarse, EulerianParams(dtype="float64", viscosity=0.01, **LIKE_THE_TREE), requires=periodic)
+    grid = EulerianSolver(coarse, EulerianParams(dtype="float64", viscosity=0.01, **UNIFORM_AS_QUADTREE), requires=periodic)
     tree = solver_class("quadtree")(fine, QuadtreeParams(dtype="float64", viscosity=0.01, adapt=False, max_level=4),
                                     requires=periodic)
     assert tree.count == 16 * 16
@@ -272,7 +271,7 @@ def test_maccormack_on_the_quadtree_is_the_uniform_grids_where_the_tree_is_fully
     grid's MacCormack fields to rounding, and so its error against the exact vortex."""
     side = 32
     runs = {}
-    for algorithm, solver in (("eulerian", {**LIKE_THE_TREE, "advection": "maccormack"}),
+    for algorithm, solver in (("eulerian", {**UNIFORM_AS_QUADTREE, "advection": "maccormack"}),
                               ("quadtree", {"adapt": False, "advection": "maccormack"})):
         cfg = validate({"name": "tg", "algorithm": algorithm, "scene": "taylor_green", "n": side * side,
                         "dt": 0.25 / side, "solver": {"viscosity": 0.01, "dtype": "float64", **solver}})

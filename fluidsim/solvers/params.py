@@ -114,6 +114,13 @@ class QuadtreeParams(StamParams):
                               "correction, limited to the traced leaves' extremes")
 
 
+UNIFORM_AS_QUADTREE = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "warm_start": False,
+                       "advection": "linear"}
+"""The uniform grid's settings that model what the quadtree's defaults do (lexicographic
+Gauss-Seidel sweeps from zero, Stam's back-trace): the reference a quadtree run is compared
+with, so that the difference is the tree's and not the solves' (README, "Defaults")."""
+
+
 PARAMS: dict[str, type[BaseModel]] = {"eulerian": EulerianParams, "quadtree": QuadtreeParams, "sph-brute": SPHParams,
                                       "sph-grid": SPHParams}
 """Parameter model of each algorithm, by the name used in configs."""
