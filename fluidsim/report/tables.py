@@ -251,6 +251,18 @@ REFERENCE_COLUMNS = ("reference_l2_density", "reference_l2_velocity")
 """runs.csv columns of a trial's final error against the sweep's reference run."""
 
 
+def _mark_frontier(points: pd.DataFrame, column: str) -> pd.DataFrame:
+    """points with ``column`` True where no point is cheaper (steady_median_ms) and at least as
+    accurate (error): the Pareto frontier, walked from the cheapest."""
+    points[column] = False
+    best = np.inf
+    for index in points.sort_values(["steady_median_ms", "error"]).index:
+        if points.at[index, "error"] < best:
+            best = points.at[index, "error"]
+            points.at[index, column] = True
+    return points
+
+
 def trade_table(frames: pd.DataFrame, keys: list[str], runs: pd.DataFrame | None = None) -> pd.DataFrame:
     """Per point with an error: steady median ms, the error (median over trials), and whether it
     is on the Pareto frontier of its algorithm (no cheaper point is as accurate). Each algorithm's
@@ -274,13 +286,7 @@ def trade_table(frames: pd.DataFrame, keys: list[str], runs: pd.DataFrame | None
         out = pd.DataFrame({"steady_median_ms": by["steady_median_ms"].median(), "error": by[error].median(),
                             "trials": by["trial"].size()}).reset_index()
         out.insert(len(keys), "metric", error)
-        out["pareto"] = False
-        best = np.inf
-        for index in out.sort_values(["steady_median_ms", "error"]).index:
-            if out.at[index, "error"] < best:
-                best = out.at[index, "error"]
-                out.at[index, "pareto"] = True
-        tables.append(out)
+        tables.append(_mark_frontier(out, "pareto"))
     if not tables:
         return pd.DataFrame()
     return pd.concat(tables).sort_values(["algorithm", "steady_median_ms"]).reset_index(drop=True)
@@ -407,13 +413,7 @@ def across_table(trade: pd.DataFrame) -> pd.DataFrame:
     if shared.empty:
         return pd.DataFrame()
     metric = trade[trade["metric"].isin(shared.index)]["metric"].value_counts().index[0]
-    out = trade[(trade["metric"] == metric) & trade["error"].notna()].copy()
-    out["frontier"] = False
-    best = np.inf
-    for index in out.sort_values(["steady_median_ms", "error"]).index:
-        if out.at[index, "error"] < best:
-            best = out.at[index, "error"]
-            out.at[index, "frontier"] = True
+    out = _mark_frontier(trade[(trade["metric"] == metric) & trade["error"].notna()].copy(), "frontier")
     return out.sort_values("steady_median_ms").reset_index(drop=True)
 
 
