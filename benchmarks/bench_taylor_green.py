@@ -1,0 +1,102 @@
+"""Issue 14's targets on the Taylor-Green vortex (Re = 100, t = 1, the exact solution), each a
+relative L2 velocity error of the last frame, with the steady median ms of a frame beside it:
+
+1. the uniform grid's best setting at 128^2 (MacCormack, converged solves, CFL 0.25): <= 1%;
+   Stam's back-trace beside it;
+2. the quadtree within 1.5x of the uniform grid's error at the same finest resolution: the
+   same solves and advection on both (Gauss-Seidel sweeps: the quadtree has no multigrid), and
+   the quadtree's best against the uniform grid's best;
+3. SPH at 128 particles across <= 5%: Mueller's formulation (the essay's) with and without
+   particle shifting, at 32, 64 and 128 across (the best reached is reported, met or not).
+
+Each run is in this process, kernels compiled first on a small copy. Writes
+benchmarks/out/taylor_green.{csv,md}.
+"""
+from __future__ import annotations
+
+import statistics
+import time
+
+from common import OUT, markdown_table, write_tables
+
+SIDE = 128
+GRID_CFL = 0.25
+"""Courant number of the grids' frames at the vortex's peak speed (dt = CFL / side)."""
+SPH_DT = 0.01
+"""A particle frame; substeps: auto keeps every step within the explicit bound."""
+
+
+def run(algorithm: str, n: int, dt: float, solver: dict) -> dict:
+    from fluidsim.config import validate
+    from fluidsim.runner.frames import build_solver
+    from fluidsim.scenes import SCENES
+
+    cfg = validate({"name": "tg", "algorithm": algorithm, "scene": "taylor_green", "n": n, "dt": dt, "threads": 1,
+                    "solver": {"viscosity": 0.01, **solver}})
+    state = build_solver(cfg, threads=1)
+    frames = round(1.0 / dt)
+    times = []
+    for _ in range(frames):
+        start = time.perf_counter()
+        state.step(dt)
+        times.append((time.perf_counter() - start) * 1e3)
+    error = SCENES["taylor_green"].metrics(algorithm)(state.export(), frames * dt, cfg.scene_params_model(),
+                                                      cfg.solver_params())
+    return {"median_ms": statistics.median(times[1:]), "error": error["tg_l2_velocity"],
+            "decay_rate_error": error.get("tg_decay_rate_error", float("nan")), "parcels": state.parcels()}
+
+
+def main(cc: str = "cc") -> list[dict]:
+    del cc  # no C baseline: the exact solution is the reference
+    from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
+
+    grid_cases = [
+        ("uniform grid, best: MacCormack, 4 V-cycles", "eulerian", {"advection": "maccormack", "cycles": 4}),
+        ("uniform grid, Stam's back-trace, 4 V-cycles", "eulerian", {"advection": "linear", "cycles": 4}),
+        ("uniform grid, 40 sweeps, Stam (the quadtree's solves)", "eulerian", {**UNIFORM_AS_QUADTREE, "iterations": 40}),
+        ("quadtree, 40 sweeps, Stam", "quadtree", {"iterations": 40}),
+        ("uniform grid, 40 sweeps, MacCormack", "eulerian", {**UNIFORM_AS_QUADTREE, "iterations": 40,
+                                                            "advection": "maccormack"}),
+        ("quadtree, 40 sweeps, MacCormack", "quadtree", {"iterations": 40, "advection": "maccormack"}),
+    ]
+    sph_cases = [(f"sph-grid, {side} across{', shifting 0.02' if shifting else ''}", side, shifting)
+                 for shifting in (0.0, 0.02) for side in (32, 64, 128)]
+    for _, algorithm, solver in grid_cases:  # compile outside the timings
+        run(algorithm, 16 * 16, GRID_CFL / 16, solver)
+    for shifting in (0.0, 0.02):
+        run("sph-grid", 16 * 16, SPH_DT, {"substeps": "auto", "shifting": shifting})
+    rows = []
+    for label, algorithm, solver in grid_cases:
+        rows.append({"case": label, "algorithm": algorithm, "resolution": f"{SIDE}^2",
+                     **run(algorithm, SIDE * SIDE, GRID_CFL / SIDE, solver)})
+        print(rows[-1], flush=True)
+    for label, side, shifting in sph_cases:
+        rows.append({"case": label, "algorithm": "sph-grid", "resolution": f"{side} across",
+                     **run("sph-grid", side * side, SPH_DT, {"substeps": "auto", "shifting": shifting})})
+        print(rows[-1], flush=True)
+    by = {row["case"]: row for row in rows}
+    same = by["quadtree, 40 sweeps, Stam"]["error"] / by["uniform grid, 40 sweeps, Stam (the quadtree's solves)"]["error"]
+    same_mc = by["quadtree, 40 sweeps, MacCormack"]["error"] / by["uniform grid, 40 sweeps, MacCormack"]["error"]
+    best_tree = min(by["quadtree, 40 sweeps, Stam"]["error"], by["quadtree, 40 sweeps, MacCormack"]["error"])
+    best_grid = by["uniform grid, best: MacCormack, 4 V-cycles"]["error"]
+    sph_best = min((row for row in rows if row["algorithm"] == "sph-grid"), key=lambda row: row["error"])
+    sph_128 = min(by["sph-grid, 128 across"]["error"], by["sph-grid, 128 across, shifting 0.02"]["error"])
+    notes = [
+        f"uniform grid's best at {SIDE}^2: {best_grid:.2%} (target <= 1%: {'met' if best_grid <= 0.01 else 'missed'})",
+        f"quadtree / uniform at equal solves and advection: {same:.2f}x (Stam), {same_mc:.2f}x (MacCormack) "
+        f"(target <= 1.5x: {'met' if max(same, same_mc) <= 1.5 else 'missed'}); the quadtree's best against the "
+        f"uniform grid's best: {best_tree / best_grid:.1f}x (no multigrid on the tree)",
+        f"SPH at 128 across: {sph_128:.1%} (target <= 5%: {'met' if sph_128 <= 0.05 else 'missed'}); the best "
+        f"reached: {sph_best['error']:.1%} ({sph_best['case']})",
+    ]
+    columns = ["case", "resolution", "median_ms", "error", "decay_rate_error", "parcels"]
+    text = "\n\n".join(["### Taylor-Green vortex, Re = 100, t = 1", markdown_table(rows, columns),
+                        "\n".join(f"- {line}" for line in notes)])
+    write_tables({"taylor_green": rows})
+    (OUT / "taylor_green.md").write_text(text + "\n")
+    print(text)
+    return rows
+
+
+if __name__ == "__main__":
+    main()
