@@ -307,3 +307,22 @@ def test_the_frontier_across_algorithms_and_its_tables():
     assert budget.loc[1.0, "error"] == 0.27 and budget.loc[16.7, "error"] == 0.012
     assert budget.loc[0.1, "algorithm"] == "none measured"
     assert across_table(trade[trade["algorithm"] != "sph-grid"]).empty  # one algorithm per metric: nothing across
+
+
+def test_table1_compares_with_the_essay_only_on_the_essays_scene():
+    """The essay timed its random scene: a Taylor-Green or cavity run at one of its sizes gets no
+    essay figure and no speed-up over it, a random-scene run does."""
+    from fluidsim.report.tables import table1
+
+    rows = []
+    for scene, run in (("random", "a"), ("taylor_green", "b")):
+        for frame in (1, 2, 3):
+            rows.append({"source": "s", "run": run, "trial": 1, "algorithm": "eulerian", "n": 1024, "scene": scene,
+                         "frame": frame, "ms": 1.0, "time_ns": 1_000_000, "warmup": frame == 1, "jit_ns": 0,
+                         "compile_ns": 0})
+    frames = pd.DataFrame(rows)
+    frames["solver.advection"] = np.where(frames["scene"] == "random", "linear", "maccormack")
+    runs = frames.drop_duplicates(["source", "run", "trial"]).assign(status="ok")
+    table = table1(frames, runs, ["algorithm", "n", "solver.advection"]).set_index("solver.advection")
+    assert table.loc["linear", "essay_mean_ms"] == 5.96 and table.loc["linear", "speedup"] == pytest.approx(5.96)
+    assert np.isnan(table.loc["maccormack", "essay_mean_ms"]) and np.isnan(table.loc["maccormack", "speedup"])

@@ -96,12 +96,16 @@ def trial_stats(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+ESSAY_SCENE = "random"
+"""The scene the essay timed: its Table 1 figures compare only with runs of it."""
+
+
 def table1(frames: pd.DataFrame, runs: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     """Per point: the essay's mean ms per frame (all frames of all trials) and more.
 
     Columns: trials, mean_ms, frame_rate_hz, median_ms, steady_mean_ms, first_frame_ms,
     compile_ms (mean per trial), failed (trials whose status is not ok), and, where the essay
-    measured the same point, essay_mean_ms, speedup = essay_mean_ms / mean_ms (the essay's
+    measured the same point (its algorithm and N, on its random scene), essay_mean_ms, speedup = essay_mean_ms / mean_ms (the essay's
     statistic on both sides, warm-up included) and steady_speedup = essay_mean_ms / steady_mean_ms.
     """
     by = frames.groupby(keys, dropna=False)
@@ -118,6 +122,10 @@ def table1(frames: pd.DataFrame, runs: pd.DataFrame, keys: list[str]) -> pd.Data
     failed = runs.assign(failed=runs["status"] != "ok").groupby(keys, dropna=False)["failed"].sum()
     out["failed"] = failed.reindex(out.index).fillna(0).astype(int)
     out = out.reset_index().merge(essay_table1()[["algorithm", "n", "essay_mean_ms"]], on=["algorithm", "n"], how="left")
+    if "scene" in frames.columns:  # the essay timed its random scene only: no figure for a point of another
+        essays = frames.groupby(keys, dropna=False)["scene"].agg(lambda s: set(s) == {ESSAY_SCENE}).reset_index()
+        out = out.merge(essays.rename(columns={"scene": "essays_scene"}), on=keys, how="left")
+        out.loc[~out["essays_scene"].fillna(False).astype(bool), "essay_mean_ms"] = np.nan
     out["speedup"] = out["essay_mean_ms"] / out["mean_ms"]
     out["steady_speedup"] = out["essay_mean_ms"] / out["steady_mean_ms"]
     order = [*keys, "trials", "mean_ms", "frame_rate_hz", "median_ms", "steady_mean_ms",
