@@ -117,15 +117,6 @@ def taylor_green(x: np.ndarray, y: np.ndarray, time: float, viscosity: float, sp
     return decay * np.sin(k * x) * np.cos(k * y), -decay * np.cos(k * x) * np.sin(k * y)
 
 
-def taylor_green_pressure(x: np.ndarray, y: np.ndarray, time: float, viscosity: float, speed: float = 1.0,
-                          size: float = 1.0, density: float = 1.0):
-    """Its exact pressure, rho U^2 / 4 (cos(2 k x) + cos(2 k y)) exp(-4 k^2 nu t) (SPH's start)."""
-    k = 2.0 * math.pi / size
-    decay = math.exp(-4.0 * k * k * viscosity * time)
-    x, y = np.asarray(x, np.float64), np.asarray(y, np.float64)
-    return 0.25 * density * speed * speed * decay * (np.cos(2.0 * k * x) + np.cos(2.0 * k * y))
-
-
 def taylor_green_error(u: np.ndarray, v: np.ndarray, x: np.ndarray, y: np.ndarray, time: float, viscosity: float,
                        speed: float = 1.0, size: float = 1.0) -> dict[str, float]:
     """A state's velocities (u, v) at points (x, y) against the exact vortex at ``time``:

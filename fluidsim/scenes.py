@@ -242,10 +242,7 @@ class TaylorGreenParticleParams(TaylorGreenParams):
 def _taylor_green_particles(params: TaylorGreenParticleParams, n: int, rng: np.random.Generator) -> dict:
     from .metrics import taylor_green
 
-    side = math.isqrt(n)
-    if side * side != n:
-        raise ValueError(f"taylor_green on particles needs a square lattice: n = side^2, e.g. {side * side} or "
-                         f"{(side + 1) ** 2} (got {n})")
+    side = math.isqrt(n)  # a square number: config.validate refuses any other n for a periodic scene
     spacing = 1.0 / side
     k = np.arange(n)
     x, y = (k % side + 0.5) * spacing, (k // side + 0.5) * spacing

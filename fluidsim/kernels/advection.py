@@ -17,6 +17,7 @@ import numpy as np
 
 from ._jit import jit
 from .grid import PERIODIC, set_bnd
+from .periodic import wrap_into
 
 
 @jit
@@ -39,16 +40,7 @@ def clamp_trace(x, y, half, upper):
 def wrap_trace(x, y, half, side):
     """A traced point wrapped into [0.5, n + 0.5) in cell units (a periodic box of side n); a
     non-finite point lands at 0.5 (bounds checks are off)."""
-    zero = half - half  # in the point's dtype: a float64 literal here made a float32 trace float64
-    x = x - half
-    y = y - half
-    x = x - side * np.floor(x / side)
-    y = y - side * np.floor(y / side)
-    if not (x >= zero and x < side):
-        x = zero
-    if not (y >= zero and y < side):
-        y = zero
-    return x + half, y + half
+    return wrap_into(x - half, side) + half, wrap_into(y - half, side) + half
 
 
 @jit

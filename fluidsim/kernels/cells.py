@@ -9,12 +9,13 @@ particle, a counting sort into ``cell_start``/``cell_count``, and the particle d
 into cell order, so a cell's particles are contiguous in memory.
 
 ``period`` (a float) makes the box periodic with that side: distances are minimum images
-(``wrap``) and the cells around a particle wrap round the box, so both searches still find the
+(``periodic.wrap``) and the cells around a particle wrap round the box, so both searches still find the
 same pairs; None (a box with walls, or open space) compiles the same kernels without either.
 """
 import numpy as np
 
 from ._jit import jit, jit_parallel, prange
+from .periodic import wrap
 
 NEIGHBOUR_DTYPE = np.uint32
 """Neighbour indices: unsigned, so indexing with them needs no negative-index wraparound,
@@ -22,17 +23,6 @@ and 4 bytes each, half the memory traffic of int64 (up to 4.29e9 particles)."""
 
 # Hot pair loops index with np.uint64 counters in while loops: numba wraps every signed index
 # (idx < 0 -> idx + len) and that select, in the innermost loop, cost 2x in the candidate search.
-
-
-@jit
-def wrap(d, period):
-    """The minimum image of a coordinate difference in a periodic box of side ``period``; d
-    itself where period is None (a box with walls, or none). The None test is decided when the
-    kernel compiles (numba prunes a branch on an argument's None type), so a box with walls
-    compiles pair loops without it: a run-time test of a float here cost the pair loops 20-40%."""
-    if period is None:
-        return d
-    return d - period * np.rint(d / period)
 
 
 @jit
@@ -88,6 +78,16 @@ def permute_particles(order, x, y, vx, vy, ids, x_out, y_out, vx_out, vy_out, id
         ids_out[k] = ids[source]
 
 
+@jit
+def _around(c, offset, cells, periodic):
+    """Along one axis, the cell ``offset`` - 1 from cell c (offset 0, 1, 2), or -1 beyond a wall;
+    in a periodic box it wraps, and with fewer than three cells a side each is visited once."""
+    k = c - 1 + offset
+    if periodic:
+        return (k + cells) % cells if cells >= 3 else offset
+    return k if 0 <= k < cells else -1
+
+
 @jit_parallel
 def pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, counts, offsets, neighbours, fill,
                 period):
@@ -112,16 +112,12 @@ def pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, c
         found = 0
         k = np.uint64(offsets[i])
         for oy in range(span_y):
-            ny = cy - 1 + oy
-            if periodic:
-                ny = (ny + cells_y) % cells_y if cells_y >= 3 else oy
-            elif ny < 0 or ny >= cells_y:
+            ny = _around(cy, oy, cells_y, periodic)
+            if ny < 0:
                 continue
             for ox in range(span_x):
-                nx = cx - 1 + ox
-                if periodic:
-                    nx = (nx + cells_x) % cells_x if cells_x >= 3 else ox
-                elif nx < 0 or nx >= cells_x:
+                nx = _around(cx, ox, cells_x, periodic)
+                if nx < 0:
                     continue
                 c = ny * cells_x + nx
                 j = np.uint64(cell_start[c])

@@ -17,7 +17,7 @@ Applications", SCA 2003; L. Schuermann, "Implementing SPH in 2D", 2017.
 import numpy as np
 
 from ._jit import jit, jit_parallel, prange
-from .cells import wrap
+from .periodic import wrap, wrap_into
 
 
 @jit
@@ -124,12 +124,8 @@ def integrate(x, y, vx, vy, ax, ay, dt, size, damping, walls, v2):
         x[i] += dt * vx[i]
         y[i] += dt * vy[i]
         if walls == WALLS_PERIODIC:
-            x[i] -= size * np.floor(x[i] / size)
-            y[i] -= size * np.floor(y[i] / size)
-            if not x[i] < size:  # rounding (or NaN): land inside
-                x[i] = zero
-            if not y[i] < size:
-                y[i] = zero
+            x[i] = wrap_into(x[i], size)
+            y[i] = wrap_into(y[i], size)
         elif walls == WALLS_REFLECT:
             if not x[i] >= zero:
                 x[i] = zero
@@ -178,12 +174,8 @@ def shift_particles(x, y, rho, offsets, neighbours, mass, h, spiky_coefficient, 
         x[i] += sx[i]
         y[i] += sy[i]
         if period is not None:
-            x[i] -= size * np.floor(x[i] / size)
-            y[i] -= size * np.floor(y[i] / size)
-            if not x[i] < size:
-                x[i] = 0.0 * size
-            if not y[i] < size:
-                y[i] = 0.0 * size
+            x[i] = wrap_into(x[i], size)
+            y[i] = wrap_into(y[i], size)
 
 
 @jit
