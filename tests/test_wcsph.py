@@ -126,6 +126,24 @@ def test_brute_force_and_linked_cells_give_the_same_motion(scene, n, walls):
         np.testing.assert_allclose(a[key], b[key], rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.parametrize("algorithm", ["sph-brute", "sph-grid"])
+def test_a_wall_particles_row_holds_its_fluid_neighbours_only(algorithm):
+    """No kernel reads a pair of two wall particles, so neither search lists one; every other pair
+    within the support is listed (checked against all pairs by numpy, after the column moved)."""
+    cfg, solver = solver_for("dam_break", n=200, dt=0.004, algorithm=algorithm, substeps=4)
+    for _ in range(5):
+        solver.step(cfg.dt)
+    order = np.argsort(solver.ids)  # original id order: fluid 0..n-1, then the walls
+    x, y = solver.x[order], solver.y[order]
+    d2 = (x[:, None] - x[None, :]) ** 2 + (y[:, None] - y[None, :]) ** 2
+    within = (d2 < solver.h_value ** 2) & ~np.eye(len(x), dtype=bool)
+    wall = np.arange(len(x)) >= solver.n
+    within &= ~(wall[:, None] & wall[None, :])
+    expected = [set(np.flatnonzero(row).tolist()) for row in within]
+    assert solver.n_walls > 0 and any(expected[solver.n:])  # some wall rows are not empty
+    assert solver.neighbour_sets(walls=True) == expected
+
+
 # -- walls -------------------------------------------------------------------------------------
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(cfl=st.floats(0.05, 0.8), scene=st.sampled_from(["dam_break", "drop"]), n=st.integers(100, 400))

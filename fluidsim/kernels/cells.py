@@ -1,7 +1,8 @@
 """Neighbour finding for SPH: linked cells of size >= h, and the all-pairs search they replace.
 
 Both searches produce the same output: a CSR list of neighbour pairs (``offsets[i]`` to
-``offsets[i+1]`` index ``neighbours``), every j != i with |x_i - x_j|^2 < h^2. The physics
+``offsets[i+1]`` index ``neighbours``), every j != i with |x_i - x_j|^2 < h^2 but for pairs
+of two wall particles (WCSPH's boundary, ``ids >= nfluid``), which no kernel reads. The physics
 kernels read only that list, so the two algorithms differ in nothing but how pairs are found.
 
 Linked cells (Desbrun & Gascuel 1996, the essay's section 2.6) are flat arrays: a cell index per
@@ -41,19 +42,23 @@ def _cell_of(value, cell_size, cells):
 
 
 @jit
-def bin_particles(x, y, cell_size, cells_x, cells_y, cell, cell_count, cell_start, order):
-    """Counting sort of particles by cell: fills cell, cell_count, cell_start and order.
+def bin_particles(x, y, ids, nfluid, cell_size, cells_x, cells_y, cell, cell_count, cell_fluid, cell_start, order):
+    """Counting sort of particles by cell: fills cell, cell_count, cell_fluid, cell_start and order.
 
     ``order[k]`` is the particle at sorted position k; cells are numbered row by row
     (``cy * cells_x + cx``) and the sort is stable, so equal inputs give equal outputs.
+    ``cell_fluid[c]`` counts the fluid particles (ids < nfluid) in cell c, for the wall rows'
+    search in ``pairs_cells``.
     """
     n = x.shape[0]
     for c in range(cell_count.shape[0]):
         cell_count[c] = 0
+        cell_fluid[c] = 0
     for i in range(n):
         c = _cell_of(y[i], cell_size, cells_y) * cells_x + _cell_of(x[i], cell_size, cells_x)
         cell[i] = c
         cell_count[c] += 1
+        cell_fluid[c] += ids[i] < nfluid
     total = 0
     for c in range(cell_count.shape[0]):
         cell_start[c] = total
@@ -97,14 +102,17 @@ def _around(c, offset, cells, periodic):
 
 
 @jit_parallel
-def pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, counts, offsets, neighbours, fill,
-                period):
+def pairs_cells(x, y, ids, nfluid, h2, cell_size, cells_x, cells_y, cell_start, cell_count, cell_fluid, counts,
+                offsets, neighbours, fill, period):
     """Neighbours of every particle over the 3x3 cells around it (particle data in cell order).
 
     fill=False: counts[i] = number of j != i with |x_i - x_j|^2 < h^2.
     fill=True:  write them, in cell order, into neighbours[offsets[i]:offsets[i+1]].
     period (not None): a periodic box of that side; the 3x3 cells wrap (each cell visited once,
     however few cells a side has) and distances are minimum images.
+    ids >= nfluid are wall particles (WCSPH's boundary): their pairs with each other are left out,
+    as no kernel reads them (a wall's row holds its fluid neighbours only), and a wall's search
+    skips the cells that hold no fluid (``cell_fluid``: most walls are far from the fluid).
     One kernel for both passes: each parallel kernel costs ~0.8 s to compile.
     """
     n = x.shape[0]
@@ -115,6 +123,7 @@ def pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, c
         xi = x[i]
         yi = y[i]
         me = np.uint64(i)
+        fluid = ids[i] < nfluid
         cx = _cell_of(xi, cell_size, cells_x)
         cy = _cell_of(yi, cell_size, cells_y)
         found = 0
@@ -128,12 +137,14 @@ def pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, c
                 if nx < 0:
                     continue
                 c = ny * cells_x + nx
+                if not fluid and cell_fluid[c] == 0:
+                    continue
                 j = np.uint64(cell_start[c])
                 stop = j + np.uint64(cell_count[c])
                 while j < stop:
                     dx = wrap(xi - x[j], period)
                     dy = wrap(yi - y[j], period)
-                    if dx * dx + dy * dy < h2 and j != me:
+                    if dx * dx + dy * dy < h2 and j != me and (fluid or ids[j] < nfluid):
                         if fill:
                             neighbours[k] = j
                             k += np.uint64(1)
@@ -145,15 +156,17 @@ def pairs_cells(x, y, h2, cell_size, cells_x, cells_y, cell_start, cell_count, c
 
 
 @jit_parallel
-def pairs_brute(x, y, h2, counts, offsets, neighbours, fill, period):
+def pairs_brute(x, y, ids, nfluid, h2, counts, offsets, neighbours, fill, period):
     """Neighbours of every particle by testing every other (the essay's O(n^2) search);
     fill=False counts them into counts, fill=True writes them, j ascending; period (not None):
-    minimum images in a periodic box of that side."""
+    minimum images in a periodic box of that side; pairs of two wall particles (ids >= nfluid)
+    left out, as in ``pairs_cells``."""
     n = x.shape[0]
     for i in prange(n):
         xi = x[i]
         yi = y[i]
         me = np.uint64(i)
+        fluid = ids[i] < nfluid
         found = 0
         k = np.uint64(offsets[i])
         j = np.uint64(0)
@@ -161,7 +174,7 @@ def pairs_brute(x, y, h2, counts, offsets, neighbours, fill, period):
         while j < stop:
             dx = wrap(xi - x[j], period)
             dy = wrap(yi - y[j], period)
-            if dx * dx + dy * dy < h2 and j != me:
+            if dx * dx + dy * dy < h2 and j != me and (fluid or ids[j] < nfluid):
                 if fill:
                     neighbours[k] = j
                     k += np.uint64(1)

@@ -95,6 +95,7 @@ def continuity(x, y, vx, vy, rho, p, ids, nfluid, offsets, neighbours, mass, sup
     boundary; else their rows are left alone (``wall_pressure`` sets them).
     """
     eta2 = 0.01 * smoothing * smoothing
+    inverse = 1.0 / support
     for i in prange(x.shape[0]):
         fluid = ids[i] < nfluid
         if not (fluid or dynamic):
@@ -109,7 +110,8 @@ def continuity(x, y, vx, vy, rho, p, ids, nfluid, offsets, neighbours, mass, sup
             dx = wrap(xi - x[j], period)
             dy = wrap(yi - y[j], period)
             r2 = dx * dx + dy * dy
-            f = mass * wendland_gradient_factor(np.sqrt(r2), support, f_coefficient)
+            q = 1.0 - np.sqrt(r2) * inverse  # in (0, 1]: listed pairs lie inside the support
+            f = mass * f_coefficient * q * q * q
             rate -= f * ((vxi - vx[j]) * dx + (vyi - vy[j]) * dy)
             if diffusion > 0.0 and fluid and ids[j] < nfluid:
                 jump = rho[j] - rhoi + hydrostatic * (gx * dx + gy * dy)
@@ -162,6 +164,7 @@ def wcsph_forces(x, y, vx, vy, rho, p, ids, nfluid, offsets, neighbours, mass, s
     period (not None): a periodic box of that side (minimum-image distances).
     """
     eta2 = 0.01 * smoothing * smoothing
+    inverse = 1.0 / support
     for i in prange(x.shape[0]):
         if ids[i] >= nfluid:
             ax[i] = 0.0 * support
@@ -179,7 +182,8 @@ def wcsph_forces(x, y, vx, vy, rho, p, ids, nfluid, offsets, neighbours, mass, s
             dx = wrap(xi - x[j], period)
             dy = wrap(yi - y[j], period)
             r2 = dx * dx + dy * dy
-            f = mass * wendland_gradient_factor(np.sqrt(r2), support, f_coefficient)
+            q = 1.0 - np.sqrt(r2) * inverse  # in (0, 1]: listed pairs lie inside the support
+            f = mass * f_coefficient * q * q * q
             dvx = vxi - vx[j]
             dvy = vyi - vy[j]
             vr = dvx * dx + dvy * dy

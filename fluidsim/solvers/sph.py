@@ -278,13 +278,14 @@ class _SPH(Solver):
             out["fluid"] = self.fluid.copy()
         return out
 
-    def neighbour_sets(self) -> list[set[int]]:
-        """Each fluid particle's neighbours, by original particle id (wall particles: ids from n up)."""
+    def neighbour_sets(self, walls: bool = False) -> list[set[int]]:
+        """Each fluid particle's neighbours, by original particle id (wall particles: ids from n up);
+        walls=True: every particle's, the wall particles' rows after the fluid's."""
         total = self.n + self.n_walls
         back = np.empty(total, np.int64)
         back[self.ids] = np.arange(total)
         lists = [set(self.ids[self.neighbours[self.offsets[k]:self.offsets[k + 1]]].tolist()) for k in range(total)]
-        return [lists[back[i]] for i in range(self.n)]
+        return [lists[back[i]] for i in range(total if walls else self.n)]
 
 
 class BruteForceSPH(_SPH):
@@ -293,9 +294,9 @@ class BruteForceSPH(_SPH):
     name = "sph-brute"
 
     def find_neighbours(self, dt: float) -> None:
-        pairs_brute(self.x, self.y, self.h2, self.counts, self.offsets, self.neighbours, False, self.period)
+        pairs_brute(self.x, self.y, self.ids, self.n, self.h2, self.counts, self.offsets, self.neighbours, False, self.period)
         self._ensure_capacity()
-        pairs_brute(self.x, self.y, self.h2, self.counts, self.offsets, self.neighbours, True, self.period)
+        pairs_brute(self.x, self.y, self.ids, self.n, self.h2, self.counts, self.offsets, self.neighbours, True, self.period)
 
 
 class LinkedCellSPH(_SPH):
@@ -312,18 +313,20 @@ class LinkedCellSPH(_SPH):
         cells = self.cells_x * self.cells_y
         self.cell = np.zeros(total, np.int64)
         self.cell_count = np.zeros(cells, np.int64)
+        self.cell_fluid = np.zeros(cells, np.int64)
         self.cell_start = np.zeros(cells, np.int64)
         self.order = np.zeros(total, np.int64)
         self._carried = ("x", "y", "vx", "vy", "ids") + (("rho",) if self.wcsph else ())
         self._spare = {k: np.empty_like(getattr(self, k)) for k in self._carried}
 
     def _search_arrays(self) -> dict[str, np.ndarray]:
-        return {"cell": self.cell, "cell_count": self.cell_count, "cell_start": self.cell_start, "order": self.order,
+        return {"cell": self.cell, "cell_count": self.cell_count, "cell_fluid": self.cell_fluid,
+                "cell_start": self.cell_start, "order": self.order,
                 **{f"spare_{k}": v for k, v in self._spare.items()}}
 
     def find_neighbours(self, dt: float) -> None:
-        bin_particles(self.x, self.y, self.cell_size, self.cells_x, self.cells_y, self.cell, self.cell_count,
-                      self.cell_start, self.order)
+        bin_particles(self.x, self.y, self.ids, self.n, self.cell_size, self.cells_x, self.cells_y, self.cell,
+                      self.cell_count, self.cell_fluid, self.cell_start, self.order)
         spare = self._spare
         permute_particles(self.order, self.x, self.y, self.vx, self.vy, self.ids,
                           spare["x"], spare["y"], spare["vx"], spare["vy"], spare["ids"])
@@ -333,8 +336,8 @@ class LinkedCellSPH(_SPH):
             current = getattr(self, key)
             setattr(self, key, spare[key])
             spare[key] = current
-        search = (self.x, self.y, self.h2, self.cell_size, self.cells_x, self.cells_y, self.cell_start, self.cell_count,
-                  self.counts)
+        search = (self.x, self.y, self.ids, self.n, self.h2, self.cell_size, self.cells_x, self.cells_y,
+                  self.cell_start, self.cell_count, self.cell_fluid, self.counts)
         pairs_cells(*search, self.offsets, self.neighbours, False, self.period)
         self._ensure_capacity()
         pairs_cells(*search, self.offsets, self.neighbours, True, self.period)
