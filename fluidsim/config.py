@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, ValidationError,
 
 from .scenes import FAMILY, SCENES
 from .solvers.params import PARAMS
+from .solvers.stages import shifting_of
 
 JIT_MODES = ("cold", "cached", "warm", "off")
 OBSTACLE_DEFAULTS = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "advection": "linear"}
@@ -143,6 +144,10 @@ def validate(data: dict[str, Any]) -> RunConfig:
             and (requires.free_surface or not requires.periodic)):
         raise ConfigError(f"solver.shifting: particle shifting assumes particles all round, and scene {config.scene!r} "
                           "has walls or a free surface; use shifting: 0 (it is for periodic scenes such as taylor_green)")
+    if (config.algorithm in ("sph-brute", "sph-grid") and solver.shift_passes != "auto"
+            and shifting_of(solver, requires) == 0):
+        raise ConfigError("solver.shift_passes: this run does not shift particles (shifting is 0 here); "
+                          "set shifting > 0 in a periodic scene, or drop shift_passes")
     if config.flush_subnormals and config.jit == "off":
         raise ConfigError("flush_subnormals: the flush is set by a compiled kernel; use jit: cold, cached or warm")
     if config.flush_subnormals and platform.machine().lower() not in ("x86_64", "amd64"):

@@ -11,7 +11,7 @@ from fluidsim.kernels import wcsph
 from fluidsim.runner.frames import build_solver
 from fluidsim.solvers.params import SPHParams
 from fluidsim.solvers.stages import stage_names
-from fluidsim.scenes import Requirements
+from fluidsim.scenes import SCENES, Requirements
 
 G = 9.81
 
@@ -174,6 +174,29 @@ def test_the_formulation_decides_the_stages_and_its_knobs():
     with pytest.raises(ConfigError, match="wall_damping is a knob of formulation mueller"):
         validate({"name": "w", "algorithm": "sph-grid", "scene": "dam_break", "n": 100,
                   "solver": {"formulation": "wcsph", "wall_damping": 0.3}})
+    with pytest.raises(ConfigError, match="solver.shift_passes: this run does not shift particles"):
+        validate({"name": "w", "algorithm": "sph-grid", "scene": "dam_break", "n": 100,
+                  "solver": {"formulation": "wcsph", "shift_passes": 2}})
+    with pytest.raises(ConfigError, match="solver.shift_passes: must be a count >= 1 or auto"):
+        validate({"name": "w", "algorithm": "sph-grid", "scene": "taylor_green", "n": 256, "solver": {"shift_passes": 0}})
+
+
+def test_more_shift_passes_keep_the_vortexs_particles_more_even_and_its_error_lower():
+    """Each pass relaxes the lattice from where the last left it (one pass much past 0.15 h^2
+    grad C overshoots): at 32 across, t = 0.3, four passes (the default) against one give a lower
+    mean density error (measured 0.89% against 1.27%) and a lower velocity error (2.0% against 3.1%)."""
+    out = {}
+    for passes in (1, 4):
+        cfg = validate({"name": "tg", "algorithm": "sph-grid", "scene": "taylor_green", "n": 32 * 32, "dt": 0.01,
+                        "solver": {"formulation": "wcsph", "viscosity": 0.01, "substeps": "auto",
+                                   "shift_passes": passes}})
+        solver = build_solver(cfg, threads=1)
+        for _ in range(30):
+            solver.step(cfg.dt)
+        error = SCENES["taylor_green"].metrics("sph-grid")(solver.export(), 0.3, cfg.scene_params_model(),
+                                                            cfg.solver_params())["tg_l2_velocity"]
+        out[passes] = (solver.diagnostics()["mean_density_error"], error)
+    assert out[4][0] < 0.85 * out[1][0] and out[4][1] < 0.8 * out[1][1], out
 
 
 def test_the_time_step_bound_follows_the_formulation():

@@ -82,7 +82,11 @@ class SPHParams(BaseModel):
     shifting: Literal["auto"] | FiniteFloat = Field(
         "auto", description="particle shifting (Xu et al. 2009): each step moves every particle by -shifting h^2 "
                             "grad C (C the particle concentration); 0: none, the essay's; not with walls or a free "
-                            "surface; auto: 0.1 for wcsph in a periodic box (measured), else 0")
+                            "surface; auto: 0.15 for wcsph in a periodic box (measured), else 0")
+    shift_passes: Literal["auto"] | int = Field(
+        "auto", description="shifts per step, each from the positions the last left (a shift past ~0.15 h^2 grad C "
+                            "overshoots; passes relax the lattice further at the cost of a density pass each); auto: "
+                            "4 for wcsph (measured), 1 for mueller")
 
     @field_validator("stiffness", "viscosity", "artificial_viscosity", "shifting")
     @classmethod
@@ -91,7 +95,7 @@ class SPHParams(BaseModel):
             raise ValueError(f"must be >= 0 or auto (got {value})")
         return value
 
-    @field_validator("substeps")
+    @field_validator("substeps", "shift_passes")
     @classmethod
     def _positive(cls, value):
         if value != "auto" and value < 1:

@@ -28,7 +28,7 @@ from ..kernels.wcsph import (GAMMA, box_walls, continuity, integrate_wcsph, inte
 from ..scenes import Requirements
 from .base import Solver, Stage
 from .params import SPHParams
-from .stages import artificial_viscosity_of, shifting_of
+from .stages import artificial_viscosity_of, shift_passes_of, shifting_of
 
 AUTO_VISCOSITY_ALPHA = 0.5
 """``viscosity: auto`` is nu = alpha h c0 / 8; 0.1 left a resting column jittering forever."""
@@ -132,12 +132,15 @@ class _SPH(Solver):
         return [(name, stages[name]) for name in self.names]
 
     def shift(self, dt: float) -> None:
-        """Particle shifting after the step, over the step's neighbour list (positions only)."""
+        """Particle shifting after the step (positions only), ``shift_passes`` times over the step's
+        neighbour list: a pass moves a particle by a small fraction of h, so the pairs within h
+        are still (to that fraction) the listed ones."""
         if self._shift is None:
             self._shift = (np.zeros(self.n, self.x.dtype), np.zeros(self.n, self.x.dtype))
-        shift_particles(self.x, self.y, self.rho, self.offsets, self.neighbours, self.mass, self.h, self.spiky,
-                        self.ftype(shifting_of(self.params, self.requires) * self.h_value ** 2), self.period, self.size,
-                        *self._shift)
+        coefficient = self.ftype(shifting_of(self.params, self.requires) * self.h_value ** 2)
+        for _ in range(shift_passes_of(self.params)):
+            shift_particles(self.x, self.y, self.rho, self.offsets, self.neighbours, self.mass, self.h, self.spiky,
+                            coefficient, self.period, self.size, *self._shift)
 
     def obstacles(self, dt: float) -> None:
         """Collisions with the scene's solid circles, after the walls."""

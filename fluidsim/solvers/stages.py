@@ -26,7 +26,7 @@ def _stam(params, requires: Requirements) -> list[str]:
 AUTO_ALPHA = 0.1
 """wcsph's ``artificial_viscosity: auto`` where no laminar viscosity is set (README, "Defaults")."""
 
-AUTO_SHIFTING = 0.1
+AUTO_SHIFTING = 0.15
 """wcsph's ``shifting: auto`` in a periodic box (README, "Defaults")."""
 
 
@@ -36,6 +36,18 @@ def shifting_of(params, requires: Requirements) -> float:
     if params.shifting != "auto":
         return float(params.shifting)
     return AUTO_SHIFTING if params.formulation == "wcsph" and requires.periodic else 0.0
+
+
+AUTO_SHIFT_PASSES = 4
+"""wcsph's ``shift_passes: auto`` (README, "Defaults"); mueller's is 1."""
+
+
+def shift_passes_of(params) -> int:
+    """The shifts per step a run makes: ``shift_passes``, or for ``auto`` AUTO_SHIFT_PASSES for wcsph
+    and 1 for mueller (whose shifting results were measured with one)."""
+    if params.shift_passes != "auto":
+        return int(params.shift_passes)
+    return AUTO_SHIFT_PASSES if params.formulation == "wcsph" else 1
 
 
 def artificial_viscosity_of(params) -> float:
@@ -50,7 +62,8 @@ def stage_names(algorithm: str, params, requires: Requirements) -> list[str]:
     """The ordered stage names of one frame of ``algorithm`` on a scene with ``requires``."""
     if FAMILY[algorithm] == "particles":
         walls = ["walls"] if params.formulation == "wcsph" and not requires.periodic else []
-        return (["neighbours", "density"] + walls + ["forces", "integrate"] + (["shift"] if shifting_of(params, requires) > 0 else [])
+        shift = ["shift"] if shifting_of(params, requires) > 0 else []
+        return (["neighbours", "density"] + walls + ["forces", "integrate"] + shift
                 + (["obstacles"] if requires.obstacles else []))
     names = ["add_sources"] if requires.sources else []
     names += (["sinks"] if requires.sinks else []) + (["buoyancy"] if requires.buoyancy else [])
