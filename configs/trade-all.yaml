@@ -10,11 +10,13 @@
 #   quadtree  the same resolutions, sweeps, advection, the activity criterion's velocity
 #             tolerance, trees held coarser than the finest cells (max_level), and substeps (it has
 #             no multigrid: Gauss-Seidel sweeps are its solves);
-#   particles 32, 64, 128 across (n = 1024, 4096, 16384), auto and fixed substeps, particle
-#             shifting (Mueller's formulation, the essay's, throughout); sph-brute at
-#             the two smaller sizes (its O(n^2) search at 16384 would take minutes a frame).
-# SPH's viscosity is not a knob here: Mueller's viscosity is the physical one, and another value
-# is another Reynolds number. `fluidsim report` draws every point with the frontier across
+#   particles 32, 64, 128 across (n = 1024, 4096, 16384): Mueller's formulation (the essay's,
+#             pinned) with auto and fixed substeps and particle shifting, and WCSPH at its
+#             defaults (the default in a periodic box: shifting 0.15 in 4 passes a step);
+#             sph-brute at the two smaller sizes (its O(n^2) search at 16384 would take
+#             minutes a frame).
+# SPH's viscosity is not a knob here: it is the physical one (Mueller's Laplacian, WCSPH's
+# Morris term), and another value is another Reynolds number. `fluidsim report` draws every point with the frontier across
 # algorithms, and tabulates the cheapest setting per error bound and the most accurate within a
 # frame budget of 16.7 ms and 33 ms. About 9 minutes on 2 cores.
 name: trade-all
@@ -71,16 +73,19 @@ sweep:
     n: [4096]
     solver.substeps: [4]
   - cases:
-      - {algorithm: sph-grid, solver: {viscosity: 0.01, substeps: auto}}
+      - {algorithm: sph-grid, solver: {formulation: mueller, viscosity: 0.01, substeps: auto}}
     n: [1024, 4096, 16384]
   - cases:
-      - {algorithm: sph-grid, solver: {viscosity: 0.01, substeps: auto}}
+      - {algorithm: sph-grid, solver: {formulation: mueller, viscosity: 0.01, substeps: auto}}
     n: [1024, 4096, 16384]
     solver.shifting: [0.02]    # particle shifting: the particles kept evenly spread
   - cases:
-      - {algorithm: sph-grid, solver: {viscosity: 0.01}}
+      - {algorithm: sph-grid, solver: {formulation: wcsph, viscosity: 0.01, substeps: auto}}
+    n: [1024, 4096, 16384]
+  - cases:
+      - {algorithm: sph-grid, solver: {formulation: mueller, viscosity: 0.01}}
     n: [4096]
     solver.substeps: [4, 8]    # fixed, against auto's 7 at 64 across
   - cases:
-      - {algorithm: sph-brute, solver: {viscosity: 0.01, substeps: auto}}
+      - {algorithm: sph-brute, solver: {formulation: mueller, viscosity: 0.01, substeps: auto}}
     n: [1024, 4096]

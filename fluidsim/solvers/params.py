@@ -182,22 +182,28 @@ MEASURED_DEFAULTS: dict[tuple[str, str], str] = {
     ("quadtree", "lookup"): "random scene at the essay's N: 1.46-1.72x the uniform frame against Samet's 2.9-6.1x, "
                             "the same results bit for bit",
     ("sph-brute", "formulation"): "dam break, largest error over 1 <= T <= 3 at 40/80 across: mueller 10.5%/2.1%, wcsph "
-                  "11.9%/13.7%; in a periodic box wcsph (Taylor-Green 128 across: 5.0% against 27%)",
+                  "11.9%/13.7%; in a periodic box wcsph (Taylor-Green 128 across: 3.3% against 27%)",
     ("sph-brute", "wall_particles"): "wcsph: a resting column within 1.1% of rho0 g d and the dam break 11.9% at 40 across; "
                      "dynamic walls 2.2% and 13.6%",
     ("sph-brute", "artificial_viscosity"): "wcsph dam break at 40 across: alpha 0.01/0.05/0.1/0.2 give 17.2%/14.2%/11.9%/9.9%; "
                            "0.1 tops the range dam-break studies use; 0 beside a laminar viscosity",
-    ("sph-brute", "shifting"): "wcsph Taylor-Green 128 across: 0.05/0.08/0.1/0.12/0.15 give 9.6%/7.0%/5.0%/5.9%/5.5%",
+    ("sph-brute", "shifting"): "wcsph Taylor-Green 128 across, 4 passes: 0.05/0.08/0.1/0.12/0.15 give "
+                           "5.2%/4.3%/4.1%/3.8%/3.3%; 0.18 gave 0.6% but 0.2 14.5% (a cliff)",
+    ("sph-brute", "shift_passes"): "wcsph Taylor-Green 128 across, shifting 0.15: 1/2/3/4/6 passes give "
+                               "5.5%/4.5%/4.1%/3.3%/2.6%, 4 at 1.32x the frame of 1",
     ("sph-grid", "formulation"): "dam break, largest error over 1 <= T <= 3 at 40/80 across: mueller 10.5%/2.1%, wcsph "
-                  "11.9%/13.7%; in a periodic box wcsph (Taylor-Green 128 across: 5.0% against 27%)",
+                  "11.9%/13.7%; in a periodic box wcsph (Taylor-Green 128 across: 3.3% against 27%)",
     ("sph-grid", "wall_particles"): "wcsph: a resting column within 1.1% of rho0 g d and the dam break 11.9% at 40 across; "
                      "dynamic walls 2.2% and 13.6%",
     ("sph-grid", "artificial_viscosity"): "wcsph dam break at 40 across: alpha 0.01/0.05/0.1/0.2 give 17.2%/14.2%/11.9%/9.9%; "
                            "0.1 tops the range dam-break studies use; 0 beside a laminar viscosity",
-    ("sph-grid", "shifting"): "wcsph Taylor-Green 128 across: 0.05/0.08/0.1/0.12/0.15 give 9.6%/7.0%/5.0%/5.9%/5.5%",
-    ("sph-brute", "density_diffusion"): "wcsph Taylor-Green 128 across: delta 0.05/0.1/0.2 give 6.5%/5.0%/6.5% "
+    ("sph-grid", "shifting"): "wcsph Taylor-Green 128 across, 4 passes: 0.05/0.08/0.1/0.12/0.15 give "
+                           "5.2%/4.3%/4.1%/3.8%/3.3%; 0.18 gave 0.6% but 0.2 14.5% (a cliff)",
+    ("sph-grid", "shift_passes"): "wcsph Taylor-Green 128 across, shifting 0.15: 1/2/3/4/6 passes give "
+                               "5.5%/4.5%/4.1%/3.3%/2.6%, 4 at 1.32x the frame of 1",
+    ("sph-brute", "density_diffusion"): "wcsph Taylor-Green 128 across: delta 0.05/0.1/0.2 give 3.4%/3.3%/3.4% "
                                        "(0.1 is also Molteni & Colagrossi's and DualSPHysics')",
-    ("sph-grid", "density_diffusion"): "wcsph Taylor-Green 128 across: delta 0.05/0.1/0.2 give 6.5%/5.0%/6.5% "
+    ("sph-grid", "density_diffusion"): "wcsph Taylor-Green 128 across: delta 0.05/0.1/0.2 give 3.4%/3.3%/3.4% "
                                        "(0.1 is also Molteni & Colagrossi's and DualSPHysics')",
 }
 """(algorithm, parameter) -> the measurement that chose its default; every other default is the
