@@ -18,7 +18,7 @@
 # SPH's viscosity is not a knob here: it is the physical one (Mueller's Laplacian, WCSPH's
 # Morris term), and another value is another Reynolds number. `fluidsim report` draws every point with the frontier across
 # algorithms, and tabulates the cheapest setting per error bound and the most accurate within a
-# frame budget of 16.7 ms and 33 ms. About 9 minutes on 2 cores.
+# frame budget of 16.7 ms and 33 ms. About 6 minutes on 2 cores.
 name: trade-all
 scene: taylor_green
 frames: 100
