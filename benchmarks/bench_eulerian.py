@@ -1,6 +1,7 @@
 """Eulerian (Stam) frame: fluidsim against a C build of the same frame, side by side.
 
-For each grid side and Gauss-Seidel ordering: the C library's median ms per frame, and
+For each grid side and Gauss-Seidel ordering (lexicographic as the plain loop and as the
+wavefront, issue 16's target; red-black): the C library's median ms per frame, and
 fluidsim's steady-state median in a fresh process with a cold cache and with a primed cache,
 plus each mode's first-frame cost. Red-black is also timed with 2 threads against 1.
 Before timing, C and fluidsim are run from the same initial state and their fields compared.
@@ -23,9 +24,18 @@ PARAMS = {"iterations": 10, "diffusion": 1e-4, "viscosity": 1e-4, "linear_solver
 DT = 0.1
 
 
-def config(side: int, ordering: str, threads: int, frames: int, dtype: str = "float32") -> dict:
+SCHEDULES = (("lexicographic", "plain"), ("lexicographic", "wavefront"), ("red-black", "wavefront"))
+"""(ordering, schedule) rows: the essay's loop, the same arithmetic as a wavefront (issue 16; bit for bit
+the plain loop's fields), and red-black (which the schedule does not touch)."""
+TARGETS = {128: 0.55, 1024: 0.45}
+"""Issue 16: the wavefront frame against the C build of the plain lexicographic loop."""
+
+
+def config(side: int, ordering: str, threads: int, frames: int, dtype: str = "float32",
+           schedule: str = "wavefront") -> dict:
     return {"name": "bench", "algorithm": "eulerian", "scene": "random", "n": side * side, "frames": frames,
-            "dt": DT, "seed": 0, "threads": threads, "solver": {**PARAMS, "dtype": dtype, "ordering": ordering}}
+            "dt": DT, "seed": 0, "threads": threads,
+            "solver": {**PARAMS, "dtype": dtype, "ordering": ordering, "schedule": schedule}}
 
 
 def initial_state(side: int, dtype: str, ordering: str = "lexicographic"):
@@ -89,17 +99,17 @@ def main(cc: str) -> dict:
     lib64 = load_c(build_c(cc, "stam.c", "libstam_f64.so", ("-Dreal=double",)))
     checks = check_same_algorithm(lib64, lib32)
     rows = []
-    for ordering in ("lexicographic", "red-black"):
-        cache = primed_cache(config(32, ordering, 1, 1))
+    for ordering, schedule in SCHEDULES:
+        cache = primed_cache(config(32, ordering, 1, 1, schedule=schedule))
         for side in SIDES:
             frames = FRAMES[side]
             set_threads(lib32, 1)
             c = CFrame(lib32, initial_state(side, "float32"), ordering)
             c_ms = statistics.median(time_frames(c, frames)[1:])
-            cold = fluidsim_trial(config(side, ordering, 1, frames), "cold")
-            cached = fluidsim_trial(config(side, ordering, 1, frames), "cached", cache)
+            cold = fluidsim_trial(config(side, ordering, 1, frames, schedule=schedule), "cold")
+            cached = fluidsim_trial(config(side, ordering, 1, frames, schedule=schedule), "cached", cache)
             rows.append({
-                "ordering": ordering, "side": side, "n": side * side, "threads": 1, "frames": frames,
+                "ordering": ordering, "schedule": schedule if ordering == "lexicographic" else "-", "side": side, "n": side * side, "threads": 1, "frames": frames,
                 "c_ms": c_ms, "cold_ms": cold["steady_median_ms"], "cached_ms": cached["steady_median_ms"],
                 "cold_ratio": cold["steady_median_ms"] / c_ms, "cached_ratio": cached["steady_median_ms"] / c_ms,
                 "cold_first_ms": cold["first_frame_ms"], "cold_jit_ms": cold["first_frame_jit_ms"] + cold["setup_jit_ms"],
@@ -125,7 +135,8 @@ def main(cc: str) -> dict:
         print(markdown_table(threads[-1:], list(threads[-1])), flush=True)
     overhead = timer_overhead_ns()
     write_tables({"eulerian": rows, "eulerian-threads": threads, "eulerian-check": checks})
-    by = {(r["ordering"], r["side"]): r for r in rows}
+    by = {(r["ordering"], r["side"]): r for r in rows if r["schedule"] != "plain"}
+    plain = {r["side"]: r for r in rows if r["schedule"] == "plain"}
     summary = [
         "C and fluidsim compute the same frame: max relative difference after 5 frames "
         + ", ".join(f"{r['dtype']} {r['ordering']} {r['max_rel_diff']:.1e}" for r in checks),
@@ -134,9 +145,13 @@ def main(cc: str) -> dict:
         f"of a 32^2 frame, {7 * overhead / 1e6 / by[('lexicographic', 128)]['cold_ms'] * 100:.3f}% at 128^2)",
         f"128^2 vs the essay's {ESSAY_128_MS} ms: lexicographic {ESSAY_128_MS / by[('lexicographic', 128)]['cold_ms']:.1f}x, "
         f"red-black {ESSAY_128_MS / by[('red-black', 128)]['cold_ms']:.1f}x faster (cold-process steady state)",
+        *[f"wavefront lexicographic frame at {side}^2: {by[('lexicographic', side)]['cold_ratio']:.2f}x the C build "
+          f"of the plain loop (target <= {target}x: {'met' if by[('lexicographic', side)]['cold_ratio'] <= target else 'missed'}); "
+          f"{plain[side]['cold_ms'] / by[('lexicographic', side)]['cold_ms']:.2f}x faster than fluidsim's plain loop"
+          for side, target in TARGETS.items()],
     ]
     publish("eulerian", "Eulerian frame, float32, 10 iterations, 1 thread (ms per frame, steady-state medians)", rows,
-            ["ordering", "n", "side", "c_ms", "cold_ms", "cold_ratio", "cached_ms", "cached_ratio", "cold_first_ms",
+            ["ordering", "schedule", "n", "side", "c_ms", "cold_ms", "cold_ratio", "cached_ms", "cached_ratio", "cold_first_ms",
              "cold_jit_ms", "cached_first_ms", "cached_jit_ms"], "Red-black, 2 threads against 1", threads, summary)
     return {"rows": rows, "threads": threads, "checks": checks}
 

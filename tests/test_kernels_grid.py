@@ -176,3 +176,78 @@ def test_uniform_velocity_translates_a_blob_by_u_dt(cells):
     cx0 = (d0[1:-1, 1:-1] * x[None, :]).sum() / mass0
     cx = (d[1:-1, 1:-1] * x[None, :]).sum() / mass
     assert cx - cx0 == pytest.approx(ux * dt, abs=1e-9)
+
+
+# -- the wavefront schedule (issue 16) --------------------------------------------------------
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.dtype == b.dtype and np.array_equal(a.view(np.uint8), b.view(np.uint8))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_the_wavefront_is_the_plain_loop_bit_for_bit(dtype):
+    """Every boundary code, sides 1 and 2, odd and non-power-of-two sides, 1..40 sweeps (groups
+    of five and the remainders), from a random guess (a warm start) and from its own ghosts:
+    every cell of the result, ghosts and corners included, has the plain loop's bits."""
+    from fluidsim.kernels.grid import gauss_seidel_wavefront
+
+    rng = np.random.default_rng(16)
+    for side in (1, 2, 3, 7, 10, 33, 48):
+        for b in range(10):
+            for iterations in range(0, 41) if side in (7, 33) else (0, 1, 4, 5, 6, 10, 11, 23):
+                x = rng.standard_normal((side + 2, side + 2)).astype(dtype)
+                x0 = rng.standard_normal((side + 2, side + 2)).astype(dtype)
+                a = dtype(rng.uniform(0.05, 20.0))
+                c = dtype(1.0 / (1.0 + 4.0 * a))
+                plain, wave = x.copy(), x.copy()
+                gauss_seidel(np.int64(b), plain, x0, a, c, iterations)
+                gauss_seidel_wavefront(np.int64(b), wave, x0, a, c, iterations)
+                assert _same_bits(plain, wave), (side, b, iterations)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_the_masked_wavefront_is_the_masked_loop_bit_for_bit(dtype):
+    """The same with solid cells (a fifth of the cells, anywhere but the box's walls): the solids'
+    ghosts, set after each sweep in the plain loop, are set row by row behind the wavefront."""
+    from fluidsim.kernels.obstacles import gauss_seidel_masked, gauss_seidel_masked_wavefront
+
+    rng = np.random.default_rng(61)
+    for side in (1, 2, 5, 13, 16, 31):
+        for b in range(10):
+            for iterations in (1, 2, 5, 6, 11, 20):
+                solid = rng.random((side + 2, side + 2)) < 0.2
+                solid[0, :] = solid[-1, :] = solid[:, 0] = solid[:, -1] = False
+                fluid = ~solid
+                fluid[0, :] = fluid[-1, :] = fluid[:, 0] = fluid[:, -1] = False
+                solids = np.argwhere(solid).astype(np.int64)
+                start = np.searchsorted(solids[:, 0], np.arange(side + 3)).astype(np.int64)
+                x = rng.standard_normal((side + 2, side + 2)).astype(dtype)
+                x0 = rng.standard_normal((side + 2, side + 2)).astype(dtype)
+                a = dtype(rng.uniform(0.05, 20.0))
+                c = dtype(1.0 / (1.0 + 4.0 * a))
+                plain, wave = x.copy(), x.copy()
+                gauss_seidel_masked(np.int64(b), plain, x0, a, c, iterations, fluid, solids)
+                gauss_seidel_masked_wavefront(np.int64(b), wave, x0, a, c, iterations, fluid, solids, start)
+                assert _same_bits(plain, wave), (side, b, iterations)
+
+
+@pytest.mark.parametrize("scene, solver", [
+    ("random", {"linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear"}),  # the essay's frame
+    ("cavity", {"linear_solver": "gauss-seidel", "iterations": 23}),
+    ("obstacle", {}),  # masked solves, a channel's inflow and outflow
+    ("plume", {"linear_solver": "multigrid", "cycles": 2}),  # the lexicographic smoother
+    ("taylor_green", {"linear_solver": "gauss-seidel"}),  # periodic: the plain loop either way
+])
+def test_a_solver_frame_is_the_same_on_either_schedule(scene, solver):
+    from fluidsim.config import validate
+    from fluidsim.runner.frames import build_solver
+
+    states = {}
+    for schedule in ("plain", "wavefront"):
+        cfg = validate({"name": "w", "algorithm": "eulerian", "scene": scene, "n": 37 * 37 if scene != "plume" else 48 * 48,
+                        "dt": 0.02, "solver": {"ordering": "lexicographic", "schedule": schedule, **solver}})
+        state = build_solver(cfg, threads=1)
+        for _ in range(4):
+            state.step(cfg.dt)
+        states[schedule] = [getattr(state, k).copy() for k in ("d", "u", "v")]
+    for plain, wave in zip(states["plain"], states["wavefront"]):
+        assert _same_bits(plain, wave)

@@ -68,45 +68,62 @@ def set_bnd(b, x):
         x[n + 1, 0] = x[1, n]
         x[n + 1, n + 1] = x[1, 1]
         return
+    for k in range(1, n + 1):
+        bnd_sides(b, x, k, n)
+    bnd_bottom(b, x, n)
+    bnd_top(b, x, n)
+    bnd_corners(x, n)
+
+
+# set_bnd's parts for the walls (every code but PERIODIC): the ghosts of row k, of the bottom
+# row, of the top row, and the corners, each from the fluid cells beside it; the wavefront
+# sweeps call them one row at a time, as each row's last sweep of a group leaves it.
+@jit
+def bnd_sides(b, x, k, n):
+    """The left and right ghosts of row k (x[k, 0], x[k, n + 1]) from row k's fluid cells."""
     if b >= CHANNEL_X:
         two = x.dtype.type(2.0) if b == CHANNEL_X else x.dtype.type(0.0)
-        for k in range(1, n + 1):
-            if b == CHANNEL_Y:
-                x[0, k] = -x[1, k]
-                x[n + 1, k] = -x[n, k]
-            else:
-                x[0, k] = x[1, k]
-                x[n + 1, k] = x[n, k]
-            if b == CHANNEL_X or b == CHANNEL_X0:
-                x[k, 0] = two - x[k, 1]
-                x[k, n + 1] = x[k, n]
-            elif b == CHANNEL_Y:
-                x[k, 0] = -x[k, 1]
-                x[k, n + 1] = x[k, n]
-            else:
-                x[k, 0] = x[k, 1]
-                x[k, n + 1] = -x[k, n]
-    elif b >= LID_X:
+        if b == CHANNEL_X or b == CHANNEL_X0:
+            x[k, 0] = two - x[k, 1]
+            x[k, n + 1] = x[k, n]
+        elif b == CHANNEL_Y:
+            x[k, 0] = -x[k, 1]
+            x[k, n + 1] = x[k, n]
+        else:
+            x[k, 0] = x[k, 1]
+            x[k, n + 1] = -x[k, n]
+    elif b >= LID_X or b == X_COMPONENT:
+        x[k, 0] = -x[k, 1]
+        x[k, n + 1] = -x[k, n]
+    else:
+        x[k, 0] = x[k, 1]
+        x[k, n + 1] = x[k, n]
+
+
+@jit
+def bnd_bottom(b, x, n):
+    """The bottom ghost row x[0, 1..n] from row 1."""
+    negate = b == CHANNEL_Y or b == LID_X or b == NO_SLIP_Y or b == Y_COMPONENT
+    for k in range(1, n + 1):
+        x[0, k] = -x[1, k] if negate else x[1, k]
+
+
+@jit
+def bnd_top(b, x, n):
+    """The top ghost row x[n + 1, 1..n] from row n (a lid adds its speed)."""
+    if b == LID_X or b == NO_SLIP_Y:
         lid = x.dtype.type(2.0) if b == LID_X else x.dtype.type(0.0)
         for k in range(1, n + 1):
-            x[0, k] = -x[1, k]
             x[n + 1, k] = lid - x[n, k]
-            x[k, 0] = -x[k, 1]
-            x[k, n + 1] = -x[k, n]
-    else:
-        for k in range(1, n + 1):
-            if b == Y_COMPONENT:
-                x[0, k] = -x[1, k]
-                x[n + 1, k] = -x[n, k]
-            else:
-                x[0, k] = x[1, k]
-                x[n + 1, k] = x[n, k]
-            if b == X_COMPONENT:
-                x[k, 0] = -x[k, 1]
-                x[k, n + 1] = -x[k, n]
-            else:
-                x[k, 0] = x[k, 1]
-                x[k, n + 1] = x[k, n]
+        return
+    negate = b == CHANNEL_Y or b == Y_COMPONENT
+    for k in range(1, n + 1):
+        x[n + 1, k] = -x[n, k] if negate else x[n, k]
+
+
+@jit
+def bnd_corners(x, n):
+    """Each corner the mean of the two ghosts beside it (no stencil reads a corner)."""
     x[0, 0] = 0.5 * (x[1, 0] + x[0, 1])
     x[n + 1, 0] = 0.5 * (x[n + 1, 1] + x[n, 0])
     x[0, n + 1] = 0.5 * (x[0, n] + x[1, n + 1])
@@ -129,6 +146,74 @@ def gauss_seidel(b, x, x0, a, c_recip, iterations):
             for i in range(1, n + 1):
                 x[j, i] = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
         set_bnd(b, x)
+
+
+SWEEP_GROUP = 5
+"""Sweeps a wavefront runs together: five independent dependency chains in one inner loop."""
+
+
+@jit
+def _sweep_row(x, x0, a, c_recip, j, n):
+    """One sweep of row j, left to right: gauss_seidel's cell update, the same expression."""
+    for i in range(1, n + 1):
+        x[j, i] = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
+
+
+@jit
+def _sweep_rows5(x, x0, a, c_recip, j, n):
+    """Rows j, j-2, j-4, j-6, j-8, each one sweep later than the last, cell i of each in turn:
+    the five rows share no cell of their stencils, so their chains overlap in the core."""
+    j1 = j - 2
+    j2 = j - 4
+    j3 = j - 6
+    j4 = j - 8
+    for i in range(1, n + 1):
+        x[j, i] = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
+        x[j1, i] = (x0[j1, i] + a * (x[j1, i + 1] + x[j1 - 1, i] + x[j1 + 1, i] + x[j1, i - 1])) * c_recip
+        x[j2, i] = (x0[j2, i] + a * (x[j2, i + 1] + x[j2 - 1, i] + x[j2 + 1, i] + x[j2, i - 1])) * c_recip
+        x[j3, i] = (x0[j3, i] + a * (x[j3, i + 1] + x[j3 - 1, i] + x[j3 + 1, i] + x[j3, i - 1])) * c_recip
+        x[j4, i] = (x0[j4, i] + a * (x[j4, i + 1] + x[j4 - 1, i] + x[j4 + 1, i] + x[j4, i - 1])) * c_recip
+
+
+@jit
+def gauss_seidel_wavefront(b, x, x0, a, c_recip, iterations):
+    """gauss_seidel, bit for bit, with its sweeps run as a wavefront (``schedule: wavefront``).
+
+    Sweeps go in groups of SWEEP_GROUP; at step t sweep k of the group updates row t - 2k. Row
+    j of sweep k reads row j - 1 of sweep k (one step earlier), row j + 1 of sweep k - 1 (one step
+    earlier, not yet swept again) and its own row's cells in order, exactly what the plain loop
+    gives it, so every cell sees the same operands in the same order. The ghosts follow each row:
+    a row's side ghosts are set as a sweep leaves it, the bottom (top) ghost row as it leaves row
+    1 (row n), and the corners, which no stencil reads, after the last sweep, all by set_bnd's
+    own parts. A group's rows are loaded once for all its sweeps. A periodic box (whose first
+    row reads the last row's previous sweep) runs the plain loop.
+    """
+    n = x.shape[0] - 2
+    if b == PERIODIC:
+        gauss_seidel(b, x, x0, a, c_recip, iterations)
+        return
+    if iterations <= 0:
+        return
+    done = 0
+    while done < iterations:
+        group = min(SWEEP_GROUP, iterations - done)
+        for t in range(1, n + 2 * (group - 1) + 1):
+            first = max(0, (t - n + 1) // 2)  # the sweeps with a row 1 <= t - 2k <= n at this step
+            last = min(group - 1, (t - 1) // 2)
+            if last - first + 1 == SWEEP_GROUP:
+                _sweep_rows5(x, x0, a, c_recip, t - 2 * first, n)
+            else:
+                for k in range(first, last + 1):
+                    _sweep_row(x, x0, a, c_recip, t - 2 * k, n)
+            for k in range(first, last + 1):
+                j = t - 2 * k
+                bnd_sides(b, x, j, n)
+                if j == 1:
+                    bnd_bottom(b, x, n)
+                if j == n:
+                    bnd_top(b, x, n)
+        done += group
+    bnd_corners(x, n)
 
 
 @jit

@@ -8,13 +8,14 @@ the wall value of the normal velocity is zero, or where there is none along that
 mean of the others (no slip). These kernels run only where a scene has obstacles; the essay's
 kernels are untouched.
 
-``fluid``: (n+2, n+2) bool, True where fluid; ``solids``: (m, 2) int64 rows (j, i) of solid cells.
+``fluid``: (n+2, n+2) bool, True where fluid; ``solids``: (m, 2) int64 rows (j, i) of solid cells,
+in row order; ``solid_start``: (n+3,) int64, row j's solids at ``solids[solid_start[j]:solid_start[j+1]]``.
 """
 import numpy as np
 
 from ._jit import jit
 from .advection import sample_back
-from .grid import set_bnd
+from .grid import PERIODIC, SWEEP_GROUP, bnd_bottom, bnd_corners, bnd_sides, bnd_top, set_bnd
 
 
 @jit
@@ -56,6 +57,78 @@ def gauss_seidel_masked(b, x, x0, a, c_recip, iterations, fluid, solids):
                     x[j, i] = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
         set_bnd(b, x)
         apply_solids(b, x, fluid, solids)
+
+
+MASKED_STRIDE = 3
+"""Rows between consecutive sweeps of a masked wavefront: a solid's ghost in row j reads rows
+j - 1..j + 1 of the last sweep, and the next sweep first reads it from row j - 1."""
+
+
+@jit
+def _masked_row(x, x0, a, c_recip, fluid, j, n):
+    for i in range(1, n + 1):
+        if fluid[j, i]:
+            x[j, i] = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
+
+
+@jit
+def _masked_rows5(x, x0, a, c_recip, fluid, j, n):
+    """Rows j, j-3, ..., j-12 a sweep apart, cell i of each in turn; a solid cell keeps its
+    value (a select, so the five chains stay free of branches)."""
+    j1 = j - 3
+    j2 = j - 6
+    j3 = j - 9
+    j4 = j - 12
+    for i in range(1, n + 1):
+        v = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
+        x[j, i] = v if fluid[j, i] else x[j, i]
+        v = (x0[j1, i] + a * (x[j1, i + 1] + x[j1 - 1, i] + x[j1 + 1, i] + x[j1, i - 1])) * c_recip
+        x[j1, i] = v if fluid[j1, i] else x[j1, i]
+        v = (x0[j2, i] + a * (x[j2, i + 1] + x[j2 - 1, i] + x[j2 + 1, i] + x[j2, i - 1])) * c_recip
+        x[j2, i] = v if fluid[j2, i] else x[j2, i]
+        v = (x0[j3, i] + a * (x[j3, i + 1] + x[j3 - 1, i] + x[j3 + 1, i] + x[j3, i - 1])) * c_recip
+        x[j3, i] = v if fluid[j3, i] else x[j3, i]
+        v = (x0[j4, i] + a * (x[j4, i + 1] + x[j4 - 1, i] + x[j4 + 1, i] + x[j4, i - 1])) * c_recip
+        x[j4, i] = v if fluid[j4, i] else x[j4, i]
+
+
+@jit
+def gauss_seidel_masked_wavefront(b, x, x0, a, c_recip, iterations, fluid, solids, solid_start):
+    """gauss_seidel_masked, bit for bit, as a wavefront (grid.gauss_seidel_wavefront's, with
+    sweeps MASKED_STRIDE rows apart). As a sweep leaves row j it sets row j's wall ghosts (from
+    row j's cells, its solids still the last sweep's, as set_bnd before apply_solids sees them),
+    then the ghosts of row j - 1's solids, whose neighbours this sweep has now all passed (and of
+    row n's at the last row)."""
+    n = x.shape[0] - 2
+    if b == PERIODIC:
+        gauss_seidel_masked(b, x, x0, a, c_recip, iterations, fluid, solids)
+        return
+    if iterations <= 0:
+        return
+    done = 0
+    while done < iterations:
+        group = min(SWEEP_GROUP, iterations - done)
+        for t in range(1, n + MASKED_STRIDE * (group - 1) + 1):
+            first = max(0, (t - n + MASKED_STRIDE - 1) // MASKED_STRIDE)
+            last = min(group - 1, (t - 1) // MASKED_STRIDE)
+            if last - first + 1 == SWEEP_GROUP:
+                _masked_rows5(x, x0, a, c_recip, fluid, t - MASKED_STRIDE * first, n)
+            else:
+                for k in range(first, last + 1):
+                    _masked_row(x, x0, a, c_recip, fluid, t - MASKED_STRIDE * k, n)
+            for k in range(first, last + 1):
+                j = t - MASKED_STRIDE * k
+                bnd_sides(b, x, j, n)
+                if j == 1:
+                    bnd_bottom(b, x, n)
+                if j == n:
+                    bnd_top(b, x, n)
+                if j > 1:
+                    apply_solids(b, x, fluid, solids[solid_start[j - 1]:solid_start[j]])
+                if j == n:
+                    apply_solids(b, x, fluid, solids[solid_start[n]:solid_start[n + 1]])
+        done += group
+    bnd_corners(x, n)
 
 
 @jit

@@ -46,6 +46,7 @@ from ..kernels.grid import (
     field_summary,
     gauss_seidel,
     gauss_seidel_rb,
+    gauss_seidel_wavefront,
     gauss_seidel_rb_parallel,
     max_abs_divergence,
     set_bnd,
@@ -114,14 +115,20 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         self.fluid = None
         if requires.obstacles:
             self._mask_obstacles(requires.obstacles)
+        wavefront = params.schedule == "wavefront"
         if self.fluid is not None:
             fluid, solids = self.fluid, self.solids
-            self._solve = lambda b, x, x0, a, c, it: ob.gauss_seidel_masked(b, x, x0, a, c, it, fluid, solids)
+            if wavefront:
+                start = np.searchsorted(solids[:, 0], np.arange(side + 3)).astype(np.int64)  # solids are in row order
+                self._solve = lambda b, x, x0, a, c, it: ob.gauss_seidel_masked_wavefront(b, x, x0, a, c, it, fluid,
+                                                                                          solids, start)
+            else:
+                self._solve = lambda b, x, x0, a, c, it: ob.gauss_seidel_masked(b, x, x0, a, c, it, fluid, solids)
             self._advect = lambda b, d, d0, u, v, dt0: ob.advect_masked(b, d, d0, u, v, dt0, fluid, solids)
             self._divergence = lambda u, v, div, p, h: ob.divergence_masked(u, v, div, p, h, fluid, solids)
             self._subtract = lambda u, v, p, h, bx, by: ob.subtract_gradient_masked(u, v, p, h, bx, by, fluid, solids)
         elif params.ordering == "lexicographic":
-            self._solve = gauss_seidel
+            self._solve = gauss_seidel_wavefront if wavefront else gauss_seidel
         elif threads > 1:
             self._solve = partial(_threaded_solve, blocks=int(threads))
         else:

@@ -38,6 +38,11 @@ class EulerianParams(StamParams):
                                   "the back-trace, limited to the traced cells' extremes (second order where the "
                                   "field is smooth; obstacles: linear unless set); linear: Stam's bilinear "
                                   "back-trace (the essay's)")
+    schedule: Literal["wavefront", "plain"] = Field(
+        "wavefront", description="how lexicographic Gauss-Seidel runs its sweeps: wavefront (default, measured): "
+                                 "five sweeps at a time on rows two apart, the plain loop's results bit for bit at "
+                                 "2.4-3.2x its speed; plain: one sweep after another (Stam's loop). Red-black "
+                                 "sweeps are not affected")
 
 
 
