@@ -22,10 +22,13 @@ SETTINGS = [{"iterations": 10}, {"iterations": 10, "warm_start": True}, {"iterat
             {"linear_solver": "multigrid", "cycles": 1},
             {"linear_solver": "multigrid", "cycles": 1, "warm_start": True},
             {"linear_solver": "multigrid", "cycles": 1, "warm_start": True, "ordering": "red-black"},
+            {"linear_solver": "multigrid", "cycles": 1, "warm_start": True, "ordering": "lexicographic",
+             "schedule": "wavefront", "advection": "maccormack"},  # the wavefront smoother (issue 16)
             {"linear_solver": "multigrid", "cycles": 1, "warm_start": True, "ordering": "red-black",
              "advection": "maccormack"}]  # the defaults
-ESSAY = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "warm_start": False, "advection": "linear"}
-"""What a setting leaves unsaid is the essay's (the defaults are the last setting)."""
+ESSAY = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "schedule": "plain", "warm_start": False,
+         "advection": "linear"}
+"""What a setting leaves unsaid is the essay's, Stam's plain loop included (the defaults are the last setting)."""
 MG_SIDE = 1024
 
 
@@ -91,6 +94,7 @@ def main(cc: str = "cc") -> list[dict]:
                      "iterations": setting.get("iterations", "") if "cycles" not in setting else "",
                      "cycles": setting.get("cycles", ""), "warm_start": setting.get("warm_start", False),
                      "ordering": setting.get("ordering", "lexicographic"),
+                     "schedule": setting.get("schedule", "plain") if setting.get("ordering") != "red-black" else "-",
                      "advection": setting.get("advection", "linear"), "median_ms": median,
                      "cost_vs_essay": median / base, "rms_u": error["ghia_rms_u"], "rms_v": error["ghia_rms_v"],
                      "rms": error["ghia_rms"]})

@@ -79,7 +79,7 @@ def test_export_and_nbytes_follow_the_results_contract():
     assert solver.parcels() == 100
 
 
-KERNELS = [grid.set_bnd, grid.gauss_seidel, grid.gauss_seidel_rb, grid.gauss_seidel_rb_parallel, grid.divergence,
+KERNELS = [grid.set_bnd, grid.gauss_seidel, grid.gauss_seidel_wavefront, grid.gauss_seidel_rb, grid.gauss_seidel_rb_parallel, grid.divergence,
            grid.subtract_gradient, grid.copy_into, grid.field_summary, grid.max_abs_divergence, advection.advect,
            advection.advect_maccormack, multigrid.restrict_residual, multigrid.prolong_add]
 ESSAY_SOLVES = {"linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear"}
@@ -100,6 +100,7 @@ def test_kernels_gain_no_signatures_as_n_and_dt_change():
         for ordering, threads in (("lexicographic", 1), ("red-black", 1), ("red-black", 2)):
             frames(8, 0.1, dtype=dtype, ordering=ordering, **ESSAY_SOLVES)
             make_solver(ordering=ordering, threads=threads, dtype=dtype, **ESSAY_SOLVES).step(0.1)
+        frames(8, 0.1, dtype=dtype, ordering="lexicographic", schedule="plain", **ESSAY_SOLVES)
         frames(8, 0.1, dtype=dtype)  # the defaults: multigrid, MacCormack
     before = {k.__name__: len(k.signatures) for k in KERNELS}
     assert all(count == 2 for count in before.values()), {k.__name__: k.signatures for k in KERNELS}  # f32, f64
@@ -109,6 +110,7 @@ def test_kernels_gain_no_signatures_as_n_and_dt_change():
         for dtype in ("float32", "float64"):
             frames(side, dt, dtype=dtype)
             frames(side, dt, dtype=dtype, ordering="lexicographic", **ESSAY_SOLVES)
+            frames(side, dt, dtype=dtype, ordering="lexicographic", schedule="plain", **ESSAY_SOLVES)
     assert {k.__name__: len(k.signatures) for k in KERNELS} == before
 
 
@@ -123,6 +125,7 @@ for ordering, threads in (("lexicographic", 1), ("red-black", 1), ("red-black", 
     solver.step(0.1)
     solver.diagnostics()
 make_solver(side=8, advection="linear").step(0.1)
+make_solver(side=8, ordering="lexicographic", schedule="plain").step(0.1)
 from tests.test_quadtree_solver import QUADTREE_KERNELS
 for algorithm, n in (("sph-brute", 50), ("sph-grid", 50), ("quadtree", 64)):
     solver = build_solver(validate({"name": "x", "algorithm": algorithm, "n": n, "dt": 1e-4,

@@ -69,18 +69,24 @@ def set_bnd(b, x):
         x[n + 1, n + 1] = x[1, 1]
         return
     for k in range(1, n + 1):
-        bnd_sides(b, x, k, n)
-    bnd_bottom(b, x, n)
-    bnd_top(b, x, n)
-    bnd_corners(x, n)
+        wall_ghosts(b, x, k, n)
+    set_corners(x, n)
 
 
-# set_bnd's parts for the walls (every code but PERIODIC): the ghosts of row k, of the bottom
-# row, of the top row, and the corners, each from the fluid cells beside it; the wavefront
-# sweeps call them one row at a time, as each row's last sweep of a group leaves it.
 @jit
-def bnd_sides(b, x, k, n):
-    """The left and right ghosts of row k (x[k, 0], x[k, n + 1]) from row k's fluid cells."""
+def set_corners(x, n):
+    """Each corner the mean of the two ghosts beside it (no stencil reads a corner)."""
+    x[0, 0] = 0.5 * (x[1, 0] + x[0, 1])
+    x[n + 1, 0] = 0.5 * (x[n + 1, 1] + x[n, 0])
+    x[0, n + 1] = 0.5 * (x[0, n] + x[1, n + 1])
+    x[n + 1, n + 1] = 0.5 * (x[n + 1, n] + x[n, n + 1])
+
+
+@jit
+def wall_ghosts(b, x, k, n):
+    """set_bnd's walls (every code but PERIODIC) for row k: its left and right ghosts from its
+    fluid cells, and for k = 1 (k = n) the bottom (top) ghost row from row k. The wavefront
+    sweeps call it as each row's sweep ends; set_bnd calls it for every row, then set_corners."""
     if b >= CHANNEL_X:
         two = x.dtype.type(2.0) if b == CHANNEL_X else x.dtype.type(0.0)
         if b == CHANNEL_X or b == CHANNEL_X0:
@@ -98,36 +104,19 @@ def bnd_sides(b, x, k, n):
     else:
         x[k, 0] = x[k, 1]
         x[k, n + 1] = x[k, n]
-
-
-@jit
-def bnd_bottom(b, x, n):
-    """The bottom ghost row x[0, 1..n] from row 1."""
-    negate = b == CHANNEL_Y or b == LID_X or b == NO_SLIP_Y or b == Y_COMPONENT
-    for k in range(1, n + 1):
-        x[0, k] = -x[1, k] if negate else x[1, k]
-
-
-@jit
-def bnd_top(b, x, n):
-    """The top ghost row x[n + 1, 1..n] from row n (a lid adds its speed)."""
-    if b == LID_X or b == NO_SLIP_Y:
-        lid = x.dtype.type(2.0) if b == LID_X else x.dtype.type(0.0)
-        for k in range(1, n + 1):
-            x[n + 1, k] = lid - x[n, k]
-        return
-    negate = b == CHANNEL_Y or b == Y_COMPONENT
-    for k in range(1, n + 1):
-        x[n + 1, k] = -x[n, k] if negate else x[n, k]
-
-
-@jit
-def bnd_corners(x, n):
-    """Each corner the mean of the two ghosts beside it (no stencil reads a corner)."""
-    x[0, 0] = 0.5 * (x[1, 0] + x[0, 1])
-    x[n + 1, 0] = 0.5 * (x[n + 1, 1] + x[n, 0])
-    x[0, n + 1] = 0.5 * (x[0, n] + x[1, n + 1])
-    x[n + 1, n + 1] = 0.5 * (x[n + 1, n] + x[n, n + 1])
+    if k == 1:
+        negate = b == CHANNEL_Y or b == LID_X or b == NO_SLIP_Y or b == Y_COMPONENT
+        for i in range(1, n + 1):
+            x[0, i] = -x[1, i] if negate else x[1, i]
+    if k == n:
+        if b == LID_X or b == NO_SLIP_Y:
+            lid = x.dtype.type(2.0) if b == LID_X else x.dtype.type(0.0)
+            for i in range(1, n + 1):
+                x[n + 1, i] = lid - x[n, i]
+        else:
+            negate = b == CHANNEL_Y or b == Y_COMPONENT
+            for i in range(1, n + 1):
+                x[n + 1, i] = -x[n, i] if negate else x[n, i]
 
 
 @jit
@@ -186,11 +175,14 @@ def gauss_seidel_wavefront(b, x, x0, a, c_recip, iterations):
     a row's side ghosts are set as a sweep leaves it, the bottom (top) ghost row as it leaves row
     1 (row n), and the corners, which no stencil reads, after the last sweep, all by set_bnd's
     own parts. A group's rows are loaded once for all its sweeps. A periodic box (whose first
-    row reads the last row's previous sweep) runs the plain loop.
+    row reads the last row's previous sweep) runs the sweeps one after another.
     """
     n = x.shape[0] - 2
-    if b == PERIODIC:
-        gauss_seidel(b, x, x0, a, c_recip, iterations)
+    if b == PERIODIC:  # sweep by sweep, the plain loop's order
+        for _ in range(iterations):
+            for j in range(1, n + 1):
+                _sweep_row(x, x0, a, c_recip, j, n)
+            set_bnd(b, x)
         return
     if iterations <= 0:
         return
@@ -206,14 +198,9 @@ def gauss_seidel_wavefront(b, x, x0, a, c_recip, iterations):
                 for k in range(first, last + 1):
                     _sweep_row(x, x0, a, c_recip, t - 2 * k, n)
             for k in range(first, last + 1):
-                j = t - 2 * k
-                bnd_sides(b, x, j, n)
-                if j == 1:
-                    bnd_bottom(b, x, n)
-                if j == n:
-                    bnd_top(b, x, n)
+                wall_ghosts(b, x, t - 2 * k, n)
         done += group
-    bnd_corners(x, n)
+    set_corners(x, n)
 
 
 @jit

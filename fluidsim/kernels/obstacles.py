@@ -15,7 +15,7 @@ import numpy as np
 
 from ._jit import jit
 from .advection import sample_back
-from .grid import PERIODIC, SWEEP_GROUP, bnd_bottom, bnd_corners, bnd_sides, bnd_top, set_bnd
+from .grid import PERIODIC, SWEEP_GROUP, set_bnd, set_corners, wall_ghosts
 
 
 @jit
@@ -100,8 +100,12 @@ def gauss_seidel_masked_wavefront(b, x, x0, a, c_recip, iterations, fluid, solid
     then the ghosts of row j - 1's solids, whose neighbours this sweep has now all passed (and of
     row n's at the last row)."""
     n = x.shape[0] - 2
-    if b == PERIODIC:
-        gauss_seidel_masked(b, x, x0, a, c_recip, iterations, fluid, solids)
+    if b == PERIODIC:  # sweep by sweep, as gauss_seidel_masked
+        for _ in range(iterations):
+            for j in range(1, n + 1):
+                _masked_row(x, x0, a, c_recip, fluid, j, n)
+            set_bnd(b, x)
+            apply_solids(b, x, fluid, solids)
         return
     if iterations <= 0:
         return
@@ -118,17 +122,13 @@ def gauss_seidel_masked_wavefront(b, x, x0, a, c_recip, iterations, fluid, solid
                     _masked_row(x, x0, a, c_recip, fluid, t - MASKED_STRIDE * k, n)
             for k in range(first, last + 1):
                 j = t - MASKED_STRIDE * k
-                bnd_sides(b, x, j, n)
-                if j == 1:
-                    bnd_bottom(b, x, n)
-                if j == n:
-                    bnd_top(b, x, n)
+                wall_ghosts(b, x, j, n)
                 if j > 1:
                     apply_solids(b, x, fluid, solids[solid_start[j - 1]:solid_start[j]])
                 if j == n:
                     apply_solids(b, x, fluid, solids[solid_start[n]:solid_start[n + 1]])
         done += group
-    bnd_corners(x, n)
+    set_corners(x, n)
 
 
 @jit

@@ -41,7 +41,7 @@ class EulerianParams(StamParams):
     schedule: Literal["wavefront", "plain"] = Field(
         "wavefront", description="how lexicographic Gauss-Seidel runs its sweeps: wavefront (default, measured): "
                                  "five sweeps at a time on rows two apart, the plain loop's results bit for bit at "
-                                 "2.4-3.2x its speed; plain: one sweep after another (Stam's loop). Red-black "
+                                 "2.1-2.6x its speed; plain: one sweep after another (Stam's loop). Red-black "
                                  "sweeps are not affected")
 
 
@@ -178,6 +178,8 @@ MEASURED_DEFAULTS: dict[tuple[str, str], str] = {
     ("eulerian", "warm_start"): "cavity 128^2, Re = 100: 10 warm sweeps 4.7% against 11.7% cold, at 0.94x the cost",
     ("eulerian", "advection"): "Taylor-Green 128^2, Re = 100, t = 1: 0.89% velocity error against Stam's 8.5% "
                                "(64^2: 1.8% against 15.6%), converged solves",
+    ("eulerian", "schedule"): "the essay's frame: the plain loop's fields bit for bit at 2.1x its speed at 128^2 and "
+                              "2.6x at 1024^2 (0.53x and 0.39x the C build)",
     ("quadtree", "criterion"): "plume 1024^2 and 2048^2: density within 0.57% and 4.3% of the uniform run at 4.9x "
                                "and 12.6x its speed; the essay's spread thresholds lose 99%",
     ("quadtree", "velocity_tolerance"): "plume trade curve: the loosest tolerance within 5% of the uniform run at "
