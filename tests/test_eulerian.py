@@ -80,7 +80,7 @@ def test_export_and_nbytes_follow_the_results_contract():
 
 
 KERNELS = [grid.set_bnd, grid.gauss_seidel, grid.gauss_seidel_wavefront, grid.gauss_seidel_rb, grid.gauss_seidel_rb_parallel, grid.divergence,
-           grid.subtract_gradient, grid.copy_into, grid.field_summary, grid.max_abs_divergence, advection.advect,
+           grid.subtract_gradient, grid.copy_into, grid.field_summary, grid.max_abs_divergence, advection.advect_walls,
            advection.advect_maccormack, multigrid.restrict_residual, multigrid.prolong_add]
 ESSAY_SOLVES = {"linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear"}
 """The essay's frame (with the ordering left to the test): Gauss-Seidel from zero, Stam's back-trace."""

@@ -12,6 +12,7 @@ from fluidsim.config import validate
 from fluidsim.kernels import cells, sph
 from fluidsim.runner.frames import build_solver
 from fluidsim.solvers.params import SPHParams
+from fluidsim.solvers.sph import _THREADED as SPH_THREADED
 from fluidsim.solvers.sph import BruteForceSPH, LinkedCellSPH
 
 
@@ -204,17 +205,43 @@ SPH_KERNELS = [cells.bin_particles, cells.permute_particles, cells.pairs_cells, 
                sph.compute_density, sph.compute_forces, sph.integrate, sph.max_value, sph.particle_summary]
 
 
-def test_sph_kernels_gain_no_signatures_as_n_and_dt_change():
+@pytest.mark.parametrize("threads", [1, 2])
+def test_sph_kernels_gain_no_signatures_as_n_and_dt_change(threads):
+    """No new specialisation as n and dt change, on one thread (the serial twins) and on two
+    (the parallel kernels)."""
     def run(n, dt, scene, algorithm):
         config = validate({"name": "x", "algorithm": algorithm, "scene": scene, "n": n, "dt": dt})
-        solver = build_solver(config, threads=1)
+        solver = build_solver(config, threads=threads)
         solver.step(config.dt)
         solver.diagnostics()
 
+    kernels = [k.serial if threads == 1 and hasattr(k, "serial") else k for k in SPH_KERNELS]
     for algorithm in ("sph-brute", "sph-grid"):
         run(16, 1e-4, "random", algorithm)
-    before = {k.__name__: len(k.signatures) for k in SPH_KERNELS}
+    before = {k.__name__: len(k.signatures) for k in kernels}
+    assert all(count >= 1 for count in before.values()), before  # the run used these kernels
     for algorithm in ("sph-brute", "sph-grid"):
         for n, dt, scene in ((100, 3e-4, "random"), (37, 1, "dam_break"), (500, 2e-5, "dam_break")):
             run(n, dt, scene, algorithm)
-    assert {k.__name__: len(k.signatures) for k in SPH_KERNELS} == before
+    assert {k.__name__: len(k.signatures) for k in kernels} == before
+
+
+@pytest.mark.parametrize("algorithm", ["sph-brute", "sph-grid"])
+@pytest.mark.parametrize("scene, solver", [("dam_break", {"formulation": "mueller"}),
+                                           ("dam_break", {"formulation": "wcsph"}),
+                                           ("taylor_green", {"formulation": "wcsph", "viscosity": 0.01})])
+def test_one_thread_runs_the_serial_twins_with_the_same_bits_as_two(algorithm, scene, solver):
+    """threads = 1 compiles no parallel kernel (the twins: same source, no parfor lowering), and
+    every particle's state is the same bits as on two threads (a prange loop's items are independent)."""
+    out = []
+    for threads in (1, 2):
+        cfg = validate({"name": "t", "algorithm": algorithm, "scene": scene, "n": 256, "dt": 0.004,
+                        "solver": {"substeps": 3, **solver}})
+        state = build_solver(cfg, threads=threads)
+        for _ in range(4):
+            state.step(cfg.dt)
+        out.append(state.export())
+        twins = [getattr(state, "_" + k.__name__) for k in SPH_THREADED]
+        assert all((k is kernel.serial) == (threads == 1) for k, kernel in zip(twins, SPH_THREADED))
+    for key in ("x", "y", "vx", "vy", "rho"):
+        assert np.array_equal(out[0][key].view(np.uint8), out[1][key].view(np.uint8)), key

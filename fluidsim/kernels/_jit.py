@@ -9,6 +9,7 @@ empty folder for ``jit: cold`` and at ``default_cache_dir()`` for ``jit: cached`
 that did not set it (tests, benchmarks, a notebook) also uses ``default_cache_dir()``.
 """
 import os
+import types
 
 import numba
 from numba import njit, prange  # noqa: F401  (prange re-exported for kernels)
@@ -19,7 +20,27 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
     numba.config.CACHE_DIR = str(default_cache_dir())
 
 jit = njit(**JIT_FLAGS)
-jit_parallel = njit(**PARALLEL_FLAGS)
+
+
+def jit_parallel(function):
+    """A threaded kernel (``parallel=True``, ``prange`` over independent items) with a serial
+    twin as its ``.serial``: the same source compiled without threads, for runs with one
+    thread, where the parallel lowering only costs compile time (pairs_cells: 1.9 s against
+    0.64 s). The twin is a copy of the function under the name ``<name>_serial``, so numba's
+    cache (whose index ignores compile flags) keeps the two apart. Both compile on first call."""
+    twin = types.FunctionType(function.__code__, function.__globals__, function.__name__ + "_serial",
+                              function.__defaults__, function.__closure__)
+    twin.__qualname__ = function.__qualname__ + "_serial"
+    twin.__doc__ = function.__doc__
+    dispatcher = njit(**PARALLEL_FLAGS)(function)
+    dispatcher.serial = njit(**JIT_FLAGS)(twin)
+    return dispatcher
+
+
+def for_threads(kernel, threads: int):
+    """``kernel`` where a run has 2+ threads, else its serial twin (same results, bit for bit:
+    a prange loop's items are independent)."""
+    return kernel if threads > 1 else kernel.serial
 
 
 @jit

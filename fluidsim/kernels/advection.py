@@ -77,23 +77,42 @@ def advect(b, d, d0, u, v, dt0):
     d, d0, u, v: (n+2, n+2); d is written (boundary via set_bnd(b, d)); d0, u, v read only.
     Arithmetic stays in the arrays' dtype (``ftype``): ``int - float32`` would promote to
     float64 and make a float32 advection compute, convert and run at half vector width.
+    A solver that knows its box calls ``advect_walls`` or ``advect_wrapped`` directly, so a
+    box with walls never compiles the periodic trace.
     """
+    if b == PERIODIC:
+        advect_wrapped(b, d, d0, u, v, dt0)
+    else:
+        advect_walls(b, d, d0, u, v, dt0)
+
+
+@jit
+def advect_walls(b, d, d0, u, v, dt0):
+    """``advect`` in a box with walls (b != PERIODIC): the trace clamped to [0.5, n + 0.5]."""
     n = d.shape[0] - 2
     ftype = d0.dtype.type
     half = ftype(0.5)
     one = ftype(1.0)
     upper = ftype(n) + half
-    if b == PERIODIC:
-        side = ftype(n)
-        for j in range(1, n + 1):
-            fj = ftype(j)
-            for i in range(1, n + 1):
-                d[j, i] = sample_wrapped(d0, u, v, j, i, fj, ftype(i), dt0, half, side, one)
-    else:
-        for j in range(1, n + 1):
-            fj = ftype(j)
-            for i in range(1, n + 1):
-                d[j, i] = sample_back(d0, u, v, j, i, fj, ftype(i), dt0, half, upper, one)
+    for j in range(1, n + 1):
+        fj = ftype(j)
+        for i in range(1, n + 1):
+            d[j, i] = sample_back(d0, u, v, j, i, fj, ftype(i), dt0, half, upper, one)
+    set_bnd(b, d)
+
+
+@jit
+def advect_wrapped(b, d, d0, u, v, dt0):
+    """``advect`` in a periodic box (b = PERIODIC): the trace wrapped into [0.5, n + 0.5)."""
+    n = d.shape[0] - 2
+    ftype = d0.dtype.type
+    half = ftype(0.5)
+    one = ftype(1.0)
+    side = ftype(n)
+    for j in range(1, n + 1):
+        fj = ftype(j)
+        for i in range(1, n + 1):
+            d[j, i] = sample_wrapped(d0, u, v, j, i, fj, ftype(i), dt0, half, side, one)
     set_bnd(b, d)
 
 

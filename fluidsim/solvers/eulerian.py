@@ -26,7 +26,7 @@ import numpy as np
 
 from ..kernels import multigrid as mg
 from ..kernels import obstacles as ob
-from ..kernels.advection import advect, advect_maccormack
+from ..kernels.advection import advect_maccormack, advect_walls, advect_wrapped
 from ..kernels.grid import (
     CHANNEL_P,
     HOMOGENEOUS,
@@ -106,7 +106,9 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
             self.sink = np.zeros(shape, dtype)
             self.sink[1:-1, 1:-1] = fields["density_sink"]
         self._buoyancy = float(fields.get("buoyancy", 0.0))
-        self._advect, self._divergence, self._subtract = advect, divergence, subtract_gradient
+        # the box decides the back-trace: a box with walls never compiles the periodic one
+        self._advect = advect_wrapped if requires.periodic else advect_walls
+        self._divergence, self._subtract = divergence, subtract_gradient
         if params.advection == "maccormack":
             back = np.zeros(shape, dtype)  # the backward trace's scratch
             self._advect = lambda b, d, d0, u, v, dt0: advect_maccormack(b, d, d0, u, v, dt0, back)

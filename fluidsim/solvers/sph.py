@@ -25,10 +25,15 @@ from ..kernels.sph import (WALLS_OPEN, WALLS_PERIODIC, WALLS_REFLECT, collide_ci
                            integrate, max_value, particle_summary, shift_particles)
 from ..kernels.wcsph import (GAMMA, box_walls, continuity, integrate_wcsph, internal_energy,
                              lattice_gradient_moment, wall_pressure, wcsph_forces)
+from ..kernels._jit import for_threads
 from ..scenes import Requirements
 from .base import Solver, Stage
 from .params import SPHParams
 from .stages import artificial_viscosity_of, shift_passes_of, shifting_of
+
+_THREADED = (compute_density, compute_forces, shift_particles, continuity, wall_pressure, wcsph_forces, pairs_brute,
+             pairs_cells, permute_particles, permute_values)
+"""The parallel kernels of the stages: each solver takes them, or their serial twins (threads = 1)."""
 
 AUTO_VISCOSITY_ALPHA = 0.5
 """``viscosity: auto`` is nu = alpha h c0 / 8; 0.1 left a resting column jittering forever."""
@@ -114,6 +119,9 @@ class _SPH(Solver):
                 base = 1.0 + params.rest_density * np.asarray(head, np.float64) / self.tait_b_value
                 self.rho[:n] = np.where(base > 0.0, params.rest_density * np.abs(base) ** (1.0 / GAMMA),
                                         0.5 * params.rest_density)
+        # the threaded kernels, or their serial twins on one thread (no parallel compile)
+        for kernel in _THREADED:
+            setattr(self, "_" + kernel.__name__, for_threads(kernel, threads))
         self._shift = None  # the shifts' scratch, made on first use
         self.last_substeps = 1
         self.frame_dt = float("nan")
@@ -139,7 +147,7 @@ class _SPH(Solver):
             self._shift = (np.zeros(self.n, self.x.dtype), np.zeros(self.n, self.x.dtype))
         coefficient = self.ftype(shifting_of(self.params, self.requires) * self.h_value ** 2)
         for _ in range(shift_passes_of(self.params)):
-            shift_particles(self.x, self.y, self.rho, self.offsets, self.neighbours, self.mass, self.h, self.spiky,
+            self._shift_particles(self.x, self.y, self.rho, self.offsets, self.neighbours, self.mass, self.h, self.spiky,
                             coefficient, self.period, self.size, *self._shift)
 
     def obstacles(self, dt: float) -> None:
@@ -161,11 +169,11 @@ class _SPH(Solver):
             self.neighbours = empty_neighbours(int(total * 1.25) + 16)
 
     def density(self, dt: float) -> None:
-        compute_density(self.x, self.y, self.offsets, self.neighbours, self.mass, self.h2, self.poly6,
+        self._compute_density(self.x, self.y, self.offsets, self.neighbours, self.mass, self.h2, self.poly6,
                         self.rest_density, self.stiffness, self.rho, self.p, self.period)
 
     def forces(self, dt: float) -> None:
-        compute_forces(self.x, self.y, self.vx, self.vy, self.rho, self.p, self.offsets, self.neighbours, self.mass,
+        self._compute_forces(self.x, self.y, self.vx, self.vy, self.rho, self.p, self.offsets, self.neighbours, self.mass,
                        self.h, self.spiky, self.visc, self.mu, self.gx, self.gy, self.ax, self.ay, self.a2, self.period)
 
     def integrate(self, dt: float) -> None:
@@ -175,7 +183,7 @@ class _SPH(Solver):
     # -- wcsph stages -------------------------------------------------------------------
     def wcsph_density(self, dt: float) -> None:
         """wcsph: the density's step (continuity and diffusion), then the fluid's pressure (Tait)."""
-        continuity(self.x, self.y, self.vx, self.vy, self.rho, self.p, self.ids, self.n, self.offsets,
+        self._continuity(self.x, self.y, self.vx, self.vy, self.rho, self.p, self.ids, self.n, self.offsets,
                    self.neighbours, self.mass, self.h, self.wendland_gradient, self.smoothing, self.diffusion,
                    self.hydrostatic, self.gx, self.gy, self.rest_density, self.tait_b, self.ftype(dt),
                    self.dynamic_walls, self.drho, self.period)
@@ -184,12 +192,12 @@ class _SPH(Solver):
         """wcsph: the wall particles' pressure and density from the fluid's (Adami et al. 2012);
         nothing in open space (dam_break with walls: false)."""
         if self.n_walls and not self.dynamic_walls:
-            wall_pressure(self.x, self.y, self.rho, self.p, self.ids, self.n, self.offsets, self.neighbours, self.h,
+            self._wall_pressure(self.x, self.y, self.rho, self.p, self.ids, self.n, self.offsets, self.neighbours, self.h,
                           self.wendland, self.gx, self.gy, self.rest_density, self.tait_b)
 
     def wcsph_forces(self, dt: float) -> None:
         """wcsph: pressure, viscous and body accelerations from the stepped density."""
-        wcsph_forces(self.x, self.y, self.vx, self.vy, self.rho, self.p, self.ids, self.n, self.offsets,
+        self._wcsph_forces(self.x, self.y, self.vx, self.vy, self.rho, self.p, self.ids, self.n, self.offsets,
                      self.neighbours, self.mass, self.h, self.wendland_gradient, self.smoothing, self.alpha_c0,
                      self.four_nu, self.gx, self.gy, self.ax, self.ay, self.a2, self.period)
 
@@ -297,9 +305,9 @@ class BruteForceSPH(_SPH):
     name = "sph-brute"
 
     def find_neighbours(self, dt: float) -> None:
-        pairs_brute(self.x, self.y, self.ids, self.n, self.h2, self.counts, self.offsets, self.neighbours, False, self.period)
+        self._pairs_brute(self.x, self.y, self.ids, self.n, self.h2, self.counts, self.offsets, self.neighbours, False, self.period)
         self._ensure_capacity()
-        pairs_brute(self.x, self.y, self.ids, self.n, self.h2, self.counts, self.offsets, self.neighbours, True, self.period)
+        self._pairs_brute(self.x, self.y, self.ids, self.n, self.h2, self.counts, self.offsets, self.neighbours, True, self.period)
 
 
 class LinkedCellSPH(_SPH):
@@ -331,16 +339,16 @@ class LinkedCellSPH(_SPH):
         bin_particles(self.x, self.y, self.ids, self.n, self.cell_size, self.cells_x, self.cells_y, self.cell,
                       self.cell_count, self.cell_fluid, self.cell_start, self.order)
         spare = self._spare
-        permute_particles(self.order, self.x, self.y, self.vx, self.vy, self.ids,
+        self._permute_particles(self.order, self.x, self.y, self.vx, self.vy, self.ids,
                           spare["x"], spare["y"], spare["vx"], spare["vy"], spare["ids"])
         if self.wcsph:  # the continuity density is state: it moves with its particle
-            permute_values(self.order, self.rho, spare["rho"])
+            self._permute_values(self.order, self.rho, spare["rho"])
         for key in self._carried:
             current = getattr(self, key)
             setattr(self, key, spare[key])
             spare[key] = current
         search = (self.x, self.y, self.ids, self.n, self.h2, self.cell_size, self.cells_x, self.cells_y,
                   self.cell_start, self.cell_count, self.cell_fluid, self.counts)
-        pairs_cells(*search, self.offsets, self.neighbours, False, self.period)
+        self._pairs_cells(*search, self.offsets, self.neighbours, False, self.period)
         self._ensure_capacity()
-        pairs_cells(*search, self.offsets, self.neighbours, True, self.period)
+        self._pairs_cells(*search, self.offsets, self.neighbours, True, self.period)
