@@ -122,8 +122,13 @@ def advect_maccormack(b, d, d0, u, v, dt0, back):
     is scratch of d's shape. Forward: d = A(d0) (``advect``). Backward: back = A(d) along
     (-u, -v). Corrected: d + (d0 - back) / 2, clamped to [min, max] of the four cells of d0 the
     forward step interpolated (a convex combination's range: no new extremum, for any dt)."""
-    advect(b, d, d0, u, v, dt0)
-    advect(b, back, d, u, v, -dt0)
+    periodic = b == PERIODIC
+    if periodic:  # the two traces directly (not through ``advect``: one function fewer to compile)
+        advect_wrapped(b, d, d0, u, v, dt0)
+        advect_wrapped(b, back, d, u, v, -dt0)
+    else:
+        advect_walls(b, d, d0, u, v, dt0)
+        advect_walls(b, back, d, u, v, -dt0)
     n = d.shape[0] - 2
     ftype = d0.dtype.type
     half = ftype(0.5)
@@ -131,7 +136,6 @@ def advect_maccormack(b, d, d0, u, v, dt0, back):
     corr = ftype(0.5)
     upper = ftype(n) + half
     side = ftype(n)
-    periodic = b == PERIODIC
     for j in range(1, n + 1):
         fj = ftype(j)
         for i in range(1, n + 1):
