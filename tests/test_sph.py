@@ -201,7 +201,8 @@ def test_jit_off_gives_the_same_particles_as_jit_on(algorithm, tmp_path, worker_
             np.testing.assert_allclose(off[key], on, rtol=1e-10, atol=1e-12)
 
 
-SPH_KERNELS = [cells.bin_particles, cells.permute_particles, cells.pairs_cells, cells.pairs_brute, cells.prefix_offsets,
+SPH_KERNELS = [cells.bin_particles, cells.permute_particles, cells.pairs_cells, cells.pairs_brute, cells.compact_rows,
+               cells.prefix_offsets,
                sph.compute_density, sph.compute_forces, sph.integrate, sph.max_value, sph.particle_summary]
 
 
@@ -245,3 +246,23 @@ def test_one_thread_runs_the_serial_twins_with_the_same_bits_as_two(algorithm, s
         assert all((k is kernel.serial) == (threads == 1) for k, kernel in zip(twins, SPH_THREADED))
     for key in ("x", "y", "vx", "vy", "rho"):
         assert np.array_equal(out[0][key].view(np.uint8), out[1][key].view(np.uint8)), key
+
+
+def test_a_crowd_wider_than_the_search_rows_widens_them_and_loses_no_pair():
+    """The one-pass searches write each particle's neighbours into a row of fixed width (32 at
+    first); a crowd of 150 particles inside one support overflows it, the rows widen and the
+    search runs again: every pair within h is listed, by both searches, as numpy finds them."""
+    rng = np.random.default_rng(5)
+    x = np.concatenate([0.5 + 0.01 * rng.random(150), rng.random(50)])
+    y = np.concatenate([0.5 + 0.01 * rng.random(150), rng.random(50)])
+    state = particles(x, y, gravity=(0.0, 0.0), walls=False)
+    brute, grid = pair(state, substeps=1)
+    d2 = (x[:, None] - x[None, :]) ** 2 + (y[:, None] - y[None, :]) ** 2
+    expected = [set(np.flatnonzero((row < brute.h_value ** 2) & (np.arange(len(x)) != i)).tolist())
+                for i, row in enumerate(d2)]
+    assert max(len(s) for s in expected) > 32
+    for solver in (brute, grid):
+        assert solver.width == 32
+        solver.find_neighbours(0.0)
+        assert solver.width > max(len(s) for s in expected) - 1
+        assert solver.neighbour_sets() == expected

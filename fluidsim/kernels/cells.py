@@ -9,6 +9,10 @@ Linked cells (Desbrun & Gascuel 1996, the essay's section 2.6) are flat arrays: 
 particle, a counting sort into ``cell_start``/``cell_count``, and the particle data permuted
 into cell order, so a cell's particles are contiguous in memory.
 
+Each search is one pass: a particle's neighbours go to a private row of fixed width (no count
+pass first: it cost as much as the pass that writes), the widths are checked, and
+``compact_rows`` packs the rows into the list, in the same order as before.
+
 ``period`` (a float) makes the box periodic with that side: distances are minimum images
 (``periodic.wrap``) and the cells around a particle wrap round the box, so both searches still find the
 same pairs; None (a box with walls, or open space) compiles the same kernels without either.
@@ -103,22 +107,23 @@ def _around(c, offset, cells, periodic):
 
 @jit_parallel
 def pairs_cells(x, y, ids, nfluid, h2, cell_size, cells_x, cells_y, cell_start, cell_count, cell_fluid, counts,
-                offsets, neighbours, fill, period):
-    """Neighbours of every particle over the 3x3 cells around it (particle data in cell order).
+                rows, width, period):
+    """Neighbours of every particle over the 3x3 cells around it (particle data in cell order), in
+    one pass: particle i's, in cell order, go to rows[i * width:], the first ``width`` of them,
+    and counts[i] = how many there are (more than ``width``: the caller widens the rows and
+    searches again). ``compact_rows`` then packs them into the CSR list.
 
-    fill=False: counts[i] = number of j != i with |x_i - x_j|^2 < h^2.
-    fill=True:  write them, in cell order, into neighbours[offsets[i]:offsets[i+1]].
     period (not None): a periodic box of that side; the 3x3 cells wrap (each cell visited once,
     however few cells a side has) and distances are minimum images.
     ids >= nfluid are wall particles (WCSPH's boundary): their pairs with each other are left out,
     as no kernel reads them (a wall's row holds its fluid neighbours only), and a wall's search
     skips the cells that hold no fluid (``cell_fluid``: most walls are far from the fluid).
-    One kernel for both passes: each parallel kernel costs ~0.8 s to compile.
     """
     n = x.shape[0]
     periodic = period is not None
     span_x = min(3, cells_x) if periodic else 3
     span_y = min(3, cells_y) if periodic else 3
+    room = np.uint64(width)
     for i in prange(n):
         xi = x[i]
         yi = y[i]
@@ -126,8 +131,8 @@ def pairs_cells(x, y, ids, nfluid, h2, cell_size, cells_x, cells_y, cell_start, 
         fluid = ids[i] < nfluid
         cx = _cell_of(xi, cell_size, cells_x)
         cy = _cell_of(yi, cell_size, cells_y)
-        found = 0
-        k = np.uint64(offsets[i])
+        base = me * room
+        k = np.uint64(0)
         for oy in range(span_y):
             ny = _around(cy, oy, cells_y, periodic)
             if ny < 0:
@@ -145,44 +150,52 @@ def pairs_cells(x, y, ids, nfluid, h2, cell_size, cells_x, cells_y, cell_start, 
                     dx = wrap(xi - x[j], period)
                     dy = wrap(yi - y[j], period)
                     if dx * dx + dy * dy < h2 and j != me and (fluid or ids[j] < nfluid):
-                        if fill:
-                            neighbours[k] = j
-                            k += np.uint64(1)
-                        else:
-                            found += 1
+                        if k < room:
+                            rows[base + k] = j
+                        k += np.uint64(1)
                     j += np.uint64(1)
-        if not fill:
-            counts[i] = found
+        counts[i] = k
 
 
 @jit_parallel
-def pairs_brute(x, y, ids, nfluid, h2, counts, offsets, neighbours, fill, period):
-    """Neighbours of every particle by testing every other (the essay's O(n^2) search);
-    fill=False counts them into counts, fill=True writes them, j ascending; period (not None):
-    minimum images in a periodic box of that side; pairs of two wall particles (ids >= nfluid)
-    left out, as in ``pairs_cells``."""
+def pairs_brute(x, y, ids, nfluid, h2, counts, rows, width, period):
+    """Neighbours of every particle by testing every other (the essay's O(n^2) search), j
+    ascending, in one pass into rows of ``width`` as ``pairs_cells``; period (not None): minimum
+    images in a periodic box of that side; pairs of two wall particles (ids >= nfluid) left out."""
     n = x.shape[0]
+    room = np.uint64(width)
     for i in prange(n):
         xi = x[i]
         yi = y[i]
         me = np.uint64(i)
         fluid = ids[i] < nfluid
-        found = 0
-        k = np.uint64(offsets[i])
+        base = me * room
+        k = np.uint64(0)
         j = np.uint64(0)
         stop = np.uint64(n)
         while j < stop:
             dx = wrap(xi - x[j], period)
             dy = wrap(yi - y[j], period)
             if dx * dx + dy * dy < h2 and j != me and (fluid or ids[j] < nfluid):
-                if fill:
-                    neighbours[k] = j
-                    k += np.uint64(1)
-                else:
-                    found += 1
+                if k < room:
+                    rows[base + k] = j
+                k += np.uint64(1)
             j += np.uint64(1)
-        if not fill:
-            counts[i] = found
+        counts[i] = k
+
+
+@jit_parallel
+def compact_rows(rows, width, offsets, neighbours):
+    """neighbours[offsets[i]:offsets[i+1]] = the first (offsets[i+1] - offsets[i]) of row i."""
+    room = np.uint64(width)
+    for i in prange(offsets.shape[0] - 1):
+        start = np.uint64(offsets[i])
+        count = np.uint64(offsets[i + 1]) - start
+        base = np.uint64(i) * room
+        k = np.uint64(0)
+        while k < count:
+            neighbours[start + k] = rows[base + k]
+            k += np.uint64(1)
 
 
 @jit

@@ -19,8 +19,8 @@ import math
 
 import numpy as np
 
-from ..kernels.cells import (bin_particles, empty_neighbours, pairs_brute, pairs_cells, permute_particles, permute_values,
-                             prefix_offsets)
+from ..kernels.cells import (NEIGHBOUR_DTYPE, bin_particles, compact_rows, empty_neighbours, pairs_brute, pairs_cells,
+                             permute_particles, permute_values, prefix_offsets)
 from ..kernels.sph import (WALLS_OPEN, WALLS_PERIODIC, WALLS_REFLECT, collide_circles, compute_density, compute_forces,
                            integrate, max_value, particle_summary, shift_particles)
 from ..kernels.wcsph import (GAMMA, box_walls, continuity, integrate_wcsph, internal_energy,
@@ -32,7 +32,7 @@ from .params import SPHParams
 from .stages import artificial_viscosity_of, shift_passes_of, shifting_of
 
 _THREADED = (compute_density, compute_forces, shift_particles, continuity, wall_pressure, wcsph_forces, pairs_brute,
-             pairs_cells, permute_particles, permute_values)
+             pairs_cells, compact_rows, permute_particles, permute_values)
 """The parallel kernels of the stages: each solver takes them, or their serial twins (threads = 1)."""
 
 AUTO_VISCOSITY_ALPHA = 0.5
@@ -76,6 +76,8 @@ class _SPH(Solver):
         self.counts = np.zeros(total, np.int64)
         self.offsets = np.zeros(total + 1, np.int64)
         self.neighbours = empty_neighbours(16 * total)
+        self.width = 32  # a search's row per particle (widened when a particle has more neighbours)
+        self.rows = np.empty(total * self.width, NEIGHBOUR_DTYPE)
         # Mueller's density sum puts the lattice at rest density with m = rho0 x its area;
         # WCSPH's continuity density starts at rho0 (or the scene's pressure), m = rho0 spacing^2
         # over the lattice's gradient moment (exact gradients on the lattice)
@@ -163,10 +165,20 @@ class _SPH(Solver):
         self.last_substeps, self.frame_dt = count, dt
         return count, dt / count
 
-    def _ensure_capacity(self) -> None:
+    def _search(self, search, *args) -> None:
+        """Run a one-pass search into rows of ``self.width`` (widening them and searching again
+        if a particle has more neighbours, rarely), then pack the rows into the CSR list."""
+        while True:
+            search(*args, self.counts, self.rows, self.width, self.period)
+            widest = int(self.counts.max()) if self.counts.shape[0] else 0
+            if widest <= self.width:
+                break
+            self.width = widest + widest // 4 + 4
+            self.rows = np.empty(self.counts.shape[0] * self.width, NEIGHBOUR_DTYPE)
         total = prefix_offsets(self.counts, self.offsets)
         if total > self.neighbours.shape[0]:
             self.neighbours = empty_neighbours(int(total * 1.25) + 16)
+        self._compact_rows(self.rows, self.width, self.offsets, self.neighbours)
 
     def density(self, dt: float) -> None:
         self._compute_density(self.x, self.y, self.offsets, self.neighbours, self.mass, self.h2, self.poly6,
@@ -305,9 +317,7 @@ class BruteForceSPH(_SPH):
     name = "sph-brute"
 
     def find_neighbours(self, dt: float) -> None:
-        self._pairs_brute(self.x, self.y, self.ids, self.n, self.h2, self.counts, self.offsets, self.neighbours, False, self.period)
-        self._ensure_capacity()
-        self._pairs_brute(self.x, self.y, self.ids, self.n, self.h2, self.counts, self.offsets, self.neighbours, True, self.period)
+        self._search(self._pairs_brute, self.x, self.y, self.ids, self.n, self.h2)
 
 
 class LinkedCellSPH(_SPH):
@@ -347,8 +357,5 @@ class LinkedCellSPH(_SPH):
             current = getattr(self, key)
             setattr(self, key, spare[key])
             spare[key] = current
-        search = (self.x, self.y, self.ids, self.n, self.h2, self.cell_size, self.cells_x, self.cells_y,
-                  self.cell_start, self.cell_count, self.cell_fluid, self.counts)
-        self._pairs_cells(*search, self.offsets, self.neighbours, False, self.period)
-        self._ensure_capacity()
-        self._pairs_cells(*search, self.offsets, self.neighbours, True, self.period)
+        self._search(self._pairs_cells, self.x, self.y, self.ids, self.n, self.h2, self.cell_size, self.cells_x,
+                     self.cells_y, self.cell_start, self.cell_count, self.cell_fluid)
