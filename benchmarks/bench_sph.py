@@ -108,6 +108,36 @@ def slope(ns, ms):
     return float(np.polyfit(x, y, 1)[0])
 
 
+DISORDERED_N = (16384, 65536)
+"""Sizes of the disordered comparison: the dam break after WARM_STEPS steps from rest."""
+WARM_STEPS, DISORDERED_STEPS = 2000, 40
+
+
+def disordered_rows(lib) -> list[dict]:
+    """The dense dam break once its column has started to fall (WARM_STEPS steps at half the
+    bound, in this process), then C and fluidsim from that one state, DISORDERED_STEPS steps
+    each, alternating in blocks: the state a run spends its time in, where the particles in a
+    cell no longer sit on a lattice (a search's hits are then no longer predictable)."""
+    rows = []
+    for n in DISORDERED_N:
+        state = solver_for("sph-grid", "dam_break", n)
+        dt = 0.5 * state.dt_limit()
+        for _ in range(WARM_STEPS):
+            state.step(dt)
+        dt = 0.5 * state.dt_limit()
+        c = CSPH(lib, state, "cells")
+        ours, theirs = [], []
+        for _ in range(4):
+            theirs += time_frames(lambda: c.step(dt), DISORDERED_STEPS // 4)
+            ours += time_frames(lambda: state.step(dt), DISORDERED_STEPS // 4)
+        c.close()
+        rows.append({"scene": "dam_break (after %d steps)" % WARM_STEPS, "n": n, "c_ms": statistics.median(theirs),
+                     "fluidsim_ms": statistics.median(ours),
+                     "ratio": statistics.median(ours) / statistics.median(theirs)})
+        print(rows[-1], flush=True)
+    return rows
+
+
 def main(cc: str) -> dict:
     lib = load_c(build_c(cc, "sph.c", "libsph.so"))
     checks = check_same_algorithm(lib)
@@ -145,12 +175,13 @@ def main(cc: str) -> dict:
         threads.append({"scene": scene, "n": n, "fluidsim_1t_ms": one, "fluidsim_2t_ms": two, "fluidsim_speedup": one / two,
                         "c_1t_ms": c1, "c_2t_ms": c2, "c_speedup": c1 / c2})
         print(markdown_table(threads[-1:], list(threads[-1])), flush=True)
+    mixed = disordered_rows(lib)
     cache = primed_cache(config("sph-grid", "random", 1024, 1e-4, 1))
     cached = fluidsim_trial(config("sph-grid", "random", 16384, 1e-4, 20), "cached", cache)
     slopes = {scene: slope([r["n"] for r in rows if r["scene"] == scene and r["algorithm"] == "sph-grid" and r["n"] >= 16384],
                            [r["fluidsim_ms"] for r in rows if r["scene"] == scene and r["algorithm"] == "sph-grid" and r["n"] >= 16384])
               for scene in ("random", "dam_break")}
-    write_tables({"sph": rows, "sph-threads": threads, "sph-check": checks})
+    write_tables({"sph": rows, "sph-threads": threads, "sph-check": checks, "sph-disordered": mixed})
     grid16 = next(r for r in rows if r["scene"] == "random" and r["algorithm"] == "sph-grid" and r["n"] == 16384)
     notes = [
         "C and fluidsim compute the same particles (20 steps, N = 2000): max relative difference "
@@ -159,13 +190,15 @@ def main(cc: str) -> dict:
         + ", ".join(f"{scene} {value:.2f}" for scene, value in slopes.items()),
         f"sph-grid at 16384 (random): {grid16['fluidsim_ms']:.2f} ms, {ESSAY_GRID_16384_MS / grid16['fluidsim_ms']:.0f}x "
         f"faster than the essay's {ESSAY_GRID_16384_MS} ms",
+        "disordered dense dam break (in process, the same state for both): "
+        + ", ".join(f"n = {r['n']}: {r['fluidsim_ms']:.2f} ms against C's {r['c_ms']:.2f} ({r['ratio']:.2f}x)" for r in mixed),
         f"cached process, sph-grid random 16384: frame 1 {cached['first_frame_ms']:.1f} ms "
         f"(JIT {cached['first_frame_jit_ms']:.1f} ms in the frame, {cached['setup_jit_ms']:.1f} ms while building the solver)",
     ]
     publish("sph", "SPH step, float64, 1 thread, one step per frame (ms, steady-state medians)", rows,
             ["scene", "algorithm", "n", "mean_neighbours", "c_ms", "fluidsim_ms", "ratio", "c_insertion_ms",
              "ratio_to_insertion", "cold_first_ms", "cold_jit_ms"], "sph-grid, 2 threads against 1", threads, notes)
-    return {"rows": rows, "threads": threads, "checks": checks}
+    return {"rows": rows, "threads": threads, "checks": checks, "disordered": mixed}
 
 
 if __name__ == "__main__":

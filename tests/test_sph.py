@@ -266,3 +266,17 @@ def test_a_crowd_wider_than_the_search_rows_widens_them_and_loses_no_pair():
         solver.find_neighbours(0.0)
         assert solver.width > max(len(s) for s in expected) - 1
         assert solver.neighbour_sets() == expected
+
+
+def test_rows_exactly_full_keep_their_last_neighbour():
+    """33 particles within 0.8 h of each other: every particle has exactly 32 neighbours, the
+    rows' width, so the search's writes past a full row must land in its spare slot, not on its
+    last neighbour (hypothesis found this once)."""
+    angles = np.linspace(0.0, 2.0 * np.pi, 32, endpoint=False)
+    x = np.concatenate([[0.5], 0.5 + 0.04 * np.cos(angles)])
+    y = np.concatenate([[0.5], 0.5 + 0.04 * np.sin(angles)])
+    brute, grid = pair(particles(x, y, gravity=(0.0, 0.0), walls=False), substeps=1)
+    expected = [set(range(33)) - {i} for i in range(33)]
+    for solver in (brute, grid):
+        solver.find_neighbours(0.0)
+        assert solver.width == 32 and solver.neighbour_sets() == expected

@@ -109,9 +109,11 @@ def _around(c, offset, cells, periodic):
 def pairs_cells(x, y, ids, nfluid, h2, cell_size, cells_x, cells_y, cell_start, cell_count, cell_fluid, counts,
                 rows, width, period):
     """Neighbours of every particle over the 3x3 cells around it (particle data in cell order), in
-    one pass: particle i's, in cell order, go to rows[i * width:], the first ``width`` of them,
-    and counts[i] = how many there are (more than ``width``: the caller widens the rows and
-    searches again). ``compact_rows`` then packs them into the CSR list.
+    one pass: particle i's, in cell order, go to its row rows[i * (width + 1):], the first
+    ``width`` of them, and counts[i] = how many there are (more than ``width``: the caller widens
+    the rows and searches again). Every candidate is written, at the next free slot or the row's
+    spare last slot, and only hits advance: no branch on the distance test, whose outcome a
+    disordered state makes unpredictable. ``compact_rows`` then packs the rows into the CSR list.
 
     period (not None): a periodic box of that side; the 3x3 cells wrap (each cell visited once,
     however few cells a side has) and distances are minimum images.
@@ -124,6 +126,7 @@ def pairs_cells(x, y, ids, nfluid, h2, cell_size, cells_x, cells_y, cell_start, 
     span_x = min(3, cells_x) if periodic else 3
     span_y = min(3, cells_y) if periodic else 3
     room = np.uint64(width)
+    stride = room + np.uint64(1)  # a spare slot after each row takes the writes past it
     for i in prange(n):
         xi = x[i]
         yi = y[i]
@@ -131,7 +134,7 @@ def pairs_cells(x, y, ids, nfluid, h2, cell_size, cells_x, cells_y, cell_start, 
         fluid = ids[i] < nfluid
         cx = _cell_of(xi, cell_size, cells_x)
         cy = _cell_of(yi, cell_size, cells_y)
-        base = me * room
+        base = me * stride
         k = np.uint64(0)
         for oy in range(span_y):
             ny = _around(cy, oy, cells_y, periodic)
@@ -149,10 +152,11 @@ def pairs_cells(x, y, ids, nfluid, h2, cell_size, cells_x, cells_y, cell_start, 
                 while j < stop:
                     dx = wrap(xi - x[j], period)
                     dy = wrap(yi - y[j], period)
-                    if dx * dx + dy * dy < h2 and j != me and (fluid or ids[j] < nfluid):
-                        if k < room:
-                            rows[base + k] = j
-                        k += np.uint64(1)
+                    hit = (dx * dx + dy * dy < h2) & (j != me)
+                    if not fluid:
+                        hit = hit & (ids[j] < nfluid)
+                    rows[base + (k if k < room else room)] = j  # every candidate: no branch on the test
+                    k += np.uint64(hit)
                     j += np.uint64(1)
         counts[i] = k
 
@@ -164,34 +168,37 @@ def pairs_brute(x, y, ids, nfluid, h2, counts, rows, width, period):
     images in a periodic box of that side; pairs of two wall particles (ids >= nfluid) left out."""
     n = x.shape[0]
     room = np.uint64(width)
+    stride = room + np.uint64(1)
     for i in prange(n):
         xi = x[i]
         yi = y[i]
         me = np.uint64(i)
         fluid = ids[i] < nfluid
-        base = me * room
+        base = me * stride
         k = np.uint64(0)
         j = np.uint64(0)
         stop = np.uint64(n)
         while j < stop:
             dx = wrap(xi - x[j], period)
             dy = wrap(yi - y[j], period)
-            if dx * dx + dy * dy < h2 and j != me and (fluid or ids[j] < nfluid):
-                if k < room:
-                    rows[base + k] = j
-                k += np.uint64(1)
+            hit = (dx * dx + dy * dy < h2) & (j != me)
+            if not fluid:
+                hit = hit & (ids[j] < nfluid)
+            rows[base + (k if k < room else room)] = j
+            k += np.uint64(hit)
             j += np.uint64(1)
         counts[i] = k
 
 
 @jit_parallel
 def compact_rows(rows, width, offsets, neighbours):
-    """neighbours[offsets[i]:offsets[i+1]] = the first (offsets[i+1] - offsets[i]) of row i."""
-    room = np.uint64(width)
+    """neighbours[offsets[i]:offsets[i+1]] = the first (offsets[i+1] - offsets[i]) of row i (rows
+    of width + 1 slots, as the searches write them)."""
+    stride = np.uint64(width) + np.uint64(1)
     for i in prange(offsets.shape[0] - 1):
         start = np.uint64(offsets[i])
         count = np.uint64(offsets[i + 1]) - start
-        base = np.uint64(i) * room
+        base = np.uint64(i) * stride
         k = np.uint64(0)
         while k < count:
             neighbours[start + k] = rows[base + k]

@@ -77,7 +77,7 @@ class _SPH(Solver):
         self.offsets = np.zeros(total + 1, np.int64)
         self.neighbours = empty_neighbours(16 * total)
         self.width = 32  # a search's row per particle (widened when a particle has more neighbours)
-        self.rows = np.empty(total * self.width, NEIGHBOUR_DTYPE)
+        self.rows = np.empty(total * (self.width + 1), NEIGHBOUR_DTYPE)
         # Mueller's density sum puts the lattice at rest density with m = rho0 x its area;
         # WCSPH's continuity density starts at rho0 (or the scene's pressure), m = rho0 spacing^2
         # over the lattice's gradient moment (exact gradients on the lattice)
@@ -174,7 +174,7 @@ class _SPH(Solver):
             if widest <= self.width:
                 break
             self.width = widest + widest // 4 + 4
-            self.rows = np.empty(self.counts.shape[0] * self.width, NEIGHBOUR_DTYPE)
+            self.rows = np.empty(self.counts.shape[0] * (self.width + 1), NEIGHBOUR_DTYPE)
         total = prefix_offsets(self.counts, self.offsets)
         if total > self.neighbours.shape[0]:
             self.neighbours = empty_neighbours(int(total * 1.25) + 16)
