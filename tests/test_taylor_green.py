@@ -105,7 +105,7 @@ def test_maccormack_keeps_the_maximum_principle_for_any_step(b, dt0):
     set_bnd(np.int64(b), d0)
     u, v = (rng.uniform(-1, 1, d0.shape) for _ in range(2))
     d, back = np.zeros_like(d0), np.zeros_like(d0)
-    advect_maccormack(np.int64(b), d, d0, u, v, dt0, back)
+    advect_maccormack(np.int64(b), d, d0, u, v, dt0, back, True if b == PERIODIC else None)
     inner = d0[1:-1, 1:-1]
     assert d[1:-1, 1:-1].min() >= inner.min() and d[1:-1, 1:-1].max() <= inner.max()
 
@@ -127,7 +127,7 @@ def test_maccormack_translates_a_smooth_field_far_more_accurately_than_the_back_
             if name == "linear":
                 advect(np.int64(PERIODIC), out, d, u, v, dt0)
             else:
-                advect_maccormack(np.int64(PERIODIC), out, d, u, v, dt0, scratch)
+                advect_maccormack(np.int64(PERIODIC), out, d, u, v, dt0, scratch, True)
             d = out
         shift_x, shift_y = 0.37 * dt0 * steps / side, -0.21 * dt0 * steps / side
         exact = np.sin(2 * np.pi * (X - shift_x)) * np.cos(4 * np.pi * (Y - shift_y))

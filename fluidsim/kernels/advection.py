@@ -117,18 +117,21 @@ def advect_wrapped(b, d, d0, u, v, dt0):
 
 
 @jit
-def advect_maccormack(b, d, d0, u, v, dt0, back):
+def advect_maccormack(b, d, d0, u, v, dt0, back, wrapped=None):
     """d = d0 carried along (u, v) by the limited MacCormack scheme (Selle et al. 2008); ``back``
     is scratch of d's shape. Forward: d = A(d0) (``advect``). Backward: back = A(d) along
     (-u, -v). Corrected: d + (d0 - back) / 2, clamped to [min, max] of the four cells of d0 the
-    forward step interpolated (a convex combination's range: no new extremum, for any dt)."""
-    periodic = b == PERIODIC
-    if periodic:  # the two traces directly (not through ``advect``: one function fewer to compile)
-        advect_wrapped(b, d, d0, u, v, dt0)
-        advect_wrapped(b, back, d, u, v, -dt0)
-    else:
+    forward step interpolated (a convex combination's range: no new extremum, for any dt).
+
+    ``wrapped``: None in a box with walls, True in a periodic box (b = PERIODIC). It is a type,
+    not a value, to numba: a box with walls compiles no periodic trace (0.4 s of a cold frame).
+    """
+    if wrapped is None:
         advect_walls(b, d, d0, u, v, dt0)
         advect_walls(b, back, d, u, v, -dt0)
+    else:
+        advect_wrapped(b, d, d0, u, v, dt0)
+        advect_wrapped(b, back, d, u, v, -dt0)
     n = d.shape[0] - 2
     ftype = d0.dtype.type
     half = ftype(0.5)
@@ -141,7 +144,7 @@ def advect_maccormack(b, d, d0, u, v, dt0, back):
         for i in range(1, n + 1):
             x = ftype(i) - dt0 * u[j, i]
             y = fj - dt0 * v[j, i]
-            if periodic:
+            if wrapped is not None:
                 x, y = wrap_trace(x, y, half, side)
             i0, j0, _, _, _, _ = backtrace_weights(x, y, half, upper, one)
             a, c = d0[j0, i0], d0[j0 + 1, i0]

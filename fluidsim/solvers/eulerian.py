@@ -111,7 +111,8 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         self._divergence, self._subtract = divergence, subtract_gradient
         if params.advection == "maccormack":
             back = np.zeros(shape, dtype)  # the backward trace's scratch
-            self._advect = lambda b, d, d0, u, v, dt0: advect_maccormack(b, d, d0, u, v, dt0, back)
+            wrapped = True if requires.periodic else None
+            self._advect = lambda b, d, d0, u, v, dt0: advect_maccormack(b, d, d0, u, v, dt0, back, wrapped)
         # warm start: one persistent pressure per projection, kept from frame to frame
         self.pressures = (np.zeros(shape, dtype), np.zeros(shape, dtype)) if params.warm_start else None
         self.fluid = None
