@@ -103,7 +103,8 @@ def test_kernels_gain_no_signatures_as_n_and_dt_change():
         frames(8, 0.1, dtype=dtype, ordering="lexicographic", schedule="plain", **ESSAY_SOLVES)
         frames(8, 0.1, dtype=dtype)  # the defaults: multigrid, MacCormack
     before = {k.__name__: len(k.signatures) for k in KERNELS}
-    assert all(count == 2 for count in before.values()), {k.__name__: k.signatures for k in KERNELS}  # f32, f64
+    # f32 and f64 each (other tests in the same process may have added the periodic box's)
+    assert all(count >= 2 for count in before.values()), {k: v for k, v in before.items() if v < 2}
     config_dt = validate({"name": "x", "algorithm": "eulerian", "n": 64, "dt": 1}).dt  # YAML `dt: 1`
     assert isinstance(config_dt, float)
     for side, dt in ((20, 0.37), (33, config_dt), (5, 1e3)):

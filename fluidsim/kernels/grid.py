@@ -204,34 +204,27 @@ def gauss_seidel_wavefront(b, x, x0, a, c_recip, iterations):
 
 
 @jit
-def _red_black_row(row, up, down, src, scratch, a, c_recip, parity):
-    """Update the cells of one row whose (i + parity) is even, from the other colour.
-
-    All n cells are computed into ``scratch`` with unit stride (so LLVM vectorises it), then
-    only this colour's cells are stored back: a stride-2 loop stores scalars and did not
-    vectorise, which made it 2-3x slower for the same result.
-    """
-    n = row.shape[0] - 2
-    for i in range(1, n + 1):
-        scratch[i] = (src[i] + a * (row[i + 1] + up[i] + down[i] + row[i - 1])) * c_recip
-    for i in range(1, n + 1):
-        if ((i + parity) & 1) == 0:
-            row[i] = scratch[i]
-
-
-@jit
 def gauss_seidel_rb(b, x, x0, a, c_recip, iterations):
     """Red-black Gauss-Seidel: same system, cells with (i + j) even first, then odd.
 
     Cells of one colour depend only on the other colour, so each half-sweep's rows are
-    independent of each other and of the order they are visited in.
+    independent of each other and of the order they are visited in. A row's n cells are all
+    computed into ``scratch`` with unit stride (so LLVM vectorises it), then only this colour's
+    are stored back: a stride-2 loop stores scalars and did not vectorise (2-3x slower). The row
+    is written inline on the 2D arrays: as a helper over four row views it was 3.4x slower at
+    32^2, 2.1x at 128^2 and 1.13x at 1024^2, for the same bits.
     """
     n = x.shape[0] - 2
     scratch = np.empty(n + 2, x.dtype)
     for _ in range(iterations):
         for colour in range(2):
             for j in range(1, n + 1):
-                _red_black_row(x[j], x[j - 1], x[j + 1], x0[j], scratch, a, c_recip, (j + colour) & 1)
+                parity = (j + colour) & 1
+                for i in range(1, n + 1):
+                    scratch[i] = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
+                for i in range(1, n + 1):
+                    if ((i + parity) & 1) == 0:
+                        x[j, i] = scratch[i]
         set_bnd(b, x)
 
 
@@ -249,7 +242,12 @@ def gauss_seidel_rb_parallel(b, x, x0, a, c_recip, iterations, blocks):
             for t in prange(blocks):
                 scratch = np.empty(n + 2, x.dtype)
                 for j in range(1 + t * n // blocks, 1 + (t + 1) * n // blocks):
-                    _red_black_row(x[j], x[j - 1], x[j + 1], x0[j], scratch, a, c_recip, (j + colour) & 1)
+                    parity = (j + colour) & 1  # gauss_seidel_rb's row, the same expression
+                    for i in range(1, n + 1):
+                        scratch[i] = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
+                    for i in range(1, n + 1):
+                        if ((i + parity) & 1) == 0:
+                            x[j, i] = scratch[i]
         set_bnd(b, x)
 
 
