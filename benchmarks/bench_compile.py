@@ -19,9 +19,10 @@ import tempfile
 from common import HERE, OUT, fluidsim_trial, markdown_table, primed_cache, write_tables
 
 CASES = {
-    "eulerian (the essay's frame)": {"algorithm": "eulerian", "n": 16384,
-                                     "solver": {"iterations": 10, "linear_solver": "gauss-seidel", "warm_start": False,
-                                                "advection": "linear", "ordering": "lexicographic"}},
+    "eulerian (the essay's solves, wavefront)": {
+        "algorithm": "eulerian", "n": 16384,
+        "solver": {"iterations": 10, "linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear",
+                   "ordering": "lexicographic", "schedule": "wavefront"}},
     "eulerian (defaults)": {"algorithm": "eulerian", "n": 16384},
     "quadtree (defaults)": {"algorithm": "quadtree", "n": 16384},
     "sph-brute (the essay's)": {"algorithm": "sph-brute", "n": 1024, "solver": {"formulation": "mueller"}},

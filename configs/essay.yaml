@@ -14,7 +14,7 @@ sweep:
     - algorithm: eulerian
       dt: 0.1
       solver: {iterations: 10, diffusion: 0.0001, viscosity: 0.0001, dtype: float32, ordering: lexicographic,
-               linear_solver: gauss-seidel, warm_start: false, advection: linear}
+               linear_solver: gauss-seidel, warm_start: false, advection: linear, schedule: plain}
       scene_params: {density: [0.0, 100.0], velocity: [-1.0, 1.0]}
     - algorithm: quadtree
       dt: 0.1

@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 ESSAY = {
     "eulerian": {"iterations": 10, "diffusion": 1e-4, "viscosity": 1e-4, "dtype": "float32",
                  "ordering": "lexicographic", "linear_solver": "gauss-seidel", "warm_start": False,
-                 "advection": "linear"},
+                 "advection": "linear", "schedule": "plain"},
     "quadtree": {"iterations": 10, "diffusion": 1e-4, "viscosity": 1e-4, "dtype": "float32", "adapt": True,
                  "coarsen_threshold": 0.4, "refine_threshold": 40.0, "criterion": "spread", "lookup": "tree",
                  "balance": False, "start": "full", "adapt_every": 1, "max_level": None},
