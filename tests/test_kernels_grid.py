@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from fluidsim.kernels.advection import advect
+from fluidsim.kernels.advection import advect_walls
 from fluidsim.kernels.grid import (
     SCALAR,
     X_COMPONENT,
@@ -143,7 +143,7 @@ def test_advection_by_zero_velocity_is_the_identity(rng):
     d0 = rng.uniform(0, 1, (18, 18))
     zero = np.zeros_like(d0)
     d = np.empty_like(d0)
-    advect(SCALAR, d, d0, zero, zero, 0.37 * 16)
+    advect_walls(SCALAR, d, d0, zero, zero, 0.37 * 16)
     expected = d0.copy()
     set_bnd(SCALAR, expected)
     assert np.array_equal(d, expected)
@@ -161,7 +161,7 @@ def test_uniform_velocity_translates_a_blob_by_u_dt(cells):
     ux, uy = cells[0] / (side * dt), cells[1] / (side * dt)  # so that u*dt is `cells` cells
     d0 = _blob(side, 0.45, 0.5)
     d = np.empty_like(d0)
-    advect(SCALAR, d, d0, np.full_like(d0, ux), np.full_like(d0, uy), dt * side)
+    advect_walls(SCALAR, d, d0, np.full_like(d0, ux), np.full_like(d0, uy), dt * side)
     exact = _blob(side, 0.45 + ux * dt, 0.5 + uy * dt)
     h, width = 1.0 / side, 0.05  # the blob is ~1e-17 at the walls, so clamped traces do not matter
     # linear interpolation error bound per axis: h^2/8 * max|f''| with max|f''| = 1/width^2

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from fluidsim.config import ConfigError, validate
-from fluidsim.kernels.advection import advect, advect_maccormack
+from fluidsim.kernels.advection import advect_maccormack, advect_wrapped
 from fluidsim.kernels.grid import PERIODIC, SCALAR, set_bnd
 from fluidsim.metrics import taylor_green, taylor_green_error
 from fluidsim.runner.frames import build_solver
@@ -125,7 +125,7 @@ def test_maccormack_translates_a_smooth_field_far_more_accurately_than_the_back_
         for _ in range(steps):
             out = np.zeros_like(d)
             if name == "linear":
-                advect(np.int64(PERIODIC), out, d, u, v, dt0)
+                advect_wrapped(np.int64(PERIODIC), out, d, u, v, dt0)
             else:
                 advect_maccormack(np.int64(PERIODIC), out, d, u, v, dt0, scratch, True)
             d = out

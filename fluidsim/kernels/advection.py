@@ -16,7 +16,7 @@ the four cells the forward step interpolated, so the maximum principle still hol
 import numpy as np
 
 from ._jit import jit
-from .grid import PERIODIC, set_bnd
+from .grid import set_bnd
 from .periodic import wrap_into
 
 
@@ -71,24 +71,16 @@ def sample_wrapped(d0, u, v, j, i, fj, fi, dt0, half, side, one):
 
 
 @jit
-def advect(b, d, d0, u, v, dt0):
-    """d = d0 carried along (u, v) for one step; dt0 = dt * n (cells per unit speed per step).
+def advect_walls(b, d, d0, u, v, dt0):
+    """d = d0 carried along (u, v) for one step in a box with walls (b != PERIODIC), the trace
+    clamped to [0.5, n + 0.5]; dt0 = dt * n (cells per unit speed per step).
 
     d, d0, u, v: (n+2, n+2); d is written (boundary via set_bnd(b, d)); d0, u, v read only.
     Arithmetic stays in the arrays' dtype (``ftype``): ``int - float32`` would promote to
-    float64 and make a float32 advection compute, convert and run at half vector width.
-    A solver that knows its box calls ``advect_walls`` or ``advect_wrapped`` directly, so a
-    box with walls never compiles the periodic trace.
+    float64 and make a float32 advection compute, convert and run at half vector width. The
+    periodic box has its own kernel, ``advect_wrapped``, so a box with walls never compiles
+    the periodic trace (a solver knows its box).
     """
-    if b == PERIODIC:
-        advect_wrapped(b, d, d0, u, v, dt0)
-    else:
-        advect_walls(b, d, d0, u, v, dt0)
-
-
-@jit
-def advect_walls(b, d, d0, u, v, dt0):
-    """``advect`` in a box with walls (b != PERIODIC): the trace clamped to [0.5, n + 0.5]."""
     n = d.shape[0] - 2
     ftype = d0.dtype.type
     half = ftype(0.5)
@@ -103,7 +95,7 @@ def advect_walls(b, d, d0, u, v, dt0):
 
 @jit
 def advect_wrapped(b, d, d0, u, v, dt0):
-    """``advect`` in a periodic box (b = PERIODIC): the trace wrapped into [0.5, n + 0.5)."""
+    """``advect_walls`` in a periodic box (b = PERIODIC): the trace wrapped into [0.5, n + 0.5)."""
     n = d.shape[0] - 2
     ftype = d0.dtype.type
     half = ftype(0.5)
@@ -119,7 +111,7 @@ def advect_wrapped(b, d, d0, u, v, dt0):
 @jit
 def advect_maccormack(b, d, d0, u, v, dt0, back, wrapped=None):
     """d = d0 carried along (u, v) by the limited MacCormack scheme (Selle et al. 2008); ``back``
-    is scratch of d's shape. Forward: d = A(d0) (``advect``). Backward: back = A(d) along
+    is scratch of d's shape. Forward: d = A(d0) (``advect_walls`` or ``advect_wrapped``). Backward: back = A(d) along
     (-u, -v). Corrected: d + (d0 - back) / 2, clamped to [min, max] of the four cells of d0 the
     forward step interpolated (a convex combination's range: no new extremum, for any dt).
 

@@ -56,7 +56,10 @@ def wendland(r, support, coefficient):
 
 @jit
 def wendland_gradient_factor(r, support, coefficient):
-    """F(r) with grad W(r_vec) = -F r_vec (coefficient = 140 / (pi R^4)); 0 outside the support."""
+    """F(r) with grad W(r_vec) = -F r_vec (coefficient = 140 / (pi R^4)); 0 outside the support.
+    The reference form (tested against W's derivative): the pair loops of ``continuity`` and
+    ``wcsph_forces`` write it inline, with the support's inverse and without the range test,
+    since a listed pair lies inside the support."""
     if r >= support:
         return 0.0 * coefficient
     q = 1.0 - r / support

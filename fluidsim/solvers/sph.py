@@ -149,8 +149,8 @@ class _SPH(Solver):
             self._shift = (np.zeros(self.n, self.x.dtype), np.zeros(self.n, self.x.dtype))
         coefficient = self.ftype(shifting_of(self.params, self.requires) * self.h_value ** 2)
         for _ in range(shift_passes_of(self.params)):
-            self._shift_particles(self.x, self.y, self.rho, self.offsets, self.neighbours, self.mass, self.h, self.spiky,
-                            coefficient, self.period, self.size, *self._shift)
+            self._shift_particles(self.x, self.y, self.rho, self.offsets, self.neighbours, self.mass, self.h,
+                                  self.spiky, coefficient, self.period, self.size, *self._shift)
 
     def obstacles(self, dt: float) -> None:
         """Collisions with the scene's solid circles, after the walls."""
@@ -182,11 +182,12 @@ class _SPH(Solver):
 
     def density(self, dt: float) -> None:
         self._compute_density(self.x, self.y, self.offsets, self.neighbours, self.mass, self.h2, self.poly6,
-                        self.rest_density, self.stiffness, self.rho, self.p, self.period)
+                              self.rest_density, self.stiffness, self.rho, self.p, self.period)
 
     def forces(self, dt: float) -> None:
-        self._compute_forces(self.x, self.y, self.vx, self.vy, self.rho, self.p, self.offsets, self.neighbours, self.mass,
-                       self.h, self.spiky, self.visc, self.mu, self.gx, self.gy, self.ax, self.ay, self.a2, self.period)
+        self._compute_forces(self.x, self.y, self.vx, self.vy, self.rho, self.p, self.offsets, self.neighbours,
+                             self.mass, self.h, self.spiky, self.visc, self.mu, self.gx, self.gy, self.ax, self.ay,
+                             self.a2, self.period)
 
     def integrate(self, dt: float) -> None:
         integrate(self.x, self.y, self.vx, self.vy, self.ax, self.ay, self.ftype(dt), self.size, self.damping,
@@ -196,22 +197,22 @@ class _SPH(Solver):
     def wcsph_density(self, dt: float) -> None:
         """wcsph: the density's step (continuity and diffusion), then the fluid's pressure (Tait)."""
         self._continuity(self.x, self.y, self.vx, self.vy, self.rho, self.p, self.ids, self.n, self.offsets,
-                   self.neighbours, self.mass, self.h, self.wendland_gradient, self.smoothing, self.diffusion,
-                   self.hydrostatic, self.gx, self.gy, self.rest_density, self.tait_b, self.ftype(dt),
-                   self.dynamic_walls, self.drho, self.period)
+                         self.neighbours, self.mass, self.h, self.wendland_gradient, self.smoothing, self.diffusion,
+                         self.hydrostatic, self.gx, self.gy, self.rest_density, self.tait_b, self.ftype(dt),
+                         self.dynamic_walls, self.drho, self.period)
 
     def wall_pressure(self, dt: float) -> None:
         """wcsph: the wall particles' pressure and density from the fluid's (Adami et al. 2012);
         nothing in open space (dam_break with walls: false)."""
         if self.n_walls and not self.dynamic_walls:
-            self._wall_pressure(self.x, self.y, self.rho, self.p, self.ids, self.n, self.offsets, self.neighbours, self.h,
-                          self.wendland, self.gx, self.gy, self.rest_density, self.tait_b)
+            self._wall_pressure(self.x, self.y, self.rho, self.p, self.ids, self.n, self.offsets, self.neighbours,
+                                self.h, self.wendland, self.gx, self.gy, self.rest_density, self.tait_b)
 
     def wcsph_forces(self, dt: float) -> None:
         """wcsph: pressure, viscous and body accelerations from the stepped density."""
         self._wcsph_forces(self.x, self.y, self.vx, self.vy, self.rho, self.p, self.ids, self.n, self.offsets,
-                     self.neighbours, self.mass, self.h, self.wendland_gradient, self.smoothing, self.alpha_c0,
-                     self.four_nu, self.gx, self.gy, self.ax, self.ay, self.a2, self.period)
+                           self.neighbours, self.mass, self.h, self.wendland_gradient, self.smoothing, self.alpha_c0,
+                           self.four_nu, self.gx, self.gy, self.ax, self.ay, self.a2, self.period)
 
     def wcsph_integrate(self, dt: float) -> None:
         mode = np.int64(2 if self.periodic else 1 if self.walls else 0)
@@ -350,7 +351,7 @@ class LinkedCellSPH(_SPH):
                       self.cell_count, self.cell_fluid, self.cell_start, self.order)
         spare = self._spare
         self._permute_particles(self.order, self.x, self.y, self.vx, self.vy, self.ids,
-                          spare["x"], spare["y"], spare["vx"], spare["vy"], spare["ids"])
+                                spare["x"], spare["y"], spare["vx"], spare["vy"], spare["ids"])
         if self.wcsph:  # the continuity density is state: it moves with its particle
             self._permute_values(self.order, self.rho, spare["rho"])
         for key in self._carried:
