@@ -3,7 +3,8 @@
 For each grid side and Gauss-Seidel ordering (lexicographic as the plain loop and as the
 wavefront, issue 16's target; red-black): the C library's median ms per frame, and
 fluidsim's steady-state median in a fresh process with a cold cache and with a primed cache,
-plus each mode's first-frame cost. Red-black is also timed with 2 threads against 1.
+plus each mode's first-frame cost. The wavefront (its groups pipelined over the threads) and
+red-black are also timed with 2 threads against 1, in alternating fresh-process rounds.
 Before timing, C and fluidsim are run from the same initial state and their fields compared.
 """
 from __future__ import annotations
@@ -83,6 +84,44 @@ def check_same_algorithm(lib64, lib32) -> list[dict]:
     return rows
 
 
+THREAD_SIDES = (256, 512, 1024)
+THREAD_ROUNDS = 3
+"""Rounds of the 2-against-1-thread comparison: each round runs a fresh-process trial with 1
+thread and one with 2, seconds apart; a row's speed-up is the median of its rounds' ratios."""
+THREADS_TARGET = 1.7
+"""Issue 16: the wavefront (the essay's frame) on 2 threads at least 1.7x faster than on 1, at 1024^2."""
+
+
+def thread_rows(lib32) -> list[dict]:
+    """The essay's frame (lexicographic wavefront: its groups pipelined over the threads) and
+    red-black, each on 1 and 2 threads, with the C build's red-black on 1 and 2 threads."""
+    rows = []
+    for ordering in ("lexicographic", "red-black"):
+        for side in THREAD_SIDES:
+            frames = FRAMES[side]
+            times = {1: [], 2: []}
+            ratios = []
+            for _ in range(THREAD_ROUNDS):
+                for t in (1, 2):
+                    times[t].append(fluidsim_trial(config(side, ordering, t, frames), "cold")["steady_median_ms"])
+                ratios.append(times[1][-1] / times[2][-1])
+            row = {"ordering": ordering, "side": side, "fluidsim_1t_ms": statistics.median(times[1]),
+                   "fluidsim_2t_ms": statistics.median(times[2]), "fluidsim_speedup": statistics.median(ratios),
+                   "speedup_range": f"{min(ratios):.2f}-{max(ratios):.2f}"}
+            if ordering == "red-black":  # the C build threads red-black only
+                c_times = {}
+                for t in (1, 2):
+                    set_threads(lib32, t)
+                    c = CFrame(lib32, initial_state(side, "float32"), "red-black")
+                    c_times[t] = statistics.median(time_frames(c, frames)[1:])
+                set_threads(lib32, 1)
+                row.update({"c_1t_ms": c_times[1], "c_2t_ms": c_times[2], "c_speedup": c_times[1] / c_times[2],
+                            "ratio_2t": row["fluidsim_2t_ms"] / c_times[2]})
+            rows.append(row)
+            print(markdown_table(rows[-1:], list(rows[-1])), flush=True)
+    return rows
+
+
 def timer_overhead_ns() -> float:
     clock = time.perf_counter_ns
     samples = []
@@ -118,21 +157,7 @@ def main(cc: str) -> dict:
                 "ns_per_cell_sweep": c_ms * 1e6 / (side * side * 53),
             })
             print(markdown_table(rows[-1:], list(rows[-1])), flush=True)
-    threads = []
-    for side in (256, 512, 1024):
-        frames = FRAMES[side]
-        one = fluidsim_trial(config(side, "red-black", 1, frames), "cold")["steady_median_ms"]
-        two = fluidsim_trial(config(side, "red-black", 2, frames), "cold")["steady_median_ms"]
-        c_times = {}
-        for t in (1, 2):
-            set_threads(lib32, t)
-            c = CFrame(lib32, initial_state(side, "float32"), "red-black")
-            c_times[t] = statistics.median(time_frames(c, frames)[1:])
-        set_threads(lib32, 1)
-        threads.append({"side": side, "fluidsim_1t_ms": one, "fluidsim_2t_ms": two, "fluidsim_speedup": one / two,
-                        "c_1t_ms": c_times[1], "c_2t_ms": c_times[2], "c_speedup": c_times[1] / c_times[2],
-                        "ratio_2t": two / c_times[2]})
-        print(markdown_table(threads[-1:], list(threads[-1])), flush=True)
+    threads = thread_rows(lib32)
     overhead = timer_overhead_ns()
     write_tables({"eulerian": rows, "eulerian-threads": threads, "eulerian-check": checks})
     by = {(r["ordering"], r["side"]): r for r in rows if r["schedule"] != "plain"}
@@ -149,10 +174,14 @@ def main(cc: str) -> dict:
           f"of the plain loop (target <= {target}x: {'met' if by[('lexicographic', side)]['cold_ratio'] <= target else 'missed'}); "
           f"{plain[side]['cold_ms'] / by[('lexicographic', side)]['cold_ms']:.2f}x faster than fluidsim's plain loop"
           for side, target in TARGETS.items()],
+        *[f"wavefront (the essay's frame) on 2 threads at {r['side']}^2: {r['fluidsim_speedup']:.2f}x over 1 thread "
+          f"(rounds {r['speedup_range']}; target >= {THREADS_TARGET}x at 1024^2: "
+          f"{'met' if r['fluidsim_speedup'] >= THREADS_TARGET else 'missed'})"
+          for r in threads if r["ordering"] == "lexicographic" and r["side"] == 1024],
     ]
     publish("eulerian", "Eulerian frame, float32, 10 iterations, 1 thread (ms per frame, steady-state medians)", rows,
             ["ordering", "schedule", "n", "side", "c_ms", "cold_ms", "cold_ratio", "cached_ms", "cached_ratio", "cold_first_ms",
-             "cold_jit_ms", "cached_first_ms", "cached_jit_ms"], "Red-black, 2 threads against 1", threads, summary)
+             "cold_jit_ms", "cached_first_ms", "cached_jit_ms"], "2 threads against 1 (the wavefront pipelined, red-black in row blocks)", threads, summary)
     return {"rows": rows, "threads": threads, "checks": checks}
 
 
@@ -161,4 +190,10 @@ if __name__ == "__main__":
 
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--cc", default="cc")
-    main(parser.parse_args().cc)
+    parser.add_argument("--threads-only", action="store_true", help="only the 2-against-1-thread table")
+    arguments = parser.parse_args()
+    if arguments.threads_only:
+        rows = thread_rows(load_c(build_c(arguments.cc, "stam.c", "libstam_f32.so")))
+        print(markdown_table(rows, list(rows[-1])))
+    else:
+        main(arguments.cc)

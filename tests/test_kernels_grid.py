@@ -230,6 +230,57 @@ def test_the_masked_wavefront_is_the_masked_loop_bit_for_bit(dtype):
                 assert _same_bits(plain, wave), (side, b, iterations)
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_the_pipelined_wavefront_is_the_plain_loop_bit_for_bit(dtype):
+    """The wavefront's groups pipelined over 2 and 3 stages (threads handing rows on through
+    progress counters), and its serial twin (the stages one after another): the plain loop's
+    bits, ghosts and corners included, for every boundary code and sweep count; more groups
+    than stages run in rounds."""
+    from fluidsim.kernels.grid import gauss_seidel_wavefront_threaded, wavefront_progress
+
+    rng = np.random.default_rng(4)
+    for side in (1, 2, 3, 7, 10, 33):
+        for b in range(10):
+            for iterations in (0, 1, 5, 6, 10, 11, 15, 23, 40):
+                x = rng.standard_normal((side + 2, side + 2)).astype(dtype)
+                x0 = rng.standard_normal((side + 2, side + 2)).astype(dtype)
+                a = dtype(rng.uniform(0.05, 20.0))
+                c = dtype(1.0 / (1.0 + 4.0 * a))
+                plain = x.copy()
+                gauss_seidel(np.int64(b), plain, x0, a, c, iterations)
+                for stages in (2, 3):
+                    for kernel in (gauss_seidel_wavefront_threaded, gauss_seidel_wavefront_threaded.serial):
+                        wave = x.copy()
+                        kernel(np.int64(b), wave, x0, a, c, iterations, wavefront_progress(stages))
+                        assert _same_bits(plain, wave), (side, b, iterations, stages)
+
+
+def test_threaded_advection_divergence_and_gradient_are_the_serial_bits(rng):
+    """advect_walls, divergence and subtract_gradient with their rows in 1-5 blocks (more blocks
+    than threads included): the serial kernels' bits."""
+    from fluidsim.kernels.advection import advect_walls_threaded
+    from fluidsim.kernels.grid import (divergence, divergence_threaded, subtract_gradient,
+                                       subtract_gradient_threaded)
+
+    for dtype in (np.float32, np.float64):
+        shape = (35, 35)
+        d0, u, v, p = (rng.standard_normal(shape).astype(dtype) for _ in range(4))
+        for blocks in (1, 2, 3, 5):
+            for b in (0, 1, 2, 3, 4):
+                serial, threaded = np.zeros(shape, dtype), np.zeros(shape, dtype)
+                advect_walls(np.int64(b), serial, d0, u, v, dtype(3.3))
+                advect_walls_threaded(np.int64(b), threaded, d0, u, v, dtype(3.3), blocks)
+                assert _same_bits(serial, threaded)
+            outs = [[np.zeros(shape, dtype), np.zeros(shape, dtype)] for _ in range(2)]
+            divergence(u, v, *outs[0], dtype(0.5 / 33))
+            divergence_threaded(u, v, *outs[1], dtype(0.5 / 33), blocks)
+            assert all(_same_bits(a, b) for a, b in zip(*outs))
+            pairs = [[u.copy(), v.copy()] for _ in range(2)]
+            subtract_gradient(*pairs[0], p, dtype(16.5), np.int64(1), np.int64(2))
+            subtract_gradient_threaded(*pairs[1], p, dtype(16.5), np.int64(1), np.int64(2), blocks)
+            assert all(_same_bits(a, b) for a, b in zip(*pairs))
+
+
 @pytest.mark.parametrize("scene, solver", [
     ("random", {"linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear"}),  # the essay's frame
     ("cavity", {"linear_solver": "gauss-seidel", "iterations": 23}),
@@ -242,12 +293,12 @@ def test_a_solver_frame_is_the_same_on_either_schedule(scene, solver):
     from fluidsim.runner.frames import build_solver
 
     states = {}
-    for schedule in ("plain", "wavefront"):
+    for schedule, threads in (("plain", 1), ("wavefront", 1), ("wavefront", 2)):  # 2: pipelined, rows in blocks
         cfg = validate({"name": "w", "algorithm": "eulerian", "scene": scene, "n": 37 * 37 if scene != "plume" else 48 * 48,
                         "dt": 0.02, "solver": {"ordering": "lexicographic", "schedule": schedule, **solver}})
-        state = build_solver(cfg, threads=1)
+        state = build_solver(cfg, threads=threads)
         for _ in range(4):
             state.step(cfg.dt)
-        states[schedule] = [getattr(state, k).copy() for k in ("d", "u", "v")]
-    for plain, wave in zip(states["plain"], states["wavefront"]):
-        assert _same_bits(plain, wave)
+        states[schedule, threads] = [getattr(state, k).copy() for k in ("d", "u", "v")]
+    for plain, wave, pipelined in zip(states["plain", 1], states["wavefront", 1], states["wavefront", 2]):
+        assert _same_bits(plain, wave) and _same_bits(plain, pipelined)

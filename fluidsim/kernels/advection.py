@@ -15,7 +15,7 @@ the four cells the forward step interpolated, so the maximum principle still hol
 """
 import numpy as np
 
-from ._jit import jit
+from ._jit import jit, jit_parallel, prange
 from .grid import set_bnd
 from .periodic import wrap_into
 
@@ -90,6 +90,32 @@ def advect_walls(b, d, d0, u, v, dt0):
         fj = ftype(j)
         for i in range(1, n + 1):
             d[j, i] = sample_back(d0, u, v, j, i, fj, ftype(i), dt0, half, upper, one)
+    set_bnd(b, d)
+
+
+@jit
+def _advect_rows(d, d0, u, v, dt0, j0, j1):
+    """advect_walls' rows j0 <= j < j1 (no ghosts), for the threaded kernel: advect_walls keeps
+    its loop inline, so that one thread compiles no extra kernel."""
+    n = d.shape[0] - 2
+    ftype = d0.dtype.type
+    half = ftype(0.5)
+    one = ftype(1.0)
+    upper = ftype(n) + half
+    for j in range(j0, j1):
+        fj = ftype(j)
+        for i in range(1, n + 1):
+            d[j, i] = sample_back(d0, u, v, j, i, fj, ftype(i), dt0, half, upper, one)
+
+
+@jit_parallel
+def advect_walls_threaded(b, d, d0, u, v, dt0, blocks):
+    """advect_walls, bit for bit, its rows in ``blocks`` blocks over the threads (every cell's
+    trace reads d0, u, v only)."""
+    n = d.shape[0] - 2
+    blocks = max(1, min(blocks, n))
+    for t in prange(blocks):
+        _advect_rows(d, d0, u, v, dt0, 1 + t * n // blocks, 1 + (t + 1) * n // blocks)
     set_bnd(b, d)
 
 

@@ -13,6 +13,7 @@ float32 state runs float32 arithmetic and each kernel has one signature per dtyp
 import numpy as np
 
 from ._jit import jit, jit_parallel, prange
+from .atomics import store_release, wait_at_least
 
 SCALAR = 0
 """``b`` of set_bnd for a scalar field (density, pressure): boundary copies the fluid."""
@@ -203,6 +204,67 @@ def gauss_seidel_wavefront(b, x, x0, a, c_recip, iterations):
     set_corners(x, n)
 
 
+PROGRESS_STRIDE = 8
+"""int64 slots between two stages' progress counters: each counter on a 64-byte line of its own."""
+
+
+@jit
+def _wavefront_group(b, x, x0, a, c_recip, group, n, stage, progress):
+    """One group of ``group`` sweeps of gauss_seidel_wavefront, pipelined: the same schedule (at
+    step t sweep k updates row t - 2k, then sets that row's ghosts; written out again there, so
+    that a run with one thread compiles no atomics and no extra kernel: 0.8 s on this VM). After each step the group's last sweep has finished row
+    t - 2(group - 1), which it publishes in progress[stage * PROGRESS_STRIDE]. A stage > 0 runs
+    the group after stage - 1's, on another thread: before step t it waits until stage - 1 has
+    finished row min(t + 1, n), the rows (and ghosts) its first sweep reads at row t; stage - 1
+    is then past every row this step writes, so each cell sees what the plain loop gives it."""
+    here = stage * PROGRESS_STRIDE
+    before = here - PROGRESS_STRIDE
+    for t in range(1, n + 2 * (group - 1) + 1):
+        if stage > 0:
+            wait_at_least(progress, before, min(t + 1, n))
+        first = max(0, (t - n + 1) // 2)  # the sweeps with a row 1 <= t - 2k <= n at this step
+        last = min(group - 1, (t - 1) // 2)
+        if last - first + 1 == SWEEP_GROUP:
+            _sweep_rows5(x, x0, a, c_recip, t - 2 * first, n)
+        else:
+            for k in range(first, last + 1):
+                _sweep_row(x, x0, a, c_recip, t - 2 * k, n)
+        for k in range(first, last + 1):
+            wall_ghosts(b, x, t - 2 * k, n)
+        store_release(progress, here, min(max(t - 2 * (group - 1), 0), n))
+
+
+def wavefront_progress(threads: int) -> np.ndarray:
+    """The progress counters gauss_seidel_wavefront_threaded hands rows with: one per thread."""
+    return np.zeros(max(1, threads) * PROGRESS_STRIDE, np.int64)
+
+
+@jit_parallel
+def gauss_seidel_wavefront_threaded(b, x, x0, a, c_recip, iterations, progress):
+    """gauss_seidel_wavefront, bit for bit, its groups pipelined over threads (one stage per
+    thread, as many as ``progress`` (wavefront_progress) has counters): with 10 sweeps, thread 0
+    runs sweeps 1-5 and thread 1 sweeps 6-10 a few rows behind, each row handed on by a release
+    store of thread 0's progress and an acquire load in thread 1. More groups than threads run
+    in rounds. Stage s waits only for stage s - 1, so a schedule that runs the stages on fewer
+    threads, in order, cannot deadlock (the serial twin runs them one after another). A periodic
+    box runs the serial schedule."""
+    n = x.shape[0] - 2
+    if b == PERIODIC or iterations <= SWEEP_GROUP:
+        gauss_seidel_wavefront(b, x, x0, a, c_recip, iterations)
+        return
+    threads = progress.shape[0] // PROGRESS_STRIDE
+    done = 0
+    while done < iterations:
+        stages = min(threads, (iterations - done + SWEEP_GROUP - 1) // SWEEP_GROUP)
+        for s in range(stages):
+            progress[s * PROGRESS_STRIDE] = 0
+        for s in prange(stages):
+            _wavefront_group(b, x, x0, a, c_recip, min(SWEEP_GROUP, iterations - done - s * SWEEP_GROUP), n, s,
+                             progress)
+        done += stages * SWEEP_GROUP
+    set_corners(x, n)
+
+
 @jit
 def gauss_seidel_rb(b, x, x0, a, c_recip, iterations):
     """Red-black Gauss-Seidel: same system, cells with (i + j) even first, then odd.
@@ -267,6 +329,28 @@ def divergence(u, v, div, p, half_h):
 
 
 @jit
+def _divergence_rows(u, v, div, p, half_h, j0, j1):
+    """divergence's rows j0 <= j < j1 (no ghosts), for the threaded kernel: the serial one keeps
+    its loop inline, so that one thread compiles no extra kernel."""
+    n = u.shape[0] - 2
+    for j in range(j0, j1):
+        for i in range(1, n + 1):
+            div[j, i] = -half_h * (u[j, i + 1] - u[j, i - 1] + v[j + 1, i] - v[j - 1, i])
+            p[j, i] = 0.0
+
+
+@jit_parallel
+def divergence_threaded(u, v, div, p, half_h, blocks):
+    """divergence, bit for bit, its rows in ``blocks`` blocks over the threads."""
+    n = u.shape[0] - 2
+    blocks = max(1, min(blocks, n))
+    for t in prange(blocks):
+        _divergence_rows(u, v, div, p, half_h, 1 + t * n // blocks, 1 + (t + 1) * n // blocks)
+    set_bnd(np.int64(SCALAR), div)
+    set_bnd(np.int64(SCALAR), p)
+
+
+@jit
 def subtract_gradient(u, v, p, half_n, bx, by):
     """Last half of Stam's project: (u, v) -= grad p by central differences; walls reset
     (set_bnd with bx for u, by for v).
@@ -278,6 +362,28 @@ def subtract_gradient(u, v, p, half_n, bx, by):
         for i in range(1, n + 1):
             u[j, i] -= half_n * (p[j, i + 1] - p[j, i - 1])
             v[j, i] -= half_n * (p[j + 1, i] - p[j - 1, i])
+    set_bnd(bx, u)
+    set_bnd(by, v)
+
+
+@jit
+def _subtract_rows(u, v, p, half_n, j0, j1):
+    """subtract_gradient's rows j0 <= j < j1 (no ghosts), for the threaded kernel (as
+    _divergence_rows)."""
+    n = u.shape[0] - 2
+    for j in range(j0, j1):
+        for i in range(1, n + 1):
+            u[j, i] -= half_n * (p[j, i + 1] - p[j, i - 1])
+            v[j, i] -= half_n * (p[j + 1, i] - p[j - 1, i])
+
+
+@jit_parallel
+def subtract_gradient_threaded(u, v, p, half_n, bx, by, blocks):
+    """subtract_gradient, bit for bit, its rows in ``blocks`` blocks over the threads."""
+    n = u.shape[0] - 2
+    blocks = max(1, min(blocks, n))
+    for t in prange(blocks):
+        _subtract_rows(u, v, p, half_n, 1 + t * n // blocks, 1 + (t + 1) * n // blocks)
     set_bnd(bx, u)
     set_bnd(by, v)
 

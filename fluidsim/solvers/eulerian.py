@@ -26,7 +26,7 @@ import numpy as np
 
 from ..kernels import multigrid as mg
 from ..kernels import obstacles as ob
-from ..kernels.advection import advect_maccormack, advect_walls, advect_wrapped
+from ..kernels.advection import advect_maccormack, advect_walls, advect_walls_threaded, advect_wrapped
 from ..kernels.grid import (
     CHANNEL_P,
     HOMOGENEOUS,
@@ -43,14 +43,18 @@ from ..kernels.grid import (
     copy_into,
     decay,
     divergence,
+    divergence_threaded,
     field_summary,
     gauss_seidel,
     gauss_seidel_rb,
     gauss_seidel_wavefront,
+    gauss_seidel_wavefront_threaded,
     gauss_seidel_rb_parallel,
     max_abs_divergence,
     set_bnd,
     subtract_gradient,
+    subtract_gradient_threaded,
+    wavefront_progress,
 )
 from ..scenes import Requirements
 from .base import CarriedScalars, FixedSubsteps, Solver, core_margin
@@ -109,6 +113,12 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         # the box decides the back-trace: a box with walls never compiles the periodic one
         self._advect = advect_wrapped if requires.periodic else advect_walls
         self._divergence, self._subtract = divergence, subtract_gradient
+        if threads > 1:  # rows in blocks over the threads, the same bits
+            blocks = int(threads)
+            if not requires.periodic:
+                self._advect = lambda b, d, d0, u, v, dt0: advect_walls_threaded(b, d, d0, u, v, dt0, blocks)
+            self._divergence = lambda u, v, div, p, h: divergence_threaded(u, v, div, p, h, blocks)
+            self._subtract = lambda u, v, p, h, bx, by: subtract_gradient_threaded(u, v, p, h, bx, by, blocks)
         if params.advection == "maccormack":
             back = np.zeros(shape, dtype)  # the backward trace's scratch
             wrapped = True if requires.periodic else None
@@ -131,7 +141,11 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
             self._divergence = lambda u, v, div, p, h: ob.divergence_masked(u, v, div, p, h, fluid, solids)
             self._subtract = lambda u, v, p, h, bx, by: ob.subtract_gradient_masked(u, v, p, h, bx, by, fluid, solids)
         elif params.ordering == "lexicographic":
-            self._solve = gauss_seidel_wavefront if wavefront else gauss_seidel
+            if wavefront and threads > 1:  # the groups pipelined over the threads, the same bits
+                progress = wavefront_progress(int(threads))
+                self._solve = lambda b, x, x0, a, c, it: gauss_seidel_wavefront_threaded(b, x, x0, a, c, it, progress)
+            else:
+                self._solve = gauss_seidel_wavefront if wavefront else gauss_seidel
         elif threads > 1:
             self._solve = partial(_threaded_solve, blocks=int(threads))
         else:
