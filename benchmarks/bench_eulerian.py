@@ -92,9 +92,34 @@ THREADS_TARGET = 1.7
 """Issue 16: the wavefront (the essay's frame) on 2 threads at least 1.7x faster than on 1, at 1024^2."""
 
 
+def alternating_frames(side: int, ordering: str, frames: int) -> tuple[float, float]:
+    """Median ms of a frame on 1 and on 2 threads in this process, from one initial state, the
+    two solvers' frames alternating (so a slow spell of this VM slows both): each solver's first
+    frame (compiling) is left out."""
+    import numba
+
+    from fluidsim.config import validate
+    from fluidsim.runner.frames import build_solver
+
+    numba.set_num_threads(2)
+    solvers = [build_solver(validate(config(side, ordering, t, frames)), threads=t) for t in (1, 2)]
+    times = ([], [])
+    for frame in range(frames + 1):
+        for solver, spent in zip(solvers, times):
+            start = time.perf_counter()
+            solver.step(DT)
+            if frame:
+                spent.append((time.perf_counter() - start) * 1e3)
+    if not all(np.array_equal(getattr(solvers[0], k), getattr(solvers[1], k)) for k in ("d", "u", "v")):
+        raise RuntimeError(f"{ordering} {side}^2: 2 threads did not give 1 thread's fields bit for bit")
+    return statistics.median(times[0]), statistics.median(times[1])
+
+
 def thread_rows(lib32) -> list[dict]:
     """The essay's frame (lexicographic wavefront: its groups pipelined over the threads) and
-    red-black, each on 1 and 2 threads, with the C build's red-black on 1 and 2 threads."""
+    red-black, each on 1 and 2 threads: fresh-process trials in alternating rounds, and frames
+    alternating in one process (the figure the target reads: trials seconds apart on this VM
+    differ by up to 1.5x); the C build's red-black on 1 and 2 threads."""
     rows = []
     for ordering in ("lexicographic", "red-black"):
         for side in THREAD_SIDES:
@@ -105,9 +130,11 @@ def thread_rows(lib32) -> list[dict]:
                 for t in (1, 2):
                     times[t].append(fluidsim_trial(config(side, ordering, t, frames), "cold")["steady_median_ms"])
                 ratios.append(times[1][-1] / times[2][-1])
+            one, two = alternating_frames(side, ordering, frames)
             row = {"ordering": ordering, "side": side, "fluidsim_1t_ms": statistics.median(times[1]),
                    "fluidsim_2t_ms": statistics.median(times[2]), "fluidsim_speedup": statistics.median(ratios),
-                   "speedup_range": f"{min(ratios):.2f}-{max(ratios):.2f}"}
+                   "speedup_range": f"{min(ratios):.2f}-{max(ratios):.2f}", "alternating_1t_ms": one,
+                   "alternating_2t_ms": two, "alternating_speedup": one / two}
             if ordering == "red-black":  # the C build threads red-black only
                 c_times = {}
                 for t in (1, 2):
@@ -174,9 +201,10 @@ def main(cc: str) -> dict:
           f"of the plain loop (target <= {target}x: {'met' if by[('lexicographic', side)]['cold_ratio'] <= target else 'missed'}); "
           f"{plain[side]['cold_ms'] / by[('lexicographic', side)]['cold_ms']:.2f}x faster than fluidsim's plain loop"
           for side, target in TARGETS.items()],
-        *[f"wavefront (the essay's frame) on 2 threads at {r['side']}^2: {r['fluidsim_speedup']:.2f}x over 1 thread "
-          f"(rounds {r['speedup_range']}; target >= {THREADS_TARGET}x at 1024^2: "
-          f"{'met' if r['fluidsim_speedup'] >= THREADS_TARGET else 'missed'})"
+        *[f"wavefront (the essay's frame) on 2 threads at {r['side']}^2: {r['alternating_speedup']:.2f}x over 1 thread "
+          f"in alternating frames of one process, {r['fluidsim_speedup']:.2f}x between fresh-process trials (rounds "
+          f"{r['speedup_range']}); the same bits; target >= {THREADS_TARGET}x at 1024^2: "
+          f"{'met' if r['alternating_speedup'] >= THREADS_TARGET else 'missed'}"
           for r in threads if r["ordering"] == "lexicographic" and r["side"] == 1024],
     ]
     publish("eulerian", "Eulerian frame, float32, 10 iterations, 1 thread (ms per frame, steady-state medians)", rows,

@@ -12,6 +12,7 @@ frames: 10
 trials: 3
 dt: 0.1
 seed: 0
+threads: 1   # one thread: the essay's code is serial (it names parallel computation as future work)
 jit: cold
 solver:
   iterations: 10          # the essay's Gauss-Seidel sweeps per solve

@@ -10,6 +10,7 @@ trials: 3
 dt: 0.0001             # ABOVE the explicit bound (dt_limit: 5e-5 at 1024 down to 6e-6 at 16384): 10 frames
                        # stay finite, for timing as the essay timed; for physics use substeps: auto
 seed: 0
+threads: 1   # one thread: the essay's code is serial (it names parallel computation as future work)
 jit: cold
 solver:
   formulation: mueller # Mueller et al.'s (2003) games SPH, the essay's

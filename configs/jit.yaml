@@ -10,6 +10,7 @@ scene: random
 frames: 10
 trials: 3
 seed: 0
+threads: 1   # one thread: the essay's code is serial (it names parallel computation as future work)
 sweep:
   cases:
     - algorithm: eulerian

@@ -43,6 +43,8 @@ def test_every_essay_config_pins_the_essays_settings():
     for source, point in _essay_points():
         for key, value in ESSAY[point.algorithm].items():
             assert point.solver[key] == value, (source, point.name, key)
+        if source != "scaling":  # the essay's timings: one thread (the default is every core)
+            assert point.threads == 1, (source, point.name)
         seen.add(point.algorithm)
     assert seen == set(ESSAY)
 
