@@ -3,15 +3,21 @@
 PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
-STAMP  := $(VENV)/.installed
+STAMP  := $(VENV)/.installed-test
+RUN_STAMP := $(VENV)/.installed-run
 CC     ?= cc
 RUN_DIR ?= results/runs/essay-$(shell date +%Y%m%d-%H%M%S)
 
 .PHONY: install run test bench clean
 
-$(STAMP): pyproject.toml
+## `make run` installs what a run needs; `make test` adds the test tools and the optional extras.
+$(RUN_STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e .
+	touch $(RUN_STAMP)
+
+$(STAMP): $(RUN_STAMP)
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
@@ -21,7 +27,7 @@ install: $(STAMP)
 ## cold JIT, each trial in a fresh process), then its report. A failed trial is recorded and the
 ## sweep goes on; make fails at the end. An interrupted run continues with
 ## `.venv/bin/fluidsim sweep --resume $(RUN_DIR)`.
-run: $(STAMP)
+run: $(RUN_STAMP)
 	@status=0; \
 	$(VENV)/bin/fluidsim sweep configs/essay.yaml --out $(RUN_DIR) || status=1; \
 	$(VENV)/bin/fluidsim report $(RUN_DIR) || status=1; \
@@ -31,7 +37,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 ## Benchmarks: the C baselines are compiled with the system cc, then measured side by side.
-bench: $(STAMP)
+bench: $(RUN_STAMP)
 	$(PY) benchmarks/run.py --cc '$(CC)'
 
 clean:

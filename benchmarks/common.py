@@ -19,6 +19,7 @@ OUT = HERE / "out"
 sys.path.insert(0, str(HERE.parent))
 
 from fluidsim.config import validate  # noqa: E402
+from fluidsim.cpus import resolve_threads  # noqa: E402
 from fluidsim.runner.run import execute_trial, prime_cache  # noqa: E402
 
 
@@ -54,7 +55,7 @@ def time_frames(step, frames: int) -> list[float]:
 def fluidsim_trial(config: dict, jit: str, cache_dir: Path | None = None) -> dict:
     """One fluidsim trial in a fresh process; returns its frames and summary figures (ms)."""
     cfg = validate({**config, "jit": jit, "trials": 1})
-    threads = cfg.threads or os.cpu_count()
+    threads = resolve_threads(cfg.threads)[0]
     fresh = None
     if jit == "cold" or jit == "warm":
         fresh = tempfile.mkdtemp(prefix="fluidsim-bench-")
@@ -86,7 +87,7 @@ def primed_cache(config: dict) -> Path:
     """A numba cache folder primed with the config's kernels (for jit: cached)."""
     cfg = validate({**config, "jit": "cached", "trials": 1})
     folder = Path(tempfile.mkdtemp(prefix="fluidsim-bench-cache-"))
-    outcome = prime_cache(cfg, cfg.threads or os.cpu_count(), folder)
+    outcome = prime_cache(cfg, resolve_threads(cfg.threads)[0], folder)
     if outcome.result["status"] != "ok":
         raise RuntimeError(f"priming failed: {outcome.result['status']}\n{outcome.stderr}")
     return folder

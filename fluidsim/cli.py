@@ -39,11 +39,31 @@ def main(version: Annotated[bool, typer.Option("--version", callback=_version, i
 
 SaveState = Annotated[bool, typer.Option("--save-state", help="Write each trial's final state to state/*.npz.")]
 Progress = Annotated[bool, typer.Option("--progress/--no-progress", help="Show progress bars (trials, with an ETA).")]
-ROOT_CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+def _configs_folder() -> Path:
+    """configs/: beside the package in a clone (an editable install), else the copy shipped in it."""
+    clone = Path(__file__).resolve().parent.parent / "configs"
+    if clone.is_dir():
+        return clone
+    from importlib import resources
+
+    return Path(str(resources.files("fluidsim") / "configs"))
+
+
+ROOT_CONFIGS = _configs_folder()
 
 
 def _default_out(name: str) -> Path:
     return Path("results") / name / _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+
+
+def _check_memory(configs) -> None:
+    """ConfigError where a run's estimated state cannot fit in the memory available (fluidsim.memory)."""
+    from .config import ConfigError
+    from .memory import memory_problem
+
+    problem = memory_problem(configs)
+    if problem:
+        raise ConfigError(problem)
 
 
 def _check_out(out: Path) -> None:
@@ -91,19 +111,24 @@ def run(
             try:
                 import meshio  # noqa: F401
             except ImportError:
-                raise ConfigError("--vtk: meshio is not installed; pip install 'fluidsim[vtk]'") from None
+                raise ConfigError("--vtk: meshio is not installed; pip install -e '.[vtk]' in the fluidsim clone") from None
+        _check_memory([cfg])
     except ConfigError as exc:
         _fail(str(exc))
     out = out or _default_out(cfg.name)
     _check_out(out)
+    from .results import ResultsError
     from .runner.sweep import LocalExecutor, run_plan
 
     err, stdout = _consoles()
     executor = LocalExecutor(restart=str(restart.resolve()) if restart else None,
                              vtk_dir=str((out / "vtk").resolve()) if vtk else None)
-    code = run_plan([cfg], out, executor=executor, save_state=save_state, progress=progress, console=err,
-                    source={"config_path": str(config), "overrides": list(set_ or []),
-                            "restart": str(restart) if restart else None})
+    try:
+        code = run_plan([cfg], out, executor=executor, save_state=save_state, progress=progress, console=err,
+                        source={"config_path": str(config), "overrides": list(set_ or []),
+                                "restart": str(restart) if restart else None})
+    except ResultsError as exc:
+        _fail(str(exc))
     _print_summary(out, stdout)
     raise typer.Exit(code=code)
 
@@ -161,8 +186,13 @@ def sweep(
                 raise ConfigError(f"--resume: {resume} holds no meta.json; pass a folder written by `fluidsim sweep`")
             import json
 
-            meta = json.loads(meta_path.read_text())
-            points = [validate(c) for c in meta.get("configs", [meta.get("config")])]
+            try:
+                meta = json.loads(meta_path.read_text())
+                points = [validate(c) for c in meta.get("configs", [meta.get("config")])]
+            except (OSError, ValueError, TypeError, AttributeError) as exc:
+                message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                raise ConfigError(f"--resume: {meta_path} cannot be read ({message}); it is not a sweep fluidsim "
+                                  "can continue") from None
             if meta.get("reference"):
                 reference = validate(meta["reference"]["config"])
         if config is not None or resume is None:
@@ -183,6 +213,8 @@ def sweep(
         elif only:
             points = select(points, only)
         check_reference(reference, points)
+        if not dry_run:
+            _check_memory(points)
         runner = None if dry_run else make_executor(executor, scheduler)
     except ConfigError as exc:
         _fail(str(exc))
@@ -195,8 +227,14 @@ def sweep(
     if resume is None:
         _check_out(target)
     err, stdout = _consoles()
-    code = run_plan(points, target, executor=runner, resume=resume is not None, save_state=save_state,
-                    progress=progress, console=err, source=source, reference=reference)
+    from .results import ResultsError
+
+    try:
+        code = run_plan(points, target, executor=runner, resume=resume is not None, save_state=save_state,
+                        progress=progress, console=err, source=source, reference=reference)
+    except ResultsError as exc:
+        runner.close()
+        _fail(str(exc))
     _print_sweep_summary(target, stdout)
     raise typer.Exit(code=code)
 
@@ -329,7 +367,8 @@ def report(
     from .report.build import ReportError, build
 
     try:
-        path = build(results_dir, out or results_dir, n=n, pyperf=pyperf)
+        path = build(results_dir, out or results_dir, n=n, pyperf=pyperf,
+                     warn=lambda line: typer.echo(f"fluidsim: warning: {line}", err=True))
     except ReportError as exc:
         _fail(str(exc))
     typer.echo(f"wrote {path}")

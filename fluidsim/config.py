@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import platform
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, ValidationError, field_validator
@@ -26,6 +26,11 @@ GRID_ALGORITHMS = ("eulerian", "quadtree")
 PERIODIC_PARTICLE_DEFAULTS = {"formulation": "wcsph"}
 """What the SPH defaults become in a periodic box (taylor_green), where WCSPH is the measured best
 (README, "Defaults"); a value set in the config is kept."""
+
+
+MAX_CONFIG_BYTES = 256 * 1024
+"""A config is a few hundred bytes of YAML (the essay's whole sweep: 1.8 KiB); a larger file is
+refused before it is parsed (a YAML file can expand without bound through aliases)."""
 
 
 class ConfigError(ValueError):
@@ -46,7 +51,12 @@ class RunConfig(BaseModel):
     dt: FiniteFloat = Field(0.1, gt=0, description="time step per frame")
     seed: int = Field(0, ge=0, description="seed of the scene's random draws")
     jit: Literal[JIT_MODES] = Field("cold", description="cold | cached | warm | off")  # type: ignore[valid-type]
-    threads: int | None = Field(None, ge=1, description="numba threads (default: all cores)")
+    threads: Annotated[int, Field(ge=1)] | Literal["auto"] | None = Field(
+        "auto", description="numba threads; auto (default): the CPUs this process may use (its affinity mask "
+                                  "and cgroup quota), shared among the trials run at once; meta.json says which")
+    timeout_s: FiniteFloat | None = Field(
+        21600.0, gt=0, description="seconds a trial may take, compiling included (default 6 h); one past it is "
+                                   "killed, recorded as timed out, and the sweep goes on (null: no limit)")
     flush_subnormals: bool = Field(False, description="flush subnormal floats to zero in every operation (x86 FTZ "
                                                       "and DAZ, as C's -ffast-math start-up), in every thread of the "
                                                       "trial; false: IEEE gradual underflow")
@@ -55,6 +65,14 @@ class RunConfig(BaseModel):
     sweep: dict[str, list[Any]] = Field(default_factory=dict, description="key -> list of values (fluidsim sweep)")
     reference: dict[str, Any] = Field(default_factory=dict, description="a sweep's reference run: config keys that "
                                                                          "replace the file's (fluidsim sweep)")
+
+    @field_validator("threads", mode="before")
+    @classmethod
+    def _threads(cls, value: Any) -> Any:
+        """A count of threads, auto, or null (auto); anything else is refused in one line."""
+        if value is None or value == "auto" or (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
+            return value
+        raise ValueError(f"expected a number of threads (1, 2, ...) or auto, got {value!r}")
 
     @field_validator("jit", mode="before")
     @classmethod
@@ -197,8 +215,21 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: config file not found; pass the path of a YAML file such as configs/essay-eulerian.yaml")
+    size = path.stat().st_size
+    if size > MAX_CONFIG_BYTES:
+        raise ConfigError(f"{path}: {size:,} bytes is not a config (at most {MAX_CONFIG_BYTES // 1024} KiB of YAML); "
+                          "pass a YAML file such as configs/essay-eulerian.yaml")
+    raw = path.read_bytes()
     try:
-        data = yaml.safe_load(path.read_text())
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
+                          "a config is a YAML text file such as configs/essay-eulerian.yaml") from None
+    if "\x00" in text:
+        raise ConfigError(f"{path}: holds NUL bytes, so it is not a text file; a config is a YAML text file such as "
+                          "configs/essay-eulerian.yaml")
+    try:
+        data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

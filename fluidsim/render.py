@@ -118,7 +118,7 @@ def render(config: RunConfig, frames: list[int], out: Path, progress: bool = Tru
     from .runner.frames import build_solver
 
     plt = _pyplot()
-    solver = build_solver(config, threads=config.threads or 1)
+    solver = build_solver(config, threads=config.threads if isinstance(config.threads, int) else 1)
     extent = getattr(solver, "size_value", 1.0)
     gif_only = out.suffix.lower() == ".gif"
     folder = out.parent if gif_only else out

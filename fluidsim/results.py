@@ -78,12 +78,53 @@ def _cell(value: Any) -> Any:
 
 
 
-def _read_rows(path: Path) -> list[dict[str, Any]]:
-    """The rows of a CSV file this module wrote, as text (so rewriting them changes no byte)."""
+INTEGER_KEYS = {"frames.csv": ("trial", "frame", "time_ns"), "runs.csv": ("trial", "frames_run"),
+                "profiles.csv": ("trial",)}
+"""Columns each readable row must hold as integers (a row cut short, or damaged, rarely does)."""
+
+
+class ResultsError(ValueError):
+    """A results folder that cannot be written or read as asked; ``str()`` is one line."""
+
+
+def _read_rows(path: Path, problems: list[str] | None = None) -> list[dict[str, Any]]:
+    """The rows of a CSV file this module wrote, as text (so rewriting them changes no byte).
+
+    Every file is written whole and atomically, so a damaged one was damaged outside fluidsim
+    (a copy cut short, a full disk, an edit): a row without all its fields, without its end of
+    line (the last, cut short), or whose key columns are not integers is left out, with a line
+    naming the file and the line in ``problems``."""
     if not path.is_file():
         return []
-    with path.open(newline="") as handle:
-        return [dict(row) for row in csv.DictReader(handle)]
+    text = path.read_bytes().decode("utf-8", errors="replace")
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        header = next(reader, None)
+        records = [(reader.line_num, fields) for fields in reader]
+    except csv.Error as exc:
+        if problems is not None:
+            problems.append(f"{path.name}: not a CSV file fluidsim wrote ({exc}); left out")
+        return []
+    if not header or header[0] != "run":
+        if problems is not None and text:
+            problems.append(f"{path.name} line 1: not the header fluidsim writes; the file is left out")
+        return []
+    integers = [header.index(k) for k in INTEGER_KEYS.get(path.name, ()) if k in header]
+    rows = []
+    for number, (line, fields) in enumerate(records):
+        problem = None
+        if len(fields) != len(header):
+            problem = f"{len(fields)} of {len(header)} fields"
+        elif number == len(records) - 1 and not text.endswith("\n"):
+            problem = "cut short (no end of line)"
+        elif not fields[0] or not all(fields[k].lstrip("-").isdigit() for k in integers):
+            problem = "a key column is not what fluidsim writes"
+        if problem:
+            if problems is not None:
+                problems.append(f"{path.name} line {line}: {problem}; left out")
+            continue
+        rows.append(dict(zip(header, fields)))
+    return rows
 
 
 class ResultsFolder:
@@ -94,16 +135,39 @@ class ResultsFolder:
         self._frames: list[dict[str, Any]] = []
         self._runs: list[dict[str, Any]] = []
         self._profiles: list[dict[str, Any]] = []
+        self._lock: int | None = None
+        self.problems: list[str] = []
+        """What could not be read (a line each: file, line, why), for the caller to say."""
 
     @classmethod
     def resume(cls, path: str | Path) -> "ResultsFolder":
-        """An existing folder, its rows loaded (as the text written) so new trials append to them."""
+        """An existing folder, its rows loaded (as the text written) so new trials append to them,
+        locked for this writer. A trial counts as finished only if runs.csv has its row and
+        frames.csv all its frames: one whose rows are damaged (``problems`` says which) is left
+        out of all three files and runs again."""
         folder = cls(path)
         if not (folder.path / "meta.json").is_file():
-            raise FileNotFoundError(f"{folder.path}: no meta.json here; --resume takes a folder written by `fluidsim sweep`")
-        folder._frames = _read_rows(folder.path / "frames.csv")
-        folder._runs = _read_rows(folder.path / "runs.csv")
-        folder._profiles = _read_rows(folder.path / "profiles.csv")
+            raise ResultsError(f"{folder.path}: no meta.json here; --resume takes a folder written by `fluidsim sweep`")
+        folder.lock()
+        frames = _read_rows(folder.path / "frames.csv", folder.problems)
+        runs = _read_rows(folder.path / "runs.csv", folder.problems)
+        profiles = _read_rows(folder.path / "profiles.csv", folder.problems)
+        have: dict[tuple[str, int], int] = {}
+        for row in frames:
+            key = (row["run"], int(row["trial"]))
+            have[key] = have.get(key, 0) + 1
+        kept = []
+        for row in runs:
+            key = (row["run"], int(row["trial"]))
+            if have.get(key, 0) == int(row["frames_run"]):
+                kept.append(row)
+            else:
+                folder.problems.append(f"runs.csv: {key[0]} trial {key[1]} has {have.get(key, 0)} of its "
+                                       f"{row['frames_run']} frames in frames.csv; it runs again")
+        done = {(row["run"], int(row["trial"])) for row in kept}
+        folder._runs = kept
+        folder._frames = [row for row in frames if (row["run"], int(row["trial"])) in done]
+        folder._profiles = [row for row in profiles if (row["run"], int(row["trial"])) in done]
         return folder
 
     def finished_trials(self) -> set[tuple[str, int]]:
@@ -112,12 +176,43 @@ class ResultsFolder:
 
     @classmethod
     def create(cls, path: str | Path) -> "ResultsFolder":
-        """A new folder; refuses one that already holds results so nothing is overwritten."""
-        path = Path(path)
-        if path.exists() and any(path.iterdir()):
-            raise FileExistsError(f"{path} already holds files; choose another --out folder or remove it")
-        path.mkdir(parents=True, exist_ok=True)
-        return cls(path)
+        """A new folder, locked for this writer; refuses one that already holds results (so
+        nothing is overwritten) or that another writer holds."""
+        folder = cls(path)
+        if folder._holds_files():
+            raise ResultsError(f"{folder.path}: already holds results; choose another --out folder, or continue "
+                               f"that sweep with --resume {folder.path}")
+        folder.path.mkdir(parents=True, exist_ok=True)
+        folder.lock()
+        if folder._holds_files():  # written between the look and the lock: by a writer now finished
+            folder.release()
+            raise ResultsError(f"{folder.path}: already holds results; choose another --out folder")
+        return folder
+
+    def _holds_files(self) -> bool:
+        return self.path.exists() and any(self.path.iterdir())
+
+    def lock(self) -> None:
+        """Hold the folder's lock (an exclusive flock on the folder itself, released when this
+        process ends or ``release`` is called): one writer per folder, no file of its own.
+        Another holder is refused in one line."""
+        try:
+            import fcntl
+        except ImportError:  # not POSIX: no lock
+            return
+        fd = os.open(self.path, os.O_RDONLY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise ResultsError(f"{self.path}: another fluidsim sweep or run is writing here; wait for it to end, or "
+                               "choose another --out folder") from None
+        self._lock = fd
+
+    def release(self) -> None:
+        if self._lock is not None:
+            os.close(self._lock)  # closing the descriptor drops the flock
+            self._lock = None
 
     # -- writing -----------------------------------------------------------------------
     def write_meta(self, meta: dict[str, Any]) -> None:
@@ -144,22 +239,35 @@ class ResultsFolder:
     def read_meta(self) -> dict[str, Any]:
         return json.loads((self.path / "meta.json").read_text())
 
-    def read_frames(self):
+    def read_meta_checked(self) -> dict[str, Any]:
+        """meta.json, or ResultsError naming the folder where it is not JSON."""
+        try:
+            return self.read_meta()
+        except (OSError, ValueError) as exc:
+            raise ResultsError(f"{self.path / 'meta.json'}: cannot be read ({exc}); it is not a results folder "
+                               "fluidsim can use") from None
+
+    def _table(self, name: str, leading: tuple[str, ...]):
+        """``name`` as a DataFrame of its readable rows (``problems`` says which were not)."""
         import pandas as pd
 
-        return pd.read_csv(self.path / "frames.csv")
+        path = self.path / name
+        if not path.is_file():
+            return pd.DataFrame(columns=list(leading))
+        rows = _read_rows(path, self.problems)
+        if not rows:
+            return pd.DataFrame(columns=list(leading))
+        return pd.read_csv(io.StringIO(_csv_text(rows, leading)))
+
+    def read_frames(self):
+        return self._table("frames.csv", FRAME_COLUMNS)
 
     def read_profiles(self):
         """profiles.csv as a DataFrame (empty where no trial had profiles)."""
-        import pandas as pd
-
-        path = self.path / "profiles.csv"
-        return pd.read_csv(path) if path.is_file() else pd.DataFrame(columns=list(PROFILE_COLUMNS))
+        return self._table("profiles.csv", PROFILE_COLUMNS)
 
     def read_runs(self):
-        import pandas as pd
-
-        return pd.read_csv(self.path / "runs.csv")
+        return self._table("runs.csv", RUN_COLUMNS)
 
 
 def save_state(path: Path, arrays: dict[str, np.ndarray]) -> None:

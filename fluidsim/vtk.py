@@ -4,7 +4,7 @@ Grids are unstructured quads, one per cell (the quadtree: one per leaf) with cel
 ``density`` and ``velocity``; particles are vertex cells with point data ``density`` and
 ``velocity``. Each frame is ``<stem>/frame_NNNN.vtu``; ``<stem>.pvd`` lists them with their
 simulated time and is rewritten after every frame, so it is valid whenever a trial stops.
-meshio is an optional extra (``pip install 'fluidsim[vtk]'``).
+meshio is an optional extra (``pip install -e '.[vtk]' in the fluidsim clone``).
 """
 from __future__ import annotations
 

@@ -227,3 +227,104 @@ def test_a_particle_count_is_not_held_to_squares_but_a_grid_is(tmp_path):
         validate({**BASE, "n": 1000})
     with pytest.raises(ConfigError, match="scene 'dam_break' cannot run on 'eulerian': it needs free surface, gravity, which eulerian does not model"):
         validate({**BASE, "scene": "dam_break"})
+
+
+# -- input and results a user can damage (issue 17) -----------------------------------------
+RAW = {
+    "binary bytes": (b"\x00\x01\xff\xfe name: x\n", "not UTF-8 text"),
+    "nul bytes": (b"name: x\x00\nalgorithm: eulerian\n", "NUL bytes"),
+    "a megabyte": (b"# " + b"x" * (1 << 20) + b"\n", "is not a config"),
+}
+
+
+@pytest.mark.parametrize("case", list(RAW), ids=list(RAW))
+def test_a_config_that_is_not_a_small_text_file_exits_2_with_one_line(case, tmp_path):
+    raw, expected = RAW[case]
+    path = tmp_path / "config.yaml"
+    path.write_bytes(raw)
+    for command in (["run", path, "--out", tmp_path / "out"], ["sweep", path, "--out", tmp_path / "out"]):
+        result = invoke(*command, "--no-progress")
+        assert result.exit_code == 2, result.output
+        lines = result.stderr.strip().splitlines()
+        assert len(lines) == 1 and expected in lines[0], result.stderr
+        assert "Traceback" not in result.output and not (tmp_path / "out").exists()
+
+
+def test_a_state_that_cannot_fit_in_memory_is_refused_before_anything_is_written(tmp_path):
+    from fluidsim.memory import available_bytes, estimate_bytes
+
+    side = 10 ** 6  # 10^12 cells: terabytes
+    assert estimate_bytes("eulerian", side * side, "float32") > (available_bytes() or 0)
+    out = tmp_path / "out"
+    result = invoke("run", write_config(tmp_path, n=side * side), "--out", out, "--no-progress")
+    assert result.exit_code == 2 and "need about" in result.stderr and "lower n" in result.stderr, result.output
+    assert len(result.stderr.strip().splitlines()) == 1 and not out.exists()
+    result = invoke("sweep", write_config(tmp_path, sweep={"n": [256, side * side]}), "--out", out, "--no-progress")
+    assert result.exit_code == 2 and "need about" in result.stderr and not out.exists()
+
+
+def test_a_second_sweep_into_a_folder_with_results_is_one_line(tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "runs.csv").write_text("run,trial\n")
+    result = invoke("sweep", write_config(tmp_path, sweep={"n": [256]}), "--out", out, "--no-progress")
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    assert len(result.stderr.strip().splitlines()) == 1 and "already" in result.stderr
+
+
+def test_a_trial_past_its_timeout_is_killed_and_the_sweep_goes_on(tmp_path):
+    """timeout_s 0.5 against a cold trial that compiles for seconds: killed and recorded; the next
+    point runs; exit 1. Output to a file (not a terminal): one plain line per finished trial."""
+    out = tmp_path / "out"
+    config = write_config(tmp_path, trials=1, threads=1, sweep={"timeout_s": [0.5, 600]})
+    result = invoke("sweep", config, "--out", out)
+    assert result.exit_code == 1, result.output
+    runs = pd.read_csv(out / "runs.csv")
+    assert list(runs["status"]) == ["timed out after 0.5 s", "ok"]
+    lines = [line for line in result.output.splitlines() if line.startswith("[")]
+    assert lines[0].startswith("[1/2] tiny-timeout_s0.5 trial 1: timed out after 0.5 s, no steady frame; elapsed ")
+    assert lines[1].startswith("[2/2] tiny-timeout_s600 trial 1: ok, steady ") and "ETA 0m00s" in lines[1]
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["threads_why"]["tiny-timeout_s600"] == "set in the config"
+
+
+def test_threads_auto_counts_the_cpus_this_process_may_use(tmp_path, monkeypatch):
+    """The affinity mask, capped by a cgroup quota (v2's cpu.max), shared among trials at once."""
+    import os
+
+    from fluidsim import cpus
+
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2, 3}, raising=False)
+    assert cpus.usable_cpus(tmp_path) == (4, "4 CPU(s) in this process's affinity mask")
+    (tmp_path / "cpu.max").write_text("150000 100000\n")
+    count, why = cpus.usable_cpus(tmp_path)
+    assert count == 2 and "quota of 1.5" in why
+    (tmp_path / "cpu.max").write_text("max 100000\n")
+    assert cpus.usable_cpus(tmp_path)[0] == 4
+    monkeypatch.setattr(cpus, "usable_cpus", lambda root=None: (4, "4 CPU(s)"))
+    assert cpus.resolve_threads("auto", slots=2) == (2, "auto: 4 CPU(s), shared by 2 trials at once")
+    assert cpus.resolve_threads(3) == (3, "set in the config")
+    assert validate({**BASE}).threads == "auto"
+    with pytest.raises(ConfigError, match="threads: expected a number of threads"):
+        validate({**BASE, "threads": "many"})
+
+
+@pytest.mark.slow
+def test_a_plain_install_ships_the_configs_under_its_own_name(tmp_path):
+    """A wheel (not an editable install) holds configs/ as fluidsim.configs and the distribution's
+    own name; installed outside any clone, `fluidsim sweep` finds the essay's config."""
+    import zipfile
+
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", str(tmp_path / "wheel"),
+                    str(ROOT)], check=True, capture_output=True)
+    wheel, = (tmp_path / "wheel").glob("*.whl")
+    assert wheel.name.startswith("fluidsim_frames-")
+    names = zipfile.ZipFile(wheel).namelist()
+    assert {f"fluidsim/configs/{p.name}" for p in (ROOT / "configs").glob("*.yaml")} <= set(names)
+    target = tmp_path / "site"
+    zipfile.ZipFile(wheel).extractall(target)
+    env = {**__import__("os").environ, "PYTHONPATH": str(target)}
+    done = subprocess.run([sys.executable, "-m", "fluidsim", "sweep", "--dry-run"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "essay-eulerian-n1024: eulerian n=1024" in done.stdout and "20 point(s), 60 trial(s)" in done.stdout

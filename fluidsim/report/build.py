@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from ..metrics import SURGE_WINDOW
-from ..results import ResultsFolder, atomic_write_text
+from ..results import ResultsError, ResultsFolder, atomic_write_text
 from . import tables
 
 ESSAY_N = 12544
@@ -34,17 +34,44 @@ def find_results(root: Path) -> list[ResultsFolder]:
     return [ResultsFolder(p) for p in found]
 
 
-def load(root: Path) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, dict]]:
-    """frames and runs of every folder under ``root`` (with a ``source`` column), and their metas."""
+def load(root: Path, problems: list[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, dict]]:
+    """frames and runs of every folder under ``root`` (with a ``source`` column), and their metas.
+
+    What cannot be read is left out and said in ``problems`` (a line each): a folder whose
+    meta.json is not JSON, a CSV row cut short or damaged, and then every row of a trial whose
+    frames are not all there (it counts as missing, as a killed sweep's trial does)."""
     root = Path(root)
+    problems = [] if problems is None else problems
     frames, runs, metas = [], [], {}
     for folder in find_results(root):
         source = str(folder.path.relative_to(root)) if folder.path != root else "."
-        metas[source] = folder.read_meta()
-        if (folder.path / "runs.csv").is_file():
-            runs.append(folder.read_runs().assign(source=source))
-        if (folder.path / "frames.csv").is_file():
-            frames.append(folder.read_frames().assign(source=source))
+        try:
+            metas[source] = folder.read_meta_checked()
+        except ResultsError as exc:
+            problems.append(f"{exc}; left out")
+            continue
+        folder_runs = folder.read_runs() if (folder.path / "runs.csv").is_file() else None
+        folder_frames = folder.read_frames() if (folder.path / "frames.csv").is_file() else None
+        if folder_runs is not None and len(folder_runs) and "frames_run" in folder_runs:
+            have = (folder_frames.groupby(["run", "trial"]).size() if folder_frames is not None and len(folder_frames)
+                    else pd.Series(dtype=int))
+            counts = [int(have.get((r, t), 0)) for r, t in zip(folder_runs["run"], folder_runs["trial"])]
+            whole = np.array(counts) == folder_runs["frames_run"].to_numpy()
+            for (r, t, c, want) in folder_runs.loc[~whole, ["run", "trial"]].assign(
+                    c=np.array(counts)[~whole], want=folder_runs.loc[~whole, "frames_run"]).itertuples(index=False):
+                folder.problems.append(f"runs.csv: {r} trial {t} has {c} of its {want} frames in frames.csv; left out")
+            keep = set(zip(folder_runs.loc[whole, "run"], folder_runs.loc[whole, "trial"]))
+            folder_runs = folder_runs[whole]
+            if folder_frames is not None and len(folder_frames):  # a trial without its runs.csv row is missing
+                mask = [(r, t) in keep for r, t in zip(folder_frames["run"], folder_frames["trial"])]
+                folder_frames = folder_frames[mask]
+        if folder_runs is not None:
+            runs.append(folder_runs.assign(source=source))
+        if folder_frames is not None:
+            frames.append(folder_frames.assign(source=source))
+        problems.extend(f"{folder.path}/{p}" for p in folder.problems)
+    if not metas:
+        raise ReportError(f"{root}: no results folder here could be read: " + "; ".join(problems))
     frames_df = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     runs_df = pd.concat(runs, ignore_index=True) if runs else pd.DataFrame(columns=["source", "run", "trial", "status", "algorithm", "n"])
     return frames_df, runs_df, metas
@@ -110,16 +137,21 @@ def _image(names: list[str], alt: str) -> str:
     return f"![{alt}]({png})  \n([SVG]({svg}))"
 
 
-def build(root: Path, out: Path, n: int | None = None, pyperf: Path | None = None) -> Path:
-    """Write ``out/report.md``, its CSV tables and figures; returns the report's path."""
+def build(root: Path, out: Path, n: int | None = None, pyperf: Path | None = None, warn=None) -> Path:
+    """Write ``out/report.md``, its CSV tables and figures; returns the report's path. What could
+    not be read is left out, listed in the report, and passed line by line to ``warn``."""
     from . import plots
 
     if pyperf is not None:
         try:
             import pyperf as _pyperf  # noqa: F401  (checked before anything is written)
         except ImportError:
-            raise ReportError("--pyperf: pyperf is not installed; pip install 'fluidsim[pyperf]'") from None
-    frames, runs, metas = load(root)
+            raise ReportError("--pyperf: pyperf is not installed; pip install -e '.[pyperf]' in the fluidsim clone") from None
+    unread: list[str] = []
+    frames, runs, metas = load(root, unread)
+    for line in unread:
+        if warn is not None:
+            warn(line)
     at = None if frames.empty else chosen_n(frames, n)  # a bad --n fails before anything is written
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -128,6 +160,8 @@ def build(root: Path, out: Path, n: int | None = None, pyperf: Path | None = Non
     lines = ["# fluidsim report", "",
              f"{len(metas)} results folder(s), {len(runs)} trial(s) recorded, {len(frames)} frame(s); "
              f"{len(failed)} failed trial(s), {len(missing)} missing.", ""]
+    if unread:
+        lines += ["Left out, because it could not be read:", ""] + [f"- {line}" for line in unread] + [""]
     if len(failed) or len(missing):
         lines += _problems(failed, missing, out)
     if frames.empty:

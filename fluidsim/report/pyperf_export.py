@@ -4,7 +4,7 @@ One pyperf benchmark per run (sweep point), named by the run (``essay-eulerian-n
 ``python -m pyperf compare_to a.json b.json`` pairs the same points of two machines or versions.
 Each trial is one pyperf run: its steady frames are the values (seconds), its warm-up frames
 (JIT work in the frame) the warm-ups. A trial with no steady frame has nothing to compare and is
-left out. pyperf is an optional extra (``pip install 'fluidsim[pyperf]'``).
+left out. pyperf is an optional extra (``pip install -e '.[pyperf]' in the fluidsim clone``).
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ def export(frames: pd.DataFrame, runs: pd.DataFrame, path: Path) -> int:
     try:
         import pyperf
     except ImportError:
-        raise PyperfMissing("--pyperf: pyperf is not installed; pip install 'fluidsim[pyperf]'") from None
+        raise PyperfMissing("--pyperf: pyperf is not installed; pip install -e '.[pyperf]' in the fluidsim clone") from None
     frames = frames.assign(warm=frames["warmup"].astype(str).str.lower().isin(("true", "1")))
     ok = runs.loc[runs["status"] == "ok", ["source", "run", "trial"]]
     frames = frames.merge(ok, on=["source", "run", "trial"])

@@ -65,12 +65,14 @@ def _version(package: str) -> str:
 
 def environment() -> dict:
     """The machine and versions a run used (recorded in meta.json)."""
+    from ..cpus import usable_cpus
     from ..kernels.flags import CACHE_TAG, JIT_FLAGS, PARALLEL_FLAGS
 
     return {
-        "fluidsim": _version("fluidsim"), "python": platform.python_version(), "numpy": _version("numpy"),
+        "fluidsim": _version("fluidsim-frames") or _version("fluidsim"), "python": platform.python_version(), "numpy": _version("numpy"),
         "numba": _version("numba"), "llvmlite": _version("llvmlite"), "git_commit": _git_commit(),
         "platform": platform.platform(), "cpu_model": _cpu_model(), "cpu_count": os.cpu_count(),
+        "usable_cpus": usable_cpus()[0],
         "jit_flags": JIT_FLAGS, "parallel_jit_flags": PARALLEL_FLAGS, "kernel_cache_tag": CACHE_TAG,
     }
 
@@ -91,13 +93,29 @@ def execute_trial(config: RunConfig, trial: int, threads: int, cache_dir: str | 
         stderr_chunks: list[str] = []
         reader = threading.Thread(target=lambda: stderr_chunks.append(proc.stderr.read()), daemon=True)
         reader.start()
-        for line in proc.stdout:
-            if line.startswith("frame ") and on_frame is not None:
-                on_frame(int(line.split()[1]))
-        proc.wait()
+        expired = threading.Event()
+
+        def expire():
+            expired.set()
+            proc.kill()
+
+        watchdog = threading.Timer(config.timeout_s, expire) if config.timeout_s else None
+        if watchdog is not None:
+            watchdog.daemon = True
+            watchdog.start()
+        try:
+            for line in proc.stdout:
+                if line.startswith("frame ") and on_frame is not None:
+                    on_frame(int(line.split()[1]))
+            proc.wait()
+        finally:
+            if watchdog is not None:
+                watchdog.cancel()
         reader.join()
         stderr = "".join(stderr_chunks)
-        if out_path.exists():
+        if expired.is_set():
+            result = {"frames": [], "status": f"timed out after {config.timeout_s:g} s", "stages": []}
+        elif out_path.exists():
             result = json.loads(out_path.read_text())
         else:
             last = stderr.strip().splitlines()[-1] if stderr.strip() else ""
@@ -120,7 +138,7 @@ _PRIMED: set[tuple[str, str]] = set()
 def _kernel_key(config: RunConfig) -> str:
     """What decides which kernels a config compiles: everything but size, length, seed and name."""
     data = config.model_dump(mode="json")
-    for key in ("name", "n", "frames", "trials", "seed", "jit", "sweep"):
+    for key in ("name", "n", "frames", "trials", "seed", "jit", "sweep", "timeout_s"):
         data.pop(key, None)
     return json.dumps(data, sort_keys=True)
 
@@ -135,9 +153,10 @@ def trial_task(config_json: dict, trial: int, want_state: bool = False, slots: i
     (picklable): the worker's result, its host and threads, and the final state's bytes if asked.
     """
     from ..config import validate
+    from ..cpus import resolve_threads
 
     config = validate(config_json)
-    threads = config.threads or max(1, (os.cpu_count() or 1) // max(slots, 1))
+    threads, threads_why = resolve_threads(config.threads, slots)
     fresh, cache_note = None, "none (JIT off)"
     if config.jit == "cached":
         cache_dir = persistent_cache_dir()
@@ -161,4 +180,4 @@ def trial_task(config_json: dict, trial: int, want_state: bool = False, slots: i
         if fresh is not None:
             shutil.rmtree(fresh, ignore_errors=True)
     return {"result": outcome.result, "returncode": outcome.returncode, "stderr": outcome.stderr[-4000:],
-            "threads": threads, "host": socket.gethostname(), "numba_cache": cache_note, "state": state}
+            "threads": threads, "threads_why": threads_why, "host": socket.gethostname(), "numba_cache": cache_note, "state": state}

@@ -15,6 +15,7 @@ from __future__ import annotations
 import copy
 import itertools
 import re
+import time
 import uuid
 from typing import Any
 
@@ -208,7 +209,7 @@ class DaskExecutor:
             from distributed import Client
         except ImportError:
             raise ConfigError("--executor dask: dask.distributed is not installed; "
-                              "pip install 'fluidsim[dask]' or use --executor local") from None
+                              "pip install -e '.[dask]' in the fluidsim clone or use --executor local") from None
         try:
             self.client = (Client(scheduler, timeout="10s") if scheduler
                            else Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None))
@@ -307,8 +308,11 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
     plan = trials_of(points)
     if resume:
         folder = ResultsFolder.resume(out_dir)
-        meta = folder.read_meta()
+        meta = folder.read_meta_checked()
         meta.setdefault("resumed", []).append(_now())
+        if console is not None:
+            for problem in folder.problems:
+                console.print(f"[yellow]{out_dir}/{problem}[/yellow]")
     else:
         folder = ResultsFolder.create(out_dir)
         meta = {"kind": "sweep" if source and source.get("sweep") else "run",
@@ -336,7 +340,9 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
         for note in dict.fromkeys(validation_note(c) for c in points):
             if note.startswith("none:"):
                 console.print(f"[yellow]validation {note}[/yellow]")
-    bar = _progress(progress, console)
+    lines = progress and console is not None and not console.is_terminal  # a log: a plain line per trial
+    bar = _progress(progress and not lines, console)
+    started, finished_here = time.monotonic(), 0
     try:
         with bar:
             trials_task = bar.add_task(f"{points[0].name if len(points) == 1 else 'sweep'}: trials",
@@ -354,6 +360,7 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                 meta["stages"][config.name] = result.stages or meta["stages"].get(config.name, [])
                 meta["numba_cache"][config.name] = outcome["numba_cache"]
                 meta["threads"][config.name] = outcome["threads"]
+                meta.setdefault("threads_why", {})[config.name] = outcome.get("threads_why", "")
                 if result.threading_layer:
                     meta["threading_layer"] = result.threading_layer
                 if outcome.get("state") and save_state:
@@ -375,6 +382,11 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                                   "subnormal; where the CPU penalises them (benchmarks/bench_denormals.py), set "
                                   "flush_subnormals: true[/yellow]")
                 bar.update(trials_task, advance=1)
+                finished_here += 1
+                if lines:
+                    console.print(_trial_line(config, trial, row, finished_here, len(todo), len(plan) - len(todo),
+                                              time.monotonic() - started), markup=False, highlight=False,
+                                  soft_wrap=True)
         statuses = [str(row["status"]) for row in folder.read_runs().to_dict("records")]
         missing = len(plan) - len(folder.finished_trials() & {(c.name, t) for c, t in plan})
         meta["status"] = "ok" if not missing and all(s == "ok" for s in statuses) else "failed"
@@ -385,6 +397,7 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
         meta["end"] = _now()
         folder.write_meta(meta)
         executor.close()
+        folder.release()
     return 0 if meta["status"] == "ok" else 1
 
 
@@ -430,6 +443,21 @@ def _against(reference: dict, state_bytes: bytes) -> dict:
     if "x" in state:
         return particle_reference_error(state, reference, reference["size"])
     return reference_error(state, reference)
+
+
+def _clock(seconds: float) -> str:
+    seconds = int(round(seconds))
+    hours, rest = divmod(seconds, 3600)
+    return f"{hours}h{rest // 60:02d}m{rest % 60:02d}s" if hours else f"{rest // 60}m{rest % 60:02d}s"
+
+
+def _trial_line(config, trial: int, row: dict, finished: int, todo: int, before: int, elapsed: float) -> str:
+    """The log line of a finished trial: where the sweep stands, for output that is not a terminal."""
+    steady = row.get("steady_median_ms")
+    steady = f"steady {steady:.3g} ms" if isinstance(steady, float) and steady == steady else "no steady frame"
+    eta = elapsed / finished * (todo - finished)
+    return (f"[{before + finished}/{before + todo}] {config.name} trial {trial}: {row['status']}, {steady}; "
+            f"elapsed {_clock(elapsed)}, ETA {_clock(eta)}")
 
 
 def _progress(enabled: bool, console):

@@ -1,0 +1,48 @@
+"""How many CPUs this process may use: its affinity mask and its cgroup's CPU quota, not
+os.cpu_count() (a 4-CPU job on a 64-core node must not start 64 numba threads). No numba here."""
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+
+def _cgroup_quota(root: Path = Path("/sys/fs/cgroup")) -> float | None:
+    """CPUs the cgroup's quota allows (cgroup v2 cpu.max, or v1 cfs_quota_us / cfs_period_us), or None."""
+    try:
+        quota, period = (root / "cpu.max").read_text().split()[:2]
+        if quota != "max" and float(period) > 0:
+            return float(quota) / float(period)
+        return None
+    except (OSError, ValueError):
+        pass
+    try:
+        quota = float((root / "cpu" / "cpu.cfs_quota_us").read_text())
+        period = float((root / "cpu" / "cpu.cfs_period_us").read_text())
+        return quota / period if quota > 0 and period > 0 else None
+    except (OSError, ValueError):
+        return None
+
+
+def usable_cpus(root: Path = Path("/sys/fs/cgroup")) -> tuple[int, str]:
+    """(CPUs, why): the CPUs in this process's affinity mask, capped by the cgroup's quota (rounded up)."""
+    try:
+        affinity = len(os.sched_getaffinity(0))
+        why = f"{affinity} CPU(s) in this process's affinity mask"
+    except (AttributeError, OSError):
+        affinity = os.cpu_count() or 1
+        why = f"{affinity} CPU(s) (os.cpu_count(); no affinity mask on this system)"
+    quota = _cgroup_quota(root)
+    if quota is not None and math.ceil(quota) < affinity:
+        return max(1, math.ceil(quota)), f"{why}, capped by the cgroup's CPU quota of {quota:g}"
+    return max(1, affinity), why
+
+
+def resolve_threads(threads, slots: int = 1) -> tuple[int, str]:
+    """(numba threads, why) for a config's ``threads``: a number is kept; auto (or null) is the
+    usable CPUs divided among the ``slots`` trials this machine runs at once."""
+    if isinstance(threads, int):
+        return threads, "set in the config"
+    cpus, why = usable_cpus()
+    share = max(1, cpus // max(slots, 1))
+    return share, f"auto: {why}" + (f", shared by {slots} trials at once" if slots > 1 else "")

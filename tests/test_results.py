@@ -1,0 +1,124 @@
+"""The results folder under damage and contention: rows cut short are left out (and their trial
+runs again), one writer per folder, and what a reader could not read is named."""
+import subprocess
+import sys
+import textwrap
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from fluidsim.report.build import load
+from fluidsim.results import ResultsError, ResultsFolder
+
+
+def _frames(run, trial, count):
+    return [{"run": run, "algorithm": "eulerian", "scene": "random", "n": 16, "trial": trial, "frame": f,
+             "time_ns": 1000 + 10 * f + trial, "compile_ns": 0, "jit_ns": 0, "warmup": f == 0, "parcels": 16,
+             "status": "ok", "mass": 1.0 + f / 7} for f in range(count)]
+
+
+def _run_row(run, trial, count):
+    return {"run": run, "algorithm": "eulerian", "scene": "random", "n": 16, "trial": trial, "status": "ok",
+            "frames": count, "frames_run": count, "steady_median_ms": 0.001 * trial}
+
+
+def _folder(path, trials=((("a", 1), 3), (("a", 2), 3), (("b", 1), 4))):
+    folder = ResultsFolder.create(path)
+    folder.write_meta({"kind": "sweep", "plan": [[run, trial] for (run, trial), _ in trials], "configs": []})
+    for (run, trial), count in trials:
+        folder.append_trial(_frames(run, trial, count), _run_row(run, trial, count))
+    folder.release()
+    return path
+
+
+@pytest.fixture(scope="module")
+def intact(tmp_path_factory):
+    return _folder(tmp_path_factory.mktemp("intact") / "results")
+
+
+def _cut_copy(source, target, name, keep):
+    """A copy of the folder ``source`` whose ``name`` keeps only its first ``keep`` bytes."""
+    target.mkdir()
+    for path in source.iterdir():
+        data = path.read_bytes()
+        (target / path.name).write_bytes(data[:keep] if path.name == name else data)
+    return target
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+@pytest.mark.parametrize("name", ["frames.csv", "runs.csv"])
+def test_a_file_cut_anywhere_in_its_last_row_loses_only_that_trial(name, data, intact, tmp_path_factory):
+    """Cut at every offset of the last row (hypothesis picks them): --resume keeps every complete
+    trial and leaves out (to run again) exactly the trial whose row was cut; the report reads the
+    rest and names the line it left out."""
+    text = (intact / name).read_bytes()
+    last_start = text.rstrip(b"\n").rfind(b"\n") + 1
+    keep = data.draw(st.integers(last_start, len(text)), label="bytes kept")
+    folder_path = _cut_copy(intact, tmp_path_factory.mktemp("cut") / "results", name, keep)
+    folder = ResultsFolder.resume(folder_path)
+    folder.release()
+    whole = keep == len(text)
+    expected = {("a", 1), ("a", 2)} | ({("b", 1)} if whole else set())
+    assert folder.finished_trials() == expected
+    # said, unless runs.csv lost its last row whole (then that trial is simply not there yet)
+    said = not whole and (name == "frames.csv" or keep > last_start)
+    assert bool(folder.problems) == said
+    problems = []
+    frames, runs, _ = load(folder_path, problems)
+    assert set(zip(runs["run"], runs["trial"])) == expected
+    assert set(zip(frames["run"], frames["trial"])) == expected
+    assert len(frames) == 3 + 3 + (4 if whole else 0)
+    if said:
+        assert any(name in line or "frames in frames.csv" in line for line in problems)
+
+
+def test_a_damaged_middle_row_is_left_out_with_its_line(intact, tmp_path):
+    folder_path = _cut_copy(intact, tmp_path / "results", "", 0)
+    lines = (folder_path / "frames.csv").read_text().splitlines(keepends=True)
+    lines[2] = "a,eulerian,random,16,1,x,oops\n"
+    (folder_path / "frames.csv").write_text("".join(lines))
+    folder = ResultsFolder.resume(folder_path)
+    folder.release()
+    assert folder.finished_trials() == {("a", 2), ("b", 1)}
+    assert any("frames.csv line 3" in p for p in folder.problems)
+
+
+def test_a_meta_json_that_is_not_json_is_named(intact, tmp_path):
+    folder_path = _cut_copy(intact, tmp_path / "results", "meta.json", 10)
+    with pytest.raises(ResultsError, match="meta.json"):
+        ResultsFolder(folder_path).read_meta_checked()
+    problems = []
+    with pytest.raises(Exception, match="could be read"):
+        load(folder_path, problems)
+
+
+HOLD = textwrap.dedent("""
+    import sys, time
+    from fluidsim.results import ResultsFolder
+    folder = ResultsFolder.create(sys.argv[1])
+    print("locked", flush=True)
+    time.sleep(60)
+""")
+
+
+def test_one_writer_per_folder(tmp_path):
+    """A second writer (another process) is refused in one line while the first holds the folder;
+    so is a --resume of it; once the first ends, the folder can be resumed."""
+    path = tmp_path / "results"
+    holder = subprocess.Popen([sys.executable, "-c", HOLD, str(path)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        with pytest.raises(ResultsError, match="another fluidsim sweep or run is writing here"):
+            ResultsFolder.create(path)
+        (path / "meta.json").write_text("{}")
+        with pytest.raises(ResultsError, match="is writing here"):
+            ResultsFolder.resume(path)
+    finally:
+        holder.kill()
+        holder.wait()
+    folder = ResultsFolder.resume(path)
+    folder.release()
+    with pytest.raises(ResultsError, match="already holds results"):
+        ResultsFolder.create(path)
