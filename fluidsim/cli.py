@@ -318,6 +318,37 @@ def render(
     typer.echo(f"wrote {len(written)} file(s): {written[-1]}" + (f" and {written[0].parent}/frame_*.png" if len(written) > 1 else ""))
 
 
+@app.command()
+def compare(
+    a: Annotated[Path, typer.Argument(help="The baseline: a results folder (or a folder of them).", show_default=False)],
+    b: Annotated[Path, typer.Argument(help="The results to compare with it.", show_default=False)],
+    out: Annotated[Optional[Path], typer.Option("--out", help="Where compare.md, compare.csv and the figure go "
+                                                             "(default: results/compare/<timestamp>).")] = None,
+    fail_above: Annotated[Optional[float], typer.Option(
+        "--fail-above", metavar="PCT", min=0, help="Exit 1 where a point is significantly slower in B by more than "
+                                                   "PCT percent (the 95% interval's lower end above 1 + PCT/100).")] = None,
+) -> None:
+    """Steady medians of B against A, point by point, with 95% bootstrap intervals over trials.
+
+    Points are what the sets share (algorithm, scene, n, swept parameters); points in one set only
+    are listed. Exit 1 with --fail-above on a significant slowdown beyond it, so CI can use it.
+    """
+    from .report.build import ReportError
+    from .report.compare import write
+
+    for name, path in (("A", a), ("B", b)):
+        if not path.is_dir():
+            _fail(f"{name}: {path} is not a folder; pass a results folder written by `fluidsim run` or `fluidsim sweep`")
+    target = out or Path("results") / "compare" / _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    try:
+        text, code = write(a, b, target, fail_above)
+    except ReportError as exc:
+        _fail(str(exc))
+    typer.echo(text)
+    typer.echo(f"wrote {target / 'compare.md'}")
+    raise typer.Exit(code=code)
+
+
 def _print_sweep_summary(out: Path, console) -> None:
     from rich.table import Table
 

@@ -153,19 +153,19 @@ def test_a_killed_sweep_resumes_without_losing_or_repeating_a_trial(tmp_path, wo
 @pytest.mark.slow
 def test_failing_points_are_recorded_and_the_sweep_goes_on(tmp_path):
     data = {**BASE, "trials": 1, "frames": 3, "solver": {"dtype": "float32"},
-            "sweep": {"cases": [{"n": 10 ** 12},  # the trial process fails to allocate 7 TiB
+            "sweep": {"cases": [{"timeout_s": 0.5},  # killed while it compiles (a 7 TiB n is refused up front)
                                 {"scene_params": {"velocity": [-3e38, 3e38]}},  # overflows float32 at frame 1
                                 {}]}}
     out = tmp_path / "out"
     result = invoke("sweep", write(tmp_path, data), "--out", out, "--no-progress")
     assert result.exit_code == 1
     runs = pd.read_csv(out / "runs.csv")
-    assert list(runs["status"].str.split().str[0]) == ["error:", "unstable", "ok"]
-    assert "MemoryError" in runs["status"].iloc[0]
+    assert list(runs["status"].str.split().str[0]) == ["timed", "unstable", "ok"]
+    assert runs["status"].iloc[0] == "timed out after 0.5 s"
     assert json.loads((out / "meta.json").read_text())["status"] == "failed"
     assert invoke("report", out).exit_code == 0
     text = (out / "report.md").read_text()
-    assert "## Failed trials" in text and "unstable at frame 1" in text and "MemoryError" in text and "## Table 1" in text
+    assert "## Failed trials" in text and "unstable at frame 1" in text and "timed out after 0.5 s" in text and "## Table 1" in text
 
 
 @pytest.mark.slow

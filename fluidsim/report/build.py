@@ -6,6 +6,7 @@ runs.csv: a killed sweep) are listed in the report, never a reason to fail.
 """
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -174,7 +175,7 @@ def build(root: Path, out: Path, n: int | None = None, pyperf: Path | None = Non
         from .pyperf_export import PyperfMissing, export
 
         try:
-            count = export(frames, runs, pyperf)
+            count = export(frames, runs, pyperf, metas)
         except PyperfMissing as exc:
             raise ReportError(str(exc)) from None
         lines += ["", f"pyperf: {count} benchmark(s) written to `{pyperf}` (steady frames as values, "
@@ -236,10 +237,16 @@ RAW_FRAMES = 20
 
 def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]:
     keys = tables.point_keys(runs)
+    differ = tables.sources_differ(metas)
+    if differ:  # two machines, or before and after a change: never averaged into one row
+        keys = [keys[0], "results", *keys[1:]]
+        runs, frames = runs.assign(results=runs["source"]), frames.assign(results=frames["source"])
     frames = tables.with_keys(frames, runs, keys)
     stats = tables.trial_stats(frames, keys)
     t1 = tables.table1(frames, runs, keys)
-    lines = ["## Table 1: time per frame", "",
+    lines = [f"Rows are keyed by results folder (`results`): the folders differ in {differ}. "
+             "`fluidsim compare A B` sets two of them side by side.", ""] if differ else []
+    lines += ["## Table 1: time per frame", "",
              "Mean over all frames of all trials (the essay's statistic, warm-up frames included), beside the "
              "median, the mean of steady-state frames (no JIT work in the frame), the first frame and the "
              "compile time per trial. `essay_mean_ms` is the essay's Java figure (its mean also includes Java's "
@@ -263,7 +270,7 @@ def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]
     essay = tables.essay_table1()
     for k, fit in enumerate(shown.to_dict("records"), start=1):
         mask = np.logical_and.reduce([(stats[c] == fit[c]) | (stats[c].isna() & pd.isna(fit[c])) for c in others])
-        stem = "graph_" + "_".join(str(fit[c]) for c in others if not pd.isna(fit[c]))
+        stem = re.sub(r"[^A-Za-z0-9._-]+", "-", "graph_" + "_".join(str(fit[c]) for c in others if not pd.isna(fit[c])))
         names = plots.graph(stats[mask], fit, essay, keys, out, stem)
         lines += [f"### Graph {k}: {plots._label(fit, keys)}", "", _image(names, f"Graph {k}"), ""]
     if len(shown):
@@ -292,7 +299,7 @@ def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]
               markdown(warm), "", "CSV: [warmup.csv](warmup.csv)", "",
               _image(plots.warmup(frames, tables.essay_raw(), keys, at, out), "warm-up"), ""]
     if "jit" in keys:
-        lines += ["### JIT modes", "", _image(plots.jit_modes(warm, out), "JIT modes"), ""]
+        lines += ["### JIT modes", "", _image(plots.jit_modes(warm, out, keys), "JIT modes"), ""]
 
     stage = tables.stages_table(frames, keys)
     _write_csv(out, "stages", stage)

@@ -187,21 +187,26 @@ def memory(table: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
     return save(fig, out, "memory")
 
 
-def jit_modes(warm: pd.DataFrame, out: Path) -> list[str]:
-    """First-frame and steady ms of each JIT mode, per algorithm and N (log y)."""
+def jit_modes(warm: pd.DataFrame, out: Path, keys: list[str] | None = None) -> list[str]:
+    """First-frame and steady ms of each JIT mode, per point but its JIT mode (algorithm and N, and
+    any other key: the results folder where those differ) (log y)."""
     plt = _pyplot()
     warm = warm[warm["source"] == "fluidsim"]
-    points = list(warm.groupby(["algorithm", "n"], sort=True))
+    by = [k for k in (keys or ["algorithm", "n"]) if k != "jit"]
+    points = list(warm.groupby(by, sort=True, dropna=False))
     modes = [m for m in ("off", "cold", "cached", "warm") if m in set(warm["jit"])]
     fig, axes = plt.subplots(1, len(points), figsize=(3.4 * len(points) + 1, 3.6), squeeze=False)
-    for ax, ((algorithm, n), df) in zip(axes.flat, points):
-        df = df.set_index("jit").reindex(modes)
+    for ax, (point, df) in zip(axes.flat, points):
+        point = dict(zip(by, point if isinstance(point, tuple) else (point,)))
+        algorithm, n = point["algorithm"], point["n"]
+        df = df.groupby("jit").first().reindex(modes)
         x = np.arange(len(modes))
         ax.bar(x - 0.2, df["first_frame_ms"], 0.4, label="frame 1", color=COLOURS.get(algorithm), alpha=0.5)
         ax.bar(x + 0.2, df["steady_median_ms"], 0.4, label="steady median", color=COLOURS.get(algorithm))
         ax.set_yscale("log")
         ax.set_xticks(x, modes)
-        ax.set(title=f"{algorithm}, N = {n}", ylabel="time per frame (ms)")
+        extra = "".join(f", {v}" for k, v in point.items() if k not in ("algorithm", "n"))
+        ax.set(title=f"{algorithm}, N = {n}{extra}", ylabel="time per frame (ms)")
         ax.legend(fontsize=7)
     return save(fig, out, "jit_modes")
 

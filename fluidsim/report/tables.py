@@ -43,6 +43,19 @@ def short_key(key: str) -> str:
     return key.removeprefix("solver.").removeprefix("scene_params.")
 
 
+def sources_differ(metas: dict[str, dict]) -> str:
+    """What the results folders differ in, of machine, commit and config ('' if one folder or none)."""
+    if len(metas) < 2:
+        return ""
+    found = []
+    for what, read in (("machine", lambda m: (m.get("cpu_model"), m.get("cpu_count"), m.get("platform"))),
+                       ("commit", lambda m: m.get("git_commit")),
+                       ("config", lambda m: repr(m.get("configs") or m.get("config")))):
+        if len({repr(read(meta)) for meta in metas.values()}) > 1:
+            found.append(what)
+    return ", ".join(found)
+
+
 def point_keys(runs: pd.DataFrame) -> list[str]:
     """algorithm, n, then each parameter column that takes more than one value within an algorithm."""
     keys = ["algorithm", "n"]
@@ -240,7 +253,8 @@ def missing_trials(metas: dict[str, dict], runs: pd.DataFrame) -> pd.DataFrame:
     """Trials a folder's meta.json planned that its runs.csv lacks (a killed or unfinished sweep)."""
     rows = []
     for source, meta in metas.items():
-        plan = meta.get("plan") or [[meta["config"]["name"], t] for t in range(1, meta["config"]["trials"] + 1)]
+        config = meta.get("config") if isinstance(meta.get("config"), dict) else {}
+        plan = meta.get("plan") or [[config.get("name"), t] for t in range(1, int(config.get("trials", 0)) + 1)]
         found = set(runs.loc[runs["source"] == source, ["run", "trial"]].itertuples(index=False, name=None))
         rows += [{"source": source, "run": run, "trial": int(trial)} for run, trial in plan
                  if (run, int(trial)) not in found]
