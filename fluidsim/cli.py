@@ -160,6 +160,9 @@ def sweep(
     executor: Annotated[str, typer.Option("--executor", help="local (trials one after another here) or dask.")] = "local",
     scheduler: Annotated[Optional[str], typer.Option(
         "--scheduler", metavar="ADDRESS", help="dask scheduler, e.g. tcp://host:8786 (default: a one-worker cluster here).")] = None,
+    scheduler_file: Annotated[Optional[Path], typer.Option(
+        "--scheduler-file", metavar="FILE", help="dask scheduler file (dask scheduler --scheduler-file, dask-jobqueue, "
+                                                 "Slurm), instead of --scheduler.")] = None,
     resume: Annotated[Optional[Path], typer.Option(
         "--resume", metavar="DIR", help="Continue the sweep in DIR: run only the trials its runs.csv lacks.")] = None,
     save_state: SaveState = False,
@@ -215,7 +218,8 @@ def sweep(
         check_reference(reference, points)
         if not dry_run:
             _check_memory(points)
-        runner = None if dry_run else make_executor(executor, scheduler)
+        runner = None if dry_run else make_executor(executor, scheduler,
+                                                    str(scheduler_file) if scheduler_file else None)
     except ConfigError as exc:
         _fail(str(exc))
     if dry_run:

@@ -189,6 +189,57 @@ def test_the_dask_executor_runs_every_trial_on_a_cluster(tmp_path, worker_env):
     assert meta["executor"] == "dask" and meta["scheduler"] == cluster.scheduler_address and meta["dask_workers"] == 1
 
 
+@pytest.mark.slow
+def test_a_dask_worker_killed_mid_trial_loses_nothing_finished(tmp_path, worker_env):
+    """Two workers, found through a scheduler file; once a trial has finished, the worker running
+    the next is killed: that trial runs again (or is recorded failed), every finished trial is
+    kept, each trial's host and machine are recorded and the report shows them."""
+    import os
+    import signal
+
+    from distributed import Client, LocalCluster
+
+    path = write(tmp_path, {**BASE, "frames": 3, "sweep": {"seed": [1, 2]}})
+    out = tmp_path / "out"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        scheduler_file = tmp_path / "scheduler.json"
+        scheduler_file.write_text(json.dumps({"address": cluster.scheduler_address}))
+        proc = _fluidsim("sweep", path, "--out", out, "--no-progress", "--executor", "dask",
+                         "--scheduler-file", scheduler_file, env=worker_env)
+        killed, deadline = None, time.monotonic() + 240
+        while killed is None and time.monotonic() < deadline and proc.poll() is None:
+            busy = [worker for worker, keys in client.processing().items() if keys]
+            if busy and (out / "runs.csv").is_file():
+                finished = len(pd.read_csv(out / "runs.csv"))
+                killed = busy[0]
+                pid = client.run(os.getpid, workers=[killed])[killed]
+                os.kill(pid, signal.SIGKILL)  # the worker dies mid-trial; its nanny starts another
+            time.sleep(0.1)
+        _, err = proc.communicate(timeout=300)
+    assert killed is not None, err
+    assert proc.returncode in (0, 1), err
+    runs = pd.read_csv(out / "runs.csv")
+    assert sorted(zip(runs["run"], runs["trial"])) == sorted((f"sw-seed{s}", t) for s in (1, 2) for t in (1, 2))
+    assert runs["status"].map(lambda s: s == "ok" or s.startswith("error: dask task failed")).all()
+    assert (runs["status"] == "ok").sum() >= max(finished, len(runs) - 1)
+    assert runs["host"].notna().all() and runs["machine"].str.contains("CPUs").all()
+    report = invoke("report", out, "--out", tmp_path / "report")
+    assert report.exit_code == 0, report.output
+    assert "Trials ran on:" in (tmp_path / "report" / "report.md").read_text()
+
+
+def test_a_worker_with_other_versions_is_named():
+    from fluidsim.runner.sweep import version_mismatch
+
+    client = {"packages": {"python": "3.11.7", "numba": "0.68.1", "dask": "2025.1.0"}}
+    same = {"packages": dict(client["packages"])}
+    other = {"packages": {**client["packages"], "numba": "0.60.0"}}
+    assert version_mismatch({"client": client, "workers": {"tcp://a:1": same}}) == ""
+    assert version_mismatch({"client": client, "workers": {"tcp://a:1": same, "tcp://b:2": other}}) == \
+        "worker tcp://b:2 has numba 0.60.0, this client 0.68.1"
+
+
 def test_reference_error_averages_the_finer_reference_down_and_refuses_a_mismatch():
     from fluidsim.metrics import reference_error
 

@@ -170,7 +170,7 @@ def build(root: Path, out: Path, n: int | None = None, pyperf: Path | None = Non
     else:
         lines += _sections(frames, runs, out, at, plots, metas)
         lines += _validation(frames, runs, load_profiles(root), out, plots)
-    lines += _machine(metas)
+    lines += _machine(metas, runs)
     if pyperf is not None:
         from .pyperf_export import PyperfMissing, export
 
@@ -370,7 +370,17 @@ def _across(trade: pd.DataFrame, keys: list[str], out: Path, plots) -> list[str]
             f"[{_write_csv(out, 'across_budget', budget)}](across_budget.csv)", ""]
 
 
-def _machine(metas: dict[str, dict]) -> list[str]:
+def _hosts(runs: pd.DataFrame) -> list[str]:
+    """Where the trials ran (host and machine per trial: a dask cluster can mix them)."""
+    if not len(runs) or "host" not in runs.columns:
+        return []
+    machine = runs["machine"] if "machine" in runs.columns else pd.Series([""] * len(runs), index=runs.index)
+    counted = pd.DataFrame({"host": runs["host"].fillna(""), "machine": machine.fillna("")}).value_counts(sort=False)
+    return ["", "Trials ran on:", ""] + [f"- `{host}`{f' ({m})' if m else ''}: {count} trial(s)"
+                                          for (host, m), count in sorted(counted.items())]
+
+
+def _machine(metas: dict[str, dict], runs: pd.DataFrame | None = None) -> list[str]:
     lines = ["## Machine", ""]
     seen = set()
     for source, meta in metas.items():
@@ -384,4 +394,4 @@ def _machine(metas: dict[str, dict]) -> list[str]:
             continue
         seen.add(key)
         lines.append(desc)
-    return lines + [""]
+    return lines + (_hosts(runs) if runs is not None else []) + [""]

@@ -180,4 +180,5 @@ def trial_task(config_json: dict, trial: int, want_state: bool = False, slots: i
         if fresh is not None:
             shutil.rmtree(fresh, ignore_errors=True)
     return {"result": outcome.result, "returncode": outcome.returncode, "stderr": outcome.stderr[-4000:],
-            "threads": threads, "threads_why": threads_why, "host": socket.gethostname(), "numba_cache": cache_note, "state": state}
+            "threads": threads, "threads_why": threads_why, "host": socket.gethostname(),
+            "machine": f"{_cpu_model()} ({os.cpu_count()} CPUs, {platform.system()} {platform.machine()})", "numba_cache": cache_note, "state": state}

@@ -204,19 +204,28 @@ class DaskExecutor:
 
     name = "dask"
 
-    def __init__(self, scheduler: str | None):
+    def __init__(self, scheduler: str | None, scheduler_file: str | None = None):
         try:
             from distributed import Client
         except ImportError:
             raise ConfigError("--executor dask: dask.distributed is not installed; "
                               "pip install -e '.[dask]' in the fluidsim clone or use --executor local") from None
         try:
-            self.client = (Client(scheduler, timeout="10s") if scheduler
-                           else Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None))
+            if scheduler_file:  # written by `dask scheduler --scheduler-file`, dask-jobqueue or a Slurm script
+                self.client = Client(scheduler_file=scheduler_file, timeout="10s")
+            elif scheduler:
+                self.client = Client(scheduler, timeout="10s")
+            else:
+                self.client = Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None)
         except (OSError, TimeoutError, ValueError) as exc:
-            raise ConfigError(f"--scheduler: cannot reach a dask scheduler at {scheduler!r} ({exc}); "
-                              "start one with `dask scheduler` and pass its tcp://HOST:PORT") from None
+            where = f"--scheduler-file {scheduler_file}" if scheduler_file else f"--scheduler {scheduler!r}"
+            raise ConfigError(f"{where}: cannot reach a dask scheduler ({type(exc).__name__}: {exc}); start one with "
+                              "`dask scheduler` and pass its tcp://HOST:PORT or its --scheduler-file") from None
         self.scheduler = scheduler or self.client.scheduler.address
+        problem = version_mismatch(self.client.get_versions(packages=["numba", "fluidsim"]))
+        if problem:
+            self.client.close()
+            raise ConfigError(f"--executor dask: {problem}; install the same versions on the workers")
 
     def describe(self) -> dict[str, Any]:
         info = self.client.scheduler_info()
@@ -252,6 +261,23 @@ class DaskExecutor:
         self.client.close()
 
 
+CHECKED_PACKAGES = ("python", "dask", "distributed", "numba", "numpy", "cloudpickle", "fluidsim")
+"""Packages whose versions a worker must share with this client: the task's pickles and results
+cross between them, and a worker with another numba would time other machine code."""
+
+
+def version_mismatch(versions: dict) -> str:
+    """One line naming the first package whose version differs between this client and a worker
+    (``Client.get_versions()``), or ''."""
+    mine = versions.get("client", {}).get("packages", {})
+    for address, worker in sorted((versions.get("workers") or {}).items()):
+        theirs = worker.get("packages", {})
+        for package in CHECKED_PACKAGES:
+            if package in mine and package in theirs and str(mine[package]) != str(theirs[package]):
+                return f"worker {address} has {package} {theirs[package]}, this client {mine[package]}"
+    return ""
+
+
 def _worker_slots() -> int:
     """Trials this dask worker runs at once: its thread count."""
     try:
@@ -269,13 +295,15 @@ def _remote_trial(config_json: dict, trial: int, want_state: bool) -> dict:
     return trial_task(config_json, trial, want_state, slots=_worker_slots())
 
 
-def make_executor(name: str, scheduler: str | None):
+def make_executor(name: str, scheduler: str | None, scheduler_file: str | None = None):
+    if scheduler and scheduler_file:
+        raise ConfigError("--scheduler-file: pass either a scheduler address or a scheduler file, not both")
     if name == "local":
-        if scheduler:
-            raise ConfigError("--scheduler: only --executor dask takes a scheduler address")
+        if scheduler or scheduler_file:
+            raise ConfigError("--scheduler: only --executor dask takes a scheduler address or file")
         return LocalExecutor()
     if name == "dask":
-        return DaskExecutor(scheduler)
+        return DaskExecutor(scheduler, scheduler_file)
     raise ConfigError(f"--executor: unknown executor {name!r}; choose local or dask")
 
 
@@ -369,6 +397,7 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                     atomic_write_bytes(folder.state_path(config.name, trial), outcome["state"])
                 row = summarize(config, trial, outcome["threads"], result)
                 row["host"] = outcome["host"]
+                row["machine"] = outcome.get("machine", "")
                 if reference_state is not None and outcome.get("state") and result.status == "ok":
                     row.update(_against(reference_state, outcome["state"]))
                 keys = {k: row[k] for k in ("run", "algorithm", "scene", "n", "trial")}
