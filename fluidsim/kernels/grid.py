@@ -211,8 +211,9 @@ PROGRESS_STRIDE = 8
 @jit
 def _wavefront_group(b, x, x0, a, c_recip, group, n, stage, progress):
     """One group of ``group`` sweeps of gauss_seidel_wavefront, pipelined: the same schedule (at
-    step t sweep k updates row t - 2k, then sets that row's ghosts; written out again there, so
-    that a run with one thread compiles no atomics and no extra kernel: 0.8 s on this VM). After each step the group's last sweep has finished row
+    step t sweep k updates row t - 2k, then sets that row's ghosts), written out again there so
+    that a run with one thread compiles no atomics and no extra kernel (this one compiled for
+    about 0.8 s on a 2.0 GHz Xeon VM). After each step the group's last sweep has finished row
     t - 2(group - 1), which it publishes in progress[stage * PROGRESS_STRIDE]. A stage > 0 runs
     the group after stage - 1's, on another thread: before step t it waits until stage - 1 has
     finished row min(t + 1, n), the rows (and ghosts) its first sweep reads at row t; stage - 1
