@@ -328,3 +328,27 @@ def test_a_plain_install_ships_the_configs_under_its_own_name(tmp_path):
                           capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert "essay-eulerian-n1024: eulerian n=1024" in done.stdout and "20 point(s), 60 trial(s)" in done.stdout
+
+
+PARENT = """
+import sys
+from fluidsim.cli import app
+for args in (["run", sys.argv[1], "--out", sys.argv[2] + "/run", "--no-progress"],
+             ["sweep", sys.argv[1], "--out", sys.argv[2] + "/sweep", "--no-progress", "--set", "n=64"],
+             ["report", sys.argv[2] + "/sweep"]):
+    try:
+        app(args, standalone_mode=False)
+    except SystemExit as exc:
+        assert not exc.code, (args, exc.code)
+print("numba imported" if "numba" in sys.modules else "no numba")
+"""
+
+
+def test_the_parent_of_run_sweep_and_report_never_imports_numba(tmp_path, worker_env):
+    """Trials compile in their own processes: the process that plans, runs and reports them
+    imports no numba (so it starts fast and holds no LLVM)."""
+    config = write_config(tmp_path, trials=1, frames=2, threads=1, jit="cached")
+    done = subprocess.run([sys.executable, "-c", PARENT, str(config), str(tmp_path / "out")], env=worker_env,
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "no numba", done.stdout

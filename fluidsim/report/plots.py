@@ -169,7 +169,8 @@ def stages(table: pd.DataFrame, keys: list[str], n: int, out: Path) -> list[str]
         bottom_share += 100 * fraction
     absolute.set(ylabel="median steady time (ms)", title=f"Time per stage at N = {n}")
     share.set(ylabel="share of the frame's stages (%)", title="Each algorithm's frame, as shares")
-    absolute.legend(fontsize=7, loc="upper left")
+    if names:  # a set whose frames recorded no stage times has nothing to name
+        absolute.legend(fontsize=7, loc="upper left")
     return save(fig, out, "stages")
 
 

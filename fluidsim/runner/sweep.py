@@ -329,7 +329,7 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
     every trial runs.csv already holds, whatever its status.
     """
     from ..results import ResultsFolder
-    from .frames import TrialResult, summarize, validation_note
+    from .trial import TrialResult, summarize, validation_note
     from .run import environment
 
     executor = executor or LocalExecutor()
