@@ -8,7 +8,7 @@
 # 3e-4 .. 1e-1 (the essay's spread thresholds lose ~99% here); 1e-3 keeps the density within 5%
 # of the uniform run's after 100 frames at 1024^2 and 2048^2 (3e-3: 2.2% and 9.5%).
 # solver.start: active starts the tree refined only at the source, in arrays that grow with it:
-# a fraction of the memory, for a coarser first frame (README, "The quadtree").
+# a fraction of the memory, for a coarser first frame (docs/measurements/quadtree.md).
 name: plume-quadtree
 algorithm: quadtree
 scene: plume

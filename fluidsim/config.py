@@ -25,7 +25,7 @@ model with lexicographic Gauss-Seidel only (a value set in the config is kept, a
 GRID_ALGORITHMS = ("eulerian", "quadtree")
 PERIODIC_PARTICLE_DEFAULTS = {"formulation": "wcsph"}
 """What the SPH defaults become in a periodic box (taylor_green), where WCSPH is the measured best
-(README, "Defaults"); a value set in the config is kept."""
+(docs/config.md, "Defaults"); a value set in the config is kept."""
 
 
 MAX_CONFIG_BYTES = 256 * 1024

@@ -8,7 +8,7 @@ from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, field_validator,
 
 class StamParams(BaseModel):
     """What both grid solvers share: Stam's stable fluids. Each default is the best measured
-    setting (README, "Defaults"); the essay's own settings are pinned in configs/essay*.yaml."""
+    setting (docs/config.md, "Defaults"); the essay's own settings are pinned in configs/essay*.yaml."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -161,7 +161,7 @@ UNIFORM_AS_QUADTREE = {"linear_solver": "gauss-seidel", "ordering": "lexicograph
                        "advection": "linear"}
 """The uniform grid's settings that model what the quadtree's defaults do (lexicographic
 Gauss-Seidel sweeps from zero, Stam's back-trace): the reference a quadtree run is compared
-with, so that the difference is the tree's and not the solves' (README, "Defaults")."""
+with, so that the difference is the tree's and not the solves' (docs/config.md, "Defaults")."""
 
 
 PARAMS: dict[str, type[BaseModel]] = {"eulerian": EulerianParams, "quadtree": QuadtreeParams, "sph-brute": SPHParams,
@@ -214,7 +214,7 @@ MEASURED_DEFAULTS: dict[tuple[str, str], str] = {
                                        "(0.1 is also Molteni & Colagrossi's and DualSPHysics')",
 }
 """(algorithm, parameter) -> the measurement that chose its default; every other default is the
-essay's own setting (or, for SPH, the scaling in fluidsim.scenes). README, "Defaults"."""
+essay's own setting (or, for SPH, the scaling in fluidsim.scenes). docs/config.md, "Defaults"."""
 
 
 def default_origin(algorithm: str, key: str) -> str:

@@ -24,10 +24,10 @@ def _stam(params, requires: Requirements) -> list[str]:
 
 
 AUTO_ALPHA = 0.1
-"""wcsph's ``artificial_viscosity: auto`` where no laminar viscosity is set (README, "Defaults")."""
+"""wcsph's ``artificial_viscosity: auto`` where no laminar viscosity is set (docs/config.md, "Defaults")."""
 
 AUTO_SHIFTING = 0.15
-"""wcsph's ``shifting: auto`` in a periodic box (README, "Defaults")."""
+"""wcsph's ``shifting: auto`` in a periodic box (docs/config.md, "Defaults")."""
 
 
 def shifting_of(params, requires: Requirements) -> float:
@@ -39,7 +39,7 @@ def shifting_of(params, requires: Requirements) -> float:
 
 
 AUTO_SHIFT_PASSES = 4
-"""wcsph's ``shift_passes: auto`` (README, "Defaults"); mueller's is 1."""
+"""wcsph's ``shift_passes: auto`` (docs/config.md, "Defaults"); mueller's is 1."""
 
 
 def shift_passes_of(params) -> int:
