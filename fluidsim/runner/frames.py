@@ -103,12 +103,7 @@ def _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on
         for frame in range(1, config.frames + 1):
             stage_ns = dict.fromkeys(result.stages, 0)
             start = clock()
-            count, sub_dt = solver.substeps(dt)
-            for _ in range(count):
-                for name, stage in stages:
-                    t0 = clock()
-                    stage(sub_dt)
-                    stage_ns[name] += clock() - t0
+            solver.step(dt, stages, stage_ns, clock)
             elapsed = clock() - start
             compile_ns, jit_ns = take()
             finite = solver.is_finite()

@@ -9,6 +9,7 @@ timed part of a frame), ``is_finite()``, ``parcels()`` (the live count of fluid 
 """
 from __future__ import annotations
 
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import ClassVar
@@ -45,13 +46,22 @@ class Solver(ABC):
         """(count, sub_dt): a frame of dt runs every stage ``count`` times with ``sub_dt``."""
         return 1, dt
 
-    def step(self, dt: float) -> None:
-        """One frame: every stage in order, once per substep."""
+    def step(self, dt: float, stages: list[Stage] | None = None, stage_ns: dict[str, int] | None = None,
+             clock: Callable[[], int] = time.perf_counter_ns) -> None:
+        """One frame: every stage in order, once per substep. The one frame loop: the runner
+        passes the stage list it timed once and ``stage_ns``, which gains each stage's
+        nanoseconds (``clock`` pairs around each call)."""
         count, sub_dt = self.substeps(dt)
-        stages = self.stages()
+        stages = self.stages() if stages is None else stages
         for _ in range(count):
-            for _, stage in stages:
-                stage(sub_dt)
+            if stage_ns is None:
+                for _, stage in stages:
+                    stage(sub_dt)
+            else:
+                for name, stage in stages:
+                    t0 = clock()
+                    stage(sub_dt)
+                    stage_ns[name] += clock() - t0
 
     def exercise(self) -> None:
         """Call every kernel a later frame may need that one frame on a tiny scene need not reach
