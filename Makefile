@@ -8,7 +8,7 @@ RUN_STAMP := $(VENV)/.installed-run
 CC     ?= cc
 RUN_DIR ?= results/runs/essay-$(shell date +%Y%m%d-%H%M%S)
 
-.PHONY: install run test bench clean
+.PHONY: install run test test-fast bench clean
 
 ## `make run` installs what a run needs; `make test` adds the test tools and the optional extras.
 $(RUN_STAMP): pyproject.toml
@@ -35,6 +35,10 @@ run: $(RUN_STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+## The edit loop's tier: config and CLI errors, results files, sweep planning (no kernel compiles; under a minute).
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m fast
 
 ## Benchmarks: the C baselines are compiled with the system cc, then measured side by side.
 bench: $(RUN_STAMP)

@@ -23,3 +23,23 @@ def worker_env():
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
     return env
+
+
+FAST = {
+    "test_cli.py": ("test_bad_input", "test_missing_file", "test_out_folder", "test_types_are",
+                    "test_a_config_that_is_not", "test_a_state_that_cannot_fit", "test_a_second_sweep",
+                    "test_threads_auto"),
+    "test_results.py": ("test_a_file_cut", "test_a_damaged_middle", "test_a_meta_json", "test_one_writer"),
+    "test_sweep.py": ("test_a_sweep_is", "test_cases_merge", "test_set_wins", "test_the_essay_sweep",
+                      "test_bad_sweep", "test_a_worker_with_other", "test_reference_error"),
+    "test_defaults.py": ("test_every_essay_config_pins",),
+}
+"""`make test-fast`'s tier (pytest -m fast, under a minute): the contracts an edit most often
+breaks (config and CLI errors, results files, sweep planning, the essay's pins), none of which
+compiles a kernel. `make test` runs everything."""
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.name.startswith(FAST.get(item.path.name, ())):
+            item.add_marker(pytest.mark.fast)
