@@ -254,7 +254,8 @@ def scenes(
     the essay's setting, or the measurement that chose it.
     """
     from .scenes import FAMILY, SCENES
-    from .solvers.params import PARAMS, default_origin
+    from .algorithms import PARAMS
+    from .solvers.params import default_origin
     from .solvers.stages import stage_names
 
     if name is not None and name not in SCENES:

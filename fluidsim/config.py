@@ -14,15 +14,15 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, ValidationError, field_validator
 
+from .algorithms import GRID_ALGORITHMS, PARAMS, REGISTRY  # noqa: F401  (GRID_ALGORITHMS re-exported)
+from .algorithms import REGISTRY as ALGORITHM_SPECS
+from .algorithms import load as load_path
 from .scenes import FAMILY, SCENES
-from .solvers.params import PARAMS
-from .solvers.stages import shifting_of
 
 JIT_MODES = ("cold", "cached", "warm", "off")
 OBSTACLE_DEFAULTS = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "advection": "linear"}
 """What the uniform grid's defaults become on a scene with obstacles, which the masked kernels
 model with lexicographic Gauss-Seidel only (a value set in the config is kept, and refused)."""
-GRID_ALGORITHMS = ("eulerian", "quadtree")
 PERIODIC_PARTICLE_DEFAULTS = {"formulation": "wcsph"}
 """What the SPH defaults become in a periodic box (taylor_green), where WCSPH is the measured best
 (docs/config.md, "Defaults"); a value set in the config is kept."""
@@ -43,8 +43,9 @@ class RunConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]*$", description="run name; also the default results folder")
-    algorithm: Literal[tuple(PARAMS)]  # type: ignore[valid-type]
-    scene: Literal[tuple(SCENES)] = "random"  # type: ignore[valid-type]
+    algorithm: str = Field(description="a registered algorithm (fluidsim.algorithms: eulerian, quadtree, sph-brute, "
+                                        "sph-grid, and any a plugin adds)")
+    scene: str = Field("random", description="a registered scene (fluidsim.scenes.SCENES)")
     n: int = Field(gt=0, description="fluid parcels: grid cells (a square number) or particles")
     frames: int = Field(10, ge=1, description="frames per trial (essay: 10)")
     trials: int = Field(3, ge=1, description="trials, each in a fresh process (essay: 3)")
@@ -65,6 +66,22 @@ class RunConfig(BaseModel):
     sweep: dict[str, list[Any]] = Field(default_factory=dict, description="key -> list of values (fluidsim sweep)")
     reference: dict[str, Any] = Field(default_factory=dict, description="a sweep's reference run: config keys that "
                                                                          "replace the file's (fluidsim sweep)")
+
+    @field_validator("algorithm")
+    @classmethod
+    def _algorithm(cls, value: str) -> str:
+        """A registered algorithm; the error lists them (a validator, not a Literal: plugins add names)."""
+        if value not in REGISTRY:
+            raise ValueError(f"{value!r} is not a registered algorithm; choose one of {', '.join(REGISTRY)}")
+        return value
+
+    @field_validator("scene")
+    @classmethod
+    def _scene(cls, value: str) -> str:
+        """A registered scene; the error lists them."""
+        if value not in SCENES:
+            raise ValueError(f"{value!r} is not a registered scene; choose one of {', '.join(SCENES)}")
+        return value
 
     @field_validator("threads", mode="before")
     @classmethod
@@ -138,34 +155,9 @@ def validate(data: dict[str, Any]) -> RunConfig:
     if refusal:
         raise ConfigError(f"scene: {refusal}")
     requires = scene_def.requires(config.algorithm, scene)
-    if config.algorithm == "eulerian" and requires.obstacles:  # the best defaults the obstacles allow
-        fallback = {key: value for key, value in OBSTACLE_DEFAULTS.items() if key not in config.solver}
-        solver = solver.model_copy(update=fallback)
-    if config.algorithm in ("sph-brute", "sph-grid") and requires.periodic:
-        fallback = {key: value for key, value in PERIODIC_PARTICLE_DEFAULTS.items() if key not in config.solver}
-        solver = solver.model_copy(update=fallback)
-    if config.algorithm == "eulerian" and solver.linear_solver == "multigrid" and requires.obstacles:
-        raise ConfigError("solver.linear_solver: multigrid does not model obstacles yet; use gauss-seidel")
-    if config.algorithm == "eulerian" and solver.advection != "linear" and requires.obstacles:
-        raise ConfigError("solver.advection: obstacles are modelled with Stam's linear back-trace only; "
-                          "use advection: linear")
-    if config.algorithm == "eulerian" and solver.ordering != "lexicographic" and requires.obstacles:
-        raise ConfigError("solver.ordering: obstacles are modelled with lexicographic Gauss-Seidel only; "
-                          "use ordering: lexicographic")
-    if config.algorithm == "quadtree" and solver.lookup == "tree" and requires.periodic:
-        raise ConfigError("solver.lookup: tree (Samet's neighbour finding and the point search) does not wrap round a "
-                          f"periodic box, which scene {config.scene!r} is; use lookup: cell-map")
-    if config.algorithm == "quadtree" and solver.adapt and solver.criterion == "spread" and not requires.density:
-        raise ConfigError(f"solver.criterion: spread adapts to the density, which scene {config.scene!r} does not "
-                          "carry; use criterion: activity (or adapt: false)")
-    if (config.algorithm in ("sph-brute", "sph-grid") and solver.shifting != "auto" and solver.shifting > 0
-            and (requires.free_surface or not requires.periodic)):
-        raise ConfigError(f"solver.shifting: particle shifting assumes particles all round, and scene {config.scene!r} "
-                          "has walls or a free surface; use shifting: 0 (it is for periodic scenes such as taylor_green)")
-    if (config.algorithm in ("sph-brute", "sph-grid") and solver.shift_passes != "auto"
-            and shifting_of(solver, requires) == 0):
-        raise ConfigError("solver.shift_passes: this run does not shift particles (shifting is 0 here); "
-                          "set shifting > 0 in a periodic scene, or drop shift_passes")
+    spec = ALGORITHM_SPECS[config.algorithm]
+    if spec.rules:  # the algorithm's own defaults and refusals for this scene (fluidsim.solvers.rules)
+        solver = load_path(spec.rules)(config, solver, requires)
     if config.flush_subnormals and config.jit == "off":
         raise ConfigError("flush_subnormals: the flush is set by a compiled kernel; use jit: cold, cached or warm")
     if config.flush_subnormals and platform.machine().lower() not in ("x86_64", "amd64"):

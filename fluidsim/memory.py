@@ -12,17 +12,20 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-BYTES_PER_PARCEL = {"eulerian": 64, "quadtree": 800, "sph-brute": 400, "sph-grid": 700}
-"""Upper estimates at float64 (float32 halves the grids' share); measured at the essay's
-settings: 25 (float32), 290-350 (float32), 168 and 288 (float64)."""
+# Upper estimates per parcel at float64 are each algorithm's ``bytes_per_parcel`` in the
+# registry (fluidsim.algorithms: 64, 800, 400 and 700; measured at the essay's settings: 25 and
+# 290-350 bytes at float32, 168 and 288 at float64).
 PROCESS_OVERHEAD = 512 * 2 ** 20
 """A trial process before its state: Python, numpy, numba and LLVM (peak RSS 190-270 MB)."""
 
 
 def estimate_bytes(algorithm: str, n: int, dtype: str = "float64") -> int:
     """Bytes a trial of ``algorithm`` with ``n`` parcels needs, process included (an upper estimate)."""
-    per = BYTES_PER_PARCEL.get(algorithm, max(BYTES_PER_PARCEL.values()))
-    if dtype == "float32" and algorithm in ("eulerian", "quadtree"):
+    from .algorithms import REGISTRY
+
+    spec = REGISTRY.get(algorithm)
+    per = spec.bytes_per_parcel if spec else max(s.bytes_per_parcel for s in REGISTRY.values())
+    if dtype == "float32" and spec is not None and spec.family == "grid":
         per //= 2
     return int(n) * per + PROCESS_OVERHEAD
 

@@ -21,8 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, model_validator
 
-FAMILY = {"eulerian": "grid", "quadtree": "grid", "sph-brute": "particles", "sph-grid": "particles"}
-"""Algorithm -> the family of initial state it takes."""
+from .algorithms import CAPABILITIES, FAMILY  # the registry's live views: each algorithm's family and capabilities
 
 
 def _ordered(model, *keys):
@@ -467,12 +466,6 @@ class Requirements:
         return [name.replace("_", " ") for name, value in self.__dict__.items() if value]
 
 
-CAPABILITIES = {"eulerian": {"density", "sources", "buoyancy", "sinks", "lid", "inflow", "two_fluids", "obstacles",
-                             "periodic"},
-                "quadtree": {"density", "sources", "buoyancy", "sinks", "lid", "two_fluids", "periodic"},
-                "sph-brute": {"gravity", "free_surface", "two_fluids", "obstacles", "periodic"},
-                "sph-grid": {"gravity", "free_surface", "two_fluids", "obstacles", "periodic"}}
-"""Algorithm -> the requirements it can model."""
 
 
 @dataclass(frozen=True)

@@ -45,7 +45,9 @@ BAD = {
     "nan dt": (None, {"dt": float("nan")}, "dt: input should be a finite number"),
     "negative dt": (None, {"dt": -0.1}, "dt: input should be greater than 0"),
     "text size": (None, {"n": "big"}, "n: input should be a valid integer"),
-    "unknown algorithm": (None, {"algorithm": "lbm"}, "algorithm: input should be"),
+    "unknown algorithm": (None, {"algorithm": "lbm"}, "algorithm: 'lbm' is not a registered algorithm; choose one of "
+                                                      "eulerian, quadtree, sph-brute, sph-grid"),
+    "unknown scene": (None, {"scene": "ocean"}, "scene: 'ocean' is not a registered scene; choose one of random"),
     "bad dtype": (None, {"solver": {"dtype": "float16"}}, "solver.dtype: input should be"),
     "zero iterations": (None, {"solver": {"iterations": 0}}, "solver.iterations: input should be greater than or equal to 1"),
     "negative viscosity": (None, {"solver": {"viscosity": -1.0}}, "solver.viscosity"),

@@ -12,13 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-THEORY = {
-    "eulerian": ("n", "O(n)", 1.0),
-    "quadtree": ("n log n", "O(n log n)", None),
-    "sph-brute": ("n^2", "O(n^2)", 2.0),
-    "sph-grid": ("n", "O(n)", 1.0),
-}
-"""algorithm -> (f's name, the order, its log-log slope; n log n's slope is 1 + 1/ln N, so None)."""
+from ..algorithms import THEORY  # algorithm -> (f's name, the order, its log-log slope; None for n log n)
 
 
 def order_function(name: str):

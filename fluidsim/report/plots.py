@@ -11,13 +11,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..algorithms import COLOURS, TITLES  # the registry: each algorithm's colour and title
 from ..results import atomic_write_bytes
 from .fits import THEORY, order_function
 from .tables import groups, short_key
-
-COLOURS = {"eulerian": "#1f77b4", "quadtree": "#ff7f0e", "sph-brute": "#d62728", "sph-grid": "#2ca02c"}
-TITLES = {"eulerian": "Eulerian (uniform grid)", "quadtree": "Quadtree-optimised Eulerian",
-          "sph-brute": "Lagrangian SPH (brute force)", "sph-grid": "Grid-optimised Lagrangian SPH"}
 
 
 def _pyplot():

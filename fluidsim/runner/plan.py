@@ -17,7 +17,8 @@ import itertools
 import re
 from typing import Any
 
-from ..config import GRID_ALGORITHMS, ConfigError, RunConfig, apply_overrides, set_dotted, validate
+from ..algorithms import GRID_ALGORITHMS, PARTICLE_ALGORITHMS
+from ..config import ConfigError, RunConfig, apply_overrides, set_dotted, validate
 
 CASES = "cases"
 _BARE = ("algorithm", "scene", "jit")  # keys whose value alone names the point
@@ -132,7 +133,7 @@ def check_reference(reference: RunConfig | None, points: list[RunConfig]) -> Non
     for point in points:
         if (point.algorithm in GRID_ALGORITHMS) != (reference.algorithm in GRID_ALGORITHMS):
             kind = "grid" if point.algorithm in GRID_ALGORITHMS else "particle"
-            choices = "eulerian or quadtree" if point.algorithm in GRID_ALGORITHMS else "sph-brute or sph-grid"
+            choices = " or ".join(GRID_ALGORITHMS if point.algorithm in GRID_ALGORITHMS else PARTICLE_ALGORITHMS)
             raise ConfigError(f"reference: {point.name} is a {kind} run and compares only with a {kind} run; "
                               f"use algorithm: {choices}")
 

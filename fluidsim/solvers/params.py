@@ -164,9 +164,6 @@ Gauss-Seidel sweeps from zero, Stam's back-trace): the reference a quadtree run 
 with, so that the difference is the tree's and not the solves' (docs/config.md, "Defaults")."""
 
 
-PARAMS: dict[str, type[BaseModel]] = {"eulerian": EulerianParams, "quadtree": QuadtreeParams, "sph-brute": SPHParams,
-                                      "sph-grid": SPHParams}
-"""Parameter model of each algorithm, by the name used in configs."""
 
 
 MEASURED_DEFAULTS: dict[tuple[str, str], str] = {

@@ -10,7 +10,7 @@ without shifting.
 """
 from __future__ import annotations
 
-from ..scenes import FAMILY, Requirements
+from ..scenes import Requirements
 
 
 def _stam(params, requires: Requirements) -> list[str]:
@@ -59,14 +59,31 @@ def artificial_viscosity_of(params) -> float:
 
 
 def stage_names(algorithm: str, params, requires: Requirements) -> list[str]:
-    """The ordered stage names of one frame of ``algorithm`` on a scene with ``requires``."""
-    if FAMILY[algorithm] == "particles":
-        walls = ["walls"] if params.formulation == "wcsph" and not requires.periodic else []
-        shift = ["shift"] if shifting_of(params, requires) > 0 else []
-        return (["neighbours", "density"] + walls + ["forces", "integrate"] + shift
-                + (["obstacles"] if requires.obstacles else []))
+    """The ordered stage names of one frame of ``algorithm`` on a scene with ``requires`` (the
+    registry names each algorithm's stage function)."""
+    from ..algorithms import get, load
+
+    return load(get(algorithm).stages)(params, requires)
+
+
+def particle_stages(params, requires: Requirements) -> list[str]:
+    """SPH's frame: the neighbour search, density, (WCSPH's walls), forces, the step, (shifting)."""
+    walls = ["walls"] if params.formulation == "wcsph" and not requires.periodic else []
+    shift = ["shift"] if shifting_of(params, requires) > 0 else []
+    return (["neighbours", "density"] + walls + ["forces", "integrate"] + shift
+            + (["obstacles"] if requires.obstacles else []))
+
+
+def _sourced(requires: Requirements) -> list[str]:
     names = ["add_sources"] if requires.sources else []
-    names += (["sinks"] if requires.sinks else []) + (["buoyancy"] if requires.buoyancy else [])
-    if algorithm == "quadtree":
-        names += (["adapt"] if params.adapt else []) + ["neighbours"]
-    return names + _stam(params, requires)
+    return names + (["sinks"] if requires.sinks else []) + (["buoyancy"] if requires.buoyancy else [])
+
+
+def grid_stages(params, requires: Requirements) -> list[str]:
+    """Stam's frame on a uniform grid, with the scene's sources, sinks and buoyancy first."""
+    return _sourced(requires) + _stam(params, requires)
+
+
+def quadtree_stages(params, requires: Requirements) -> list[str]:
+    """Stam's frame on the quadtree: adaptation and the leaves' faces before the solves."""
+    return _sourced(requires) + (["adapt"] if params.adapt else []) + ["neighbours"] + _stam(params, requires)
