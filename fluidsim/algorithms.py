@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable, Iterator, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from .solvers.params import EulerianParams, QuadtreeParams, SPHParams
@@ -40,7 +40,6 @@ class AlgorithmSpec:
     rules: str | None = None
     """"module:function" (config, solver params, requires) -> solver params: the algorithm's own
     defaults and refusals for a scene (raising config.ConfigError), or None"""
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 REGISTRY: dict[str, AlgorithmSpec] = {}
@@ -81,11 +80,7 @@ class _View(Mapping):
         self._read = read
 
     def __getitem__(self, name: str):
-        return self._read(get(name)) if name in REGISTRY else self._missing(name)
-
-    @staticmethod
-    def _missing(name):
-        raise KeyError(name)
+        return self._read(REGISTRY[name])
 
     def __iter__(self) -> Iterator[str]:
         return iter(list(REGISTRY))

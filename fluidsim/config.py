@@ -15,8 +15,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, ValidationError, field_validator
 
 from .algorithms import GRID_ALGORITHMS, PARAMS, REGISTRY  # noqa: F401  (GRID_ALGORITHMS re-exported)
-from .algorithms import REGISTRY as ALGORITHM_SPECS
-from .algorithms import load as load_path
+from .algorithms import load as load_object  # config.load is this module's config loader
 from .scenes import FAMILY, SCENES
 
 JIT_MODES = ("cold", "cached", "warm", "off")
@@ -67,20 +66,14 @@ class RunConfig(BaseModel):
     reference: dict[str, Any] = Field(default_factory=dict, description="a sweep's reference run: config keys that "
                                                                          "replace the file's (fluidsim sweep)")
 
-    @field_validator("algorithm")
+    @field_validator("algorithm", "scene")
     @classmethod
-    def _algorithm(cls, value: str) -> str:
-        """A registered algorithm; the error lists them (a validator, not a Literal: plugins add names)."""
-        if value not in REGISTRY:
-            raise ValueError(f"{value!r} is not a registered algorithm; choose one of {', '.join(REGISTRY)}")
-        return value
-
-    @field_validator("scene")
-    @classmethod
-    def _scene(cls, value: str) -> str:
-        """A registered scene; the error lists them."""
-        if value not in SCENES:
-            raise ValueError(f"{value!r} is not a registered scene; choose one of {', '.join(SCENES)}")
+    def _registered(cls, value: str, info) -> str:
+        """A registered algorithm or scene; the error lists them (a validator, not a Literal: a
+        plugin adds names)."""
+        names = REGISTRY if info.field_name == "algorithm" else SCENES
+        if value not in names:
+            raise ValueError(f"{value!r} is not a registered {info.field_name}; choose one of {', '.join(names)}")
         return value
 
     @field_validator("threads", mode="before")
@@ -155,9 +148,9 @@ def validate(data: dict[str, Any]) -> RunConfig:
     if refusal:
         raise ConfigError(f"scene: {refusal}")
     requires = scene_def.requires(config.algorithm, scene)
-    spec = ALGORITHM_SPECS[config.algorithm]
-    if spec.rules:  # the algorithm's own defaults and refusals for this scene (fluidsim.solvers.rules)
-        solver = load_path(spec.rules)(config, solver, requires)
+    rules = REGISTRY[config.algorithm].rules
+    if rules:  # the algorithm's own defaults and refusals for this scene (fluidsim.solvers.rules)
+        solver = load_object(rules)(config, solver, requires)
     if config.flush_subnormals and config.jit == "off":
         raise ConfigError("flush_subnormals: the flush is set by a compiled kernel; use jit: cold, cached or warm")
     if config.flush_subnormals and platform.machine().lower() not in ("x86_64", "amd64"):

@@ -23,9 +23,9 @@ def estimate_bytes(algorithm: str, n: int, dtype: str = "float64") -> int:
     """Bytes a trial of ``algorithm`` with ``n`` parcels needs, process included (an upper estimate)."""
     from .algorithms import REGISTRY
 
-    spec = REGISTRY.get(algorithm)
-    per = spec.bytes_per_parcel if spec else max(s.bytes_per_parcel for s in REGISTRY.values())
-    if dtype == "float32" and spec is not None and spec.family == "grid":
+    spec = REGISTRY[algorithm]  # a validated config's: registered
+    per = spec.bytes_per_parcel
+    if dtype == "float32" and spec.family == "grid":
         per //= 2
     return int(n) * per + PROCESS_OVERHEAD
 

@@ -136,6 +136,7 @@ class ResultsFolder:
         self._runs: list[dict[str, Any]] = []
         self._profiles: list[dict[str, Any]] = []
         self._lock: int | None = None
+        self._loaded = False  # a reader loads the files on its first read; a writer holds its rows
         self.problems: list[str] = []
         """What could not be read (a line each: file, line, why), for the caller to say."""
 
@@ -149,9 +150,17 @@ class ResultsFolder:
         if not (folder.path / "meta.json").is_file():
             raise ResultsError(f"{folder.path}: no meta.json here; --resume takes a folder written by `fluidsim sweep`")
         folder.lock()
-        frames = _read_rows(folder.path / "frames.csv", folder.problems)
-        runs = _read_rows(folder.path / "runs.csv", folder.problems)
-        profiles = _read_rows(folder.path / "profiles.csv", folder.problems)
+        folder._load()
+        return folder
+
+    def _load(self) -> None:
+        """The three CSV files' readable rows, whole trials only: a trial counts if runs.csv has
+        its row and frames.csv all its ``frames_run`` frames; the rows of any other trial are left
+        out of all three (and said in ``problems``), so a resume runs it again and a report counts
+        it missing."""
+        frames = _read_rows(self.path / "frames.csv", self.problems)
+        runs = _read_rows(self.path / "runs.csv", self.problems)
+        profiles = _read_rows(self.path / "profiles.csv", self.problems)
         have: dict[tuple[str, int], int] = {}
         for row in frames:
             key = (row["run"], int(row["trial"]))
@@ -159,16 +168,16 @@ class ResultsFolder:
         kept = []
         for row in runs:
             key = (row["run"], int(row["trial"]))
-            if have.get(key, 0) == int(row["frames_run"]):
+            if "frames_run" not in row or have.get(key, 0) == int(row["frames_run"]):
                 kept.append(row)
             else:
-                folder.problems.append(f"runs.csv: {key[0]} trial {key[1]} has {have.get(key, 0)} of its "
-                                       f"{row['frames_run']} frames in frames.csv; it runs again")
+                self.problems.append(f"runs.csv: {key[0]} trial {key[1]} has {have.get(key, 0)} of its "
+                                     f"{row['frames_run']} frames in frames.csv; left out")
         done = {(row["run"], int(row["trial"])) for row in kept}
-        folder._runs = kept
-        folder._frames = [row for row in frames if (row["run"], int(row["trial"])) in done]
-        folder._profiles = [row for row in profiles if (row["run"], int(row["trial"])) in done]
-        return folder
+        self._runs = kept
+        self._frames = [row for row in frames if (row["run"], int(row["trial"])) in done]
+        self._profiles = [row for row in profiles if (row["run"], int(row["trial"])) in done]
+        self._loaded = True
 
     def finished_trials(self) -> set[tuple[str, int]]:
         """(run, trial) of every trial recorded in runs.csv, whatever its status."""
@@ -184,6 +193,7 @@ class ResultsFolder:
                                f"that sweep with --resume {folder.path}")
         folder.path.mkdir(parents=True, exist_ok=True)
         folder.lock()
+        folder._loaded = True  # nothing to read: its rows are the ones it appends
         if folder._holds_files():  # written between the look and the lock: by a writer now finished
             folder.release()
             raise ResultsError(f"{folder.path}: already holds results; choose another --out folder")
@@ -247,27 +257,27 @@ class ResultsFolder:
             raise ResultsError(f"{self.path / 'meta.json'}: cannot be read ({exc}); it is not a results folder "
                                "fluidsim can use") from None
 
-    def _table(self, name: str, leading: tuple[str, ...]):
-        """``name`` as a DataFrame of its readable rows (``problems`` says which were not)."""
+    def _table(self, rows: str, leading: tuple[str, ...]):
+        """The rows held in attribute ``rows`` (whole trials: ``_load``, on a reader's first read)
+        as a DataFrame, typed as pandas reads the file."""
         import pandas as pd
 
-        path = self.path / name
-        if not path.is_file():
+        if not self._loaded:
+            self._load()
+        found = getattr(self, rows)
+        if not found:
             return pd.DataFrame(columns=list(leading))
-        rows = _read_rows(path, self.problems)
-        if not rows:
-            return pd.DataFrame(columns=list(leading))
-        return pd.read_csv(io.StringIO(_csv_text(rows, leading)))
+        return pd.read_csv(io.StringIO(_csv_text(found, leading)))
 
     def read_frames(self):
-        return self._table("frames.csv", FRAME_COLUMNS)
+        return self._table("_frames", FRAME_COLUMNS)
 
     def read_profiles(self):
         """profiles.csv as a DataFrame (empty where no trial had profiles)."""
-        return self._table("profiles.csv", PROFILE_COLUMNS)
+        return self._table("_profiles", PROFILE_COLUMNS)
 
     def read_runs(self):
-        return self._table("runs.csv", RUN_COLUMNS)
+        return self._table("_runs", RUN_COLUMNS)
 
 
 def save_state(path: Path, arrays: dict[str, np.ndarray]) -> None:

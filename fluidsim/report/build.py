@@ -51,21 +51,8 @@ def load(root: Path, problems: list[str] | None = None) -> tuple[pd.DataFrame, p
         except ResultsError as exc:
             problems.append(f"{exc}; left out")
             continue
-        folder_runs = folder.read_runs() if (folder.path / "runs.csv").is_file() else None
+        folder_runs = folder.read_runs() if (folder.path / "runs.csv").is_file() else None  # whole trials only
         folder_frames = folder.read_frames() if (folder.path / "frames.csv").is_file() else None
-        if folder_runs is not None and len(folder_runs) and "frames_run" in folder_runs:
-            have = (folder_frames.groupby(["run", "trial"]).size() if folder_frames is not None and len(folder_frames)
-                    else pd.Series(dtype=int))
-            counts = [int(have.get((r, t), 0)) for r, t in zip(folder_runs["run"], folder_runs["trial"])]
-            whole = np.array(counts) == folder_runs["frames_run"].to_numpy()
-            for (r, t, c, want) in folder_runs.loc[~whole, ["run", "trial"]].assign(
-                    c=np.array(counts)[~whole], want=folder_runs.loc[~whole, "frames_run"]).itertuples(index=False):
-                folder.problems.append(f"runs.csv: {r} trial {t} has {c} of its {want} frames in frames.csv; left out")
-            keep = set(zip(folder_runs.loc[whole, "run"], folder_runs.loc[whole, "trial"]))
-            folder_runs = folder_runs[whole]
-            if folder_frames is not None and len(folder_frames):  # a trial without its runs.csv row is missing
-                mask = [(r, t) in keep for r, t in zip(folder_frames["run"], folder_frames["trial"])]
-                folder_frames = folder_frames[mask]
         if folder_runs is not None:
             runs.append(folder_runs.assign(source=source))
         if folder_frames is not None:
