@@ -2,8 +2,9 @@
 (the config's validator, the solvers, the scenes' families and capabilities, the frame's stages,
 the report's theory, titles and colours). Numba-free: importing it compiles nothing.
 
-A package outside fluidsim adds an algorithm by calling ``register`` with an AlgorithmSpec; its
-solver and stage function are named by import path ("module:attribute") and loaded on demand.
+A package outside fluidsim adds an algorithm through the ``fluidsim.algorithms`` entry point
+(fluidsim/plugins.py), or by calling ``register`` with an AlgorithmSpec; its solver and stage
+function are named by import path ("module:attribute") and loaded on demand.
 """
 from __future__ import annotations
 
@@ -40,6 +41,11 @@ class AlgorithmSpec:
     rules: str | None = None
     """"module:function" (config, solver params, requires) -> solver params: the algorithm's own
     defaults and refusals for a scene (raising config.ConfigError), or None"""
+    default_origin: str = "the essay's"
+    """where its parameters' defaults come from, where no measurement chose them (``fluidsim scenes``)"""
+    kernels: tuple[str, ...] = ()
+    """modules (or packages) holding its numba kernels outside fluidsim/kernels/: the kernel cache
+    tag hashes their source, so a changed callee in them never loads stale machine code"""
 
 
 REGISTRY: dict[str, AlgorithmSpec] = {}

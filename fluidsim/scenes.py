@@ -485,6 +485,9 @@ class Variant:
     validation: Callable[[BaseModel, BaseModel], str] | None = None
     """one line naming what the metrics compare with for these scene and solver parameters,
     starting with 'none:' where nothing matches the run (then no metric is recorded)"""
+    error: str | None = None
+    """the metric (a key ``metrics`` returns) that is the run's error against its reference, the
+    lower the better: the report's speed-against-accuracy tables read its last frame"""
 
 
 @dataclass(frozen=True)
@@ -566,17 +569,19 @@ SCENES: dict[str, Scene] = {
         description="the lid-driven cavity: a closed box whose top wall slides at unit speed (Re = 1/viscosity)",
         variants={"grid": Variant(CavityParams, _cavity_grid, lambda p: Requirements(density=False, lid=True),
                                   metrics=_cavity_metrics, profiles=_cavity_profiles,
-                                  validation=_cavity_validation)},
+                                  validation=_cavity_validation, error="ghia_rms")},
     ),
     "taylor_green": Scene(
         name="taylor_green",
         description="the decaying Taylor-Green vortex in a periodic box, against its exact solution (Re = U/viscosity)",
         variants={"grid": Variant(TaylorGreenParams, _taylor_green_grid,
                                   lambda p: Requirements(density=False, periodic=True),
-                                  metrics=_taylor_green_metrics, validation=_taylor_green_validation),
+                                  metrics=_taylor_green_metrics, validation=_taylor_green_validation,
+                                  error="tg_l2_velocity"),
                   "particles": Variant(TaylorGreenParticleParams, _taylor_green_particles,
                                        lambda p: Requirements(density=False, periodic=True),
-                                       metrics=_taylor_green_metrics, validation=_taylor_green_validation)},
+                                       metrics=_taylor_green_metrics, validation=_taylor_green_validation,
+                                       error="tg_l2_velocity")},
     ),
     "collide": Scene(
         name="collide",
@@ -610,3 +615,17 @@ SCENES: dict[str, Scene] = {
     ),
 }
 """Every scene, by the name used in configs."""
+
+
+def error_columns() -> tuple[str, ...]:
+    """Every registered scene's error metric (``Variant.error``), in registration order."""
+    names = [v.error for scene in list(SCENES.values()) for v in scene.variants.values() if v.error]
+    return tuple(dict.fromkeys(names))
+
+
+def register_scene(scene: Scene) -> Scene:
+    """Add (or replace) a scene (a plugin's, through the ``fluidsim.scenes`` entry point)."""
+    if not scene.variants or not set(scene.variants) <= {"grid", "particles"}:
+        raise ValueError(f"{scene.name}: a scene's variants are keyed grid and/or particles, got {sorted(scene.variants)}")
+    SCENES[scene.name] = scene
+    return scene

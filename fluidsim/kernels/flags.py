@@ -4,7 +4,8 @@ Numba's cache index keys an entry on the function's own source file and bytecode
 the compile flags, and not on callees in other files. A changed flag, or a changed ``set_bnd``
 inlined into an unchanged ``advect``, would load stale machine code. So every cache folder
 fluidsim uses is keyed by CACHE_TAG, a hash of the flags, numba's version and the source of
-every kernel module.
+every kernel module: fluidsim's own (fluidsim/kernels/, subpackages included) and those each
+registered algorithm names in ``AlgorithmSpec.kernels`` (a plugin's, fluidsim/plugins.py).
 """
 from __future__ import annotations
 
@@ -25,6 +26,26 @@ PARALLEL_FLAGS = dict(JIT_FLAGS, parallel=True)
 """Flags of the threaded kernels (``prange`` over independent rows only)."""
 
 
+def kernel_sources() -> list[Path]:
+    """Every source file compiled kernels may depend on: fluidsim/kernels/**/*.py, then the
+    modules (or packages) registered algorithms name as theirs, found without importing them."""
+    import importlib.util
+
+    from ..algorithms import REGISTRY
+
+    sources = sorted(Path(__file__).resolve().parent.rglob("*.py"))
+    for spec in list(REGISTRY.values()):
+        for module in spec.kernels:
+            found = importlib.util.find_spec(module)
+            if found is None or found.origin is None:
+                raise ImportError(f"algorithm {spec.name!r} names kernel module {module!r}, which cannot be found")
+            if found.submodule_search_locations:
+                sources += sorted(p for d in found.submodule_search_locations for p in Path(d).rglob("*.py"))
+            else:
+                sources.append(Path(found.origin))
+    return sources
+
+
 def _cache_tag() -> str:
     digest = hashlib.sha1()
     try:
@@ -32,8 +53,9 @@ def _cache_tag() -> str:
     except metadata.PackageNotFoundError:
         pass
     digest.update(repr(sorted((k, sorted(v) if isinstance(v, set) else v) for k, v in PARALLEL_FLAGS.items())).encode())
-    for source in sorted(Path(__file__).resolve().parent.glob("*.py")):
-        digest.update(source.name.encode())
+    root = Path(__file__).resolve().parent
+    for source in kernel_sources():
+        digest.update((str(source.relative_to(root)) if source.is_relative_to(root) else source.name).encode())
         digest.update(source.read_bytes())
     return digest.hexdigest()[:12]
 

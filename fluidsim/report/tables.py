@@ -135,7 +135,9 @@ def table1(frames: pd.DataFrame, runs: pd.DataFrame, keys: list[str]) -> pd.Data
     failed = runs.assign(failed=runs["status"] != "ok").groupby(keys, dropna=False)["failed"].sum()
     out["failed"] = failed.reindex(out.index).fillna(0).astype(int)
     out = out.reset_index().merge(essay_table1()[["algorithm", "n", "essay_mean_ms"]], on=["algorithm", "n"], how="left")
-    if "scene" in frames.columns:  # the essay timed its random scene only: no figure for a point of another
+    if "scene" in keys:  # the essay timed its random scene only: no figure for a point of another
+        out.loc[out["scene"] != ESSAY_SCENE, "essay_mean_ms"] = np.nan
+    elif "scene" in frames.columns:
         essays = frames.groupby(keys, dropna=False)["scene"].agg(lambda s: set(s) == {ESSAY_SCENE}).reset_index()
         out = out.merge(essays.rename(columns={"scene": "essays_scene"}), on=keys, how="left")
         out.loc[~out["essays_scene"].fillna(False).astype(bool), "essay_mean_ms"] = np.nan
@@ -261,8 +263,12 @@ def missing_trials(metas: dict[str, dict], runs: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["source", "run", "trial"])
 
 
-ERROR_COLUMNS = ("ghia_rms", "tg_l2_velocity")
-"""frames.csv columns that measure an error against published data (the lower the better)."""
+def error_columns() -> tuple[str, ...]:
+    """frames.csv columns that measure an error against published data or an exact solution
+    (the lower the better): each registered scene's ``error`` (ghia_rms, tg_l2_velocity, a plugin's)."""
+    from ..scenes import error_columns as registered
+
+    return registered()
 
 
 TRIAL_ERROR_COLUMNS = ("martin_moyce_max", "martin_moyce_rms")
@@ -299,8 +305,9 @@ def trade_table(frames: pd.DataFrame, keys: list[str], runs: pd.DataFrame | None
     stats = trial_stats(frames, keys)
     last = frames.sort_values("frame").groupby(TRIAL).tail(1)
     tables = []
-    for algorithm, mine in stats.groupby("algorithm", sort=True):
-        sources = [(c, last) for c in ERROR_COLUMNS] + [(c, runs) for c in TRIAL_ERROR_COLUMNS + REFERENCE_COLUMNS[:1]]
+    by_scene = ["scene"] if "scene" in keys else []  # a sweep over scenes: each scene its own error and frontier
+    for _, mine in stats.groupby(["algorithm", *by_scene], sort=True):
+        sources = [(c, last) for c in error_columns()] + [(c, runs) for c in TRIAL_ERROR_COLUMNS + REFERENCE_COLUMNS[:1]]
         for error, table in sources:
             if table is None or error not in table.columns:
                 continue
@@ -382,7 +389,7 @@ def subnormal_table(frames: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
 def validation_table(frames: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     """Per trial with an error against published data: its last frame's ``ghia_rms`` and its
     dam-break errors and bounds (``martin_moyce_max``, ``martin_moyce_rms``, ...), where recorded."""
-    columns = [c for c in ERROR_COLUMNS if c in frames.columns]
+    columns = [c for c in error_columns() if c in frames.columns]
     last = frames.sort_values("frame").groupby(TRIAL).tail(1)[TRIAL + columns]
     extra = [c for c in TRIAL_ERROR_COLUMNS if c in runs.columns]
     bounds = [c for c in TRIAL_BOUND_COLUMNS if c in runs.columns]

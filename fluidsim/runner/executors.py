@@ -61,7 +61,10 @@ class DaskExecutor:
             raise ConfigError(f"{where}: cannot reach a dask scheduler ({type(exc).__name__}: {exc}); start one with "
                               "`dask scheduler` and pass its tcp://HOST:PORT or its --scheduler-file") from None
         self.scheduler = scheduler or self.client.scheduler.address
-        problem = version_mismatch(self.client.get_versions(packages=["numba", "fluidsim"]))
+        from ..plugins import modules
+
+        plugins = modules()  # a worker must load the same plugins, at the same versions
+        problem = version_mismatch(self.client.get_versions(packages=["numba", "fluidsim", *plugins]), plugins)
         if problem:
             self.client.close()
             raise ConfigError(f"--executor dask: {problem}; install the same versions on the workers")
@@ -105,13 +108,17 @@ CHECKED_PACKAGES = ("python", "dask", "distributed", "numba", "numpy", "cloudpic
 cross between them, and a worker with another numba would time other machine code."""
 
 
-def version_mismatch(versions: dict) -> str:
+def version_mismatch(versions: dict, plugins: tuple[str, ...] = ()) -> str:
     """One line naming the first package whose version differs between this client and a worker
-    (``Client.get_versions()``), or ''."""
+    (``Client.get_versions()``), or ''; ``plugins`` (the modules of the loaded fluidsim plugins)
+    are checked too, and a worker without one is named."""
     mine = versions.get("client", {}).get("packages", {})
     for address, worker in sorted((versions.get("workers") or {}).items()):
         theirs = worker.get("packages", {})
-        for package in CHECKED_PACKAGES:
+        for package in plugins:
+            if theirs.get(package) is None and mine.get(package) is not None:
+                return f"worker {address} cannot import plugin {package} (this client has {mine[package]})"
+        for package in CHECKED_PACKAGES + tuple(plugins):
             if package in mine and package in theirs and str(mine[package]) != str(theirs[package]):
                 return f"worker {address} has {package} {theirs[package]}, this client {mine[package]}"
     return ""

@@ -67,6 +67,7 @@ def environment() -> dict:
     """The machine and versions a run used (recorded in meta.json)."""
     from ..cpus import usable_cpus
     from ..kernels.flags import CACHE_TAG, JIT_FLAGS, PARALLEL_FLAGS
+    from ..plugins import provenance
 
     return {
         "fluidsim": _version("fluidsim-frames") or _version("fluidsim"), "python": platform.python_version(), "numpy": _version("numpy"),
@@ -74,6 +75,7 @@ def environment() -> dict:
         "platform": platform.platform(), "cpu_model": _cpu_model(), "cpu_count": os.cpu_count(),
         "usable_cpus": usable_cpus()[0],
         "jit_flags": JIT_FLAGS, "parallel_jit_flags": PARALLEL_FLAGS, "kernel_cache_tag": CACHE_TAG,
+        "plugins": provenance(),
     }
 
 

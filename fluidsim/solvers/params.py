@@ -215,6 +215,9 @@ essay's own setting (or, for SPH, the scaling in fluidsim.scenes). docs/config.m
 
 
 def default_origin(algorithm: str, key: str) -> str:
-    """Why ``algorithm``'s ``key`` defaults to what it does: 'measured: ...' or 'the essay's'."""
+    """Why ``algorithm``'s ``key`` defaults to what it does: 'measured: ...', or its spec's
+    ``default_origin`` (the essay's, for the essay's four)."""
+    from ..algorithms import REGISTRY
+
     found = MEASURED_DEFAULTS.get((algorithm, key))
-    return f"measured: {found}" if found else "the essay's"
+    return f"measured: {found}" if found else (REGISTRY[algorithm].default_origin if algorithm in REGISTRY else "the essay's")

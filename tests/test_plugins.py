@@ -1,0 +1,174 @@
+"""fluidsim.plugins: algorithms and scenes from entry points, the kernel cache tag over their
+kernels, and the worked example (examples/fluidsim-lbm) installed and swept beside fluidsim's own."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import zipfile
+from importlib.metadata import EntryPoint
+
+import pandas as pd
+import pytest
+
+from fluidsim import algorithms, plugins
+from fluidsim.scenes import SCENES
+
+from .conftest import ROOT
+
+TOY = """
+import dataclasses
+from fluidsim import algorithms
+from fluidsim.scenes import SCENES, Scene
+
+SPEC = dataclasses.replace(algorithms.get("eulerian"), name="toy-plugin", title="a plugin", kernels=("toy_kernels",))
+
+def scenes():
+    cavity = SCENES["cavity"]
+    return [Scene("toy-cavity", "the cavity under another name", dict(cavity.variants))]
+
+NOT_A_SPEC = 42
+"""
+
+
+@pytest.fixture
+def toy_module(tmp_path, monkeypatch):
+    (tmp_path / "toy_plugin.py").write_text(TOY)
+    (tmp_path / "toy_kernels.py").write_text("# kernels a plugin names\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    loaded, failed = list(plugins.LOADED), list(plugins.FAILED)
+    yield tmp_path
+    algorithms.REGISTRY.pop("toy-plugin", None)
+    SCENES.pop("toy-cavity", None)
+    plugins.LOADED[:], plugins.FAILED[:] = loaded, failed
+    sys.modules.pop("toy_plugin", None)
+
+
+def test_entry_points_register_an_algorithm_and_scenes_and_a_broken_one_is_named(toy_module, capsys):
+    from fluidsim.config import validate
+
+    done = plugins.load_entry_points("fluidsim.algorithms", [
+        EntryPoint("toy", "toy_plugin:SPEC", "fluidsim.algorithms"),
+        EntryPoint("missing", "no_such_module_here:SPEC", "fluidsim.algorithms"),
+        EntryPoint("wrong", "toy_plugin:NOT_A_SPEC", "fluidsim.algorithms"),
+    ])
+    done += plugins.load_entry_points("fluidsim.scenes", [EntryPoint("toy", "toy_plugin:scenes", "fluidsim.scenes")])
+    assert [(p.group, p.added) for p in done] == [("fluidsim.algorithms", ("toy-plugin",)),
+                                                   ("fluidsim.scenes", ("toy-cavity",))]
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2 and err == plugins.FAILED[-2:]
+    assert "plugin 'missing' (fluidsim.algorithms = no_such_module_here:SPEC) was not loaded: ModuleNotFoundError" in err[0]
+    assert "plugin 'wrong'" in err[1] and "expected a fluidsim.algorithms.AlgorithmSpec, got int" in err[1]
+    config = validate({"name": "t", "algorithm": "toy-plugin", "scene": "toy-cavity", "n": 256, "solver": {"viscosity": 0.01}})
+    assert config.scene_params_model() == SCENES["cavity"].params_model("eulerian")()
+    assert "toy-plugin" in SCENES["toy-cavity"].algorithms() and algorithms.TITLES["toy-plugin"] == "a plugin"
+
+
+def test_the_kernel_cache_tag_covers_a_plugins_kernel_modules(toy_module):
+    from fluidsim.kernels import flags
+
+    before = flags._cache_tag()
+    plugins.load_entry_points("fluidsim.algorithms", [EntryPoint("toy", "toy_plugin:SPEC", "fluidsim.algorithms")])
+    assert toy_module / "toy_kernels.py" in flags.kernel_sources()
+    registered = flags._cache_tag()
+    (toy_module / "toy_kernels.py").write_text("# kernels a plugin names, changed\n")
+    assert len({before, registered, flags._cache_tag()}) == 3
+    assert (ROOT / "fluidsim" / "kernels" / "grid.py") in flags.kernel_sources()
+
+
+def test_a_dask_worker_without_a_plugin_is_named():
+    from fluidsim.runner.executors import version_mismatch
+
+    client = {"packages": {"numba": "0.60.0", "fluidsim_lbm": "0.1.0"}}
+    lacking = {"packages": {"numba": "0.60.0", "fluidsim_lbm": None}}
+    older = {"packages": {"numba": "0.60.0", "fluidsim_lbm": "0.0.9"}}
+    assert version_mismatch({"client": client, "workers": {"tcp://a:1": client}}, ("fluidsim_lbm",)) == ""
+    assert version_mismatch({"client": client, "workers": {"tcp://a:1": lacking}}, ("fluidsim_lbm",)) == \
+        "worker tcp://a:1 cannot import plugin fluidsim_lbm (this client has 0.1.0)"
+    assert version_mismatch({"client": client, "workers": {"tcp://a:1": older}}, ("fluidsim_lbm",)) == \
+        "worker tcp://a:1 has fluidsim_lbm 0.0.9, this client 0.1.0"
+
+
+SWEEP = """
+name: plugin
+algorithm: lbm
+scene: cavity
+n: 256
+dt: 0.25
+frames: 60
+trials: 1
+jit: cached
+threads: 1
+solver: {viscosity: 0.01}
+sweep:
+  algorithm: [eulerian, lbm]
+  scene: [cavity, shear_wave]
+  n: [256, 1024]
+"""
+
+
+@pytest.fixture(scope="module")
+def lbm_site(tmp_path_factory):
+    """examples/fluidsim-lbm built as a wheel and unpacked into a folder of its own (a separate
+    install: the tests' environment stays without the plugin)."""
+    where = tmp_path_factory.mktemp("lbm")
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", str(where / "wheel"),
+                    str(ROOT / "examples" / "fluidsim-lbm")], check=True, capture_output=True)
+    wheel, = (where / "wheel").glob("*.whl")
+    zipfile.ZipFile(wheel).extractall(where / "site")
+    return where
+
+
+def _fluidsim(site, *args, cwd):
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site / "site"), str(ROOT)])}
+    return subprocess.run([sys.executable, "-m", "fluidsim", *args], cwd=cwd, env=env, capture_output=True, text=True)
+
+
+@pytest.mark.slow
+def test_the_example_lbm_plugin_is_installed_swept_reported_and_rendered(lbm_site, tmp_path):
+    """The plugin's algorithm and scene reach scenes, sweep (each trial in a fresh process),
+    report, run and render; its D2Q9 solver matches Ghia's Re = 100 cavity and the exact shear wave,
+    converging at second order."""
+    shown = _fluidsim(lbm_site, "scenes", cwd=tmp_path)
+    assert shown.returncode == 0, shown.stderr
+    assert "shear_wave: a decaying sine shear wave" in shown.stdout and "lbm frame: collide -> stream" in shown.stdout
+    assert "magic = 0.1875 (fluidsim-lbm's" in shown.stdout
+    (tmp_path / "sweep.yaml").write_text(SWEEP)
+    done = _fluidsim(lbm_site, "sweep", "sweep.yaml", "--out", "out", "--no-progress", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    reported = _fluidsim(lbm_site, "report", "out", cwd=tmp_path)
+    assert reported.returncode == 0, reported.stderr
+    frames = pd.read_csv(tmp_path / "out" / "frames.csv")
+    runs = pd.read_csv(tmp_path / "out" / "runs.csv")
+    assert set(runs["status"]) == {"ok"} and len(runs) == 8
+    last = frames.sort_values("frame").groupby(["algorithm", "scene", "n"]).tail(1).set_index(["algorithm", "scene", "n"])
+    assert last.loc[("lbm", "cavity", 1024), "ghia_rms"] < 0.01  # 32^2 at Re = 100 (measured 0.0054)
+    wave = last.xs(("lbm", "shear_wave"), level=("algorithm", "scene"))["shear_l2_velocity"]
+    assert wave[1024] < 0.01 and wave[256] / wave[1024] > 3.0  # second order: 16^2 -> 32^2 divides it by ~4
+    assert (frames.loc[frames["algorithm"] == "lbm", "mass"] - 1.0).abs().max() < 1e-9  # bounce-back conserves mass
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "Lattice-Boltzmann D2Q9 (plugin)" in report and "| lbm | 1024 | shear_wave |" in report
+    assert "shear_l2_velocity" in report
+    meta = json.loads((tmp_path / "out" / "meta.json").read_text())
+    assert {(p["entry_point"], p["distribution"]) for p in meta["plugins"]} == {("lbm", "fluidsim-lbm"),
+                                                                               ("shear_wave", "fluidsim-lbm")}
+    (tmp_path / "one.yaml").write_text("name: one\nalgorithm: lbm\nscene: shear_wave\nn: 256\nframes: 2\n")
+    ran = _fluidsim(lbm_site, "run", "one.yaml", "--out", "one", "--no-progress", cwd=tmp_path)
+    assert ran.returncode == 0, ran.stderr
+    assert set(pd.read_csv(tmp_path / "one" / "runs.csv")["status"]) == {"ok"}
+    drawn = _fluidsim(lbm_site, "render", "one.yaml", "--frames", "0,2", "--out", "pictures", "--no-progress", cwd=tmp_path)
+    assert drawn.returncode == 0, drawn.stderr
+    assert (tmp_path / "pictures" / "frame_0002.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_fluidsim_plugins_0_loads_none_and_their_names_are_refused_in_one_line(lbm_site, tmp_path):
+    (tmp_path / "one.yaml").write_text("name: one\nalgorithm: lbm\nscene: cavity\nn: 256\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(lbm_site / "site"), str(ROOT)]), "FLUIDSIM_PLUGINS": "0"}
+    done = subprocess.run([sys.executable, "-m", "fluidsim", "run", "one.yaml"], cwd=tmp_path, capture_output=True,
+                          text=True, env=env)
+    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+    assert "algorithm: 'lbm' is not a registered algorithm; choose one of eulerian, quadtree, sph-brute, sph-grid" \
+        in done.stderr
+    assert not (tmp_path / "results").exists()
