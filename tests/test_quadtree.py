@@ -25,13 +25,13 @@ def random_tree(n, operations, rng):
         splittable = [k for k in leaves if qt.can_split(nodes, k)]
         if op < 0.7 and splittable:
             k = splittable[int(op / 0.7 * len(splittable)) % len(splittable)]
-            first = qt.split(nodes, meta, free, k, values)
+            first = qt.split(tuple(qt.Tree(nodes, meta, free)), k, values)
             values[:, first:first + 4] = rng.uniform(0, 100, (2, 4))
         else:
             parents = sorted({int(nodes[k, qt.PARENT]) for k in leaves if nodes[k, qt.PARENT] >= 0})
             parents = [p for p in parents if all(nodes[nodes[p, qt.CHILD] + q, qt.CHILD] == qt.LEAF for q in range(4))]
             if parents:
-                qt.merge(nodes, meta, free, parents[int(op * 7919) % len(parents)], values)
+                qt.merge(tuple(qt.Tree(nodes, meta, free)), parents[int(op * 7919) % len(parents)], values)
     return nodes, meta, free, values
 
 
@@ -115,13 +115,13 @@ def test_the_cell_maps_fast_path_among_finest_cells_gives_samets_faces(n, merges
     and general leaves mix), the faces still equal Samet's exactly."""
     nodes, meta, free = qt.new_tree(n)
     values = np.zeros((1, nodes.shape[0]))
-    qt.refine_all(nodes, meta, free, values, np.int64(64))
+    qt.refine_all(tuple(qt.Tree(nodes, meta, free)), values, np.int64(64))
     rng = np.random.default_rng(n + merges)
     for _ in range(merges):
         leaves = leaves_of(nodes)
         parents = sorted({int(nodes[k, qt.PARENT]) for k in leaves if nodes[k, qt.PARENT] >= 0})
         parents = [p for p in parents if all(nodes[nodes[p, qt.CHILD] + q, qt.CHILD] == qt.LEAF for q in range(4))]
-        qt.merge(nodes, meta, free, parents[rng.integers(len(parents))], values)
+        qt.merge(tuple(qt.Tree(nodes, meta, free)), parents[rng.integers(len(parents))], values)
     _assert_map_faces_equal_samets(nodes, n)
 
 
@@ -137,10 +137,11 @@ def _assert_map_faces_equal_samets(nodes, n):
                   "position_of": np.zeros(capacity, qt.INDEX), "boxes": np.zeros((n * n, 4), np.int64),
                   "leaf_at": np.full((n, n), np.iinfo(qt.INDEX).max, qt.INDEX), "areas": np.zeros(n * n), "weight_sums": np.zeros(n * n),
                   "stencil": np.zeros(n * n, np.int8), "centres": np.zeros((2, n * n))}
-        faces = qt.build_faces(nodes, leaves, count, capacity, arrays["offsets"], arrays["ids"], arrays["weight"],
-                               arrays["length"], arrays["direction"], arrays["border_leaf"], arrays["position_of"],
-                               arrays["boxes"], arrays["leaf_at"], use_map, arrays["areas"], arrays["weight_sums"],
-                               arrays["stencil"], arrays["centres"])
+        geometry = qt.Leaves(leaves, *(arrays[k] for k in ("position_of", "boxes", "centres", "areas", "weight_sums",
+                                                             "leaf_at", "border_leaf")))
+        faces = qt.build_faces(nodes, count, capacity, use_map, tuple(geometry),
+                               tuple(qt.Faces(*(arrays[k] for k in ("offsets", "ids", "weight", "length", "direction",
+                                                                   "stencil")))))
         built[use_map] = (faces, arrays)
     assert built[False][0] == built[True][0]
     for name in ("offsets", "ids", "weight", "length", "direction", "border_leaf", "boxes", "areas", "weight_sums", "stencil",
@@ -164,12 +165,12 @@ def test_split_and_merge_conserve_every_fields_integral(n, operations, seed):
     before = integrals()
     for k in leaves_of(nodes):  # refine every splittable leaf once: copies, exact
         if qt.can_split(nodes, k):
-            qt.split(nodes, meta, free, k, values)
+            qt.split(tuple(qt.Tree(nodes, meta, free)), k, values)
     np.testing.assert_allclose(integrals(), before, rtol=1e-14)  # copies: only summation rounding
     parents = {int(nodes[k, qt.PARENT]) for k in leaves_of(nodes) if nodes[k, qt.PARENT] >= 0}
     for p in parents:  # merge every node whose children are all leaves: area-weighted means
         if all(nodes[nodes[p, qt.CHILD] + q, qt.CHILD] == qt.LEAF for q in range(4)):
-            qt.merge(nodes, meta, free, p, values)
+            qt.merge(tuple(qt.Tree(nodes, meta, free)), p, values)
     np.testing.assert_allclose(integrals(), before, rtol=1e-12)
 
 
@@ -184,7 +185,7 @@ def test_refining_fully_gives_the_uniform_grid_and_cycles_reuse_memory(n):
             changed = False
             for k in leaves_of(nodes):
                 if qt.can_split(nodes, k):
-                    qt.split(nodes, meta, free, k, values)
+                    qt.split(tuple(qt.Tree(nodes, meta, free)), k, values)
                     changed = True
         leaves = leaves_of(nodes)
         assert len(leaves) == n * n and all(qt.area(nodes, k) == 1 for k in leaves)
@@ -195,7 +196,7 @@ def test_refining_fully_gives_the_uniform_grid_and_cycles_reuse_memory(n):
                 p = nodes[k, qt.PARENT]
                 if p >= 0 and nodes[p, qt.CHILD] != qt.LEAF and all(
                         nodes[nodes[p, qt.CHILD] + q, qt.CHILD] == qt.LEAF for q in range(4)):
-                    qt.merge(nodes, meta, free, p, values)
+                    qt.merge(tuple(qt.Tree(nodes, meta, free)), p, values)
         assert meta[qt.META_FREE] == meta[qt.META_BLOCKS]
     assert high_water[0] == high_water[1] == high_water[2] <= qt.max_internal_nodes(n)
 
@@ -257,7 +258,7 @@ def test_an_adaptations_relisted_leaves_are_a_walk_of_the_changed_tree(n, operat
         if all(nodes[c, qt.CHILD] == qt.LEAF for c in children) and all(delta[position[c]] == 0 for c in real) \
                 and rng.uniform() < 0.5:
             delta[[position[c] for c in real]] = -1
-    merges, splits, listed = qt.apply_adaptation(nodes, meta, free, values, leaves, count, delta, boxes, leaves)
+    merges, splits, listed = qt.apply_adaptation(tuple(qt.Tree(nodes, meta, free)), values, leaves, count, delta, boxes, leaves)
     assert splits == int((delta == 1).sum())
     walked = np.zeros(n * n, qt.INDEX)
     assert qt.collect_leaves(nodes, walked) == listed

@@ -414,19 +414,20 @@ def test_the_uniform_stencil_fast_path_is_the_weighted_face_sum(scene, solver, f
         assert np.all(a[finest] == a1) and np.all(c[finest] == c1)  # the scalars are the per-leaf values
         rhs = tree.d.copy()
         fast, general = tree.u.copy(), tree.u.copy()
-        args = (count, tree.offsets, tree.ids, tree.weight, 10, tree.side, tree.border_leaf)
-        qt.gauss_seidel_leaves(np.int64(0), fast, rhs, a, c, *args, tree.stencil, a1, c1)
-        qt.gauss_seidel_leaves(np.int64(0), general, rhs, a, c, *args, np.zeros_like(tree.stencil), a1, c1)
+        general_faces = tuple(qt.Faces(*tree._faces)._replace(stencil=np.zeros_like(tree.stencil)))
+        qt.gauss_seidel_leaves(np.int64(0), fast, rhs, a, c, a1, c1, 10, count, tree.side, tree._faces, tree._geometry)
+        qt.gauss_seidel_leaves(np.int64(0), general, rhs, a, c, a1, c1, 10, count, tree.side, general_faces,
+                               tree._geometry)
         scale = np.abs(general[:count]).max()
         assert np.abs(fast[:count] - general[:count]).max() <= 1e-12 * scale
     # divergence and gradient read a finest unit leaf's four faces directly: exactly the face sums
     results = []
     for stencil in (tree.stencil, np.zeros_like(tree.stencil)):
         u, v, div, p = tree.u.copy(), tree.v.copy(), np.zeros_like(tree.u), np.zeros_like(tree.u)
-        faces = (count, tree.offsets, tree.ids, tree.length, tree.direction)
-        qt.divergence_leaves(u, v, div, p, *faces, tree._half_h, tree.side, tree.border_leaf, stencil)
-        qt.subtract_gradient_leaves(u, v, tree.d.copy(), *faces, tree._half_n, tree.areas, tree.side, tree.border_leaf,
-                                    tree.bx, tree.by, stencil)
+        faces = tuple(qt.Faces(*tree._faces)._replace(stencil=stencil))
+        qt.divergence_leaves(u, v, div, p, tree._half_h, count, tree.side, faces, tree._geometry)
+        qt.subtract_gradient_leaves(u, v, tree.d.copy(), tree._half_n, tree.bx, tree.by, count, tree.side, faces,
+                                    tree._geometry)
         results.append((div, u, v))
     for fast, general in zip(*results):
         assert np.array_equal(fast[:tree._live], general[:tree._live])

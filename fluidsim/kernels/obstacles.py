@@ -15,12 +15,13 @@ import numpy as np
 
 from ._jit import jit
 from .advection import sample_back
-from .grid import PERIODIC, SWEEP_GROUP, set_bnd, set_corners, wall_ghosts
+from .grid import CHANNEL_P, CHANNEL_X, LID_X, PERIODIC, SCALAR, SWEEP_GROUP, X_COMPONENT, set_bnd, set_corners, wall_ghosts
 
 
 @jit
 def apply_solids(b, x, fluid, solids):
-    """Ghost values of the solid cells (b = 0 or 7 scalar, 1, 3 or 5 x velocity, 2, 4 or 6 y velocity)."""
+    """Ghost values of the solid cells (grid.py's codes: SCALAR or CHANNEL_P a scalar; X_COMPONENT,
+    LID_X or CHANNEL_X the x velocity; the others the y velocity)."""
     zero = x.dtype.type(0.0)
     for k in range(solids.shape[0]):
         j, i = solids[k, 0], solids[k, 1]
@@ -33,10 +34,10 @@ def apply_solids(b, x, fluid, solids):
             if fluid[j + dj, i]:
                 along_y += x[j + dj, i]
                 ny += 1
-        if b == 0 or b == 7:
+        if b == SCALAR or b == CHANNEL_P:
             x[j, i] = (along_x + along_y) / (nx + ny) if nx + ny > 0 else zero
         else:
-            own, own_n, other, other_n = (along_x, nx, along_y, ny) if b == 1 or b == 3 or b == 5 else \
+            own, own_n, other, other_n = (along_x, nx, along_y, ny) if b == X_COMPONENT or b == LID_X or b == CHANNEL_X else \
                 (along_y, ny, along_x, nx)
             if own_n > 0:
                 x[j, i] = -own / own_n
@@ -156,10 +157,10 @@ def divergence_masked(u, v, div, p, half_h, fluid, solids):
         for i in range(1, n + 1):
             div[j, i] = -half_h * (u[j, i + 1] - u[j, i - 1] + v[j + 1, i] - v[j - 1, i]) if fluid[j, i] else 0.0
             p[j, i] = 0.0
-    zero = np.int64(0)
-    set_bnd(zero, div)
-    set_bnd(zero, p)
-    apply_solids(zero, div, fluid, solids)
+    scalar = np.int64(SCALAR)
+    set_bnd(scalar, div)
+    set_bnd(scalar, p)
+    apply_solids(scalar, div, fluid, solids)
 
 
 @jit

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels import quadtree as qt
-from ..kernels.grid import PERIODIC, add_source, clamp_share, decay
+from ..kernels.grid import LID_X, NO_SLIP_Y, PERIODIC, SCALAR, X_COMPONENT, Y_COMPONENT, add_source, clamp_share, decay
 from ..scenes import Requirements
 from .base import CarriedScalars, FixedSubsteps, Solver, core_margin
 from .params import QuadtreeParams
@@ -35,7 +35,8 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
     SCALARS = ("count", "_dirty", "_frames_seen")
     FIELDS = ("d", "u", "v", "d0", "u0", "v0", "sd", "su", "sv")
     """Rows of ``fields``: state, scratch, and source rates (split copies and merge averages
-    every row, so a source's integral is kept through any adaptation)."""
+    every row, so a source's integral is kept through any adaptation). The first three are the
+    rows adaptation reads (qt.DENSITY, qt.U, qt.V)."""
     SOURCES = {"density_source": ("d", "sd"), "u_source": ("u", "su"), "v_source": ("v", "sv")}
     """scene key -> (field, its rate row)."""
 
@@ -46,9 +47,9 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         density = fields.setdefault("density", np.zeros_like(fields["u"]))
         n = self.side = density.shape[0]
         # set_border codes of u and v: Stam's walls, or a lid-driven box (no-slip, sliding top)
-        self.bx, self.by = (np.int64(3), np.int64(4)) if requires.lid else \
-            (np.int64(PERIODIC), np.int64(PERIODIC)) if requires.periodic else (np.int64(1), np.int64(2))
-        self.bd = np.int64(PERIODIC if requires.periodic else 0)  # the scalars' and the pressure's
+        self.bx, self.by = (np.int64(LID_X), np.int64(NO_SLIP_Y)) if requires.lid else \
+            (np.int64(PERIODIC), np.int64(PERIODIC)) if requires.periodic else (np.int64(X_COMPONENT), np.int64(Y_COMPONENT))
+        self.bd = np.int64(PERIODIC if requires.periodic else SCALAR)  # the scalars' and the pressure's
         # e: the second fluid's dye; sk: the sink's decay rate (carried through adaptation like a source)
         self.rows = self.FIELDS + (("e", "e0") if requires.two_fluids else ()) + (("sk",) if requires.sinks else ())
         self._max_level = np.int64(64 if params.max_level is None else params.max_level)  # 64: no limit
@@ -68,9 +69,9 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self.fields = np.zeros((len(self.rows), self.capacity), dtype)
         self.position_of = np.zeros(self.capacity, qt.INDEX)
         if marked is None:
-            qt.refine_all(self.nodes, self.meta, self.free, self.fields, self._max_level)
+            qt.refine_all(tuple(qt.Tree(self.nodes, self.meta, self.free)), self.fields, self._max_level)
         else:
-            qt.refine_where(self.nodes, self.meta, self.free, self.fields, self._max_level, table)
+            qt.refine_where(tuple(qt.Tree(self.nodes, self.meta, self.free)), self.fields, self._max_level, table)
         self.leaf_capacity = 0  # _size_leaves allocates position space (pf and the rest) and the coefficient caches
         self._size_leaves(self._room(1 + 3 * int(self.meta[qt.META_BLOCKS]), n * n))
         self.count = 0
@@ -80,6 +81,7 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self._use_map = params.lookup == "cell-map"
         self._back = None  # MacCormack's backward trace (scratch, sized on first use)
         self.leaf_at = np.zeros((n, n) if self._use_map else (1, 1), qt.INDEX)
+        self._bundle()
         self._relisted: int | None = None  # the leaf count an adaptation listed, until the faces follow
         self._rebuild()
         if marked is not None and params.balance:
@@ -108,7 +110,10 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self._half_n = self.ftype(0.5 * n)
         self._dirty = False
         self._frames_seen = 0
-        self._criterion = np.int64(qt.ACTIVITY if params.criterion == "activity" else qt.SPREAD)
+        self._rule = tuple(qt.Adaptation(np.int64(qt.ACTIVITY if params.criterion == "activity" else qt.SPREAD),
+                                         float(params.coarsen_threshold), float(params.refine_threshold),
+                                         float(params.density_tolerance), float(params.velocity_tolerance),
+                                         self._max_level, self._keep_rows))
 
     # -- tree and its arrays ------------------------------------------------------------
     @staticmethod
@@ -139,12 +144,11 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         top-down, is not graded; balance_marks then keeps it so)."""
         while True:
             self._delta[:self.count] = 0
-            if not qt.balance_marks(self.nodes, self.leaves, self.count, self.offsets, self.ids, self.position_of,
-                                    self._max_level, self._delta):
+            if not qt.balance_marks(self.nodes, self.count, self._geometry, self._faces, self._max_level, self._delta):
                 return
             self._reserve()
-            _, _, self._relisted = qt.apply_adaptation(self.nodes, self.meta, self.free, self.fields, self.leaves,
-                                                       self.count, self._delta, self.boxes, self.leaves)
+            _, _, self._relisted = qt.apply_adaptation(self._tree, self.fields, self.leaves, self.count, self._delta,
+                                                       self.boxes, self.leaves)
             self._rebuild()
 
     def _reserve(self) -> None:
@@ -178,6 +182,7 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
             setattr(self, name, _resized(getattr(self, name, None), shape, kind, axis))
         self.leaf_capacity = leaves
         self._views()
+        self._bundle()
 
     def _size_nodes(self, blocks: int) -> None:
         """Grow the node table (and node-space fields) to ``blocks`` child blocks, keeping every id."""
@@ -187,6 +192,19 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self.capacity = self.nodes.shape[0]
         self.fields = _resized(self.fields, (self.fields.shape[0], self.capacity), self.fields.dtype, 1)
         self.position_of = _resized(self.position_of, (self.capacity,), qt.INDEX, 0)
+        self._bundle()
+
+    def _bundle(self) -> None:
+        """The kernels' argument bundles over the current arrays (rebuilt whenever an array is
+        replaced: every growth ends here), as plain tuples of the layout's namedtuples (numba
+        types a namedtuple in Python, 1 us a call more). Before __init__ has made the border and
+        cell maps, there are none yet."""
+        if not hasattr(self, "leaf_at"):
+            return
+        self._tree = tuple(qt.Tree(self.nodes, self.meta, self.free))  # plain tuples: numba types them in C
+        self._geometry = tuple(qt.Leaves(self.leaves, self.position_of, self.boxes, self.centres, self.areas,
+                                         self.weight_sums, self.leaf_at, self.border_leaf))
+        self._faces = tuple(qt.Faces(self.offsets, self.ids, self.weight, self.length, self.direction, self.stencil))
 
     def _views(self) -> None:
         """Each field's row of position space by name; the coefficient buffers follow the arrays."""
@@ -202,9 +220,7 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
             self.count = qt.collect_leaves(self.nodes, self.leaves)
         else:
             self.count, self._relisted = self._relisted, None
-        qt.build_faces(self.nodes, self.leaves, self.count, self.capacity, self.offsets, self.ids, self.weight,
-                       self.length, self.direction, self.border_leaf, self.position_of, self.boxes, self.leaf_at,
-                       self._use_map, self.areas, self.weight_sums, self.stencil, self.centres)
+        qt.build_faces(self.nodes, self.count, self.capacity, self._use_map, self._geometry, self._faces)
         self._coefficients = {}
 
     def _set_borders(self) -> None:
@@ -250,8 +266,8 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
 
     def _solve(self, b, x, rhs, coefficients):
         a, c, a1, c1 = coefficients
-        qt.gauss_seidel_leaves(np.int64(b), x, rhs, a, c, self.count, self.offsets, self.ids, self.weight,
-                               self.params.iterations, self.side, self.border_leaf, self.stencil, a1, c1)
+        qt.gauss_seidel_leaves(np.int64(b), x, rhs, a, c, a1, c1, self.params.iterations, self.count, self.side,
+                               self._faces, self._geometry)
 
     # -- stages -------------------------------------------------------------------------
     def adapt(self, dt: float) -> None:
@@ -261,10 +277,8 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self._frames_seen += 1
         if (self._frames_seen - 1) % p.adapt_every:
             return
-        marks = qt.mark_adaptation(self.nodes, self.pf, self.leaves, self.count, self.offsets, self.ids,
-                                   self.position_of, self._criterion, p.coarsen_threshold, p.refine_threshold, p.density_tolerance,
-                                   p.velocity_tolerance, self._keep_rows, self._max_level, self._hot, self._delta,
-                                   self.stencil)
+        marks = qt.mark_adaptation(self.nodes, self.pf, self.count, self._geometry, self._faces, self._rule, self._hot,
+                                   self._delta)
         if marks:
             self._apply_marks(p.balance)
 
@@ -272,14 +286,13 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         """Change the tree as ``_delta`` says (graded 2:1 first if ``balance``): scatter the
         fields to node space, merge and split there; the neighbours stage gathers them back."""
         if balance:
-            qt.balance_marks(self.nodes, self.leaves, self.count, self.offsets, self.ids, self.position_of,
-                             self._max_level, self._delta)
+            qt.balance_marks(self.nodes, self.count, self._geometry, self._faces, self._max_level, self._delta)
         self._reserve()
         qt.scatter(self.fields, self.pf, self._carried, self.leaves, self.count)
         # the new leaves overwrite the old list (read only before the kernel writes it); count,
         # faces and position space follow in the neighbours stage, next
-        merges, splits, listed = qt.apply_adaptation(self.nodes, self.meta, self.free, self.fields, self.leaves,
-                                                     self.count, self._delta, self.boxes, self.leaves)
+        merges, splits, listed = qt.apply_adaptation(self._tree, self.fields, self.leaves, self.count, self._delta,
+                                                     self.boxes, self.leaves)
         self._dirty = bool(merges or splits)
         self._relisted = listed if self._dirty else None
 
@@ -328,11 +341,10 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self._solve(self.by, self.v0, self.v, coefficients)
 
     def _project(self, u, v, p, div) -> None:
-        qt.divergence_leaves(u, v, div, p, self.count, self.offsets, self.ids, self.length, self.direction,
-                             self._half_h, self.side, self.border_leaf, self.stencil)
+        qt.divergence_leaves(u, v, div, p, self._half_h, self.count, self.side, self._faces, self._geometry)
         self._solve(self.bd, p, div, self._pressure_coefficients())
-        qt.subtract_gradient_leaves(u, v, p, self.count, self.offsets, self.ids, self.length, self.direction,
-                                    self._half_n, self.areas, self.side, self.border_leaf, self.bx, self.by, self.stencil)
+        qt.subtract_gradient_leaves(u, v, p, self._half_n, self.bx, self.by, self.count, self.side, self._faces,
+                                    self._geometry)
 
     def project(self, dt: float) -> None:
         if "diffuse_velocity" not in self.names:  # no viscosity: project the velocity itself
@@ -347,24 +359,20 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
             self._advect(self.bx, self.u, self.u0, self.u0, self.v0, dt0)
             self._advect(self.by, self.v, self.v0, self.u0, self.v0, dt0)
             return
-        qt.advect_velocity_leaves(self.u, self.v, self.u0, self.v0, dt0, self.nodes, self.leaves, self.count,
-                                  self.side, self.position_of, self.border_leaf, self.bx, self.by, self.boxes,
-                                  self.leaf_at, self._use_map, self.centres, self.areas)
+        qt.advect_velocity_leaves(self.u, self.v, self.u0, self.v0, dt0, self.bx, self.by, self.nodes, self.count,
+                                  self.side, self._use_map, self._geometry)
 
     def _advect(self, b, x, x0, u, v, dt0) -> None:
         """x <- x0 carried along (u, v): Stam's back-trace, then with maccormack the backward trace
         of its result and the limited correction."""
-        trace = (self.nodes, self.leaves, self.count, self.side, self.position_of, self.border_leaf)
-        qt.advect_leaves(b, x, x0, u, v, dt0, *trace, self.boxes, self.leaf_at, self._use_map, self.centres,
-                         self.areas)
+        trace = (self.nodes, self.count, self.side, self._use_map, self._geometry)
+        qt.advect_leaves(b, x, x0, u, v, dt0, *trace)
         if self.params.advection == "maccormack":
             if self._back is None or self._back.shape != x.shape:  # the rows grow with the tree (start: active)
                 self._back = np.zeros_like(x)
             back = self._back
-            qt.advect_leaves(b, back, x, u, v, -dt0, *trace, self.boxes, self.leaf_at, self._use_map, self.centres,
-                             self.areas)
-            qt.maccormack_leaves(b, x, x0, back, u, v, dt0, *trace, self.boxes, self.leaf_at, self._use_map,
-                                 self.centres)
+            qt.advect_leaves(b, back, x, u, v, -dt0, *trace)
+            qt.maccormack_leaves(b, x, x0, back, u, v, dt0, *trace)
 
     def reproject(self, dt: float) -> None:
         self._project(self.u, self.v, self.u0, self.v0)
@@ -407,12 +415,11 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         v = self.v[:count].astype(np.float64)
         div = np.zeros_like(self.u)
         p = np.zeros_like(self.u)
-        qt.divergence_leaves(self.u, self.v, div, p, count, self.offsets, self.ids, self.length, self.direction,
-                             self._half_h, self.side, self.border_leaf, self.stencil)
+        qt.divergence_leaves(self.u, self.v, div, p, self._half_h, count, self.side, self._faces, self._geometry)
         physical = np.abs(-div[:count].astype(np.float64) * n2 / area)  # rhs = -A h^2 div
         box = self.boxes[:count]  # each leaf's [I0, I1) x [J0, J1), in position order
         low, high = core_margin(self.side), self.side - core_margin(self.side)
-        core = (box[:, 0] >= low) & (box[:, 1] <= high) & (box[:, 2] >= low) & (box[:, 3] <= high)
+        core = (box[:, qt.I0] >= low) & (box[:, qt.I1] <= high) & (box[:, qt.J0] >= low) & (box[:, qt.J1] <= high)
         return {
             "mass": float((area * d).sum() / n2), "max_divergence": float(physical.max()),
             "core_divergence": float(physical[core].max()) if core.any() else 0.0,
@@ -431,7 +438,7 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         return float((self.areas[:count].astype(np.float64) * self.sd[:count]).sum()) / float(self.side) ** 2
 
     def is_finite(self) -> bool:
-        return bool(np.isfinite(self.pf[:3, :self.count]).all())
+        return bool(np.isfinite(self.pf[[qt.DENSITY, qt.U, qt.V], :self.count]).all())
 
     def parcels(self) -> int:
         return self.count
