@@ -2,83 +2,18 @@
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
-import yaml
-from typer.testing import CliRunner
 
-from fluidsim.cli import app
-from fluidsim.config import ConfigError, load, validate
+from fluidsim.config import validate
 from fluidsim.results import FRAME_COLUMNS, load_state
 
 from .conftest import ROOT
+from .helpers import BASE, invoke, write_config
 
-runner = CliRunner()
 STAGES = ["diffuse_velocity", "project", "advect_velocity", "reproject", "diffuse_density", "advect_density"]
-BASE = {"name": "tiny", "algorithm": "eulerian", "scene": "random", "n": 256, "frames": 3, "trials": 2, "dt": 0.1,
-        "seed": 3, "jit": "cold", "solver": {"iterations": 10, "dtype": "float64"}}
-
-
-def write_config(tmp_path, **changes) -> Path:
-    data = {**BASE, **changes}
-    path = tmp_path / "config.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return path
-
-
-def invoke(*args):
-    return runner.invoke(app, [str(a) for a in args])
-
-
-# -- bad input: exit 2, one clear line naming the field, nothing written --------------------
-BAD = {
-    "malformed yaml": ("name: x\nalgorithm: [eulerian\n", "not valid YAML"),
-    "top level list": ("- 1\n- 2\n", "top level must be a mapping"),
-    "unknown key": (None, {"colour": "blue"}, "colour: unknown key"),
-    "unknown solver key": (None, {"solver": {"iteratons": 5}}, "solver.iteratons: unknown key"),
-    "negative size": (None, {"n": -1024}, "n: input should be greater than 0"),
-    "non-square grid size": (None, {"n": 1000}, "n: 1000 is not a square number"),
-    "infinite dt": (None, {"dt": float("inf")}, "dt: input should be a finite number"),
-    "nan dt": (None, {"dt": float("nan")}, "dt: input should be a finite number"),
-    "negative dt": (None, {"dt": -0.1}, "dt: input should be greater than 0"),
-    "text size": (None, {"n": "big"}, "n: input should be a valid integer"),
-    "unknown algorithm": (None, {"algorithm": "lbm"}, "algorithm: 'lbm' is not a registered algorithm; choose one of "
-                                                      "eulerian, quadtree, sph-brute, sph-grid"),
-    "unknown scene": (None, {"scene": "ocean"}, "scene: 'ocean' is not a registered scene; choose one of random"),
-    "bad dtype": (None, {"solver": {"dtype": "float16"}}, "solver.dtype: input should be"),
-    "zero iterations": (None, {"solver": {"iterations": 0}}, "solver.iterations: input should be greater than or equal to 1"),
-    "negative viscosity": (None, {"solver": {"viscosity": -1.0}}, "solver.viscosity"),
-    "reversed range": (None, {"scene_params": {"density": [5, 1]}}, "scene_params: density: low 5.0 is above high 1.0"),
-    "bad jit mode": (None, {"jit": "hot"}, "jit: input should be"),
-    "sweep in run": (None, {"sweep": {"n": [1024, 4096]}}, "sweep:"),
-}
-
-
-@pytest.mark.parametrize("case", list(BAD), ids=list(BAD))
-def test_bad_input_exits_2_with_one_line_and_writes_nothing(case, tmp_path):
-    spec = BAD[case]
-    if spec[0] is not None:
-        path, expected = tmp_path / "config.yaml", spec[1]
-        path.write_text(spec[0])
-    else:
-        path, expected = write_config(tmp_path, **spec[1]), spec[2]
-    out = tmp_path / "out"
-    result = invoke("run", path, "--out", out, "--no-progress")
-    assert result.exit_code == 2, result.output
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and expected in lines[0], result.stderr
-    assert "Traceback" not in result.output
-    assert not out.exists()
-
-
-def test_missing_file_and_malformed_set_are_one_line_errors(tmp_path):
-    result = invoke("run", tmp_path / "nope.yaml", "--no-progress")
-    assert result.exit_code == 2 and "config file not found" in result.stderr and len(result.stderr.splitlines()) == 1
-    result = invoke("run", write_config(tmp_path), "--set", "n", "--no-progress")
-    assert result.exit_code == 2 and "--set: expected key=value" in result.stderr
 
 
 def test_out_folder_that_holds_files_is_refused(tmp_path):
@@ -90,25 +25,7 @@ def test_out_folder_that_holds_files_is_refused(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
 
 
-def test_types_are_normalised_once_and_overrides_win(tmp_path):
-    config = load(write_config(tmp_path, dt=1), ["n=1024", "solver.iterations=20", "solver.viscosity=1e-3"])
-    assert isinstance(config.dt, float) and config.dt == 1.0
-    assert config.n == 1024 and config.solver["iterations"] == 20 and config.solver["viscosity"] == 0.001
-    assert config.solver["ordering"] == "red-black"  # defaults filled in and recorded
-    with pytest.raises(ConfigError, match="n: 1000"):
-        validate({**BASE, "n": 1000})
-
-
 # -- end to end ---------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def cold_run(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("cold")
-    out = tmp / "out"
-    result = invoke("run", write_config(tmp), "--out", out, "--save-state", "--no-progress")
-    assert result.exit_code == 0, result.output
-    return out
-
-
 def test_run_writes_the_contracted_files_and_columns(cold_run):
     assert {p.name for p in cold_run.iterdir()} == {"meta.json", "frames.csv", "runs.csv", "state"}
     header = (cold_run / "frames.csv").read_text().splitlines()[0].split(",")
@@ -190,16 +107,6 @@ def test_a_trial_that_blows_up_stops_with_its_frame_and_exit_1(tmp_path):
     assert list(frames["status"]) == ["unstable"]
 
 
-def test_report_table_equals_numbers_recomputed_from_frames(cold_run, tmp_path):
-    result = invoke("report", cold_run, "--out", tmp_path)
-    assert result.exit_code == 0, result.output
-    table = pd.read_csv(tmp_path / "table1.csv")
-    frames = pd.read_csv(cold_run / "frames.csv")
-    assert table["mean_ms"].iloc[0] == pytest.approx(frames["time_ns"].mean() / 1e6)
-    assert "Table 1" in (tmp_path / "report.md").read_text()
-    assert invoke("report", tmp_path / "empty").exit_code == 2
-
-
 def test_console_script_help_is_quick_and_imports_no_numba():
     code = "import sys; from fluidsim.cli import app; import fluidsim.config; print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
@@ -221,48 +128,6 @@ def test_sph_runs_end_to_end_with_its_stages_and_diagnostics(algorithm, tmp_path
     assert (frames["outside"] == 0).all() and (frames["parcels"] == 300).all()
     state = load_state(out / "state" / "tiny-trial1.npz")
     assert set(state) == {"x", "y", "vx", "vy", "rho"} and state["x"].shape == (300,)
-
-
-def test_a_particle_count_is_not_held_to_squares_but_a_grid_is(tmp_path):
-    assert validate({**BASE, "algorithm": "sph-grid", "n": 1000, "solver": {}}).n == 1000
-    with pytest.raises(ConfigError, match="not a square number"):
-        validate({**BASE, "n": 1000})
-    with pytest.raises(ConfigError, match="scene 'dam_break' cannot run on 'eulerian': it needs free surface, gravity, which eulerian does not model"):
-        validate({**BASE, "scene": "dam_break"})
-
-
-# -- input and results a user can damage (issue 17) -----------------------------------------
-RAW = {
-    "binary bytes": (b"\x00\x01\xff\xfe name: x\n", "not UTF-8 text"),
-    "nul bytes": (b"name: x\x00\nalgorithm: eulerian\n", "NUL bytes"),
-    "a megabyte": (b"# " + b"x" * (1 << 20) + b"\n", "is not a config"),
-}
-
-
-@pytest.mark.parametrize("case", list(RAW), ids=list(RAW))
-def test_a_config_that_is_not_a_small_text_file_exits_2_with_one_line(case, tmp_path):
-    raw, expected = RAW[case]
-    path = tmp_path / "config.yaml"
-    path.write_bytes(raw)
-    for command in (["run", path, "--out", tmp_path / "out"], ["sweep", path, "--out", tmp_path / "out"]):
-        result = invoke(*command, "--no-progress")
-        assert result.exit_code == 2, result.output
-        lines = result.stderr.strip().splitlines()
-        assert len(lines) == 1 and expected in lines[0], result.stderr
-        assert "Traceback" not in result.output and not (tmp_path / "out").exists()
-
-
-def test_a_state_that_cannot_fit_in_memory_is_refused_before_anything_is_written(tmp_path):
-    from fluidsim.memory import available_bytes, estimate_bytes
-
-    side = 10 ** 6  # 10^12 cells: terabytes
-    assert estimate_bytes("eulerian", side * side, "float32") > (available_bytes() or 0)
-    out = tmp_path / "out"
-    result = invoke("run", write_config(tmp_path, n=side * side), "--out", out, "--no-progress")
-    assert result.exit_code == 2 and "need about" in result.stderr and "lower n" in result.stderr, result.output
-    assert len(result.stderr.strip().splitlines()) == 1 and not out.exists()
-    result = invoke("sweep", write_config(tmp_path, sweep={"n": [256, side * side]}), "--out", out, "--no-progress")
-    assert result.exit_code == 2 and "need about" in result.stderr and not out.exists()
 
 
 def test_a_second_sweep_into_a_folder_with_results_is_one_line(tmp_path):
@@ -288,27 +153,6 @@ def test_a_trial_past_its_timeout_is_killed_and_the_sweep_goes_on(tmp_path):
     assert lines[1].startswith("[2/2] tiny-timeout_s600 trial 1: ok, steady ") and "ETA 0m00s" in lines[1]
     meta = json.loads((out / "meta.json").read_text())
     assert meta["threads_why"]["tiny-timeout_s600"] == "set in the config"
-
-
-def test_threads_auto_counts_the_cpus_this_process_may_use(tmp_path, monkeypatch):
-    """The affinity mask, capped by a cgroup quota (v2's cpu.max), shared among trials at once."""
-    import os
-
-    from fluidsim import cpus
-
-    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 2, 3}, raising=False)
-    assert cpus.usable_cpus(tmp_path) == (4, "4 CPU(s) in this process's affinity mask")
-    (tmp_path / "cpu.max").write_text("150000 100000\n")
-    count, why = cpus.usable_cpus(tmp_path)
-    assert count == 2 and "quota of 1.5" in why
-    (tmp_path / "cpu.max").write_text("max 100000\n")
-    assert cpus.usable_cpus(tmp_path)[0] == 4
-    monkeypatch.setattr(cpus, "usable_cpus", lambda root=None: (4, "4 CPU(s)"))
-    assert cpus.resolve_threads("auto", slots=2) == (2, "auto: 4 CPU(s), shared by 2 trials at once")
-    assert cpus.resolve_threads(3) == (3, "set in the config")
-    assert validate({**BASE}).threads == "auto"
-    with pytest.raises(ConfigError, match="threads: expected a number of threads"):
-        validate({**BASE, "threads": "many"})
 
 
 @pytest.mark.slow

@@ -2,19 +2,13 @@
 import numpy as np
 import pytest
 
+from fluidsim.config import validate
 from fluidsim.kernels.advection import advect_walls
 from fluidsim.kernels.grid import (
-    SCALAR,
-    X_COMPONENT,
-    Y_COMPONENT,
-    divergence,
-    gauss_seidel,
-    gauss_seidel_rb,
-    gauss_seidel_rb_parallel,
-    max_abs_divergence,
-    set_bnd,
-    subtract_gradient,
+    divergence, gauss_seidel, gauss_seidel_rb, gauss_seidel_rb_parallel, max_abs_divergence, PERIODIC, SCALAR,
+    set_bnd, subtract_gradient, X_COMPONENT, Y_COMPONENT,
 )
+from fluidsim.runner.frames import build_solver
 
 from .conftest import grid_coordinates
 
@@ -302,3 +296,13 @@ def test_a_solver_frame_is_the_same_on_either_schedule(scene, solver):
         states[schedule, threads] = [getattr(state, k).copy() for k in ("d", "u", "v")]
     for plain, wave, pipelined in zip(states["plain", 1], states["wavefront", 1], states["wavefront", 2]):
         assert _same_bits(plain, wave) and _same_bits(plain, pipelined)
+
+
+def test_the_periodic_boundary_wraps_every_ghost_to_the_opposite_side():
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal((10, 10))
+    set_bnd(np.int64(PERIODIC), x)
+    inner = x[1:-1, 1:-1]
+    assert np.array_equal(x[0, 1:-1], inner[-1]) and np.array_equal(x[-1, 1:-1], inner[0])
+    assert np.array_equal(x[1:-1, 0], inner[:, -1]) and np.array_equal(x[1:-1, -1], inner[:, 0])
+    assert (x[0, 0], x[0, -1], x[-1, 0], x[-1, -1]) == (inner[-1, -1], inner[-1, 0], inner[0, -1], inner[0, 0])

@@ -24,6 +24,7 @@ from fluidsim.scenes import SCENES, Scene
 
 SPEC = dataclasses.replace(algorithms.get("eulerian"), name="toy-plugin", title="a plugin", kernels=("toy_kernels",))
 
+
 def scenes():
     cavity = SCENES["cavity"]
     return [Scene("toy-cavity", "the cavity under another name", dict(cavity.variants))]

@@ -8,18 +8,21 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-from typer.testing import CliRunner
 
 from fluidsim.cli import app
 from fluidsim.report.fits import linear_fit, power_law, t_quantile, trend_line
 from fluidsim.report.tables import essay_raw, frames_to_steady
+from fluidsim.results import load_state
 
-runner = CliRunner()
+from .helpers import invoke, runner, timed_set
+
 SWEEP = {"name": "rep", "scene": "random", "frames": 4, "trials": 2, "seed": 0, "jit": "cached",
          "sweep": {"cases": [{"algorithm": "eulerian", "dt": 0.1, "solver": {"iterations": 4}},
                              {"algorithm": "sph-grid", "dt": 1e-4, "solver": {"substeps": 1}}],
                    "n": [64, 256, 1024]}}
+
 FIGURES = ["graph_eulerian", "graph_sph-grid", "scaling", "warmup", "stages", "memory"]
+
 TABLES = ["table1", "fits", "raw", "warmup", "stages", "memory"]
 
 
@@ -146,7 +149,6 @@ def test_report_errors_are_one_line_exit_2(swept, tmp_path):
 
 
 # -- the numbers behind the fits -----------------------------------------------------------------
-
 def test_student_t_quantiles_match_the_tables():
     for df, expected in ((1, 12.7062047), (2, 4.30265273), (5, 2.57058184), (10, 2.22813885), (30, 2.04227246)):
         assert t_quantile(0.975, df) == pytest.approx(expected, abs=1e-6)
@@ -326,3 +328,58 @@ def test_table1_compares_with_the_essay_only_on_the_essays_scene():
     table = table1(frames, runs, ["algorithm", "n", "solver.advection"]).set_index("solver.advection")
     assert table.loc["linear", "essay_mean_ms"] == 5.96 and table.loc["linear", "speedup"] == pytest.approx(5.96)
     assert np.isnan(table.loc["maccormack", "essay_mean_ms"]) and np.isnan(table.loc["maccormack", "speedup"])
+
+
+def test_each_algorithm_trades_against_its_own_error():
+    """A report over a cavity sweep and a dam-break sweep: the grid's points by ghia_rms, the
+    particles' by martin_moyce_rms, each with its own Pareto frontier."""
+    from fluidsim.report.tables import trade_table
+
+    frames = pd.DataFrame([
+        {"source": "a", "run": r, "trial": 1, "frame": f, "algorithm": "eulerian", "n": 256, "ms": ms,
+         "warmup": f == 1, "jit_ns": 0, "compile_ns": 0, "ghia_rms": err, "knob": k}
+        for r, k, ms, err in (("g1", 1, 1.0, 0.1), ("g2", 2, 2.0, 0.01)) for f in (1, 2, 3)] + [
+        {"source": "b", "run": r, "trial": 1, "frame": f, "algorithm": "sph-grid", "n": n, "ms": ms,
+         "warmup": f == 1, "jit_ns": 0, "compile_ns": 0, "knob": k}
+        for r, n, k, ms in (("s1", 800, 1, 4.0), ("s2", 3200, 1, 30.0), ("s3", 3200, 2, 40.0)) for f in (1, 2, 3)])
+    runs = pd.DataFrame([{"source": "b", "run": r, "trial": 1, "martin_moyce_rms": e}
+                         for r, e in (("s1", 0.2), ("s2", 0.04), ("s3", 0.05))]
+                        + [{"source": "a", "run": r, "trial": 1} for r in ("g1", "g2")])
+    table = trade_table(frames, ["algorithm", "n", "knob"], runs).set_index(["algorithm", "steady_median_ms"])
+    assert table.loc[("eulerian", 2.0), "metric"] == "ghia_rms" and table.loc[("eulerian", 2.0), "error"] == 0.01
+    assert table.loc[("sph-grid", 30.0), "metric"] == "martin_moyce_rms"
+    assert table["pareto"].tolist() == [True, True, True, True, False]
+
+
+def test_the_report_keys_rows_by_folder_where_folders_differ_and_pyperf_names_the_machine(tmp_path):
+    """Two sets of the same points from different commits: Table 1 gets a row per folder (never
+    one averaged row) and says why; the pyperf export carries each folder's machine."""
+    import json
+
+    import pandas as pd
+
+    from fluidsim.report.build import build
+
+    timed_set(tmp_path / "sets" / "before", {("x-n16", 16): 1.0, ("x-n64", 64): 4.0}, seed=1)
+    timed_set(tmp_path / "sets" / "after", {("x-n16", 16): 2.0, ("x-n64", 64): 4.0}, seed=2)
+    path = build(tmp_path / "sets", tmp_path / "report", pyperf=tmp_path / "report" / "suite.json")
+    text = path.read_text()
+    assert "keyed by results folder (`results`): the folders differ in commit" in text
+    table = pd.read_csv(tmp_path / "report" / "table1.csv")
+    assert sorted(zip(table["results"], table["n"])) == [("after", 16), ("after", 64), ("before", 16), ("before", 64)]
+    by = table.set_index(["results", "n"])
+    assert abs(by.loc[("after", 16), "steady_mean_ms"] / by.loc[("before", 16), "steady_mean_ms"] - 2) < 0.1
+    suite = json.loads((tmp_path / "report" / "suite.json").read_text())
+    metadata = [{**suite.get("metadata", {}), **bench.get("metadata", {}), **run.get("metadata", {})}
+                for bench in suite["benchmarks"] for run in bench["runs"]]  # pyperf hoists what runs share
+    assert {m["cpu_model_name"] for m in metadata} == {"test CPU"} and {m["fluidsim_commit"] for m in metadata} == {"1", "2"}
+
+
+def test_report_table_equals_numbers_recomputed_from_frames(cold_run, tmp_path):
+    result = invoke("report", cold_run, "--out", tmp_path)
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(tmp_path / "table1.csv")
+    frames = pd.read_csv(cold_run / "frames.csv")
+    assert table["mean_ms"].iloc[0] == pytest.approx(frames["time_ns"].mean() / 1e6)
+    assert "Table 1" in (tmp_path / "report.md").read_text()
+    assert invoke("report", tmp_path / "empty").exit_code == 2

@@ -4,8 +4,6 @@ import subprocess
 import sys
 import textwrap
 
-import numpy as np
-
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -13,24 +11,14 @@ from hypothesis import strategies as st
 from fluidsim.report.build import load
 from fluidsim.results import ResultsError, ResultsFolder
 
-
-def _frames(run, trial, count):
-    return [{"run": run, "algorithm": "eulerian", "scene": "random", "n": 16, "trial": trial, "frame": f,
-             "time_ns": 1000 + 10 * f + trial, "compile_ns": 0, "jit_ns": 0, "warmup": f == 0, "parcels": 16,
-             "status": "ok", "mass": 1.0 + f / 7} for f in range(count)]
-
-
-def _run_row(run, trial, count):
-    return {"run": run, "algorithm": "eulerian", "scene": "random", "n": 16, "trial": trial, "status": "ok",
-            "frames": count, "frames_run": count, "steady_median_ms": 0.001 * trial, "state_bytes": 16 * 40,
-            "bytes_per_parcel": 40.0, "peak_rss_bytes": 10 ** 8}
+from .helpers import frame_rows, run_row
 
 
 def _folder(path, trials=((("a", 1), 3), (("a", 2), 3), (("b", 1), 4))):
     folder = ResultsFolder.create(path)
     folder.write_meta({"kind": "sweep", "plan": [[run, trial] for (run, trial), _ in trials], "configs": []})
     for (run, trial), count in trials:
-        folder.append_trial(_frames(run, trial, count), _run_row(run, trial, count))
+        folder.append_trial(frame_rows(run, trial, count), run_row(run, trial, count))
     folder.release()
     return path
 
@@ -125,73 +113,3 @@ def test_one_writer_per_folder(tmp_path):
     folder.release()
     with pytest.raises(ResultsError, match="already holds results"):
         ResultsFolder.create(path)
-
-
-def _timed_set(path, points, seed):
-    """A results folder whose trials have steady frames of ``ms`` (x a little noise) per point."""
-    rng = np.random.default_rng(seed)
-    folder = ResultsFolder.create(path)
-    folder.write_meta({"kind": "sweep", "configs": [], "cpu_model": "test CPU", "git_commit": str(seed)})
-    for (run, n), ms in points.items():
-        for trial in (1, 2, 3):
-            frames = _frames(run, trial, 10)
-            for row in frames:
-                row["n"] = n
-                row["time_ns"] = int(1e6 * ms * (50 if row["warmup"] else rng.normal(1.0, 0.03)))
-            row = _run_row(run, trial, 10)
-            row["n"] = n
-            folder.append_trial(frames, row)
-    folder.release()
-    return path
-
-
-def test_compare_finds_a_slowdown_and_nothing_where_nothing_changed(tmp_path):
-    """B is 1.5x slower at one point, the same at another; one point in each set alone. The
-    slowdown's interval excludes 1, the unchanged one's holds it; --fail-above 10 exits 1 and
-    --fail-above 80 exits 0; the points in one set are listed."""
-    from typer.testing import CliRunner
-
-    from fluidsim.cli import app
-
-    a = _timed_set(tmp_path / "a", {("x-n16", 16): 1.0, ("x-n64", 64): 4.0, ("x-n256", 256): 9.0}, seed=1)
-    b = _timed_set(tmp_path / "b", {("x-n16", 16): 1.5, ("x-n64", 64): 4.0, ("x-n1024", 1024): 20.0}, seed=2)
-    from fluidsim.report.compare import compare
-
-    table, only, problems = compare(a, b)
-    by_n = table.set_index("n")
-    assert by_n.loc[16, "change"] == "slower" and by_n.loc[16, "ci_low"] > 1.4 and abs(by_n.loc[16, "ratio"] - 1.5) < 0.05
-    assert by_n.loc[64, "change"] == "no significant change" and by_n.loc[64, "ci_low"] < 1 < by_n.loc[64, "ci_high"]
-    assert set(zip(only["n"], only["only_in"])) == {(256, "A"), (1024, "B")} and not problems
-    runner = CliRunner()
-    failed = runner.invoke(app, ["compare", str(a), str(b), "--out", str(tmp_path / "c1"), "--fail-above", "10"])
-    assert failed.exit_code == 1, failed.output
-    assert {"compare.md", "compare.csv", "compare.png", "compare.svg"} <= {p.name for p in (tmp_path / "c1").iterdir()}
-    passed = runner.invoke(app, ["compare", str(a), str(b), "--out", str(tmp_path / "c2"), "--fail-above", "80"])
-    assert passed.exit_code == 0, passed.output
-    assert "Points in one set only" in passed.output
-    missing = runner.invoke(app, ["compare", str(a), str(tmp_path / "nope")])
-    assert missing.exit_code == 2 and "not a folder" in missing.stderr
-
-
-def test_the_report_keys_rows_by_folder_where_folders_differ_and_pyperf_names_the_machine(tmp_path):
-    """Two sets of the same points from different commits: Table 1 gets a row per folder (never
-    one averaged row) and says why; the pyperf export carries each folder's machine."""
-    import json
-
-    import pandas as pd
-
-    from fluidsim.report.build import build
-
-    _timed_set(tmp_path / "sets" / "before", {("x-n16", 16): 1.0, ("x-n64", 64): 4.0}, seed=1)
-    _timed_set(tmp_path / "sets" / "after", {("x-n16", 16): 2.0, ("x-n64", 64): 4.0}, seed=2)
-    path = build(tmp_path / "sets", tmp_path / "report", pyperf=tmp_path / "report" / "suite.json")
-    text = path.read_text()
-    assert "keyed by results folder (`results`): the folders differ in commit" in text
-    table = pd.read_csv(tmp_path / "report" / "table1.csv")
-    assert sorted(zip(table["results"], table["n"])) == [("after", 16), ("after", 64), ("before", 16), ("before", 64)]
-    by = table.set_index(["results", "n"])
-    assert abs(by.loc[("after", 16), "steady_mean_ms"] / by.loc[("before", 16), "steady_mean_ms"] - 2) < 0.1
-    suite = json.loads((tmp_path / "report" / "suite.json").read_text())
-    metadata = [{**suite.get("metadata", {}), **bench.get("metadata", {}), **run.get("metadata", {})}
-                for bench in suite["benchmarks"] for run in bench["runs"]]  # pyperf hoists what runs share
-    assert {m["cpu_model_name"] for m in metadata} == {"test CPU"} and {m["fluidsim_commit"] for m in metadata} == {"1", "2"}

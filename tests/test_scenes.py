@@ -1,29 +1,18 @@
 """Scenes declare what they need; solvers run only that, and what they skip changes no bit."""
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
+from fluidsim.algorithms import PARAMS
 from fluidsim.cli import app
-from fluidsim.config import ConfigError, validate
+from fluidsim.config import ConfigError
 from fluidsim.runner.frames import build_solver
 from fluidsim.scenes import FAMILY, SCENES, Requirements
 from fluidsim.solvers import solver_class
-from fluidsim.algorithms import PARAMS
 from fluidsim.solvers.stages import stage_names
 
-runner = CliRunner()
+from .helpers import runner, scene_config
+
 GRIDS = ("eulerian", "quadtree")
-SIZES = {"eulerian": 256, "quadtree": 256, "sph-brute": 200, "sph-grid": 200}
-
-
-def config(algorithm, scene, **changes):
-    data = {"name": "s", "algorithm": algorithm, "scene": scene, "n": SIZES[algorithm], "frames": 3, "trials": 1,
-            "dt": 1e-4 if FAMILY[algorithm] == "particles" else 0.1, "seed": 2,
-            "solver": {"dtype": "float64"} if FAMILY[algorithm] == "grid" else {}}
-    data.update(changes)
-    if algorithm == "quadtree" and scene == "cavity":  # no density to spread: adapt to the motion
-        data["solver"] = {**data["solver"], "criterion": "activity"}
-    return validate(data)
 
 
 def run_frames(solver, dt, frames):
@@ -38,7 +27,7 @@ CASES = [(scene, algorithm) for scene in SCENES for algorithm in SCENES[scene].a
 @pytest.mark.parametrize("scene,algorithm", CASES, ids=[f"{s}-{a}" for s, a in CASES])
 def test_every_scene_runs_on_every_algorithm_that_accepts_it(scene, algorithm):
     lattice = scene == "taylor_green" and FAMILY[algorithm] == "particles"  # a square lattice
-    cfg = config(algorithm, scene, **({"n": 196} if lattice else {}))
+    cfg = scene_config(algorithm, scene, **({"n": 196} if lattice else {}))
     solver = run_frames(build_solver(cfg, threads=1), cfg.dt, 3)
     assert solver.is_finite()
     names = [name for name, _ in solver.stages()]
@@ -48,23 +37,9 @@ def test_every_scene_runs_on_every_algorithm_that_accepts_it(scene, algorithm):
         assert ("advect_density" in names) == requires.density and ("add_sources" in names) == requires.sources
 
 
-def test_the_density_spread_criterion_is_refused_where_there_is_no_density():
-    with pytest.raises(ConfigError, match="solver.criterion: spread adapts to the density, which scene 'cavity'"):
-        validate({"name": "s", "algorithm": "quadtree", "scene": "cavity", "n": 256, "solver": {"criterion": "spread"}})
-
-
-def test_a_scene_an_algorithm_cannot_run_is_refused_in_one_line():
-    for scene, algorithm, needs in (("dam_break", "eulerian", "free surface"), ("cavity", "sph-grid", "lid"),
-                                    ("plume", "sph-brute", "sources")):
-        with pytest.raises(ConfigError) as info:
-            config(algorithm, scene)
-        message = str(info.value)
-        assert f"scene {scene!r} cannot run on {algorithm!r}" in message and needs in message and "\n" not in message
-
-
 @pytest.mark.parametrize("algorithm", GRIDS)
 def test_a_scene_without_density_runs_no_density_stage_and_the_same_velocity(algorithm):
-    cfg = config(algorithm, "cavity", solver={"dtype": "float64", "viscosity": 0.01})
+    cfg = scene_config(algorithm, "cavity", solver={"dtype": "float64", "viscosity": 0.01})
     lean = build_solver(cfg, threads=1)
     names = [name for name, _ in lean.stages()]
     assert "diffuse_density" not in names and "advect_density" not in names
@@ -82,7 +57,7 @@ def test_a_scene_without_density_runs_no_density_stage_and_the_same_velocity(alg
 @pytest.mark.parametrize("algorithm", GRIDS)
 @pytest.mark.parametrize("scene", ["random", "plume"])
 def test_zero_viscosity_and_diffusion_skip_their_solves_and_change_no_bit(algorithm, scene):
-    cfg = config(algorithm, scene, solver={"dtype": "float32", "viscosity": 0.0, "diffusion": 0.0})
+    cfg = scene_config(algorithm, scene, solver={"dtype": "float32", "viscosity": 0.0, "diffusion": 0.0})
     lean = build_solver(cfg, threads=1)
     names = [name for name, _ in lean.stages()]
     assert "diffuse_velocity" not in names and "diffuse_density" not in names
@@ -99,7 +74,7 @@ def test_zero_viscosity_and_diffusion_skip_their_solves_and_change_no_bit(algori
 
 @pytest.mark.parametrize("algorithm", GRIDS)
 def test_the_lid_slides_at_unit_speed_over_no_slip_walls(algorithm):
-    cfg = config(algorithm, "cavity", n=64, solver={"dtype": "float64", "viscosity": 0.01, "iterations": 30})
+    cfg = scene_config(algorithm, "cavity", n=64, solver={"dtype": "float64", "viscosity": 0.01, "iterations": 30})
     solver = run_frames(build_solver(cfg, threads=1), 0.05, 40)
     u, v = solver.export()["u"], solver.export()["v"]
     if algorithm == "eulerian":  # wall values: the mean of the ghost and its fluid neighbour
@@ -115,9 +90,9 @@ def test_the_lid_slides_at_unit_speed_over_no_slip_walls(algorithm):
 def test_the_quadtree_fully_refined_matches_the_uniform_cavity():
     from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
 
-    uniform = run_frames(build_solver(config("eulerian", "cavity", n=256, solver={"dtype": "float64", "viscosity": 0.01,
+    uniform = run_frames(build_solver(scene_config("eulerian", "cavity", n=256, solver={"dtype": "float64", "viscosity": 0.01,
                                                                                **UNIFORM_AS_QUADTREE}), threads=1), 0.1, 5)
-    tree = run_frames(build_solver(config("quadtree", "cavity", n=256, solver={"dtype": "float64", "viscosity": 0.01, "adapt": False}), threads=1), 0.1, 5)
+    tree = run_frames(build_solver(scene_config("quadtree", "cavity", n=256, solver={"dtype": "float64", "viscosity": 0.01, "adapt": False}), threads=1), 0.1, 5)
     for key in ("u", "v"):  # the same stencils; FMA contraction differs with loop shape, so not bit for bit
         assert np.allclose(tree.export()[key], uniform.export()[key], rtol=0, atol=1e-12)
 
@@ -136,39 +111,9 @@ def test_scenes_lists_every_scene_its_parameters_requirements_and_stages():
     assert runner.invoke(app, ["scenes", "nope"]).exit_code == 2
 
 
-@pytest.mark.parametrize("algorithm,scene", [("eulerian", "plume"), ("quadtree", "plume"), ("eulerian", "cavity"),
-                                             ("sph-brute", "dam_break"), ("sph-grid", "random")])
-def test_render_writes_readable_pictures_that_are_not_blank(algorithm, scene, tmp_path):
-    from matplotlib.image import imread
-    from PIL import Image
-
-    from fluidsim.render import render
-
-    changes = {"solver": {"dtype": "float64", "criterion": "activity"}} if algorithm == "quadtree" else {}
-    cfg = config(algorithm, scene, **changes)
-    written = render(cfg, [0, 2], tmp_path / "out", progress=False)
-    assert [p.name for p in written] == ["frame_0000.png", "frame_0002.png", "animation.gif"]
-    for path in written[:2]:
-        image = imread(path)
-        assert image.shape[0] > 300 and image.shape[1] > 300
-        assert image[..., :3].std() > 0.05  # a picture, not a blank page
-    gif = Image.open(written[2])
-    assert gif.n_frames == 2
-    assert render(cfg, [1], tmp_path / "one.gif", progress=False) == [tmp_path / "one.gif"]
-
-
-def test_render_refuses_bad_frames_in_one_line(tmp_path):
-    path = tmp_path / "c.yaml"
-    path.write_text("name: c\nalgorithm: eulerian\nn: 64\n")
-    for frames in ("-1", "a,b"):
-        result = runner.invoke(app, ["render", str(path), "--frames", frames, "--out", str(tmp_path / "r")])
-        assert result.exit_code == 2 and "--frames" in result.output and len(result.output.strip().splitlines()) == 1
-    assert not (tmp_path / "r").exists()
-
-
 @pytest.mark.parametrize("algorithm", GRIDS)
 def test_sources_add_exactly_the_mass_they_declare(algorithm):
-    cfg = config(algorithm, "plume", solver={"dtype": "float64", "criterion": "activity"} if algorithm == "quadtree"
+    cfg = scene_config(algorithm, "plume", solver={"dtype": "float64", "criterion": "activity"} if algorithm == "quadtree"
                  else {"dtype": "float64"})
     solver = build_solver(cfg, threads=1)
     params = cfg.scene_params_model()
@@ -184,7 +129,7 @@ def test_sources_add_exactly_the_mass_they_declare(algorithm):
 def test_the_second_fluid_is_carried_like_the_first(algorithm, advection):
     """Stam's operators are linear and positive, so 0 <= dye <= density holds by itself;
     MacCormack's limiter is not, and the dye is held within the density after it."""
-    cfg = config(algorithm, "collide", n=1024, solver={"dtype": "float64", **({"advection": advection} if advection else {})})
+    cfg = scene_config(algorithm, "collide", n=1024, solver={"dtype": "float64", **({"advection": advection} if advection else {})})
     solver = run_frames(build_solver(cfg, threads=1), 0.02, 20)
     state = solver.export()
     density, dye = state["density"], state["dye"]
@@ -195,7 +140,7 @@ def test_the_second_fluid_is_carried_like_the_first(algorithm, advection):
 
 @pytest.mark.parametrize("algorithm", ["sph-brute", "sph-grid"])
 def test_no_particle_enters_the_obstacle_and_fluid_ids_follow_their_particles(algorithm):
-    cfg = config(algorithm, "obstacle", n=400, dt=0.002, solver={"substeps": "auto"})
+    cfg = scene_config(algorithm, "obstacle", n=400, dt=0.002, solver={"substeps": "auto"})
     solver = build_solver(cfg, threads=1)
     cx, cy, r = SCENES["obstacle"].requires(algorithm, cfg.scene_params_model()).obstacles[0]
     assert [name for name, _ in solver.stages()][-1] == "obstacles"
@@ -207,16 +152,16 @@ def test_no_particle_enters_the_obstacle_and_fluid_ids_follow_their_particles(al
         assert distance.min() >= r * (1 - 1e-9)
         hit |= bool((distance < r + 0.02).any())
     assert hit  # the fluid did reach the cylinder
-    collide = build_solver(config(algorithm, "collide", n=400), threads=1)
+    collide = build_solver(scene_config(algorithm, "collide", n=400), threads=1)
     start = collide.export()["fluid"].copy()
     run_frames(collide, 1e-4, 5)
     assert np.array_equal(collide.export()["fluid"], start) and set(start) == {0, 1}
 
 
 def test_grid_obstacles_stay_empty_and_stop_the_normal_flow():
-    cfg = config("eulerian", "obstacle", n=4096, dt=0.02, solver={"dtype": "float64", "iterations": 20})
+    cfg = scene_config("eulerian", "obstacle", n=4096, dt=0.02, solver={"dtype": "float64", "iterations": 20})
     solver = build_solver(cfg, threads=1)
-    assert "obstacles" not in [name for name, _ in build_solver(config("eulerian", "plume"), threads=1).stages()]
+    assert "obstacles" not in [name for name, _ in build_solver(scene_config("eulerian", "plume"), threads=1).stages()]
     run_frames(solver, cfg.dt, 60)
     state, fluid, u, v = solver.export(), solver.fluid, solver.u, solver.v
     assert state["solid"].sum() > 50 and np.all(state["density"][state["solid"]] == 0)
@@ -236,14 +181,14 @@ def test_grid_obstacles_stay_empty_and_stop_the_normal_flow():
         near[j - 2:j + 3, i - 2:i + 3] = True
     assert state["density"][near[1:-1, 1:-1] & ~state["solid"]].max() > 0.1  # the dye did reach the cylinder
     with pytest.raises(ConfigError, match="solver.ordering: obstacles are modelled with lexicographic"):
-        config("eulerian", "obstacle", solver={"ordering": "red-black"})
+        scene_config("eulerian", "obstacle", solver={"ordering": "red-black"})
 
 
 @pytest.mark.parametrize("algorithm", GRIDS)
 def test_sinks_remove_exactly_their_share_and_buoyancy_lifts_dense_fluid(algorithm):
     solver_params = {"dtype": "float64"} | ({"adapt": False} if algorithm == "quadtree" else {})
     scene = {"lift": 0.0, "sink_rate": 5.0, "sink_center": [0.5, 0.1], "sink_radius": 0.1}
-    cfg = config(algorithm, "plume", n=1024, solver=solver_params, scene_params=scene)
+    cfg = scene_config(algorithm, "plume", n=1024, solver=solver_params, scene_params=scene)
     solver = run_frames(build_solver(cfg, threads=1), 0.05, 5)
     names = [name for name, _ in solver.stages()]
     assert "sinks" in names and "buoyancy" not in names
@@ -255,7 +200,7 @@ def test_sinks_remove_exactly_their_share_and_buoyancy_lifts_dense_fluid(algorit
     assert before[inside].max() > 1
 
     def height(buoyancy):
-        s = run_frames(build_solver(config(algorithm, "plume", n=1024, solver=solver_params,
+        s = run_frames(build_solver(scene_config(algorithm, "plume", n=1024, solver=solver_params,
                                            scene_params={"lift": 0.0, "buoyancy": buoyancy}), threads=1), 0.05, 30)
         d = s.export()["density"]
         return (d.sum(axis=1) * (np.arange(d.shape[0]) + 0.5)).sum() / d.sum() / d.shape[0], s
@@ -265,40 +210,11 @@ def test_sinks_remove_exactly_their_share_and_buoyancy_lifts_dense_fluid(algorit
 
 
 def test_a_channel_carries_its_inflow_through_to_the_outflow():
-    cfg = config("eulerian", "obstacle", n=1024, dt=0.02, solver={"dtype": "float64", "iterations": 200})
+    cfg = scene_config("eulerian", "obstacle", n=1024, dt=0.02, solver={"dtype": "float64", "iterations": 200})
     solver = run_frames(build_solver(cfg, threads=1), cfg.dt, 60)
     u = solver.u
     flux = [float(0.5 * (u[1:-1, c] + u[1:-1, c + 1]).mean()) for c in range(0, 33, 4)]  # per column face
     assert flux[0] == pytest.approx(1.0, abs=1e-12)  # the inflow's wall value is its unit speed
     assert all(abs(f - 1.0) < 0.05 for f in flux), flux  # incompressible: what enters leaves
     with pytest.raises(ConfigError, match="cannot run on 'quadtree': it needs inflow, obstacles"):
-        config("quadtree", "obstacle")
-
-
-def test_an_algorithm_registered_later_is_accepted_everywhere_the_registry_is_read():
-    """The registry is read live: a spec registered after import is validated, planned, given
-    its family's scenes and stage list, and its solver loaded; removing it refuses it again."""
-    import dataclasses
-
-    from fluidsim import algorithms
-    from fluidsim.config import validate
-    from fluidsim.runner.frames import build_solver
-    from fluidsim.scenes import SCENES
-    from fluidsim.solvers.stages import stage_names
-
-    spec = dataclasses.replace(algorithms.get("eulerian"), name="toy-grid", title="a toy", colour="#000000")
-    algorithms.register(spec)
-    try:
-        config = validate({"name": "t", "algorithm": "toy-grid", "scene": "cavity", "n": 256})
-        assert config.solver_params().ordering == "red-black"
-        assert "toy-grid" in algorithms.GRID_ALGORITHMS and algorithms.FAMILY["toy-grid"] == "grid"
-        assert "toy-grid" in SCENES["cavity"].algorithms() and "toy-grid" not in SCENES["dam_break"].algorithms()
-        assert stage_names("toy-grid", config.solver_params(), SCENES["cavity"].requires("toy-grid", config.scene_params_model())) == \
-            stage_names("eulerian", config.solver_params(), SCENES["cavity"].requires("eulerian", config.scene_params_model()))
-        solver = build_solver(config, threads=1)
-        solver.step(config.dt)
-        assert solver.is_finite()
-    finally:
-        del algorithms.REGISTRY["toy-grid"]
-    with pytest.raises(Exception, match="'toy-grid' is not a registered algorithm"):
-        validate({"name": "t", "algorithm": "toy-grid", "n": 256})
+        scene_config("quadtree", "obstacle")

@@ -5,14 +5,14 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 import yaml
-from typer.testing import CliRunner
 
 from fluidsim.cli import app
 from fluidsim.config import validate
 from fluidsim.results import load_checkpoint, load_state
 from fluidsim.runner import worker
 
-runner = CliRunner()
+from .helpers import runner
+
 CASES = {
     "eulerian": {"algorithm": "eulerian", "scene": "plume", "n": 256, "dt": 0.05, "solver": {"dtype": "float32"}},
     "quadtree": {"algorithm": "quadtree", "scene": "plume", "n": 256, "dt": 0.05,

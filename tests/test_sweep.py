@@ -7,19 +7,19 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import pytest
 import yaml
 from typer.testing import CliRunner
 
 from fluidsim.cli import app
-from fluidsim.config import load
+from fluidsim.config import load, validate
 from fluidsim.runner.sweep import expand, select
 
 from .conftest import ROOT
 
 runner = CliRunner()
+
 BASE = {"name": "sw", "algorithm": "eulerian", "scene": "random", "n": 64, "frames": 2, "trials": 2, "dt": 0.1,
         "seed": 1, "jit": "cold", "solver": {"iterations": 4, "dtype": "float64"}}
 
@@ -35,7 +35,6 @@ def invoke(*args):
 
 
 # -- expansion -----------------------------------------------------------------------------------
-
 def test_a_sweep_is_the_cartesian_product_in_key_order_with_unique_names():
     points = expand({**BASE, "sweep": {"n": [64, 256], "solver.iterations": [2, 3, 5]}})
     assert [(p.n, p.solver["iterations"]) for p in points] == [(64, 2), (64, 3), (64, 5), (256, 2), (256, 3), (256, 5)]
@@ -112,7 +111,6 @@ def test_bad_sweep_flags_exit_2(tmp_path):
 
 
 # -- execution -----------------------------------------------------------------------------------
-
 def _fluidsim(*args, **kwargs):
     return subprocess.Popen([sys.executable, "-m", "fluidsim", *map(str, args)], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, **kwargs)
@@ -240,19 +238,6 @@ def test_a_worker_with_other_versions_is_named():
         "worker tcp://b:2 has numba 0.60.0, this client 0.68.1"
 
 
-def test_reference_error_averages_the_finer_reference_down_and_refuses_a_mismatch():
-    from fluidsim.metrics import reference_error
-
-    rng = np.random.default_rng(0)
-    fine = {k: rng.random((8, 8)) for k in ("density", "u", "v")}
-    coarse = {k: v.reshape(4, 2, 4, 2).mean(axis=(1, 3)) for k, v in fine.items()}
-    assert reference_error(coarse, fine) == {"reference_l2_density": 0.0, "reference_l2_velocity": 0.0}
-    off = {**coarse, "density": coarse["density"] * 1.1}
-    assert reference_error(off, fine)["reference_l2_density"] == pytest.approx(0.1)
-    with pytest.raises(ValueError, match="not a multiple"):
-        reference_error({k: np.zeros((3, 3)) for k in fine}, fine)
-
-
 @pytest.mark.slow
 def test_a_sweep_compares_every_point_with_its_reference_run_once(tmp_path):
     data = {"name": "ref", "algorithm": "eulerian", "scene": "cavity", "n": 256, "frames": 5, "trials": 1, "dt": 0.05,
@@ -273,3 +258,14 @@ def test_a_sweep_compares_every_point_with_its_reference_run_once(tmp_path):
     bad = {**data, "reference": {"algorithm": "sph-grid", "solver": {}}}
     refused = invoke("sweep", write(tmp_path, bad, "bad.yaml"), "--out", tmp_path / "bad", "--no-progress")
     assert refused.exit_code == 2 and "reference:" in refused.output and not (tmp_path / "bad").exists()
+
+
+def test_a_reference_of_the_other_kind_is_refused():
+    from fluidsim.config import ConfigError
+    from fluidsim.runner.sweep import check_reference
+
+    grid = validate({"name": "g", "algorithm": "eulerian", "scene": "cavity", "n": 256})
+    particles = validate({"name": "p", "algorithm": "sph-grid", "scene": "dam_break", "n": 400})
+    check_reference(particles, [validate({"name": "q", "algorithm": "sph-brute", "scene": "dam_break", "n": 100})])
+    with pytest.raises(ConfigError, match="reference: p is a particle run"):
+        check_reference(grid, [particles])

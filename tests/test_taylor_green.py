@@ -7,7 +7,7 @@ import pytest
 from fluidsim.config import ConfigError, validate
 from fluidsim.kernels.advection import advect_maccormack, advect_wrapped
 from fluidsim.kernels.grid import PERIODIC, SCALAR, set_bnd
-from fluidsim.metrics import taylor_green, taylor_green_error
+from fluidsim.metrics import taylor_green
 from fluidsim.runner.frames import build_solver
 from fluidsim.scenes import SCENES, Requirements
 from fluidsim.solvers.eulerian import EulerianSolver
@@ -28,28 +28,6 @@ def error_at_t1(side, advection, **solver):
         solver_.step(cfg.dt)
     metric = SCENES["taylor_green"].metrics("eulerian")
     return metric(solver_.export(), frames * cfg.dt, cfg.scene_params_model(), cfg.solver_params())
-
-
-def test_the_periodic_boundary_wraps_every_ghost_to_the_opposite_side():
-    rng = np.random.default_rng(0)
-    x = rng.standard_normal((10, 10))
-    set_bnd(np.int64(PERIODIC), x)
-    inner = x[1:-1, 1:-1]
-    assert np.array_equal(x[0, 1:-1], inner[-1]) and np.array_equal(x[-1, 1:-1], inner[0])
-    assert np.array_equal(x[1:-1, 0], inner[:, -1]) and np.array_equal(x[1:-1, -1], inner[:, 0])
-    assert (x[0, 0], x[0, -1], x[-1, 0], x[-1, -1]) == (inner[-1, -1], inner[-1, 0], inner[0, -1], inner[0, 0])
-
-
-def test_the_metric_is_zero_on_the_exact_vortex_and_reads_its_decay():
-    side = 32
-    centres = (np.arange(side) + 0.5) / side
-    X, Y = np.meshgrid(centres, centres)
-    u, v = taylor_green(X, Y, 0.7, 0.01)
-    errors = taylor_green_error(u, v, X, Y, 0.7, 0.01)
-    assert errors["tg_l2_velocity"] < 1e-14 and abs(errors["tg_decay_rate_error"]) < 1e-12
-    late = taylor_green_error(*taylor_green(X, Y, 0.8, 0.01), X, Y, 0.7, 0.01)  # decayed 0.1 too far
-    assert late["tg_l2_velocity"] == pytest.approx(1 - math.exp(-8 * math.pi ** 2 * 0.01 * 0.1), rel=1e-9)
-    assert late["tg_decay_rate_error"] == pytest.approx(0.1 / 0.7, rel=1e-9)
 
 
 def test_a_translated_vortex_gives_the_translated_result():
@@ -135,14 +113,6 @@ def test_maccormack_translates_a_smooth_field_far_more_accurately_than_the_back_
     assert errors["maccormack"] < 0.2 * errors["linear"]  # measured 0.9% against 5.7%
 
 
-def test_samets_search_is_refused_in_the_periodic_box():
-    with pytest.raises(ConfigError, match="solver.lookup: tree .* does not wrap round a periodic box"):
-        validate({"name": "tg", "algorithm": "quadtree", "scene": "taylor_green", "n": 1024,
-                  "solver": {"lookup": "tree"}})
-
-
-
-
 @pytest.mark.parametrize("adapt", [False, True])
 def test_the_quadtree_in_the_periodic_box_is_the_uniform_solver_where_it_is_fully_refined(adapt):
     """Its border slots hold the leaves along the opposite edge and its back-traces wrap (cell
@@ -190,7 +160,6 @@ def test_a_coarse_tree_in_the_periodic_box_is_the_coarse_uniform_solver():
 
 
 # -- particles in the periodic box -------------------------------------------------------------
-
 def _periodic_particles(n, h, seed, size=1.0):
     from fluidsim.solvers.params import SPHParams
     from fluidsim.solvers.sph import BruteForceSPH, LinkedCellSPH

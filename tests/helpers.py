@@ -1,0 +1,80 @@
+"""Helpers the test modules share: the CLI runner and a tiny config, each scene's config per
+algorithm, and results folders written by hand."""
+from pathlib import Path
+
+import numpy as np
+import yaml
+from typer.testing import CliRunner
+
+from fluidsim.cli import app
+from fluidsim.config import validate
+from fluidsim.results import ResultsFolder
+from fluidsim.scenes import FAMILY
+
+runner = CliRunner()
+
+BASE = {"name": "tiny", "algorithm": "eulerian", "scene": "random", "n": 256, "frames": 3, "trials": 2, "dt": 0.1,
+        "seed": 3, "jit": "cold", "solver": {"iterations": 10, "dtype": "float64"}}
+
+
+def write_config(tmp_path, **changes) -> Path:
+    data = {**BASE, **changes}
+    path = tmp_path / "config.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+SIZES = {"eulerian": 256, "quadtree": 256, "sph-brute": 200, "sph-grid": 200}
+
+
+def scene_config(algorithm, scene, **changes):
+    data = {"name": "s", "algorithm": algorithm, "scene": scene, "n": SIZES[algorithm], "frames": 3, "trials": 1,
+            "dt": 1e-4 if FAMILY[algorithm] == "particles" else 0.1, "seed": 2,
+            "solver": {"dtype": "float64"} if FAMILY[algorithm] == "grid" else {}}
+    data.update(changes)
+    if algorithm == "quadtree" and scene == "cavity":  # no density to spread: adapt to the motion
+        data["solver"] = {**data["solver"], "criterion": "activity"}
+    return validate(data)
+
+
+def frame_rows(run, trial, count):
+    return [{"run": run, "algorithm": "eulerian", "scene": "random", "n": 16, "trial": trial, "frame": f,
+             "time_ns": 1000 + 10 * f + trial, "compile_ns": 0, "jit_ns": 0, "warmup": f == 0, "parcels": 16,
+             "status": "ok", "mass": 1.0 + f / 7} for f in range(count)]
+
+
+def run_row(run, trial, count):
+    return {"run": run, "algorithm": "eulerian", "scene": "random", "n": 16, "trial": trial, "status": "ok",
+            "frames": count, "frames_run": count, "steady_median_ms": 0.001 * trial, "state_bytes": 16 * 40,
+            "bytes_per_parcel": 40.0, "peak_rss_bytes": 10 ** 8}
+
+
+def timed_set(path, points, seed):
+    """A results folder whose trials have steady frames of ``ms`` (x a little noise) per point."""
+    rng = np.random.default_rng(seed)
+    folder = ResultsFolder.create(path)
+    folder.write_meta({"kind": "sweep", "configs": [], "cpu_model": "test CPU", "git_commit": str(seed)})
+    for (run, n), ms in points.items():
+        for trial in (1, 2, 3):
+            frames = frame_rows(run, trial, 10)
+            for row in frames:
+                row["n"] = n
+                row["time_ns"] = int(1e6 * ms * (50 if row["warmup"] else rng.normal(1.0, 0.03)))
+            row = run_row(run, trial, 10)
+            row["n"] = n
+            folder.append_trial(frames, row)
+    folder.release()
+    return path
+
+
+def trial_frames(config: dict):
+    """The frames of one trial of ``config`` (jit: cached), run in this process."""
+    from fluidsim.runner.frames import run_trial
+
+    result, _ = run_trial(validate({"name": "m", "jit": "cached", **config}), 1, 1)
+    assert result.status == "ok", result.status
+    return result.frames
