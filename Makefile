@@ -45,4 +45,4 @@ bench: $(RUN_STAMP)
 	$(PY) benchmarks/run.py --cc '$(CC)'
 
 clean:
-	rm -rf $(VENV) benchmarks/c/build .pytest_cache
+	rm -rf $(VENV) benchmarks/c/build .pytest_cache examples/*/build examples/*/*.egg-info

@@ -66,6 +66,10 @@ def register(spec: AlgorithmSpec) -> AlgorithmSpec:
 
 def get(name: str) -> AlgorithmSpec:
     """The spec of ``name``, or UnknownAlgorithm listing what is registered."""
+    if name not in REGISTRY:  # a plugin imported before fluidsim registers now (fluidsim.plugins.PENDING)
+        from .plugins import load as load_plugins
+
+        load_plugins()
     try:
         return REGISTRY[name]
     except (KeyError, TypeError):

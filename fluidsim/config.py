@@ -72,6 +72,10 @@ class RunConfig(BaseModel):
         """A registered algorithm or scene; the error lists them (a validator, not a Literal: a
         plugin adds names)."""
         names = REGISTRY if info.field_name == "algorithm" else SCENES
+        if value not in names:  # a plugin imported before fluidsim registers now (fluidsim.plugins.PENDING)
+            from .plugins import load as load_plugins
+
+            load_plugins()
         if value not in names:
             raise ValueError(f"{value!r} is not a registered {info.field_name}; choose one of {', '.join(names)}")
         return value

@@ -40,6 +40,11 @@ class Plugin:
 
 LOADED: list[Plugin] = []
 FAILED: list[str] = []
+PENDING: list[tuple[str, object]] = []
+"""(group, entry point) whose module was still being imported when fluidsim loaded plugins: a
+script that imports the plugin before fluidsim (``import fluidsim_lbm`` first) starts fluidsim's
+import from inside the plugin's. Each later ``load()`` (config.validate and algorithms.get call
+it) registers them once their module is whole."""
 _state = {"loaded": False}
 
 
@@ -74,6 +79,10 @@ def load_entry_points(group: str, entry_points) -> list[Plugin]:
     stderr, kept in FAILED, and skipped. Returns the plugins loaded by this call."""
     loaded = []
     for ep in entry_points:
+        module = sys.modules.get(ep.value.partition(":")[0].strip())
+        if module is not None and getattr(getattr(module, "__spec__", None), "_initializing", False):
+            PENDING.append((group, ep))  # its import is under way: register it on a later load()
+            continue
         dist = getattr(ep, "dist", None)
         try:
             added = tuple(_add(group, obj) for obj in _items(ep.load()))
@@ -89,8 +98,17 @@ def load_entry_points(group: str, entry_points) -> list[Plugin]:
 
 
 def load() -> list[Plugin]:
-    """Load every installed plugin once (later calls return what was loaded)."""
-    if _state["loaded"] or os.environ.get("FLUIDSIM_PLUGINS", "1") == "0":
+    """Load every installed plugin once; later calls register only those still PENDING."""
+    if os.environ.get("FLUIDSIM_PLUGINS", "1") == "0":
+        return LOADED
+    if _state["loaded"]:
+        while PENDING:
+            waiting = PENDING[:]
+            PENDING.clear()
+            for group, ep in waiting:
+                load_entry_points(group, [ep])
+            if PENDING == waiting:  # still importing (a call from inside the plugin's own import)
+                break
         return LOADED
     _state["loaded"] = True
     for group in GROUPS:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -114,8 +115,9 @@ def lbm_site(tmp_path_factory):
     """examples/fluidsim-lbm built as a wheel and unpacked into a folder of its own (a separate
     install: the tests' environment stays without the plugin)."""
     where = tmp_path_factory.mktemp("lbm")
+    shutil.copytree(ROOT / "examples" / "fluidsim-lbm", where / "source")  # the build's leftovers stay out of the clone
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "-w", str(where / "wheel"),
-                    str(ROOT / "examples" / "fluidsim-lbm")], check=True, capture_output=True)
+                    str(where / "source")], check=True, capture_output=True)
     wheel, = (where / "wheel").glob("*.whl")
     zipfile.ZipFile(wheel).extractall(where / "site")
     return where
@@ -164,6 +166,20 @@ def test_the_example_lbm_plugin_is_installed_swept_reported_and_rendered(lbm_sit
 
 
 @pytest.mark.slow
+def test_a_script_that_imports_the_plugin_before_fluidsim_gets_it_registered(lbm_site, tmp_path):
+    """``import fluidsim_lbm`` first starts fluidsim's import (and its plugin loading) from inside
+    the plugin's own: the entry point waits (PENDING) and registers on the first validation."""
+    script = ("import fluidsim_lbm\nfrom fluidsim import plugins\nfrom fluidsim.config import validate\n"
+              "pending = [ep.name for _, ep in plugins.PENDING]\n"
+              "config = validate({'name': 'x', 'algorithm': 'lbm', 'scene': 'shear_wave', 'n': 256})\n"
+              "print(pending, config.algorithm, [p.entry_point for p in plugins.LOADED], plugins.FAILED)\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(lbm_site / "site"), str(ROOT)])}
+    done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert done.returncode == 0 and done.stderr == "", done.stderr
+    assert done.stdout.strip() == "['lbm'] lbm ['shear_wave', 'lbm'] []"
+
+
+@pytest.mark.slow
 def test_fluidsim_plugins_0_loads_none_and_their_names_are_refused_in_one_line(lbm_site, tmp_path):
     (tmp_path / "one.yaml").write_text("name: one\nalgorithm: lbm\nscene: cavity\nn: 256\n")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(lbm_site / "site"), str(ROOT)]), "FLUIDSIM_PLUGINS": "0"}
@@ -173,3 +189,53 @@ def test_fluidsim_plugins_0_loads_none_and_their_names_are_refused_in_one_line(l
     assert "algorithm: 'lbm' is not a registered algorithm; choose one of eulerian, quadtree, sph-brute, sph-grid" \
         in done.stderr
     assert not (tmp_path / "results").exists()
+
+
+def _example_kernels():
+    """The example's kernels from its source (not installed: nothing is registered)."""
+    import importlib
+
+    sys.path.insert(0, str(ROOT / "examples" / "fluidsim-lbm"))
+    try:
+        return importlib.import_module("fluidsim_lbm.kernels")
+    finally:
+        sys.path.pop(0)
+
+
+def test_the_example_collision_keeps_each_nodes_mass_and_momentum_and_streaming_the_boxs():
+    """TRT collision relaxes only the non-conserved moments: every node keeps its mass and
+    momentum; streaming in a periodic box moves populations (total mass and momentum kept),
+    halfway bounce-back in a closed box keeps the total mass; 2 threads give the serial bits."""
+    import numpy as np
+
+    k = _example_kernels()
+    rng = np.random.default_rng(4)
+    side = 12
+    rho, u, v = rng.uniform(0.9, 1.1, (side, side)), rng.uniform(-0.05, 0.05, (side, side)), rng.uniform(-0.05, 0.05, (side, side))
+    f = np.empty((9, side, side))
+    k.equilibrium(rho, u, v, f)
+    f *= rng.uniform(0.97, 1.03, f.shape)  # off equilibrium
+
+    def moments(f):
+        r, ux, uy = (np.empty((side, side)) for _ in range(3))
+        k.moments(f, r, ux, uy)
+        return r, r * ux, r * uy
+
+    before = moments(f)
+    collided = f.copy()
+    k.collide.serial(collided, 1.4, 1.1)
+    assert not np.allclose(collided, f)
+    for a, b in zip(before, moments(collided)):
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-14)
+    threaded = f.copy()
+    k.collide(threaded, 1.4, 1.1)
+    assert np.array_equal(threaded, collided)
+    for periodic, lid in ((True, 0.0), (False, 0.0), (False, 0.1)):
+        g, h = np.empty_like(f), np.empty_like(f)
+        k.stream.serial(collided, g, periodic, lid)
+        k.stream(collided, h, periodic, lid)
+        assert np.array_equal(g, h)
+        assert abs(g.sum() - collided.sum()) < 1e-12  # mass: the lid's term adds +-6 w u in pairs that cancel
+        if periodic:
+            totals = [m.sum() for m in moments(g)], [m.sum() for m in moments(collided)]
+            np.testing.assert_allclose(totals[0], totals[1], rtol=0, atol=1e-12)

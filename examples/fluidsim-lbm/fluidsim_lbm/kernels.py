@@ -28,6 +28,20 @@ def equilibrium(rho, ux, uy, f):
                 f[i, y, x] = W[i] * r * (1.0 + cu + 0.5 * cu * cu - usq)
 
 
+@jit
+def node_moments(f, y, x):
+    """(rho, rho ux, rho uy) of node (y, x) in lattice units."""
+    r = 0.0
+    mx = 0.0
+    my = 0.0
+    for i in range(9):
+        fi = f[i, y, x]
+        r += fi
+        mx += CX[i] * fi
+        my += CY[i] * fi
+    return r, mx, my
+
+
 @jit_parallel
 def collide(f, omega_plus, omega_minus):
     """TRT collision in place: the symmetric part of each pair (i, opposite i) relaxes at
@@ -35,14 +49,7 @@ def collide(f, omega_plus, omega_minus):
     side_y, side_x = f.shape[1], f.shape[2]
     for y in prange(side_y):
         for x in range(side_x):
-            r = 0.0
-            mx = 0.0
-            my = 0.0
-            for i in range(9):
-                fi = f[i, y, x]
-                r += fi
-                mx += CX[i] * fi
-                my += CY[i] * fi
+            r, mx, my = node_moments(f, y, x)
             u, v = mx / r, my / r
             usq = 1.5 * (u * u + v * v)
             # rest population: symmetric only
@@ -89,14 +96,7 @@ def moments(f, rho, ux, uy):
     side_y, side_x = f.shape[1], f.shape[2]
     for y in range(side_y):
         for x in range(side_x):
-            r = 0.0
-            mx = 0.0
-            my = 0.0
-            for i in range(9):
-                fi = f[i, y, x]
-                r += fi
-                mx += CX[i] * fi
-                my += CY[i] * fi
+            r, mx, my = node_moments(f, y, x)
             rho[y, x] = r
             ux[y, x] = mx / r
             uy[y, x] = my / r

@@ -41,8 +41,8 @@ class LBMSolver(Solver):
         self.side, self.periodic = side, bool(requires.periodic)
         self.lid = 1.0 if requires.lid else 0.0
         self.reference_speed = max(self.lid, float(np.max(np.abs(u), initial=0.0)), float(np.max(np.abs(v), initial=0.0)))
-        self.f = np.empty((9, side, side), dtype)
-        self.g = np.empty_like(self.f)
+        self.f = np.zeros((9, side, side), dtype)  # the initial equilibrium is set by the first frame's substeps
+        self.g = np.zeros_like(self.f)
         self._scale = 1.0  # lattice velocity per physical velocity: tau * side (set by substeps)
         rho = np.ones((side, side), dtype)
         # the initial velocity in lattice units of the first frame's step is set on the first substeps()
