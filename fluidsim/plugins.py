@@ -57,16 +57,23 @@ def _items(obj):
 
 
 def _add(group: str, obj) -> str:
+    """Register one spec or scene under a name not yet taken (fluidsim's own included)."""
     from .algorithms import AlgorithmSpec, register
+
+    from .algorithms import REGISTRY
 
     if group == "fluidsim.algorithms":
         if not isinstance(obj, AlgorithmSpec):
             raise TypeError(f"expected a fluidsim.algorithms.AlgorithmSpec, got {type(obj).__name__}")
+        if obj.name in REGISTRY:  # a run's algorithm must mean one thing: no plugin replaces another's
+            raise ValueError(f"algorithm {obj.name!r} is already registered; give it another name")
         return register(obj).name
-    from .scenes import Scene, register_scene
+    from .scenes import SCENES, Scene, register_scene
 
     if not isinstance(obj, Scene):
         raise TypeError(f"expected a fluidsim.scenes.Scene, got {type(obj).__name__}")
+    if obj.name in SCENES:
+        raise ValueError(f"scene {obj.name!r} is already registered; give it another name")
     return register_scene(obj).name
 
 

@@ -31,6 +31,8 @@ def scenes():
     return [Scene("toy-cavity", "the cavity under another name", dict(cavity.variants))]
 
 NOT_A_SPEC = 42
+
+TAKEN = dataclasses.replace(SPEC, name="eulerian")
 """
 
 
@@ -54,14 +56,17 @@ def test_entry_points_register_an_algorithm_and_scenes_and_a_broken_one_is_named
         EntryPoint("toy", "toy_plugin:SPEC", "fluidsim.algorithms"),
         EntryPoint("missing", "no_such_module_here:SPEC", "fluidsim.algorithms"),
         EntryPoint("wrong", "toy_plugin:NOT_A_SPEC", "fluidsim.algorithms"),
+        EntryPoint("taken", "toy_plugin:TAKEN", "fluidsim.algorithms"),
     ])
     done += plugins.load_entry_points("fluidsim.scenes", [EntryPoint("toy", "toy_plugin:scenes", "fluidsim.scenes")])
     assert [(p.group, p.added) for p in done] == [("fluidsim.algorithms", ("toy-plugin",)),
                                                    ("fluidsim.scenes", ("toy-cavity",))]
     err = capsys.readouterr().err.splitlines()
-    assert len(err) == 2 and err == plugins.FAILED[-2:]
+    assert len(err) == 3 and err == plugins.FAILED[-3:]
     assert "plugin 'missing' (fluidsim.algorithms = no_such_module_here:SPEC) was not loaded: ModuleNotFoundError" in err[0]
     assert "plugin 'wrong'" in err[1] and "expected a fluidsim.algorithms.AlgorithmSpec, got int" in err[1]
+    assert "plugin 'taken'" in err[2] and "algorithm 'eulerian' is already registered" in err[2]
+    assert algorithms.get("eulerian").solver == "fluidsim.solvers.eulerian:EulerianSolver"
     config = validate({"name": "t", "algorithm": "toy-plugin", "scene": "toy-cavity", "n": 256, "solver": {"viscosity": 0.01}})
     assert config.scene_params_model() == SCENES["cavity"].params_model("eulerian")()
     assert "toy-plugin" in SCENES["toy-cavity"].algorithms() and algorithms.TITLES["toy-plugin"] == "a plugin"
