@@ -136,7 +136,7 @@ def _fluidsim(site, *args, cwd):
 @pytest.mark.slow
 def test_the_example_lbm_plugin_is_installed_swept_reported_and_rendered(lbm_site, tmp_path):
     """The plugin's algorithm and scene reach scenes, sweep (each trial in a fresh process),
-    report, run and render; its D2Q9 solver matches Ghia's Re = 100 cavity and the exact shear wave,
+    report (alone, and beside the committed essay run of the four), run and render; its D2Q9 solver matches Ghia's Re = 100 cavity and the exact shear wave,
     converging at second order."""
     shown = _fluidsim(lbm_site, "scenes", cwd=tmp_path)
     assert shown.returncode == 0, shown.stderr
@@ -158,6 +158,14 @@ def test_the_example_lbm_plugin_is_installed_swept_reported_and_rendered(lbm_sit
     report = (tmp_path / "out" / "report.md").read_text()
     assert "Lattice-Boltzmann D2Q9 (plugin)" in report and "| lbm | 1024 | shear_wave |" in report
     assert "shear_l2_velocity" in report
+    # beside the essay's four: the committed essay run and this sweep in one report
+    shutil.copytree(ROOT / "results" / "essay", tmp_path / "sets" / "essay")
+    shutil.copytree(tmp_path / "out", tmp_path / "sets" / "plugin")
+    both = _fluidsim(lbm_site, "report", "sets", "--out", "both", cwd=tmp_path)
+    assert both.returncode == 0, both.stderr
+    table = pd.read_csv(tmp_path / "both" / "table1.csv")
+    assert set(table["algorithm"]) == {"eulerian", "quadtree", "sph-brute", "sph-grid", "lbm"}
+    assert set(table.loc[table["algorithm"] == "lbm", "results"]) == {"plugin"}
     meta = json.loads((tmp_path / "out" / "meta.json").read_text())
     assert {(p["entry_point"], p["distribution"]) for p in meta["plugins"]} == {("lbm", "fluidsim-lbm"),
                                                                                ("shear_wave", "fluidsim-lbm")}

@@ -56,8 +56,13 @@ def save(fig, out: Path, stem: str) -> list[str]:
     return names
 
 
+def _missing(value) -> bool:
+    """A key this row's algorithm or scene does not have (NaN where the others set it)."""
+    return isinstance(value, float) and value != value
+
+
 def _label(row: dict, keys: list[str]) -> str:
-    extra = [f"{k}={row[k]}" for k in keys if k not in ("algorithm", "n")]
+    extra = [f"{k}={row[k]}" for k in keys if k not in ("algorithm", "n") and not _missing(row[k])]
     return TITLES.get(row["algorithm"], row["algorithm"]) + (f" ({', '.join(extra)})" if extra else "")
 
 
@@ -98,6 +103,22 @@ def graph(stats: pd.DataFrame, fit: dict, essay: pd.DataFrame, keys: list[str], 
     return save(fig, out, stem)
 
 
+LEGEND_INSIDE = 6
+"""Lines a figure's legend holds inside its axes; more go below them, the figure taller by a row each."""
+
+
+def _legend(fig, ax, size: float = 7) -> None:
+    """The legend inside the axes, or below them where it has more than LEGEND_INSIDE lines (long
+    labels of many lines inside would squeeze the axes to nothing)."""
+    handles, labels = ax.get_legend_handles_labels()
+    if len(labels) <= LEGEND_INSIDE:
+        ax.legend(fontsize=size)
+        return
+    width, height = fig.get_size_inches()
+    fig.set_size_inches(width, height + 0.17 * len(labels))
+    fig.legend(handles, labels, loc="outside lower center", fontsize=6, ncol=1)
+
+
 def scaling(stats: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
     """Every point's steady median against N, log-log, one line per algorithm (and other keys)."""
     plt = _pyplot()
@@ -108,7 +129,7 @@ def scaling(stats: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
     ax.set(xlabel="N (fluid parcels)", ylabel="steady time per frame (ms, median over trials)",
            title="Time per frame against N")
     _plain_n(ax, log=True)
-    ax.legend(fontsize=7)
+    _legend(fig, ax)
     return save(fig, out, "scaling")
 
 
@@ -181,7 +202,7 @@ def memory(table: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
                     label=_label(row, keys))
     ax.set(xlabel="N (fluid parcels)", ylabel="state bytes per live parcel", title="Memory per parcel")
     _plain_n(ax, log=True)
-    ax.legend(fontsize=7)
+    _legend(fig, ax)
     return save(fig, out, "memory")
 
 
