@@ -251,7 +251,8 @@ def scenes(
 
     Stages are those of the solver's default parameters; zero viscosity or diffusion in solver:
     drops the matching diffusion solve. Each solver default is listed with where it comes from:
-    the essay's setting, or the measurement that chose it.
+    the essay's setting, or the measurement that chose it. Algorithms and scenes of installed
+    plugins are listed with fluidsim's own, and the plugins last (and any that failed to load).
     """
     from .scenes import FAMILY, SCENES
     from .algorithms import PARAMS
@@ -284,6 +285,15 @@ def scenes(
         typer.echo(f"  {algorithm}:")
         for key, field in PARAMS[algorithm].model_fields.items():
             typer.echo(f"    {key} = {field.default!r} ({default_origin(algorithm, key)})")
+    from .plugins import FAILED, LOADED
+
+    if LOADED or FAILED:
+        typer.echo("Plugins (docs/plugins.md):")
+        for plugin in LOADED:
+            typer.echo(f"  {plugin.distribution or '?'} {plugin.version}: {', '.join(plugin.added)} "
+                       f"({plugin.group} = {plugin.value})")
+        for line in FAILED:
+            typer.echo(f"  {line.removeprefix('fluidsim: ')}")
 
 
 @app.command()

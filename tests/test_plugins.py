@@ -142,6 +142,7 @@ def test_the_example_lbm_plugin_is_installed_swept_reported_and_rendered(lbm_sit
     assert shown.returncode == 0, shown.stderr
     assert "shear_wave: a decaying sine shear wave" in shown.stdout and "lbm frame: collide -> stream" in shown.stdout
     assert "magic = 0.1875 (fluidsim-lbm's" in shown.stdout
+    assert "  fluidsim-lbm 0.1.0: lbm (fluidsim.algorithms = fluidsim_lbm:ALGORITHM)" in shown.stdout
     (tmp_path / "sweep.yaml").write_text(SWEEP)
     done = _fluidsim(lbm_site, "sweep", "sweep.yaml", "--out", "out", "--no-progress", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
