@@ -58,9 +58,7 @@ def _items(obj):
 
 def _add(group: str, obj) -> str:
     """Register one spec or scene under a name not yet taken (fluidsim's own included)."""
-    from .algorithms import AlgorithmSpec, register
-
-    from .algorithms import REGISTRY
+    from .algorithms import REGISTRY, AlgorithmSpec, register
 
     if group == "fluidsim.algorithms":
         if not isinstance(obj, AlgorithmSpec):
@@ -108,14 +106,11 @@ def load() -> list[Plugin]:
     """Load every installed plugin once; later calls register only those still PENDING."""
     if os.environ.get("FLUIDSIM_PLUGINS", "1") == "0":
         return LOADED
-    if _state["loaded"]:
-        while PENDING:
-            waiting = PENDING[:]
-            PENDING.clear()
-            for group, ep in waiting:
-                load_entry_points(group, [ep])
-            if PENDING == waiting:  # still importing (a call from inside the plugin's own import)
-                break
+    if _state["loaded"]:  # one pass: an entry point still importing goes back on PENDING
+        waiting = PENDING[:]
+        PENDING.clear()
+        for group, ep in waiting:
+            load_entry_points(group, [ep])
         return LOADED
     _state["loaded"] = True
     for group in GROUPS:

@@ -220,4 +220,4 @@ def default_origin(algorithm: str, key: str) -> str:
     from ..algorithms import REGISTRY
 
     found = MEASURED_DEFAULTS.get((algorithm, key))
-    return f"measured: {found}" if found else (REGISTRY[algorithm].default_origin if algorithm in REGISTRY else "the essay's")
+    return f"measured: {found}" if found else REGISTRY[algorithm].default_origin

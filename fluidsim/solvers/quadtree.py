@@ -68,10 +68,11 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self.capacity = self.nodes.shape[0]
         self.fields = np.zeros((len(self.rows), self.capacity), dtype)
         self.position_of = np.zeros(self.capacity, qt.INDEX)
+        tree = tuple(qt.Tree(self.nodes, self.meta, self.free))  # _bundle keeps it once the leaves exist
         if marked is None:
-            qt.refine_all(tuple(qt.Tree(self.nodes, self.meta, self.free)), self.fields, self._max_level)
+            qt.refine_all(tree, self.fields, self._max_level)
         else:
-            qt.refine_where(tuple(qt.Tree(self.nodes, self.meta, self.free)), self.fields, self._max_level, table)
+            qt.refine_where(tree, self.fields, self._max_level, table)
         self.leaf_capacity = 0  # _size_leaves allocates position space (pf and the rest) and the coefficient caches
         self._size_leaves(self._room(1 + 3 * int(self.meta[qt.META_BLOCKS]), n * n))
         self.count = 0

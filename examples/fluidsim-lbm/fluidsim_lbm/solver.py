@@ -60,13 +60,10 @@ class LBMSolver(Solver):
 
     def _set_step(self, tau: float) -> None:
         scale = tau * self.side
-        if not self._started:  # the equilibrium of the initial velocity, in this step's lattice units
-            rho, u, v = self._initial
+        if not self._started or scale != self._scale:  # the first frame, or one of another dt: the
+            rho, u, v = self._moments()  # equilibrium of the velocity in this step's lattice units
             k.equilibrium(rho, u * scale, v * scale, self.f)
             self._started = True
-        elif scale != self._scale:  # a frame of another dt: rescale the velocity moments
-            rho, u, v = self._moments()
-            k.equilibrium(rho, u * scale, v * scale, self.f)
         self._scale = scale
         nu = float(self.params.viscosity) * tau * self.side ** 2
         self.tau_plus = 3.0 * nu + 0.5
@@ -82,21 +79,20 @@ class LBMSolver(Solver):
 
     # -- what the runner reads ------------------------------------------------------------
     def _moments(self):
-        side, dtype = self.side, self.f.dtype
-        rho, ux, uy = (np.empty((side, side), dtype) for _ in range(3))
-        if self._started:
-            k.moments(self.f, rho, ux, uy)
-            return rho, ux / self._scale, uy / self._scale
-        return self._initial
+        if not self._started:
+            return self._initial
+        rho, ux, uy = (np.empty((self.side, self.side), self.f.dtype) for _ in range(3))
+        k.moments(self.f, rho, ux, uy)
+        return rho, ux / self._scale, uy / self._scale
 
     def exercise(self) -> None:
         k.moments(self.f[:, :1, :1].copy(), *(np.empty((1, 1), self.f.dtype) for _ in range(3)))
 
     def diagnostics(self) -> dict[str, float]:
         rho, u, v = (a.astype(np.float64) for a in self._moments())
+        speed = float(np.sqrt(np.max(u * u + v * v)))
         return {"mass": float(rho.mean()), "kinetic_energy": float(0.5 * np.mean(u * u + v * v)),
-                "max_speed": float(np.sqrt(np.max(u * u + v * v))),
-                "max_lattice_speed": float(np.sqrt(np.max(u * u + v * v))) * self._scale,
+                "max_speed": speed, "max_lattice_speed": speed * self._scale,
                 "density_variation": float(rho.max() - rho.min())}
 
     def explain_instability(self) -> str:
