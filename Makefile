@@ -33,8 +33,14 @@ run: $(RUN_STAMP)
 	$(VENV)/bin/fluidsim report $(RUN_DIR) || status=1; \
 	echo "report: $(RUN_DIR)/report.md"; exit $$status
 
+## One xdist worker per core, tests sharing an expensive fixture kept on one worker; the order is
+## shuffled by pytest-randomly with a new seed every run, printed first (`make test TEST_SEED=N`
+## repeats an order). docs/testing.md has the tiers.
+TEST_WORKERS ?= auto
+TEST_SEED ?= $(shell date +%s)
 test: $(STAMP)
-	$(PY) -m pytest -q
+	@echo "make test: tests in a random order, seed $(TEST_SEED) (make test TEST_SEED=$(TEST_SEED) repeats it)"
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup -p randomly --randomly-seed=$(TEST_SEED)
 
 ## The edit loop's tier: config and CLI errors, results files, sweep planning (no kernel compiles; under a minute).
 test-fast: $(STAMP)

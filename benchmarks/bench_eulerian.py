@@ -68,8 +68,15 @@ def set_threads(lib, threads: int) -> None:
     lib.stam_set_threads(threads)
 
 
+SAME_ARITHMETIC = {"float64": 1e-13, "float32": 3e-5}
+"""The largest relative difference from C after 5 frames that still means "the same operations,
+up to FMA placement" (measured 4e-15 to 6e-15 and 2e-6 to 4e-6); a different algorithm differs
+in the first digits. tests/test_figures.py holds the same bounds."""
+
+
 def check_same_algorithm(lib64, lib32) -> list[dict]:
-    """C and fluidsim from one initial state, 5 frames: the largest difference per field."""
+    """C and fluidsim from one initial state, 5 frames: the largest difference per field; raises
+    where it exceeds SAME_ARITHMETIC (the speed ratios below compare the same arithmetic only)."""
     rows = []
     for dtype, lib in (("float64", lib64), ("float32", lib32)):
         for ordering in ("lexicographic", "red-black"):
@@ -81,6 +88,9 @@ def check_same_algorithm(lib64, lib32) -> list[dict]:
             worst = max(float(np.abs(a - b).max() / max(np.abs(a).max(), 1e-300))
                         for a, b in zip((solver.d, solver.u, solver.v), c.arrays[:3]))
             rows.append({"dtype": dtype, "ordering": ordering, "max_rel_diff": worst})
+            if not worst <= SAME_ARITHMETIC[dtype]:
+                raise RuntimeError(f"{dtype} {ordering}: fluidsim's essay frame is {worst:.1e} off the C build's after "
+                                   f"5 frames (at most {SAME_ARITHMETIC[dtype]:.0e} for the same arithmetic)")
     return rows
 
 

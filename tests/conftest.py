@@ -1,4 +1,5 @@
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,76 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture
 def rng():
     return np.random.default_rng(1234)
+
+
+def _numba_state():
+    """(threads, flushing, cache folder) of this process, read only where numba is loaded: a test
+    of the fast tier imports no numba and compiles nothing, so there is nothing to read."""
+    if "numba" not in sys.modules:
+        return None
+    import numba
+
+    fpmode = sys.modules.get("fluidsim.kernels.fpmode")
+    return numba.get_num_threads(), bool(fpmode and fpmode.flushing()), numba.config.CACHE_DIR
+
+
+def _environment():
+    """os.environ, less pytest's own PYTEST_CURRENT_TEST (which names the test running)."""
+    return {k: v for k, v in os.environ.items() if k != "PYTEST_CURRENT_TEST"}
+
+
+@pytest.fixture(autouse=True)
+def process_state_restored():
+    """Every test leaves the process as it found it: numba's thread count, this thread's FTZ/DAZ
+    bits, the environment and numba's cache folder. A test (or ``run_trial``) that changed one
+    would change every later test: the 2-thread tests once ran on one thread because an earlier
+    file had called ``numba.set_num_threads(1)``. A test that leaves one changed fails, and the
+    state is put back for the next."""
+    environ = _environment()
+    before = _numba_state()
+    yield
+    after = _numba_state()
+    leaked = []
+    if after is not None:
+        import numba
+
+        threads, flush, cache_dir = before or (numba.config.NUMBA_NUM_THREADS, False, after[2])
+        if after[0] != threads:
+            leaked.append(f"numba threads {threads} -> {after[0]}")
+            numba.set_num_threads(threads)
+        if after[1] != flush:
+            leaked.append(f"flush subnormals {flush} -> {after[1]}")
+            sys.modules["fluidsim.kernels.fpmode"].set_flush(flush)
+        if after[2] != cache_dir:
+            leaked.append(f"numba cache folder {cache_dir} -> {after[2]}")
+            numba.config.CACHE_DIR = cache_dir
+    now = _environment()
+    if now != environ:
+        changed = {k for k in set(now) | set(environ) if now.get(k) != environ.get(k)}
+        leaked.append(f"environment variables {sorted(changed)}")
+        for key in changed:
+            if key in environ:
+                os.environ[key] = environ[key]
+            else:
+                del os.environ[key]
+    assert not leaked, "the test left process state changed: " + "; ".join(leaked)
+
+
+TWO_THREADS = 2
+
+
+@pytest.fixture
+def two_threads():
+    """Run the test on 2 real numba threads (restored afterwards by process_state_restored), or
+    skip it, saying why, where numba has fewer (a 1-core machine or NUMBA_NUM_THREADS=1)."""
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < TWO_THREADS:
+        pytest.skip(f"needs {TWO_THREADS} numba threads; this process has {numba.config.NUMBA_NUM_THREADS}")
+    numba.set_num_threads(TWO_THREADS)
+    assert numba.get_num_threads() == TWO_THREADS
+    yield TWO_THREADS
+    assert numba.get_num_threads() == TWO_THREADS, "the test changed the thread count it claims to run on"
 
 
 def grid_coordinates(side: int) -> np.ndarray:
@@ -57,7 +128,16 @@ breaks (config and CLI errors, results files, sweep planning, the essay's pins),
 compiles a kernel. `make test` runs everything."""
 
 
+SHARED = {"cold_run": "cold-run", "swept": "report-sweep", "lbm_site": "lbm-plugin", "cavity_errors": "cavity-128"}
+"""Fixtures computed once per process (session or module scope, seconds to a minute each): under
+`make test`'s two xdist workers (--dist loadgroup) every test that reads one runs in one group,
+so the fixture is computed once, not once per worker."""
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.name.startswith(FAST.get(item.path.name, ())):
             item.add_marker(pytest.mark.fast)
+        shared = [SHARED[name] for name in getattr(item, "fixturenames", ()) if name in SHARED]
+        if shared and not item.get_closest_marker("xdist_group"):
+            item.add_marker(pytest.mark.xdist_group(shared[0]))

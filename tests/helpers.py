@@ -1,5 +1,7 @@
 """Helpers the test modules share: the CLI runner and a tiny config, each scene's config per
 algorithm, and results folders written by hand."""
+import contextlib
+import os
 from pathlib import Path
 
 import numpy as np
@@ -78,3 +80,15 @@ def trial_frames(config: dict):
     result, _ = run_trial(validate({"name": "m", "jit": "cached", **config}), 1, 1)
     assert result.status == "ok", result.status
     return result.frames
+
+
+@contextlib.contextmanager
+def environment_restored():
+    """os.environ as it was on entry, once the block ends: a dask LocalCluster's nannies write
+    their workers' settings (OMP_NUM_THREADS, MALLOC_TRIM_THRESHOLD_, ...) into the parent's."""
+    saved = dict(os.environ)
+    try:
+        yield
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)

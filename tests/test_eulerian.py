@@ -41,14 +41,18 @@ def test_density_obeys_the_maximum_principle_and_everything_stays_bounded(dt, vi
     solver = make_solver(side=12, dtype=dtype, ordering=ordering, viscosity=viscosity, diffusion=diffusion,
                          iterations=iterations)
     d_min, d_max = solver.d[1:-1, 1:-1].min(), solver.d[1:-1, 1:-1].max()
-    speed0 = np.abs(solver.u).max()
+    start = solver.diagnostics()
     slack = 1e-5 if dtype == "float32" else 1e-12  # rounding of each convex combination
     for _ in range(4):
         solver.step(dt)
         assert solver.is_finite()
         d = solver.d[1:-1, 1:-1]
         assert d.min() >= d_min - slack * d_max and d.max() <= d_max * (1 + slack)
-        assert solver.diagnostics()["max_speed"] <= 3.0 * speed0
+        # no energy is created (diffusion and the back-trace average, the projection removes the
+        # divergent part); the largest component may grow a little where the projection turns
+        # the flow: measured at most 1.02x the start over this whole grid of settings
+        assert solver.diagnostics()["kinetic_energy"] <= start["kinetic_energy"] * (1 + slack)
+        assert solver.diagnostics()["max_speed"] <= 1.2 * start["max_speed"]
 
 
 def test_the_same_seed_gives_bit_identical_states_and_another_seed_does_not():
@@ -61,7 +65,7 @@ def test_the_same_seed_gives_bit_identical_states_and_another_seed_does_not():
         assert not np.array_equal(a.export()[key], c.export()[key])
 
 
-def test_threaded_red_black_frames_equal_serial_ones():
+def test_threaded_red_black_frames_equal_serial_ones(two_threads):
     serial, threaded = make_solver(ordering="red-black", threads=1), make_solver(ordering="red-black", threads=2)
     for _ in range(3):
         serial.step(0.1)

@@ -21,6 +21,7 @@ def test_the_flush_zeroes_subnormals_in_every_thread_and_is_undone():
     tiny = np.finfo(np.float32).tiny
     x = np.full((6, 6), tiny, np.float32)
     threads = min(2, numba.config.NUMBA_NUM_THREADS)
+    threads_before = numba.get_num_threads()
     numba.set_num_threads(threads)  # the flush is set in the threads numba uses now, as the runner does
     before = fpmode.set_flush(True)
     try:
@@ -35,7 +36,7 @@ def test_the_flush_zeroes_subnormals_in_every_thread_and_is_undone():
         assert fpmode.subnormal_share([smallest]) == 0.5  # counted by bits, DAZ or not
     finally:
         fpmode.set_flush(before)
-        numba.set_num_threads(1)
+        numba.set_num_threads(threads_before)
     assert not fpmode.flushing()
     y = x.copy()
     add_source(y, x, np.float32(-0.5))

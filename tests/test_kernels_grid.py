@@ -52,7 +52,7 @@ def test_gauss_seidel_converges_to_the_discrete_solution(ordering, a, rng):
     assert errors[-1] < 1e-9
 
 
-def test_parallel_red_black_is_bit_identical_to_serial(rng):
+def test_parallel_red_black_is_bit_identical_to_serial(rng, two_threads):
     x0 = rng.standard_normal((34, 34))
     serial, threaded = np.zeros_like(x0), np.zeros_like(x0)
     gauss_seidel_rb(SCALAR, serial, x0, 0.7, 1 / 3.8, 7)
@@ -225,7 +225,7 @@ def test_the_masked_wavefront_is_the_masked_loop_bit_for_bit(dtype):
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_the_pipelined_wavefront_is_the_plain_loop_bit_for_bit(dtype):
+def test_the_pipelined_wavefront_is_the_plain_loop_bit_for_bit(dtype, two_threads):
     """The wavefront's groups pipelined over 2 and 3 stages (threads handing rows on through
     progress counters), and its serial twin (the stages one after another): the plain loop's
     bits, ghosts and corners included, for every boundary code and sweep count; more groups
@@ -249,7 +249,7 @@ def test_the_pipelined_wavefront_is_the_plain_loop_bit_for_bit(dtype):
                         assert _same_bits(plain, wave), (side, b, iterations, stages)
 
 
-def test_threaded_advection_divergence_and_gradient_are_the_serial_bits(rng):
+def test_threaded_advection_divergence_and_gradient_are_the_serial_bits(rng, two_threads):
     """advect_walls, divergence and subtract_gradient with their rows in 1-5 blocks (more blocks
     than threads included): the serial kernels' bits."""
     from fluidsim.kernels.advection import advect_walls_threaded
@@ -282,7 +282,7 @@ def test_threaded_advection_divergence_and_gradient_are_the_serial_bits(rng):
     ("plume", {"linear_solver": "multigrid", "cycles": 2}),  # the lexicographic smoother
     ("taylor_green", {"linear_solver": "gauss-seidel"}),  # periodic: the plain loop either way
 ])
-def test_a_solver_frame_is_the_same_on_either_schedule(scene, solver):
+def test_a_solver_frame_is_the_same_on_either_schedule(scene, solver, two_threads):
     from fluidsim.config import validate
     from fluidsim.runner.frames import build_solver
 

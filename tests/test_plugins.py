@@ -216,7 +216,7 @@ def _example_kernels():
         sys.path.pop(0)
 
 
-def test_the_example_collision_keeps_each_nodes_mass_and_momentum_and_streaming_the_boxs():
+def test_the_example_collision_keeps_each_nodes_mass_and_momentum_and_streaming_the_boxs(two_threads):
     """TRT collision relaxes only the non-conserved moments: every node keeps its mass and
     momentum; streaming in a periodic box moves populations (total mass and momentum kept),
     halfway bounce-back in a closed box keeps the total mass; 2 threads give the serial bits."""

@@ -92,7 +92,9 @@ def test_adaptation_conserves_mass_exactly_and_keeps_a_partition():
         _step_checking_that_adaptation_conserves_mass(solver, 0.1)
         counts.append(solver.count)
         assert _leaf_partition_ok(solver)
-    assert counts[-1] < 1024  # the random scene coarsens as it smooths, as the essay saw
+    # the random scene coarsens as it smooths, as the essay saw: measured 1,024 leaves for two
+    # frames, then fewer every frame, 430 after 12
+    assert all(later <= earlier for earlier, later in zip(counts, counts[1:])) and counts[-1] < 600
     assert solver.meta[qt.META_BLOCKS] <= qt.max_internal_nodes(32)
 
 
@@ -111,7 +113,9 @@ def test_maximum_principle_and_finiteness_at_the_extremes(dt, viscosity, diffusi
         d = solver.diagnostics()
         assert d["density_min"] >= start["density_min"] - slack * start["density_max"]
         assert d["density_max"] <= start["density_max"] * (1 + slack)
-        assert d["max_speed"] <= 3.0 * start["max_speed"]
+        # no energy created; the largest component measured at most 1.09x the start's here
+        assert d["kinetic_energy"] <= start["kinetic_energy"] * (1 + slack)
+        assert d["max_speed"] <= 1.3 * start["max_speed"]
 
 
 JIT_OFF_SCRIPT = """

@@ -21,7 +21,43 @@ def run_frames(solver, dt, frames):
     return solver
 
 
+STAM = ["diffuse_velocity", "project", "advect_velocity", "reproject"]
+DENSITY = ["diffuse_density", "advect_density"]
+SPH = ["neighbours", "density", "forces", "integrate"]
+TREE = ["adapt", "neighbours"]
+EXPECTED_STAGES = {
+    # Stam's frame in the essay's order; density where the scene carries one; a quadtree adapts
+    # and finds its leaves' faces first; sources before everything; SPH's four steps
+    ("random", "eulerian"): STAM + DENSITY,
+    ("random", "quadtree"): TREE + STAM + DENSITY,
+    ("random", "sph-brute"): SPH,
+    ("random", "sph-grid"): SPH,
+    ("plume", "eulerian"): ["add_sources"] + STAM + DENSITY,
+    ("plume", "quadtree"): ["add_sources"] + TREE + STAM + DENSITY,
+    ("cavity", "eulerian"): STAM,  # no density: the lid drives the velocity alone
+    ("cavity", "quadtree"): TREE + STAM,
+    ("taylor_green", "eulerian"): STAM,
+    ("taylor_green", "quadtree"): TREE + STAM,
+    ("taylor_green", "sph-brute"): SPH + ["shift"],  # wcsph in a periodic box: shifting, no walls
+    ("taylor_green", "sph-grid"): SPH + ["shift"],
+    ("collide", "eulerian"): STAM + DENSITY + ["diffuse_dye", "advect_dye"],  # two fluids
+    ("collide", "quadtree"): TREE + STAM + DENSITY + ["diffuse_dye", "advect_dye"],
+    ("collide", "sph-brute"): SPH,
+    ("collide", "sph-grid"): SPH,
+    ("obstacle", "eulerian"): ["add_sources"] + STAM + DENSITY,
+    ("obstacle", "sph-brute"): SPH + ["obstacles"],
+    ("obstacle", "sph-grid"): SPH + ["obstacles"],
+    ("drop", "sph-brute"): SPH,
+    ("drop", "sph-grid"): SPH,
+    ("dam_break", "sph-brute"): SPH,  # mueller: no wall particles
+    ("dam_break", "sph-grid"): SPH,
+}
+"""Each scene's frame per algorithm at the tests' settings (helpers.scene_config), written out."""
 CASES = [(scene, algorithm) for scene in SCENES for algorithm in SCENES[scene].algorithms()]
+
+
+def test_every_scene_and_algorithm_has_its_stages_written_out():
+    assert sorted(EXPECTED_STAGES) == sorted(CASES)
 
 
 @pytest.mark.parametrize("scene,algorithm", CASES, ids=[f"{s}-{a}" for s, a in CASES])
@@ -30,11 +66,21 @@ def test_every_scene_runs_on_every_algorithm_that_accepts_it(scene, algorithm):
     cfg = scene_config(algorithm, scene, **({"n": 196} if lattice else {}))
     solver = run_frames(build_solver(cfg, threads=1), cfg.dt, 3)
     assert solver.is_finite()
-    names = [name for name, _ in solver.stages()]
-    requires = SCENES[scene].requires(algorithm, cfg.scene_params_model())
-    assert names == stage_names(algorithm, cfg.solver_params(), requires)
-    if FAMILY[algorithm] == "grid":
-        assert ("advect_density" in names) == requires.density and ("add_sources" in names) == requires.sources
+    assert [name for name, _ in solver.stages()] == EXPECTED_STAGES[scene, algorithm]
+
+
+@pytest.mark.parametrize("algorithm, scene, solver, expected", [
+    ("eulerian", "random", {"viscosity": 0.0}, ["project", "advect_velocity", "reproject"] + DENSITY),
+    ("eulerian", "random", {"diffusion": 0.0}, STAM + ["advect_density"]),
+    ("quadtree", "random", {"adapt": False}, ["neighbours"] + STAM + DENSITY),
+    ("sph-grid", "dam_break", {"formulation": "wcsph"}, ["neighbours", "density", "walls", "forces", "integrate"]),
+    ("sph-grid", "taylor_green", {"formulation": "mueller"}, SPH),  # shifting: auto is wcsph's in a periodic box
+])
+def test_a_stage_a_setting_needs_no_longer_is_left_out_or_one_it_needs_comes_in(algorithm, scene, solver, expected):
+    size = {"n": 196} if scene == "taylor_green" else {}  # a square lattice on particles
+    cfg = scene_config(algorithm, scene, **size, solver={**scene_config(algorithm, scene, **size).solver, **solver})
+    assert stage_names(algorithm, cfg.solver_params(), SCENES[scene].requires(algorithm, cfg.scene_params_model())) \
+        == expected
 
 
 @pytest.mark.parametrize("algorithm", GRIDS)

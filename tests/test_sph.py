@@ -35,20 +35,42 @@ def _radial_integral(values, r):
     return np.trapezoid(values * 2 * np.pi * r, r)
 
 
-def test_poly6_and_spiky_integrate_to_one_over_their_support():
-    h = 0.37
-    r = np.linspace(0.0, h, 200001)
-    poly6 = np.array([sph.poly6(x * x, h * h, 4.0 / (math.pi * h ** 8)) for x in r[::100]])
-    assert _radial_integral(poly6, r[::100]) == pytest.approx(1.0, rel=1e-6)
-    # the spiky kernel W = 10/(pi h^5) (h - r)^3 integrates to 1, and the code's gradient is its derivative
-    spiky = 10.0 / (math.pi * h ** 5) * (h - r) ** 3
-    assert _radial_integral(spiky, r) == pytest.approx(1.0, rel=1e-6)
-    coefficient = 30.0 / (math.pi * h ** 5)
-    for x in (0.01, 0.1, 0.2, 0.36):
-        derivative = -30.0 / (math.pi * h ** 5) * (h - x) ** 2
-        assert -sph.spiky_gradient_factor(x, h, coefficient) * x == pytest.approx(derivative, rel=1e-12)
-    assert sph.spiky_gradient_factor(h, h, coefficient) == 0 and sph.spiky_gradient_factor(0.0, h, coefficient) == 0
-    assert sph.poly6(h * h, h * h, 1.0) == 0 and sph.viscosity_laplacian(h, h, 1.0) == 0
+def test_the_solvers_kernel_constants_normalise_its_kernels():
+    """The constants a solver computes (not the test's own formulas), checked by quadrature of
+    the properties that define them in 2D: the density kernel integrates to one; the pressure
+    kernel's gradient reproduces a linear field, pi * int g(r) r^3 dr = 1 (the first moment,
+    sum_j V_j (x_j - x_i) (x) grad W_ij = -I); the viscosity Laplacian is exact for r^2, int r^2
+    lap W dA = 4. A wrong power of h or factor of pi in the solver fails one of them."""
+    solver = BruteForceSPH(particles([0.5], [0.5], h=0.37, walls=False), SPHParams())
+    h = solver.h_value
+    r = np.linspace(0.0, h, 40001)
+    poly6 = np.array([sph.poly6(x * x, h * h, solver.poly6) for x in r])
+    gradient = np.array([sph.spiky_gradient_factor(x, h, solver.spiky) for x in r])
+    laplacian = np.array([sph.viscosity_laplacian(x, h, solver.visc) for x in r])
+    assert _radial_integral(poly6, r) == pytest.approx(1.0, rel=1e-7)
+    assert math.pi * np.trapezoid(gradient * r ** 3, r) == pytest.approx(1.0, rel=1e-7)
+    assert _radial_integral(laplacian * r ** 2, r) == pytest.approx(4.0, rel=1e-7)
+    # each vanishes at the support's edge and beyond; the gradient has no direction at r = 0
+    assert sph.poly6(h * h, h * h, solver.poly6) == 0 and sph.viscosity_laplacian(h, h, solver.visc) == 0
+    assert sph.spiky_gradient_factor(h, h, solver.spiky) == 0 and sph.spiky_gradient_factor(0.0, h, solver.spiky) == 0
+
+
+def test_gravity_is_one_addition_at_the_end_of_the_force_sum():
+    """design-notes 27: gravity stays inside the force sum as its last addition (ax = fx + gx),
+    so zero gravity adds +0.0 and changes no value: the accelerations under gravity g are, bit
+    for bit, those under zero gravity plus g (the pair sum itself does not see g)."""
+    rng = np.random.default_rng(2)
+    state = particles(rng.random(120), rng.random(120), vx=rng.standard_normal(120), vy=rng.standard_normal(120),
+                      walls=False)
+    out = {}
+    for g in ((0.0, 0.0), (0.3, -9.81)):
+        solver = BruteForceSPH(dict(state, gravity=g), SPHParams())
+        solver.find_neighbours(0.0)
+        solver.density(0.0)
+        solver.forces(0.0)
+        out[g] = (solver.ax.copy(), solver.ay.copy())
+    (ax0, ay0), (ax, ay) = out[0.0, 0.0], out[0.3, -9.81]
+    assert np.abs(ax0).max() > 0 and np.array_equal(ax, ax0 + 0.3) and np.array_equal(ay, ay0 + -9.81)
 
 
 def test_pair_forces_are_odd_and_conserve_momentum_for_two_particles():
@@ -231,7 +253,7 @@ def test_sph_kernels_gain_no_signatures_as_n_and_dt_change(threads):
 @pytest.mark.parametrize("scene, solver", [("dam_break", {"formulation": "mueller"}),
                                            ("dam_break", {"formulation": "wcsph"}),
                                            ("taylor_green", {"formulation": "wcsph", "viscosity": 0.01})])
-def test_one_thread_runs_the_serial_twins_with_the_same_bits_as_two(algorithm, scene, solver):
+def test_one_thread_runs_the_serial_twins_with_the_same_bits_as_two(algorithm, scene, solver, two_threads):
     """threads = 1 compiles no parallel kernel (the twins: same source, no parfor lowering), and
     every particle's state is the same bits as on two threads (a prange loop's items are independent)."""
     out = []

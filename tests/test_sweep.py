@@ -17,6 +17,7 @@ from fluidsim.config import load, validate
 from fluidsim.runner.sweep import expand, select
 
 from .conftest import ROOT
+from .helpers import environment_restored
 
 runner = CliRunner()
 
@@ -172,7 +173,8 @@ def test_the_dask_executor_runs_every_trial_on_a_cluster(tmp_path, worker_env):
 
     path = write(tmp_path, {**BASE, "sweep": {"seed": [1, 2]}})
     out = tmp_path / "out"
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with environment_restored(), \
+            LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         proc = _fluidsim("sweep", path, "--out", out, "--no-progress", "--executor", "dask",
                          "--scheduler", cluster.scheduler_address, env=worker_env)
         _, err = proc.communicate(timeout=300)
@@ -199,7 +201,8 @@ def test_a_dask_worker_killed_mid_trial_loses_nothing_finished(tmp_path, worker_
 
     path = write(tmp_path, {**BASE, "frames": 3, "sweep": {"seed": [1, 2]}})
     out = tmp_path / "out"
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+    with environment_restored(), \
+            LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
             Client(cluster) as client:
         scheduler_file = tmp_path / "scheduler.json"
         scheduler_file.write_text(json.dumps({"address": cluster.scheduler_address}))

@@ -71,6 +71,9 @@ def test_stams_error_falls_with_resolution_and_maccormacks_is_ten_times_smaller(
     assert all(math.log2(a / b) > 0.9 for a, b in zip(mac, mac[1:]))
     assert mac[2] < 0.01  # issue 14's target for the uniform grid at 128^2
     assert mac[0] < 0.2 * linear[0] and mac[1] < 0.2 * linear[1]
+    # the figures docs/measurements/accuracy.md states, within 1.2x (a 1.5x regression fails)
+    for measured, figure in zip(linear + mac, (0.269, 0.156, 0.035, 0.018, 0.0089)):
+        assert figure / 1.2 <= measured <= 1.2 * figure, (linear, mac)
 
 
 @pytest.mark.parametrize("b", [SCALAR, PERIODIC])
@@ -216,7 +219,8 @@ def test_the_vortex_on_particles_starts_on_the_exact_field_and_stays_a_vortex():
         for _ in range(5):
             solver.step(cfg.dt)
         late = metric(solver.export(), 0.05, cfg.scene_params_model(), cfg.solver_params())
-        assert 0 < late["tg_l2_velocity"] < 0.5 and abs(solver.diagnostics()["momentum_x"]) < 1e-12
+        # measured 0.97% after 5 frames (both searches)
+        assert 0 < late["tg_l2_velocity"] < 0.014 and abs(solver.diagnostics()["momentum_x"]) < 1e-12
     with pytest.raises(ConfigError, match="n: 500 is not a square number; scene 'taylor_green' on particles"):
         validate({"name": "tg", "algorithm": "sph-grid", "scene": "taylor_green", "n": 500})
 

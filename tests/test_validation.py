@@ -13,7 +13,8 @@ from .helpers import trial_frames
 def cavity(side, **solver):
     cfg = validate({"name": "c", "algorithm": "eulerian", "scene": "cavity", "n": side * side, "dt": 0.05,
                     "solver": {"viscosity": 0.01, "dtype": "float64", "linear_solver": "gauss-seidel",
-                               "ordering": "lexicographic", **solver}})  # Gauss-Seidel unless told
+                               "ordering": "lexicographic", "advection": "linear", **solver}})
+    # Gauss-Seidel and Stam's back-trace unless told: the figures below were measured with them
     return build_solver(cfg, threads=1)
 
 
@@ -45,7 +46,7 @@ def test_the_cavity_converges_towards_ghia_with_the_solves_and_the_grid():
     coarse, rough, fine, finer = steady_error(32, 80), steady_error(64, 5), steady_error(64, 20), steady_error(64, 80)
     assert rough > 2 * fine and fine == pytest.approx(finer, rel=0.02)
     order = np.log2(coarse / finer)
-    assert 0.5 < order < 2.0 and finer < 0.01
+    assert 0.6 < order < 1.05 and finer < 0.0075
 
 
 def test_multigrid_and_warm_starts_bring_the_128_cavity_under_one_percent():
@@ -105,31 +106,38 @@ def test_the_stability_map_says_stable_beyond_the_bound_or_the_failure():
     assert table["c"].startswith("unstable at frame 2")
 
 
-def test_the_dam_break_front_follows_martin_and_moyce_within_five_percent():
-    """Issue 7's target: within 5% RMS for T <= 3 at 40 particles across the column (n = 3200,
-    a column twice as tall as wide, as theirs). The 'auto' artificial viscosity (0.033 m^2/s
-    here) slows the surge to 7.1% RMS; 0.01 m^2/s gives 3.6%."""
-    from fluidsim.metrics import martin_moyce
-
-    cfg = validate({"name": "db", "algorithm": "sph-grid", "scene": "dam_break", "n": 3200, "dt": 0.002,
-                    "solver": {"substeps": "auto", "viscosity": 0.01}})
-    solver = build_solver(cfg, threads=1)
+def _dam_break_rms(**solver) -> float:
+    """The surge front's RMS relative error against Martin & Moyce for T <= 3, 40 particles
+    across the column (n = 3200, a column twice as tall as wide, as theirs), Mueller's SPH."""
     from fluidsim.scenes import SCENES
 
+    cfg = validate({"name": "db", "algorithm": "sph-grid", "scene": "dam_break", "n": 3200, "dt": 0.002,
+                    "solver": {"substeps": "auto", **solver}})
+    solver_ = build_solver(cfg, threads=1)
     metric = SCENES["dam_break"].metrics("sph-grid")
     params = cfg.scene_params_model()
     errors, frame = [], 0
-    data_t, _ = martin_moyce()
     while True:
-        solver.step(cfg.dt)
+        solver_.step(cfg.dt)
         frame += 1
-        values = metric(solver.export(), frame * cfg.dt, params, cfg.solver_params())
+        values = metric(solver_.export(), frame * cfg.dt, params, cfg.solver_params())
         if values["surge_T"] > 3.0:
             break
         if np.isfinite(values["martin_moyce_error"]):
             errors.append(values["martin_moyce_error"])
-    rms = float(np.sqrt(np.mean(np.square(errors))))
-    assert len(errors) > 50 and rms < 0.05, rms
+    assert len(errors) > 50
+    return float(np.sqrt(np.mean(np.square(errors))))
+
+
+def test_the_dam_break_front_rms_at_the_default_viscosity_and_at_0_01():
+    """Issue 7's target, 5% RMS for T <= 3 at 40 particles across: the default ('auto'
+    artificial viscosity, 0.033 m^2/s here) slows the surge to 8.3% RMS, missing it; a laminar
+    viscosity of 0.01 m^2/s gives 4.6% (measured on an AMD EPYC; this docstring once said 7.1%
+    and 3.6%, figures no test held). Both held within 1.2x. (The
+    largest pointwise errors at the defaults are tests/test_figures.py's.)"""
+    default, laminar = _dam_break_rms(), _dam_break_rms(viscosity=0.01)
+    assert 0.083 / 1.2 <= default <= 0.083 * 1.2 and 0.046 / 1.2 <= laminar <= 0.046 * 1.2, (default, laminar)
+    assert laminar < 0.05
 
 
 @pytest.mark.parametrize("algorithm", ["eulerian", "quadtree"])

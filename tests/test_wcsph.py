@@ -24,18 +24,22 @@ def solver_for(scene="dam_break", n=200, dt=0.004, algorithm="sph-grid", scene_p
 
 
 # -- kernels -----------------------------------------------------------------------------------
-def test_wendland_integrates_to_one_and_its_gradient_is_its_derivative():
-    R = 0.37
-    r = np.linspace(0.0, R, 20001)
-    w = np.array([wcsph.wendland(x, R, 7.0 / (math.pi * R ** 2)) for x in r])
+def test_the_solvers_wendland_constants_normalise_it_and_its_gradient_is_its_derivative():
+    """The constants a WCSPH solver computes, by quadrature: W integrates to one; the gradient
+    factor F (grad W = -F r_vec) integrates back to W itself, W(r) = int_r^R F(s) s ds, and has
+    the first moment pi * int F r^3 dr = 1 that makes gradients of linear fields exact."""
+    _, solver = solver_for(n=200)
+    support = solver.h_value
+    r = np.linspace(0.0, support, 40001)
+    w = np.array([wcsph.wendland(x, support, solver.wendland) for x in r])
+    f = np.array([wcsph.wendland_gradient_factor(x, support, solver.wendland_gradient) for x in r])
     assert np.trapezoid(w * 2 * np.pi * r, r) == pytest.approx(1.0, rel=1e-7)
-    coefficient = 140.0 / (math.pi * R ** 4)
-    for x in (0.01, 0.1, 0.2, 0.36):
-        step = 1e-6
-        derivative = (wcsph.wendland(x + step, R, 7.0 / (math.pi * R ** 2))
-                      - wcsph.wendland(x - step, R, 7.0 / (math.pi * R ** 2))) / (2 * step)
-        assert -wcsph.wendland_gradient_factor(x, R, coefficient) * x == pytest.approx(derivative, rel=1e-6)
-    assert wcsph.wendland(R, R, 1.0) == 0 and wcsph.wendland_gradient_factor(R, R, 1.0) == 0
+    assert math.pi * np.trapezoid(f * r ** 3, r) == pytest.approx(1.0, rel=1e-7)
+    integrand = f * r  # W(r) = int_r^R F s ds, by the cumulative trapezoid from the support inwards
+    from_gradient = np.concatenate([np.cumsum(((integrand[1:] + integrand[:-1]) / 2 * np.diff(r))[::-1])[::-1], [0.0]])
+    np.testing.assert_allclose(from_gradient, w, rtol=0, atol=1e-7 * w.max())
+    assert wcsph.wendland(support, support, solver.wendland) == 0
+    assert wcsph.wendland_gradient_factor(support, support, solver.wendland_gradient) == 0
 
 
 def test_tait_and_its_inverse_agree_and_the_internal_energy_grows_as_p_over_rho_squared():
@@ -71,11 +75,13 @@ def test_total_momentum_is_conserved_without_walls_and_gravity():
     assert end["kinetic_energy"] != start["kinetic_energy"]
 
 
-def test_a_hydrostatic_column_stays_at_rest():
+@pytest.mark.parametrize("walls, figure", [("dummy", 0.011), ("dynamic", 0.022)])
+def test_a_hydrostatic_column_stays_at_rest(walls, figure):
     """Issue 15: a column at rest (filling the box's width: 60 x 12 particles) stays at rest for
-    1 s: the pressure at depth d within 2% of rho0 g d below the first support radius, and no
-    particle moves by more than 0.1 h."""
-    cfg, solver = solver_for(n=720, dt=0.01, scene_params={"width": 1.0, "height": 0.2})
+    1 s: the pressure at depth d within docs/config.md's figure (1.1% with dummy walls, the
+    default; 2.2% with dynamic ones; held within 1.2x) of rho0 g d below the first support
+    radius, and no particle moves by more than 0.1 h."""
+    cfg, solver = solver_for(n=720, dt=0.01, scene_params={"width": 1.0, "height": 0.2}, wall_particles=walls)
     start = solver.export()
     for _ in range(100):
         solver.step(cfg.dt)
@@ -87,7 +93,7 @@ def test_a_hydrostatic_column_stays_at_rest():
     deep = depth > solver.h_value
     pressure = solver.p[fluid][deep]
     hydrostatic = solver.params.rest_density * G * depth[deep]
-    assert np.abs(pressure / hydrostatic - 1).max() < 0.02
+    assert figure / 1.2 <= np.abs(pressure / hydrostatic - 1).max() <= 1.2 * figure
     assert solver.diagnostics()["wall_hits"] == 0
 
 
@@ -199,9 +205,28 @@ def test_more_shift_passes_keep_the_vortexs_particles_more_even_and_its_error_lo
     assert out[4][0] < 0.85 * out[1][0] and out[4][1] < 0.8 * out[1][1], out
 
 
-def test_the_time_step_bound_follows_the_formulation():
-    """Tait's sound speed grows as (rho / rho0)^3: a compressed state has a shorter bound."""
-    _, solver = solver_for(n=200)
-    solver.rho[:] = 1.05 * solver.params.rest_density  # at rest: the acoustic bound alone
-    bound = solver.params.cfl * solver.h_value / (solver.sound_speed * 1.05 ** 3)
-    assert solver.dt_limit() == pytest.approx(bound, rel=1e-12)
+def test_the_time_step_bound_is_the_published_one():
+    """The explicit bound of Monaghan (1992) and Morris, Fox & Zhu (1997), with the sound speed
+    from its definition, not from the solver's attributes: c0 = 10 sqrt(2 g H) for a column of
+    height H (the scene's reference speed, as PySPH's dam break), Tait's local sound speed
+    c = c0 (rho / rho0)^((gamma - 1) / 2) with gamma = 7, and
+    dt <= min(0.4 h / (c + |v|max), 0.25 sqrt(h / |a|max), 0.125 h^2 / nu), each bound tested
+    where it is the smallest."""
+    cfg, solver = solver_for(n=200, viscosity=0.0)
+    state = SCENES["dam_break"].initial("sph-grid", cfg.scene_params_model(), cfg.n, cfg.seed)
+    h, height = state["h"], float(state["y"].max())
+    c0 = 10.0 * math.sqrt(2.0 * G * height)
+    assert solver.sound_speed == pytest.approx(c0, rel=1e-12)
+    rho0 = solver.params.rest_density
+    solver.rho[:] = 1.05 * rho0  # compressed: Tait's sound speed grows as (rho / rho0)^3
+    solver.v2[:] = 0.0
+    solver.v2[3] = 2.0 ** 2
+    solver.a2[:] = 0.0
+    acoustic = 0.4 * h / (c0 * 1.05 ** ((7 - 1) / 2) + 2.0)
+    assert solver.dt_limit() == pytest.approx(acoustic, rel=1e-12)
+    solver.a2[5] = 1e7 ** 2  # a violent force: sqrt(h / |a|) decides
+    assert solver.dt_limit() == pytest.approx(0.25 * math.sqrt(h / 1e7), rel=1e-12)
+    _, viscous = solver_for(n=200, viscosity=50.0)  # a syrup: h^2 / nu decides
+    viscous.v2[:] = 0.0
+    viscous.a2[:] = 0.0
+    assert viscous.dt_limit() == pytest.approx(0.125 * h ** 2 / 50.0, rel=1e-12)

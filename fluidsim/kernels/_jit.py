@@ -14,12 +14,15 @@ import types
 import numba
 from numba import njit, prange  # noqa: F401  (prange re-exported for kernels)
 
-from .flags import JIT_FLAGS, PARALLEL_FLAGS, default_cache_dir
+from .flags import EXACT_FLAGS, JIT_FLAGS, PARALLEL_FLAGS, default_cache_dir
 
 if not os.environ.get("NUMBA_CACHE_DIR"):
     numba.config.CACHE_DIR = str(default_cache_dir())
 
 jit = njit(**JIT_FLAGS)
+
+jit_exact = njit(**EXACT_FLAGS)
+"""A helper without FMA contraction (flags.EXACT_FLAGS): it rounds the same in every loop."""
 
 
 def jit_parallel(function):

@@ -15,7 +15,7 @@ the four cells the forward step interpolated, so the maximum principle still hol
 """
 import numpy as np
 
-from ._jit import jit, jit_parallel, prange
+from ._jit import jit, jit_exact, jit_parallel, prange
 from .grid import set_bnd
 from .periodic import wrap_into
 
@@ -55,11 +55,20 @@ def backtrace_weights(x, y, half, upper, one):
     return int(x_floor), int(y_floor), one - s1, s1, one - t1, t1
 
 
+@jit_exact
+def bilinear(d0, j0, i0, s0, s1, t0, t1):
+    """d0 between cells (i0, j0) and (i0 + 1, j0 + 1) with weights s (x) and t (y), rounded as
+    written: each sum here offers two products to fuse, and with contraction LLVM chose by the
+    loop around it, so advect_walls and its threaded row blocks differed by an ulp (flags.EXACT_FLAGS;
+    the cost, measured: docs/testing.md)."""
+    return s0 * (t0 * d0[j0, i0] + t1 * d0[j0 + 1, i0]) + s1 * (t0 * d0[j0, i0 + 1] + t1 * d0[j0 + 1, i0 + 1])
+
+
 @jit
 def sample_back(d0, u, v, j, i, fj, fi, dt0, half, upper, one):
     """d0 bilinearly interpolated at the point cell (i, j)'s centre came from one step ago."""
     i0, j0, s0, s1, t0, t1 = backtrace_weights(fi - dt0 * u[j, i], fj - dt0 * v[j, i], half, upper, one)
-    return s0 * (t0 * d0[j0, i0] + t1 * d0[j0 + 1, i0]) + s1 * (t0 * d0[j0, i0 + 1] + t1 * d0[j0 + 1, i0 + 1])
+    return bilinear(d0, j0, i0, s0, s1, t0, t1)
 
 
 @jit
@@ -67,7 +76,7 @@ def sample_wrapped(d0, u, v, j, i, fj, fi, dt0, half, side, one):
     """sample_back in a periodic box: the traced point wrapped instead of clamped."""
     x, y = wrap_trace(fi - dt0 * u[j, i], fj - dt0 * v[j, i], half, side)
     i0, j0, s0, s1, t0, t1 = backtrace_weights(x, y, half, side + half, one)
-    return s0 * (t0 * d0[j0, i0] + t1 * d0[j0 + 1, i0]) + s1 * (t0 * d0[j0, i0 + 1] + t1 * d0[j0 + 1, i0 + 1])
+    return bilinear(d0, j0, i0, s0, s1, t0, t1)
 
 
 @jit

@@ -25,6 +25,13 @@ JIT_FLAGS = {"cache": True, "fastmath": {"contract"} if CONTRACT else False, "er
 PARALLEL_FLAGS = dict(JIT_FLAGS, parallel=True)
 """Flags of the threaded kernels (``prange`` over independent rows only)."""
 
+EXACT_FLAGS = dict(JIT_FLAGS, fastmath=False)
+"""Flags of the few helpers whose arithmetic must round the same in every loop that inlines them
+(``advection.bilinear``): no FMA contraction. Where an expression offers LLVM two products to
+fuse into one add (``s0 * A + s1 * B``), it picks by the shape of the loop around it, so a serial
+loop and its threaded row blocks rounded the same cell differently (one float32 ulp, on an AMD
+EPYC): without contraction every operation rounds as written, whatever inlines it."""
+
 
 def kernel_sources() -> list[Path]:
     """Every source file compiled kernels may depend on: fluidsim/kernels/**/*.py, then the
@@ -52,7 +59,8 @@ def _cache_tag() -> str:
         digest.update(metadata.version("numba").encode())
     except metadata.PackageNotFoundError:
         pass
-    digest.update(repr(sorted((k, sorted(v) if isinstance(v, set) else v) for k, v in PARALLEL_FLAGS.items())).encode())
+    for flags in (PARALLEL_FLAGS, EXACT_FLAGS):
+        digest.update(repr(sorted((k, sorted(v) if isinstance(v, set) else v) for k, v in flags.items())).encode())
     root = Path(__file__).resolve().parent
     for source in kernel_sources():
         digest.update((str(source.relative_to(root)) if source.is_relative_to(root) else source.name).encode())

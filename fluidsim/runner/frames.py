@@ -56,11 +56,13 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
     events = JitEvents() if jit_on else None
     take = events.take if events else (lambda: (0, 0))
     result = TrialResult()
+    threads_before = None
     if jit_on:
         import numba
 
         from ..kernels._jit import runtime_probe
 
+        threads_before = numba.get_num_threads()
         numba.set_num_threads(threads)
         runtime_probe(np.zeros(1))  # numba's one-off runtime start-up, recorded as init_jit_ms
         if config.flush_subnormals:
@@ -70,9 +72,11 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
         result.init_jit_ns = take()[1]
     try:
         return _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on)
-    finally:
+    finally:  # the process as it was: a caller's (a test's, a notebook's) next run is not changed
         if config.flush_subnormals:
             set_flush(flushed_before)
+        if threads_before is not None:
+            numba.set_num_threads(threads_before)
 
 
 def _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on):
