@@ -22,6 +22,7 @@ SETTINGS = [{"iterations": 10}, {"iterations": 10, "warm_start": True}, {"iterat
             {"linear_solver": "multigrid", "cycles": 1},
             {"linear_solver": "multigrid", "cycles": 1, "warm_start": True},
             {"linear_solver": "multigrid", "cycles": 1, "warm_start": True, "ordering": "red-black"},
+            {"linear_solver": "multigrid", "cycles": 2, "warm_start": True, "ordering": "red-black"},  # config.md's cycles row
             {"linear_solver": "multigrid", "cycles": 1, "warm_start": True, "ordering": "lexicographic",
              "schedule": "wavefront", "advection": "maccormack"},  # the wavefront smoother (issue 16)
             {"linear_solver": "multigrid", "cycles": 1, "warm_start": True, "ordering": "red-black",

@@ -68,10 +68,10 @@ def set_threads(lib, threads: int) -> None:
     lib.stam_set_threads(threads)
 
 
-SAME_ARITHMETIC = {"float64": 1e-13, "float32": 3e-5}
+SAME_ARITHMETIC = {"float64": 2e-14, "float32": 1e-5}
 """The largest relative difference from C after 5 frames that still means "the same operations,
-up to FMA placement" (measured 4e-15 to 6e-15 and 2e-6 to 4e-6); a different algorithm differs
-in the first digits. tests/test_figures.py holds the same bounds."""
+up to FMA placement": about 3x the measured 4e-15 to 6e-15 and 2e-6 to 4e-6; a different
+algorithm differs in the first digits. tests/test_figures.py holds the same bounds."""
 
 
 def check_same_algorithm(lib64, lib32) -> list[dict]:

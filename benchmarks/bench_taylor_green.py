@@ -63,6 +63,7 @@ def main(cc: str = "cc") -> list[dict]:
     sph_cases = [(f"sph-grid, mueller, {side} across{', shifting 0.02' if shifting else ''}", side,
                   {"formulation": "mueller", "shifting": shifting}) for shifting in (0.0, 0.02) for side in (32, 64, 128)]
     sph_cases += [(f"sph-grid, defaults (wcsph), {side} across", side, {}) for side in (32, 64, 128)]
+    sph_cases += [("sph-grid, defaults, 1 shift pass, 128 across", 128, {"shift_passes": 1})]  # config.md's shift_passes row
     for _, algorithm, solver in grid_cases:  # compile outside the timings
         run(algorithm, 16 * 16, GRID_CFL / 16, solver)
     for _, _, solver in sph_cases[-1:] + sph_cases[:1] + sph_cases[3:4]:

@@ -15,6 +15,7 @@ import bench_quadtree  # noqa: E402
 import bench_sph  # noqa: E402
 import bench_taylor_green  # noqa: E402
 import bench_dam_break  # noqa: E402
+import figures  # noqa: E402
 
 BENCHMARKS = {"eulerian": bench_eulerian.main, "quadtree": bench_quadtree.main, "sph": bench_sph.main,
               "cavity": bench_cavity.main, "denormals": bench_denormals.main, "taylor_green": bench_taylor_green.main,
@@ -28,3 +29,5 @@ if __name__ == "__main__":
     for name in args.only or BENCHMARKS:
         print(f"## {name}", flush=True)
         BENCHMARKS[name](args.cc)
+    print("## documented speed figures", flush=True)
+    sys.exit(figures.main([]))  # exit 1 where a README or config.md speed figure regressed 1.5x on its own CPU

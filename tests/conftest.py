@@ -14,14 +14,21 @@ def rng():
 
 
 def _numba_state():
-    """(threads, flushing, cache folder) of this process, read only where numba is loaded: a test
-    of the fast tier imports no numba and compiles nothing, so there is nothing to read."""
+    """(threads, flushing, cache folder) of this process, each None where nothing can have changed
+    it yet, so that reading it starts nothing: numba's thread count before its thread pool exists
+    (reading it would start one), the flush before fpmode's kernel was compiled (reading it would
+    compile one), the cache folder before fluidsim's kernels were imported (that import points it
+    at default_cache_dir() once, by design). The fast tier then starts and compiles nothing."""
     if "numba" not in sys.modules:
-        return None
+        return None, None, None
     import numba
+    from numba.np.ufunc import parallel
 
+    threads = numba.get_num_threads() if parallel._is_initialized else None
     fpmode = sys.modules.get("fluidsim.kernels.fpmode")
-    return numba.get_num_threads(), bool(fpmode and fpmode.flushing()), numba.config.CACHE_DIR
+    flush = fpmode.flushing() if fpmode is not None and fpmode.mxcsr_update.signatures else None
+    cache_dir = numba.config.CACHE_DIR if "fluidsim.kernels._jit" in sys.modules else None
+    return threads, flush, cache_dir
 
 
 def _environment():
@@ -35,25 +42,29 @@ def process_state_restored():
     bits, the environment and numba's cache folder. A test (or ``run_trial``) that changed one
     would change every later test: the 2-thread tests once ran on one thread because an earlier
     file had called ``numba.set_num_threads(1)``. A test that leaves one changed fails, and the
-    state is put back for the next."""
+    state is put back for the next. (Worker threads' FTZ/DAZ bits are not read: that takes a
+    parallel kernel; ``fpmode.set_flush`` sets and clears them all together.)"""
     environ = _environment()
     before = _numba_state()
     yield
     after = _numba_state()
     leaked = []
-    if after is not None:
+    threads, flush, cache_dir = before
+    if after[0] is not None:
         import numba
 
-        threads, flush, cache_dir = before or (numba.config.NUMBA_NUM_THREADS, False, after[2])
+        threads = numba.config.NUMBA_NUM_THREADS if threads is None else threads  # the pool starts with all
         if after[0] != threads:
             leaked.append(f"numba threads {threads} -> {after[0]}")
             numba.set_num_threads(threads)
-        if after[1] != flush:
-            leaked.append(f"flush subnormals {flush} -> {after[1]}")
-            sys.modules["fluidsim.kernels.fpmode"].set_flush(flush)
-        if after[2] != cache_dir:
-            leaked.append(f"numba cache folder {cache_dir} -> {after[2]}")
-            numba.config.CACHE_DIR = cache_dir
+    if after[1] is not None and after[1] != bool(flush):  # before fpmode compiled, nothing flushed
+        leaked.append(f"flush subnormals {bool(flush)} -> {after[1]}")
+        sys.modules["fluidsim.kernels.fpmode"].set_flush(bool(flush))
+    if cache_dir is not None and after[2] != cache_dir:
+        import numba
+
+        leaked.append(f"numba cache folder {cache_dir} -> {after[2]}")
+        numba.config.CACHE_DIR = cache_dir
     now = _environment()
     if now != environ:
         changed = {k for k in set(now) | set(environ) if now.get(k) != environ.get(k)}
@@ -71,16 +82,18 @@ TWO_THREADS = 2
 
 @pytest.fixture
 def two_threads():
-    """Run the test on 2 real numba threads (restored afterwards by process_state_restored), or
-    skip it, saying why, where numba has fewer (a 1-core machine or NUMBA_NUM_THREADS=1)."""
+    """Run the test on 2 real numba threads, or skip it, saying why, where numba has fewer (a
+    1-core machine or NUMBA_NUM_THREADS=1); the count found is put back after the test."""
     import numba
 
     if numba.config.NUMBA_NUM_THREADS < TWO_THREADS:
         pytest.skip(f"needs {TWO_THREADS} numba threads; this process has {numba.config.NUMBA_NUM_THREADS}")
+    found = numba.get_num_threads()
     numba.set_num_threads(TWO_THREADS)
     assert numba.get_num_threads() == TWO_THREADS
     yield TWO_THREADS
     assert numba.get_num_threads() == TWO_THREADS, "the test changed the thread count it claims to run on"
+    numba.set_num_threads(found)
 
 
 def grid_coordinates(side: int) -> np.ndarray:
@@ -130,7 +143,7 @@ compiles a kernel. `make test` runs everything."""
 
 SHARED = {"cold_run": "cold-run", "swept": "report-sweep", "lbm_site": "lbm-plugin", "cavity_errors": "cavity-128"}
 """Fixtures computed once per process (session or module scope, seconds to a minute each): under
-`make test`'s two xdist workers (--dist loadgroup) every test that reads one runs in one group,
+`make test`'s xdist workers (one per core) (--dist loadgroup) every test that reads one runs in one group,
 so the fixture is computed once, not once per worker."""
 
 

@@ -122,10 +122,11 @@ def test_each_cavity_setting_beats_the_one_it_was_chosen_over(cavity_errors):
 
 # -- the Taylor-Green vortex on the uniform grid, 128^2, Re = 100, t = 1 (README, docs/config.md) --
 def grid_vortex_error(**solver) -> float:
-    """The relative L2 velocity error at t = 1 (CFL 0.25 at the peak speed, float64)."""
+    """The relative L2 velocity error at t = 1 (CFL 0.25 at the peak speed; the grids' default
+    float32, which gives float64's figures to 0.2%)."""
     side = 128
     cfg = validate({"name": "tg", "algorithm": "eulerian", "scene": "taylor_green", "n": side * side,
-                    "dt": 0.25 / side, "solver": {"viscosity": 0.01, "dtype": "float64", **solver}})
+                    "dt": 0.25 / side, "solver": {"viscosity": 0.01, **solver}})
     state = build_solver(cfg, threads=1)
     frames = round(1.0 / cfg.dt)
     for _ in range(frames):
@@ -136,18 +137,21 @@ def grid_vortex_error(**solver) -> float:
 
 @pytest.mark.slow
 def test_the_grid_vortex_figures_at_the_defaults_one_cycle():
-    """MacCormack (the default) 1.29% against Stam's back-trace 8.9%, both with the defaults' one
-    V-cycle a solve (tests/test_taylor_green.py holds the 4-cycle figures, 0.89% and 8.5%)."""
+    """MacCormack (the default) 1.29% against Stam's back-trace 8.9%, both at the defaults (one
+    V-cycle a solve); with 4 V-cycles the back-trace gives 8.5% (tests/test_taylor_green.py holds
+    MacCormack's 0.89% there)."""
     mac, linear = grid_vortex_error(), grid_vortex_error(advection="linear")
-    assert _within(mac, 0.0129) and _within(linear, 0.089), (mac, linear)
+    converged = grid_vortex_error(advection="linear", cycles=4)
+    assert _within(mac, 0.0129) and _within(linear, 0.089) and _within(converged, 0.085), (mac, linear, converged)
 
 
 # -- the C build of the essay's frame computes the same arithmetic (README: faster than C) ---------
 def test_the_essays_frame_is_the_c_builds_arithmetic(tmp_path):
-    """benchmarks/c/stam.c (the frame bench_eulerian times against) and fluidsim's essay frame,
-    5 frames from one state at 48^2: the same operations up to FMA placement, so they agree to a
-    few ulps in float64 (measured 4e-15 to 6e-15 relative) and float32 (2e-6 to 4e-6), where a
-    different algorithm would differ in the first digits."""
+    """benchmarks/c/stam.c, built as bench_eulerian builds it (-O3 -march=native), and fluidsim's
+    essay frame, 5 frames from one state at 48^2: the same operations up to FMA placement, so they
+    agree to rounding, measured 4e-15 to 6e-15 relative in float64 and 2e-6 to 4e-6 in float32;
+    the bounds (2e-14, 1e-5; bench_eulerian.SAME_ARITHMETIC) are about 3x that, where a different
+    algorithm differs in the first digits."""
     import ctypes
     import shutil
     import subprocess
@@ -155,9 +159,9 @@ def test_the_essays_frame_is_the_c_builds_arithmetic(tmp_path):
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler (cc) on this machine")
-    for real, bound in (("double", 1e-13), ("float", 3e-5)):
+    for real, bound in (("double", 2e-14), ("float", 1e-5)):
         lib_path = tmp_path / f"libstam_{real}.so"
-        subprocess.run([cc, "-O3", "-fopenmp", "-shared", "-fPIC", f"-Dreal={real}", str(ROOT / "benchmarks" / "c" / "stam.c"),
+        subprocess.run([cc, "-O3", "-march=native", "-fopenmp", "-shared", "-fPIC", f"-Dreal={real}", str(ROOT / "benchmarks" / "c" / "stam.c"),
                         "-o", str(lib_path), "-lm"], check=True)
         lib = ctypes.CDLL(str(lib_path))
         lib.stam_frame.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * 6 + [ctypes.c_double] * 3 + [ctypes.c_int] * 2
@@ -207,9 +211,10 @@ def test_each_particle_vortex_figure_is_what_its_setting_gives(name):
 
 @pytest.mark.slow
 def test_shifting_past_the_default_falls_off_a_cliff():
-    """shifting 0.2 overshoots (the lattice disorders): at least twice the default's error
-    (measured 14.5% against 3.3%), why the default stops at 0.15."""
-    assert particle_vortex_error(shifting=0.2) > 2 * PARTICLE_VORTEX["defaults"][1]
+    """shifting 0.2 overshoots (the lattice disorders): 14.5% (on an Intel Xeon and an AMD EPYC
+    alike), four times the default's 3.3%, why the default stops at 0.15."""
+    error = particle_vortex_error(shifting=0.2)
+    assert _within(error, 0.145) and error > 2 * PARTICLE_VORTEX["defaults"][1], error
 
 
 # -- the dam break against Martin & Moyce (1952), 1 <= T <= 3 (docs/config.md's SPH rows) ---------
@@ -317,3 +322,52 @@ def test_the_spread_criterion_loses_the_plume():
     measured 99% off the uniform run, where the activity criterion is 0.57% off."""
     error = plume_error(1024, criterion="spread")
     assert _within(error, 0.99), error
+
+
+# -- the speed figures: make bench's check of its own run (benchmarks/figures.py) ----------------
+def _bench_figures():
+    import importlib.util
+
+    import sys
+
+    spec = importlib.util.spec_from_file_location("bench_figures", ROOT / "benchmarks" / "figures.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_make_bench_fails_a_speed_figure_that_regressed_on_its_own_cpu(tmp_path):
+    """Speed is never timed here: `make bench` reads each documented speed figure back from its
+    run's tables and exits 1 where one is over 1.5x worse than stated on the CPU that stated it;
+    on another CPU it reports the figure, unjudged. Checked on tables written by hand."""
+    figures = _bench_figures()
+    xeon = figures.XEON
+    for figure in figures.FIGURES:  # every figure names a table some benchmark writes
+        assert figure.table in {"eulerian", "eulerian-threads", "quadtree_plume", "quadtree_random", "cavity",
+                                "taylor_green"}, figure
+
+    def write(ratio_128, speedup):
+        with open(tmp_path / "eulerian.csv", "w") as handle:
+            handle.write("ordering,schedule,side,cold_ratio,cold_ms\n"
+                         f"lexicographic,wavefront,128,{ratio_128},1.0\nlexicographic,plain,128,2.0,2.1\n")
+        with open(tmp_path / "eulerian-threads.csv", "w") as handle:
+            handle.write(f"ordering,side,alternating_speedup\nlexicographic,1024,{speedup}\n")
+
+    def verdicts(cpu):
+        rows, ok = figures.check(tmp_path, cpu)
+        return {r["figure"]: r["verdict"] for r in rows}, ok
+
+    write(0.60, 1.9)  # within 1.5x of 0.53 and of 2.00
+    seen, ok = verdicts(xeon)
+    assert ok and seen["README: the wavefront frame at 128^2, x the C build of the plain loop"] == "holds"
+    assert seen["README: the wavefront on 2 threads at 1024^2, x 1 thread"] == "holds"
+    assert seen["README: the quadtree's plume speed-up at 1024^2 (flushed, cell map)"] == "not in this run"
+    write(0.53 * 1.6, 1.9)  # the frame 1.6x slower than stated: fails on the Xeon
+    seen, ok = verdicts(xeon)
+    assert not ok and seen["README: the wavefront frame at 128^2, x the C build of the plain loop"] == "REGRESSED 1.60x"
+    write(0.53, 2.0 / 1.6)  # the threads' speed-up 1.6x lower
+    assert not verdicts(xeon)[1]
+    seen, ok = verdicts("AMD EPYC 7B13")  # another CPU: the Xeon's figures are not judged; the EPYC's are
+    assert "not judged" in seen["README: the wavefront on 2 threads at 1024^2, x 1 thread"]
+    assert seen["README: the wavefront frame at 128^2, x the C build (issue 30's AMD EPYC)"] == "holds" and ok

@@ -382,6 +382,27 @@ def test_the_cell_map_lookup_changes_no_bit(scene, solver, side):
     assert all(np.array_equal(runs["tree"][k], runs["cell-map"][k]) for k in ("density", "u", "v", "leaves"))
 
 
+@pytest.mark.parametrize("n", [1024, 9216, 16384])
+def test_the_cell_map_lookup_changes_no_bit_on_the_essays_run(n):
+    """docs/config.md's lookup row, at its settings: configs/essay-quadtree.yaml (the random scene,
+    float32, the essay's thresholds, 10 frames) at the essay's N, 96^2 among them (midpoint
+    splits), with the cell map instead of Samet's search: every field and leaf the same bits."""
+    import yaml
+
+    from .conftest import ROOT
+
+    essay = yaml.safe_load((ROOT / "configs" / "essay-quadtree.yaml").read_text())
+    runs = {}
+    for lookup in ("tree", "cell-map"):
+        cfg = validate({**essay, "n": n, "solver": {**essay["solver"], "lookup": lookup}})
+        state = build_solver(cfg, threads=1)
+        for _ in range(cfg.frames):
+            state.step(cfg.dt)
+        runs[lookup] = state.export()
+    assert runs["tree"]["leaves"].shape[0] < n or n == 1024  # it adapted (at 32^2 the essay's thresholds keep all)
+    assert all(np.array_equal(runs["tree"][k], runs["cell-map"][k]) for k in ("density", "u", "v", "leaves"))
+
+
 @pytest.mark.parametrize("scene,solver,fast_kind", [
     ("random", {}, qt.UNIT_FINEST),
     ("plume", {"criterion": "activity", "balance": True}, qt.UNIT_FINEST),

@@ -60,6 +60,7 @@ def test_the_vortex_keeps_zero_momentum_and_no_divergence():
     assert diagnostics["max_divergence"] / 32 / diagnostics["max_speed"] < 1e-3
 
 
+@pytest.mark.slow
 def test_stams_error_falls_with_resolution_and_maccormacks_is_ten_times_smaller():
     """Measured (t = 1, Re = 100, CFL 0.25): Stam's back-trace 26.9%, 15.6%, 8.5% at 32^2, 64^2,
     128^2 (order 0.8-0.9, approaching first); MacCormack 3.5%, 1.8%, 0.9% (order 0.98: the splitting

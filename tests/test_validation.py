@@ -39,6 +39,7 @@ def steady_error(side, iterations):
     return cavity_error(state["u"], state["v"], 100)["ghia_rms"]
 
 
+@pytest.mark.slow
 def test_the_cavity_converges_towards_ghia_with_the_solves_and_the_grid():
     """Unconverged solves add error (5 sweeps); once converged (20 and 80 sweeps agree), what is
     left is the discretisation's, and it falls with the grid at about first order, as expected of
@@ -49,6 +50,7 @@ def test_the_cavity_converges_towards_ghia_with_the_solves_and_the_grid():
     assert 0.6 < order < 1.05 and finer < 0.0075
 
 
+@pytest.mark.slow
 def test_multigrid_and_warm_starts_bring_the_128_cavity_under_one_percent():
     """Issue 7's accuracy target, asserted here; its cost (measured 0.37-0.69x the essay's frame)
     lives in benchmarks/bench_cavity.py."""
@@ -129,6 +131,7 @@ def _dam_break_rms(**solver) -> float:
     return float(np.sqrt(np.mean(np.square(errors))))
 
 
+@pytest.mark.slow
 def test_the_dam_break_front_rms_at_the_default_viscosity_and_at_0_01():
     """Issue 7's target, 5% RMS for T <= 3 at 40 particles across: the default ('auto'
     artificial viscosity, 0.033 m^2/s here) slows the surge to 8.3% RMS, missing it; a laminar

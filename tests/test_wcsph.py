@@ -205,13 +205,17 @@ def test_more_shift_passes_keep_the_vortexs_particles_more_even_and_its_error_lo
     assert out[4][0] < 0.85 * out[1][0] and out[4][1] < 0.8 * out[1][1], out
 
 
-def test_the_time_step_bound_is_the_published_one():
-    """The explicit bound of Monaghan (1992) and Morris, Fox & Zhu (1997), with the sound speed
-    from its definition, not from the solver's attributes: c0 = 10 sqrt(2 g H) for a column of
-    height H (the scene's reference speed, as PySPH's dam break), Tait's local sound speed
-    c = c0 (rho / rho0)^((gamma - 1) / 2) with gamma = 7, and
-    dt <= min(0.4 h / (c + |v|max), 0.25 sqrt(h / |a|max), 0.125 h^2 / nu), each bound tested
-    where it is the smallest."""
+def test_the_time_step_bound_has_the_published_form():
+    """The explicit bound of Morris, Fox & Zhu (1997): an acoustic CFL bound on the local sound
+    speed, a force bound and a viscous one, dt <= min(C h / (c + |v|max), 0.25 sqrt(h / |a|max),
+    0.125 h^2 / nu), each tested where it is the smallest, with the sound speed from its
+    definition rather than the solver's attributes: c0 = 10 sqrt(2 g H) (PySPH's dam break; H the
+    top particle's height, as the scene states it) and Tait's c = c0 (rho / rho0)^((gamma - 1) / 2),
+    gamma = 7. The constants are not Morris's: fluidsim's h is the kernel's support radius R and
+    its Courant number C defaults to 0.4, where Morris write the smoothing length (R / 2 for
+    Wendland C2) with 0.25 (DualSPHysics: 0.2). On Morris's scale fluidsim's bounds are 3.2x
+    (acoustic), 1.4x (force) and 4x (viscous) theirs; where each formulation really goes unstable
+    is measured, not assumed (issue 28)."""
     cfg, solver = solver_for(n=200, viscosity=0.0)
     state = SCENES["dam_break"].initial("sph-grid", cfg.scene_params_model(), cfg.n, cfg.seed)
     h, height = state["h"], float(state["y"].max())

@@ -56,24 +56,24 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
     events = JitEvents() if jit_on else None
     take = events.take if events else (lambda: (0, 0))
     result = TrialResult()
-    threads_before = None
-    if jit_on:
-        import numba
-
-        from ..kernels._jit import runtime_probe
-
-        threads_before = numba.get_num_threads()
-        numba.set_num_threads(threads)
-        runtime_probe(np.zeros(1))  # numba's one-off runtime start-up, recorded as init_jit_ms
-        if config.flush_subnormals:
-            from ..kernels.fpmode import set_flush
-
-            flushed_before = set_flush(True)
-        result.init_jit_ns = take()[1]
+    threads_before = flushed_before = None
     try:
+        if jit_on:
+            import numba
+
+            from ..kernels._jit import runtime_probe
+
+            threads_before = numba.get_num_threads()
+            numba.set_num_threads(threads)
+            runtime_probe(np.zeros(1))  # numba's one-off runtime start-up, recorded as init_jit_ms
+            if config.flush_subnormals:
+                from ..kernels.fpmode import set_flush
+
+                flushed_before = set_flush(True)
+            result.init_jit_ns = take()[1]
         return _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on)
-    finally:  # the process as it was: a caller's (a test's, a notebook's) next run is not changed
-        if config.flush_subnormals:
+    finally:  # the process as it was, whatever raised: a caller's (a test's, a notebook's) next run
+        if flushed_before is not None:
             set_flush(flushed_before)
         if threads_before is not None:
             numba.set_num_threads(threads_before)
