@@ -17,11 +17,13 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
                   help="Time 2D fluid simulations per frame, JIT warm-up included, and report what the data structure costs.")
 
 SetOption = Annotated[Optional[list[str]], typer.Option(
-    "--set", metavar="KEY=VALUE", help="Override a config key, e.g. --set n=4096 --set solver.iterations=20 (repeatable).")]
+    "--set", metavar="KEY=VALUE", help="Override a config key, e.g. --set n=4096 --set solver.iterations=20 (repeatable, each key once: "
+         "a key given twice is refused, not last-wins).")]
 
 
 def _fail(message: str) -> None:
-    typer.echo(f"fluidsim: error: {message}", err=True)
+    for line in str(message).splitlines() or [""]:  # one line a refusal (a sweep names each refused point)
+        typer.echo(f"fluidsim: error: {line}", err=True)
     raise typer.Exit(code=2)
 
 

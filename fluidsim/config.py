@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, ValidationError,
 from .algorithms import GRID_ALGORITHMS, PARAMS, REGISTRY  # noqa: F401  (GRID_ALGORITHMS re-exported)
 from .algorithms import load as load_object  # config.load is this module's config loader
 from .scenes import FAMILY, SCENES
+from .strict import FieldRefusal, StrictModel
 
 JIT_MODES = ("cold", "cached", "warm", "off")
 OBSTACLE_DEFAULTS = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "advection": "linear"}
@@ -36,7 +37,35 @@ class ConfigError(ValueError):
     """Bad input; ``str()`` is one line naming the field and the fix."""
 
 
-class RunConfig(BaseModel):
+class _DuplicateKey(yaml.YAMLError):
+    def __init__(self, key: str, line: int, first: int):
+        super().__init__(f"key {key!r} at line {line} is written twice (first at line {first})")
+        self.key, self.line, self.first = key, line, first
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """YAML's safe loader, refusing a key written twice in one mapping (PyYAML keeps the last
+    silently: `n: 1024` then `n: 4096` ran 4096). Merge keys (`<<: *base`) stay allowed, and a key
+    written beside a merge overrides the merged one, as YAML says."""
+
+    def construct_mapping(self, node, deep=False):
+        if isinstance(node, yaml.MappingNode):
+            seen: dict = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                line = key_node.start_mark.line + 1
+                try:
+                    if key in seen:
+                        raise _DuplicateKey(str(key), line, seen[key])
+                except TypeError:  # an unhashable key: the base loader says so
+                    continue
+                seen[key] = line
+        return super().construct_mapping(node, deep=deep)
+
+
+class RunConfig(StrictModel):
     """One configuration: ``trials`` trials of ``frames`` frames of ``algorithm`` on ``scene``."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -107,6 +136,9 @@ class RunConfig(BaseModel):
 
 
 def _format_error(error: dict, prefix: str, model: type[BaseModel]) -> str:
+    refusal = error.get("ctx", {}).get("error")
+    if isinstance(refusal, FieldRefusal):  # a boolean for a number, or the reverse (fluidsim.strict)
+        return f"{'.'.join(filter(None, [prefix, *map(str, error['loc']), refusal.field]))}: {refusal.why}"
     loc = [str(part) for part in error["loc"]]
     where = ".".join([prefix, *loc] if prefix else loc) or "config"
     if error["type"] == "extra_forbidden":
@@ -172,10 +204,16 @@ def validate(data: dict[str, Any]) -> RunConfig:
 def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]) -> dict[str, Any]:
     """``key=value`` / ``solver.key=value`` overrides on a copy of ``data``; values are YAML."""
     data = dict(data)
+    given: dict[str, str] = {}
     for item in overrides:
         key, sep, text = item.partition("=")
         if not sep or not key.strip():
             raise ConfigError(f"--set: expected key=value (e.g. --set n=4096), got {item!r}")
+        # each key once: a repeat (or a key inside one already set) would silently undo the other
+        for earlier, was in given.items():
+            if key.strip() == earlier or key.strip().startswith(earlier + ".") or earlier.startswith(key.strip() + "."):
+                raise ConfigError(f"--set: {key.strip()} is set by both --set {was} and --set {item}; keep one")
+        given[key.strip()] = item
         try:
             value = yaml.safe_load(text) if text.strip() else None
         except yaml.YAMLError:
@@ -218,7 +256,10 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: holds NUL bytes, so it is not a text file; a config is a YAML text file such as "
                           "configs/essay-eulerian.yaml")
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (a SafeLoader)
+    except _DuplicateKey as exc:
+        raise ConfigError(f"{path}: line {exc.line}: key {exc.key!r} is written twice (first at line {exc.first}); "
+                          "keep one") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

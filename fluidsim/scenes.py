@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, model_validator
 
+from .strict import StrictModel
 from .algorithms import CAPABILITIES, FAMILY  # the registry's live views: each algorithm's family and capabilities
 
 
@@ -32,7 +33,7 @@ def _ordered(model, *keys):
     return model
 
 
-class RandomGridParams(BaseModel):
+class RandomGridParams(StrictModel):
     """The essay's grid scene (section 3.2): every cell's density and velocity drawn uniformly."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -46,7 +47,7 @@ class RandomGridParams(BaseModel):
         return _ordered(self, "density", "velocity")
 
 
-class PlumeParams(BaseModel):
+class PlumeParams(StrictModel):
     """A small source of density and upward velocity in a large, still, empty box: the fluid
     occupies a small part of the domain, where the quadtree refines (the essay's section 5)."""
 
@@ -62,7 +63,7 @@ class PlumeParams(BaseModel):
     sink_radius: FiniteFloat = Field(0.1, gt=0, le=0.5, description="sink radius (fraction of the box)")
 
 
-class CavityParams(BaseModel):
+class CavityParams(StrictModel):
     """The lid-driven cavity: fluid at rest in a closed box with no-slip walls whose top wall
     slides at unit speed (one box length per unit time), so Re = 1 / solver.viscosity. Ghia, Ghia
     & Shin (1982) tabulate Re = 100, 400, 1000, 3200, 5000, 7500 and 10000 (viscosity 0.01 is Re =
@@ -71,7 +72,7 @@ class CavityParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-class TaylorGreenParams(BaseModel):
+class TaylorGreenParams(StrictModel):
     """The Taylor-Green vortex in the periodic unit box: u = U sin(2 pi x) cos(2 pi y), v = -U
     cos(2 pi x) sin(2 pi y), an exact solution of the Navier-Stokes equations that decays as
     exp(-8 pi^2 nu t) with nu = solver.viscosity, so Re = U / nu (box side 1). Every frame is
@@ -82,7 +83,7 @@ class TaylorGreenParams(BaseModel):
     speed: FiniteFloat = Field(1.0, gt=0, description="the vortex's peak speed U (box lengths per unit time)")
 
 
-class CollideGridParams(BaseModel):
+class CollideGridParams(StrictModel):
     """The essay's Figure 1: two square bodies of fluid thrown at each other in a still box (the
     same description as on particles). The density is the fluid, the dye the second body's share
     of it (0 in the first, 1 in the second)."""
@@ -95,7 +96,7 @@ class CollideGridParams(BaseModel):
     density: FiniteFloat = Field(1.0, gt=0, description="density inside the bodies")
 
 
-class BlockParams(BaseModel):
+class BlockParams(StrictModel):
     """Blocks of particles at rest spacing (shared by the particle scenes)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -139,7 +140,7 @@ class ObstacleParams(BlockParams):
         (0.55, 0.5, 0.08), description="the cylinder: centre x, centre y and radius, as fractions of L")
 
 
-class ObstacleGridParams(BaseModel):
+class ObstacleGridParams(StrictModel):
     """Flow past a cylinder in a channel: fluid enters through the west wall at unit speed (one box
     length per unit time; Re = 2 r / viscosity) and leaves through the east wall; the cylinder is
     masked cells; dye is injected in a band at the inlet to show the wake."""
@@ -156,7 +157,7 @@ class ObstacleGridParams(BaseModel):
         return _ordered(self, "dye_band")
 
 
-class RandomParticleParams(BaseModel):
+class RandomParticleParams(StrictModel):
     """The essay's particle scene: N particles at uniform random positions in a box of side L,
     with h = 0.5 L / sqrt(N), so that N particles at spacing h would cover a quarter of the box."""
 
@@ -171,7 +172,7 @@ class RandomParticleParams(BaseModel):
         return _ordered(self, "velocity")
 
 
-class DamBreakParams(BaseModel):
+class DamBreakParams(StrictModel):
     """A block of fluid at rest spacing in the lower-left corner of a box, collapsing under gravity."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

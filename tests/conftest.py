@@ -124,7 +124,8 @@ def worker_env():
 FAST = {
     "test_config.py": ("test_bad_input", "test_missing_file", "test_types_are", "test_a_config_that_is_not",
                        "test_threads_auto", "test_a_scene_an_algorithm_cannot", "test_the_density_spread",
-                       "test_samets_search", "test_a_particle_count"),
+                       "test_samets_search", "test_a_particle_count", "test_merge_keys", "test_a_key_set_twice",
+                       "test_a_sweep_with_refused"),
     "test_memory.py": ("test_a_state_that_cannot_fit",),
     "test_cli.py": ("test_out_folder", "test_a_second_sweep"),
     "test_results.py": ("test_a_file_cut", "test_a_damaged_middle", "test_a_meta_json", "test_one_writer"),

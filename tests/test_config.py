@@ -26,6 +26,25 @@ BAD = {
     "reversed range": (None, {"scene_params": {"density": [5, 1]}}, "scene_params: density: low 5.0 is above high 1.0"),
     "bad jit mode": (None, {"jit": "hot"}, "jit: input should be"),
     "sweep in run": (None, {"sweep": {"n": [1024, 4096]}}, "sweep:"),
+    # strict configs (issue 29): a key written twice, booleans and numbers kept apart, knobs bounded
+    "key written twice": ("name: x\nalgorithm: eulerian\nn: 1024\nframes: 2\nn: 4096\n",
+                          "line 5: key 'n' is written twice (first at line 3); keep one"),
+    "solver key twice": ("name: x\nalgorithm: eulerian\nn: 1024\nsolver:\n  iterations: 5\n  dtype: float64\n"
+                         "  iterations: 20\n", "line 7: key 'iterations' is written twice (first at line 5)"),
+    "boolean size": (None, {"n": True}, "n: true is a boolean where a number belongs"),
+    "boolean dt": (None, {"dt": False}, "dt: false is a boolean where a number belongs"),
+    "boolean sweeps": (None, {"solver": {"iterations": True}}, "solver.iterations: true is a boolean where a number"),
+    "boolean in a range": (None, {"scene_params": {"density": [0.0, True]}}, "scene_params.density: true is a boolean"),
+    "number for a boolean": (None, {"flush_subnormals": 1}, "flush_subnormals: 1 is not a boolean; write true or false"),
+    "text for a boolean": (None, {"solver": {"warm_start": "yes"}}, "solver.warm_start: 'yes' is not a boolean"),
+    "max_level past the finest": (None, {"algorithm": "quadtree", "solver": {"max_level": 60}},
+                                  "solver.max_level: 60 is deeper than a 16^2 tree goes (its one-cell leaves are at "
+                                  "level 4); use 0-4"),
+    "zero tolerance": (None, {"algorithm": "quadtree", "solver": {"velocity_tolerance": 0.0}},
+                       "solver.velocity_tolerance: input should be greater than 0"),
+    "tolerance of one": (None, {"algorithm": "quadtree", "solver": {"density_tolerance": 1.0}},
+                         "solver.density_tolerance: input should be less than 1"),
+    "zero cycles": (None, {"solver": {"cycles": 0}}, "solver.cycles: input should be greater than or equal to 1"),
 }
 
 
@@ -130,3 +149,40 @@ def test_samets_search_is_refused_in_the_periodic_box():
     with pytest.raises(ConfigError, match="solver.lookup: tree .* does not wrap round a periodic box"):
         validate({"name": "tg", "algorithm": "quadtree", "scene": "taylor_green", "n": 1024,
                   "solver": {"lookup": "tree"}})
+
+
+def test_merge_keys_and_jit_off_stay_allowed(tmp_path):
+    """YAML merge keys (`<<: *base`) are no key written twice, and a key beside a merge overrides
+    the merged one; a bare `jit: off` (YAML 1.1's false) still means the JIT mode off."""
+    path = tmp_path / "merge.yaml"
+    path.write_text("name: m\nalgorithm: eulerian\nn: 1024\njit: off\nsolver: &s\n  iterations: 7\n"
+                    "sweep:\n  cases:\n    - solver:\n        <<: *s\n        iterations: 9\n")
+    from fluidsim.runner.plan import expand
+    from fluidsim.config import read_yaml
+
+    points = expand(read_yaml(path))
+    assert [p.solver["iterations"] for p in points] == [9] and points[0].jit == "off"
+
+
+def test_a_key_set_twice_on_the_command_line_is_refused(tmp_path):
+    """--set takes each key once (refusal, not last-wins, as --help says), a key inside one
+    already set included: either order would silently undo the other."""
+    config = write_config(tmp_path)
+    for pair in (("n=1024", "n=4096"), ("solver={iterations: 5}", "solver.iterations=20"),
+                 ("solver.iterations=20", "solver={iterations: 5}")):
+        result = invoke("run", config, "--set", pair[0], "--set", pair[1], "--out", tmp_path / "o", "--no-progress")
+        assert result.exit_code == 2 and len(result.stderr.strip().splitlines()) == 1, result.stderr
+        assert f"is set by both --set {pair[0]} and --set {pair[1]}; keep one" in result.stderr
+    assert not (tmp_path / "o").exists()
+    assert "each key once" in invoke("run", "--help").output
+
+
+def test_a_sweep_with_refused_points_runs_nothing_and_names_each(tmp_path):
+    config = write_config(tmp_path, sweep={"n": [256, 1000, 4096, 999], "solver.iterations": [10, True]})
+    result = invoke("sweep", config, "--out", tmp_path / "o", "--no-progress")
+    assert result.exit_code == 2 and not (tmp_path / "o").exists()
+    lines = result.stderr.strip().splitlines()
+    assert lines[0].startswith("fluidsim: error: ") and lines[0].endswith(": sweep: 6 of 8 points refused, so nothing ran:")
+    assert len(lines) == 7 and all(line.startswith("fluidsim: error: sweep point ") for line in lines[1:]), lines
+    assert sum("is not a square number" in line for line in lines) == 2  # 1000 and 999, with 10 sweeps
+    assert sum("solver.iterations: true is a boolean" in line for line in lines) == 4

@@ -83,6 +83,7 @@ def expand(data: dict[str, Any], overrides: list[str] | tuple[str, ...] = ()) ->
     blocks = _blocks(sweep)
     name = str(data.get("name", "sweep"))
     points: list[RunConfig] = []
+    refused: list[str] = []
     seen: dict[str, int] = {}
     for b, block in enumerate(blocks):
         where = f"sweep[{b}]" if isinstance(sweep, list) else "sweep"
@@ -99,10 +100,15 @@ def expand(data: dict[str, Any], overrides: list[str] | tuple[str, ...] = ()) ->
                 point["name"] += f"-{seen[point['name']]}"
             try:
                 points.append(validate(point))
-            except ConfigError as exc:
+            except ConfigError as exc:  # every point is checked, so that one refusal names them all
                 label = ", ".join(f"{key}={value.get('algorithm', '...') if key == CASES else value}"
                                   for (key, _), value in zip(axes, combo))
-                raise ConfigError(f"sweep point {len(points) + 1} ({label or 'base'}): {exc}") from None
+                refused.append(f"sweep point {len(points) + len(refused) + 1} ({label or 'base'}): {exc}")
+    if refused:  # nothing runs: one line per refused point
+        if len(refused) == 1:
+            raise ConfigError(refused[0])
+        raise ConfigError("\n".join([f"sweep: {len(refused)} of {len(points) + len(refused)} points refused, "
+                                      "so nothing ran:", *refused]))
     return points
 
 

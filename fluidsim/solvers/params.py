@@ -3,10 +3,12 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, field_validator, model_validator
+from pydantic import ConfigDict, Field, FiniteFloat, field_validator, model_validator
+
+from ..strict import StrictModel
 
 
-class StamParams(BaseModel):
+class StamParams(StrictModel):
     """What both grid solvers share: Stam's stable fluids. Each default is the best measured
     setting (docs/config.md, "Defaults"); the essay's own settings are pinned in configs/essay*.yaml."""
 
@@ -46,7 +48,7 @@ class EulerianParams(StamParams):
 
 
 
-class SPHParams(BaseModel):
+class SPHParams(StrictModel):
     """SPH of either formulation; ``auto`` values are derived from the scene so that every N behaves alike."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -129,9 +131,9 @@ class QuadtreeParams(StamParams):
         "activity", description="activity (default, measured): refine where fluid is or moves (the tolerances), "
                                 "coarsen where it is not; spread: the essay's density-spread thresholds")
     density_tolerance: FiniteFloat = Field(
-        1e-2, ge=0, le=1, description="activity: fluid is present where |d| exceeds this fraction of the largest |d|")
+        1e-2, gt=0, lt=1, description="activity: fluid is present where |d| exceeds this fraction of the largest |d|")
     velocity_tolerance: FiniteFloat = Field(
-        1e-3, ge=0, le=1, description="activity: fluid moves where |u| or |v| exceeds this fraction of the largest "
+        1e-3, gt=0, lt=1, description="activity: fluid moves where |u| or |v| exceeds this fraction of the largest "
                                       "(1e-3: the plume's density within 5% of the uniform run's at 1024^2 and 2048^2)")
     balance: bool = Field(True, description="keep face neighbours within one level of each other (2:1 grading; "
                                             "default, as measured on the plume); false: the essay's ungraded tree")
@@ -141,8 +143,9 @@ class QuadtreeParams(StamParams):
                                 "Samet's neighbour finding and the O(log n) point search (the essay's): the same "
                                 "leaves, the same results")
     max_level: int | None = Field(None, ge=0, description="deepest level a leaf may reach, the root being level 0 "
-                                                      "(null: the finest, leaves of one cell; log2(side) for a "
-                                                      "power-of-two side); the tree starts refined to it "
+                                                      "(null: the finest, leaves of one cell: ceil(log2(side)), 5 "
+                                                      "for 32^2, 7 for 96^2 and 112^2; a deeper one is refused); "
+                                                      "the tree starts refined to it "
                                                       "(start: active: where the scene's fields are active)")
     start: Literal["full", "active"] = Field(
         "full", description="the starting tree: full: refined everywhere (to max_level), the essay's; active (with "
@@ -167,14 +170,15 @@ with, so that the difference is the tree's and not the solves' (docs/config.md, 
 
 
 MEASURED_DEFAULTS: dict[tuple[str, str], str] = {
-    ("eulerian", "linear_solver"): "cavity 128^2, Re = 100: one red-black V-cycle, warm, 0.57% from Ghia at 0.53x the "
-                                   "essay's frame cost; the essay's 10 sweeps 11.7%",
-    ("eulerian", "cycles"): "cavity 128^2, Re = 100: 1 cycle 0.57%, 2 cycles 0.555% for 1.8x the time",
-    ("eulerian", "ordering"): "cavity 128^2, Re = 100, multigrid: red-black 0.99 ms and 0.57% against lexicographic "
-                              "1.25 ms and 0.66%",
+    ("eulerian", "linear_solver"): "cavity 128^2, Re = 100, Stam's back-trace: one red-black V-cycle, warm, 0.57% "
+                                   "from Ghia at 0.53x the essay's frame cost; the essay's 10 sweeps 11.7%; at the "
+                                   "defaults (MacCormack) 0.70%",
+    ("eulerian", "cycles"): "cavity 128^2, Re = 100, Stam's back-trace: 1 cycle 0.57%, 2 cycles 0.555% for 1.8x the time",
+    ("eulerian", "ordering"): "cavity 128^2, Re = 100, multigrid, Stam's back-trace: red-black 0.99 ms and 0.57% "
+                              "against lexicographic 1.25 ms and 0.66%",
     ("eulerian", "warm_start"): "cavity 128^2, Re = 100: 10 warm sweeps 4.7% against 11.7% cold, at 0.94x the cost",
-    ("eulerian", "advection"): "Taylor-Green 128^2, Re = 100, t = 1: 0.89% velocity error against Stam's 8.5% "
-                               "(64^2: 1.8% against 15.6%), converged solves",
+    ("eulerian", "advection"): "Taylor-Green 128^2, Re = 100, t = 1, one V-cycle (the default): 1.29% velocity error "
+                               "against Stam's 8.9%; converged solves (4 V-cycles): 0.89% against 8.5%",
     ("eulerian", "schedule"): "the essay's frame: the plain loop's fields bit for bit at 2.1x its speed at 128^2 and "
                               "2.6x at 1024^2 (0.53x and 0.39x the C build)",
     ("quadtree", "criterion"): "plume 1024^2 and 2048^2: density within 0.57% and 4.3% of the uniform run at 4.9x "
@@ -191,20 +195,20 @@ MEASURED_DEFAULTS: dict[tuple[str, str], str] = {
                      "dynamic walls 2.2% and 13.6%",
     ("sph-brute", "artificial_viscosity"): "wcsph dam break at 40 across: alpha 0.01/0.05/0.1/0.2 give 17.2%/14.2%/11.9%/9.9%; "
                            "0.1 tops the range dam-break studies use; 0 beside a laminar viscosity",
-    ("sph-brute", "shifting"): "wcsph Taylor-Green 128 across, 4 passes: 0.05/0.08/0.1/0.12/0.15 give "
-                           "5.2%/4.3%/4.1%/3.8%/3.3%; 0.18 gave 0.6% but 0.2 14.5% (a cliff)",
-    ("sph-brute", "shift_passes"): "wcsph Taylor-Green 128 across, shifting 0.15: 1/2/3/4/6 passes give "
-                               "5.5%/4.5%/4.1%/3.3%/2.6%, 4 at 1.32x the frame of 1",
+    ("sph-brute", "shifting"): "wcsph Taylor-Green 128 across, 4 passes: 0.15 gives 3.3%, 0.2 14.5% (a cliff); the "
+                           "sweep from 0.05 in docs/measurements/sph-formulations.md",
+    ("sph-brute", "shift_passes"): "wcsph Taylor-Green 128 across, shifting 0.15: 1 pass 5.5%, 4 passes 3.3% at 1.32x "
+                               "the frame of 1",
     ("sph-grid", "formulation"): "dam break, largest error over 1 <= T <= 3 at 40/80 across: mueller 10.5%/2.1%, wcsph "
                   "11.9%/13.7%; in a periodic box wcsph (Taylor-Green 128 across: 3.3% against 27%)",
     ("sph-grid", "wall_particles"): "wcsph: a resting column within 1.1% of rho0 g d and the dam break 11.9% at 40 across; "
                      "dynamic walls 2.2% and 13.6%",
     ("sph-grid", "artificial_viscosity"): "wcsph dam break at 40 across: alpha 0.01/0.05/0.1/0.2 give 17.2%/14.2%/11.9%/9.9%; "
                            "0.1 tops the range dam-break studies use; 0 beside a laminar viscosity",
-    ("sph-grid", "shifting"): "wcsph Taylor-Green 128 across, 4 passes: 0.05/0.08/0.1/0.12/0.15 give "
-                           "5.2%/4.3%/4.1%/3.8%/3.3%; 0.18 gave 0.6% but 0.2 14.5% (a cliff)",
-    ("sph-grid", "shift_passes"): "wcsph Taylor-Green 128 across, shifting 0.15: 1/2/3/4/6 passes give "
-                               "5.5%/4.5%/4.1%/3.3%/2.6%, 4 at 1.32x the frame of 1",
+    ("sph-grid", "shifting"): "wcsph Taylor-Green 128 across, 4 passes: 0.15 gives 3.3%, 0.2 14.5% (a cliff); the "
+                           "sweep from 0.05 in docs/measurements/sph-formulations.md",
+    ("sph-grid", "shift_passes"): "wcsph Taylor-Green 128 across, shifting 0.15: 1 pass 5.5%, 4 passes 3.3% at 1.32x "
+                               "the frame of 1",
     ("sph-brute", "density_diffusion"): "wcsph Taylor-Green 128 across: delta 0.05/0.1/0.2 give 3.4%/3.3%/3.4% "
                                        "(0.1 is also Molteni & Colagrossi's and DualSPHysics')",
     ("sph-grid", "density_diffusion"): "wcsph Taylor-Green 128 across: delta 0.05/0.1/0.2 give 3.4%/3.3%/3.4% "
