@@ -99,8 +99,9 @@ def write_tables(tables: dict[str, list[dict]]) -> None:
 
     OUT.mkdir(exist_ok=True)
     for name, rows in tables.items():
+        fields = list(dict.fromkeys(key for row in rows for key in row))  # rows may add columns (C's red-black)
         with open(OUT / f"{name}.csv", "w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+            writer = csv.DictWriter(handle, fieldnames=fields)
             writer.writeheader()
             writer.writerows(rows)
 

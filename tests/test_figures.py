@@ -370,4 +370,4 @@ def test_make_bench_fails_a_speed_figure_that_regressed_on_its_own_cpu(tmp_path)
     assert not verdicts(xeon)[1]
     seen, ok = verdicts("AMD EPYC 7B13")  # another CPU: the Xeon's figures are not judged; the EPYC's are
     assert "not judged" in seen["README: the wavefront on 2 threads at 1024^2, x 1 thread"]
-    assert seen["README: the wavefront frame at 128^2, x the C build (issue 30's AMD EPYC)"] == "holds" and ok
+    assert seen["README: the wavefront frame at 128^2, x the C build (AMD EPYC)"] == "holds" and ok
