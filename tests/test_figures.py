@@ -6,7 +6,6 @@ figure stated (so a 1.5x regression fails), and where the figure compares two se
 order between them is asserted too. Speed figures live in benchmarks/ (`make bench`), never in
 a timed test; docs/testing.md lists which test holds which figure.
 """
-import math
 import re
 
 import numpy as np
