@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .solvers.params import EulerianParams, QuadtreeParams, SPHParams
+from .solvers.params import MEASURED_DEFAULTS, EulerianParams, QuadtreeParams, SPHParams
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,12 @@ class UnknownAlgorithm(ValueError):
     pass
 
 
+ON_MISS: list[Callable[[], object]] = []
+"""Called, in order, when ``get`` meets a name not registered, before it gives up: fluidsim.plugins
+adds its loader (a plugin imported before fluidsim registers then). A hook rather than an import,
+so that this module imports nothing above it (the registry sits below plugins and scenes)."""
+
+
 def register(spec: AlgorithmSpec) -> AlgorithmSpec:
     """Add (or replace) an algorithm."""
     if spec.family not in ("grid", "particles"):
@@ -67,13 +73,19 @@ def register(spec: AlgorithmSpec) -> AlgorithmSpec:
 def get(name: str) -> AlgorithmSpec:
     """The spec of ``name``, or UnknownAlgorithm listing what is registered."""
     if name not in REGISTRY:  # a plugin imported before fluidsim registers now (fluidsim.plugins.PENDING)
-        from .plugins import load as load_plugins
-
-        load_plugins()
+        for hook in ON_MISS:
+            hook()
     try:
         return REGISTRY[name]
     except (KeyError, TypeError):
         raise UnknownAlgorithm(f"unknown algorithm {name!r}; registered: {', '.join(REGISTRY)}") from None
+
+
+def default_origin(algorithm: str, key: str) -> str:
+    """Why ``algorithm``'s ``key`` defaults to what it does: 'measured: ...' (solvers.params'
+    MEASURED_DEFAULTS), or its spec's ``default_origin`` (the essay's, for the essay's four)."""
+    found = MEASURED_DEFAULTS.get((algorithm, key))
+    return f"measured: {found}" if found else REGISTRY[algorithm].default_origin
 
 
 def load(path: str):

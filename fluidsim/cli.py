@@ -257,8 +257,7 @@ def scenes(
     plugins are listed with fluidsim's own, and the plugins last (and any that failed to load).
     """
     from .scenes import FAMILY, SCENES
-    from .algorithms import PARAMS
-    from .solvers.params import default_origin
+    from .algorithms import PARAMS, default_origin
     from .solvers.stages import stage_names
 
     if name is not None and name not in SCENES:

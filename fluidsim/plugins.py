@@ -23,6 +23,8 @@ import sys
 from dataclasses import dataclass
 from importlib import metadata
 
+from . import algorithms
+
 GROUPS = ("fluidsim.algorithms", "fluidsim.scenes")
 
 
@@ -43,8 +45,8 @@ FAILED: list[str] = []
 PENDING: list[tuple[str, object]] = []
 """(group, entry point) whose module was still being imported when fluidsim loaded plugins: a
 script that imports the plugin before fluidsim (``import fluidsim_lbm`` first) starts fluidsim's
-import from inside the plugin's. Each later ``load()`` (config.validate and algorithms.get call
-it) registers them once their module is whole."""
+import from inside the plugin's. Each later ``load()`` (config.validate calls it, algorithms.get
+through its ON_MISS hook) registers them once their module is whole."""
 _state = {"loaded": False}
 
 
@@ -58,14 +60,12 @@ def _items(obj):
 
 def _add(group: str, obj) -> str:
     """Register one spec or scene under a name not yet taken (fluidsim's own included)."""
-    from .algorithms import REGISTRY, AlgorithmSpec, register
-
     if group == "fluidsim.algorithms":
-        if not isinstance(obj, AlgorithmSpec):
+        if not isinstance(obj, algorithms.AlgorithmSpec):
             raise TypeError(f"expected a fluidsim.algorithms.AlgorithmSpec, got {type(obj).__name__}")
-        if obj.name in REGISTRY:  # a run's algorithm must mean one thing: no plugin replaces another's
+        if obj.name in algorithms.REGISTRY:  # a run's algorithm must mean one thing: no plugin replaces another's
             raise ValueError(f"algorithm {obj.name!r} is already registered; give it another name")
-        return register(obj).name
+        return algorithms.register(obj).name
     from .scenes import SCENES, Scene, register_scene
 
     if not isinstance(obj, Scene):
@@ -116,6 +116,9 @@ def load() -> list[Plugin]:
     for group in GROUPS:
         load_entry_points(group, _entry_points(group))
     return LOADED
+
+
+algorithms.ON_MISS.append(load)  # the registry retries PENDING plugins on a miss without importing this module
 
 
 def modules() -> tuple[str, ...]:

@@ -216,12 +216,3 @@ MEASURED_DEFAULTS: dict[tuple[str, str], str] = {
 }
 """(algorithm, parameter) -> the measurement that chose its default; every other default is the
 essay's own setting (or, for SPH, the scaling in fluidsim.scenes). docs/config.md, "Defaults"."""
-
-
-def default_origin(algorithm: str, key: str) -> str:
-    """Why ``algorithm``'s ``key`` defaults to what it does: 'measured: ...', or its spec's
-    ``default_origin`` (the essay's, for the essay's four)."""
-    from ..algorithms import REGISTRY
-
-    found = MEASURED_DEFAULTS.get((algorithm, key))
-    return f"measured: {found}" if found else REGISTRY[algorithm].default_origin
