@@ -45,9 +45,9 @@ def _refusal(value: Any, kinds: set[str]) -> str | None:
         if "number" in kinds and "bool" not in kinds:
             return f"{str(value).lower()} is a boolean where a number belongs; write the number"
         return None
-    if kinds == {"bool"} or kinds == {"bool", "other"} and not isinstance(value, str):
-        if not isinstance(value, bool) and value is not None:
-            return f"{value!r} is not a boolean; write true or false"
+    text_allowed = "other" in kinds and isinstance(value, str)  # e.g. a Literal["auto"] beside the bool
+    if "bool" in kinds and "number" not in kinds and value is not None and not text_allowed:
+        return f"{value!r} is not a boolean; write true or false"
     for kind in kinds:
         if kind.startswith("sequence:") and isinstance(value, (list, tuple)):
             inner = set(kind.removeprefix("sequence:").split(","))
