@@ -92,3 +92,44 @@ def environment_restored():
     finally:
         os.environ.clear()
         os.environ.update(saved)
+
+
+def vortex(side, advection="maccormack", **solver):
+    """The Taylor-Green vortex on the uniform grid at side^2, Re = 100, CFL 0.25 at the peak speed,
+    float64 unless ``solver`` says otherwise: (solver, config)."""
+    from fluidsim.runner.frames import build_solver
+
+    dt = 0.25 / side
+    cfg = validate({"name": "tg", "algorithm": "eulerian", "scene": "taylor_green", "n": side * side, "dt": dt,
+                    "solver": {"viscosity": 0.01, "dtype": "float64", "advection": advection, **solver}})
+    return build_solver(cfg, threads=1), cfg
+
+
+def vortex_error_at_t1(side, advection, **solver) -> dict:
+    """The vortex's metrics (tg_l2_velocity, ...) against the exact solution at t = 1."""
+    from fluidsim.scenes import SCENES
+
+    state, cfg = vortex(side, advection, **solver)
+    frames = round(1.0 / cfg.dt)
+    for _ in range(frames):
+        state.step(cfg.dt)
+    metric = SCENES["taylor_green"].metrics("eulerian")
+    return metric(state.export(), frames * cfg.dt, cfg.scene_params_model(), cfg.solver_params())
+
+
+def dam_break_frames(n: int, dt: float, **solver):
+    """The dam break on linked-cell SPH (substeps: auto unless told): after each frame, its
+    metric row against Martin & Moyce and the solver, for as many frames as the caller takes."""
+    from fluidsim.runner.frames import build_solver
+    from fluidsim.scenes import SCENES
+
+    cfg = validate({"name": "db", "algorithm": "sph-grid", "scene": "dam_break", "n": n, "dt": dt,
+                    "solver": {"substeps": "auto", **solver}})
+    state = build_solver(cfg, threads=1)
+    metric = SCENES["dam_break"].metrics("sph-grid")
+    params, solver_params = cfg.scene_params_model(), cfg.solver_params()
+    frame = 0
+    while True:
+        state.step(dt)
+        frame += 1
+        yield metric(state.export(), frame * dt, params, solver_params), state

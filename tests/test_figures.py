@@ -18,6 +18,7 @@ from fluidsim.runner.frames import build_solver
 from fluidsim.scenes import SCENES
 
 from .conftest import ROOT
+from .helpers import dam_break_frames, vortex_error_at_t1
 
 SLACK = 1.2
 """A re-measured error may exceed its stated figure by at most this factor (rounding across CPUs
@@ -120,18 +121,10 @@ def test_each_cavity_setting_beats_the_one_it_was_chosen_over(cavity_errors):
 
 
 # -- the Taylor-Green vortex on the uniform grid, 128^2, Re = 100, t = 1 (README, docs/config.md) --
-def grid_vortex_error(**solver) -> float:
-    """The relative L2 velocity error at t = 1 (CFL 0.25 at the peak speed; the grids' default
-    float32, which gives float64's figures to 0.2%)."""
-    side = 128
-    cfg = validate({"name": "tg", "algorithm": "eulerian", "scene": "taylor_green", "n": side * side,
-                    "dt": 0.25 / side, "solver": {"viscosity": 0.01, **solver}})
-    state = build_solver(cfg, threads=1)
-    frames = round(1.0 / cfg.dt)
-    for _ in range(frames):
-        state.step(cfg.dt)
-    metric = SCENES["taylor_green"].metrics("eulerian")
-    return metric(state.export(), frames * cfg.dt, cfg.scene_params_model(), cfg.solver_params())["tg_l2_velocity"]
+def grid_vortex_error(advection="maccormack", **solver) -> float:
+    """The relative L2 velocity error at t = 1, 128^2 (helpers.vortex: CFL 0.25 at the peak speed),
+    at the grids' default float32, which gives float64's figures to 0.2%."""
+    return vortex_error_at_t1(128, advection, dtype="float32", **solver)["tg_l2_velocity"]
 
 
 @pytest.mark.slow
@@ -220,17 +213,13 @@ def test_shifting_past_the_default_falls_off_a_cliff():
 def dam_break_front_error(across: int, **solver) -> float:
     """The largest |surge-front error| against Martin & Moyce's larger column over 1 <= T <= 3:
     85 frames of 4 ms, substeps: auto (benchmarks/bench_dam_break.py's runs)."""
+    import itertools
+
     from fluidsim.metrics import trial_summary
 
-    cfg = validate({"name": "db", "algorithm": "sph-grid", "scene": "dam_break", "n": 2 * across * across,
-                    "dt": 0.004, "solver": {"substeps": "auto", **solver}})
-    state = build_solver(cfg, threads=1)
-    metric = SCENES["dam_break"].metrics("sph-grid")
-    params, solver_params = cfg.scene_params_model(), cfg.solver_params()
-    rows = []
-    for frame in range(1, 86):
-        state.step(cfg.dt)
-        rows.append(metric(state.export(), frame * cfg.dt, params, solver_params))
+    rows, state = [], None
+    for row, state in itertools.islice(dam_break_frames(2 * across * across, 0.004, **solver), 85):
+        rows.append(row)
     assert state.is_finite()
     return trial_summary(rows)["martin_moyce_max"]
 

@@ -13,21 +13,7 @@ from fluidsim.scenes import SCENES, Requirements
 from fluidsim.solvers.eulerian import EulerianSolver
 from fluidsim.solvers.params import UNIFORM_AS_QUADTREE, EulerianParams
 
-
-def vortex(side, advection="maccormack", **solver):
-    dt = 0.25 / side  # CFL 0.25 at the peak speed
-    cfg = validate({"name": "tg", "algorithm": "eulerian", "scene": "taylor_green", "n": side * side, "dt": dt,
-                    "solver": {"viscosity": 0.01, "dtype": "float64", "advection": advection, **solver}})
-    return build_solver(cfg, threads=1), cfg
-
-
-def error_at_t1(side, advection, **solver):
-    solver_, cfg = vortex(side, advection, **solver)
-    frames = round(1.0 / cfg.dt)
-    for _ in range(frames):
-        solver_.step(cfg.dt)
-    metric = SCENES["taylor_green"].metrics("eulerian")
-    return metric(solver_.export(), frames * cfg.dt, cfg.scene_params_model(), cfg.solver_params())
+from .helpers import vortex, vortex_error_at_t1
 
 
 def test_a_translated_vortex_gives_the_translated_result():
@@ -66,8 +52,8 @@ def test_stams_error_falls_with_resolution_and_maccormacks_is_ten_times_smaller(
     128^2 (order 0.8-0.9, approaching first); MacCormack 3.5%, 1.8%, 0.9% (order 0.98: the splitting
     of the frame's stages is first order in dt, and dt follows h). Four V-cycles a solve, so the
     solves are converged (one cycle, the default, gives 1.3% at 128^2)."""
-    linear = [error_at_t1(side, "linear", cycles=4)["tg_l2_velocity"] for side in (32, 64)]
-    mac = [error_at_t1(side, "maccormack", cycles=4)["tg_l2_velocity"] for side in (32, 64, 128)]
+    linear = [vortex_error_at_t1(side, "linear", cycles=4)["tg_l2_velocity"] for side in (32, 64)]
+    mac = [vortex_error_at_t1(side, "maccormack", cycles=4)["tg_l2_velocity"] for side in (32, 64, 128)]
     assert linear[1] < linear[0] and math.log2(linear[0] / linear[1]) > 0.7
     assert all(math.log2(a / b) > 0.9 for a, b in zip(mac, mac[1:]))
     assert mac[2] < 0.01  # issue 14's target for the uniform grid at 128^2

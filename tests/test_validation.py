@@ -7,7 +7,7 @@ from fluidsim.config import validate
 from fluidsim.metrics import cavity_error
 from fluidsim.runner.frames import build_solver
 
-from .helpers import trial_frames
+from .helpers import dam_break_frames, trial_frames
 
 
 def cavity(side, **solver):
@@ -111,18 +111,8 @@ def test_the_stability_map_says_stable_beyond_the_bound_or_the_failure():
 def _dam_break_rms(**solver) -> float:
     """The surge front's RMS relative error against Martin & Moyce for T <= 3, 40 particles
     across the column (n = 3200, a column twice as tall as wide, as theirs), Mueller's SPH."""
-    from fluidsim.scenes import SCENES
-
-    cfg = validate({"name": "db", "algorithm": "sph-grid", "scene": "dam_break", "n": 3200, "dt": 0.002,
-                    "solver": {"substeps": "auto", **solver}})
-    solver_ = build_solver(cfg, threads=1)
-    metric = SCENES["dam_break"].metrics("sph-grid")
-    params = cfg.scene_params_model()
-    errors, frame = [], 0
-    while True:
-        solver_.step(cfg.dt)
-        frame += 1
-        values = metric(solver_.export(), frame * cfg.dt, params, cfg.solver_params())
+    errors = []
+    for values, _ in dam_break_frames(3200, 0.002, **solver):
         if values["surge_T"] > 3.0:
             break
         if np.isfinite(values["martin_moyce_error"]):
