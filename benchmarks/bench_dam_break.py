@@ -32,7 +32,7 @@ def accuracy(formulation: str, across: int) -> dict:
     from fluidsim.config import validate
     from fluidsim.metrics import trial_summary
     from fluidsim.runner.frames import build_solver
-    from fluidsim.scenes import SCENES
+    from fluidsim.registry import SCENES
 
     cfg = validate({"name": "db", "algorithm": "sph-grid", "scene": "dam_break", "n": 2 * across * across,
                     "dt": DT, "threads": 1, "solver": {"formulation": formulation, "substeps": "auto"}})

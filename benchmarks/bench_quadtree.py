@@ -77,7 +77,7 @@ def plume_solver(side: int, algorithm: str, **solver):
 
     config = load("plume" if algorithm == "eulerian" else "plume-quadtree")
     config.update(n=side * side)
-    from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
+    from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
 
     same = {} if algorithm != "eulerian" else UNIFORM_AS_QUADTREE  # the reference that matches the tree's run
     config["solver"] = {**config["solver"], **same, **solver}

@@ -30,7 +30,7 @@ SPH_DT = 0.01
 def run(algorithm: str, n: int, dt: float, solver: dict) -> dict:
     from fluidsim.config import validate
     from fluidsim.runner.frames import build_solver
-    from fluidsim.scenes import SCENES
+    from fluidsim.registry import SCENES
 
     cfg = validate({"name": "tg", "algorithm": algorithm, "scene": "taylor_green", "n": n, "dt": dt, "threads": 1,
                     "solver": {"viscosity": 0.01, **solver}})
@@ -49,7 +49,7 @@ def run(algorithm: str, n: int, dt: float, solver: dict) -> dict:
 
 def main(cc: str = "cc") -> list[dict]:
     del cc  # no C baseline: the exact solution is the reference
-    from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
+    from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
 
     grid_cases = [
         ("uniform grid, best: MacCormack, 4 V-cycles", "eulerian", {"advection": "maccormack", "cycles": 4}),

@@ -60,7 +60,7 @@ def _default_out(name: str) -> Path:
 
 def _check_memory(configs) -> None:
     """ConfigError where a run's estimated state cannot fit in the memory available (fluidsim.memory)."""
-    from .config import ConfigError
+    from .strict import ConfigError
     from .memory import memory_problem
 
     problem = memory_problem(configs)
@@ -98,10 +98,11 @@ def run(
     progress: Progress = True,
 ) -> None:
     """Run T trials of F frames of one configuration, each trial in a fresh process."""
-    from .config import ConfigError, load
+    from .config import load_config
+    from .strict import ConfigError
 
     try:
-        cfg = load(config, set_ or [])
+        cfg = load_config(config, set_ or [])
         if cfg.sweep:
             raise ConfigError(f"{config}: sweep: `fluidsim run` takes one configuration; remove the sweep: block, "
                               "pick one value with --set, or use `fluidsim sweep`")
@@ -120,7 +121,8 @@ def run(
     out = out or _default_out(cfg.name)
     _check_out(out)
     from .results import ResultsError
-    from .runner.sweep import LocalExecutor, run_plan
+    from .runner.executors import LocalExecutor
+    from .runner.sweep import run_plan
 
     err, stdout = _consoles()
     executor = LocalExecutor(restart=str(restart.resolve()) if restart else None,
@@ -136,7 +138,7 @@ def run(
 
 
 def _check_restart(path: Path, cfg) -> None:
-    from .config import ConfigError
+    from .strict import ConfigError
     from .results import load_checkpoint
 
     if not path.is_file():
@@ -178,8 +180,11 @@ def sweep(
     Finished trials are appended as they end, so a killed sweep loses only the trial in flight:
     continue it with --resume DIR. --set KEY=VALUE on a swept key fixes that key.
     """
-    from .config import ConfigError, read_yaml, validate
-    from .runner.sweep import check_reference, expand, make_executor, reference_of, run_plan, select
+    from .config import read_yaml, validate
+    from .strict import ConfigError
+    from .runner.executors import make_executor
+    from .runner.plan import check_reference, expand, reference_of, select
+    from .runner.sweep import run_plan
 
     try:
         points, source, reference = None, {}, None
@@ -256,9 +261,7 @@ def scenes(
     the essay's setting, or the measurement that chose it. Algorithms and scenes of installed
     plugins are listed with fluidsim's own, and the plugins last (and any that failed to load).
     """
-    from .scenes import FAMILY, SCENES
-    from .algorithms import PARAMS, default_origin
-    from .solvers.stages import stage_names
+    from .registry import FAMILY, PARAMS, SCENES, default_origin, stage_names
 
     if name is not None and name not in SCENES:
         _fail(f"scene: unknown scene {name!r}; choose one of {', '.join(SCENES)}")
@@ -312,11 +315,12 @@ def render(
 
     The solver runs untimed in this process; nothing here is a measurement.
     """
-    from .config import ConfigError, load
+    from .config import load_config
+    from .strict import ConfigError
     from .render import RenderError, parse_frames
 
     try:
-        cfg = load(config, set_ or [])
+        cfg = load_config(config, set_ or [])
         if cfg.sweep:
             raise ConfigError(f"{config}: sweep: render takes one configuration; pick one value with --set")
         wanted = parse_frames(frames if frames is not None else str(cfg.frames))

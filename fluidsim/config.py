@@ -14,27 +14,14 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, ValidationError, field_validator
 
-from .algorithms import GRID_ALGORITHMS, PARAMS, REGISTRY  # noqa: F401  (GRID_ALGORITHMS re-exported)
-from .algorithms import load as load_object  # config.load is this module's config loader
-from .scenes import FAMILY, SCENES
-from .strict import FieldRefusal, StrictModel
+from .registry import ALGORITHMS, FAMILY, GRID_ALGORITHMS, PARAMS, SCENES
+from .strict import ConfigError, FieldRefusal, StrictModel
 
 JIT_MODES = ("cold", "cached", "warm", "off")
-OBSTACLE_DEFAULTS = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "advection": "linear"}
-"""What the uniform grid's defaults become on a scene with obstacles, which the masked kernels
-model with lexicographic Gauss-Seidel only (a value set in the config is kept, and refused)."""
-PERIODIC_PARTICLE_DEFAULTS = {"formulation": "wcsph"}
-"""What the SPH defaults become in a periodic box (taylor_green), where WCSPH is the measured best
-(docs/config.md, "Defaults"); a value set in the config is kept."""
-
 
 MAX_CONFIG_BYTES = 256 * 1024
 """A config is a few hundred bytes of YAML (the essay's whole sweep: 1.8 KiB); a larger file is
 refused before it is parsed (a YAML file can expand without bound through aliases)."""
-
-
-class ConfigError(ValueError):
-    """Bad input; ``str()`` is one line naming the field and the fix."""
 
 
 class _DuplicateKey(yaml.YAMLError):
@@ -73,7 +60,7 @@ class RunConfig(StrictModel):
     name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]*$", description="run name; also the default results folder")
     algorithm: str = Field(description="a registered algorithm (fluidsim.algorithms: eulerian, quadtree, sph-brute, "
                                         "sph-grid, and any a plugin adds)")
-    scene: str = Field("random", description="a registered scene (fluidsim.scenes.SCENES)")
+    scene: str = Field("random", description="a registered scene (fluidsim.registry.SCENES)")
     n: int = Field(gt=0, description="fluid parcels: grid cells (a square number) or particles")
     frames: int = Field(10, ge=1, description="frames per trial (essay: 10)")
     trials: int = Field(3, ge=1, description="trials, each in a fresh process (essay: 3)")
@@ -100,11 +87,7 @@ class RunConfig(StrictModel):
     def _registered(cls, value: str, info) -> str:
         """A registered algorithm or scene; the error lists them (a validator, not a Literal: a
         plugin adds names)."""
-        names = REGISTRY if info.field_name == "algorithm" else SCENES
-        if value not in names:  # a plugin imported before fluidsim registers now (fluidsim.plugins.PENDING)
-            from .plugins import load as load_plugins
-
-            load_plugins()
+        names = ALGORITHMS if info.field_name == "algorithm" else SCENES
         if value not in names:
             raise ValueError(f"{value!r} is not a registered {info.field_name}; choose one of {', '.join(names)}")
         return value
@@ -184,9 +167,9 @@ def validate(data: dict[str, Any]) -> RunConfig:
     if refusal:
         raise ConfigError(f"scene: {refusal}")
     requires = scene_def.requires(config.algorithm, scene)
-    rules = REGISTRY[config.algorithm].rules
-    if rules:  # the algorithm's own defaults and refusals for this scene (fluidsim.solvers.rules)
-        solver = load_object(rules)(config, solver, requires)
+    rules = ALGORITHMS[config.algorithm].rules
+    if rules:  # the algorithm's own defaults and refusals for this scene (its home's rules module)
+        solver = rules(config, solver, requires)
     if config.flush_subnormals and config.jit == "off":
         raise ConfigError("flush_subnormals: the flush is set by a compiled kernel; use jit: cold, cached or warm")
     if config.flush_subnormals and platform.machine().lower() not in ("x86_64", "amd64"):
@@ -273,7 +256,7 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def load(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> RunConfig:
+def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> RunConfig:
     """Read, override and validate a config file; every failure is a one-line ConfigError."""
     data = apply_overrides(read_yaml(path), overrides)
     try:

@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 
 # Upper estimates per parcel at float64 are each algorithm's ``bytes_per_parcel`` in the
-# registry (fluidsim.algorithms: 64, 800, 400 and 700; measured at the essay's settings: 25 and
+# registry (fluidsim/algorithms/*/__init__.py: 64, 800, 400 and 700; measured at the essay's settings: 25 and
 # 290-350 bytes at float32, 168 and 288 at float64).
 PROCESS_OVERHEAD = 512 * 2 ** 20
 """A trial process before its state: Python, numpy, numba and LLVM (peak RSS 190-270 MB)."""
@@ -21,9 +21,9 @@ PROCESS_OVERHEAD = 512 * 2 ** 20
 
 def estimate_bytes(algorithm: str, n: int, dtype: str = "float64") -> int:
     """Bytes a trial of ``algorithm`` with ``n`` parcels needs, process included (an upper estimate)."""
-    from .algorithms import REGISTRY
+    from .registry import get
 
-    spec = REGISTRY[algorithm]  # a validated config's: registered
+    spec = get(algorithm)  # a validated config's: registered
     per = spec.bytes_per_parcel
     if dtype == "float32" and spec.family == "grid":
         per //= 2

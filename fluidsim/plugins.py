@@ -1,36 +1,42 @@
-"""Algorithms and scenes from packages installed beside fluidsim (numba-free).
+"""The plugin loader: every algorithm and scene, fluidsim's own and those of packages installed
+beside it, read from entry points into the registry (fluidsim/registry.py). Numba-free.
 
-A package adds them through entry points in its pyproject.toml::
+A package adds them the way fluidsim adds its own (fluidsim's pyproject.toml)::
 
     [project.entry-points."fluidsim.algorithms"]
-    lbm = "fluidsim_lbm:ALGORITHM"        # an AlgorithmSpec
+    lbm = "fluidsim_lbm:ALGORITHM"        # a fluidsim.registry.AlgorithmSpec
 
     [project.entry-points."fluidsim.scenes"]
-    shear_wave = "fluidsim_lbm.scenes:SCENE"   # a Scene
+    shear_wave = "fluidsim_lbm.scenes:SCENE"   # a fluidsim.registry.Scene
 
 An entry point may name a spec or scene, an iterable of them, or a function of no arguments
-returning either. ``import fluidsim`` loads them all once (fluidsim/__init__.py), so the CLI, the
-fresh process of every trial and every dask worker see the same registry. The module an entry
-point names must not import numba or fluidsim's kernels: the parent of ``run`` and ``sweep``
-never compiles, and the kernel cache tag (fluidsim.kernels.flags) is computed from the registry
-as it stands once plugins are loaded. A plugin that fails to load is named on stderr and left
-out; fluidsim itself goes on. ``FLUIDSIM_PLUGINS=0`` loads none (a run then records none).
+returning either. fluidsim's own load first, in the order of their names, and keep their names:
+a plugin that claims one is refused. The registry calls ``load_plugins`` once, on its first read,
+so the CLI, the fresh process of every trial and every dask worker see the same registry. The
+module an entry point names must not import numba or fluidsim's kernels: the parent of ``run``
+and ``sweep`` never compiles. A plugin that fails to load is named on stderr and left out;
+fluidsim itself goes on. ``FLUIDSIM_PLUGINS=0`` loads none but fluidsim's own (a run then records
+no plugin).
 """
 from __future__ import annotations
 
+import dataclasses
+import importlib
 import os
 import sys
 from dataclasses import dataclass
 from importlib import metadata
 
-from . import algorithms
+from . import registry
 
 GROUPS = ("fluidsim.algorithms", "fluidsim.scenes")
+OWN = "fluidsim"
+"""The top-level module of fluidsim's own entry points' values."""
 
 
 @dataclass(frozen=True)
 class Plugin:
-    """One entry point that was loaded: what it added, and the distribution it came from."""
+    """One third-party entry point that was loaded: what it added, and the distribution it came from."""
 
     group: str
     entry_point: str
@@ -42,12 +48,10 @@ class Plugin:
 
 LOADED: list[Plugin] = []
 FAILED: list[str] = []
-PENDING: list[tuple[str, object]] = []
-"""(group, entry point) whose module was still being imported when fluidsim loaded plugins: a
-script that imports the plugin before fluidsim (``import fluidsim_lbm`` first) starts fluidsim's
-import from inside the plugin's. Each later ``load()`` (config.validate calls it, algorithms.get
-through its ON_MISS hook) registers them once their module is whole."""
-_state = {"loaded": False}
+
+
+class NotInstalled(RuntimeError):
+    """fluidsim's own entry points are missing: the package was not installed (or installed before them)."""
 
 
 def _items(obj):
@@ -58,36 +62,38 @@ def _items(obj):
     return [obj]
 
 
+def _resolved(path):
+    """The object at "module:attribute" (a spec's stages or rules given as a path), or ``path``
+    itself where it is already an object."""
+    if not isinstance(path, str):
+        return path
+    module, _, attribute = path.partition(":")
+    return getattr(importlib.import_module(module), attribute)
+
+
 def _add(group: str, obj) -> str:
     """Register one spec or scene under a name not yet taken (fluidsim's own included)."""
     if group == "fluidsim.algorithms":
-        if not isinstance(obj, algorithms.AlgorithmSpec):
-            raise TypeError(f"expected a fluidsim.algorithms.AlgorithmSpec, got {type(obj).__name__}")
-        if obj.name in algorithms.REGISTRY:  # a run's algorithm must mean one thing: no plugin replaces another's
-            raise ValueError(f"algorithm {obj.name!r} is already registered; give it another name")
-        return algorithms.register(obj).name
-    from .scenes import SCENES, Scene, register_scene
-
-    if not isinstance(obj, Scene):
-        raise TypeError(f"expected a fluidsim.scenes.Scene, got {type(obj).__name__}")
-    if obj.name in SCENES:
-        raise ValueError(f"scene {obj.name!r} is already registered; give it another name")
-    return register_scene(obj).name
+        if isinstance(obj, registry.AlgorithmSpec) and (isinstance(obj.stages, str) or isinstance(obj.rules, str)):
+            obj = dataclasses.replace(obj, stages=_resolved(obj.stages), rules=_resolved(obj.rules))
+        return registry.register(obj).name
+    return registry.register_scene(obj).name
 
 
-def _entry_points(group: str):
-    return sorted(metadata.entry_points(group=group), key=lambda ep: ep.name)
+def _own(ep) -> bool:
+    return ep.value.partition(":")[0].strip().split(".")[0] == OWN
 
 
-def load_entry_points(group: str, entry_points) -> list[Plugin]:
-    """Register what each of ``entry_points`` (of ``group``) names; a failure is named on
+def entry_points(group: str, own: bool) -> list:
+    """The entry points of ``group``: fluidsim's own (``own``) or the others, in the order of their names."""
+    return sorted((ep for ep in metadata.entry_points(group=group) if _own(ep) == own), key=lambda ep: ep.name)
+
+
+def load_entry_points(group: str, found) -> list[Plugin]:
+    """Register what each entry point of ``found`` (of ``group``) names; a failure is named on
     stderr, kept in FAILED, and skipped. Returns the plugins loaded by this call."""
     loaded = []
-    for ep in entry_points:
-        module = sys.modules.get(ep.value.partition(":")[0].strip())
-        if module is not None and getattr(getattr(module, "__spec__", None), "_initializing", False):
-            PENDING.append((group, ep))  # its import is under way: register it on a later load()
-            continue
+    for ep in found:
         dist = getattr(ep, "dist", None)
         try:
             added = tuple(_add(group, obj) for obj in _items(ep.load()))
@@ -102,23 +108,27 @@ def load_entry_points(group: str, entry_points) -> list[Plugin]:
     return loaded
 
 
-def load() -> list[Plugin]:
-    """Load every installed plugin once; later calls register only those still PENDING."""
-    if os.environ.get("FLUIDSIM_PLUGINS", "1") == "0":
-        return LOADED
-    if _state["loaded"]:  # one pass: an entry point still importing goes back on PENDING
-        waiting = PENDING[:]
-        PENDING.clear()
-        for group, ep in waiting:
-            load_entry_points(group, [ep])
-        return LOADED
-    _state["loaded"] = True
+def load_own() -> None:
+    """Register fluidsim's own algorithms and scenes from its entry points (an error of theirs is
+    fluidsim's and raises)."""
     for group in GROUPS:
-        load_entry_points(group, _entry_points(group))
+        found = entry_points(group, own=True)
+        if not found:
+            raise NotInstalled(f"fluidsim's own {group} entry points are not installed; install fluidsim "
+                               "(`pip install -e .` in its checkout, or `make install`)")
+        for ep in found:
+            for obj in _items(ep.load()):
+                _add(group, obj)
+
+
+def load_plugins() -> list[Plugin]:
+    """fluidsim's own algorithms and scenes, then every installed plugin's (unless
+    FLUIDSIM_PLUGINS=0). The registry calls it once, on its first read."""
+    load_own()
+    if os.environ.get("FLUIDSIM_PLUGINS", "1") != "0":
+        for group in GROUPS:
+            load_entry_points(group, entry_points(group, own=False))
     return LOADED
-
-
-algorithms.ON_MISS.append(load)  # the registry retries PENDING plugins on a miss without importing this module
 
 
 def modules() -> tuple[str, ...]:

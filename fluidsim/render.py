@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from .config import RunConfig
+from .registry import FAMILY
 from .results import atomic_write_bytes
-from .scenes import FAMILY
 
 
 class RenderError(ValueError):

@@ -1,4 +1,5 @@
-"""Registered scenes: the initial state of a run and what the scene requires.
+"""fluidsim's own scenes: the initial state of a run and what the scene requires (the Scene,
+Variant and Requirements types are the registry's, fluidsim/registry.py).
 
 A scene turns (its validated parameters, the parcel count n, a seeded generator) into the
 initial state of one algorithm family: fields for the grid solver, particles for SPH. Every
@@ -15,14 +16,12 @@ resolution grows.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, model_validator
 
+from .registry import Requirements, Scene, Variant
 from .strict import StrictModel
-from .algorithms import CAPABILITIES, FAMILY  # the registry's live views: each algorithm's family and capabilities
 
 
 def _ordered(model, *keys):
@@ -434,145 +433,32 @@ def _dam_break(params: DamBreakParams, n: int, rng: np.random.Generator) -> dict
     }
 
 
-@dataclass(frozen=True)
-class Requirements:
-    """What a scene needs a solver to model. Each solver builds its frame from this and its own
-    parameters (zero viscosity or diffusion: no diffusion solve), never more (``fluidsim scenes``)."""
-
-    density: bool = True
-    """a density (dye) field carried by the flow: else no density stages"""
-    sources: bool = False
-    """density or momentum added inside a region every frame (Stam's add_source)"""
-    gravity: bool = False
-    """a body force on every parcel"""
-    buoyancy: bool = False
-    """an upward force on the fluid in proportion to its density (grids)"""
-    sinks: bool = False
-    """density removed inside a region every frame (grids)"""
-    lid: bool = False
-    """a moving lid (the top wall slides at unit speed) and no-slip walls"""
-    inflow: bool = False
-    """a channel: fluid flows in at unit speed through the west wall and out through the east"""
-    free_surface: bool = False
-    """fluid with empty space around it (particles only)"""
-    two_fluids: bool = False
-    """two fluids told apart (grids: a second dye, the second fluid's share of the density;
-    particles: a fluid id per particle)"""
-    periodic: bool = False
-    """a periodic box: what leaves one side enters through the opposite one (no walls)"""
-    obstacles: tuple[tuple[float, float, float], ...] = ()
-    """solid circles (x, y, radius) the fluid flows around (particles: collisions with the shape)"""
-
-    def words(self) -> list[str]:
-        return [name.replace("_", " ") for name, value in self.__dict__.items() if value]
-
-
-
-
-@dataclass(frozen=True)
-class Variant:
-    """A scene on one algorithm family: its parameters, initial state and requirements."""
-
-    params: type[BaseModel]
-    initial: Callable[[BaseModel, int, np.random.Generator], dict]
-    requires: Callable[[BaseModel], Requirements]
-    metrics: Callable[[dict, float, BaseModel, BaseModel], dict] | None = None
-    """errors of an exported state (at simulated time t, with the scene's and the solver's
-    parameters) against published data or an exact solution (recorded per frame, untimed); {}
-    where no reference matches the run"""
-    profiles: Callable[[dict, BaseModel, BaseModel], list[dict]] | None = None
-    """the final state's profiles beside the published data they are checked against, as rows
-    (profile, position, value, published): written to profiles.csv, plotted by the report"""
-    validation: Callable[[BaseModel, BaseModel], str] | None = None
-    """one line naming what the metrics compare with for these scene and solver parameters,
-    starting with 'none:' where nothing matches the run (then no metric is recorded)"""
-    error: str | None = None
-    """the metric (a key ``metrics`` returns) that is the run's error against its reference, the
-    lower the better: the report's speed-against-accuracy tables read its last frame"""
-
-
-@dataclass(frozen=True)
-class Scene:
-    """A scene: per algorithm family its parameters, initial state and requirements."""
-
-    name: str
-    description: str
-    variants: dict[str, Variant]
-
-    def algorithms(self) -> list[str]:
-        return [a for a in FAMILY if self._why_not(a) is None]
-
-    def _why_not(self, algorithm: str, params: BaseModel | None = None) -> str | None:
-        """None if ``algorithm`` can run this scene (with ``params``), else the reason."""
-        family = FAMILY[algorithm]
-        variants = [self.variants[family]] if family in self.variants else list(self.variants.values())
-        needs = set()
-        for variant in variants:
-            chosen = params if params is not None and family in self.variants else variant.params()
-            needs |= {name for name, value in variant.requires(chosen).__dict__.items() if value}
-        missing = sorted(w.replace("_", " ") for w in needs if w not in CAPABILITIES[algorithm])
-        if missing:
-            return f"it needs {', '.join(missing)}, which {algorithm} does not model"
-        return None if family in self.variants else f"it has no {family} form"
-
-    def refusal(self, algorithm: str, params: BaseModel | None = None) -> str:
-        """Why ``algorithm`` cannot run this scene (one line), or '' if it can."""
-        why = self._why_not(algorithm, params)
-        if why is None:
-            return ""
-        return f"scene {self.name!r} cannot run on {algorithm!r}: {why}; it runs on: {', '.join(self.algorithms())}"
-
-    def params_model(self, algorithm: str) -> type[BaseModel]:
-        return self.variants[FAMILY[algorithm]].params
-
-    def requires(self, algorithm: str, params: BaseModel) -> Requirements:
-        return self.variants[FAMILY[algorithm]].requires(params)
-
-    def metrics(self, algorithm: str):
-        """The scene's validation metrics on ``algorithm``'s exported state, or None."""
-        return self.variants[FAMILY[algorithm]].metrics
-
-    def profiles(self, algorithm: str):
-        """The scene's final-state profiles against published data on ``algorithm``, or None."""
-        return self.variants[FAMILY[algorithm]].profiles
-
-    def validation(self, algorithm: str, params: BaseModel, solver: BaseModel) -> str:
-        """What this run's metrics compare with ('none: ...' where no reference matches it), or ''
-        where the scene has no validation."""
-        check = self.variants[FAMILY[algorithm]].validation
-        return check(params, solver) if check is not None else ""
-
-    def initial(self, algorithm: str, params: BaseModel, n: int, seed: int) -> dict:
-        """Initial state of this scene for ``algorithm`` with ``n`` parcels."""
-        return self.variants[FAMILY[algorithm]].initial(params, n, np.random.default_rng(seed))
-
-
 def _gravity(params) -> Requirements:
     return Requirements(density=False, gravity=any(params.gravity))
 
 
-SCENES: dict[str, Scene] = {
-    "random": Scene(
+BUILTIN: tuple[Scene, ...] = (
+    Scene(
         name="random",
         description="the essay's scene: uniform random density and velocity per cell, or random particles",
         variants={"grid": Variant(RandomGridParams, _random_grid, lambda p: Requirements()),
                   "particles": Variant(RandomParticleParams, _random_particles, _gravity)},
     ),
-    "plume": Scene(
+    Scene(
         name="plume",
         description="a small density and velocity source in a large, mostly empty box",
         variants={"grid": Variant(PlumeParams, _plume_grid,
                                   lambda p: Requirements(sources=p.density_rate != 0 or p.lift != 0, buoyancy=p.buoyancy > 0,
                                          sinks=p.sink_rate > 0))},
     ),
-    "cavity": Scene(
+    Scene(
         name="cavity",
         description="the lid-driven cavity: a closed box whose top wall slides at unit speed (Re = 1/viscosity)",
         variants={"grid": Variant(CavityParams, _cavity_grid, lambda p: Requirements(density=False, lid=True),
                                   metrics=_cavity_metrics, profiles=_cavity_profiles,
                                   validation=_cavity_validation, error="ghia_rms")},
     ),
-    "taylor_green": Scene(
+    Scene(
         name="taylor_green",
         description="the decaying Taylor-Green vortex in a periodic box, against its exact solution (Re = U/viscosity)",
         variants={"grid": Variant(TaylorGreenParams, _taylor_green_grid,
@@ -584,7 +470,7 @@ SCENES: dict[str, Scene] = {
                                        metrics=_taylor_green_metrics, validation=_taylor_green_validation,
                                        error="tg_l2_velocity")},
     ),
-    "collide": Scene(
+    Scene(
         name="collide",
         description="two bodies of fluid thrown at each other (the essay's Figure 1); two fluids told apart",
         variants={"grid": Variant(CollideGridParams, _collide_grid, lambda p: Requirements(two_fluids=True)),
@@ -592,7 +478,7 @@ SCENES: dict[str, Scene] = {
                                        lambda p: Requirements(density=False, gravity=any(p.gravity), free_surface=True,
                                                               two_fluids=True))},
     ),
-    "obstacle": Scene(
+    Scene(
         name="obstacle",
         description="flow past a cylinder: a channel (grids) or a block of fluid moving right (particles)",
         variants={"grid": Variant(ObstacleGridParams, _obstacle_grid,
@@ -601,32 +487,20 @@ SCENES: dict[str, Scene] = {
                                        lambda p: Requirements(density=False, gravity=any(p.gravity), free_surface=True,
                                                               obstacles=(p.cylinder,)))},
     ),
-    "drop": Scene(
+    Scene(
         name="drop",
         description="a block of fluid let go in the air, falling and splashing on the floor (Figures 7-9)",
         variants={"particles": Variant(DropParams, _drop,
                                        lambda p: Requirements(density=False, gravity=any(p.gravity), free_surface=True))},
     ),
-    "dam_break": Scene(
+    Scene(
         name="dam_break",
         description="a block of fluid at rest spacing collapsing under gravity in a closed box",
         variants={"particles": Variant(DamBreakParams, _dam_break,
                                        lambda p: Requirements(density=False, gravity=any(p.gravity), free_surface=True),
                                        metrics=_dam_break_metrics)},
     ),
-}
-"""Every scene, by the name used in configs."""
+)
+"""fluidsim's own scenes, in the order they are listed, registered through its ``fluidsim.scenes``
+entry point (pyproject.toml) as a plugin's are."""
 
-
-def error_columns() -> tuple[str, ...]:
-    """Every registered scene's error metric (``Variant.error``), in registration order."""
-    names = [v.error for scene in list(SCENES.values()) for v in scene.variants.values() if v.error]
-    return tuple(dict.fromkeys(names))
-
-
-def register_scene(scene: Scene) -> Scene:
-    """Add (or replace) a scene (a plugin's, through the ``fluidsim.scenes`` entry point)."""
-    if not scene.variants or not set(scene.variants) <= {"grid", "particles"}:
-        raise ValueError(f"{scene.name}: a scene's variants are keyed grid and/or particles, got {sorted(scene.variants)}")
-    SCENES[scene.name] = scene
-    return scene

@@ -31,6 +31,12 @@ def _kinds(annotation) -> set[str]:
     return {"other"}
 
 
+class ConfigError(ValueError):
+    """Bad input; ``str()`` is one line naming the field and the fix (the CLI prints it, exit 2).
+    Here, at the bottom, so that an algorithm's own config rules (its home) raise it without
+    importing fluidsim.config."""
+
+
 class FieldRefusal(ValueError):
     """A value of the wrong kind for one field (config's one-line error names the field)."""
 

@@ -135,7 +135,8 @@ FAST = {
                         "test_the_metric_is_zero", "test_martin_moyce", "test_reference_error"),
     "test_plugins.py": ("test_entry_points", "test_the_kernel_cache_tag", "test_a_dask_worker_without"),
     "test_compare.py": ("test_compare",),
-    "test_imports.py": ("test_no_module_imports",),
+    "test_imports.py": ("test_",),
+    "test_registry.py": ("test_",),
     "test_defaults.py": ("test_every_essay_config_pins",),
 }
 """`make test-fast`'s tier (pytest -m fast, under a minute): the contracts an edit most often

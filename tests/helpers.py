@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 from fluidsim.cli import app
 from fluidsim.config import validate
 from fluidsim.results import ResultsFolder
-from fluidsim.scenes import FAMILY
+from fluidsim.registry import FAMILY
 
 runner = CliRunner()
 
@@ -107,7 +107,7 @@ def vortex(side, advection="maccormack", **solver):
 
 def vortex_error_at_t1(side, advection, **solver) -> dict:
     """The vortex's metrics (tg_l2_velocity, ...) against the exact solution at t = 1."""
-    from fluidsim.scenes import SCENES
+    from fluidsim.registry import SCENES
 
     state, cfg = vortex(side, advection, **solver)
     frames = round(1.0 / cfg.dt)
@@ -121,7 +121,7 @@ def dam_break_frames(n: int, dt: float, **solver):
     """The dam break on linked-cell SPH (substeps: auto unless told): after each frame, its
     metric row against Martin & Moyce and the solver, for as many frames as the caller takes."""
     from fluidsim.runner.frames import build_solver
-    from fluidsim.scenes import SCENES
+    from fluidsim.registry import SCENES
 
     cfg = validate({"name": "db", "algorithm": "sph-grid", "scene": "dam_break", "n": n, "dt": dt,
                     "solver": {"substeps": "auto", **solver}})

@@ -1,7 +1,8 @@
 """fluidsim.config: loading, validation and one-line refusals of bad input (through the CLI where that is the contract), threads."""
 import pytest
 
-from fluidsim.config import ConfigError, load, validate
+from fluidsim.config import load_config, validate
+from fluidsim.strict import ConfigError
 
 from .helpers import BASE, invoke, scene_config, write_config
 
@@ -81,7 +82,7 @@ def test_missing_file_and_malformed_set_are_one_line_errors(tmp_path):
 
 
 def test_types_are_normalised_once_and_overrides_win(tmp_path):
-    config = load(write_config(tmp_path, dt=1), ["n=1024", "solver.iterations=20", "solver.viscosity=1e-3"])
+    config = load_config(write_config(tmp_path, dt=1), ["n=1024", "solver.iterations=20", "solver.viscosity=1e-3"])
     assert isinstance(config.dt, float) and config.dt == 1.0
     assert config.n == 1024 and config.solver["iterations"] == 20 and config.solver["viscosity"] == 0.001
     assert config.solver["ordering"] == "red-black"  # defaults filled in and recorded

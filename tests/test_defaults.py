@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import yaml
 
-from fluidsim.config import load, validate
+from fluidsim.config import load_config, validate
 from fluidsim.runner.frames import build_solver
-from fluidsim.runner.sweep import expand
-from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
+from fluidsim.runner.plan import expand
+from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -35,7 +35,7 @@ def _essay_points():
             if point.scene == "random":
                 yield name, point
     for algorithm in ESSAY:
-        yield f"essay-{algorithm}", load(ROOT / "configs" / f"essay-{algorithm}.yaml")
+        yield f"essay-{algorithm}", load_config(ROOT / "configs" / f"essay-{algorithm}.yaml")
 
 
 def test_every_essay_config_pins_the_essays_settings():
@@ -111,7 +111,7 @@ zero) and advection (Stam's): the reference that matches a quadtree run. Against
 
 
 def _plume(sets: list[str], frames: int = 40):
-    solver = build_solver(load(ROOT / "configs" / "plume.yaml", ["n=9216", "flush_subnormals=false", *sets]), threads=1)
+    solver = build_solver(load_config(ROOT / "configs" / "plume.yaml", ["n=9216", "flush_subnormals=false", *sets]), threads=1)
     for _ in range(frames):
         solver.step(0.05)
     return solver

@@ -9,9 +9,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fluidsim.kernels import advection, grid, multigrid
-from fluidsim.scenes import SCENES, RandomGridParams
-from fluidsim.solvers.eulerian import EulerianSolver
-from fluidsim.solvers.params import EulerianParams
+from fluidsim.registry import SCENES
+from fluidsim.scenes import RandomGridParams
+from fluidsim.algorithms.eulerian.solver import EulerianSolver
+from fluidsim.algorithms.eulerian.params import EulerianParams
 
 
 def make_solver(side=16, seed=0, threads=1, density=(0.0, 100.0), velocity=(-1.0, 1.0), **params):

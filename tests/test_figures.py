@@ -15,7 +15,7 @@ import pytest
 from fluidsim.config import validate
 from fluidsim.metrics import cavity_error
 from fluidsim.runner.frames import build_solver
-from fluidsim.scenes import SCENES
+from fluidsim.registry import SCENES
 
 from .conftest import ROOT
 from .helpers import dam_break_frames, vortex_error_at_t1
@@ -256,7 +256,7 @@ def _plume_density(side: int, algorithm: str, **solver) -> np.ndarray:
     import yaml
 
     from fluidsim.kernels import fpmode
-    from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
+    from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
 
     name = "plume" if algorithm == "eulerian" else "plume-quadtree"
     config = yaml.safe_load((ROOT / "configs" / f"{name}.yaml").read_text())

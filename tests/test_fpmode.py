@@ -64,7 +64,7 @@ def test_a_trial_that_flushes_has_no_subnormals_and_leaves_the_process_as_it_was
 
 
 def test_the_flush_needs_the_jit():
-    from fluidsim.config import ConfigError
+    from fluidsim.strict import ConfigError
 
     with pytest.raises(ConfigError, match="flush_subnormals: .*jit"):
         validate({"name": "x", "algorithm": "eulerian", "scene": "plume", "n": 256, "jit": "off",

@@ -1,14 +1,34 @@
-"""The import graph of fluidsim: no module imports, however indirectly, one that imports it back
-(imports inside functions counted), so the layers run one way (registry below scenes below
-plugins below config and the CLI)."""
+"""The import graph of fluidsim, imports inside functions counted: the layers below are the house's
+one written statement of who may import whom (docs/architecture.md draws them). A module imports
+only modules of its own layer or below; no import, however indirect, comes back round; the two
+leaves import nothing of fluidsim; kernels/ imports only kernels/, the standard library, numpy,
+numba and llvmlite."""
 import ast
+import sys
 
 from .conftest import ROOT
 
 PACKAGE = ROOT / "fluidsim"
 
+LAYERS = (
+    ("leaves", ("fluidsim.strict", "fluidsim.registry", "fluidsim.cpus", "fluidsim.kernels")),
+    ("data", ("fluidsim.metrics", "fluidsim.results", "fluidsim.memory", "fluidsim.vtk", "fluidsim.data")),
+    ("homes", ("fluidsim.scenes", "fluidsim.algorithms")),
+    ("loading", ("fluidsim.plugins", "fluidsim.config")),
+    ("running", ("fluidsim.runner", "fluidsim.render")),
+    ("reporting", ("fluidsim.report",)),
+    ("commands", ("fluidsim.cli", "fluidsim.__main__", "fluidsim")),
+)
+"""Bottom first. A package named here stands for its modules (``fluidsim.kernels`` for every
+kernel module); ``fluidsim`` itself, the package's __init__, hands the registry its loader."""
 
-def _modules() -> dict[str, ast.Module]:
+LEAVES = ("fluidsim.strict", "fluidsim.registry")
+"""Import nothing of fluidsim (the registry never imports a home)."""
+
+KERNEL_IMPORTS = frozenset({"numpy", "numba", "llvmlite"}) | frozenset(sys.stdlib_module_names)
+
+
+def _modules() -> dict[str, tuple[bool, ast.Module]]:
     found = {}
     for path in PACKAGE.rglob("*.py"):
         parts = path.relative_to(ROOT).with_suffix("").parts
@@ -17,26 +37,60 @@ def _modules() -> dict[str, ast.Module]:
     return found
 
 
-def _imports(name: str, is_package: bool, tree: ast.Module, modules) -> set[str]:
-    """The fluidsim modules ``name`` imports anywhere in its source (a package's own parents left
-    out: importing a submodule runs them, which is no edge of its own)."""
+def _targets(name: str, is_package: bool, tree: ast.Module, modules) -> set[str]:
+    """Every module ``name`` imports anywhere in its source, fluidsim's resolved to the module
+    (``from .x import y`` is ``x.y`` where y is a module), others by their top-level name."""
     package = name if is_package else name.rpartition(".")[0]
     out = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom):
-            base = package.split(".")[: len(package.split(".")) - node.level + 1] if node.level else []
-            target = ".".join(base + ([node.module] if node.module else [])) if node.level else node.module or ""
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
             out.update(f"{target}.{a.name}" if f"{target}.{a.name}" in modules else target for a in node.names)
         elif isinstance(node, ast.Import):
             out.update(a.name for a in node.names)
-    return {t for t in out if t in modules and t != name and not name.startswith(t + ".")}
+    return out
+
+
+def _graph():
+    modules = _modules()
+    raw = {name: _targets(name, *modules[name], modules) for name in modules}
+    # a package's own parents left out: importing a submodule runs them, which is no edge of its own
+    inner = {name: {t for t in out if t in modules and t != name and not name.startswith(t + ".")}
+             for name, out in raw.items()}
+    return modules, raw, inner
+
+
+def layer_of(module: str) -> int:
+    best = None
+    for rank, (_, prefixes) in enumerate(LAYERS):
+        for prefix in prefixes:
+            if module == prefix or module.startswith(prefix + "."):
+                if best is None or len(prefix) > best[1]:
+                    best = (rank, len(prefix))
+    assert best is not None, f"{module} is in no layer of tests/test_imports.py: give it one"
+    return best[0]
+
+
+def test_the_walk_sees_imports_at_the_top_and_inside_functions():
+    _, _, graph = _graph()
+    assert "fluidsim.registry" in graph["fluidsim.plugins"]  # top level
+    assert "fluidsim.metrics" in graph["fluidsim.scenes"]  # inside a function
+    assert layer_of("fluidsim.kernels.quadtree.tree") == 0 and layer_of("fluidsim") == len(LAYERS) - 1
+
+
+def test_no_module_imports_a_layer_above_its_own():
+    _, _, graph = _graph()
+    upward = [f"{a} ({LAYERS[layer_of(a)][0]}) imports {b} ({LAYERS[layer_of(b)][0]})"
+              for a, targets in graph.items() for b in targets if layer_of(b) > layer_of(a)]
+    assert not upward, upward
 
 
 def test_no_module_imports_one_that_imports_it_back():
-    modules = _modules()
-    graph = {name: _imports(name, *modules[name], modules) for name in modules}
-    assert graph["fluidsim.plugins"] >= {"fluidsim.algorithms"}  # the walk sees imports (top level)
-    assert "fluidsim.scenes" in graph["fluidsim.plugins"]  # and inside functions
+    _, _, graph = _graph()
     circles = []
     for start in graph:  # a path from each module back to itself, depth first
         stack, seen = [(start, (start,))], set()
@@ -49,3 +103,13 @@ def test_no_module_imports_one_that_imports_it_back():
                     seen.add(nxt)
                     stack.append((nxt, path + (nxt,)))
     assert not circles, circles
+
+
+def test_the_leaves_import_nothing_of_fluidsim_and_the_kernels_only_kernels():
+    modules, raw, graph = _graph()
+    for leaf in LEAVES:
+        assert not graph[leaf], f"{leaf} imports {sorted(graph[leaf])}"
+    for name in (m for m in modules if m.startswith("fluidsim.kernels")):
+        outside = {t for t in graph[name] if not t.startswith("fluidsim.kernels")}
+        foreign = {t.split(".")[0] for t in raw[name] if not t.startswith("fluidsim")} - KERNEL_IMPORTS
+        assert not outside and not foreign, f"{name} imports {sorted(outside | foreign)}"

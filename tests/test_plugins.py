@@ -1,5 +1,6 @@
-"""fluidsim.plugins: algorithms and scenes from entry points, the kernel cache tag over their
-kernels, and the worked example (examples/fluidsim-lbm) installed and swept beside fluidsim's own."""
+"""fluidsim.plugins: algorithms and scenes from entry points (fluidsim's own first), the kernel
+cache tag over their kernels, and the worked example (examples/fluidsim-lbm) installed and swept
+beside fluidsim's own."""
 from __future__ import annotations
 
 import json
@@ -13,17 +14,17 @@ from importlib.metadata import EntryPoint
 import pandas as pd
 import pytest
 
-from fluidsim import algorithms, plugins
-from fluidsim.scenes import SCENES
+from fluidsim import plugins, registry
+from fluidsim.registry import SCENES
 
 from .conftest import ROOT
 
 TOY = """
 import dataclasses
-from fluidsim import algorithms
-from fluidsim.scenes import SCENES, Scene
+from fluidsim import registry
+from fluidsim.registry import SCENES, Scene
 
-SPEC = dataclasses.replace(algorithms.get("eulerian"), name="toy-plugin", title="a plugin", kernels=("toy_kernels",))
+SPEC = dataclasses.replace(registry.get("eulerian"), name="toy-plugin", title="a plugin", kernels=("toy_kernels",))
 
 
 def scenes():
@@ -43,8 +44,10 @@ def toy_module(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(tmp_path))
     loaded, failed = list(plugins.LOADED), list(plugins.FAILED)
     yield tmp_path
-    algorithms.REGISTRY.pop("toy-plugin", None)
-    SCENES.pop("toy-cavity", None)
+    if "toy-plugin" in registry.ALGORITHMS:
+        registry.unregister("toy-plugin")
+    if "toy-cavity" in SCENES:
+        registry.unregister_scene("toy-cavity")
     plugins.LOADED[:], plugins.FAILED[:] = loaded, failed
     sys.modules.pop("toy_plugin", None)
 
@@ -64,24 +67,29 @@ def test_entry_points_register_an_algorithm_and_scenes_and_a_broken_one_is_named
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 3 and err == plugins.FAILED[-3:]
     assert "plugin 'missing' (fluidsim.algorithms = no_such_module_here:SPEC) was not loaded: ModuleNotFoundError" in err[0]
-    assert "plugin 'wrong'" in err[1] and "expected a fluidsim.algorithms.AlgorithmSpec, got int" in err[1]
+    assert "plugin 'wrong'" in err[1] and "expected a fluidsim.registry.AlgorithmSpec, got int" in err[1]
     assert "plugin 'taken'" in err[2] and "algorithm 'eulerian' is already registered" in err[2]
-    assert algorithms.get("eulerian").solver == "fluidsim.solvers.eulerian:EulerianSolver"
+    assert registry.get("eulerian").solver == "fluidsim.algorithms.eulerian.solver:EulerianSolver"  # fluidsim's own kept
     config = validate({"name": "t", "algorithm": "toy-plugin", "scene": "toy-cavity", "n": 256, "solver": {"viscosity": 0.01}})
     assert config.scene_params_model() == SCENES["cavity"].params_model("eulerian")()
-    assert "toy-plugin" in SCENES["toy-cavity"].algorithms() and algorithms.TITLES["toy-plugin"] == "a plugin"
+    assert "toy-plugin" in SCENES["toy-cavity"].algorithms() and registry.TITLES["toy-plugin"] == "a plugin"
 
 
 def test_the_kernel_cache_tag_covers_a_plugins_kernel_modules(toy_module):
+    """The runner's tag (computed where trials start) covers kernels/ and every registered home's
+    kernel modules; a process the runner did not start keys its cache on the same tag."""
     from fluidsim.kernels import flags
+    from fluidsim.runner.timing import cache_tag
 
-    before = flags._cache_tag()
+    before = cache_tag()
+    assert flags.default_cache_dir().name == before
     plugins.load_entry_points("fluidsim.algorithms", [EntryPoint("toy", "toy_plugin:SPEC", "fluidsim.algorithms")])
-    assert toy_module / "toy_kernels.py" in flags.kernel_sources()
-    registered = flags._cache_tag()
+    assert toy_module / "toy_kernels.py" in flags.kernel_sources(registry.kernel_modules())
+    registered = cache_tag()
+    assert flags.default_cache_dir().name == registered
     (toy_module / "toy_kernels.py").write_text("# kernels a plugin names, changed\n")
-    assert len({before, registered, flags._cache_tag()}) == 3
-    assert (ROOT / "fluidsim" / "kernels" / "grid.py") in flags.kernel_sources()
+    assert len({before, registered, cache_tag()}) == 3
+    assert (ROOT / "fluidsim" / "kernels" / "boundaries.py") in flags.kernel_sources()
 
 
 def test_a_dask_worker_without_a_plugin_is_named():
@@ -181,16 +189,19 @@ def test_the_example_lbm_plugin_is_installed_swept_reported_and_rendered(lbm_sit
 
 @pytest.mark.slow
 def test_a_script_that_imports_the_plugin_before_fluidsim_gets_it_registered(lbm_site, tmp_path):
-    """``import fluidsim_lbm`` first starts fluidsim's import (and its plugin loading) from inside
-    the plugin's own: the entry point waits (PENDING) and registers on the first validation."""
-    script = ("import fluidsim_lbm\nfrom fluidsim import plugins\nfrom fluidsim.config import validate\n"
-              "pending = [ep.name for _, ep in plugins.PENDING]\n"
+    """``import fluidsim_lbm`` first starts fluidsim's import from inside the plugin's own. The
+    registry reads the entry points on its first read, not at import, so the plugin's module is
+    whole by then: nothing waits, and fluidsim's own are registered first."""
+    script = ("import fluidsim_lbm\nfrom fluidsim import plugins, registry\nfrom fluidsim.config import validate\n"
+              "unread = (len(registry._ALGORITHMS), hasattr(plugins, 'PENDING'))\n"
               "config = validate({'name': 'x', 'algorithm': 'lbm', 'scene': 'shear_wave', 'n': 256})\n"
-              "print(pending, config.algorithm, [p.entry_point for p in plugins.LOADED], plugins.FAILED)\n")
+              "print(unread, config.algorithm, list(registry.ALGORITHMS), [p.entry_point for p in plugins.LOADED], "
+              "plugins.FAILED)\n")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(lbm_site / "site"), str(ROOT)])}
     done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, env=env)
     assert done.returncode == 0 and done.stderr == "", done.stderr
-    assert done.stdout.strip() == "['lbm'] lbm ['shear_wave', 'lbm'] []"
+    assert done.stdout.strip() == ("(0, False) lbm ['eulerian', 'quadtree', 'sph-brute', 'sph-grid', 'lbm'] "
+                                   "['lbm', 'shear_wave'] []")
 
 
 @pytest.mark.slow

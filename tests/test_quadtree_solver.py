@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from fluidsim.config import validate
 from fluidsim.kernels import quadtree as qt
 from fluidsim.runner.frames import build_solver
-from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
+from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
 
 ESSAY_TREE = {"criterion": "spread", "balance": False, "lookup": "tree"}
 """The essay's adaptation (the defaults are the activity criterion, graded, with the cell map)."""
@@ -25,7 +25,7 @@ EQUAL_SCRIPT = """
 import sys, numpy as np
 from fluidsim.config import validate
 from fluidsim.runner.frames import build_solver
-from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
+from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
 base = {"name": "x", "scene": "random", "n": int(sys.argv[2]), "dt": 0.1, "seed": 5}
 e = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": sys.argv[1], **UNIFORM_AS_QUADTREE}}),
                  threads=1)
@@ -173,7 +173,7 @@ PLUME_SCRIPT = """
 import numpy as np
 from fluidsim.config import validate
 from fluidsim.runner.frames import build_solver
-from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
+from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
 base = {"name": "x", "scene": "plume", "n": 1024, "dt": 0.05, "scene_params": {"radius": 0.1}}
 e = build_solver(validate({**base, "algorithm": "eulerian", "solver": UNIFORM_AS_QUADTREE}), threads=1)
 q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"adapt": False}}), threads=1)
@@ -326,8 +326,9 @@ def test_a_tree_of_coarse_leaves_is_stams_solver_on_the_coarse_grid():
     spacing, so it is Stam's solver at 32^2 up to the ghost values of its finer border (measured
     2e-3 in density after 10 frames). Sampling the piecewise-constant leaves at finest-cell
     centres instead left every displacement under a quarter leaf without effect: 0.35."""
-    from fluidsim.solvers import solver_class
-    from fluidsim.solvers.params import EulerianParams, QuadtreeParams
+    from fluidsim.runner.frames import solver_class
+    from fluidsim.algorithms.eulerian.params import EulerianParams
+    from fluidsim.algorithms.quadtree.params import QuadtreeParams
 
     coarse = _smooth_fields(32)
     fine = {k: np.kron(v, np.ones((2, 2))) for k, v in coarse.items()}

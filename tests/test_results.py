@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fluidsim.report.build import load
+from fluidsim.report.build import read_results
 from fluidsim.results import ResultsError, ResultsFolder
 
 from .helpers import frame_rows, run_row
@@ -57,7 +57,7 @@ def test_a_file_cut_anywhere_in_its_last_row_loses_only_that_trial(name, data, i
     said = not whole and (name == "frames.csv" or keep > last_start)
     assert bool(folder.problems) == said
     problems = []
-    frames, runs, _ = load(folder_path, problems)
+    frames, runs, _ = read_results(folder_path, problems)
     assert set(zip(runs["run"], runs["trial"])) == expected
     assert set(zip(frames["run"], frames["trial"])) == expected
     assert len(frames) == 3 + 3 + (4 if whole else 0)
@@ -82,7 +82,7 @@ def test_a_meta_json_that_is_not_json_is_named(intact, tmp_path):
         ResultsFolder(folder_path).read_meta_checked()
     problems = []
     with pytest.raises(Exception, match="could be read"):
-        load(folder_path, problems)
+        read_results(folder_path, problems)
 
 
 HOLD = textwrap.dedent("""

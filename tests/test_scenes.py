@@ -2,13 +2,13 @@
 import numpy as np
 import pytest
 
-from fluidsim.algorithms import PARAMS
+from fluidsim.registry import PARAMS
 from fluidsim.cli import app
-from fluidsim.config import ConfigError
+from fluidsim.strict import ConfigError
 from fluidsim.runner.frames import build_solver
-from fluidsim.scenes import FAMILY, SCENES, Requirements
-from fluidsim.solvers import solver_class
-from fluidsim.solvers.stages import stage_names
+from fluidsim.registry import FAMILY, SCENES, Requirements
+from fluidsim.runner.frames import solver_class
+from fluidsim.registry import stage_names
 
 from .helpers import runner, scene_config
 
@@ -134,7 +134,7 @@ def test_the_lid_slides_at_unit_speed_over_no_slip_walls(algorithm):
 
 
 def test_the_quadtree_fully_refined_matches_the_uniform_cavity():
-    from fluidsim.solvers.params import UNIFORM_AS_QUADTREE
+    from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
 
     uniform = run_frames(build_solver(scene_config("eulerian", "cavity", n=256, solver={"dtype": "float64", "viscosity": 0.01,
                                                                                **UNIFORM_AS_QUADTREE}), threads=1), 0.1, 5)

@@ -13,8 +13,8 @@ import yaml
 from typer.testing import CliRunner
 
 from fluidsim.cli import app
-from fluidsim.config import load, validate
-from fluidsim.runner.sweep import expand, select
+from fluidsim.config import load_config, validate
+from fluidsim.runner.plan import expand, select
 
 from .conftest import ROOT
 from .helpers import environment_restored
@@ -72,7 +72,7 @@ def test_the_essay_sweep_runs_the_per_algorithm_essay_configs_at_the_essay_sizes
     assert all(p.trials == 3 and p.frames == 10 and p.jit == "cold" for p in points)
     for point in points:
         if point.n == 16384:
-            alone = load(ROOT / "configs" / f"essay-{point.algorithm}.yaml")
+            alone = load_config(ROOT / "configs" / f"essay-{point.algorithm}.yaml")
             assert point.model_dump(exclude={"name"}) == alone.model_dump(exclude={"name"})
     for name in ("scaling", "jit"):  # the other shipped sweeps expand and validate
         assert expand(yaml.safe_load((ROOT / "configs" / f"{name}.yaml").read_text()))
@@ -231,7 +231,7 @@ def test_a_dask_worker_killed_mid_trial_loses_nothing_finished(tmp_path, worker_
 
 
 def test_a_worker_with_other_versions_is_named():
-    from fluidsim.runner.sweep import version_mismatch
+    from fluidsim.runner.executors import version_mismatch
 
     client = {"packages": {"python": "3.11.7", "numba": "0.68.1", "dask": "2025.1.0"}}
     same = {"packages": dict(client["packages"])}
@@ -264,8 +264,8 @@ def test_a_sweep_compares_every_point_with_its_reference_run_once(tmp_path):
 
 
 def test_a_reference_of_the_other_kind_is_refused():
-    from fluidsim.config import ConfigError
-    from fluidsim.runner.sweep import check_reference
+    from fluidsim.strict import ConfigError
+    from fluidsim.runner.plan import check_reference
 
     grid = validate({"name": "g", "algorithm": "eulerian", "scene": "cavity", "n": 256})
     particles = validate({"name": "p", "algorithm": "sph-grid", "scene": "dam_break", "n": 400})

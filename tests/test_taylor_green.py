@@ -4,14 +4,16 @@ import math
 import numpy as np
 import pytest
 
-from fluidsim.config import ConfigError, validate
+from fluidsim.config import validate
+from fluidsim.strict import ConfigError
 from fluidsim.kernels.advection import advect_maccormack, advect_wrapped
 from fluidsim.kernels.grid import PERIODIC, SCALAR, set_bnd
 from fluidsim.metrics import taylor_green
 from fluidsim.runner.frames import build_solver
-from fluidsim.scenes import SCENES, Requirements
-from fluidsim.solvers.eulerian import EulerianSolver
-from fluidsim.solvers.params import UNIFORM_AS_QUADTREE, EulerianParams
+from fluidsim.registry import SCENES, Requirements
+from fluidsim.algorithms.eulerian.solver import EulerianSolver
+from fluidsim.algorithms.eulerian.params import EulerianParams
+from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
 
 from .helpers import vortex, vortex_error_at_t1
 
@@ -127,8 +129,8 @@ def test_the_quadtree_in_the_periodic_box_is_the_uniform_solver_where_it_is_full
 def test_a_coarse_tree_in_the_periodic_box_is_the_coarse_uniform_solver():
     """A tree held at max_level 4 over 32^2 cells has 16^2 leaves of 2 x 2: across the periodic
     edges too, it is Stam's solver at 16^2 up to its border slots' finest-cell distance."""
-    from fluidsim.solvers import solver_class
-    from fluidsim.solvers.params import QuadtreeParams
+    from fluidsim.runner.frames import solver_class
+    from fluidsim.algorithms.quadtree.params import QuadtreeParams
 
     centres = (np.arange(16) + 0.5) / 16
     X, Y = np.meshgrid(centres, centres)
@@ -151,8 +153,9 @@ def test_a_coarse_tree_in_the_periodic_box_is_the_coarse_uniform_solver():
 
 # -- particles in the periodic box -------------------------------------------------------------
 def _periodic_particles(n, h, seed, size=1.0):
-    from fluidsim.solvers.params import SPHParams
-    from fluidsim.solvers.sph import BruteForceSPH, LinkedCellSPH
+    from fluidsim.algorithms.sph.params import SPHParams
+    from fluidsim.algorithms.sph.brute import BruteForceSPH
+    from fluidsim.algorithms.sph.cells import LinkedCellSPH
 
     rng = np.random.default_rng(seed)
     state = {"x": rng.uniform(0, size, n), "y": rng.uniform(0, size, n), "vx": rng.uniform(-1, 1, n),

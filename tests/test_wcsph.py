@@ -6,12 +6,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fluidsim.config import ConfigError, validate
+from fluidsim.config import validate
+from fluidsim.strict import ConfigError
 from fluidsim.kernels import wcsph
 from fluidsim.runner.frames import build_solver
-from fluidsim.solvers.params import SPHParams
-from fluidsim.solvers.stages import stage_names
-from fluidsim.scenes import SCENES, Requirements
+from fluidsim.algorithms.sph.params import SPHParams
+from fluidsim.registry import stage_names
+from fluidsim.registry import SCENES, Requirements
 
 G = 9.81
 

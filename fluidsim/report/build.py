@@ -35,7 +35,7 @@ def find_results(root: Path) -> list[ResultsFolder]:
     return [ResultsFolder(p) for p in found]
 
 
-def load(root: Path, problems: list[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, dict]]:
+def read_results(root: Path, problems: list[str] | None = None) -> tuple[pd.DataFrame, pd.DataFrame, dict[str, dict]]:
     """frames and runs of every folder under ``root`` (with a ``source`` column), and their metas.
 
     What cannot be read is left out and said in ``problems`` (a line each): a folder whose
@@ -136,7 +136,7 @@ def build(root: Path, out: Path, n: int | None = None, pyperf: Path | None = Non
         except ImportError:
             raise ReportError("--pyperf: pyperf is not installed; pip install -e '.[pyperf]' in the fluidsim clone") from None
     unread: list[str] = []
-    frames, runs, metas = load(root, unread)
+    frames, runs, metas = read_results(root, unread)
     for line in unread:
         if warn is not None:
             warn(line)

@@ -7,7 +7,7 @@ confidence interval from a hierarchical bootstrap: resample the trials of each s
 steady frames within each trial, and take the ratio of the pooled medians. Trials are the
 independent unit (a fresh process each); frames within one are not, which is why they are
 resampled only inside their trial. A change is significant where the interval excludes 1.
-Reads through ``report.build.load`` (so through ``results.py``); compiles nothing.
+Reads through ``report.build.read_results`` (so through ``results.py``); compiles nothing.
 """
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from ..results import atomic_write_text
-from .build import ReportError, load, markdown
+from .build import ReportError, markdown, read_results
 from .tables import PARAMETERS
 
 BOOTSTRAP = 4000
@@ -73,8 +73,8 @@ def bootstrap_ratio(a: list[np.ndarray], b: list[np.ndarray], reps: int = BOOTST
 def compare(a: Path, b: Path, fail_above: float | None = None) -> tuple[pd.DataFrame, pd.DataFrame, list[str]]:
     """(shared points with ratios, points in one set only, what could not be read)."""
     problems: list[str] = []
-    frames_a, runs_a, _ = load(Path(a), problems)
-    frames_b, runs_b, _ = load(Path(b), problems)
+    frames_a, runs_a, _ = read_results(Path(a), problems)
+    frames_b, runs_b, _ = read_results(Path(b), problems)
     for name, frames in (("A", frames_a), ("B", frames_b)):
         if frames.empty:
             raise ReportError(f"{a if name == 'A' else b}: no frames recorded; nothing to compare")

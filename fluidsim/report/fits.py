@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..algorithms import THEORY  # algorithm -> (f's name, the order, its log-log slope; None for n log n)
+from ..registry import THEORY  # algorithm -> (f's name, the order, its log-log slope; None for n log n)
 
 
 def order_function(name: str):

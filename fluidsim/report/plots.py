@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..algorithms import COLOURS, TITLES  # the registry: each algorithm's colour and title
+from ..registry import COLOURS, TITLES  # the registry: each algorithm's colour and title
 from ..results import atomic_write_bytes
 from .fits import THEORY, order_function
 from .tables import groups, short_key

@@ -266,7 +266,7 @@ def missing_trials(metas: dict[str, dict], runs: pd.DataFrame) -> pd.DataFrame:
 def error_columns() -> tuple[str, ...]:
     """frames.csv columns that measure an error against published data or an exact solution
     (the lower the better): each registered scene's ``error`` (ghia_rms, tg_l2_velocity, a plugin's)."""
-    from ..scenes import error_columns as registered
+    from ..registry import error_columns as registered
 
     return registered()
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import uuid
 from typing import Any
 
-from ..config import ConfigError
+from ..strict import ConfigError
 
 class LocalExecutor:
     """Trials one after another on this machine, each in a fresh process, frames streamed."""

@@ -14,11 +14,19 @@ from collections.abc import Callable
 
 import numpy as np
 
+import importlib
+
 from ..config import RunConfig
 from ..kernels.fpmode import subnormal_share
-from ..scenes import SCENES
-from ..solvers import solver_class
-from .trial import TrialResult, summarize, validation_note  # noqa: F401  (re-exported: the worker's and tests' names)
+from ..registry import SCENES, get
+from .trial import TrialResult
+
+
+def solver_class(algorithm: str):
+    """The Solver subclass registered under ``algorithm``: its spec's "module:Class", imported
+    here (a solver module imports numba; the registry never imports one)."""
+    module, _, attribute = get(algorithm).solver.partition(":")
+    return getattr(importlib.import_module(module), attribute)
 
 
 def build_solver(config: RunConfig, threads: int, n: int | None = None, seed: int | None = None):

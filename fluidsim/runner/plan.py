@@ -17,8 +17,9 @@ import itertools
 import re
 from typing import Any
 
-from ..algorithms import GRID_ALGORITHMS, PARTICLE_ALGORITHMS
-from ..config import ConfigError, RunConfig, apply_overrides, set_dotted, validate
+from ..config import RunConfig, apply_overrides, set_dotted, validate
+from ..registry import GRID_ALGORITHMS, PARTICLE_ALGORITHMS
+from ..strict import ConfigError
 
 CASES = "cases"
 _BARE = ("algorithm", "scene", "jit")  # keys whose value alone names the point

@@ -21,7 +21,7 @@ from importlib import metadata
 from pathlib import Path
 
 from ..config import RunConfig
-from .timing import fresh_cache_dir, jit_environment, persistent_cache_dir
+from .timing import cache_tag, fresh_cache_dir, jit_environment, persistent_cache_dir
 
 
 @dataclass
@@ -66,7 +66,7 @@ def _version(package: str) -> str:
 def environment() -> dict:
     """The machine and versions a run used (recorded in meta.json)."""
     from ..cpus import usable_cpus
-    from ..kernels.flags import CACHE_TAG, JIT_FLAGS, PARALLEL_FLAGS
+    from ..kernels.flags import JIT_FLAGS, PARALLEL_FLAGS
     from ..plugins import provenance
 
     return {
@@ -74,7 +74,7 @@ def environment() -> dict:
         "numba": _version("numba"), "llvmlite": _version("llvmlite"), "git_commit": _git_commit(),
         "platform": platform.platform(), "cpu_model": _cpu_model(), "cpu_count": os.cpu_count(),
         "usable_cpus": usable_cpus()[0],
-        "jit_flags": JIT_FLAGS, "parallel_jit_flags": PARALLEL_FLAGS, "kernel_cache_tag": CACHE_TAG,
+        "jit_flags": JIT_FLAGS, "parallel_jit_flags": PARALLEL_FLAGS, "kernel_cache_tag": cache_tag(),
         "plugins": provenance(),
     }
 

@@ -1,6 +1,6 @@
 """Execution: a plan's trials run into a results folder (``run_plan``), each finished trial
 appended at once, the reference compared, progress shown. Planning lives in ``plan`` and the
-executors in ``executors``; their names are re-exported here. This module never imports numba:
+executors in ``executors``, and callers import each name from its own module. This module never imports numba:
 trials run in worker processes.
 """
 from __future__ import annotations
@@ -9,9 +9,8 @@ import time
 from typing import Any
 
 from ..config import RunConfig, validate
-from .executors import (CHECKED_PACKAGES, DaskExecutor, LocalExecutor, make_executor,  # noqa: F401  (re-exported)
-                        version_mismatch)
-from .plan import CASES, check_reference, expand, reference_of, select, trials_of  # noqa: F401  (re-exported)
+from .executors import LocalExecutor
+from .plan import trials_of
 
 SUBNORMAL_WARNING = 0.01
 """A trial whose state held more than this share of subnormal values is named on the console."""

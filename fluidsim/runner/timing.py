@@ -58,11 +58,20 @@ class JitEvents:
         return compile_ns, max(jit_ns, compile_ns)
 
 
-def persistent_cache_dir() -> Path:
-    """Where ``jit: cached`` keeps numba's cache (keyed by the kernels' CACHE_TAG)."""
-    from ..kernels.flags import default_cache_dir
+def cache_tag() -> str:
+    """The kernel cache tag, computed where trials start: over fluidsim/kernels/ and the kernel
+    modules of every registered algorithm (fluidsim.kernels.flags.cache_tag)."""
+    from ..kernels.flags import cache_tag as tag_of
+    from ..registry import kernel_modules
 
-    return default_cache_dir()
+    return tag_of(kernel_modules())
+
+
+def persistent_cache_dir() -> Path:
+    """Where ``jit: cached`` keeps numba's cache: cache_root() / cache_tag()."""
+    from ..kernels.flags import cache_root
+
+    return cache_root() / cache_tag()
 
 
 def jit_environment(jit: str, threads: int, cache_dir: str | Path | None) -> dict[str, str]:

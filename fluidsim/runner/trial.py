@@ -8,7 +8,7 @@ import numpy as np
 
 from ..config import RunConfig
 from ..metrics import trial_summary
-from ..scenes import SCENES
+from ..registry import SCENES
 
 
 @dataclass

@@ -18,7 +18,8 @@ def main(argv: list[str]) -> int:
     spec = json.loads(spec_path.read_text())
     from ..config import validate
     from ..results import atomic_write_text, load_checkpoint, save_state, state_with_checkpoint
-    from .frames import TrialResult, run_trial
+    from .frames import run_trial
+    from .trial import TrialResult
 
     config = validate(spec["config"])
 

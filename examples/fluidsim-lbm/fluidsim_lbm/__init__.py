@@ -5,7 +5,7 @@ fluidsim's kernels (the parent of ``fluidsim run`` and ``sweep`` never compiles)
 (fluidsim_lbm.solver) and its kernels (fluidsim_lbm.kernels) are loaded by import path when a
 trial builds it; ``kernels`` names the kernel module so fluidsim's cache tag covers its source.
 """
-from fluidsim.algorithms import AlgorithmSpec
+from fluidsim.registry import AlgorithmSpec
 
 __version__ = "0.1.0"
 

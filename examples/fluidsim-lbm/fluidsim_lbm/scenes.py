@@ -11,7 +11,7 @@ import math
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
 
-from fluidsim.scenes import Requirements, Scene, Variant
+from fluidsim.registry import Requirements, Scene, Variant
 
 
 class ShearWaveParams(BaseModel):

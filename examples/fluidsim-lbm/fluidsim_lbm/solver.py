@@ -19,8 +19,8 @@ import math
 import numpy as np
 
 from fluidsim.kernels._jit import for_threads
-from fluidsim.scenes import Requirements
-from fluidsim.solvers.base import Solver
+from fluidsim.registry import Requirements
+from fluidsim.algorithms.base import Solver
 
 from . import kernels as k
 from .params import LBMParams

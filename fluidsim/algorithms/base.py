@@ -16,6 +16,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..registry import stage_names
+
 Stage = tuple[str, Callable[[float], None]]
 
 
@@ -29,8 +31,6 @@ class Solver(ABC):
     def _plan(self, params, requires) -> np.dtype:
         """Keep the parameters and the scene's requirements, and the frame's stage names built
         from them; returns the state's dtype (``self.ftype`` its scalar type)."""
-        from .stages import stage_names
-
         self.params, self.requires = params, requires
         self.names = stage_names(self.name, params, requires)
         dtype = np.dtype(params.dtype)
@@ -129,29 +129,3 @@ def core_margin(side: int) -> int:
     """Cells left out next to each wall when a diagnostic reads only the core of the box: an
     eighth of the side, so the core is the same region at every resolution."""
     return max(1, side // 8)
-
-
-class FixedSubsteps:
-    """A grid solver's frame of ``params.substeps`` equal steps (Stam's method is stable at any
-    dt; substeps buy accuracy, as they do a real-time frame of fixed simulated time)."""
-
-    def substeps(self, dt: float) -> tuple[int, float]:
-        count = int(self.params.substeps)
-        return count, dt / count
-
-
-class CarriedScalars:
-    """The density's and the second fluid's dye's stages of a grid solver (fields d, d0, e, e0),
-    over its ``_diffuse_scalar(x, x0, dt)`` and ``_advect_scalar(x, x0, diffused, dt)``."""
-
-    def diffuse_density(self, dt: float) -> None:
-        self._diffuse_scalar(self.d, self.d0, dt)
-
-    def advect_density(self, dt: float) -> None:
-        self._advect_scalar(self.d, self.d0, "diffuse_density" in self.names, dt)
-
-    def diffuse_dye(self, dt: float) -> None:
-        self._diffuse_scalar(self.e, self.e0, dt)
-
-    def advect_dye(self, dt: float) -> None:
-        self._advect_scalar(self.e, self.e0, "diffuse_dye" in self.names, dt)

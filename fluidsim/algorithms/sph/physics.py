@@ -19,15 +19,15 @@ import math
 
 import numpy as np
 
-from ..kernels.cells import (NEIGHBOUR_DTYPE, bin_particles, compact_rows, empty_neighbours, pairs_brute, pairs_cells,
+from ...kernels.cells import (NEIGHBOUR_DTYPE, compact_rows, empty_neighbours, pairs_brute, pairs_cells,
                              permute_particles, permute_values, prefix_offsets)
-from ..kernels.sph import (WALLS_OPEN, WALLS_PERIODIC, WALLS_REFLECT, collide_circles, compute_density, compute_forces,
+from ...kernels.sph import (WALLS_OPEN, WALLS_PERIODIC, WALLS_REFLECT, collide_circles, compute_density, compute_forces,
                            integrate, max_value, particle_summary, shift_particles)
-from ..kernels.wcsph import (GAMMA, box_walls, continuity, integrate_wcsph, internal_energy,
+from ...kernels.wcsph import (GAMMA, box_walls, continuity, integrate_wcsph, internal_energy,
                              lattice_gradient_moment, wall_pressure, wcsph_forces)
-from ..kernels._jit import for_threads
-from ..scenes import Requirements
-from .base import Solver, Stage
+from ...kernels._jit import for_threads
+from ...registry import Requirements
+from ..base import Solver, Stage
 from .params import SPHParams
 from .stages import artificial_viscosity_of, shift_passes_of, shifting_of
 
@@ -42,7 +42,7 @@ MAX_AUTO_SUBSTEPS = 100_000
 """``substeps: auto`` never takes more than this many substeps in one frame."""
 
 
-class _SPH(Solver):
+class SPHSolver(Solver):
     """State and stages 2-4, shared by both searches; subclasses provide ``neighbours``."""
 
     SCALARS = ("last_substeps", "frame_dt", "wall_hits")
@@ -310,53 +310,3 @@ class _SPH(Solver):
         back[self.ids] = np.arange(total)
         lists = [set(self.ids[self.neighbours[self.offsets[k]:self.offsets[k + 1]]].tolist()) for k in range(total)]
         return [lists[back[i]] for i in range(total if walls else self.n)]
-
-
-class BruteForceSPH(_SPH):
-    """sph-brute: every particle tests every other (the essay's O(n^2) list search)."""
-
-    name = "sph-brute"
-
-    def find_neighbours(self, dt: float) -> None:
-        self._search(self._pairs_brute, self.x, self.y, self.ids, self.n, self.h2)
-
-
-class LinkedCellSPH(_SPH):
-    """sph-grid: linked cells of size >= h, rebuilt every step by a counting sort, with the
-    particle arrays permuted into cell order so each cell's particles are contiguous."""
-
-    name = "sph-grid"
-
-    def _setup_search(self) -> None:
-        # cells of size >= h; at most ~4 cells per particle (coarser cells only add candidates)
-        total = self.n + self.n_walls
-        self.cells_x = self.cells_y = max(1, min(int(self.size_value / self.h_value), math.isqrt(max(4 * total, 16))))
-        self.cell_size = self.ftype(self.size_value / self.cells_x)
-        cells = self.cells_x * self.cells_y
-        self.cell = np.zeros(total, np.int64)
-        self.cell_count = np.zeros(cells, np.int64)
-        self.cell_fluid = np.zeros(cells, np.int64)
-        self.cell_start = np.zeros(cells, np.int64)
-        self.order = np.zeros(total, np.int64)
-        self._carried = ("x", "y", "vx", "vy", "ids") + (("rho",) if self.wcsph else ())
-        self._spare = {k: np.empty_like(getattr(self, k)) for k in self._carried}
-
-    def _search_arrays(self) -> dict[str, np.ndarray]:
-        return {"cell": self.cell, "cell_count": self.cell_count, "cell_fluid": self.cell_fluid,
-                "cell_start": self.cell_start, "order": self.order,
-                **{f"spare_{k}": v for k, v in self._spare.items()}}
-
-    def find_neighbours(self, dt: float) -> None:
-        bin_particles(self.x, self.y, self.ids, self.n, self.cell_size, self.cells_x, self.cells_y, self.cell,
-                      self.cell_count, self.cell_fluid, self.cell_start, self.order)
-        spare = self._spare
-        self._permute_particles(self.order, self.x, self.y, self.vx, self.vy, self.ids,
-                                spare["x"], spare["y"], spare["vx"], spare["vy"], spare["ids"])
-        if self.wcsph:  # the continuity density is state: it moves with its particle
-            self._permute_values(self.order, self.rho, spare["rho"])
-        for key in self._carried:
-            current = getattr(self, key)
-            setattr(self, key, spare[key])
-            spare[key] = current
-        self._search(self._pairs_cells, self.x, self.y, self.ids, self.n, self.h2, self.cell_size, self.cells_x,
-                     self.cells_y, self.cell_start, self.cell_count, self.cell_fluid)

@@ -24,10 +24,10 @@ from functools import partial
 
 import numpy as np
 
-from ..kernels import multigrid as mg
-from ..kernels import obstacles as ob
-from ..kernels.advection import advect_maccormack, advect_walls, advect_walls_threaded, advect_wrapped
-from ..kernels.grid import (
+from ...kernels import multigrid as mg
+from ...kernels import obstacles as ob
+from ...kernels.advection import advect_maccormack, advect_walls, advect_walls_threaded, advect_wrapped
+from ...kernels.grid import (
     CHANNEL_P,
     HOMOGENEOUS,
     CHANNEL_X,
@@ -56,8 +56,9 @@ from ..kernels.grid import (
     subtract_gradient_threaded,
     wavefront_progress,
 )
-from ..scenes import Requirements
-from .base import CarriedScalars, FixedSubsteps, Solver, core_margin
+from ...registry import Requirements
+from ..base import Solver, core_margin
+from ..stam import CarriedScalars, FixedSubsteps
 from .params import EulerianParams
 
 

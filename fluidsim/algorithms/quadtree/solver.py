@@ -16,10 +16,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kernels import quadtree as qt
-from ..kernels.grid import LID_X, NO_SLIP_Y, PERIODIC, SCALAR, X_COMPONENT, Y_COMPONENT, add_source, clamp_share, decay
-from ..scenes import Requirements
-from .base import CarriedScalars, FixedSubsteps, Solver, core_margin
+from ...kernels import quadtree as qt
+from ...kernels.grid import LID_X, NO_SLIP_Y, PERIODIC, SCALAR, X_COMPONENT, Y_COMPONENT, add_source, clamp_share, decay
+from ...registry import Requirements
+from ..base import Solver, core_margin
+from ..stam import CarriedScalars, FixedSubsteps
 from .params import QuadtreeParams
 
 

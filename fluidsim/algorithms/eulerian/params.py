@@ -1,0 +1,45 @@
+"""The uniform grid's parameters (pydantic; no numba here, so configs load fast)."""
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from ..stam import StamParams
+
+
+class EulerianParams(StamParams):
+    """Stam's stable fluids on a uniform grid."""
+
+    ordering: Literal["lexicographic", "red-black"] = Field(
+        "red-black", description="Gauss-Seidel sweep order; red-black (default, measured) vectorises and threads; "
+                                 "lexicographic is the essay's (obstacles: lexicographic unless set)")
+    warm_start: bool = Field(True, description="start each pressure solve from the previous frame's pressure "
+                                               "(default, measured); false: from zero, as Stam's code does")
+    linear_solver: Literal["gauss-seidel", "multigrid"] = Field(
+        "multigrid", description="multigrid (default, measured): `cycles` V(2,2)-cycles per solve, Gauss-Seidel "
+                                 "smoothing in the chosen ordering; gauss-seidel: `iterations` sweeps per solve (the "
+                                 "essay's; obstacles: gauss-seidel unless set)")
+    cycles: int = Field(1, ge=1, description="multigrid V-cycles per linear solve")
+    advection: Literal["linear", "maccormack"] = Field(
+        "maccormack", description="maccormack (default, measured): Selle et al.'s (2008) MacCormack correction of "
+                                  "the back-trace, limited to the traced cells' extremes (second order where the "
+                                  "field is smooth; obstacles: linear unless set); linear: Stam's bilinear "
+                                  "back-trace (the essay's)")
+    schedule: Literal["wavefront", "plain"] = Field(
+        "wavefront", description="how lexicographic Gauss-Seidel runs its sweeps: wavefront (default, measured): "
+                                 "five sweeps at a time on rows two apart, the plain loop's results bit for bit at "
+                                 "2.1-2.6x its speed; plain: one sweep after another (Stam's loop). Red-black "
+                                 "sweeps are not affected")
+
+
+MEASURED = {
+    'linear_solver': "cavity 128^2, Re = 100, Stam's back-trace: one red-black V-cycle, warm, 0.57% from Ghia at 0.53x the essay's frame cost; the essay's 10 sweeps 11.7%; at the defaults (MacCormack) 0.70%",
+    'cycles': "cavity 128^2, Re = 100, Stam's back-trace: 1 cycle 0.57%, 2 cycles 0.555% for 1.8x the time",
+    'ordering': "cavity 128^2, Re = 100, multigrid, Stam's back-trace: red-black 0.99 ms and 0.57% against lexicographic 1.25 ms and 0.66%",
+    'warm_start': 'cavity 128^2, Re = 100: 10 warm sweeps 4.7% against 11.7% cold, at 0.94x the cost',
+    'advection': "Taylor-Green 128^2, Re = 100, t = 1, one V-cycle (the default): 1.29% velocity error against Stam's 8.9%; converged solves (4 V-cycles): 0.89% against 8.5%",
+    'schedule': "the essay's frame: the plain loop's fields bit for bit at 2.1x its speed at 128^2 and 2.6x at 1024^2 (0.53x and 0.39x the C build)",
+}
+"""parameter -> the measurement that chose its default (docs/config.md, "Defaults"); every
+other default is the essay's own setting."""

@@ -1,0 +1,18 @@
+"""Stam's solver on an adaptive, array-encoded quadtree: the essay's second algorithm.
+
+Its home: ``params``, ``stages``, ``rules`` and ``solver`` (the kernels' caller; the kernels are
+fluidsim/kernels/quadtree/). This module is its spec, registered through fluidsim's
+``fluidsim.algorithms`` entry point.
+"""
+from ...registry import AlgorithmSpec
+from ..stam import GRID_CAPABILITIES
+from .params import MEASURED, QuadtreeParams
+from .rules import quadtree_rules
+from .stages import quadtree_stages
+
+SPEC = AlgorithmSpec(
+    "quadtree", "grid", QuadtreeParams, GRID_CAPABILITIES,
+    solver="fluidsim.algorithms.quadtree.solver:QuadtreeSolver", stages=quadtree_stages,
+    theory=("n log n", "O(n log n)", None), title="Quadtree-optimised Eulerian", colour="#ff7f0e",
+    rules=quadtree_rules, bytes_per_parcel=800, measured=MEASURED,
+)

@@ -1,0 +1,65 @@
+"""The quadtree's parameters (pydantic; no numba here, so configs load fast)."""
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field, FiniteFloat
+
+from ..stam import StamParams
+
+
+class QuadtreeParams(StamParams):
+    """Stam's solver on an adaptive quadtree (leaves are swept row-major, lexicographically)."""
+
+    adapt: bool = Field(True, description="coarsen and refine every frame (false: the tree stays as built)")
+    coarsen_threshold: FiniteFloat = Field(0.4, ge=0, description="merge four leaves whose density spread is below this (essay: 0.4)")
+    refine_threshold: FiniteFloat = Field(40.0, ge=0, description="split a leaf whose neighbours' density spread exceeds this (essay: 40)")
+    criterion: Literal["spread", "activity"] = Field(
+        "activity", description="activity (default, measured): refine where fluid is or moves (the tolerances), "
+                                "coarsen where it is not; spread: the essay's density-spread thresholds")
+    density_tolerance: FiniteFloat = Field(
+        1e-2, gt=0, lt=1, description="activity: fluid is present where |d| exceeds this fraction of the largest |d|")
+    velocity_tolerance: FiniteFloat = Field(
+        1e-3, gt=0, lt=1, description="activity: fluid moves where |u| or |v| exceeds this fraction of the largest "
+                                      "(1e-3: the plume's density within 5% of the uniform run's at 1024^2 and 2048^2)")
+    balance: bool = Field(True, description="keep face neighbours within one level of each other (2:1 grading; "
+                                            "default, as measured on the plume); false: the essay's ungraded tree")
+    lookup: Literal["tree", "cell-map"] = Field(
+        "cell-map", description="how leaves are found: cell-map (default, measured): a map of the leaf over each "
+                                "finest cell (4 bytes a cell), repainted when the tree changes, read in O(1); tree: "
+                                "Samet's neighbour finding and the O(log n) point search (the essay's): the same "
+                                "leaves, the same results")
+    max_level: int | None = Field(None, ge=0, description="deepest level a leaf may reach, the root being level 0 "
+                                                      "(null: the finest, leaves of one cell: ceil(log2(side)), 5 "
+                                                      "for 32^2, 7 for 96^2 and 112^2; a deeper one is refused); "
+                                                      "the tree starts refined to it "
+                                                      "(start: active: where the scene's fields are active)")
+    start: Literal["full", "active"] = Field(
+        "full", description="the starting tree: full: refined everywhere (to max_level), the essay's; active (with "
+                            "adapt and the activity criterion): refined only where the scene's fields are active, its "
+                            "arrays sized for it and grown with it: far less memory on a sparse scene, a coarser first "
+                            "frame")
+    adapt_every: int = Field(1, ge=1, description="adapt on every k-th frame only (1: every frame, the essay's); "
+                                                  "the regrid interval of adaptive mesh codes")
+    advection: Literal["linear", "maccormack"] = Field(
+        "linear", description="linear: Stam's bilinear back-trace between leaves (the essay's; the default until "
+                              "maccormack is measured on the plume); maccormack: Selle et al.'s (2008) MacCormack "
+                              "correction, limited to the traced leaves' extremes")
+
+
+UNIFORM_AS_QUADTREE = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "warm_start": False,
+                       "advection": "linear"}
+"""The uniform grid's settings that model what the quadtree's defaults do (lexicographic
+Gauss-Seidel sweeps from zero, Stam's back-trace): the reference a quadtree run is compared
+with, so that the difference is the tree's and not the solves' (docs/config.md, "Defaults")."""
+
+
+MEASURED = {
+    'criterion': "plume 1024^2 and 2048^2: density within 0.57% and 4.3% of the uniform run at 4.9x and 12.6x its speed; the essay's spread thresholds lose 99%",
+    'velocity_tolerance': 'plume trade curve: the loosest tolerance within 5% of the uniform run at 1024^2 and 2048^2',
+    'density_tolerance': 'the plume configuration the activity criterion was measured with',
+    'balance': 'the plume configuration the activity criterion was measured with (2:1 graded)',
+    'lookup': "random scene at the essay's N: 1.46-1.72x the uniform frame against Samet's 2.9-6.1x, the same results bit for bit",
+}
+"""parameter -> the measurement that chose its default (docs/config.md, "Defaults"); every
+other default is the essay's own setting."""

@@ -1,0 +1,27 @@
+"""The quadtree's config rules for a scene: the settings it refuses (one ConfigError line naming
+the field and the fix). Numba-free."""
+from __future__ import annotations
+
+from ...strict import ConfigError
+
+
+def finest_level(side: int) -> int:
+    """The level of a one-cell leaf of a side x side tree: nodes split at integer midpoints, so a
+    range of m cells needs ceil(log2 m) splits (5 for 32, 7 for 96 and 112, 0 for 1)."""
+    return max(side - 1, 0).bit_length()
+
+
+def quadtree_rules(config, solver, requires):
+    """Samet's search does not wrap a periodic box; the spread criterion needs a density; no
+    max_level deeper than the finest."""
+    finest = finest_level(config.side)
+    if solver.max_level is not None and solver.max_level > finest:
+        raise ConfigError(f"solver.max_level: {solver.max_level} is deeper than a {config.side}^2 tree goes (its "
+                          f"one-cell leaves are at level {finest}); use 0-{finest}, or leave it unset for the finest")
+    if solver.lookup == "tree" and requires.periodic:
+        raise ConfigError("solver.lookup: tree (Samet's neighbour finding and the point search) does not wrap round a "
+                          f"periodic box, which scene {config.scene!r} is; use lookup: cell-map")
+    if solver.adapt and solver.criterion == "spread" and not requires.density:
+        raise ConfigError(f"solver.criterion: spread adapts to the density, which scene {config.scene!r} does not "
+                          "carry; use criterion: activity (or adapt: false)")
+    return solver
