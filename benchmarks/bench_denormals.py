@@ -48,7 +48,7 @@ def plume_rows(flush: bool) -> list[dict]:
 
 def sweep_rows(flush: bool) -> list[dict]:
     from fluidsim.kernels.fpmode import subnormal_share
-    from fluidsim.kernels.grid import gauss_seidel
+    from fluidsim.kernels.gauss_seidel import gauss_seidel
 
     f = np.float32
     rows = []

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fluidsim.kernels import advection, grid, multigrid
+from fluidsim.kernels import advection, boundaries, fields, gauss_seidel, multigrid, projection
 from fluidsim.registry import SCENES
 from fluidsim.scenes import RandomGridParams
 from fluidsim.algorithms.eulerian.solver import EulerianSolver
@@ -84,8 +84,9 @@ def test_export_and_nbytes_follow_the_results_contract():
     assert solver.parcels() == 100
 
 
-KERNELS = [grid.set_bnd, grid.gauss_seidel, grid.gauss_seidel_wavefront, grid.gauss_seidel_rb, grid.gauss_seidel_rb_parallel, grid.divergence,
-           grid.subtract_gradient, grid.copy_into, grid.field_summary, grid.max_abs_divergence, advection.advect_walls,
+KERNELS = [boundaries.set_bnd, gauss_seidel.gauss_seidel, gauss_seidel.gauss_seidel_wavefront, gauss_seidel.gauss_seidel_rb,
+           gauss_seidel.gauss_seidel_rb_parallel, projection.divergence, projection.subtract_gradient, fields.copy_into,
+           fields.field_summary, projection.max_abs_divergence, advection.advect_walls,
            advection.advect_maccormack, multigrid.restrict_residual, multigrid.prolong_add]
 ESSAY_SOLVES = {"linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear"}
 """The essay's frame (with the ordering left to the test): Gauss-Seidel from zero, Stam's back-trace."""

@@ -16,7 +16,7 @@ def test_the_flush_zeroes_subnormals_in_every_thread_and_is_undone():
     import numba
 
     from fluidsim.kernels import fpmode
-    from fluidsim.kernels.grid import add_source
+    from fluidsim.kernels.sources import add_source
 
     tiny = np.finfo(np.float32).tiny
     x = np.full((6, 6), tiny, np.float32)

@@ -4,10 +4,9 @@ import pytest
 
 from fluidsim.config import validate
 from fluidsim.kernels.advection import advect_walls
-from fluidsim.kernels.grid import (
-    divergence, gauss_seidel, gauss_seidel_rb, gauss_seidel_rb_parallel, max_abs_divergence, PERIODIC, SCALAR,
-    set_bnd, subtract_gradient, X_COMPONENT, Y_COMPONENT,
-)
+from fluidsim.kernels.boundaries import PERIODIC, SCALAR, X_COMPONENT, Y_COMPONENT, set_bnd
+from fluidsim.kernels.gauss_seidel import gauss_seidel, gauss_seidel_rb, gauss_seidel_rb_parallel
+from fluidsim.kernels.projection import divergence, max_abs_divergence, subtract_gradient
 from fluidsim.runner.frames import build_solver
 
 from .conftest import grid_coordinates
@@ -182,7 +181,7 @@ def test_the_wavefront_is_the_plain_loop_bit_for_bit(dtype):
     """Every boundary code, sides 1 and 2, odd and non-power-of-two sides, 1..40 sweeps (groups
     of five and the remainders), from a random guess (a warm start) and from its own ghosts:
     every cell of the result, ghosts and corners included, has the plain loop's bits."""
-    from fluidsim.kernels.grid import gauss_seidel_wavefront
+    from fluidsim.kernels.gauss_seidel import gauss_seidel_wavefront
 
     rng = np.random.default_rng(16)
     for side in (1, 2, 3, 7, 10, 33, 48):
@@ -202,7 +201,7 @@ def test_the_wavefront_is_the_plain_loop_bit_for_bit(dtype):
 def test_the_masked_wavefront_is_the_masked_loop_bit_for_bit(dtype):
     """The same with solid cells (a fifth of the cells, anywhere but the box's walls): the solids'
     ghosts, set after each sweep in the plain loop, are set row by row behind the wavefront."""
-    from fluidsim.kernels.obstacles import gauss_seidel_masked, gauss_seidel_masked_wavefront
+    from fluidsim.kernels.gauss_seidel import gauss_seidel_masked, gauss_seidel_masked_wavefront
 
     rng = np.random.default_rng(61)
     for side in (1, 2, 5, 13, 16, 31):
@@ -230,7 +229,7 @@ def test_the_pipelined_wavefront_is_the_plain_loop_bit_for_bit(dtype, two_thread
     progress counters), and its serial twin (the stages one after another): the plain loop's
     bits, ghosts and corners included, for every boundary code and sweep count; more groups
     than stages run in rounds."""
-    from fluidsim.kernels.grid import gauss_seidel_wavefront_threaded, wavefront_progress
+    from fluidsim.kernels.gauss_seidel import gauss_seidel_wavefront_threaded, wavefront_progress
 
     rng = np.random.default_rng(4)
     for side in (1, 2, 3, 7, 10, 33):
@@ -253,7 +252,7 @@ def test_threaded_advection_divergence_and_gradient_are_the_serial_bits(rng, two
     """advect_walls, divergence and subtract_gradient with their rows in 1-5 blocks (more blocks
     than threads included): the serial kernels' bits."""
     from fluidsim.kernels.advection import advect_walls_threaded
-    from fluidsim.kernels.grid import (divergence, divergence_threaded, subtract_gradient,
+    from fluidsim.kernels.projection import (divergence, divergence_threaded, subtract_gradient,
                                        subtract_gradient_threaded)
 
     for dtype in (np.float32, np.float64):

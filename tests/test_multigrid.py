@@ -37,7 +37,7 @@ def test_multigrid_solves_what_gauss_seidel_converges_to():
     rng = np.random.default_rng(1)
     rhs = np.zeros((side + 2, side + 2))
     rhs[1:-1, 1:-1] = rng.standard_normal((side, side))
-    from fluidsim.kernels.grid import gauss_seidel
+    from fluidsim.kernels.gauss_seidel import gauss_seidel
 
     a = 3.0
     reference = np.zeros_like(rhs)

@@ -7,7 +7,7 @@ import pytest
 from fluidsim.config import validate
 from fluidsim.strict import ConfigError
 from fluidsim.kernels.advection import advect_maccormack, advect_wrapped
-from fluidsim.kernels.grid import PERIODIC, SCALAR, set_bnd
+from fluidsim.kernels.boundaries import PERIODIC, SCALAR, set_bnd
 from fluidsim.metrics import taylor_green
 from fluidsim.runner.frames import build_solver
 from fluidsim.registry import SCENES, Requirements

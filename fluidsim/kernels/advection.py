@@ -16,7 +16,7 @@ the four cells the forward step interpolated, so the maximum principle still hol
 import numpy as np
 
 from ._jit import jit, jit_exact, jit_parallel, prange
-from .grid import set_bnd
+from .boundaries import apply_solids, set_bnd
 from .periodic import wrap_into
 
 
@@ -185,3 +185,20 @@ def advect_maccormack(b, d, d0, u, v, dt0, back, wrapped=None):
                 value = high
             d[j, i] = value
     set_bnd(b, d)
+
+
+@jit
+def advect_masked(b, d, d0, u, v, dt0, fluid, solids):
+    """advect into fluid cells only (a back-trace into a solid reads its ghost), then ghosts."""
+    n = d.shape[0] - 2
+    ftype = d0.dtype.type
+    half = ftype(0.5)
+    one = ftype(1.0)
+    upper = ftype(n) + half
+    for j in range(1, n + 1):
+        fj = ftype(j)
+        for i in range(1, n + 1):
+            if fluid[j, i]:
+                d[j, i] = sample_back(d0, u, v, j, i, fj, ftype(i), dt0, half, upper, one)
+    set_bnd(b, d)
+    apply_solids(b, d, fluid, solids)

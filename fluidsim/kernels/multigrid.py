@@ -9,7 +9,7 @@ side), and adds the bilinear interpolation of the coarse error back. The cycle i
 by the solver in Python over these kernels, one level at a time.
 """
 from ._jit import jit
-from .grid import set_bnd
+from .boundaries import set_bnd
 
 
 @jit

@@ -20,50 +20,19 @@ Games", GDC 2003; M. Ash, "Fluid Simulation for Dummies", 2006.
 """
 from __future__ import annotations
 
-from functools import partial
-
 import numpy as np
 
 from ...kernels import multigrid as mg
-from ...kernels import obstacles as ob
-from ...kernels.advection import advect_maccormack, advect_walls, advect_walls_threaded, advect_wrapped
-from ...kernels.grid import (
-    CHANNEL_P,
-    HOMOGENEOUS,
-    CHANNEL_X,
-    CHANNEL_Y,
-    LID_X,
-    NO_SLIP_Y,
-    PERIODIC,
-    SCALAR,
-    X_COMPONENT,
-    Y_COMPONENT,
-    add_source,
-    clamp_share,
-    copy_into,
-    decay,
-    divergence,
-    divergence_threaded,
-    field_summary,
-    gauss_seidel,
-    gauss_seidel_rb,
-    gauss_seidel_wavefront,
-    gauss_seidel_wavefront_threaded,
-    gauss_seidel_rb_parallel,
-    max_abs_divergence,
-    set_bnd,
-    subtract_gradient,
-    subtract_gradient_threaded,
-    wavefront_progress,
-)
+from ...kernels.boundaries import (CHANNEL_P, CHANNEL_X, CHANNEL_Y, HOMOGENEOUS, LID_X, NO_SLIP_Y, PERIODIC, SCALAR,
+                                   X_COMPONENT, Y_COMPONENT, apply_solids, set_bnd)
+from ...kernels.fields import copy_into, field_summary
+from ...kernels.projection import max_abs_divergence
+from ...kernels.sources import add_source, clamp_share, decay
 from ...registry import Requirements
 from ..base import Solver, core_margin
 from ..stam import CarriedScalars, FixedSubsteps
+from .factories import Mask, make_advect, make_divergence, make_subtract, make_sweeps
 from .params import EulerianParams
-
-
-def _threaded_solve(b, x, x0, a, c_recip, iterations, blocks):
-    gauss_seidel_rb_parallel(b, x, x0, a, c_recip, iterations, blocks)
 
 
 class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
@@ -111,46 +80,16 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
             self.sink = np.zeros(shape, dtype)
             self.sink[1:-1, 1:-1] = fields["density_sink"]
         self._buoyancy = float(fields.get("buoyancy", 0.0))
-        # the box decides the back-trace: a box with walls never compiles the periodic one
-        self._advect = advect_wrapped if requires.periodic else advect_walls
-        self._divergence, self._subtract = divergence, subtract_gradient
-        if threads > 1:  # rows in blocks over the threads, the same bits
-            blocks = int(threads)
-            if not requires.periodic:
-                self._advect = lambda b, d, d0, u, v, dt0: advect_walls_threaded(b, d, d0, u, v, dt0, blocks)
-            self._divergence = lambda u, v, div, p, h: divergence_threaded(u, v, div, p, h, blocks)
-            self._subtract = lambda u, v, p, h, bx, by: subtract_gradient_threaded(u, v, p, h, bx, by, blocks)
-        if params.advection == "maccormack":
-            back = np.zeros(shape, dtype)  # the backward trace's scratch
-            wrapped = True if requires.periodic else None
-            self._advect = lambda b, d, d0, u, v, dt0: advect_maccormack(b, d, d0, u, v, dt0, back, wrapped)
         # warm start: one persistent pressure per projection, kept from frame to frame
         self.pressures = (np.zeros(shape, dtype), np.zeros(shape, dtype)) if params.warm_start else None
         self.fluid = None
-        if requires.obstacles:
-            self._mask_obstacles(requires.obstacles)
-        wavefront = params.schedule == "wavefront"
-        if self.fluid is not None:
-            fluid, solids = self.fluid, self.solids
-            if wavefront:
-                start = np.searchsorted(solids[:, 0], np.arange(side + 3)).astype(np.int64)  # solids are in row order
-                self._solve = lambda b, x, x0, a, c, it: ob.gauss_seidel_masked_wavefront(b, x, x0, a, c, it, fluid,
-                                                                                          solids, start)
-            else:
-                self._solve = lambda b, x, x0, a, c, it: ob.gauss_seidel_masked(b, x, x0, a, c, it, fluid, solids)
-            self._advect = lambda b, d, d0, u, v, dt0: ob.advect_masked(b, d, d0, u, v, dt0, fluid, solids)
-            self._divergence = lambda u, v, div, p, h: ob.divergence_masked(u, v, div, p, h, fluid, solids)
-            self._subtract = lambda u, v, p, h, bx, by: ob.subtract_gradient_masked(u, v, p, h, bx, by, fluid, solids)
-        elif params.ordering == "lexicographic":
-            if wavefront and threads > 1:  # the groups pipelined over the threads, the same bits
-                progress = wavefront_progress(int(threads))
-                self._solve = lambda b, x, x0, a, c, it: gauss_seidel_wavefront_threaded(b, x, x0, a, c, it, progress)
-            else:
-                self._solve = gauss_seidel_wavefront if wavefront else gauss_seidel
-        elif threads > 1:
-            self._solve = partial(_threaded_solve, blocks=int(threads))
-        else:
-            self._solve = gauss_seidel_rb
+        mask = self._mask_obstacles(requires.obstacles) if requires.obstacles else None
+        back = np.zeros(shape, dtype) if params.advection == "maccormack" else None  # the backward trace's scratch
+        # each stage's kernel, chosen once (factories.py)
+        self._advect = make_advect(params, requires, threads, mask, back)
+        self._divergence = make_divergence(threads, mask)
+        self._subtract = make_subtract(threads, mask)
+        self._solve = make_sweeps(params, threads, mask)
         if params.linear_solver == "multigrid":
             self._smooth = self._solve
             self._levels = []  # (x, rhs) of each coarser grid, while the side halves evenly
@@ -166,7 +105,7 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         self._one = self.ftype(1.0)
         self._coefficients: dict[float, tuple] = {}
 
-    def _mask_obstacles(self, circles) -> None:
+    def _mask_obstacles(self, circles) -> Mask:
         """Cells whose centre lies in a circle (x, y, r in box lengths) become solid: empty, still."""
         side = self.side
         centres = (np.arange(side + 2) - 0.5) / side
@@ -182,9 +121,11 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
             getattr(self, name)[solid] = 0
         for rate in self.sources.values():
             rate[solid] = 0
-        ob.apply_solids(np.int64(SCALAR), self.d, self.fluid, self.solids)
-        ob.apply_solids(self.bx, self.u, self.fluid, self.solids)
-        ob.apply_solids(self.by, self.v, self.fluid, self.solids)
+        apply_solids(np.int64(SCALAR), self.d, self.fluid, self.solids)
+        apply_solids(self.bx, self.u, self.fluid, self.solids)
+        apply_solids(self.by, self.v, self.fluid, self.solids)
+        start = np.searchsorted(self.solids[:, 0], np.arange(side + 3)).astype(np.int64)  # solids are in row order
+        return Mask(self.fluid, self.solids, start)
 
     def exercise(self) -> None:
         """Compile multigrid's restriction and prolongation, which a grid too small to coarsen

@@ -17,7 +17,8 @@ from __future__ import annotations
 import numpy as np
 
 from ...kernels import quadtree as qt
-from ...kernels.grid import LID_X, NO_SLIP_Y, PERIODIC, SCALAR, X_COMPONENT, Y_COMPONENT, add_source, clamp_share, decay
+from ...kernels.boundaries import LID_X, NO_SLIP_Y, PERIODIC, SCALAR, X_COMPONENT, Y_COMPONENT
+from ...kernels.sources import add_source, clamp_share, decay
 from ...registry import Requirements
 from ..base import Solver, core_margin
 from ..stam import CarriedScalars, FixedSubsteps

@@ -10,7 +10,7 @@ import numpy as np
 
 from .._jit import jit
 from ..advection import clamp_trace, wrap_trace
-from ..grid import PERIODIC
+from ..boundaries import PERIODIC
 from .layout import (
     CHILD, CORNER_NE, CORNER_NW, CORNER_SE, CORNER_SW, EAST, I0, I1, INDEX, J0, J1, LEAF, L_AREAS, L_BORDER_LEAF,
     L_BOXES, L_CENTRES, L_LEAF_AT, L_LEAVES, L_POSITION_OF, NORTH, PARENT, ROOT, SOUTH, WEST, X, Y,

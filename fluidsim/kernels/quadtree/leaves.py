@@ -8,7 +8,7 @@ Stam's ghost cells, so a face's ``ids`` index them directly.
 import numpy as np
 
 from .._jit import jit
-from ..grid import LID_X, NO_SLIP_Y, PERIODIC, SCALAR, X_COMPONENT, Y_COMPONENT
+from ..boundaries import LID_X, NO_SLIP_Y, PERIODIC, SCALAR, X_COMPONENT, Y_COMPONENT
 from .layout import (
     CORNER_NE, CORNER_NW, CORNER_SE, CORNER_SW, EAST, FOUR_FACES, F_DIRECTION, F_IDS, F_LENGTH, F_OFFSETS,
     F_STENCIL, F_WEIGHT, I0, I1, J0, J1, L_AREAS, L_BORDER_LEAF, NORTH, SOUTH, UNIT_COARSE, UNIT_FINEST, WEST,

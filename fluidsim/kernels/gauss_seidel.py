@@ -1,4 +1,4 @@
-"""Stencil kernels of Stam's stable fluids on an (n+2) x (n+2) cell-centred grid.
+"""Gauss-Seidel sweeps of (1 + 4a) x - a * sum(neighbours of x) = x0 on an (n+2) x (n+2) cell-centred grid.
 
 Layout: ``x[j, i]`` with row ``j`` the y index and column ``i`` the x index, so a C-order
 array walks memory as Stam's ``IX(i, j) = i + (n+2) * j`` does. Rows/columns 0 and n+1
@@ -9,115 +9,22 @@ Reference: J. Stam, "Real-Time Fluid Dynamics for Games", GDC 2003, and M. Ash,
 
 Scalar arguments must already have the arrays' dtype (the solver casts them once), so a
 float32 state runs float32 arithmetic and each kernel has one signature per dtype.
+
+Four orders of the same sweep: plain (Stam's lexicographic loop), wavefront (its bits, five
+sweeps at a time; pipelined over threads), red-black (vectorised and threaded), and masked
+(fluid cells only, for obstacles).
+Obstacles: a solid cell is never updated as fluid. After every sweep (where Stam's code calls
+set_bnd), each solid cell takes a ghost value from its fluid neighbours, as the box's boundary
+cells do. ``fluid``: (n+2, n+2) bool, True where fluid; ``solids``: (m, 2) int64 rows (j, i) of
+solid cells, in row order; ``solid_start``: (n+3,) int64, row j's solids at
+``solids[solid_start[j]:solid_start[j+1]]``. These kernels run only where a scene has obstacles;
+the essay's are untouched.
 """
 import numpy as np
 
 from ._jit import jit, jit_parallel, prange
 from .atomics import store_release, wait_at_least
-
-SCALAR = 0
-"""``b`` of set_bnd for a scalar field (density, pressure): boundary copies the fluid."""
-X_COMPONENT = 1
-"""``b`` for the x velocity: reflected (negated) at the left and right walls."""
-Y_COMPONENT = 2
-"""``b`` for the y velocity: reflected at the bottom and top walls."""
-LID_X = 3
-"""``b`` for the x velocity of a lid-driven box: no-slip walls (every wall's ghost is the
-negated fluid cell, so the wall value is zero) and a top wall sliding at unit speed (the top
-ghost is 2 - the fluid cell, so the wall value is 1)."""
-NO_SLIP_Y = 4
-"""``b`` for the y velocity of a lid-driven box: zero on every wall."""
-CHANNEL_X = 5
-"""``b`` for the x velocity of a channel: inflow at unit speed through the west wall (its ghost
-is 2 - the fluid cell), outflow through the east wall (zero gradient), free-slip south/north."""
-CHANNEL_Y = 6
-"""``b`` for the y velocity of a channel: zero at the inflow, zero gradient at the outflow,
-reflected at the south and north walls."""
-CHANNEL_P = 7
-"""``b`` for the pressure of a channel: no flux through the inflow and walls, p = 0 at the
-outflow (its ghost is minus the fluid cell), so the flow can leave."""
-CHANNEL_X0 = 8
-"""``b`` of a correction to a channel's x velocity (multigrid's coarse levels): CHANNEL_X with
-an inflow of zero."""
-PERIODIC = 9
-"""``b`` of every field of a periodic box (the Taylor-Green vortex): each ghost row and column
-holds the fluid cells of the opposite side, corners the opposite corner."""
-HOMOGENEOUS = (0, 1, 2, 4, 4, 8, 6, 7, 8, 9)
-"""The code whose walls a correction obeys, by code: a lid or an inflow moves the field's wall
-value, never its error's."""
-
-
-@jit
-def set_bnd(b, x):
-    """Stam's boundary: copy (b=0) or reflect the normal component (b=1, 2); corners averaged.
-    A lid-driven box (b=3, 4) reflects both components at every wall, plus the lid's unit speed
-    for x at the top; a channel (b=5, 6, 7: u, v, pressure) flows in at unit speed through the
-    west wall and out through the east one; a periodic box (b=9) wraps every ghost to the
-    opposite side.
-
-    x: (n+2, n+2), written in place on its boundary cells only.
-    """
-    n = x.shape[0] - 2
-    if b == PERIODIC:
-        for k in range(1, n + 1):
-            x[0, k] = x[n, k]
-            x[n + 1, k] = x[1, k]
-            x[k, 0] = x[k, n]
-            x[k, n + 1] = x[k, 1]
-        x[0, 0] = x[n, n]
-        x[0, n + 1] = x[n, 1]
-        x[n + 1, 0] = x[1, n]
-        x[n + 1, n + 1] = x[1, 1]
-        return
-    for k in range(1, n + 1):
-        wall_ghosts(b, x, k, n)
-    set_corners(x, n)
-
-
-@jit
-def set_corners(x, n):
-    """Each corner the mean of the two ghosts beside it (no stencil reads a corner)."""
-    x[0, 0] = 0.5 * (x[1, 0] + x[0, 1])
-    x[n + 1, 0] = 0.5 * (x[n + 1, 1] + x[n, 0])
-    x[0, n + 1] = 0.5 * (x[0, n] + x[1, n + 1])
-    x[n + 1, n + 1] = 0.5 * (x[n + 1, n] + x[n, n + 1])
-
-
-@jit
-def wall_ghosts(b, x, k, n):
-    """set_bnd's walls (every code but PERIODIC) for row k: its left and right ghosts from its
-    fluid cells, and for k = 1 (k = n) the bottom (top) ghost row from row k. The wavefront
-    sweeps call it as each row's sweep ends; set_bnd calls it for every row, then set_corners."""
-    if b >= CHANNEL_X:
-        two = x.dtype.type(2.0) if b == CHANNEL_X else x.dtype.type(0.0)
-        if b == CHANNEL_X or b == CHANNEL_X0:
-            x[k, 0] = two - x[k, 1]
-            x[k, n + 1] = x[k, n]
-        elif b == CHANNEL_Y:
-            x[k, 0] = -x[k, 1]
-            x[k, n + 1] = x[k, n]
-        else:
-            x[k, 0] = x[k, 1]
-            x[k, n + 1] = -x[k, n]
-    elif b >= LID_X or b == X_COMPONENT:
-        x[k, 0] = -x[k, 1]
-        x[k, n + 1] = -x[k, n]
-    else:
-        x[k, 0] = x[k, 1]
-        x[k, n + 1] = x[k, n]
-    if k == 1:
-        negate = b == CHANNEL_Y or b == LID_X or b == NO_SLIP_Y or b == Y_COMPONENT
-        for i in range(1, n + 1):
-            x[0, i] = -x[1, i] if negate else x[1, i]
-    if k == n:
-        if b == LID_X or b == NO_SLIP_Y:
-            lid = x.dtype.type(2.0) if b == LID_X else x.dtype.type(0.0)
-            for i in range(1, n + 1):
-                x[n + 1, i] = lid - x[n, i]
-        else:
-            negate = b == CHANNEL_Y or b == Y_COMPONENT
-            for i in range(1, n + 1):
-                x[n + 1, i] = -x[n, i] if negate else x[n, i]
+from .boundaries import PERIODIC, apply_solids, set_bnd, set_corners, wall_ghosts
 
 
 @jit
@@ -315,163 +222,85 @@ def gauss_seidel_rb_parallel(b, x, x0, a, c_recip, iterations, blocks):
 
 
 @jit
-def divergence(u, v, div, p, half_h):
-    """First half of Stam's project: div = -h/2 (du/dx + dv/dy) by central differences, p = 0.
-
-    half_h is 0.5 / n in the state's dtype. div and p are overwritten (boundaries set too).
-    """
-    n = u.shape[0] - 2
-    for j in range(1, n + 1):
-        for i in range(1, n + 1):
-            div[j, i] = -half_h * (u[j, i + 1] - u[j, i - 1] + v[j + 1, i] - v[j - 1, i])
-            p[j, i] = 0.0
-    set_bnd(np.int64(SCALAR), div)  # np.int64: a global would compile a Literal[int] variant
-    set_bnd(np.int64(SCALAR), p)
+def gauss_seidel_masked(b, x, x0, a, c_recip, iterations, fluid, solids):
+    """gauss_seidel on fluid cells only; after each sweep, the walls and the solids' ghosts."""
+    n = x.shape[0] - 2
+    for _ in range(iterations):
+        for j in range(1, n + 1):
+            for i in range(1, n + 1):
+                if fluid[j, i]:
+                    x[j, i] = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
+        set_bnd(b, x)
+        apply_solids(b, x, fluid, solids)
 
 
-@jit
-def _divergence_rows(u, v, div, p, half_h, j0, j1):
-    """divergence's rows j0 <= j < j1 (no ghosts), for the threaded kernel: the serial one keeps
-    its loop inline, so that one thread compiles no extra kernel."""
-    n = u.shape[0] - 2
-    for j in range(j0, j1):
-        for i in range(1, n + 1):
-            div[j, i] = -half_h * (u[j, i + 1] - u[j, i - 1] + v[j + 1, i] - v[j - 1, i])
-            p[j, i] = 0.0
-
-
-@jit_parallel
-def divergence_threaded(u, v, div, p, half_h, blocks):
-    """divergence, bit for bit, its rows in ``blocks`` blocks over the threads."""
-    n = u.shape[0] - 2
-    blocks = max(1, min(blocks, n))
-    for t in prange(blocks):
-        _divergence_rows(u, v, div, p, half_h, 1 + t * n // blocks, 1 + (t + 1) * n // blocks)
-    set_bnd(np.int64(SCALAR), div)
-    set_bnd(np.int64(SCALAR), p)
+MASKED_STRIDE = 3
+"""Rows between consecutive sweeps of a masked wavefront: a solid's ghost in row j reads rows
+j - 1..j + 1 of the last sweep, and the next sweep first reads it from row j - 1."""
 
 
 @jit
-def subtract_gradient(u, v, p, half_n, bx, by):
-    """Last half of Stam's project: (u, v) -= grad p by central differences; walls reset
-    (set_bnd with bx for u, by for v).
-
-    half_n is 0.5 * n in the state's dtype.
-    """
-    n = u.shape[0] - 2
-    for j in range(1, n + 1):
-        for i in range(1, n + 1):
-            u[j, i] -= half_n * (p[j, i + 1] - p[j, i - 1])
-            v[j, i] -= half_n * (p[j + 1, i] - p[j - 1, i])
-    set_bnd(bx, u)
-    set_bnd(by, v)
+def _masked_row(x, x0, a, c_recip, fluid, j, n):
+    for i in range(1, n + 1):
+        if fluid[j, i]:
+            x[j, i] = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
 
 
 @jit
-def _subtract_rows(u, v, p, half_n, j0, j1):
-    """subtract_gradient's rows j0 <= j < j1 (no ghosts), for the threaded kernel (as
-    _divergence_rows)."""
-    n = u.shape[0] - 2
-    for j in range(j0, j1):
-        for i in range(1, n + 1):
-            u[j, i] -= half_n * (p[j, i + 1] - p[j, i - 1])
-            v[j, i] -= half_n * (p[j + 1, i] - p[j - 1, i])
-
-
-@jit_parallel
-def subtract_gradient_threaded(u, v, p, half_n, bx, by, blocks):
-    """subtract_gradient, bit for bit, its rows in ``blocks`` blocks over the threads."""
-    n = u.shape[0] - 2
-    blocks = max(1, min(blocks, n))
-    for t in prange(blocks):
-        _subtract_rows(u, v, p, half_n, 1 + t * n // blocks, 1 + (t + 1) * n // blocks)
-    set_bnd(bx, u)
-    set_bnd(by, v)
-
-
-@jit
-def add_source(x, source, dt):
-    """Stam's add_source: x += dt * source, element by element (any shape, contiguous)."""
-    flat = x.reshape(-1)
-    rate = source.reshape(-1)
-    for k in range(flat.shape[0]):
-        flat[k] += dt * rate[k]
+def _masked_rows5(x, x0, a, c_recip, fluid, j, n):
+    """Rows j, j-3, ..., j-12 a sweep apart, cell i of each in turn; a solid cell keeps its
+    value (a select, so the five chains stay free of branches)."""
+    j1 = j - 3
+    j2 = j - 6
+    j3 = j - 9
+    j4 = j - 12
+    for i in range(1, n + 1):
+        v = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
+        x[j, i] = v if fluid[j, i] else x[j, i]
+        v = (x0[j1, i] + a * (x[j1, i + 1] + x[j1 - 1, i] + x[j1 + 1, i] + x[j1, i - 1])) * c_recip
+        x[j1, i] = v if fluid[j1, i] else x[j1, i]
+        v = (x0[j2, i] + a * (x[j2, i + 1] + x[j2 - 1, i] + x[j2 + 1, i] + x[j2, i - 1])) * c_recip
+        x[j2, i] = v if fluid[j2, i] else x[j2, i]
+        v = (x0[j3, i] + a * (x[j3, i + 1] + x[j3 - 1, i] + x[j3 + 1, i] + x[j3, i - 1])) * c_recip
+        x[j3, i] = v if fluid[j3, i] else x[j3, i]
+        v = (x0[j4, i] + a * (x[j4, i + 1] + x[j4 - 1, i] + x[j4 + 1, i] + x[j4, i - 1])) * c_recip
+        x[j4, i] = v if fluid[j4, i] else x[j4, i]
 
 
 @jit
-def decay(x, rate, dt):
-    """A sink: x *= max(0, 1 - dt * rate), element by element (the same shape as add_source's)."""
-    flat = x.reshape(-1)
-    k_rate = rate.reshape(-1)
-    zero = x.dtype.type(0.0)
-    one = x.dtype.type(1.0)
-    for k in range(flat.shape[0]):
-        keep = one - dt * k_rate[k]
-        flat[k] *= keep if keep > zero else zero
-
-
-@jit
-def clamp_share(part, whole):
-    """0 <= part <= whole, cell by cell (a second fluid's dye within its density): what a
-    nonlinear limiter applied to each field alone (MacCormack's) does not keep."""
-    zero = part.dtype.type(0.0)
-    flat = part.reshape(-1)
-    limit = whole.reshape(-1)
-    for k in range(flat.shape[0]):  # any shape, contiguous (the grid's (n+2)^2, the quadtree's rows)
-        value = flat[k]
-        if value < zero:
-            value = zero
-        if value > limit[k]:
-            value = limit[k]
-        flat[k] = value
-
-
-@jit
-def copy_into(dst, src):
-    """dst[...] = src[...] for two (n+2, n+2) arrays, without a temporary."""
-    for j in range(src.shape[0]):
-        for i in range(src.shape[1]):
-            dst[j, i] = src[j, i]
-
-
-@jit
-def max_abs_divergence(u, v, margin=0):
-    """max over fluid cells of |du/dx + dv/dy| by central differences, in 1/time (h = 1/n);
-    ``margin`` > 0 leaves out the cells within that many cells of a wall (the core's divergence)."""
-    n = u.shape[0] - 2
-    worst = 0.0
-    for j in range(1 + margin, n + 1 - margin):
-        for i in range(1 + margin, n + 1 - margin):
-            d = abs(0.5 * n * (np.float64(u[j, i + 1]) - u[j, i - 1] + np.float64(v[j + 1, i]) - v[j - 1, i]))
-            if d > worst:
-                worst = d
-    return worst
-
-
-@jit
-def field_summary(d, u, v):
-    """(mass, kinetic energy, min density, max density, max |velocity component|, all finite).
-
-    Sums over fluid cells in float64 with cell area h^2 = 1/n^2 (unit domain, unit fluid density).
-    """
-    n = d.shape[0] - 2
-    mass = 0.0
-    energy = 0.0
-    d_min = np.inf
-    d_max = -np.inf
-    speed = 0.0
-    finite = True
-    for j in range(1, n + 1):
-        for i in range(1, n + 1):
-            dj = np.float64(d[j, i])
-            uj = np.float64(u[j, i])
-            vj = np.float64(v[j, i])
-            if not (np.isfinite(dj) and np.isfinite(uj) and np.isfinite(vj)):
-                finite = False
-            mass += dj
-            energy += uj * uj + vj * vj
-            d_min = min(d_min, dj)
-            d_max = max(d_max, dj)
-            speed = max(speed, abs(uj), abs(vj))
-    area = 1.0 / (n * n)
-    return mass * area, 0.5 * energy * area, d_min, d_max, speed, finite
+def gauss_seidel_masked_wavefront(b, x, x0, a, c_recip, iterations, fluid, solids, solid_start):
+    """gauss_seidel_masked, bit for bit, as a wavefront (grid.gauss_seidel_wavefront's, with
+    sweeps MASKED_STRIDE rows apart). As a sweep leaves row j it sets row j's wall ghosts (from
+    row j's cells, its solids still the last sweep's, as set_bnd before apply_solids sees them),
+    then the ghosts of row j - 1's solids, whose neighbours this sweep has now all passed (and of
+    row n's at the last row)."""
+    n = x.shape[0] - 2
+    if b == PERIODIC:  # sweep by sweep, as gauss_seidel_masked
+        for _ in range(iterations):
+            for j in range(1, n + 1):
+                _masked_row(x, x0, a, c_recip, fluid, j, n)
+            set_bnd(b, x)
+            apply_solids(b, x, fluid, solids)
+        return
+    if iterations <= 0:
+        return
+    done = 0
+    while done < iterations:
+        group = min(SWEEP_GROUP, iterations - done)
+        for t in range(1, n + MASKED_STRIDE * (group - 1) + 1):
+            first = max(0, (t - n + MASKED_STRIDE - 1) // MASKED_STRIDE)
+            last = min(group - 1, (t - 1) // MASKED_STRIDE)
+            if last - first + 1 == SWEEP_GROUP:
+                _masked_rows5(x, x0, a, c_recip, fluid, t - MASKED_STRIDE * first, n)
+            else:
+                for k in range(first, last + 1):
+                    _masked_row(x, x0, a, c_recip, fluid, t - MASKED_STRIDE * k, n)
+            for k in range(first, last + 1):
+                j = t - MASKED_STRIDE * k
+                wall_ghosts(b, x, j, n)
+                if j > 1:
+                    apply_solids(b, x, fluid, solids[solid_start[j - 1]:solid_start[j]])
+                if j == n:
+                    apply_solids(b, x, fluid, solids[solid_start[n]:solid_start[n + 1]])
+        done += group
+    set_corners(x, n)

@@ -1,0 +1,93 @@
+"""Which kernels the uniform grid calls: one small factory per stage, each returning the function
+a stage calls, from the parameters, the scene's requirements and the thread count (PyMPDATA's
+``make_upwind(options)`` pattern). Every function a factory returns has the signature of the
+plain kernel it stands for, so the solver's stages never branch on a setting.
+
+Precedence, where settings meet: obstacles (``mask``) take the masked kernels, which model walls
+inside the box with lexicographic sweeps and Stam's back-trace only (the config's rules refuse
+the rest); else MacCormack's back-trace where chosen; else the threaded twin of a kernel where
+there are 2+ threads (the same bits); else the plain kernel. A box with walls never compiles the
+periodic back-trace, nor a periodic box the walls'.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+
+from ...kernels.advection import advect_maccormack, advect_masked, advect_walls, advect_walls_threaded, advect_wrapped
+from ...kernels.gauss_seidel import (gauss_seidel, gauss_seidel_masked, gauss_seidel_masked_wavefront, gauss_seidel_rb,
+                                     gauss_seidel_rb_parallel, gauss_seidel_wavefront, gauss_seidel_wavefront_threaded,
+                                     wavefront_progress)
+from ...kernels.projection import (divergence, divergence_masked, divergence_threaded, subtract_gradient,
+                                   subtract_gradient_masked, subtract_gradient_threaded)
+from ...registry import Requirements
+
+
+class Mask(NamedTuple):
+    """The obstacles of a grid: ``fluid`` (n+2, n+2) bool, ``solids`` (m, 2) int64 rows (j, i) in
+    row order, ``start`` (n+3,) int64, row j's solids at ``solids[start[j]:start[j+1]]``."""
+
+    fluid: np.ndarray
+    solids: np.ndarray
+    start: np.ndarray
+
+
+def make_sweeps(params, threads: int, mask: Mask | None) -> Callable:
+    """``(b, x, x0, a, c_recip, iterations)``: Gauss-Seidel sweeps in the configured order and
+    schedule (multigrid's smoother, or the whole solve)."""
+    wavefront = params.schedule == "wavefront"
+    if mask is not None:
+        fluid, solids, start = mask
+        if wavefront:
+            return lambda b, x, x0, a, c, it: gauss_seidel_masked_wavefront(b, x, x0, a, c, it, fluid, solids, start)
+        return lambda b, x, x0, a, c, it: gauss_seidel_masked(b, x, x0, a, c, it, fluid, solids)
+    if params.ordering == "lexicographic":
+        if wavefront and threads > 1:  # the groups pipelined over the threads, the same bits
+            progress = wavefront_progress(int(threads))
+            return lambda b, x, x0, a, c, it: gauss_seidel_wavefront_threaded(b, x, x0, a, c, it, progress)
+        return gauss_seidel_wavefront if wavefront else gauss_seidel
+    if threads > 1:
+        blocks = int(threads)
+        return lambda b, x, x0, a, c, it: gauss_seidel_rb_parallel(b, x, x0, a, c, it, blocks)
+    return gauss_seidel_rb
+
+
+def make_advect(params, requires: Requirements, threads: int, mask: Mask | None, back: np.ndarray | None) -> Callable:
+    """``(b, d, d0, u, v, dt0)``: the back-trace. ``back`` is MacCormack's scratch (its
+    backward trace), None for Stam's."""
+    if mask is not None:
+        fluid, solids, _ = mask
+        return lambda b, d, d0, u, v, dt0: advect_masked(b, d, d0, u, v, dt0, fluid, solids)
+    if params.advection == "maccormack":
+        wrapped = True if requires.periodic else None
+        return lambda b, d, d0, u, v, dt0: advect_maccormack(b, d, d0, u, v, dt0, back, wrapped)
+    if requires.periodic:
+        return advect_wrapped
+    if threads > 1:  # rows in blocks over the threads, the same bits
+        blocks = int(threads)
+        return lambda b, d, d0, u, v, dt0: advect_walls_threaded(b, d, d0, u, v, dt0, blocks)
+    return advect_walls
+
+
+def make_divergence(threads: int, mask: Mask | None) -> Callable:
+    """``(u, v, div, p, half_h)``: the projection's first half (p zeroed)."""
+    if mask is not None:
+        fluid, solids, _ = mask
+        return lambda u, v, div, p, h: divergence_masked(u, v, div, p, h, fluid, solids)
+    if threads > 1:
+        blocks = int(threads)
+        return lambda u, v, div, p, h: divergence_threaded(u, v, div, p, h, blocks)
+    return divergence
+
+
+def make_subtract(threads: int, mask: Mask | None) -> Callable:
+    """``(u, v, p, half_n, bx, by)``: the projection's last half (the pressure gradient subtracted)."""
+    if mask is not None:
+        fluid, solids, _ = mask
+        return lambda u, v, p, h, bx, by: subtract_gradient_masked(u, v, p, h, bx, by, fluid, solids)
+    if threads > 1:
+        blocks = int(threads)
+        return lambda u, v, p, h, bx, by: subtract_gradient_threaded(u, v, p, h, bx, by, blocks)
+    return subtract_gradient
