@@ -303,3 +303,17 @@ def test_rows_exactly_full_keep_their_last_neighbour():
     for solver in (brute, grid):
         solver.find_neighbours(0.0)
         assert solver.width == 32 and solver.neighbour_sets() == expected
+
+
+def test_each_bundles_index_constants_carry_its_members_names():
+    """The SPH pair kernels read their bundles by index: every member's constant (its name in
+    capitals) is its place in the bundle, in every bundle, and both formulations' constants
+    bundles start with the same members at the same places."""
+    from fluidsim.kernels import particles, sph, wcsph
+
+    for module, names in ((particles, particles.PARTICLES), (particles, particles.PAIRS),
+                          (particles, particles.RATES), (sph, sph.MUELLER), (wcsph, wcsph.WCSPH)):
+        assert len(set(names)) == len(names)
+        for place, name in enumerate(names):
+            assert getattr(module, name.upper(), None) == place or getattr(particles, name.upper(), None) == place, name
+    assert sph.MUELLER[:len(particles.COMMON)] == wcsph.WCSPH[:len(particles.COMMON)] == particles.COMMON

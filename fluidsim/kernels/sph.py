@@ -1,6 +1,7 @@
 """SPH physics of Mueller, Charypar & Gross (2003) in 2D, over a CSR neighbour list.
 
-Kernels with support radius h (normalised in 2D):
+Kernels with support radius h (Mueller's h; ``support`` in the kernels, R in fluidsim.kernels.wcsph,
+whose h is the smoothing length R / 2), normalised in 2D:
   poly6      W(r)      = 4 / (pi h^8) (h^2 - r^2)^3          density
   spiky      grad W(r) = -30 / (pi h^5) (h - r)^2 r_hat      pressure
   viscosity  lap W(r)  = 40 / (pi h^5) (h - r)               viscosity
@@ -17,42 +18,62 @@ Applications", SCA 2003; L. Schuermann, "Implementing SPH in 2D", 2017.
 import numpy as np
 
 from ._jit import jit, jit_parallel, prange
+from .particles import (A2, AX, AY, COMMON, GX, GY, MASS, NEIGHBOURS, OFFSETS, P, PERIOD, REST_DENSITY, RHO, SUPPORT,
+                        VX, VY, X, Y)
 from .periodic import wrap, wrap_into
+
+MUELLER = COMMON + ("support2", "poly6_coefficient", "spiky_coefficient", "viscosity_coefficient", "stiffness", "mu")
+"""Mueller's constants bundle (fluidsim.kernels.particles' COMMON first), in the state's dtype:
+R^2, the kernels' coefficients (poly6 4 / (pi R^8), spiky 30 / (pi R^5), viscosity 40 / (pi
+R^5)), the stiffness k of p = k (rho - rho0) and mu = rho0 nu."""
+SUPPORT2, POLY6_COEFFICIENT, SPIKY_COEFFICIENT, VISCOSITY_COEFFICIENT, STIFFNESS, MU = range(len(COMMON), len(COMMON) + 6)
 
 
 @jit
-def poly6(r2, h2, coefficient):
-    """poly6 kernel value at squared distance r2 (coefficient = 4 / (pi h^8)); 0 outside h."""
-    if r2 >= h2:
+def poly6(r2, support2, coefficient):
+    """poly6 kernel value at squared distance r2 (coefficient = 4 / (pi R^8)); 0 outside R."""
+    if r2 >= support2:
         return 0.0 * coefficient
-    d = h2 - r2
+    d = support2 - r2
     return coefficient * d * d * d
 
 
 @jit
-def spiky_gradient_factor(r, h, coefficient):
-    """g(r) with grad W_spiky(r_vec) = -g(r) r_vec: g = coefficient (h - r)^2 / r (coefficient =
-    30 / (pi h^5)); 0 at r = 0, where the direction is undefined, and outside h."""
-    if r >= h or not r > 0.0:
+def spiky_gradient_factor(r, support, coefficient):
+    """g(r) with grad W_spiky(r_vec) = -g(r) r_vec: g = coefficient (R - r)^2 / r (coefficient =
+    30 / (pi R^5)); 0 at r = 0, where the direction is undefined, and outside R."""
+    if r >= support or not r > 0.0:
         return 0.0 * coefficient
-    q = h - r
+    q = support - r
     return coefficient * q * q / r
 
 
 @jit
-def viscosity_laplacian(r, h, coefficient):
-    """Laplacian of Mueller's viscosity kernel, coefficient (h - r) (coefficient = 40 / (pi h^5))."""
-    if r >= h:
+def viscosity_laplacian(r, support, coefficient):
+    """Laplacian of Mueller's viscosity kernel, coefficient (R - r) (coefficient = 40 / (pi R^5))."""
+    if r >= support:
         return 0.0 * coefficient
-    return coefficient * (h - r)
+    return coefficient * (support - r)
 
 
 @jit_parallel
-def compute_density(x, y, offsets, neighbours, mass, h2, poly6_coefficient, rest_density, stiffness, rho, p, period):
-    """rho_i = m W(0) + sum over neighbours m W(r_ij); p_i = k (rho_i - rho0). period (not None):
-    a periodic box of that side (minimum-image distances)."""
+def compute_density(particles, pairs, constants):
+    """rho_i = m W(0) + sum over neighbours m W(r_ij); p_i = k (rho_i - rho0), written into the
+    bundle's rho and p. period (not None): a periodic box of that side (minimum-image distances)."""
+    x = particles[X]
+    y = particles[Y]
+    rho = particles[RHO]
+    p = particles[P]
+    offsets = pairs[OFFSETS]
+    neighbours = pairs[NEIGHBOURS]
+    mass = constants[MASS]
+    support2 = constants[SUPPORT2]
+    poly6_coefficient = constants[POLY6_COEFFICIENT]
+    rest_density = constants[REST_DENSITY]
+    stiffness = constants[STIFFNESS]
+    period = constants[PERIOD]
     n = x.shape[0]
-    self_term = mass * poly6(0.0 * h2, h2, poly6_coefficient)
+    self_term = mass * poly6(0.0 * support2, support2, poly6_coefficient)
     for i in prange(n):
         total = self_term
         xi = x[i]
@@ -63,25 +84,42 @@ def compute_density(x, y, offsets, neighbours, mass, h2, poly6_coefficient, rest
             j = neighbours[k]
             dx = wrap(xi - x[j], period)
             dy = wrap(yi - y[j], period)
-            total += mass * poly6(dx * dx + dy * dy, h2, poly6_coefficient)
+            total += mass * poly6(dx * dx + dy * dy, support2, poly6_coefficient)
             k += np.uint64(1)
         rho[i] = total
         p[i] = stiffness * (total - rest_density)
 
 
 @jit_parallel
-def compute_forces(x, y, vx, vy, rho, p, offsets, neighbours, mass, h, spiky_coefficient, viscosity_coefficient,
-                   mu, gx, gy, ax, ay, a2, period):
-    """Accelerations (ax, ay) of every particle; a2 = |a|^2 for the time-step bound.
+def compute_forces(particles, pairs, constants, rates):
+    """Accelerations (ax, ay) of every particle; a2 = |a|^2 for the time-step bound (``rates``).
 
-    spiky_coefficient = 30 / (pi h^5), viscosity_coefficient = 40 / (pi h^5), mu = rho0 * nu.
     Coincident particles (r = 0) exchange no pressure force: the direction is undefined.
     period (not None): a periodic box of that side (minimum-image distances).
     """
+    x = particles[X]
+    y = particles[Y]
+    vx = particles[VX]
+    vy = particles[VY]
+    rho = particles[RHO]
+    p = particles[P]
+    offsets = pairs[OFFSETS]
+    neighbours = pairs[NEIGHBOURS]
+    mass = constants[MASS]
+    support = constants[SUPPORT]
+    period = constants[PERIOD]
+    spiky_coefficient = constants[SPIKY_COEFFICIENT]
+    viscosity_coefficient = constants[VISCOSITY_COEFFICIENT]
+    mu = constants[MU]
+    gx = constants[GX]
+    gy = constants[GY]
+    ax = rates[AX]
+    ay = rates[AY]
+    a2 = rates[A2]
     n = x.shape[0]
     for i in prange(n):
-        fx = 0.0 * h
-        fy = 0.0 * h
+        fx = 0.0 * support
+        fy = 0.0 * support
         xi, yi, vxi, vyi, rhoi, pi = x[i], y[i], vx[i], vy[i], rho[i], p[i]
         k = np.uint64(offsets[i])
         stop = np.uint64(offsets[i + 1])
@@ -91,10 +129,10 @@ def compute_forces(x, y, vx, vy, rho, p, offsets, neighbours, mass, h, spiky_coe
             dy = wrap(yi - y[j], period)
             r = np.sqrt(dx * dx + dy * dy)
             rho_ij = rhoi * rho[j]
-            pressure = mass * (pi + p[j]) / (2.0 * rho_ij) * spiky_gradient_factor(r, h, spiky_coefficient)
+            pressure = mass * (pi + p[j]) / (2.0 * rho_ij) * spiky_gradient_factor(r, support, spiky_coefficient)
             fx += pressure * dx
             fy += pressure * dy
-            viscous = mu * mass / rho_ij * viscosity_laplacian(r, h, viscosity_coefficient)
+            viscous = mu * mass / rho_ij * viscosity_laplacian(r, support, viscosity_coefficient)
             fx += viscous * (vx[j] - vxi)
             fy += viscous * (vy[j] - vyi)
             k += np.uint64(1)
@@ -143,18 +181,26 @@ def integrate(x, y, vx, vy, ax, ay, dt, size, damping, walls, v2):
 
 
 @jit_parallel
-def shift_particles(x, y, rho, offsets, neighbours, mass, h, spiky_coefficient, coefficient, period, size, sx, sy):
+def shift_particles(particles, pairs, mass, support, spiky_coefficient, coefficient, period, size, shifts):
     """Particle shifting (Xu, Stansby & Laurence 2009; Lind et al. 2012): each particle moves
     down the gradient of the particle concentration C_i = sum_j (m / rho_j) W_ij by
     coefficient * grad C_i (coefficient = D, in length^2), so particles spread evenly instead of
     clumping along the flow's stretching directions; velocities are not changed. grad W is the
     spiky kernel's. The shifts are computed for every particle first (sx, sy), then applied, so
     the result does not depend on the order; a periodic box (period not None, side ``size``)
-    wraps the shifted positions."""
+    wraps the shifted positions. Either formulation's: its mass, support radius R and spiky
+    coefficient 30 / (pi R^5) are arguments, not a formulation's constants bundle."""
+    x = particles[X]
+    y = particles[Y]
+    rho = particles[RHO]
+    offsets = pairs[OFFSETS]
+    neighbours = pairs[NEIGHBOURS]
+    sx = shifts[0]
+    sy = shifts[1]
     n = x.shape[0]
     for i in prange(n):
-        gx = 0.0 * h
-        gy = 0.0 * h
+        gx = 0.0 * support
+        gy = 0.0 * support
         xi = x[i]
         yi = y[i]
         k = np.uint64(offsets[i])
@@ -164,7 +210,7 @@ def shift_particles(x, y, rho, offsets, neighbours, mass, h, spiky_coefficient, 
             dx = wrap(xi - x[j], period)
             dy = wrap(yi - y[j], period)
             r = np.sqrt(dx * dx + dy * dy)
-            g = mass / rho[j] * spiky_gradient_factor(r, h, spiky_coefficient)  # grad W_ij = -g (dx, dy)
+            g = mass / rho[j] * spiky_gradient_factor(r, support, spiky_coefficient)  # grad W_ij = -g (dx, dy)
             gx -= g * dx
             gy -= g * dy
             k += np.uint64(1)

@@ -38,10 +38,22 @@ Mech. 9 (2022).
 import numpy as np
 
 from ._jit import jit, jit_parallel, prange
+from .particles import (A2, AX, AY, COMMON, GX, GY, IDS, MASS, NEIGHBOURS, OFFSETS, P, PERIOD, REST_DENSITY, RHO,
+                        SUPPORT, VX, VY, X, Y)
 from .periodic import wrap, wrap_into
 
 GAMMA = 7.0
 """The Tait exponent (water)."""
+
+WCSPH = COMMON + ("nfluid", "smoothing", "w_coefficient", "f_coefficient", "tait_b", "diffusion", "hydrostatic",
+                  "alpha_c0", "four_nu")
+"""WCSPH's constants bundle (fluidsim.kernels.particles' COMMON first), in the state's dtype
+(nfluid an int): particles ``ids >= nfluid`` are walls; the smoothing length h = R / 2;
+Wendland's coefficients 7 / (pi R^2) (W) and 140 / (pi R^4) (F); Tait's B = rho0 c0^2 / 7;
+diffusion = 2 delta h c0 and hydrostatic = rho0 / c0^2 (density diffusion); alpha c0 and 4 nu
+(the viscosities)."""
+NFLUID, SMOOTHING, W_COEFFICIENT, F_COEFFICIENT, TAIT_B, DIFFUSION, HYDROSTATIC, ALPHA_C0, FOUR_NU = \
+    range(len(COMMON), len(COMMON) + 9)
 
 
 @jit
@@ -67,26 +79,25 @@ def wendland_gradient_factor(r, support, coefficient):
 
 
 @jit
-def tait(rho, rest_density, b):
+def tait(rho, rest_density, tait_b):
     """p = B ((rho / rho0)^7 - 1)."""
     ratio = rho / rest_density
     r2 = ratio * ratio
-    return b * (r2 * r2 * r2 * ratio - 1.0)
+    return tait_b * (r2 * r2 * r2 * ratio - 1.0)
 
 
 @jit
-def tait_density(p, rest_density, b):
+def tait_density(p, rest_density, tait_b):
     """The density of pressure p by the inverse Tait equation; a pressure at or below -B, which no
     density reaches, gives rho0 / 2 rather than NaN."""
-    base = 1.0 + p / b
+    base = 1.0 + p / tait_b
     if not base > 0.0:
         return rest_density * 0.5
     return rest_density * base ** (1.0 / GAMMA)
 
 
 @jit_parallel
-def continuity(x, y, vx, vy, rho, p, ids, nfluid, offsets, neighbours, mass, support, f_coefficient, smoothing,
-               diffusion, hydrostatic, gx, gy, rest_density, b, dt, dynamic, drho, period):
+def continuity(particles, pairs, constants, dt, dynamic, drho):
     """The density step of every fluid particle: drho = drho/dt (continuity and density
     diffusion, from the state at the start of the step), then rho += dt drho and p = Tait(rho).
 
@@ -97,6 +108,27 @@ def continuity(x, y, vx, vy, rho, p, ids, nfluid, offsets, neighbours, mass, sup
     follows the same continuity equation (at rest; no diffusion), Crespo et al.'s (2007) dynamic
     boundary; else their rows are left alone (``wall_pressure`` sets them).
     """
+    x = particles[X]
+    y = particles[Y]
+    vx = particles[VX]
+    vy = particles[VY]
+    rho = particles[RHO]
+    p = particles[P]
+    ids = particles[IDS]
+    offsets = pairs[OFFSETS]
+    neighbours = pairs[NEIGHBOURS]
+    nfluid = constants[NFLUID]
+    mass = constants[MASS]
+    support = constants[SUPPORT]
+    smoothing = constants[SMOOTHING]
+    f_coefficient = constants[F_COEFFICIENT]
+    rest_density = constants[REST_DENSITY]
+    tait_b = constants[TAIT_B]
+    diffusion = constants[DIFFUSION]
+    hydrostatic = constants[HYDROSTATIC]
+    gx = constants[GX]
+    gy = constants[GY]
+    period = constants[PERIOD]
     eta2 = 0.01 * smoothing * smoothing
     inverse = 1.0 / support
     for i in prange(x.shape[0]):
@@ -124,14 +156,28 @@ def continuity(x, y, vx, vy, rho, p, ids, nfluid, offsets, neighbours, mass, sup
     for i in prange(x.shape[0]):
         if ids[i] < nfluid or dynamic:
             rho[i] += dt * drho[i]
-            p[i] = tait(rho[i], rest_density, b)
+            p[i] = tait(rho[i], rest_density, tait_b)
 
 
 @jit_parallel
-def wall_pressure(x, y, rho, p, ids, nfluid, offsets, neighbours, support, w_coefficient, gx, gy, rest_density, b):
+def wall_pressure(particles, pairs, constants):
     """Adami et al.'s (2012) dummy walls: each wall particle's pressure from its fluid neighbours
     (a Shepard average plus the hydrostatic head between them; walls at rest), its density from
     that pressure; a wall particle with no fluid neighbour holds p = 0, rho = rho0."""
+    x = particles[X]
+    y = particles[Y]
+    rho = particles[RHO]
+    p = particles[P]
+    ids = particles[IDS]
+    offsets = pairs[OFFSETS]
+    neighbours = pairs[NEIGHBOURS]
+    nfluid = constants[NFLUID]
+    support = constants[SUPPORT]
+    w_coefficient = constants[W_COEFFICIENT]
+    gx = constants[GX]
+    gy = constants[GY]
+    rest_density = constants[REST_DENSITY]
+    tait_b = constants[TAIT_B]
     for i in prange(x.shape[0]):
         if ids[i] < nfluid:
             continue
@@ -154,18 +200,39 @@ def wall_pressure(x, y, rho, p, ids, nfluid, offsets, neighbours, support, w_coe
         if pressure < 0.0:  # a wall pulls no fluid to it (tension at a free surface beside it)
             pressure = 0.0 * support
         p[i] = pressure
-        rho[i] = tait_density(pressure, rest_density, b)
+        rho[i] = tait_density(pressure, rest_density, tait_b)
 
 
 @jit_parallel
-def wcsph_forces(x, y, vx, vy, rho, p, ids, nfluid, offsets, neighbours, mass, support, f_coefficient, smoothing,
-                 alpha_c0, four_nu, gx, gy, ax, ay, a2, period):
+def wcsph_forces(particles, pairs, constants, rates):
     """Accelerations (ax, ay) and a2 = |a|^2 of every fluid particle (0 for walls): pressure,
     artificial and laminar viscosity, gravity.
 
     f_coefficient = 140 / (pi R^4); smoothing = h = R / 2; alpha_c0 = alpha c0; four_nu = 4 nu.
     period (not None): a periodic box of that side (minimum-image distances).
     """
+    x = particles[X]
+    y = particles[Y]
+    vx = particles[VX]
+    vy = particles[VY]
+    rho = particles[RHO]
+    p = particles[P]
+    ids = particles[IDS]
+    offsets = pairs[OFFSETS]
+    neighbours = pairs[NEIGHBOURS]
+    nfluid = constants[NFLUID]
+    mass = constants[MASS]
+    support = constants[SUPPORT]
+    smoothing = constants[SMOOTHING]
+    f_coefficient = constants[F_COEFFICIENT]
+    alpha_c0 = constants[ALPHA_C0]
+    four_nu = constants[FOUR_NU]
+    gx = constants[GX]
+    gy = constants[GY]
+    period = constants[PERIOD]
+    ax = rates[AX]
+    ay = rates[AY]
+    a2 = rates[A2]
     eta2 = 0.01 * smoothing * smoothing
     inverse = 1.0 / support
     for i in prange(x.shape[0]):
@@ -247,7 +314,7 @@ def integrate_wcsph(x, y, vx, vy, ax, ay, ids, nfluid, dt, size, walls, v2):
 
 
 @jit
-def internal_energy(rho, mass, rest_density, b):
+def internal_energy(rho, mass, rest_density, tait_b):
     """sum of m e(rho) over the given particles, e(rho) = integral of p / rho^2 from rho0
     (Tait): B [((rho^6 / rho0^7) - 1 / rho0) / 6 + 1 / rho - 1 / rho0]."""
     total = 0.0
@@ -257,7 +324,7 @@ def internal_energy(rho, mass, rest_density, b):
         ratio = r * inverse
         r2 = ratio * ratio
         total += (r2 * r2 * r2 * inverse - inverse) / (GAMMA - 1.0) + 1.0 / r - inverse
-    return mass * b * total
+    return mass * tait_b * total
 
 
 def box_walls(size: float, spacing: float, support: float) -> tuple[np.ndarray, np.ndarray]:
@@ -289,9 +356,9 @@ def lattice_gradient_moment(spacing: float, support: float) -> float:
     resting column then holds rho0 g d: 1.7% more otherwise), as Mueller's mass puts the lattice
     at rest density (scenes.lattice_area)."""
     reach = int(support / spacing) + 1
-    a, b = np.meshgrid(np.arange(-reach, reach + 1), np.arange(-reach, reach + 1))
-    x = a.ravel() * spacing
-    r = np.hypot(x, b.ravel() * spacing)
+    columns, rows = np.meshgrid(np.arange(-reach, reach + 1), np.arange(-reach, reach + 1))
+    x = columns.ravel() * spacing
+    r = np.hypot(x, rows.ravel() * spacing)
     inside = (r < support) & (r > 0)
     s = r[inside] / support
     force = 140.0 / (np.pi * support ** 4) * (1.0 - s) ** 3

@@ -21,9 +21,9 @@ import numpy as np
 
 from ...kernels.cells import (NEIGHBOUR_DTYPE, compact_rows, empty_neighbours, pairs_brute, pairs_cells,
                              permute_particles, permute_values, prefix_offsets)
-from ...kernels.sph import (WALLS_OPEN, WALLS_PERIODIC, WALLS_REFLECT, collide_circles, compute_density, compute_forces,
-                           integrate, max_value, particle_summary, shift_particles)
-from ...kernels.wcsph import (GAMMA, box_walls, continuity, integrate_wcsph, internal_energy,
+from ...kernels.sph import (MUELLER, WALLS_OPEN, WALLS_PERIODIC, WALLS_REFLECT, collide_circles, compute_density,
+                           compute_forces, integrate, max_value, particle_summary, shift_particles)
+from ...kernels.wcsph import (GAMMA, WCSPH, box_walls, continuity, integrate_wcsph, internal_energy,
                              lattice_gradient_moment, wall_pressure, wcsph_forces)
 from ...kernels._jit import for_threads
 from ...registry import Requirements
@@ -121,6 +121,8 @@ class SPHSolver(Solver):
                 base = 1.0 + params.rest_density * np.asarray(head, np.float64) / self.tait_b_value
                 self.rho[:n] = np.where(base > 0.0, params.rest_density * np.abs(base) ** (1.0 / GAMMA),
                                         0.5 * params.rest_density)
+        self.constants = self._constants()  # the formulation's constants bundle, built once
+        self.rates = (self.ax, self.ay, self.a2)
         # the threaded kernels, or their serial twins on one thread (no parallel compile)
         for kernel in _THREADED:
             setattr(self, "_" + kernel.__name__, for_threads(kernel, threads))
@@ -129,6 +131,26 @@ class SPHSolver(Solver):
         self.frame_dt = float("nan")
         self.wall_hits = 0
         self._setup_search()
+
+    def _constants(self) -> tuple:
+        """The formulation's constants bundle (kernels.sph.MUELLER or kernels.wcsph.WCSPH), in the
+        order its names give, from the scalars cast above."""
+        if self.wcsph:
+            named = {"nfluid": self.n, "mass": self.mass, "support": self.h, "smoothing": self.smoothing,
+                     "w_coefficient": self.wendland, "f_coefficient": self.wendland_gradient,
+                     "rest_density": self.rest_density, "tait_b": self.tait_b, "diffusion": self.diffusion,
+                     "hydrostatic": self.hydrostatic, "alpha_c0": self.alpha_c0, "four_nu": self.four_nu,
+                     "gx": self.gx, "gy": self.gy, "period": self.period}
+            return tuple(named[name] for name in WCSPH)
+        named = {"mass": self.mass, "support": self.h, "support2": self.h2, "poly6_coefficient": self.poly6,
+                 "spiky_coefficient": self.spiky, "viscosity_coefficient": self.visc, "rest_density": self.rest_density,
+                 "stiffness": self.stiffness, "mu": self.mu, "gx": self.gx, "gy": self.gy, "period": self.period}
+        return tuple(named[name] for name in MUELLER)
+
+    def particles(self) -> tuple:
+        """The particle bundle (kernels.sph.PARTICLES), built at each call: linked cells swap the
+        arrays for their cell-ordered copies every step."""
+        return self.x, self.y, self.vx, self.vy, self.rho, self.p, self.ids
 
     def _setup_search(self) -> None:
         """Allocate what the neighbour search needs (linked cells only)."""
@@ -149,8 +171,8 @@ class SPHSolver(Solver):
             self._shift = (np.zeros(self.n, self.x.dtype), np.zeros(self.n, self.x.dtype))
         coefficient = self.ftype(shifting_of(self.params, self.requires) * self.h_value ** 2)
         for _ in range(shift_passes_of(self.params)):
-            self._shift_particles(self.x, self.y, self.rho, self.offsets, self.neighbours, self.mass, self.h,
-                                  self.spiky, coefficient, self.period, self.size, *self._shift)
+            self._shift_particles(self.particles(), (self.offsets, self.neighbours), self.mass, self.h, self.spiky,
+                                  coefficient, self.period, self.size, self._shift)
 
     def obstacles(self, dt: float) -> None:
         """Collisions with the scene's solid circles, after the walls."""
@@ -181,13 +203,10 @@ class SPHSolver(Solver):
         self._compact_rows(self.rows, self.width, self.offsets, self.neighbours)
 
     def density(self, dt: float) -> None:
-        self._compute_density(self.x, self.y, self.offsets, self.neighbours, self.mass, self.h2, self.poly6,
-                              self.rest_density, self.stiffness, self.rho, self.p, self.period)
+        self._compute_density(self.particles(), (self.offsets, self.neighbours), self.constants)
 
     def forces(self, dt: float) -> None:
-        self._compute_forces(self.x, self.y, self.vx, self.vy, self.rho, self.p, self.offsets, self.neighbours,
-                             self.mass, self.h, self.spiky, self.visc, self.mu, self.gx, self.gy, self.ax, self.ay,
-                             self.a2, self.period)
+        self._compute_forces(self.particles(), (self.offsets, self.neighbours), self.constants, self.rates)
 
     def integrate(self, dt: float) -> None:
         integrate(self.x, self.y, self.vx, self.vy, self.ax, self.ay, self.ftype(dt), self.size, self.damping,
@@ -196,23 +215,18 @@ class SPHSolver(Solver):
     # -- wcsph stages -------------------------------------------------------------------
     def wcsph_density(self, dt: float) -> None:
         """wcsph: the density's step (continuity and diffusion), then the fluid's pressure (Tait)."""
-        self._continuity(self.x, self.y, self.vx, self.vy, self.rho, self.p, self.ids, self.n, self.offsets,
-                         self.neighbours, self.mass, self.h, self.wendland_gradient, self.smoothing, self.diffusion,
-                         self.hydrostatic, self.gx, self.gy, self.rest_density, self.tait_b, self.ftype(dt),
-                         self.dynamic_walls, self.drho, self.period)
+        self._continuity(self.particles(), (self.offsets, self.neighbours), self.constants, self.ftype(dt),
+                         self.dynamic_walls, self.drho)
 
     def wall_pressure(self, dt: float) -> None:
         """wcsph: the wall particles' pressure and density from the fluid's (Adami et al. 2012);
         nothing in open space (dam_break with walls: false)."""
         if self.n_walls and not self.dynamic_walls:
-            self._wall_pressure(self.x, self.y, self.rho, self.p, self.ids, self.n, self.offsets, self.neighbours,
-                                self.h, self.wendland, self.gx, self.gy, self.rest_density, self.tait_b)
+            self._wall_pressure(self.particles(), (self.offsets, self.neighbours), self.constants)
 
     def wcsph_forces(self, dt: float) -> None:
         """wcsph: pressure, viscous and body accelerations from the stepped density."""
-        self._wcsph_forces(self.x, self.y, self.vx, self.vy, self.rho, self.p, self.ids, self.n, self.offsets,
-                           self.neighbours, self.mass, self.h, self.wendland_gradient, self.smoothing, self.alpha_c0,
-                           self.four_nu, self.gx, self.gy, self.ax, self.ay, self.a2, self.period)
+        self._wcsph_forces(self.particles(), (self.offsets, self.neighbours), self.constants, self.rates)
 
     def wcsph_integrate(self, dt: float) -> None:
         mode = np.int64(2 if self.periodic else 1 if self.walls else 0)
