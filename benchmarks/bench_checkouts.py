@@ -8,7 +8,11 @@ before it on one machine in one run.
 
 ``--control`` runs a third checkout of the *same* code as the first: its ratio to the first is
 what this harness reads as a change where there is none (the noise floor). Not part of
-`make bench` (it needs a second checkout). The cases are quadtree ones (issue 18's refactor).
+`make bench` (it needs a second checkout). The cases cover the quadtree (issue 18's refactor),
+and the uniform grid and both SPH algorithms (issue 26's: one home per algorithm, kernels by
+concern, SPH argument bundles), the SPH ones on 1 and 2 threads. Each case's frames are also
+checked equal across the checkouts (the mass and energy of the last frame, bit for bit), so a
+refactor measured here is also one that changed no result.
 """
 from __future__ import annotations
 
@@ -29,8 +33,19 @@ CASES = {
     "plume 512^2, cell map": ("plume-quadtree", {"n": 512 * 512}, {}),
     "plume 512^2, tree": ("plume-quadtree", {"n": 512 * 512}, {"lookup": "tree"}),
     "cavity 64^2, defaults": (None, {"name": "c", "algorithm": "quadtree", "scene": "cavity", "n": 4096, "dt": 0.05}, {}),
+    "uniform essay 128^2": ("essay-eulerian", {"n": 128 * 128}, {}),
+    "uniform defaults 256^2": (None, {"name": "u", "algorithm": "eulerian", "n": 256 * 256}, {}),
+    "uniform obstacle 128^2": (None, {"name": "o", "algorithm": "eulerian", "scene": "obstacle", "n": 128 * 128,
+                                      "dt": 0.01}, {}),
+    "sph-brute essay 1024": ("essay-sph-brute", {"n": 1024}, {}),
+    "sph-grid essay 4096": ("essay-sph-grid", {"n": 4096}, {}),
+    "sph-grid wcsph dam break 1600": (None, {"name": "d", "algorithm": "sph-grid", "scene": "dam_break", "n": 1600},
+                                      {"formulation": "wcsph"}),
+    "sph-grid essay 4096, 2 threads": ("essay-sph-grid", {"n": 4096}, {}),
+    "sph-brute essay 1024, 2 threads": ("essay-sph-brute", {"n": 1024}, {}),
 }
-"""name -> (config in configs/ or None, top-level keys, solver keys)."""
+"""name -> (config in configs/ or None, top-level keys, solver keys); a name ending ", 2 threads"
+runs on two threads, every other on one."""
 
 
 def worker(case: str, checkout: str, frames: int) -> None:
@@ -44,7 +59,7 @@ def worker(case: str, checkout: str, frames: int) -> None:
     raw = yaml.safe_load((Path(checkout) / "configs" / f"{name}.yaml").read_text()) if name else {}
     raw = {**raw, **top, "solver": {**raw.get("solver", {}), **solver}}
     config = validate(raw)
-    state = build_solver(config, threads=1)
+    state = build_solver(config, threads=2 if case.endswith(", 2 threads") else 1)
     for _ in range(3):
         state.step(config.dt)
     stages = state.stages()
@@ -56,12 +71,15 @@ def worker(case: str, checkout: str, frames: int) -> None:
         times.append((time.perf_counter_ns() - t0) / 1e6)
         for key, value in ns.items():
             per_stage[key].append(value / 1e6)
+    summary = state.diagnostics()
     print(json.dumps({"median_ms": statistics.median(times), "parcels": state.parcels(),
-                      "stages": {k: statistics.median(v) for k, v in per_stage.items()}}))
+                      "stages": {k: statistics.median(v) for k, v in per_stage.items()},
+                      "result": repr((summary.get("mass"), summary.get("kinetic_energy")))}))
 
 
 def measure(checkout: Path, case: str, frames: int, cache: Path) -> dict:
-    env = {**os.environ, "PYTHONPATH": str(checkout), "NUMBA_CACHE_DIR": str(cache), "FLUIDSIM_PLUGINS": "0"}
+    env = {**os.environ, "PYTHONPATH": str(checkout), "NUMBA_CACHE_DIR": str(cache), "FLUIDSIM_PLUGINS": "0",
+           "NUMBA_NUM_THREADS": "2"}
     done = subprocess.run([sys.executable, __file__, "--worker", case, str(checkout), str(frames)], env=env,
                           capture_output=True, text=True, cwd=tempfile.gettempdir())
     if done.returncode:
@@ -91,9 +109,13 @@ def main() -> None:
                 found = measure(checkouts[label], case, args.frames, caches[label])
                 if round_:
                     results[case, label].append(found)
-    print(f"{args.rounds} rounds x {args.frames} frames, one thread; medians over rounds of each round's ratio")
+    print(f"{args.rounds} rounds x {args.frames} frames; medians over rounds of each round's ratio")
     for case in cases:
         before = results[case, "before"]
+        differ = [label for label in checkouts if results[case, label][0]["result"] != before[0]["result"]]
+        if differ:
+            print(f"{case}: the last frame's mass and energy differ in {', '.join(differ)}: "
+                  f"{[results[case, label][0]['result'] for label in checkouts]}")
         line = f"{case}: before {statistics.median(r['median_ms'] for r in before):.3f} ms"
         for label in [l for l in checkouts if l != "before"]:
             ratios = sorted(b["median_ms"] / a["median_ms"] for a, b in zip(before, results[case, label]))

@@ -25,6 +25,12 @@ kernel module); ``fluidsim`` itself, the package's __init__, hands the registry 
 LEAVES = ("fluidsim.strict", "fluidsim.registry")
 """Import nothing of fluidsim (the registry never imports a home)."""
 
+APART = {"fluidsim.report": ("fluidsim.runner", "fluidsim.algorithms", "fluidsim.kernels", "fluidsim.scenes"),
+         "fluidsim.config": ("fluidsim.algorithms", "fluidsim.scenes", "fluidsim.plugins", "fluidsim.kernels")}
+"""Beyond the layers: the report reads results files only (``fluidsim report`` compiles nothing,
+and reports a run of an algorithm whose home is not installed); a config reaches each
+algorithm's parameters and rules through the registry, never a home."""
+
 KERNEL_IMPORTS = frozenset({"numpy", "numba", "llvmlite"}) | frozenset(sys.stdlib_module_names)
 
 
@@ -103,6 +109,13 @@ def test_no_module_imports_one_that_imports_it_back():
                     seen.add(nxt)
                     stack.append((nxt, path + (nxt,)))
     assert not circles, circles
+
+
+def test_the_report_and_the_config_never_import_a_home_nor_the_runner():
+    _, _, graph = _graph()
+    crossing = [f"{a2} imports {b}" for a, banned in APART.items() for a2, targets in graph.items()
+                if a2 == a or a2.startswith(a + ".") for b in targets if b.startswith(banned)]
+    assert not crossing, crossing
 
 
 def test_the_leaves_import_nothing_of_fluidsim_and_the_kernels_only_kernels():

@@ -13,8 +13,8 @@ from fluidsim.kernels import cells, sph
 from fluidsim.runner.frames import build_solver
 from fluidsim.algorithms.sph.params import SPHParams
 from fluidsim.algorithms.sph.physics import _THREADED as SPH_THREADED
-from fluidsim.algorithms.sph.brute import BruteForceSPH
-from fluidsim.algorithms.sph.cells import LinkedCellSPH
+from fluidsim.algorithms.sph_brute.solver import BruteForceSPH
+from fluidsim.algorithms.sph_grid.solver import LinkedCellSPH
 
 
 def particles(x, y, vx=None, vy=None, size=1.0, h=0.1, gravity=(0.0, -9.81), walls=True, area=None):

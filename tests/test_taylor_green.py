@@ -154,8 +154,8 @@ def test_a_coarse_tree_in_the_periodic_box_is_the_coarse_uniform_solver():
 # -- particles in the periodic box -------------------------------------------------------------
 def _periodic_particles(n, h, seed, size=1.0):
     from fluidsim.algorithms.sph.params import SPHParams
-    from fluidsim.algorithms.sph.brute import BruteForceSPH
-    from fluidsim.algorithms.sph.cells import LinkedCellSPH
+    from fluidsim.algorithms.sph_brute.solver import BruteForceSPH
+    from fluidsim.algorithms.sph_grid.solver import LinkedCellSPH
 
     rng = np.random.default_rng(seed)
     state = {"x": rng.uniform(0, size, n), "y": rng.uniform(0, size, n), "vx": rng.uniform(-1, 1, n),

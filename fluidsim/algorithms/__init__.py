@@ -1,5 +1,5 @@
-"""The homes of fluidsim's own algorithms, one package each (eulerian, quadtree, and sph for the
-two SPH algorithms, which share one physics module), built the way a plugin's is: a spec in the
+"""The homes of fluidsim's own algorithms, one package each (eulerian, quadtree, sph_brute and
+sph_grid; the two SPH homes share one physics package, sph), built the way a plugin's is: a spec in the
 package's ``__init__`` (numba-free), registered through fluidsim's own ``fluidsim.algorithms``
 entry points (pyproject.toml), with its parameters, stages, rules and solver beside it.
 ``base`` is the seam every solver fills, ``stam`` what the two grid algorithms share.

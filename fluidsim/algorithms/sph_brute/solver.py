@@ -1,7 +1,7 @@
 """sph-brute's solver: SPH's physics over a search of every pair (the essay's O(n^2) list)."""
 from __future__ import annotations
 
-from .physics import SPHSolver
+from ..sph.physics import SPHSolver
 
 
 class BruteForceSPH(SPHSolver):

@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 from ...kernels.cells import bin_particles
-from .physics import SPHSolver
+from ..sph.physics import SPHSolver
 
 
 class LinkedCellSPH(SPHSolver):
