@@ -62,20 +62,22 @@ def _items(obj):
     return [obj]
 
 
-def _resolved(path):
-    """The object at "module:attribute" (a spec's stages or rules given as a path), or ``path``
-    itself where it is already an object."""
+def resolve(path):
+    """The object at an object path, "module:attribute" (a spec's solver, or a plugin's stages
+    or rules given as a path), or ``path`` itself where it is already an object. The one
+    resolver of object paths: the registry never imports a home, so what it names is imported
+    here, by the loader or the trial process that needs it."""
     if not isinstance(path, str):
         return path
     module, _, attribute = path.partition(":")
-    return getattr(importlib.import_module(module), attribute)
+    return getattr(importlib.import_module(module.strip()), attribute.strip())
 
 
 def _add(group: str, obj) -> str:
     """Register one spec or scene under a name not yet taken (fluidsim's own included)."""
     if group == "fluidsim.algorithms":
         if isinstance(obj, registry.AlgorithmSpec) and (isinstance(obj.stages, str) or isinstance(obj.rules, str)):
-            obj = dataclasses.replace(obj, stages=_resolved(obj.stages), rules=_resolved(obj.rules))
+            obj = dataclasses.replace(obj, stages=resolve(obj.stages), rules=resolve(obj.rules))
         return registry.register(obj).name
     return registry.register_scene(obj).name
 

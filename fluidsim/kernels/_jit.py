@@ -12,7 +12,7 @@ import os
 import types
 
 import numba
-from numba import njit, prange  # noqa: F401  (prange re-exported for kernels)
+from numba import njit
 
 from .flags import EXACT_FLAGS, JIT_FLAGS, PARALLEL_FLAGS, default_cache_dir
 

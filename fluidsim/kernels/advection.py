@@ -14,8 +14,9 @@ step forward, the same step backward from its result, half the round trip's erro
 the four cells the forward step interpolated, so the maximum principle still holds.
 """
 import numpy as np
+from numba import prange
 
-from ._jit import jit, jit_exact, jit_parallel, prange
+from ._jit import jit, jit_exact, jit_parallel
 from .boundaries import apply_solids, set_bnd
 from .periodic import wrap_into
 

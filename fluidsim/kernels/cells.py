@@ -18,8 +18,9 @@ pass first: it cost as much as the pass that writes), the widths are checked, an
 same pairs; None (a box with walls, or open space) compiles the same kernels without either.
 """
 import numpy as np
+from numba import prange
 
-from ._jit import jit, jit_parallel, prange
+from ._jit import jit, jit_parallel
 from .periodic import wrap
 
 NEIGHBOUR_DTYPE = np.uint32

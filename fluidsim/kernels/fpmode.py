@@ -20,11 +20,11 @@ import platform
 
 import numpy as np
 from llvmlite import ir
-from numba import get_num_threads, get_thread_id, types
+from numba import get_num_threads, get_thread_id, prange, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-from ._jit import jit, jit_parallel, prange
+from ._jit import jit, jit_parallel
 
 FTZ = 0x8000
 """MXCSR bit 15: results that would be subnormal are zero."""

@@ -21,8 +21,9 @@ solid cells, in row order; ``solid_start``: (n+3,) int64, row j's solids at
 the essay's are untouched.
 """
 import numpy as np
+from numba import prange
 
-from ._jit import jit, jit_parallel, prange
+from ._jit import jit, jit_parallel
 from .boundaries import SCALAR, apply_solids, set_bnd
 
 

@@ -16,8 +16,9 @@ References: M. Mueller, D. Charypar, M. Gross, "Particle-Based Fluid Simulation 
 Applications", SCA 2003; L. Schuermann, "Implementing SPH in 2D", 2017.
 """
 import numpy as np
+from numba import prange
 
-from ._jit import jit, jit_parallel, prange
+from ._jit import jit, jit_parallel
 from .particles import (A2, AX, AY, COMMON, GX, GY, MASS, NEIGHBOURS, OFFSETS, P, PERIOD, REST_DENSITY, RHO, SUPPORT,
                         VX, VY, X, Y)
 from .periodic import wrap, wrap_into

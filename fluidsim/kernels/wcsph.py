@@ -36,8 +36,9 @@ J. Dominguez et al., "DualSPHysics: from fluid dynamics to multiphysics problems
 Mech. 9 (2022).
 """
 import numpy as np
+from numba import prange
 
-from ._jit import jit, jit_parallel, prange
+from ._jit import jit, jit_parallel
 from .particles import (A2, AX, AY, COMMON, GX, GY, IDS, MASS, NEIGHBOURS, OFFSETS, P, PERIOD, REST_DENSITY, RHO,
                         SUPPORT, VX, VY, X, Y)
 from .periodic import wrap, wrap_into

@@ -14,19 +14,17 @@ from collections.abc import Callable
 
 import numpy as np
 
-import importlib
-
 from ..config import RunConfig
 from ..kernels.fpmode import subnormal_share
+from ..plugins import resolve
 from ..registry import SCENES, get
 from .trial import TrialResult
 
 
 def solver_class(algorithm: str):
     """The Solver subclass registered under ``algorithm``: its spec's "module:Class", imported
-    here (a solver module imports numba; the registry never imports one)."""
-    module, _, attribute = get(algorithm).solver.partition(":")
-    return getattr(importlib.import_module(module), attribute)
+    in the trial process (a solver module imports numba; the registry never imports one)."""
+    return resolve(get(algorithm).solver)
 
 
 def build_solver(config: RunConfig, threads: int, n: int | None = None, seed: int | None = None):

@@ -6,8 +6,9 @@ the next, where halfway bounce-back puts it. Kernels use fluidsim's decorators (
 its cache folder); fluidsim's cache tag hashes this file because the AlgorithmSpec names it.
 """
 import numpy as np
+from numba import prange
 
-from fluidsim.kernels._jit import jit, jit_parallel, prange
+from fluidsim.kernels._jit import jit, jit_parallel
 
 CX = np.array([0, 1, 0, -1, 0, 1, -1, -1, 1], dtype=np.int64)
 CY = np.array([0, 0, 1, 0, -1, 1, 1, -1, -1], dtype=np.int64)
