@@ -15,57 +15,43 @@ periodic box's opposite sides) do to a field. ``apply_solids`` is the same for o
 the box: a scalar copies the mean of its fluid neighbours (a Neumann wall); a velocity component
 is the negated mean of the fluid neighbours along its own axis (zero normal velocity), or where
 there is none along that axis the negated mean of the others (no slip).
+
+A solid cell is never updated as fluid. After every sweep (where Stam's code calls
+set_bnd), each solid cell takes a ghost value from its fluid neighbours, as the box's boundary
+cells do. ``fluid``: (n+2, n+2) bool, True where fluid; ``solids``: (m, 2) int64 rows (j, i) of
+solid cells, in row order; ``solid_start``: (n+3,) int64, row j's solids at
+``solids[solid_start[j]:solid_start[j+1]]``. These kernels run only where a scene has obstacles;
+the essay's are untouched.
 """
 from ._jit import jit
 
-
 SCALAR = 0
 """``b`` of set_bnd for a scalar field (density, pressure): boundary copies the fluid."""
-
-
 X_COMPONENT = 1
 """``b`` for the x velocity: reflected (negated) at the left and right walls."""
-
-
 Y_COMPONENT = 2
 """``b`` for the y velocity: reflected at the bottom and top walls."""
-
-
 LID_X = 3
 """``b`` for the x velocity of a lid-driven box: no-slip walls (every wall's ghost is the
 negated fluid cell, so the wall value is zero) and a top wall sliding at unit speed (the top
 ghost is 2 - the fluid cell, so the wall value is 1)."""
-
-
 NO_SLIP_Y = 4
 """``b`` for the y velocity of a lid-driven box: zero on every wall."""
-
-
 CHANNEL_X = 5
 """``b`` for the x velocity of a channel: inflow at unit speed through the west wall (its ghost
 is 2 - the fluid cell), outflow through the east wall (zero gradient), free-slip south/north."""
-
-
 CHANNEL_Y = 6
 """``b`` for the y velocity of a channel: zero at the inflow, zero gradient at the outflow,
 reflected at the south and north walls."""
-
-
 CHANNEL_P = 7
 """``b`` for the pressure of a channel: no flux through the inflow and walls, p = 0 at the
 outflow (its ghost is minus the fluid cell), so the flow can leave."""
-
-
 CHANNEL_X0 = 8
 """``b`` of a correction to a channel's x velocity (multigrid's coarse levels): CHANNEL_X with
 an inflow of zero."""
-
-
 PERIODIC = 9
 """``b`` of every field of a periodic box (the Taylor-Green vortex): each ghost row and column
 holds the fluid cells of the opposite side, corners the opposite corner."""
-
-
 HOMOGENEOUS = (0, 1, 2, 4, 4, 8, 6, 7, 8, 9)
 """The code whose walls a correction obeys, by code: a lid or an inflow moves the field's wall
 value, never its error's."""

@@ -1,14 +1,6 @@
 """Whole-field copies and the summary diagnostics of a grid state on an (n+2) x (n+2) cell-centred grid.
 
-Layout: ``x[j, i]`` with row ``j`` the y index and column ``i`` the x index, so a C-order
-array walks memory as Stam's ``IX(i, j) = i + (n+2) * j`` does. Rows/columns 0 and n+1
-are boundary cells; 1..n are the fluid.
-
-Reference: J. Stam, "Real-Time Fluid Dynamics for Games", GDC 2003, and M. Ash,
-"Fluid Simulation for Dummies" (2006), the implementation the essay timed.
-
-Scalar arguments must already have the arrays' dtype (the solver casts them once), so a
-float32 state runs float32 arithmetic and each kernel has one signature per dtype.
+The grid's layout, the dtype rule and the references: fluidsim.kernels.boundaries.
 """
 import numpy as np
 

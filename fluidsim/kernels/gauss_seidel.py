@@ -1,24 +1,11 @@
 """Gauss-Seidel sweeps of (1 + 4a) x - a * sum(neighbours of x) = x0 on an (n+2) x (n+2) cell-centred grid.
 
-Layout: ``x[j, i]`` with row ``j`` the y index and column ``i`` the x index, so a C-order
-array walks memory as Stam's ``IX(i, j) = i + (n+2) * j`` does. Rows/columns 0 and n+1
-are boundary cells; 1..n are the fluid.
-
-Reference: J. Stam, "Real-Time Fluid Dynamics for Games", GDC 2003, and M. Ash,
-"Fluid Simulation for Dummies" (2006), the implementation the essay timed.
-
-Scalar arguments must already have the arrays' dtype (the solver casts them once), so a
-float32 state runs float32 arithmetic and each kernel has one signature per dtype.
+The grid's layout, the dtype rule and the references: fluidsim.kernels.boundaries.
 
 Four orders of the same sweep: plain (Stam's lexicographic loop), wavefront (its bits, five
 sweeps at a time; pipelined over threads), red-black (vectorised and threaded), and masked
 (fluid cells only, for obstacles).
-Obstacles: a solid cell is never updated as fluid. After every sweep (where Stam's code calls
-set_bnd), each solid cell takes a ghost value from its fluid neighbours, as the box's boundary
-cells do. ``fluid``: (n+2, n+2) bool, True where fluid; ``solids``: (m, 2) int64 rows (j, i) of
-solid cells, in row order; ``solid_start``: (n+3,) int64, row j's solids at
-``solids[solid_start[j]:solid_start[j+1]]``. These kernels run only where a scene has obstacles;
-the essay's are untouched.
+The masked kernels model obstacles (``fluid``, ``solids``, ``solid_start``: fluidsim.kernels.boundaries).
 """
 import numpy as np
 from numba import prange
