@@ -11,8 +11,9 @@ what this harness reads as a change where there is none (the noise floor). Not p
 `make bench` (it needs a second checkout). The cases cover the quadtree (issue 18's refactor),
 and the uniform grid and both SPH algorithms (issue 26's: one home per algorithm, kernels by
 concern, SPH argument bundles), the SPH ones on 1 and 2 threads. Each case's frames are also
-checked equal across the checkouts (the mass and energy of the last frame, bit for bit), so a
-refactor measured here is also one that changed no result.
+checked equal across the checkouts and rounds (the mass and energy of the last frame, bit for
+bit): where one differs the harness names it and exits 1, so a refactor measured here is also one
+that changed no result.
 """
 from __future__ import annotations
 
@@ -41,6 +42,8 @@ CASES = {
     "sph-grid essay 4096": ("essay-sph-grid", {"n": 4096}, {}),
     "sph-grid wcsph dam break 1600": (None, {"name": "d", "algorithm": "sph-grid", "scene": "dam_break", "n": 1600},
                                       {"formulation": "wcsph"}),
+    "sph-grid taylor_green 4096 (shifting)": (None, {"name": "t", "algorithm": "sph-grid", "scene": "taylor_green",
+                                                   "n": 4096, "dt": 0.002}, {}),
     "sph-grid essay 4096, 2 threads": ("essay-sph-grid", {"n": 4096}, {}),
     "sph-brute essay 1024, 2 threads": ("essay-sph-brute", {"n": 1024}, {}),
 }
@@ -110,18 +113,24 @@ def main() -> None:
                 if round_:
                     results[case, label].append(found)
     print(f"{args.rounds} rounds x {args.frames} frames; medians over rounds of each round's ratio")
+    changed = []
     for case in cases:
         before = results[case, "before"]
-        differ = [label for label in checkouts if results[case, label][0]["result"] != before[0]["result"]]
+        differ = sorted({label for label in checkouts for found in results[case, label]
+                         if found["result"] != before[0]["result"]})
         if differ:
-            print(f"{case}: the last frame's mass and energy differ in {', '.join(differ)}: "
-                  f"{[results[case, label][0]['result'] for label in checkouts]}")
+            changed.append(f"{case}: the last frame's mass and energy differ in {', '.join(differ)}: "
+                           f"{[results[case, label][0]['result'] for label in checkouts]}")
         line = f"{case}: before {statistics.median(r['median_ms'] for r in before):.3f} ms"
         for label in [l for l in checkouts if l != "before"]:
             ratios = sorted(b["median_ms"] / a["median_ms"] for a, b in zip(before, results[case, label]))
             line += (f"; {label} {statistics.median(r['median_ms'] for r in results[case, label]):.3f} ms, "
                      f"{label}/before {statistics.median(ratios):.3f} (range {ratios[0]:.3f}-{ratios[-1]:.3f})")
         print(line)
+    for line in changed:
+        print(line)
+    if changed:  # a refactor measured here must change no result
+        raise SystemExit(1)
 
 
 if __name__ == "__main__":

@@ -30,8 +30,8 @@ from importlib import metadata
 from . import registry
 
 GROUPS = ("fluidsim.algorithms", "fluidsim.scenes")
-OWN = "fluidsim"
-"""The top-level module of fluidsim's own entry points' values."""
+OWN = "fluidsim-frames"
+"""The distribution whose entry points are fluidsim's own (pyproject.toml's project name)."""
 
 
 @dataclass(frozen=True)
@@ -83,7 +83,10 @@ def _add(group: str, obj) -> str:
 
 
 def _own(ep) -> bool:
-    return ep.value.partition(":")[0].strip().split(".")[0] == OWN
+    """An entry point of fluidsim's own distribution (by its name, not by the module it names: a
+    third-party package may name a module of its own under fluidsim.)."""
+    dist = getattr(ep, "dist", None)
+    return dist is not None and (dist.metadata["Name"] or "").lower() == OWN
 
 
 def entry_points(group: str, own: bool) -> list:

@@ -62,8 +62,9 @@ class UnknownAlgorithm(ValueError):
 _ALGORITHMS: dict[str, AlgorithmSpec] = {}
 _SCENES: dict[str, Any] = {}
 _FILL: list[Callable[[], object]] = []
-"""The loader fluidsim/__init__.py hands in (fluidsim.plugins.read_entry_points), called once, on
-the first read: a hook, not an import, so that this module imports nothing above it."""
+"""The loader fluidsim/__init__.py hands in (fluidsim.plugins.load_plugins), called once, on the
+first read or the first registration: a hook, not an import, so that this module imports nothing
+above it."""
 
 
 def fill_with(loader: Callable[[], object]) -> None:
@@ -73,11 +74,20 @@ def fill_with(loader: Callable[[], object]) -> None:
 
 def _filled() -> None:
     while _FILL:  # popped before it runs: a read during the loading itself sees what is there
-        _FILL.pop()()
+        loader = _FILL.pop()
+        try:
+            loader()
+        except BaseException:  # fluidsim's own failed to load: no half registry; the next read raises again
+            _ALGORITHMS.clear()
+            _SCENES.clear()
+            _FILL.append(loader)
+            raise
 
 
 def register(spec: AlgorithmSpec) -> AlgorithmSpec:
-    """Add an algorithm under a name not yet taken."""
+    """Add an algorithm under a name not yet taken (the entry points' are read in first, so that
+    fluidsim's own always keep their names)."""
+    _filled()
     if not isinstance(spec, AlgorithmSpec):
         raise TypeError(f"expected a fluidsim.registry.AlgorithmSpec, got {type(spec).__name__}")
     if spec.family not in ("grid", "particles"):
@@ -296,7 +306,8 @@ class Scene:
 
 
 def register_scene(scene: Scene) -> Scene:
-    """Add a scene under a name not yet taken."""
+    """Add a scene under a name not yet taken (the entry points' are read in first)."""
+    _filled()
     if not isinstance(scene, Scene):
         raise TypeError(f"expected a fluidsim.registry.Scene, got {type(scene).__name__}")
     if not scene.variants or not set(scene.variants) <= {"grid", "particles"}:
@@ -305,6 +316,19 @@ def register_scene(scene: Scene) -> Scene:
         raise ValueError(f"scene {scene.name!r} is already registered; give it another name")
     _SCENES[scene.name] = scene
     return scene
+
+
+class UnknownScene(ValueError):
+    pass
+
+
+def get_scene(name: str) -> Scene:
+    """The scene registered as ``name``, or UnknownScene listing what is registered."""
+    _filled()
+    try:
+        return _SCENES[name]
+    except (KeyError, TypeError):
+        raise UnknownScene(f"unknown scene {name!r}; registered: {', '.join(_SCENES)}") from None
 
 
 def unregister_scene(name: str) -> Scene:

@@ -25,7 +25,7 @@ def test_a_multigrid_cycle_cuts_the_residual_by_a_steady_factor(side, k, a):
     x = np.zeros_like(rhs)
     norms = [residual_norm(x, rhs, a, k + 4 * a)]
     for _ in range(6):
-        solver._vcycle(np.int64(0), x, rhs, a, k, 0)
+        solver._solve._vcycle(np.int64(0), x, rhs, a, k, 0)  # the V-cycles make_solve chose
         norms.append(residual_norm(x, rhs, a, k + 4 * a))
     factors = np.array(norms[1:]) / np.array(norms[:-1])
     assert factors.max() < 0.35 and np.ptp(factors) < 0.3  # measured 0.04-0.3: steady, about tenfold
@@ -43,5 +43,5 @@ def test_multigrid_solves_what_gauss_seidel_converges_to():
     reference = np.zeros_like(rhs)
     gauss_seidel(np.int64(1), reference, rhs, a, 1.0 / (1.0 + 4.0 * a), 3000)
     x = np.zeros_like(rhs)
-    poisson(side, cycles=12)._multigrid(np.int64(1), x, rhs, a, 1.0 / (1.0 + 4.0 * a), 0)
+    poisson(side, cycles=12)._solve(np.int64(1), x, rhs, a, 1.0 / (1.0 + 4.0 * a), 0)
     assert np.abs(x - reference).max() < 1e-10 * np.abs(reference).max()

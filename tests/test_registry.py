@@ -65,3 +65,40 @@ def test_a_read_of_an_unknown_name_lists_what_is_registered():
         registry.get("nope")
     assert registry.default_origin("eulerian", "linear_solver").startswith("measured: cavity 128^2")
     assert registry.default_origin("eulerian", "iterations") == "the essay's"
+
+
+def _fresh(script: str):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT,
+                          env={**__import__("os").environ, "FLUIDSIM_PLUGINS": "0"})
+
+
+def test_a_spec_registered_before_the_first_read_cannot_take_a_built_in_name():
+    """A fresh process: a direct ``register`` is the registry's first touch; fluidsim's own are read
+    in first, so the impostor is refused and the four stay whole."""
+    done = _fresh("import dataclasses\nfrom fluidsim import registry\n"
+                  "spec = registry.AlgorithmSpec('eulerian', 'grid', dict, frozenset(), 'x:Y', lambda p, r: [], "
+                  "('n', 'O(n)', 1.0), 'an impostor', '#000000')\n"
+                  "try:\n    registry.register(spec)\nexcept ValueError as exc:\n    print('refused:', exc)\n"
+                  "print(list(registry.ALGORITHMS), registry.get('eulerian').title, len(registry.SCENES) > 5)\n")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines() == ["refused: algorithm 'eulerian' is already registered; give it another name",
+                                        "['eulerian', 'quadtree', 'sph-brute', 'sph-grid'] Eulerian (uniform grid) True"]
+
+
+def test_when_fluidsims_own_fail_to_load_every_read_says_so_and_nothing_half_registered_stays():
+    done = _fresh("from fluidsim import plugins, registry\n"
+                  "def broken():\n    raise plugins.NotInstalled('not installed here')\n"
+                  "plugins.load_own = broken\n"
+                  "for _ in range(2):\n    try:\n        registry.get('eulerian')\n"
+                  "    except plugins.NotInstalled as exc:\n        print('raised:', exc, len(registry._ALGORITHMS))\n")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines() == ["raised: not installed here 0"] * 2
+
+
+def test_an_unknown_scene_lists_the_registered_ones():
+    assert registry.get_scene("cavity") is registry.SCENES["cavity"]
+    with pytest.raises(registry.UnknownScene, match="unknown scene 'nope'; registered: random, plume, cavity"):
+        registry.get_scene("nope")

@@ -1,4 +1,4 @@
-/* C baseline of fluidsim's SPH step (fluidsim/solvers/sph.py + kernels/{cells,sph}.py): the
+/* C baseline of fluidsim's SPH step (fluidsim/algorithms/sph/physics.py + kernels/{cells,sph}.py): the
  * same stages, CSR neighbour lists, kernels and operation order, in double.
  *   mode 0  brute force: all pairs
  *   mode 1  linked cells, particle data permuted into cell order (what fluidsim does)

@@ -1,5 +1,6 @@
 /* C baseline of fluidsim's Eulerian frame: the same algorithm, buffers and operation order as
- * fluidsim/solvers/eulerian.py + fluidsim/kernels/{grid,advection}.py, in float (or double).
+ * fluidsim/algorithms/eulerian/solver.py + fluidsim/kernels/{boundaries,gauss_seidel,projection,advection}.py,
+ * in float (or double).
  * Build: cc -O3 -march=native -fopenmp -shared -fPIC stam.c -o libstam.so
  * ordering 0 = lexicographic Gauss-Seidel (Ash's lin_solve), 1 = red-black (OpenMP rows).
  * The updated left neighbour is summed last, as in fluidsim, to shorten the sweep's dependence chain.

@@ -1,5 +1,5 @@
 """Acquire loads and release stores of int64 array slots, for kernels whose threads hand work
-to each other (the pipelined wavefront: grid.gauss_seidel_wavefront_threaded).
+to each other (the pipelined wavefront: gauss_seidel.gauss_seidel_wavefront_threaded).
 
 Numba has no atomics. A plain load in a spin loop may be hoisted out of it by LLVM, and plain
 stores may be moved across the stores they publish. These intrinsics emit LLVM's ``load atomic

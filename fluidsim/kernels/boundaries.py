@@ -132,7 +132,7 @@ def wall_ghosts(b, x, k, n):
 
 @jit
 def apply_solids(b, x, fluid, solids):
-    """Ghost values of the solid cells (grid.py's codes: SCALAR or CHANNEL_P a scalar; X_COMPONENT,
+    """Ghost values of the solid cells (the codes above: SCALAR or CHANNEL_P a scalar; X_COMPONENT,
     LID_X or CHANNEL_X the x velocity; the others the y velocity)."""
     zero = x.dtype.type(0.0)
     for k in range(solids.shape[0]):

@@ -107,7 +107,7 @@ def _around(c, offset, cells, periodic):
 
 
 @jit_parallel
-def pairs_cells(x, y, ids, nfluid, h2, cell_size, cells_x, cells_y, cell_start, cell_count, cell_fluid, counts,
+def pairs_cells(x, y, ids, nfluid, support2, cell_size, cells_x, cells_y, cell_start, cell_count, cell_fluid, counts,
                 rows, width, period):
     """Neighbours of every particle over the 3x3 cells around it (particle data in cell order), in
     one pass: particle i's, in cell order, go to its row rows[i * (width + 1):], the first
@@ -153,7 +153,7 @@ def pairs_cells(x, y, ids, nfluid, h2, cell_size, cells_x, cells_y, cell_start, 
                 while j < stop:
                     dx = wrap(xi - x[j], period)
                     dy = wrap(yi - y[j], period)
-                    hit = (dx * dx + dy * dy < h2) & (j != me)
+                    hit = (dx * dx + dy * dy < support2) & (j != me)
                     if not fluid:
                         hit = hit & (ids[j] < nfluid)
                     rows[base + (k if k < room else room)] = j  # every candidate: no branch on the test
@@ -163,7 +163,7 @@ def pairs_cells(x, y, ids, nfluid, h2, cell_size, cells_x, cells_y, cell_start, 
 
 
 @jit_parallel
-def pairs_brute(x, y, ids, nfluid, h2, counts, rows, width, period):
+def pairs_brute(x, y, ids, nfluid, support2, counts, rows, width, period):
     """Neighbours of every particle by testing every other (the essay's O(n^2) search), j
     ascending, in one pass into rows of ``width`` as ``pairs_cells``; period (not None): minimum
     images in a periodic box of that side; pairs of two wall particles (ids >= nfluid) left out."""
@@ -182,7 +182,7 @@ def pairs_brute(x, y, ids, nfluid, h2, counts, rows, width, period):
         while j < stop:
             dx = wrap(xi - x[j], period)
             dy = wrap(yi - y[j], period)
-            hit = (dx * dx + dy * dy < h2) & (j != me)
+            hit = (dx * dx + dy * dy < support2) & (j != me)
             if not fluid:
                 hit = hit & (ids[j] < nfluid)
             rows[base + (k if k < room else room)] = j

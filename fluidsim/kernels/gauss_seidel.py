@@ -257,7 +257,7 @@ def _masked_rows5(x, x0, a, c_recip, fluid, j, n):
 
 @jit
 def gauss_seidel_masked_wavefront(b, x, x0, a, c_recip, iterations, fluid, solids, solid_start):
-    """gauss_seidel_masked, bit for bit, as a wavefront (grid.gauss_seidel_wavefront's, with
+    """gauss_seidel_masked, bit for bit, as a wavefront (gauss_seidel_wavefront's, with
     sweeps MASKED_STRIDE rows apart). As a sweep leaves row j it sets row j's wall ghosts (from
     row j's cells, its solids still the last sweep's, as set_bnd before apply_solids sees them),
     then the ghosts of row j - 1's solids, whose neighbours this sweep has now all passed (and of

@@ -3,7 +3,7 @@
 Diffusion is k = 1, a = dt nu n^2; the pressure is k = 0, a = 1 (Stam's 4p - sum p = div). On the
 grid of twice the spacing the same equation holds with a / 4 and the restricted residual (the
 mean of the four fine cells) as its right-hand side, for both. A V-cycle smooths with Stam's
-Gauss-Seidel (``grid.gauss_seidel``, walls applied after every sweep), restricts the residual,
+Gauss-Seidel (``gauss_seidel.gauss_seidel``, walls applied after every sweep), restricts the residual,
 solves the coarse error equation the same way down to a grid of at most 4 x 4 cells (or an odd
 side), and adds the bilinear interpolation of the coarse error back. The cycle is orchestrated
 by the solver in Python over these kernels, one level at a time.

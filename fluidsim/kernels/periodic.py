@@ -1,7 +1,8 @@
 """Periodic-box arithmetic shared by the grids' back-traces and the particles.
 
 ``wrap`` is the minimum image of a coordinate difference (particle pairs), ``wrap_into`` a
-coordinate brought back into [0, side) (a particle's position, a back-traced point).
+coordinate brought back into [0, side) (a particle's position, a back-traced point), and
+``wrap_position`` the same where the box may have walls (period None: the value itself).
 """
 import numpy as np
 
@@ -28,3 +29,14 @@ def wrap_into(value, side):
     if not (value >= zero and value < side):
         value = zero
     return value
+
+
+@jit
+def wrap_position(value, period):
+    """``value`` brought into [0, period) in a periodic box of side ``period`` (``wrap_into``'s),
+    ``value`` itself where period is None (a box with walls). As ``wrap``'s None test, decided
+    when the kernel compiles: the caller may take ``period`` from a bundle, where a test of its
+    own would not be pruned."""
+    if period is None:
+        return value
+    return wrap_into(value, period)

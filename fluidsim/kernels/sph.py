@@ -21,7 +21,7 @@ from numba import prange
 from ._jit import jit, jit_parallel
 from .particles import (A2, AX, AY, COMMON, GX, GY, MASS, NEIGHBOURS, OFFSETS, P, PERIOD, REST_DENSITY, RHO, SUPPORT,
                         VX, VY, X, Y)
-from .periodic import wrap, wrap_into
+from .periodic import wrap, wrap_into, wrap_position
 
 MUELLER = COMMON + ("support2", "poly6_coefficient", "spiky_coefficient", "viscosity_coefficient", "stiffness", "mu")
 """Mueller's constants bundle (fluidsim.kernels.particles' COMMON first), in the state's dtype:
@@ -182,15 +182,16 @@ def integrate(x, y, vx, vy, ax, ay, dt, size, damping, walls, v2):
 
 
 @jit_parallel
-def shift_particles(particles, pairs, mass, support, spiky_coefficient, coefficient, period, size, shifts):
+def shift_particles(particles, pairs, constants, spiky_coefficient, shifting, shifts):
     """Particle shifting (Xu, Stansby & Laurence 2009; Lind et al. 2012): each particle moves
     down the gradient of the particle concentration C_i = sum_j (m / rho_j) W_ij by
-    coefficient * grad C_i (coefficient = D, in length^2), so particles spread evenly instead of
+    shifting * grad C_i (shifting = D, in length^2), so particles spread evenly instead of
     clumping along the flow's stretching directions; velocities are not changed. grad W is the
     spiky kernel's. The shifts are computed for every particle first (sx, sy), then applied, so
-    the result does not depend on the order; a periodic box (period not None, side ``size``)
-    wraps the shifted positions. Either formulation's: its mass, support radius R and spiky
-    coefficient 30 / (pi R^5) are arguments, not a formulation's constants bundle."""
+    the result does not depend on the order; a periodic box (period not None) wraps the shifted
+    positions. Either formulation's: ``constants`` is its bundle, read only in the members both
+    share (kernels.particles.COMMON: mass, support, period); the spiky coefficient 30 / (pi R^5)
+    is an argument (WCSPH's bundle has none)."""
     x = particles[X]
     y = particles[Y]
     rho = particles[RHO]
@@ -198,10 +199,13 @@ def shift_particles(particles, pairs, mass, support, spiky_coefficient, coeffici
     neighbours = pairs[NEIGHBOURS]
     sx = shifts[0]
     sy = shifts[1]
+    mass = constants[MASS]
+    support = constants[SUPPORT]
+    period = constants[PERIOD]
     n = x.shape[0]
     for i in prange(n):
-        gx = 0.0 * support
-        gy = 0.0 * support
+        grad_x = 0.0 * support
+        grad_y = 0.0 * support
         xi = x[i]
         yi = y[i]
         k = np.uint64(offsets[i])
@@ -212,17 +216,14 @@ def shift_particles(particles, pairs, mass, support, spiky_coefficient, coeffici
             dy = wrap(yi - y[j], period)
             r = np.sqrt(dx * dx + dy * dy)
             g = mass / rho[j] * spiky_gradient_factor(r, support, spiky_coefficient)  # grad W_ij = -g (dx, dy)
-            gx -= g * dx
-            gy -= g * dy
+            grad_x -= g * dx
+            grad_y -= g * dy
             k += np.uint64(1)
-        sx[i] = -coefficient * gx
-        sy[i] = -coefficient * gy
+        sx[i] = -shifting * grad_x
+        sy[i] = -shifting * grad_y
     for i in prange(n):
-        x[i] += sx[i]
-        y[i] += sy[i]
-        if period is not None:
-            x[i] = wrap_into(x[i], size)
-            y[i] = wrap_into(y[i], size)
+        x[i] = wrap_position(x[i] + sx[i], period)
+        y[i] = wrap_position(y[i] + sy[i], period)
 
 
 @jit

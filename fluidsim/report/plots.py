@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..registry import COLOURS, TITLES  # the registry: each algorithm's colour and title
+from ..registry import COLOURS, THEORY, TITLES  # the registry: each algorithm's colour and title
 from ..results import atomic_write_bytes
-from .fits import THEORY, order_function
+from .fits import order_function
 from .tables import groups, short_key
 
 

@@ -13,7 +13,8 @@ from importlib import resources
 import numpy as np
 import pandas as pd
 
-from .fits import THEORY, power_law, theoretical_slope, trend_line
+from ..registry import THEORY
+from .fits import power_law, theoretical_slope, trend_line
 
 TRIAL = ["source", "run", "trial"]
 PARAMETERS = ("scene", "jit", "dt", "threads", "frames", "seed", "flush_subnormals")

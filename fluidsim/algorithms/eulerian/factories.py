@@ -16,7 +16,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ...kernels import multigrid as mg
 from ...kernels.advection import advect_maccormack, advect_masked, advect_walls, advect_walls_threaded, advect_wrapped
+from ...kernels.boundaries import HOMOGENEOUS
 from ...kernels.gauss_seidel import (gauss_seidel, gauss_seidel_masked, gauss_seidel_masked_wavefront, gauss_seidel_rb,
                                      gauss_seidel_rb_parallel, gauss_seidel_wavefront, gauss_seidel_wavefront_threaded,
                                      wavefront_progress)
@@ -52,6 +54,51 @@ def make_sweeps(params, threads: int, mask: Mask | None) -> Callable:
         blocks = int(threads)
         return lambda b, x, x0, a, c, it: gauss_seidel_rb_parallel(b, x, x0, a, c, it, blocks)
     return gauss_seidel_rb
+
+
+class VCycles:
+    """``cycles`` V(2,2)-cycles for (k + 4a) x - a sum = rhs, with the signature of a Gauss-Seidel
+    solve (``iterations`` unused; k is 1 for diffusion, 0 for the pressure): ``smooth`` sweeps
+    before and after each coarse correction and on the coarsest grid, the grid halving while its
+    side is even and above 4."""
+
+    PRE, POST, COARSEST = 2, 2, 30
+    """Gauss-Seidel sweeps before and after each coarse correction, and on the coarsest grid."""
+
+    def __init__(self, smooth: Callable, side: int, dtype: np.dtype, cycles: int):
+        self.smooth, self.cycles, self.ftype = smooth, int(cycles), np.dtype(dtype).type
+        self.levels = []  # (x, rhs) of each coarser grid, while the side halves evenly
+        size = side
+        while size % 2 == 0 and size > 4:
+            size //= 2
+            self.levels.append((np.zeros((size + 2, size + 2), dtype), np.zeros((size + 2, size + 2), dtype)))
+
+    def __call__(self, b, x, rhs, a, c_recip, iterations) -> None:
+        k = float(np.rint(1.0 / float(c_recip) - 4.0 * float(a)))
+        for _ in range(self.cycles):
+            self._vcycle(np.int64(b), x, rhs, float(a), k, 0)
+
+    def _vcycle(self, b, x, rhs, a: float, k: float, level: int) -> None:
+        f = self.ftype
+        diag = k + 4.0 * a
+        if level == len(self.levels):
+            self.smooth(b, x, rhs, f(a), f(1.0 / diag), self.COARSEST)
+            return
+        self.smooth(b, x, rhs, f(a), f(1.0 / diag), self.PRE)
+        coarse_x, coarse_rhs = self.levels[level]
+        correction = np.int64(HOMOGENEOUS[int(b)])
+        mg.restrict_residual(correction, x, rhs, f(a), f(diag), coarse_rhs, coarse_x)
+        self._vcycle(correction, coarse_x, coarse_rhs, a / 4.0, k, level + 1)
+        mg.prolong_add(b, coarse_x, x)
+        self.smooth(b, x, rhs, f(a), f(1.0 / diag), self.POST)
+
+
+def make_solve(params, sweeps: Callable, side: int, dtype: np.dtype) -> Callable:
+    """``(b, x, x0, a, c_recip, iterations)``: every linear solve (diffusion, pressure): multigrid's
+    V-cycles smoothed by ``sweeps``, or ``sweeps`` alone (``iterations`` of them)."""
+    if params.linear_solver == "multigrid":
+        return VCycles(sweeps, side, dtype, params.cycles)
+    return sweeps
 
 
 def make_advect(params, requires: Requirements, threads: int, mask: Mask | None, back: np.ndarray | None) -> Callable:

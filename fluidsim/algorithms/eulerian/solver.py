@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...kernels import multigrid as mg
-from ...kernels.boundaries import (CHANNEL_P, CHANNEL_X, CHANNEL_Y, HOMOGENEOUS, LID_X, NO_SLIP_Y, PERIODIC, SCALAR,
+from ...kernels.boundaries import (CHANNEL_P, CHANNEL_X, CHANNEL_Y, LID_X, NO_SLIP_Y, PERIODIC, SCALAR,
                                    X_COMPONENT, Y_COMPONENT, apply_solids, set_bnd)
 from ...kernels.fields import copy_into, field_summary
 from ...kernels.projection import max_abs_divergence
@@ -31,7 +31,7 @@ from ...kernels.sources import add_source, clamp_share, decay
 from ...registry import Requirements
 from ..base import Solver, core_margin
 from ..stam import CarriedScalars, FixedSubsteps
-from .factories import Mask, make_advect, make_divergence, make_subtract, make_sweeps
+from .factories import Mask, make_advect, make_divergence, make_solve, make_subtract, make_sweeps
 from .params import EulerianParams
 
 
@@ -89,15 +89,7 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         self._advect = make_advect(params, requires, threads, mask, back)
         self._divergence = make_divergence(threads, mask)
         self._subtract = make_subtract(threads, mask)
-        self._solve = make_sweeps(params, threads, mask)
-        if params.linear_solver == "multigrid":
-            self._smooth = self._solve
-            self._levels = []  # (x, rhs) of each coarser grid, while the side halves evenly
-            size = side
-            while size % 2 == 0 and size > 4:
-                size //= 2
-                self._levels.append((np.zeros((size + 2, size + 2), dtype), np.zeros((size + 2, size + 2), dtype)))
-            self._solve = self._multigrid
+        self._solve = make_solve(params, make_sweeps(params, threads, mask), side, dtype)
         # Scalars cast once to the state's dtype so that float32 stays float32 in the kernels.
         self._half_h = self.ftype(0.5 / side)
         self._half_n = self.ftype(0.5 * side)
@@ -136,31 +128,6 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         fine, coarse = np.zeros((6, 6), self.d.dtype), np.zeros((4, 4), self.d.dtype)
         mg.restrict_residual(self.bp, fine, fine.copy(), f(1.0), f(4.0), coarse, coarse.copy())
         mg.prolong_add(self.bp, coarse, fine)
-
-    # -- multigrid ----------------------------------------------------------------------
-    PRE, POST, COARSEST = 2, 2, 30
-    """Gauss-Seidel sweeps before and after each coarse correction, and on the coarsest grid."""
-
-    def _multigrid(self, b, x, rhs, a, c_recip, iterations) -> None:
-        """``cycles`` V-cycles for (k + 4a) x - a sum = rhs, the signature of a Gauss-Seidel solve
-        (``iterations`` is unused): k is 1 for diffusion, 0 for the pressure."""
-        k = float(np.rint(1.0 / float(c_recip) - 4.0 * float(a)))
-        for _ in range(self.params.cycles):
-            self._vcycle(np.int64(b), x, rhs, float(a), k, 0)
-
-    def _vcycle(self, b, x, rhs, a: float, k: float, level: int) -> None:
-        f = self.ftype
-        diag = k + 4.0 * a
-        if level == len(self._levels):
-            self._smooth(b, x, rhs, f(a), f(1.0 / diag), self.COARSEST)
-            return
-        self._smooth(b, x, rhs, f(a), f(1.0 / diag), self.PRE)
-        coarse_x, coarse_rhs = self._levels[level]
-        correction = np.int64(HOMOGENEOUS[int(b)])
-        mg.restrict_residual(correction, x, rhs, f(a), f(diag), coarse_rhs, coarse_x)
-        self._vcycle(correction, coarse_x, coarse_rhs, a / 4.0, k, level + 1)
-        mg.prolong_add(b, coarse_x, x)
-        self._smooth(b, x, rhs, f(a), f(1.0 / diag), self.POST)
 
     # -- coefficients -------------------------------------------------------------------
     def _coeffs(self, dt: float):

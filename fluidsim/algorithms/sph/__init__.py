@@ -6,11 +6,6 @@ here: ``params`` (the config's solver block, both formulations), ``stages`` (a f
 names and what the ``auto`` values resolve to), ``rules`` (what a scene changes or refuses) and
 ``physics`` (the solver both subclass: density, forces, walls, the step, shifting).
 """
-from .params import MEASURED, SPHParams
-from .rules import particle_rules
-from .stages import particle_stages
 
 CAPABILITIES = frozenset({"gravity", "free_surface", "two_fluids", "obstacles", "periodic"})
 """What both SPH algorithms model."""
-
-__all__ = ["CAPABILITIES", "MEASURED", "SPHParams", "particle_rules", "particle_stages"]

@@ -169,10 +169,10 @@ class SPHSolver(Solver):
         are still (to that fraction) the listed ones."""
         if self._shift is None:
             self._shift = (np.zeros(self.n, self.x.dtype), np.zeros(self.n, self.x.dtype))
-        coefficient = self.ftype(shifting_of(self.params, self.requires) * self.h_value ** 2)
+        shifting = self.ftype(shifting_of(self.params, self.requires) * self.h_value ** 2)
         for _ in range(shift_passes_of(self.params)):
-            self._shift_particles(self.particles(), (self.offsets, self.neighbours), self.mass, self.h, self.spiky,
-                                  coefficient, self.period, self.size, self._shift)
+            self._shift_particles(self.particles(), (self.offsets, self.neighbours), self.constants, self.spiky,
+                                  shifting, self._shift)
 
     def obstacles(self, dt: float) -> None:
         """Collisions with the scene's solid circles, after the walls."""

@@ -5,7 +5,10 @@ are SPH's, shared with sph-grid (fluidsim/algorithms/sph/). This module is its s
 through fluidsim's ``fluidsim.algorithms`` entry point.
 """
 from ...registry import AlgorithmSpec
-from ..sph import CAPABILITIES, MEASURED, SPHParams, particle_rules, particle_stages
+from ..sph import CAPABILITIES
+from ..sph.params import MEASURED, SPHParams
+from ..sph.rules import particle_rules
+from ..sph.stages import particle_stages
 
 SPEC = AlgorithmSpec(
     "sph-brute", "particles", SPHParams, CAPABILITIES,

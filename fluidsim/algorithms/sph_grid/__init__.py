@@ -5,7 +5,10 @@ stages and rules are SPH's, shared with sph-brute (fluidsim/algorithms/sph/). Th
 spec, registered through fluidsim's ``fluidsim.algorithms`` entry point.
 """
 from ...registry import AlgorithmSpec
-from ..sph import CAPABILITIES, MEASURED, SPHParams, particle_rules, particle_stages
+from ..sph import CAPABILITIES
+from ..sph.params import MEASURED, SPHParams
+from ..sph.rules import particle_rules
+from ..sph.stages import particle_stages
 
 SPEC = AlgorithmSpec(
     "sph-grid", "particles", SPHParams, CAPABILITIES,

@@ -48,7 +48,7 @@ def load_cells(nodes, leaves, count, cells, row):
 
 @jit
 def set_border(b, x, n, base, border_leaf):
-    """Stam's set_bnd on the border slots (grid.py's codes): copy the adjacent leaf (SCALAR) or
+    """Stam's set_bnd on the border slots (boundaries.py's codes): copy the adjacent leaf (SCALAR) or
     reflect the normal component (X_COMPONENT at E/W, Y_COMPONENT at N/S); a lid-driven box
     (LID_X, NO_SLIP_Y) reflects both at every wall, plus unit speed for x at the north wall.
     Corners averaged. A periodic box (PERIODIC): each border slot holds the leaf
