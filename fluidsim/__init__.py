@@ -8,3 +8,16 @@ from .kernels import flags as _flags  # noqa: E402  (numba-free: the flags and t
 _registry.fill_with(_plugins.load_plugins)
 # a process the runner did not start keys its kernel cache on the registered homes' kernel modules too
 _flags.HOME_KERNELS.append(_registry.kernel_modules)
+
+
+_API = ("run", "sweep", "plan", "open_results", "Results", "TrialsFailed")
+
+
+def __getattr__(name: str):
+    """fluidsim.run, fluidsim.sweep, fluidsim.open_results, ...: the Python API (fluidsim/api.py),
+    imported on first use, so that ``import fluidsim`` (every trial process's) stays light."""
+    if name in _API:
+        from . import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'fluidsim' has no attribute {name!r}")

@@ -41,36 +41,14 @@ def main(version: Annotated[bool, typer.Option("--version", callback=_version, i
 
 SaveState = Annotated[bool, typer.Option("--save-state", help="Write each trial's final state to state/*.npz.")]
 Progress = Annotated[bool, typer.Option("--progress/--no-progress", help="Show progress bars (trials, with an ETA).")]
-def _configs_folder() -> Path:
-    """configs/: beside the package in a clone (an editable install), else the copy shipped in it."""
-    clone = Path(__file__).resolve().parent.parent / "configs"
-    if clone.is_dir():
-        return clone
-    from importlib import resources
-
-    return Path(str(resources.files("fluidsim") / "configs"))
-
-
-ROOT_CONFIGS = _configs_folder()
-
-
-def _default_out(name: str) -> Path:
-    return Path("results") / name / _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-
-
-def _check_memory(configs) -> None:
-    """ConfigError where a run's estimated state cannot fit in the memory available (fluidsim.memory)."""
-    from .strict import ConfigError
-    from .memory import memory_problem
-
-    problem = memory_problem(configs)
-    if problem:
-        raise ConfigError(problem)
-
-
 def _check_out(out: Path) -> None:
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        _fail(f"--out: {out} already exists and is not an empty folder; choose a new folder")
+    from .api import _check_out as check
+    from .strict import ConfigError
+
+    try:
+        check(out)
+    except ConfigError as exc:
+        _fail(str(exc))
 
 
 def _consoles():
@@ -78,10 +56,6 @@ def _consoles():
 
     stdout = Console()
     return Console(stderr=True), stdout if stdout.is_terminal else Console(width=160)
-
-
-RESTART_KEYS = ("algorithm", "scene", "n", "solver", "scene_params")
-"""What a restarted run must share with the run that saved the state."""
 
 
 @app.command()
@@ -98,60 +72,18 @@ def run(
     progress: Progress = True,
 ) -> None:
     """Run T trials of F frames of one configuration, each trial in a fresh process."""
-    from .config import load_config
-    from .strict import ConfigError
-
-    try:
-        cfg = load_config(config, set_ or [])
-        if cfg.sweep:
-            raise ConfigError(f"{config}: sweep: `fluidsim run` takes one configuration; remove the sweep: block, "
-                              "pick one value with --set, or use `fluidsim sweep`")
-        if cfg.reference:
-            raise ConfigError(f"{config}: reference: only `fluidsim sweep` runs a reference; remove it for `fluidsim run`")
-        if restart is not None:
-            _check_restart(restart, cfg)
-        if vtk:
-            try:
-                import meshio  # noqa: F401
-            except ImportError:
-                raise ConfigError("--vtk: meshio is not installed; pip install -e '.[vtk]' in the fluidsim clone") from None
-        _check_memory([cfg])
-    except ConfigError as exc:
-        _fail(str(exc))
-    out = out or _default_out(cfg.name)
-    _check_out(out)
+    from . import api
     from .results import ResultsError
-    from .runner.executors import LocalExecutor
-    from .runner.sweep import run_plan
+    from .strict import ConfigError
 
     err, stdout = _consoles()
-    executor = LocalExecutor(restart=str(restart.resolve()) if restart else None,
-                             vtk_dir=str((out / "vtk").resolve()) if vtk else None)
     try:
-        code = run_plan([cfg], out, executor=executor, save_state=save_state, progress=progress, console=err,
-                        source={"config_path": str(config), "overrides": list(set_ or []),
-                                "restart": str(restart) if restart else None})
-    except ResultsError as exc:
+        results = api.run(config, set_ or [], out, save_state=save_state, restart=restart, vtk=vtk, progress=progress,
+                          console=err)
+    except (ConfigError, ResultsError) as exc:
         _fail(str(exc))
-    _print_summary(out, stdout)
-    raise typer.Exit(code=code)
-
-
-def _check_restart(path: Path, cfg) -> None:
-    from .strict import ConfigError
-    from .results import load_checkpoint
-
-    if not path.is_file():
-        raise ConfigError(f"--restart: {path} not found; pass a state/*.npz written by fluidsim run --save-state")
-    try:
-        saved = load_checkpoint(path)["config"]
-    except (OSError, ValueError, KeyError) as exc:
-        raise ConfigError(f"--restart: {path}: {exc}") from None
-    mine = cfg.model_dump(mode="json")
-    for key in RESTART_KEYS:
-        if saved.get(key) != mine[key]:
-            raise ConfigError(f"--restart: {path} was saved with {key} = {saved.get(key)!r}, this config has "
-                              f"{mine[key]!r}; restart with the config that saved it")
+    _print_summary(results.folder, stdout)
+    raise typer.Exit(code=results.returncode)
 
 
 @app.command()
@@ -180,74 +112,29 @@ def sweep(
     Finished trials are appended as they end, so a killed sweep loses only the trial in flight:
     continue it with --resume DIR. --set KEY=VALUE on a swept key fixes that key.
     """
-    from .config import read_yaml, validate
+    from . import api
+    from .results import ResultsError
     from .strict import ConfigError
-    from .runner.executors import make_executor
-    from .runner.plan import check_reference, expand, reference_of, select
-    from .runner.sweep import run_plan
 
+    err, stdout = _consoles()
     try:
-        points, source, reference = None, {}, None
-        if resume is not None:
-            if out is not None:
+        if dry_run:
+            points, _, _ = api.plan(config, set_ or [], only=only or [], resume=resume)
+        else:
+            if resume is not None and out is not None:
                 raise ConfigError("--out: --resume continues in its own folder; drop --out")
-            meta_path = resume / "meta.json"
-            if not meta_path.is_file():
-                raise ConfigError(f"--resume: {resume} holds no meta.json; pass a folder written by `fluidsim sweep`")
-            import json
-
-            try:
-                meta = json.loads(meta_path.read_text())
-                points = [validate(c) for c in meta.get("configs", [meta.get("config")])]
-            except (OSError, ValueError, TypeError, AttributeError) as exc:
-                message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-                raise ConfigError(f"--resume: {meta_path} cannot be read ({message}); it is not a sweep fluidsim "
-                                  "can continue") from None
-            if meta.get("reference"):
-                reference = validate(meta["reference"]["config"])
-        if config is not None or resume is None:
-            path = config or ROOT_CONFIGS / "essay.yaml"
-            data = read_yaml(path)
-            source = {"name": data["name"], "config_path": str(path), "overrides": list(set_ or []),
-                      "sweep": data.get("sweep")}
-            try:
-                planned = expand(data, set_ or [])
-                reference = reference_of(data, set_ or []) or reference
-            except ConfigError as exc:
-                raise ConfigError(f"{path}: {exc}") from None
-            planned = select(planned, only) if only else planned
-            if points is not None and [p.model_dump() for p in planned] != [p.model_dump() for p in points]:
-                raise ConfigError(f"--resume: {resume} was planned from another config or other --set/--only; "
-                                  "resume it without CONFIG, or start a new sweep with --out")
-            points = planned
-        elif only:
-            points = select(points, only)
-        check_reference(reference, points)
-        if not dry_run:
-            _check_memory(points)
-        runner = None if dry_run else make_executor(executor, scheduler,
-                                                    str(scheduler_file) if scheduler_file else None)
-    except ConfigError as exc:
+            results = api.sweep(config, set_ or [], out, only=only or [], resume=resume, executor=executor,
+                                scheduler=scheduler, scheduler_file=scheduler_file, save_state=save_state,
+                                progress=progress, console=err)
+    except (ConfigError, ResultsError) as exc:
         _fail(str(exc))
     if dry_run:
         for point in points:
             typer.echo(f"{point.name}: {point.algorithm} n={point.n} trials={point.trials} frames={point.frames} jit={point.jit}")
         typer.echo(f"{len(points)} point(s), {sum(p.trials for p in points)} trial(s)")
         raise typer.Exit()
-    target = resume or out or _default_out(source.get("name") or points[0].name)
-    if resume is None:
-        _check_out(target)
-    err, stdout = _consoles()
-    from .results import ResultsError
-
-    try:
-        code = run_plan(points, target, executor=runner, resume=resume is not None, save_state=save_state,
-                        progress=progress, console=err, source=source, reference=reference)
-    except ResultsError as exc:
-        runner.close()
-        _fail(str(exc))
-    _print_sweep_summary(target, stdout)
-    raise typer.Exit(code=code)
+    _print_sweep_summary(results.folder, stdout)
+    raise typer.Exit(code=results.returncode)
 
 
 @app.command()
@@ -330,7 +217,7 @@ def render(
     if target.suffix.lower() != ".gif":
         _check_out(target)
     elif target.exists():
-        _fail(f"--out: {target} already exists; choose a new file")
+        _fail(f"--out (out=): {target} already exists; choose a new file")
     from .render import render as draw_frames
 
     err, _ = _consoles()

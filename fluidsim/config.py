@@ -235,6 +235,16 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
                           "a config is a YAML text file such as configs/essay-eulerian.yaml") from None
+    data = parse_yaml(text, path)
+    data.setdefault("name", path.stem)
+    return data
+
+
+def parse_yaml(text: str, path: str | Path = "<config text>") -> dict[str, Any]:
+    """The mapping in a config's YAML text, or ConfigError naming ``path`` (where the text came from)
+    and the problem: a key written twice, bad YAML, not a mapping."""
+    if len(text.encode("utf-8", "replace")) > MAX_CONFIG_BYTES:
+        raise ConfigError(f"{path}: more than {MAX_CONFIG_BYTES // 1024} KiB of YAML is not a config")
     if "\x00" in text:
         raise ConfigError(f"{path}: holds NUL bytes, so it is not a text file; a config is a YAML text file such as "
                           "configs/essay-eulerian.yaml")
@@ -252,7 +262,6 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: the top level must be a mapping of keys (name, algorithm, n, ...), got {type(data).__name__}")
-    data.setdefault("name", path.stem)
     return data
 
 

@@ -110,6 +110,10 @@ def execute_trial(config: RunConfig, trial: int, threads: int, cache_dir: str | 
                 if line.startswith("frame ") and on_frame is not None:
                     on_frame(int(line.split()[1]))
             proc.wait()
+        except BaseException:  # Ctrl-C (KeyboardInterrupt) or any error here: the trial process goes too,
+            proc.kill()        # also where no terminal sent it the signal (a notebook, a script's caller)
+            proc.wait()
+            raise
         finally:
             if watchdog is not None:
                 watchdog.cancel()
