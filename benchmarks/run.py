@@ -15,11 +15,13 @@ import bench_quadtree  # noqa: E402
 import bench_sph  # noqa: E402
 import bench_taylor_green  # noqa: E402
 import bench_dam_break  # noqa: E402
+import bench_workers  # noqa: E402
 import figures  # noqa: E402
 
 BENCHMARKS = {"eulerian": bench_eulerian.main, "quadtree": bench_quadtree.main, "sph": bench_sph.main,
               "cavity": bench_cavity.main, "denormals": bench_denormals.main, "taylor_green": bench_taylor_green.main,
-              "dam_break": bench_dam_break.main, "compile": bench_compile.main}
+              "dam_break": bench_dam_break.main, "compile": bench_compile.main,
+              "workers": bench_workers.main}
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__)

@@ -14,6 +14,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+from .diskfull import DiskFull  # noqa: F401  (fluidsim.DiskFull: a full disk stops a sweep)
 from .strict import ConfigError
 
 ConfigLike = str | Path | Mapping[str, Any]
@@ -252,11 +253,13 @@ def plan(config: ConfigLike | None = None, overrides: Iterable[str] = (), *, onl
 def sweep(config: ConfigLike | None = None, overrides: Iterable[str] = (), out: str | Path | None = None, *,
           only: Iterable[str] = (), resume: str | Path | None = None, executor: str = "local",
           scheduler: str | None = None, scheduler_file: str | Path | None = None, save_state: bool = False,
-          progress: bool = False, check: bool = False, console=None) -> Results:
+          progress: bool = False, check: bool = False, console=None, workers: int | None = None) -> Results:
     """Run the cartesian product of a config's sweep: lists (default: configs/essay.yaml, the
     essay's whole experiment), every trial in a fresh process, each finished trial appended at
     once. ``only`` keeps the points with a value (``["algorithm=eulerian"]``); ``resume`` continues
-    a sweep's folder; ``executor`` is local or dask. Errors as ``run``'s."""
+    a sweep's folder; ``executor`` is local or dask; ``workers=K`` runs K trials at once, ``warm``
+    and ``off`` ones in reused worker processes (local executor). Errors as ``run``'s; a full disk
+    raises ``DiskFull`` (an OSError) naming the path, every finished trial kept."""
     from .results import ResultsError
     from .runner.executors import make_executor
     from .runner.sweep import run_plan
@@ -265,7 +268,7 @@ def sweep(config: ConfigLike | None = None, overrides: Iterable[str] = (), out: 
         raise ConfigError("--out (out=): a resumed sweep continues in its own folder; drop out")
     points, reference, source = plan(config, overrides, only=only, resume=resume)
     _check_memory(points)
-    runner = make_executor(executor, scheduler, str(scheduler_file) if scheduler_file else None)
+    runner = make_executor(executor, scheduler, str(scheduler_file) if scheduler_file else None, workers=workers)
     target = Path(resume) if resume is not None else Path(out) if out is not None else \
         _default_out(source.get("name") or points[0].name)
     if resume is None:

@@ -27,6 +27,14 @@ def _fail(message: str) -> None:
     raise typer.Exit(code=2)
 
 
+def _stopped(exc) -> None:
+    """A full disk: one line naming the path, exit 1 (the finished trials are kept)."""
+    folder = getattr(exc, "folder", None)
+    hint = f"; every finished trial is kept: free space, then fluidsim sweep --resume {folder}" if folder else ""
+    typer.echo(f"fluidsim: error: {exc}{hint}", err=True)
+    raise typer.Exit(code=1)
+
+
 def _version(value: bool) -> None:
     if value:
         typer.echo(f"fluidsim {__version__}")
@@ -73,6 +81,7 @@ def run(
 ) -> None:
     """Run T trials of F frames of one configuration, each trial in a fresh process."""
     from . import api
+    from .diskfull import DiskFull
     from .results import ResultsError
     from .strict import ConfigError
 
@@ -82,6 +91,8 @@ def run(
                           console=err)
     except (ConfigError, ResultsError) as exc:
         _fail(str(exc))
+    except DiskFull as exc:
+        _stopped(exc)
     _print_summary(results.folder, stdout)
     raise typer.Exit(code=results.returncode)
 
@@ -106,13 +117,21 @@ def sweep(
     only: Annotated[Optional[list[str]], typer.Option(
         "--only", metavar="KEY=VALUE", help="Run only the points with this value, e.g. --only algorithm=eulerian (repeatable).")] = None,
     dry_run: Annotated[bool, typer.Option("--dry-run", help="List the sweep's points and exit.")] = False,
+    workers: Annotated[Optional[int], typer.Option(
+        "--workers", metavar="K", help="K trials at once (local executor): jit warm and off trials in K reused worker "
+        "processes, cold and cached ones in a fresh process each. Default: one trial at a time, each in a fresh "
+        "process. More trials at once than cores - 1 perturbs timings (meta.json and the report say so).",
+        show_default=False)] = None,
 ) -> None:
     """Run the cartesian product of a config's sweep: lists, every trial in a fresh process.
 
-    Finished trials are appended as they end, so a killed sweep loses only the trial in flight:
-    continue it with --resume DIR. --set KEY=VALUE on a swept key fixes that key.
+    Finished trials are appended as they end, so a killed sweep loses only the trials in flight:
+    continue it with --resume DIR. --set KEY=VALUE on a swept key fixes that key. A full disk
+    stops the sweep with one line naming the path (exit 1), every finished trial kept: free
+    space and --resume DIR, which first removes the temporaries left behind.
     """
     from . import api
+    from .diskfull import DiskFull
     from .results import ResultsError
     from .strict import ConfigError
 
@@ -125,9 +144,11 @@ def sweep(
                 raise ConfigError("--out: --resume continues in its own folder; drop --out")
             results = api.sweep(config, set_ or [], out, only=only or [], resume=resume, executor=executor,
                                 scheduler=scheduler, scheduler_file=scheduler_file, save_state=save_state,
-                                progress=progress, console=err)
+                                progress=progress, console=err, workers=workers)
     except (ConfigError, ResultsError) as exc:
         _fail(str(exc))
+    except DiskFull as exc:
+        _stopped(exc)
     if dry_run:
         for point in points:
             typer.echo(f"{point.name}: {point.algorithm} n={point.n} trials={point.trials} frames={point.frames} jit={point.jit}")

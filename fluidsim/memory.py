@@ -91,3 +91,31 @@ def memory_problem(configs, available: int | None = None) -> str | None:
     need, config = worst
     return (f"n: {config.n:,} parcels of {config.algorithm} ({config.name}) need about {_size(need)} of memory and "
             f"{_size(available)} is available; lower n")
+
+
+def peak_rss_bytes() -> int:
+    """This process's peak resident set: Linux's VmHWM (which ``reset_peak_rss`` can reset),
+    else getrusage's ru_maxrss (the process's lifetime peak)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    import resource
+    import sys
+
+    scale = 1 if sys.platform == "darwin" else 1024  # bytes on macOS, KiB elsewhere
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * scale
+
+
+def reset_peak_rss() -> bool:
+    """Set this process's peak resident set back to what it holds now (Linux >= 4.0: writing 5
+    to /proc/self/clear_refs), so the next ``peak_rss_bytes`` is the peak since. False where
+    the reset is not available: the peak then stays the process's."""
+    try:
+        with open("/proc/self/clear_refs", "w") as handle:
+            handle.write("5")
+        return True
+    except OSError:
+        return False

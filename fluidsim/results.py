@@ -5,9 +5,13 @@ Format history (bump SCHEMA_VERSION on any change a reader must know about):
      profiles.csv (final profiles against published data) where a scene has them; a reader
      that does not know it loses nothing else.
 
-Every file is written atomically (a temporary file in the same folder, then os.replace),
-and the CSV files are rewritten whole after each finished trial, so a crash or Ctrl-C loses
-at most the trial in flight and never leaves a half-written file.
+meta.json and state files are written atomically (a temporary file in the same folder, then
+os.replace). A finished trial's rows are appended to the CSV files, runs.csv last, so recording
+a trial costs time in its own rows, not in the folder's: a file is rewritten whole (atomically)
+only when a trial brings a column it lacks. An append that fails is cut back to where it began;
+a crash in the middle of one leaves at most a last line cut short or rows of a trial runs.csv
+does not hold, which every reader leaves out and ``--resume`` removes. A full disk (ENOSPC,
+EDQUOT) raises ``DiskFull`` naming the path. A crash or Ctrl-C loses at most the trials in flight.
 """
 from __future__ import annotations
 
@@ -15,13 +19,21 @@ import csv
 import io
 import json
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .diskfull import DiskFull, is_full
+
 SCHEMA_VERSION = 1
+
+SCRATCH = ".scratch"
+"""A results folder's trial temporaries (a trial's spec, result and state on their way, a cold
+trial's numba cache, a reused worker's log): removed when the run ends, and by ``--resume``
+after a crash."""
 
 FRAME_COLUMNS = ("run", "algorithm", "scene", "n", "trial", "frame", "time_ns", "compile_ns", "jit_ns",
                  "warmup", "parcels", "status")
@@ -45,25 +57,60 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and not isinstance(exc, DiskFull) and is_full(exc):
+            raise DiskFull(path, exc.errno) from exc
         raise
+
+
+def append_bytes(path: Path, data: bytes) -> None:
+    """Append ``data`` to the file at ``path`` (flushed to the disk); a write that fails is cut
+    back to the size the file had, so the file never ends in part of ``data``."""
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND)
+    try:
+        size = os.fstat(fd).st_size
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+            os.fsync(fd)
+        except BaseException as exc:
+            try:
+                os.ftruncate(fd, size)
+            except OSError:
+                pass
+            if isinstance(exc, OSError) and is_full(exc):
+                raise DiskFull(path, exc.errno) from exc
+            raise
+    finally:
+        os.close(fd)
 
 
 def atomic_write_text(path: Path, text: str) -> None:
     atomic_write_bytes(path, text.encode())
 
 
-def _csv_text(rows: list[dict[str, Any]], leading: tuple[str, ...]) -> str:
+def _columns(rows: list[dict[str, Any]], leading: tuple[str, ...] | list[str]) -> list[str]:
+    """``leading``, then every other key of ``rows`` in the order rows bring them."""
     columns = list(leading)
+    known = set(columns)
     for row in rows:
         for key in row:
-            if key not in columns:
+            if key not in known:
+                known.add(key)
                 columns.append(key)
+    return columns
+
+
+def _csv_text(rows: list[dict[str, Any]], leading: tuple[str, ...], columns: list[str] | None = None,
+              header: bool = True) -> str:
+    columns = _columns(rows, leading) if columns is None else columns
     out = io.StringIO()
     writer = csv.DictWriter(out, fieldnames=columns, lineterminator="\n")
-    writer.writeheader()
+    if header:
+        writer.writeheader()
     for row in rows:
         writer.writerow({key: _cell(value) for key, value in row.items()})
     return out.getvalue()
@@ -136,8 +183,12 @@ class ResultsFolder:
         self._runs: list[dict[str, Any]] = []
         self._profiles: list[dict[str, Any]] = []
         self._lock: int | None = None
+        self._written: dict[str, list[str]] = {}  # a CSV file's columns as this writer last wrote it
+        self._meta_text: str | None = None
         self._loaded = False  # a reader loads the files on its first read; a writer holds its rows
         self.problems: list[str] = []
+        self.cleared: list[str] = []
+        """Leftover temporaries ``resume`` removed (paths relative to the folder)."""
         """What could not be read (a line each: file, line, why), for the caller to say."""
 
     @classmethod
@@ -151,7 +202,31 @@ class ResultsFolder:
             raise ResultsError(f"{folder.path}: no meta.json here; --resume takes a folder written by `fluidsim sweep`")
         folder.lock()
         folder._load()
+        folder.cleared = folder.clear_temporaries()
+        for name, rows, leading in folder._files():  # the files as read: rows of no finished trial gone
+            if rows or (folder.path / name).exists():
+                folder._rewrite(name, rows, leading)
         return folder
+
+    def clear_temporaries(self) -> list[str]:
+        """Remove what a run killed in its middle left behind: the scratch folder and the
+        temporary files of atomic writes. Returns the paths removed (relative to the folder)."""
+        removed = []
+        scratch = self.path / SCRATCH
+        if scratch.exists():
+            shutil.rmtree(scratch, ignore_errors=True)
+            removed.append(SCRATCH)
+        for where in (self.path, self.path / "state", self.path / "reference"):
+            if where.is_dir():
+                for leftover in sorted(where.glob(".*.tmp")):
+                    leftover.unlink(missing_ok=True)
+                    removed.append(str(leftover.relative_to(self.path)))
+        return removed
+
+    @property
+    def scratch(self) -> Path:
+        """The folder for this run's trial temporaries (SCRATCH)."""
+        return self.path / SCRATCH
 
     def _load(self) -> None:
         """The three CSV files' readable rows, whole trials only: a trial counts if runs.csv has
@@ -226,21 +301,53 @@ class ResultsFolder:
 
     # -- writing -----------------------------------------------------------------------
     def write_meta(self, meta: dict[str, Any]) -> None:
+        """meta.json, written atomically where it changed since this writer last wrote it."""
         meta = {"schema_version": SCHEMA_VERSION, **meta}
-        atomic_write_text(self.path / "meta.json", json.dumps(meta, indent=2, sort_keys=False, default=str) + "\n")
+        text = json.dumps(meta, indent=2, sort_keys=False, default=str) + "\n"
+        if text != self._meta_text:
+            atomic_write_text(self.path / "meta.json", text)
+            self._meta_text = text
+
+    def _files(self):
+        return (("frames.csv", self._frames, FRAME_COLUMNS), ("profiles.csv", self._profiles, PROFILE_COLUMNS),
+                ("runs.csv", self._runs, RUN_COLUMNS))
+
+    def _rewrite(self, name: str, rows: list[dict[str, Any]], leading: tuple[str, ...]) -> None:
+        columns = _columns(rows, leading)
+        atomic_write_text(self.path / name, _csv_text(rows, leading, columns))
+        self._written[name] = columns
 
     def append_trial(self, frame_rows: list[dict[str, Any]], run_row: dict[str, Any],
                      profile_rows: list[dict[str, Any]] = ()) -> None:
-        """Add one finished trial's frames, summary and profiles; each CSV file is rewritten
-        atomically (profiles.csv, written only once a trial has profiles, before runs.csv, so
-        a trial in runs.csv has all its files)."""
-        self._frames.extend(frame_rows)
-        self._runs.append(run_row)
-        atomic_write_text(self.path / "frames.csv", _csv_text(self._frames, FRAME_COLUMNS))
-        if profile_rows:
-            self._profiles.extend(profile_rows)
-            atomic_write_text(self.path / "profiles.csv", _csv_text(self._profiles, PROFILE_COLUMNS))
-        atomic_write_text(self.path / "runs.csv", _csv_text(self._runs, RUN_COLUMNS))
+        """Add one finished trial's frames, profiles and summary, in that order, so a trial in
+        runs.csv has all its rows. Each file gets the trial's rows appended (the bytes a whole
+        rewrite would give), or, where a row brings a new column, is rewritten atomically. Where
+        a write fails (``DiskFull`` on a full disk), the files already appended are cut back and
+        the trial is not recorded."""
+        appended: list[tuple[Path, int]] = []
+        held = [(rows, len(rows)) for _, rows, _ in self._files()]
+        try:
+            for (name, rows, leading), new in zip(self._files(), (frame_rows, list(profile_rows), [run_row])):
+                if not new and name != "runs.csv":
+                    continue
+                rows.extend(new)
+                path = self.path / name
+                columns = self._written.get(name)
+                if columns is None or not path.is_file() or len(_columns(new, columns)) != len(columns):
+                    self._rewrite(name, rows, leading)
+                else:
+                    size = path.stat().st_size
+                    append_bytes(path, _csv_text(new, leading, columns, header=False).encode())
+                    appended.append((path, size))
+        except BaseException:
+            for rows, length in held:
+                del rows[length:]
+            for path, size in appended:
+                try:
+                    os.truncate(path, size)
+                except OSError:
+                    pass
+            raise
 
     def state_path(self, run: str, trial: int) -> Path:
         return self.path / "state" / f"{run}-trial{trial}.npz"

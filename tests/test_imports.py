@@ -11,7 +11,7 @@ from .conftest import ROOT
 PACKAGE = ROOT / "fluidsim"
 
 LAYERS = (
-    ("leaves", ("fluidsim.strict", "fluidsim.registry", "fluidsim.cpus", "fluidsim.kernels")),
+    ("leaves", ("fluidsim.strict", "fluidsim.diskfull", "fluidsim.registry", "fluidsim.cpus", "fluidsim.kernels")),
     ("data", ("fluidsim.metrics", "fluidsim.results", "fluidsim.memory", "fluidsim.vtk", "fluidsim.data")),
     ("homes", ("fluidsim.scenes", "fluidsim.algorithms")),
     ("loading", ("fluidsim.plugins", "fluidsim.config")),
@@ -22,7 +22,7 @@ LAYERS = (
 """Bottom first. A package named here stands for its modules (``fluidsim.kernels`` for every
 kernel module); ``fluidsim`` itself, the package's __init__, hands the registry its loader."""
 
-LEAVES = ("fluidsim.strict", "fluidsim.registry")
+LEAVES = ("fluidsim.strict", "fluidsim.diskfull", "fluidsim.registry")
 """Import nothing of fluidsim (the registry never imports a home)."""
 
 APART = {"fluidsim.report": ("fluidsim.runner", "fluidsim.algorithms", "fluidsim.kernels", "fluidsim.scenes"),

@@ -48,21 +48,26 @@ def test_a_file_cut_anywhere_in_its_last_row_loses_only_that_trial(name, data, i
     last_start = text.rstrip(b"\n").rfind(b"\n") + 1
     keep = data.draw(st.integers(last_start, len(text)), label="bytes kept")
     folder_path = _cut_copy(intact, tmp_path_factory.mktemp("cut") / "results", name, keep)
-    folder = ResultsFolder.resume(folder_path)
-    folder.release()
     whole = keep == len(text)
     expected = {("a", 1), ("a", 2)} | ({("b", 1)} if whole else set())
-    assert folder.finished_trials() == expected
     # said, unless runs.csv lost its last row whole (then that trial is simply not there yet)
     said = not whole and (name == "frames.csv" or keep > last_start)
-    assert bool(folder.problems) == said
     problems = []
-    frames, runs, _ = read_results(folder_path, problems)
+    frames, runs, _ = read_results(folder_path, problems)  # a report reads the damaged folder as it is
     assert set(zip(runs["run"], runs["trial"])) == expected
     assert set(zip(frames["run"], frames["trial"])) == expected
     assert len(frames) == 3 + 3 + (4 if whole else 0)
     if said:
         assert any(name in line or "frames in frames.csv" in line for line in problems)
+    folder = ResultsFolder.resume(folder_path)
+    folder.release()
+    assert folder.finished_trials() == expected
+    assert bool(folder.problems) == said
+    # --resume leaves the files clean: the cut row gone, every other byte as written
+    problems = []
+    frames, runs, _ = read_results(folder_path, problems)
+    assert not problems and len(frames) == 3 + 3 + (4 if whole else 0)
+    assert set(zip(runs["run"], runs["trial"])) == expected
 
 
 def test_a_damaged_middle_row_is_left_out_with_its_line(intact, tmp_path):
@@ -113,3 +118,38 @@ def test_one_writer_per_folder(tmp_path):
     folder.release()
     with pytest.raises(ResultsError, match="already holds results"):
         ResultsFolder.create(path)
+
+
+def test_a_trial_is_appended_as_the_bytes_a_rewrite_gives(tmp_path):
+    """Recording a trial writes its own rows: the files grow in place (the same inode, the rows
+    before untouched) and hold exactly what a whole rewrite would; a trial that brings a new
+    column rewrites the file once, with the union header."""
+    from fluidsim.results import FRAME_COLUMNS, RUN_COLUMNS, _csv_text
+
+    folder = ResultsFolder.create(tmp_path / "r")
+    frames, runs = [], []
+
+    def add(trial, extra=None):
+        rows = frame_rows("a", trial, 3)
+        if extra:
+            for row in rows:
+                row[extra] = 0.5
+        run = {"run": "a", "algorithm": "eulerian", "scene": "random", "n": 16, "trial": trial, "status": "ok",
+               "frames_run": 3}
+        frames.extend(rows)
+        runs.append(run)
+        folder.append_trial(rows, run)
+
+    add(1)
+    inode = (tmp_path / "r" / "frames.csv").stat().st_ino
+    for trial in (2, 3, 4):
+        add(trial)
+        assert (tmp_path / "r" / "frames.csv").stat().st_ino == inode  # appended, not replaced
+    assert (tmp_path / "r" / "frames.csv").read_text() == _csv_text(frames, FRAME_COLUMNS)
+    add(5, extra="new_diagnostic")
+    assert (tmp_path / "r" / "frames.csv").stat().st_ino != inode  # rewritten once, atomically
+    assert (tmp_path / "r" / "frames.csv").read_text() == _csv_text(frames, FRAME_COLUMNS)
+    add(6)
+    assert (tmp_path / "r" / "frames.csv").read_text() == _csv_text(frames, FRAME_COLUMNS)
+    assert (tmp_path / "r" / "runs.csv").read_text() == _csv_text(runs, RUN_COLUMNS)
+    folder.release()

@@ -150,6 +150,7 @@ def build(root: Path, out: Path, n: int | None = None, pyperf: Path | None = Non
              f"{len(failed)} failed trial(s), {len(missing)} missing.", ""]
     if unread:
         lines += ["Left out, because it could not be read:", ""] + [f"- {line}" for line in unread] + [""]
+    lines += _perturbed(metas)
     if len(failed) or len(missing):
         lines += _problems(failed, missing, out)
     if frames.empty:
@@ -367,6 +368,21 @@ def _hosts(runs: pd.DataFrame) -> list[str]:
                                           for (host, m), count in sorted(counted.items())]
 
 
+def _perturbed(metas: dict[str, dict]) -> list[str]:
+    """The warning of folders whose trials ran more at once than their cores allow (meta.json's
+    ``timing_perturbed``, written by ``--workers K`` on fewer than K + 1 cores)."""
+    found = [(source, meta["timing_perturbed"]) for source, meta in metas.items() if meta.get("timing_perturbed")]
+    return (["**Timings perturbed.** " + "; ".join(f"`{source}`: {why}" for source, why in found) + ".", ""]
+            if found else [])
+
+
+def _workers(meta: dict) -> str:
+    if not meta.get("workers"):
+        return ""
+    return (f" with {meta['workers']} trial(s) at once (--workers: jit warm and off trials in reused worker "
+            "processes, runs.csv's fresh_process says which)")
+
+
 def _machine(metas: dict[str, dict], runs: pd.DataFrame | None = None) -> list[str]:
     lines = ["## Machine", ""]
     seen = set()
@@ -374,7 +390,7 @@ def _machine(metas: dict[str, dict], runs: pd.DataFrame | None = None) -> list[s
         desc = (f"- `{source}`: {meta.get('cpu_model')} ({meta.get('cpu_count')} cores); python {meta.get('python')}, "
                 f"numpy {meta.get('numpy')}, numba {meta.get('numba')}, llvmlite {meta.get('llvmlite')}, fluidsim "
                 f"{meta.get('fluidsim')} ({meta.get('git_commit')}); {meta.get('platform')}; executor "
-                f"{meta.get('executor', 'local')}; started {meta.get('start')}, ended {meta.get('end')}, "
+                f"{meta.get('executor', 'local')}{_workers(meta)}; started {meta.get('start')}, ended {meta.get('end')}, "
                 f"status {meta.get('status')}")
         key = desc.split(": ", 1)[1].split("; started")[0]
         if key in seen and len(metas) > 4:

@@ -1,5 +1,5 @@
 """Executors: where a plan's trials run. ``local``: one after another on this machine, each in a
-fresh process, frames streamed; ``dask``: one task per trial on a dask.distributed cluster.
+fresh process, frames streamed (or K at once in reused workers, ``--workers K``); ``dask``: one task per trial on a dask.distributed cluster.
 Neither imports numba: trials run in worker processes."""
 from __future__ import annotations
 
@@ -9,27 +9,48 @@ from typing import Any
 from ..strict import ConfigError
 
 class LocalExecutor:
-    """Trials one after another on this machine, each in a fresh process, frames streamed."""
+    """Trials on this machine: one after another, each in a fresh process, frames streamed; or,
+    with ``workers=K``, K at once, ``warm`` and ``off`` trials in reused worker processes
+    (runner.pool)."""
 
     name = "local"
 
+    def __init__(self, restart: str | None = None, vtk_dir: str | None = None, workers: int | None = None):
+        if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+            raise ConfigError(f"--workers (workers=): {workers!r} is not a count of worker processes; pass 1 or more")
+        self.restart, self.vtk_dir, self.workers = restart, vtk_dir, workers
+        self.pool = None
+
+    @property
+    def slots(self) -> int:
+        """Trials this executor runs at once."""
+        return self.workers or 1
+
     def describe(self) -> dict[str, Any]:
-        return {"executor": "local"}
+        if self.workers is None:
+            return {"executor": "local", "workers": None, "concurrent_trials": 1}
+        return {"executor": "local", "workers": self.workers, "concurrent_trials": self.workers}
 
-    def __init__(self, restart: str | None = None, vtk_dir: str | None = None):
-        self.restart, self.vtk_dir = restart, vtk_dir
-
-    def run(self, todo, want_state: bool, on_frame):
+    def run(self, todo, want_state: bool, on_frame, scratch=None):
         from .run import trial_task
 
+        if self.workers is not None:
+            from .pool import WorkerPool
+
+            import tempfile
+
+            self.pool = WorkerPool(self.workers, restart=self.restart, vtk_dir=self.vtk_dir)
+            yield from self.pool.run(todo, want_state, on_frame, scratch or tempfile.mkdtemp(prefix="fluidsim-"))
+            return
         for config, trial in todo:
             outcome = trial_task(config.model_dump(mode="json"), trial, want_state,
                                  on_frame=lambda k, c=config, t=trial: on_frame(c, t, k),
-                                 restart_path=self.restart, vtk_dir=self.vtk_dir)
+                                 restart_path=self.restart, vtk_dir=self.vtk_dir, scratch=scratch)
             yield config, trial, outcome
 
     def close(self) -> None:
-        pass
+        if self.pool is not None:
+            self.pool.close(kill=True)
 
 
 class DaskExecutor:
@@ -75,10 +96,12 @@ class DaskExecutor:
         return {"executor": "dask", "scheduler": self.scheduler, "dask_workers": len(workers),
                 "dask_threads": sum(w.get("nthreads", 1) for w in workers.values())}
 
-    def run(self, todo, want_state: bool, on_frame):
+    slots = 1  # frames are not streamed back
+
+    def run(self, todo, want_state: bool, on_frame, scratch=None):
         from distributed import as_completed
 
-        del on_frame
+        del on_frame, scratch  # a worker's temporaries stay on its own machine
         futures = {}
         for config, trial in todo:
             future = self.client.submit(_remote_trial, config.model_dump(mode="json"), trial, want_state,
@@ -141,13 +164,16 @@ def _remote_trial(config_json: dict, trial: int, want_state: bool) -> dict:
     return trial_task(config_json, trial, want_state, slots=_worker_slots())
 
 
-def make_executor(name: str, scheduler: str | None, scheduler_file: str | None = None):
+def make_executor(name: str, scheduler: str | None, scheduler_file: str | None = None, workers: int | None = None):
     if scheduler and scheduler_file:
         raise ConfigError("--scheduler-file: pass either a scheduler address or a scheduler file, not both")
+    if workers is not None and name != "local":
+        raise ConfigError("--workers: reused worker processes are the local executor's; drop --workers or use "
+                          "--executor local (a dask cluster's workers are set where it starts)")
     if name == "local":
         if scheduler or scheduler_file:
             raise ConfigError("--scheduler: only --executor dask takes a scheduler address or file")
-        return LocalExecutor()
+        return LocalExecutor(workers=workers)
     if name == "dask":
         return DaskExecutor(scheduler, scheduler_file)
     raise ConfigError(f"--executor: unknown executor {name!r}; choose local or dask")

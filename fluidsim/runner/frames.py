@@ -8,14 +8,15 @@ next frame's figures.
 """
 from __future__ import annotations
 
-import resource
 import time
 from collections.abc import Callable
 
 import numpy as np
 
 from ..config import RunConfig
+from ..diskfull import is_full
 from ..kernels.fpmode import subnormal_share
+from ..memory import peak_rss_bytes
 from ..plugins import resolve
 from ..registry import SCENES, get
 from .trial import TrialResult
@@ -146,13 +147,15 @@ def _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on
                     f"; {reason}" if reason else "")
                 break
     except Exception as exc:  # a kernel raised: keep the frames done, record why it stopped
+        if is_full(exc):  # numba's cache found no space: the sweep stops, this is no result
+            raise
         frame_no = len(result.frames) + 1
         result.status = f"error at frame {frame_no}: {type(exc).__name__}: {exc}".replace("\n", " ")
     profiles = SCENES[config.scene].profiles(config.algorithm)
     if profiles is not None and result.frames and result.status == "ok":  # untimed, after the last frame
         result.profiles = profiles(solver.export(), scene_params, solver_params)
     result.state_bytes = solver.nbytes()
-    result.peak_rss_bytes = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    result.peak_rss_bytes = peak_rss_bytes()
     if jit_on and threads > 1:
         import numba
 

@@ -21,7 +21,9 @@ from importlib import metadata
 from pathlib import Path
 
 from ..config import RunConfig
+from ..diskfull import DiskFull, is_full
 from .timing import cache_tag, fresh_cache_dir, jit_environment, persistent_cache_dir
+from .worker import PARENT_ENV
 
 
 @dataclass
@@ -79,17 +81,49 @@ def environment() -> dict:
     }
 
 
+def trial_dir(scratch: str | Path | None):
+    """A temporary folder for one trial's files, under ``scratch`` (a results folder's, which
+    ``--resume`` clears after a crash) or the system's; a full disk raises DiskFull."""
+    try:
+        if scratch is not None:
+            Path(scratch).mkdir(parents=True, exist_ok=True)
+        return tempfile.TemporaryDirectory(prefix="fluidsim-trial-", dir=scratch)
+    except OSError as exc:
+        if is_full(exc):
+            raise DiskFull(scratch or tempfile.gettempdir(), exc.errno) from exc
+        raise
+
+
+def write_spec(path: Path, spec: dict) -> None:
+    """A trial's spec file (DiskFull where the disk is full)."""
+    try:
+        path.write_text(json.dumps(spec))
+    except OSError as exc:
+        if is_full(exc):
+            raise DiskFull(path, exc.errno) from exc
+        raise
+
+
+def trial_environment(jit: str, threads: int, cache_dir: str | Path | None) -> dict[str, str]:
+    """A trial process's environment: the JIT mode's, and this process as the parent it dies with."""
+    env = jit_environment(jit, threads, cache_dir)
+    env[PARENT_ENV] = str(os.getpid())
+    return env
+
+
 def execute_trial(config: RunConfig, trial: int, threads: int, cache_dir: str | Path | None,
                   state_path: Path | None = None, on_frame=None, jit: str | None = None,
-                  restart_path: str | None = None, vtk_dir: str | None = None) -> TrialOutcome:
-    """Run one trial in a fresh ``python -m fluidsim.runner.worker`` process."""
-    with tempfile.TemporaryDirectory(prefix="fluidsim-trial-") as tmp:
+                  restart_path: str | None = None, vtk_dir: str | None = None,
+                  scratch: str | Path | None = None) -> TrialOutcome:
+    """Run one trial in a fresh ``python -m fluidsim.runner.worker`` process (its files in a
+    temporary folder under ``scratch``); DiskFull where it, or this process, found no space."""
+    with trial_dir(scratch) as tmp:
         spec_path, out_path = Path(tmp) / "spec.json", Path(tmp) / "result.json"
         spec = {"config": config.model_dump(mode="json"), "trial": trial, "threads": threads,
                 "state_path": str(state_path) if state_path else None, "restart_path": restart_path,
                 "vtk_dir": vtk_dir}
-        spec_path.write_text(json.dumps(spec))
-        env = jit_environment(jit or config.jit, threads, cache_dir)
+        write_spec(spec_path, spec)
+        env = trial_environment(jit or config.jit, threads, cache_dir)
         proc = subprocess.Popen([sys.executable, "-m", "fluidsim.runner.worker", str(spec_path), str(out_path)],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         stderr_chunks: list[str] = []
@@ -105,10 +139,13 @@ def execute_trial(config: RunConfig, trial: int, threads: int, cache_dir: str | 
         if watchdog is not None:
             watchdog.daemon = True
             watchdog.start()
+        full = None
         try:
             for line in proc.stdout:
                 if line.startswith("frame ") and on_frame is not None:
                     on_frame(int(line.split()[1]))
+                elif line.startswith("full "):
+                    full = line[5:].rstrip("\n")
             proc.wait()
         except BaseException:  # Ctrl-C (KeyboardInterrupt) or any error here: the trial process goes too,
             proc.kill()        # also where no terminal sent it the signal (a notebook, a script's caller)
@@ -119,15 +156,21 @@ def execute_trial(config: RunConfig, trial: int, threads: int, cache_dir: str | 
                 watchdog.cancel()
         reader.join()
         stderr = "".join(stderr_chunks)
-        if expired.is_set():
-            result = {"frames": [], "status": f"timed out after {config.timeout_s:g} s", "stages": []}
-        elif out_path.exists():
-            result = json.loads(out_path.read_text())
-        else:
-            last = stderr.strip().splitlines()[-1] if stderr.strip() else ""
-            result = {"frames": [], "status": f"error: trial process exited with code {proc.returncode}"
-                      + (f" ({last})" if last else ""), "stages": []}
-        return TrialOutcome(result, proc.returncode, stderr)
+        if full is not None:
+            raise DiskFull(full)
+        return TrialOutcome(read_result(out_path, stderr, proc.returncode, expired.is_set(), config), proc.returncode,
+                            stderr)
+
+
+def read_result(out_path: Path, stderr: str, returncode: int | None, expired: bool, config: RunConfig) -> dict:
+    """What a trial process left: its result file, or a status saying why there is none."""
+    if expired:
+        return {"frames": [], "status": f"timed out after {config.timeout_s:g} s", "stages": []}
+    if out_path.exists():
+        return json.loads(out_path.read_text())
+    last = stderr.strip().splitlines()[-1] if stderr.strip() else ""
+    return {"frames": [], "status": f"error: trial process exited with code {returncode}"
+            + (f" ({last})" if last else ""), "stages": []}
 
 
 def prime_cache(config: RunConfig, threads: int, cache_dir: Path) -> TrialOutcome:
@@ -149,19 +192,13 @@ def _kernel_key(config: RunConfig) -> str:
     return json.dumps(data, sort_keys=True)
 
 
-def trial_task(config_json: dict, trial: int, want_state: bool = False, slots: int = 1, on_frame=None,
-               restart_path: str | None = None, vtk_dir: str | None = None) -> dict:
-    """One trial, wherever it runs (this process, or a dask worker): its cache, process and result.
-
-    ``slots`` is how many trials this machine runs at once; numba threads default to the cores
-    divided among them. ``jit: cold``/``warm`` get an empty cache folder (removed after),
-    ``cached`` the persistent cache, primed once per kernel set and process. Returns plain data
-    (picklable): the worker's result, its host and threads, and the final state's bytes if asked.
-    """
-    from ..config import validate
+def trial_setup(config: RunConfig, slots: int = 1, scratch: str | Path | None = None):
+    """What a trial's process is started with: (threads, why, cache folder, a fresh folder to
+    remove after, what the cache holds). ``jit: cold``/``warm`` get an empty folder (under
+    ``scratch`` where given), ``cached`` the persistent cache, primed once per kernel set and
+    process."""
     from ..cpus import resolve_threads
 
-    config = validate(config_json)
     threads, threads_why = resolve_threads(config.threads, slots)
     fresh, cache_note = None, "none (JIT off)"
     if config.jit == "cached":
@@ -174,17 +211,40 @@ def trial_task(config_json: dict, trial: int, want_state: bool = False, slots: i
     elif config.jit == "off":
         cache_dir = None
     else:
-        cache_dir = fresh = fresh_cache_dir()
+        cache_dir = fresh = fresh_cache_dir(scratch)
         cache_note = "empty (fresh folder per trial)"
+    return threads, threads_why, cache_dir, fresh, cache_note
+
+
+def outcome(result: dict, returncode: int | None, stderr: str, threads: int, threads_why: str, cache_note: str,
+            state: bytes | None) -> dict:
+    """A finished trial as executors hand it to the sweep: plain, picklable data."""
+    return {"result": result, "returncode": returncode, "stderr": stderr[-4000:],
+            "threads": threads, "threads_why": threads_why, "host": socket.gethostname(),
+            "machine": f"{_cpu_model()} ({os.cpu_count()} CPUs, {platform.system()} {platform.machine()})",
+            "numba_cache": cache_note, "state": state}
+
+
+def trial_task(config_json: dict, trial: int, want_state: bool = False, slots: int = 1, on_frame=None,
+               restart_path: str | None = None, vtk_dir: str | None = None,
+               scratch: str | Path | None = None) -> dict:
+    """One trial, wherever it runs (this process, or a dask worker): its cache, process and result.
+
+    ``slots`` is how many trials this machine runs at once; numba threads default to the cores
+    divided among them (``trial_setup``). Returns plain data (picklable): the worker's result, its
+    host and threads, and the final state's bytes if asked.
+    """
+    from ..config import validate
+
+    config = validate(config_json)
+    threads, threads_why, cache_dir, fresh, cache_note = trial_setup(config, slots, scratch)
     try:
-        with tempfile.TemporaryDirectory(prefix="fluidsim-state-") as tmp:
+        with trial_dir(scratch) as tmp:
             state_path = Path(tmp) / "state.npz" if want_state else None
-            outcome = execute_trial(config, trial, threads, cache_dir, state_path=state_path, on_frame=on_frame,
-                                    restart_path=restart_path, vtk_dir=vtk_dir)
+            done = execute_trial(config, trial, threads, cache_dir, state_path=state_path, on_frame=on_frame,
+                                 restart_path=restart_path, vtk_dir=vtk_dir, scratch=scratch)
             state = state_path.read_bytes() if state_path is not None and state_path.exists() else None
     finally:
         if fresh is not None:
             shutil.rmtree(fresh, ignore_errors=True)
-    return {"result": outcome.result, "returncode": outcome.returncode, "stderr": outcome.stderr[-4000:],
-            "threads": threads, "threads_why": threads_why, "host": socket.gethostname(),
-            "machine": f"{_cpu_model()} ({os.cpu_count()} CPUs, {platform.system()} {platform.machine()})", "numba_cache": cache_note, "state": state}
+    return outcome(done.result, done.returncode, done.stderr, threads, threads_why, cache_note, state)

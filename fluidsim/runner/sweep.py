@@ -5,10 +5,13 @@ trials run in worker processes.
 """
 from __future__ import annotations
 
+import os
+import shutil
 import time
 from typing import Any
 
 from ..config import RunConfig, validate
+from ..diskfull import DiskFull
 from .executors import LocalExecutor
 from .plan import trials_of
 
@@ -44,6 +47,9 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
         if console is not None:
             for problem in folder.problems:
                 console.print(f"[yellow]{out_dir}/{problem}[/yellow]")
+            if folder.cleared:
+                console.print(f"[yellow]{out_dir}: removed what the run before left unfinished: "
+                              f"{', '.join(folder.cleared)}[/yellow]")
     else:
         folder = ResultsFolder.create(out_dir)
         meta = {"kind": "sweep" if source and source.get("sweep") else "run",
@@ -52,6 +58,10 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                 "plan": [[c.name, t] for c, t in plan], **(source or {}), **environment(),
                 "start": _now(), "end": None, "status": "running", "stages": {}, "numba_cache": {}, "threads": {}}
     meta.update(executor.describe())
+    meta.pop("timing_perturbed", None)
+    perturbed = perturbation(getattr(executor, "slots", 1), meta.get("usable_cpus") or os.cpu_count() or 1)
+    if perturbed:
+        meta["timing_perturbed"] = perturbed
     meta.update(status="running", end=None)
     folder.write_meta(meta)
     done = folder.finished_trials()
@@ -78,14 +88,16 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
         with bar:
             trials_task = bar.add_task(f"{points[0].name if len(points) == 1 else 'sweep'}: trials",
                                        total=len(plan), completed=len(plan) - len(todo))
-            frames_task = bar.add_task("frames", total=points[0].frames, visible=executor.name == "local")
+            frames_task = bar.add_task("frames", total=points[0].frames,
+                                       visible=executor.name == "local" and getattr(executor, "slots", 1) == 1)
 
             def on_frame(config, trial, frame):
                 if frame == 1 or bar.tasks[frames_task].total != config.frames:
                     bar.reset(frames_task, total=config.frames, description=f"{config.name} trial {trial}: frames")
                 bar.update(frames_task, completed=frame)
 
-            for config, trial, outcome in executor.run(todo, save_state or reference is not None, on_frame):
+            for config, trial, outcome in executor.run(todo, save_state or reference is not None, on_frame,
+                                                       scratch=folder.scratch):
                 known = TrialResult.__dataclass_fields__  # a worker of another version may send more
                 result = TrialResult(**{k: v for k, v in outcome["result"].items() if k in known})
                 meta["stages"][config.name] = result.stages or meta["stages"].get(config.name, [])
@@ -125,12 +137,31 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
     except KeyboardInterrupt:
         meta["status"] = f"interrupted after {len(folder.finished_trials())} of {len(plan)} trials"
         raise
+    except DiskFull as exc:
+        meta["status"] = f"stopped after {len(folder.finished_trials())} of {len(plan)} trials: {exc}"
+        exc.folder = str(out_dir)
+        raise
     finally:
-        meta["end"] = _now()
-        folder.write_meta(meta)
         executor.close()
-        folder.release()
+        shutil.rmtree(folder.scratch, ignore_errors=True)  # also frees space for meta.json on a full disk
+        meta["end"] = _now()
+        try:
+            folder.write_meta(meta)
+        except DiskFull:  # the disk is still full: the last meta.json written stands
+            pass
+        finally:
+            folder.release()
     return 0 if meta["status"] == "ok" else 1
+
+
+def perturbation(concurrent: int, cores: int) -> str:
+    """What meta.json says where trials at once share too few cores ('' where they do not): K
+    trials and the sweep's own process need K + 1."""
+    if concurrent <= 1 or concurrent + 1 <= cores:
+        return ""
+    return (f"{concurrent} trials ran at once on {cores} usable cores, fewer than the {concurrent + 1} they and the "
+            "sweep's own process need: each trial's frame times include waiting for a core; compare them only "
+            "with trials run the same way, and time with --workers 1 (or fewer workers than cores)")
 
 
 def _reference_state(reference: RunConfig, folder, executor, meta: dict) -> dict:

@@ -87,6 +87,16 @@ def jit_environment(jit: str, threads: int, cache_dir: str | Path | None) -> dic
     return env
 
 
-def fresh_cache_dir() -> str:
-    """An empty folder for one cold trial's numba cache (the caller removes it)."""
-    return tempfile.mkdtemp(prefix="fluidsim-numba-")
+def fresh_cache_dir(scratch: str | Path | None = None) -> str:
+    """An empty folder for one cold trial's numba cache, under ``scratch`` where given (the
+    caller removes it)."""
+    from ..diskfull import DiskFull, is_full
+
+    try:
+        if scratch is not None:
+            Path(scratch).mkdir(parents=True, exist_ok=True)
+        return tempfile.mkdtemp(prefix="fluidsim-numba-", dir=scratch)
+    except OSError as exc:
+        if is_full(exc):
+            raise DiskFull(scratch or tempfile.gettempdir(), exc.errno) from exc
+        raise

@@ -25,6 +25,10 @@ class TrialResult:
     start_time: float = 0.0
     profiles: list[dict] = field(default_factory=list)
     """the final state's profiles against published data (scenes that have them)"""
+    fresh_process: bool = True
+    """whether the trial ran in a process started for it (False: a reused worker's later trial)"""
+    peak_rss_scope: str = "process"
+    """what peak_rss_bytes covers: ``trial`` (reset before it, in a reused worker) or ``process``"""
 
 
 def validation_note(config: RunConfig) -> str:
@@ -61,7 +65,8 @@ def summarize(config: RunConfig, trial: int, threads: int, result: TrialResult) 
         "warm_jit_ms": result.warm_jit_ns / 1e6,
         "frame_rate_hz": 1000.0 / mean if mean > 0 else float("nan"),
         "state_bytes": result.state_bytes, "bytes_per_parcel": result.state_bytes / max(config.n, 1),
-        "peak_rss_bytes": result.peak_rss_bytes,
+        "peak_rss_bytes": result.peak_rss_bytes, "peak_rss_scope": result.peak_rss_scope,
+        "fresh_process": result.fresh_process,
     })
     note = validation_note(config)
     if note:

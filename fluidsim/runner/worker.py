@@ -1,30 +1,88 @@
-"""Entry point of one trial's fresh process: ``python -m fluidsim.runner.worker SPEC OUT``.
+"""Entry point of a trial process: ``python -m fluidsim.runner.worker SPEC OUT`` runs one trial;
+``python -m fluidsim.runner.worker --serve`` (a reused worker) runs one trial for each line
+``SPEC<TAB>OUT`` read on stdin, until stdin closes.
 
-SPEC is a JSON file {config, trial, threads, state_path, restart_path, vtk_dir}; OUT receives the TrialResult as
-JSON, written atomically. Each finished frame prints ``frame K`` on stdout for the parent's
-progress bar (after the frame's timer has stopped).
+SPEC is a JSON file {config, trial, threads, state_path, restart_path, vtk_dir}; OUT receives the
+TrialResult as JSON, written atomically. On stdout, each finished frame prints ``frame K`` (after
+the frame's timer stopped) for the parent's progress, a served trial ends with ``done``, and a
+write that found the disk full prints ``full PATH`` instead of a result (the parent stops the
+sweep: the trial is no result). The process dies with its parent, even one killed by SIGKILL.
 """
 from __future__ import annotations
 
 import json
+import os
 import sys
+import threading
+import time
 import traceback
 from dataclasses import asdict
 from pathlib import Path
 
+PARENT_ENV = "FLUIDSIM_PARENT_PID"
+"""The parent's pid, set by whoever starts a trial process: the process ends when that parent does."""
 
-def main(argv: list[str]) -> int:
-    spec_path, out_path = Path(argv[0]), Path(argv[1])
-    spec = json.loads(spec_path.read_text())
+
+def die_with_parent() -> None:
+    """End this process when its parent ends: Linux's PR_SET_PDEATHSIG (SIGKILL at once), and
+    everywhere a thread that polls the parent's pid twice a second."""
+    try:
+        parent = int(os.environ.get(PARENT_ENV, ""))
+    except ValueError:
+        return
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            import signal
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+
+    def watch() -> None:
+        while True:
+            if os.getppid() != parent:
+                os._exit(137)
+            time.sleep(0.5)
+
+    if os.getppid() != parent:  # the parent ended before the prctl took hold
+        os._exit(137)
+    threading.Thread(target=watch, daemon=True, name="fluidsim-parent-watch").start()
+
+
+def _say(line: str) -> None:
+    sys.stdout.write(line + "\n")
+    sys.stdout.flush()
+
+
+def _full_where(exc: BaseException) -> str:
+    """The path a full-disk error was writing: its filename, else numba's cache folder where the
+    error came from numba's cache, else the trial's working folder."""
+    from ..diskfull import full_path
+
+    found = full_path(exc)
+    if found:
+        return found
+    if "numba" in "".join(traceback.format_exception(exc)) and os.environ.get("NUMBA_CACHE_DIR"):
+        return f"{os.environ['NUMBA_CACHE_DIR']} (the numba cache)"
+    return os.getcwd()
+
+
+def run_one(spec_path: Path, out_path: Path, fresh: bool) -> bool:
+    """One trial from its spec file; False where a write found the disk full (said on stdout)."""
     from ..config import validate
+    from ..diskfull import is_full
+    from ..memory import reset_peak_rss
     from ..results import atomic_write_text, load_checkpoint, save_state, state_with_checkpoint
     from .frames import run_trial
     from .trial import TrialResult
 
+    spec = json.loads(spec_path.read_text())
     config = validate(spec["config"])
+    scope = "trial" if not fresh and reset_peak_rss() else "process"
 
     def on_frame(frame: int) -> None:
-        print(f"frame {frame}", flush=True)
+        _say(f"frame {frame}")
 
     try:
         restart = load_checkpoint(Path(spec["restart_path"])) if spec.get("restart_path") else None
@@ -36,13 +94,44 @@ def main(argv: list[str]) -> int:
         result, solver = run_trial(config, spec["trial"], spec["threads"], on_frame=on_frame, restart=restart, vtk=vtk)
         if spec.get("state_path"):
             frames = len(result.frames) + (restart["frames"] if restart else 0)
-            time = result.start_time + len(result.frames) * config.dt
+            time_ = result.start_time + len(result.frames) * config.dt
             save_state(Path(spec["state_path"]), state_with_checkpoint(
-                solver.export(), solver.checkpoint(), config.model_dump(mode="json"), frames, time))
+                solver.export(), solver.checkpoint(), config.model_dump(mode="json"), frames, time_))
     except Exception as exc:  # recorded as the trial's status; the sweep goes on
+        if is_full(exc):
+            _say(f"full {_full_where(exc)}")
+            return False
         traceback.print_exc(file=sys.stderr)
         result = TrialResult(status=f"error: {type(exc).__name__}: {exc}".replace("\n", " "))
-    atomic_write_text(out_path, json.dumps(asdict(result)))
+    result.fresh_process, result.peak_rss_scope = fresh, scope
+    try:
+        atomic_write_text(out_path, json.dumps(asdict(result)))
+    except OSError as exc:
+        if is_full(exc):
+            _say(f"full {out_path}")
+            return False
+        raise
+    return True
+
+
+def serve(lines) -> int:
+    """Run a trial for each ``SPEC<TAB>OUT`` line, each answered by ``done`` (or ``full PATH``)."""
+    fresh = True
+    for line in lines:
+        spec, _, out = line.rstrip("\n").partition("\t")
+        if not spec:
+            continue
+        if run_one(Path(spec), Path(out), fresh):
+            _say("done")
+        fresh = False
+    return 0
+
+
+def main(argv: list[str]) -> int:
+    die_with_parent()
+    if argv[:1] == ["--serve"]:
+        return serve(sys.stdin)
+    run_one(Path(argv[0]), Path(argv[1]), fresh=True)
     return 0
 
 
