@@ -131,10 +131,11 @@ def _check_out(out: Path) -> None:
         raise ConfigError(f"--out (out=): {out} already exists and is not an empty folder; choose a new folder")
 
 
-def _check_memory(configs) -> None:
+def _check_memory(configs, at_once: int = 1) -> None:
+    """Refuse what cannot fit: the largest trial, times the trials run at once (``--workers``)."""
     from .memory import memory_problem
 
-    problem = memory_problem(configs)
+    problem = memory_problem(configs, at_once=min(at_once, sum(c.trials for c in configs) or 1))
     if problem:
         raise ConfigError(problem)
 
@@ -201,8 +202,13 @@ def run(config: ConfigLike, overrides: Iterable[str] = (), out: str | Path | Non
 
     executor = LocalExecutor(restart=str(restart.resolve()) if restart else None,
                              vtk_dir=str((out / "vtk").resolve()) if vtk else None)
-    code = run_plan([cfg], out, executor=executor, save_state=save_state, progress=progress, console=console,
-                    source={"config_path": where, "overrides": overrides, "restart": str(restart) if restart else None})
+    try:
+        code = run_plan([cfg], out, executor=executor, save_state=save_state, progress=progress, console=console,
+                        source={"config_path": where, "overrides": overrides,
+                                "restart": str(restart) if restart else None})
+    except DiskFull as exc:  # every finished trial is kept: say where to resume
+        exc.folder = str(out)
+        raise
     return _finish(out, code, check)
 
 
@@ -267,7 +273,7 @@ def sweep(config: ConfigLike | None = None, overrides: Iterable[str] = (), out: 
     if resume is not None and out is not None:
         raise ConfigError("--out (out=): a resumed sweep continues in its own folder; drop out")
     points, reference, source = plan(config, overrides, only=only, resume=resume)
-    _check_memory(points)
+    _check_memory(points, workers or 1)
     runner = make_executor(executor, scheduler, str(scheduler_file) if scheduler_file else None, workers=workers)
     target = Path(resume) if resume is not None else Path(out) if out is not None else \
         _default_out(source.get("name") or points[0].name)
@@ -278,5 +284,8 @@ def sweep(config: ConfigLike | None = None, overrides: Iterable[str] = (), out: 
                         progress=progress, console=console, source=source, reference=reference)
     except ResultsError:
         runner.close()
+        raise
+    except DiskFull as exc:  # every finished trial is kept: say where to resume
+        exc.folder = str(target)
         raise
     return _finish(target, code, check)

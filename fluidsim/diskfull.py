@@ -21,6 +21,9 @@ class DiskFull(OSError):
         super().__init__(code, errno.errorcode.get(code, "ENOSPC"), str(path))
         self.path = str(path)
 
+    def __reduce__(self):  # across processes (a dask worker's result) as it was made
+        return (type(self), (self.path, self.errno))
+
     def __str__(self) -> str:
         why = "disk quota exceeded" if self.errno != errno.ENOSPC else "no space left on the device"
         return f"{self.path}: {why} ({errno.errorcode.get(self.errno, 'ENOSPC')})"
@@ -48,3 +51,15 @@ def full_path(exc: BaseException, default: str = "") -> str:
     found = full_error(exc)
     name = getattr(found, "filename", None) if found is not None else None
     return str(name) if name else default
+
+
+def full_line(exc: OSError | None, path: str) -> str:
+    """What a trial process says of a full disk: ``full ERRNO PATH`` (``full_error_of`` reads it)."""
+    code = exc.errno if exc is not None and exc.errno in FULL_ERRNOS else errno.ENOSPC
+    return f"full {code} {path}"
+
+
+def full_error_of(said: str) -> DiskFull:
+    """The DiskFull of a trial process's ``ERRNO PATH`` (after ``full ``)."""
+    code, _, path = said.partition(" ")
+    return DiskFull(path, int(code)) if code.isdigit() and path else DiskFull(said)

@@ -76,21 +76,24 @@ def _size(value: int) -> str:
     return f"{value / 2 ** 10:.0f} KiB"
 
 
-def memory_problem(configs, available: int | None = None) -> str | None:
-    """One line naming the largest run of ``configs`` (RunConfigs) whose state cannot fit, or None."""
+def memory_problem(configs, available: int | None = None, at_once: int = 1) -> str | None:
+    """One line naming the largest run of ``configs`` (RunConfigs) whose state cannot fit, or None;
+    ``at_once`` trials run together (``--workers K``: K of the largest, an upper estimate)."""
     available = available_bytes() if available is None else available
     if available is None:
         return None
     worst = None
     for config in configs:
-        need = estimate_bytes(config.algorithm, config.n, str(config.solver.get("dtype", "float64")))
+        need = at_once * estimate_bytes(config.algorithm, config.n, str(config.solver.get("dtype", "float64")))
         if need > available and (worst is None or need > worst[0]):
             worst = (need, config)
     if worst is None:
         return None
     need, config = worst
-    return (f"n: {config.n:,} parcels of {config.algorithm} ({config.name}) need about {_size(need)} of memory and "
-            f"{_size(available)} is available; lower n")
+    together = f", {at_once} trials at once," if at_once > 1 else ""
+    fix = "lower n or --workers" if at_once > 1 else "lower n"
+    return (f"n: {config.n:,} parcels of {config.algorithm} ({config.name}){together} need about {_size(need)} of "
+            f"memory and {_size(available)} is available; {fix}")
 
 
 def peak_rss_bytes() -> int:

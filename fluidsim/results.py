@@ -49,16 +49,17 @@ PROFILE_COLUMNS = ("run", "algorithm", "scene", "n", "trial", "profile", "positi
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` so that readers see the old file or the new one, never a part."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    tmp = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, path)
     except BaseException as exc:
-        if os.path.exists(tmp):
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
         if isinstance(exc, OSError) and not isinstance(exc, DiskFull) and is_full(exc):
             raise DiskFull(path, exc.errno) from exc
@@ -266,7 +267,12 @@ class ResultsFolder:
         if folder._holds_files():
             raise ResultsError(f"{folder.path}: already holds results; choose another --out folder, or continue "
                                f"that sweep with --resume {folder.path}")
-        folder.path.mkdir(parents=True, exist_ok=True)
+        try:
+            folder.path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            if is_full(exc):
+                raise DiskFull(folder.path, exc.errno) from exc
+            raise
         folder.lock()
         folder._loaded = True  # nothing to read: its rows are the ones it appends
         if folder._holds_files():  # written between the look and the lock: by a writer now finished
@@ -323,7 +329,8 @@ class ResultsFolder:
         runs.csv has all its rows. Each file gets the trial's rows appended (the bytes a whole
         rewrite would give), or, where a row brings a new column, is rewritten atomically. Where
         a write fails (``DiskFull`` on a full disk), the files already appended are cut back and
-        the trial is not recorded."""
+        runs.csv does not hold the trial (a file already rewritten for a new column keeps its rows,
+        which every reader leaves out, runs.csv lacking the trial, and ``--resume`` removes)."""
         appended: list[tuple[Path, int]] = []
         held = [(rows, len(rows)) for _, rows, _ in self._files()]
         try:

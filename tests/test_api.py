@@ -91,7 +91,7 @@ def test_ctrl_c_in_the_caller_stops_the_trial_process_and_keeps_what_finished(tm
     interrupt is, not to its process group) kills the trial in flight; the folder keeps the
     trials that finished, and a resumed sweep completes it."""
     config = {"name": "long", "algorithm": "eulerian", "n": 64, "frames": 4000, "trials": 3, "jit": "cached",
-              "sweep": {"n": [64]}}
+              "threads": 1, "sweep": {"n": [64]}}  # one thread: two, beside the other tests, can crawl
     code = (f"import fluidsim\ntry:\n    fluidsim.sweep({config!r}, out={str(tmp_path / 'out')!r})\n"
             "except KeyboardInterrupt:\n    print('interrupted', flush=True)\n")
     parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,

@@ -127,3 +127,15 @@ def test_a_full_disk_is_told_by_errno_through_wrapped_errors():
         assert is_full(wrapped) and full_path(wrapped) == "/x/index.nbi"
     assert not is_full(OSError(errno.EACCES, "Permission denied"))
     assert is_full(RuntimeError("OSError: [Errno 28] No space left on device"))
+
+
+def test_disk_full_crosses_processes_with_its_path_and_errno():
+    import pickle
+
+    from fluidsim.diskfull import full_error_of, full_line
+
+    quota = DiskFull("/r/frames.csv", errno.EDQUOT)
+    again = pickle.loads(pickle.dumps(quota))
+    assert (again.path, again.errno, str(again)) == (quota.path, quota.errno, str(quota))
+    said = full_line(OSError(errno.EDQUOT, "Disk quota exceeded"), "/a path/with spaces")
+    assert str(full_error_of(said[5:])) == "/a path/with spaces: disk quota exceeded (EDQUOT)"

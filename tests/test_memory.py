@@ -36,3 +36,14 @@ def test_a_reused_workers_peak_rss_is_reset_per_trial():
                                                    check=True).stdout.split())
     assert before - after > 200 * 2 ** 20
     assert again - after > 48 * 2 ** 20  # 64 MiB touched after the reset
+
+
+def test_trials_at_once_multiply_what_must_fit():
+    from fluidsim.config import validate
+    from fluidsim.memory import estimate_bytes, memory_problem
+
+    config = validate({"name": "m", "algorithm": "eulerian", "n": 4096, "frames": 1, "trials": 4})
+    one = estimate_bytes("eulerian", 4096)
+    assert memory_problem([config], available=2 * one) is None
+    problem = memory_problem([config], available=2 * one, at_once=3)
+    assert problem and "3 trials at once" in problem and "--workers" in problem

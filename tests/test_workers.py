@@ -160,3 +160,32 @@ def test_a_sweep_killed_at_a_random_moment_resumes_with_every_trial_once(tmp_pat
     frames = pd.read_csv(out / "frames.csv")
     assert len(frames) == 300 and not frames.duplicated(["run", "trial", "frame"]).any(), f"seed {seed}"
     assert not (out / ".scratch").exists() and not list(out.glob(".*.tmp"))
+
+
+def test_a_worker_that_dies_between_trials_loses_no_trial(tmp_path):
+    """A reused worker killed while idle, between two trials: the next trial is not blamed (it
+    goes to a new worker, once) and ends ok; a numba listener is not left behind per trial."""
+    pool = WorkerPool(1)
+    config = validate(OFF)
+    run = pool.run([(config, t) for t in (1, 2, 3)], False, lambda *a: None, tmp_path / "scratch")
+    first = next(run)
+    for pid in pool.pids():
+        os.kill(pid, signal.SIGKILL)
+    rest = list(run)
+    assert [o["result"]["status"] for _, _, o in [first, *rest]] == ["ok"] * 3
+    assert pool.started["reused"] == 2
+
+
+def test_k_trials_of_t_threads_need_k_t_plus_one_cores():
+    assert perturbation(2, 5, threads=2) == "" and "2 trials of 2 threads each" in perturbation(2, 4, threads=2)
+
+
+def test_a_run_of_several_trials_registers_no_listener_it_leaves(tmp_path):
+    from numba.core import event
+
+    from fluidsim.runner.frames import run_trial
+
+    before = {kind: len(found) for kind, found in event._registered.items()}
+    for trial in (1, 2):
+        run_trial(validate({**OFF, "jit": "warm", "frames": 1}), trial, 1)
+    assert {kind: len(found) for kind, found in event._registered.items()} == before

@@ -6,6 +6,7 @@ from __future__ import annotations
 import uuid
 from typing import Any
 
+from ..diskfull import DiskFull, full_path, is_full
 from ..strict import ConfigError
 
 class LocalExecutor:
@@ -113,6 +114,8 @@ class DaskExecutor:
                 try:
                     outcome = future.result()
                 except Exception as exc:  # the task itself failed (worker lost, ...): record, go on
+                    if isinstance(exc, DiskFull) or is_full(exc):  # but a full disk stops the sweep
+                        raise exc if isinstance(exc, DiskFull) else DiskFull(full_path(exc, str(exc))) from exc
                     outcome = {"result": {"frames": [], "stages": [],
                                           "status": f"error: dask task failed: {type(exc).__name__}: {exc}"},
                                "returncode": -1, "stderr": "", "threads": 0, "host": "", "numba_cache": "",

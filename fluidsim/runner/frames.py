@@ -80,6 +80,8 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
             result.init_jit_ns = take()[1]
         return _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on)
     finally:  # the process as it was, whatever raised: a caller's (a test's, a notebook's) next run
+        if events is not None:
+            events.close()
         if flushed_before is not None:
             set_flush(flushed_before)
         if threads_before is not None:

@@ -26,7 +26,7 @@ import sys
 import time
 import uuid
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..diskfull import DiskFull
@@ -45,11 +45,8 @@ class _Process:
     cache_dir: str | None
     remove: str | None  # a folder to remove when the process ends (its fresh numba cache)
     reused: bool
+    fd: int  # the read end of the process's protocol pipe (worker.PROTOCOL_ENV)
     buffer: bytes = b""
-
-    @property
-    def fd(self) -> int:
-        return self.proc.stdout.fileno()
 
     def stop(self, kill: bool = False) -> None:
         if self.proc.poll() is None:
@@ -65,11 +62,13 @@ class _Process:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()
-        for pipe in (self.proc.stdin, self.proc.stdout):
-            try:
-                pipe.close()
-            except OSError:
-                pass
+        try:
+            self.proc.stdin.close()
+        except OSError:
+            pass
+        if self.fd >= 0:
+            os.close(self.fd)
+            self.fd = -1
         if self.remove:
             shutil.rmtree(self.remove, ignore_errors=True)
         self.log.unlink(missing_ok=True)
@@ -88,7 +87,7 @@ class _Trial:
     threads_why: str
     cache_note: str
     deadline: float | None
-    frames: list = field(default_factory=list)
+    started: bool = False  # the worker said ``start``: the trial reached a live process
 
 
 class WorkerPool:
@@ -98,6 +97,7 @@ class WorkerPool:
         self.workers, self.restart, self.vtk_dir = int(workers), restart, vtk_dir
         self._idle: list[_Process | None] = [None] * self.workers  # each slot's reused worker
         self._running: dict[int, _Trial] = {}
+        self._resent: set[tuple[str, int]] = set()
         self.started = {"reused": 0, "fresh": 0}
         """Processes started: reused workers, and fresh processes of cold and cached trials."""
 
@@ -110,21 +110,28 @@ class WorkerPool:
     # -- starting --------------------------------------------------------------------------
     def _spawn(self, key: tuple, jit: str, threads: int, cache_dir, remove, scratch: Path, reused: bool) -> _Process:
         from .run import trial_environment
+        from .worker import PROTOCOL_ENV
 
         log = scratch / f"worker-{uuid.uuid4().hex[:12]}.log"
+        read, write = os.pipe()
         try:
-            with open(log, "wb") as err:
+            env = trial_environment(jit, threads, cache_dir)
+            env[PROTOCOL_ENV] = str(write)
+            with open(log, "wb") as err:  # stdout and stderr to the log: the protocol has its own pipe
                 proc = subprocess.Popen([sys.executable, "-m", "fluidsim.runner.worker", "--serve"],
-                                        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=err, bufsize=0,
-                                        env=trial_environment(jit, threads, cache_dir))
+                                        stdin=subprocess.PIPE, stdout=err, stderr=err, bufsize=0, env=env,
+                                        pass_fds=(write,))
         except OSError as exc:
+            os.close(read)
             from ..diskfull import is_full
 
             if is_full(exc):
                 raise DiskFull(log, exc.errno) from exc
             raise
+        finally:
+            os.close(write)
         self.started["reused" if reused else "fresh"] += 1
-        return _Process(proc, key, log, str(cache_dir) if cache_dir else None, remove, reused)
+        return _Process(proc, key, log, str(cache_dir) if cache_dir else None, remove, reused, read)
 
     def _start(self, slot: int, config, trial: int, want_state: bool, scratch: Path) -> None:
         from ..cpus import resolve_threads
@@ -216,8 +223,11 @@ class WorkerPool:
         done["fresh_process"] = bool(result.get("fresh_process", True))
         return running.config, running.trial, done
 
-    def _read(self, slot: int, on_frame) -> tuple | None:
-        """Read what the process in ``slot`` said; its trial's outcome where it ended."""
+    def _read(self, slot: int, on_frame):
+        """Read what the process in ``slot`` said: ('done', outcome) where its trial ended,
+        ('again', (config, trial)) where its worker died before the trial reached it, else None."""
+        from ..diskfull import full_error_of
+
         running = self._running[slot]
         process = running.process
         try:
@@ -226,22 +236,39 @@ class WorkerPool:
             data = b""
         if not data:
             process.proc.wait()
-            return self._finish(slot, "died")
+            key = (running.config.name, running.trial)
+            if not running.started and process.reused and key not in self._resent:
+                self._resent.add(key)  # it died idle, before this trial began: not the trial's doing
+                self._running.pop(slot)
+                process.stop(kill=True)
+                running.tmp.cleanup()
+                self._idle[slot] = None
+                return "again", (running.config, running.trial)
+            return "done", self._finish(slot, "died")
         process.buffer += data
         *lines, process.buffer = process.buffer.split(b"\n")
         for raw in lines:
             line = raw.decode(errors="replace")
-            if line.startswith("frame "):
-                on_frame(running.config, running.trial, int(line.split()[1]))
+            if line == "start":
+                running.started = True
+            elif line.startswith("frame ") and line[6:].isdigit():
+                on_frame(running.config, running.trial, int(line[6:]))
             elif line == "done":
-                return self._finish(slot)
+                return "done", self._finish(slot)
             elif line.startswith("full "):
-                raise DiskFull(line[5:])
+                raise full_error_of(line[5:])
         return None
 
     def run(self, todo, want_state: bool, on_frame, scratch: Path):
+        from ..diskfull import is_full
+
         scratch = Path(scratch)
-        scratch.mkdir(parents=True, exist_ok=True)
+        try:
+            scratch.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            if is_full(exc):
+                raise DiskFull(scratch, exc.errno) from exc
+            raise
         pending = deque(todo)
         selector = selectors.DefaultSelector()
         try:
@@ -254,19 +281,28 @@ class WorkerPool:
                 now = time.monotonic()
                 deadlines = [t.deadline for t in self._running.values() if t.deadline is not None]
                 wait = min([1.0, *(max(d - now, 0.0) for d in deadlines)])
-                ended = []
+                ended, full = [], None
                 for key, _ in selector.select(timeout=wait):
                     slot = key.data
-                    done = self._read(slot, on_frame)
-                    if done is not None:
-                        ended.append(done)
+                    try:
+                        said = self._read(slot, on_frame)
+                    except DiskFull as exc:  # the trials that ended beside it are recorded first
+                        full = full or exc
+                        continue
+                    if said is not None:
                         selector.unregister(key.fd)
+                        if said[0] == "again":
+                            pending.appendleft(said[1])
+                        else:
+                            ended.append(said[1])
                 now = time.monotonic()
                 for slot, running in list(self._running.items()):
                     if running.deadline is not None and now >= running.deadline:
                         selector.unregister(running.process.fd)
                         ended.append(self._finish(slot, "expired"))
                 yield from ended
+                if full is not None:
+                    raise full
         finally:
             selector.close()
             self.close(kill=True)

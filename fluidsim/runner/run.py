@@ -21,7 +21,7 @@ from importlib import metadata
 from pathlib import Path
 
 from ..config import RunConfig
-from ..diskfull import DiskFull, is_full
+from ..diskfull import DiskFull, full_error_of, is_full
 from .timing import cache_tag, fresh_cache_dir, jit_environment, persistent_cache_dir
 from .worker import PARENT_ENV
 
@@ -142,8 +142,8 @@ def execute_trial(config: RunConfig, trial: int, threads: int, cache_dir: str | 
         full = None
         try:
             for line in proc.stdout:
-                if line.startswith("frame ") and on_frame is not None:
-                    on_frame(int(line.split()[1]))
+                if line.startswith("frame ") and on_frame is not None and line[6:].strip().isdigit():
+                    on_frame(int(line[6:]))
                 elif line.startswith("full "):
                     full = line[5:].rstrip("\n")
             proc.wait()
@@ -157,7 +157,7 @@ def execute_trial(config: RunConfig, trial: int, threads: int, cache_dir: str | 
         reader.join()
         stderr = "".join(stderr_chunks)
         if full is not None:
-            raise DiskFull(full)
+            raise full_error_of(full)
         return TrialOutcome(read_result(out_path, stderr, proc.returncode, expired.is_set(), config), proc.returncode,
                             stderr)
 
@@ -173,11 +173,11 @@ def read_result(out_path: Path, stderr: str, returncode: int | None, expired: bo
             + (f" ({last})" if last else ""), "stages": []}
 
 
-def prime_cache(config: RunConfig, threads: int, cache_dir: Path) -> TrialOutcome:
+def prime_cache(config: RunConfig, threads: int, cache_dir: Path, scratch: str | Path | None = None) -> TrialOutcome:
     """Fill the persistent cache with every kernel of ``config``: a one-frame run at 4x4 whose
     ``warm`` pre-compilation also reaches the code paths a tiny frame does not (adaptation)."""
     tiny = config.model_copy(update={"n": 16, "frames": 1, "trials": 1, "jit": "warm"})
-    return execute_trial(tiny, 0, threads, cache_dir, jit="warm")
+    return execute_trial(tiny, 0, threads, cache_dir, jit="warm", scratch=scratch)
 
 
 _PRIMED: set[tuple[str, str]] = set()
@@ -205,7 +205,7 @@ def trial_setup(config: RunConfig, slots: int = 1, scratch: str | Path | None = 
         cache_dir = persistent_cache_dir()
         cache_dir.mkdir(parents=True, exist_ok=True)
         key = (str(cache_dir), _kernel_key(config))
-        if key not in _PRIMED and prime_cache(config, threads, cache_dir).result.get("status") == "ok":
+        if key not in _PRIMED and prime_cache(config, threads, cache_dir, scratch).result.get("status") == "ok":
             _PRIMED.add(key)
         cache_note = f"primed ({cache_dir})" if key in _PRIMED else "priming failed"
     elif config.jit == "off":

@@ -11,6 +11,7 @@ import time
 from typing import Any
 
 from ..config import RunConfig, validate
+from ..cpus import resolve_threads
 from ..diskfull import DiskFull
 from .executors import LocalExecutor
 from .plan import trials_of
@@ -59,7 +60,9 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                 "start": _now(), "end": None, "status": "running", "stages": {}, "numba_cache": {}, "threads": {}}
     meta.update(executor.describe())
     meta.pop("timing_perturbed", None)
-    perturbed = perturbation(getattr(executor, "slots", 1), meta.get("usable_cpus") or os.cpu_count() or 1)
+    slots = getattr(executor, "slots", 1)
+    perturbed = perturbation(slots, meta.get("usable_cpus") or os.cpu_count() or 1,
+                             max(resolve_threads(p.threads, slots)[0] for p in points))
     if perturbed:
         meta["timing_perturbed"] = perturbed
     meta.update(status="running", end=None)
@@ -154,12 +157,14 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
     return 0 if meta["status"] == "ok" else 1
 
 
-def perturbation(concurrent: int, cores: int) -> str:
+def perturbation(concurrent: int, cores: int, threads: int = 1) -> str:
     """What meta.json says where trials at once share too few cores ('' where they do not): K
-    trials and the sweep's own process need K + 1."""
-    if concurrent <= 1 or concurrent + 1 <= cores:
+    trials of T threads each and the sweep's own process need K T + 1."""
+    need = concurrent * max(threads, 1) + 1
+    if concurrent <= 1 or need <= cores:
         return ""
-    return (f"{concurrent} trials ran at once on {cores} usable cores, fewer than the {concurrent + 1} they and the "
+    each = f" of {threads} threads each" if threads > 1 else ""
+    return (f"{concurrent} trials{each} ran at once on {cores} usable cores, fewer than the {need} they and the "
             "sweep's own process need: each trial's frame times include waiting for a core; compare them only "
             "with trials run the same way, and time with --workers 1 (or fewer workers than cores)")
 
@@ -172,7 +177,7 @@ def _reference_state(reference: RunConfig, folder, executor, meta: dict) -> dict
     if not path.is_file():  # on --resume the reference is already there
         import statistics
 
-        for _, _, outcome in executor.run([(reference, 1)], True, lambda *args: None):
+        for _, _, outcome in executor.run([(reference, 1)], True, lambda *args: None, scratch=folder.scratch):
             if outcome["result"].get("status") != "ok" or not outcome.get("state"):
                 raise RuntimeError(f"the reference run failed: {outcome['result'].get('status')}")
             atomic_write_bytes(path, outcome["state"])

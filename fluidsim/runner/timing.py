@@ -50,6 +50,13 @@ class JitEvents:
         event.register(COMPILE_EVENT, self._compile)
         event.register(LOCK_EVENT, self._lock)
 
+    def close(self) -> None:
+        """Stop listening (a reused worker runs many trials: each one's listeners go with it)."""
+        from numba.core import event
+
+        event.unregister(COMPILE_EVENT, self._compile)
+        event.unregister(LOCK_EVENT, self._lock)
+
     def take(self) -> tuple[int, int]:
         """(compile_ns, jit_ns) accumulated since the previous call."""
         now = (self._compile.total_ns, self._lock.total_ns)

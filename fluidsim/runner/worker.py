@@ -4,9 +4,10 @@
 
 SPEC is a JSON file {config, trial, threads, state_path, restart_path, vtk_dir}; OUT receives the
 TrialResult as JSON, written atomically. On stdout, each finished frame prints ``frame K`` (after
-the frame's timer stopped) for the parent's progress, a served trial ends with ``done``, and a
-write that found the disk full prints ``full PATH`` instead of a result (the parent stops the
-sweep: the trial is no result). The process dies with its parent, even one killed by SIGKILL.
+the frame's timer stopped) for the parent's progress; a served trial begins with ``start`` and
+ends with ``done``; a write that found the disk full prints ``full ERRNO PATH`` instead of a
+result (the parent stops the sweep: the trial is no result). A reused worker says these on the
+descriptor FLUIDSIM_PROTOCOL_FD names, its stdout going to its log. The process dies with its parent, even one killed by SIGKILL.
 """
 from __future__ import annotations
 
@@ -21,6 +22,12 @@ from pathlib import Path
 
 PARENT_ENV = "FLUIDSIM_PARENT_PID"
 """The parent's pid, set by whoever starts a trial process: the process ends when that parent does."""
+
+PROTOCOL_ENV = "FLUIDSIM_PROTOCOL_FD"
+"""A file descriptor for the lines to the parent (a reused worker's: what a trial or a plugin
+prints on stdout cannot garble them); stdout where unset."""
+
+_protocol = None
 
 
 def die_with_parent() -> None:
@@ -51,8 +58,19 @@ def die_with_parent() -> None:
 
 
 def _say(line: str) -> None:
-    sys.stdout.write(line + "\n")
-    sys.stdout.flush()
+    global _protocol
+    if _protocol is None:
+        fd = os.environ.get(PROTOCOL_ENV, "")
+        _protocol = os.fdopen(int(fd), "w", buffering=1) if fd.isdigit() else sys.stdout
+    _protocol.write(line + "\n")
+    _protocol.flush()
+
+
+def _full_said(exc: BaseException) -> str:
+    """The ``full ERRNO PATH`` line of a full-disk error."""
+    from ..diskfull import full_error, full_line
+
+    return full_line(full_error(exc), _full_where(exc))
 
 
 def _full_where(exc: BaseException) -> str:
@@ -99,7 +117,7 @@ def run_one(spec_path: Path, out_path: Path, fresh: bool) -> bool:
                 solver.export(), solver.checkpoint(), config.model_dump(mode="json"), frames, time_))
     except Exception as exc:  # recorded as the trial's status; the sweep goes on
         if is_full(exc):
-            _say(f"full {_full_where(exc)}")
+            _say(_full_said(exc))
             return False
         traceback.print_exc(file=sys.stderr)
         result = TrialResult(status=f"error: {type(exc).__name__}: {exc}".replace("\n", " "))
@@ -108,7 +126,9 @@ def run_one(spec_path: Path, out_path: Path, fresh: bool) -> bool:
         atomic_write_text(out_path, json.dumps(asdict(result)))
     except OSError as exc:
         if is_full(exc):
-            _say(f"full {out_path}")
+            from ..diskfull import full_line
+
+            _say(full_line(exc, str(out_path)))
             return False
         raise
     return True
@@ -121,6 +141,7 @@ def serve(lines) -> int:
         spec, _, out = line.rstrip("\n").partition("\t")
         if not spec:
             continue
+        _say("start")  # the parent now knows the trial reached a live worker
         if run_one(Path(spec), Path(out), fresh):
             _say("done")
         fresh = False
