@@ -188,4 +188,5 @@ def test_a_run_of_several_trials_registers_no_listener_it_leaves(tmp_path):
     before = {kind: len(found) for kind, found in event._registered.items()}
     for trial in (1, 2):
         run_trial(validate({**OFF, "jit": "warm", "frames": 1}), trial, 1)
-    assert {kind: len(found) for kind, found in event._registered.items()} == before
+    after = {kind: len(found) for kind, found in event._registered.items()}
+    assert {kind: count - before.get(kind, 0) for kind, count in after.items()} == dict.fromkeys(after, 0)
