@@ -93,9 +93,9 @@ FIGURES = [
     Figure("config.md shift_passes: 4 passes' frame / 1 pass's (Taylor-Green, 128 across)", XEON, 1.32, "taylor_green",
            {"case": "sph-grid, defaults (wcsph), 128 across"}, "median_ms",
            over=({"case": "sph-grid, defaults, 1 shift pass, 128 across"}, "median_ms")),
-    Figure("README, usage.md: 1,000 warm trials of a 16-cell config with --workers 2, s (AMD EPYC)", EPYC, 13.5,
+    Figure("README, usage.md: 1,000 warm trials of a 16-cell config with --workers 2, s (AMD EPYC)", EPYC, 15.8,
            "workers", {"measure": "1000 warm trials, --workers 2 (s)"}, "median"),
-    Figure("README, usage.md: a reused worker's overhead a trial, ms (AMD EPYC)", EPYC, 9.0, "workers",
+    Figure("README, usage.md: a reused worker's overhead a trial, ms (AMD EPYC)", EPYC, 10.3, "workers",
            {"measure": "per-trial overhead, reused worker (ms)"}, "median"),
 ]
 
