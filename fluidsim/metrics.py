@@ -136,6 +136,58 @@ def taylor_green_error(u: np.ndarray, v: np.ndarray, x: np.ndarray, y: np.ndarra
     return out
 
 
+def taylor_vortex_swirl(r: np.ndarray, time: float, viscosity: float, speed: float, core_radius: float) -> np.ndarray:
+    """G. I. Taylor's (1918) decaying vortex's swirl u_theta(r, t) = A r / (t + t0)^2
+    exp(-r^2 / (4 nu (t + t0))), written with its core radius r_c = 2 sqrt(nu t0) and its peak
+    speed U at t = 0 (reached at r = r_c / sqrt 2): u_theta = U sqrt(2e) (r / r_c) s^-2
+    exp(-r^2 / (r_c^2 s)) with s = (t + t0) / t0 = 1 + 4 nu t / r_c^2. With nu = 0, s = 1: the
+    same profile, steady (an axisymmetric vortex is a steady Euler flow)."""
+    s = 1.0 + 4.0 * viscosity * time / core_radius ** 2
+    r = np.asarray(r, np.float64)
+    return speed * math.sqrt(2.0 * math.e) * (r / core_radius) / s ** 2 * np.exp(-(r * r) / (core_radius ** 2 * s))
+
+
+def taylor_vortex(x: np.ndarray, y: np.ndarray, time: float, viscosity: float, speed: float, core_radius: float,
+                  centre: tuple[float, float] = (0.5, 0.5)):
+    """Taylor's vortex's exact velocity (u, v) at points (x, y), turning anticlockwise about
+    ``centre`` (taylor_vortex_swirl). An exact Navier-Stokes solution: its vorticity
+    omega = (U sqrt(2e) / (r_c s^2)) (2 - 2 r^2 / (r_c^2 s)) exp(-r^2 / (r_c^2 s)) is axisymmetric,
+    so advection leaves it unchanged, and it diffuses as d omega / dt = nu lap omega; its net
+    circulation is zero (r u_theta -> 0 far away), and its speed falls off as a Gaussian."""
+    dx = np.asarray(x, np.float64) - centre[0]
+    dy = np.asarray(y, np.float64) - centre[1]
+    r = np.hypot(dx, dy)
+    swirl = taylor_vortex_swirl(r, time, viscosity, speed, core_radius)
+    over_r = np.divide(swirl, r, out=np.zeros_like(r), where=r > 0)
+    return -over_r * dy, over_r * dx
+
+
+def taylor_vortex_head(x: np.ndarray, y: np.ndarray, time: float, viscosity: float, speed: float, core_radius: float,
+                       centre: tuple[float, float] = (0.5, 0.5)) -> np.ndarray:
+    """The vortex's pressure over density, p / rho = -C^2 a / 4 exp(-2 r^2 / a) (C = U sqrt(2e) /
+    (r_c s^2), a = r_c^2 s), from dp/dr = rho u_theta^2 / r with p = 0 far away."""
+    s = 1.0 + 4.0 * viscosity * time / core_radius ** 2
+    a = core_radius ** 2 * s
+    c = speed * math.sqrt(2.0 * math.e) / (core_radius * s * s)
+    r2 = (np.asarray(x, np.float64) - centre[0]) ** 2 + (np.asarray(y, np.float64) - centre[1]) ** 2
+    return -c * c * a / 4.0 * np.exp(-2.0 * r2 / a)
+
+
+def taylor_vortex_error(u: np.ndarray, v: np.ndarray, x: np.ndarray, y: np.ndarray, time: float, viscosity: float,
+                        speed: float, core_radius: float) -> dict[str, float]:
+    """A state's velocities (u, v) at points (x, y), the whole box, against the exact vortex at
+    ``time``: ``taylor_vortex_l2_velocity``, the relative L2 error of the velocity; and
+    ``taylor_vortex_wall_speed``, the exact speed at the box's nearest wall or edge (r = 0.5) over
+    the peak speed U: what the walls (or a periodic box's images) change of the unbounded
+    solution is bounded by it."""
+    ue, ve = taylor_vortex(x, y, time, viscosity, speed, core_radius)
+    u, v = np.asarray(u, np.float64), np.asarray(v, np.float64)
+    norm = math.sqrt(float(np.sum(ue * ue + ve * ve)))
+    diff = math.sqrt(float(np.sum((u - ue) ** 2 + (v - ve) ** 2)))
+    wall = float(taylor_vortex_swirl(np.asarray(0.5), time, viscosity, speed, core_radius)) / speed
+    return {"taylor_vortex_l2_velocity": diff / norm if norm > 0 else diff, "taylor_vortex_wall_speed": wall}
+
+
 def reference_error(state: dict[str, np.ndarray], reference: dict[str, np.ndarray]) -> dict[str, float]:
     """Relative L2 errors of a grid state's density and velocity against a reference run's, the
     reference averaged down onto the state's grid (its side a multiple of the state's)."""

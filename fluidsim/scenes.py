@@ -283,6 +283,83 @@ def _taylor_green_metrics(state: dict, time: float, params: TaylorGreenParams, s
     return taylor_green_error(state["u"], state["v"], X, Y, time, nu, params.speed)
 
 
+class TaylorVortexParams(StrictModel):
+    """G. I. Taylor's (1918) decaying vortex, centred in the unit box: u_theta(r, t) = A r /
+    (t + t0)^2 exp(-r^2 / (4 nu (t + t0))) with nu = solver.viscosity, an exact Navier-Stokes
+    solution of zero net circulation whose speed falls off as a Gaussian, so most of the box stays
+    at rest (a Lamb-Oseen vortex's 1/r far field would not). Its core radius r_c = 2 sqrt(nu t0)
+    and its peak speed U at t = 0 set it; its Reynolds number is U r_c / nu: 100 at the defaults
+    with the grids' default viscosity 1e-4 (U = 0.32, r_c = 1/32). Every frame is compared with it
+    over the whole box (velocity); grids have walls, particles a periodic box, and either changes
+    the unbounded solution by less than its speed at r = 0.5 (``taylor_vortex_wall_speed``: at the
+    defaults 2e-110 U at t = 0, under 1e-79 U to t = 1 and 1e-20 U to t = 10, as the core grows)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    core_radius: FiniteFloat = Field(1.0 / 32.0, gt=0, le=0.125,
+                                     description="r_c = 2 sqrt(nu t0), box lengths (at most 1/8: the Gaussian's tail "
+                                                 "must die out well inside the box)")
+    speed: FiniteFloat = Field(0.32, gt=0, description="the peak speed U at t = 0 (at r = r_c / sqrt 2)")
+
+
+def _taylor_vortex_grid(params: TaylorVortexParams, n: int, rng: np.random.Generator) -> dict:
+    from .metrics import taylor_vortex
+
+    side = math.isqrt(n)
+    centres = (np.arange(side) + 0.5) / side
+    X, Y = np.meshgrid(centres, centres)
+    u, v = taylor_vortex(X, Y, 0.0, 0.0, params.speed, params.core_radius)
+    return {"u": u, "v": v}
+
+
+class TaylorVortexParticleParams(TaylorVortexParams):
+    """Taylor's vortex on particles: a square lattice in the periodic unit box (n a square
+    number), each particle moving with the exact velocity at its position and carrying the
+    vortex's pressure as its head."""
+
+    h_over_spacing: FiniteFloat = Field(2.7, gt=0, description="support radius / particle spacing (~23 neighbours)")
+
+
+def _taylor_vortex_particles(params: TaylorVortexParticleParams, n: int, rng: np.random.Generator) -> dict:
+    from .metrics import taylor_vortex, taylor_vortex_head
+
+    side = math.isqrt(n)
+    spacing = 1.0 / side
+    k = np.arange(n)
+    x, y = (k % side + 0.5) * spacing, (k // side + 0.5) * spacing
+    vx, vy = taylor_vortex(x, y, 0.0, 0.0, params.speed, params.core_radius)
+    h = params.h_over_spacing * spacing
+    head = taylor_vortex_head(x, y, 0.0, 0.0, params.speed, params.core_radius)
+    return {"x": x, "y": y, "vx": vx, "vy": vy, "size": 1.0, "h": h, "area": lattice_area(spacing, h),
+            "spacing": spacing, "head": head, "gravity": (0.0, 0.0), "reference_speed": params.speed,
+            "walls": False, "periodic": True}
+
+
+def _taylor_vortex_validation(params: TaylorVortexParams, solver: BaseModel) -> str:
+    nu = _viscosity(solver)
+    if nu is None:
+        return "none: the exact vortex diffuses with the viscosity, and solver.viscosity is auto; set a number"
+    re = f"Re = {params.speed * params.core_radius / nu:.4g}" if nu > 0 else "inviscid (steady)"
+    return f"Taylor's exact decaying vortex (viscosity {nu:g}, core radius {params.core_radius:g}, {re})"
+
+
+def _taylor_vortex_metrics(state: dict, time: float, params: TaylorVortexParams, solver: BaseModel) -> dict:
+    """Velocity against the exact vortex at the frame's time, over the whole box: cell centres
+    (grids) or particle positions (particles)."""
+    from .metrics import taylor_vortex_error
+
+    nu = _viscosity(solver)
+    if nu is None:
+        return {}
+    if "x" in state:
+        return taylor_vortex_error(state["vx"], state["vy"], state["x"], state["y"], time, nu, params.speed,
+                                   params.core_radius)
+    side = state["u"].shape[0]
+    centres = (np.arange(side) + 0.5) / side
+    X, Y = np.meshgrid(centres, centres)
+    return taylor_vortex_error(state["u"], state["v"], X, Y, time, nu, params.speed, params.core_radius)
+
+
 def _collide_grid(params: CollideGridParams, n: int, rng: np.random.Generator) -> dict:
     side = math.isqrt(n)
     centres = (np.arange(side) + 0.5) / side
@@ -469,6 +546,18 @@ BUILTIN: tuple[Scene, ...] = (
                                        lambda p: Requirements(density=False, periodic=True),
                                        metrics=_taylor_green_metrics, validation=_taylor_green_validation,
                                        error="tg_l2_velocity")},
+    ),
+    Scene(
+        name="taylor_vortex",
+        description="Taylor's decaying vortex, small in a large box at rest, against its exact solution "
+                    "(Re = U r_c / viscosity)",
+        variants={"grid": Variant(TaylorVortexParams, _taylor_vortex_grid, lambda p: Requirements(density=False),
+                                  metrics=_taylor_vortex_metrics, validation=_taylor_vortex_validation,
+                                  error="taylor_vortex_l2_velocity"),
+                  "particles": Variant(TaylorVortexParticleParams, _taylor_vortex_particles,
+                                       lambda p: Requirements(density=False, periodic=True),
+                                       metrics=_taylor_vortex_metrics, validation=_taylor_vortex_validation,
+                                       error="taylor_vortex_l2_velocity")},
     ),
     Scene(
         name="collide",

@@ -40,6 +40,10 @@ EXPECTED_STAGES = {
     ("taylor_green", "quadtree"): TREE + STAM,
     ("taylor_green", "sph-brute"): SPH + ["shift"],  # wcsph in a periodic box: shifting, no walls
     ("taylor_green", "sph-grid"): SPH + ["shift"],
+    ("taylor_vortex", "eulerian"): STAM,  # walls, no density
+    ("taylor_vortex", "quadtree"): TREE + STAM,
+    ("taylor_vortex", "sph-brute"): SPH + ["shift"],  # a periodic box, as Taylor-Green's
+    ("taylor_vortex", "sph-grid"): SPH + ["shift"],
     ("collide", "eulerian"): STAM + DENSITY + ["diffuse_dye", "advect_dye"],  # two fluids
     ("collide", "quadtree"): TREE + STAM + DENSITY + ["diffuse_dye", "advect_dye"],
     ("collide", "sph-brute"): SPH,
@@ -62,7 +66,7 @@ def test_every_scene_and_algorithm_has_its_stages_written_out():
 
 @pytest.mark.parametrize("scene,algorithm", CASES, ids=[f"{s}-{a}" for s, a in CASES])
 def test_every_scene_runs_on_every_algorithm_that_accepts_it(scene, algorithm):
-    lattice = scene == "taylor_green" and FAMILY[algorithm] == "particles"  # a square lattice
+    lattice = scene in ("taylor_green", "taylor_vortex") and FAMILY[algorithm] == "particles"  # a square lattice
     cfg = scene_config(algorithm, scene, **({"n": 196} if lattice else {}))
     solver = run_frames(build_solver(cfg, threads=1), cfg.dt, 3)
     assert solver.is_finite()
