@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import errno
 import re
+from contextlib import contextmanager
 
 FULL_ERRNOS = frozenset({errno.ENOSPC, getattr(errno, "EDQUOT", errno.ENOSPC)})
 """No space left on the device; the disk quota exceeded."""
@@ -27,6 +28,19 @@ class DiskFull(OSError):
     def __str__(self) -> str:
         why = "disk quota exceeded" if self.errno != errno.ENOSPC else "no space left on the device"
         return f"{self.path}: {why} ({errno.errorcode.get(self.errno, 'ENOSPC')})"
+
+
+@contextmanager
+def full_as(path):
+    """Inside the block, an OSError of a full disk becomes DiskFull(``path``)."""
+    try:
+        yield
+    except DiskFull:
+        raise
+    except OSError as exc:
+        if is_full(exc):
+            raise DiskFull(path, exc.errno) from exc
+        raise
 
 
 def full_error(exc: BaseException) -> OSError | None:

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .diskfull import DiskFull, is_full
+from .diskfull import DiskFull, full_as, is_full
 
 SCHEMA_VERSION = 1
 
@@ -267,12 +267,8 @@ class ResultsFolder:
         if folder._holds_files():
             raise ResultsError(f"{folder.path}: already holds results; choose another --out folder, or continue "
                                f"that sweep with --resume {folder.path}")
-        try:
+        with full_as(folder.path):
             folder.path.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            if is_full(exc):
-                raise DiskFull(folder.path, exc.errno) from exc
-            raise
         folder.lock()
         folder._loaded = True  # nothing to read: its rows are the ones it appends
         if folder._holds_files():  # written between the look and the lock: by a writer now finished

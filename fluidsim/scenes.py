@@ -219,12 +219,24 @@ def _cavity_grid(params: CavityParams, n: int, rng: np.random.Generator) -> dict
     return {"u": np.zeros((side, side)), "v": np.zeros((side, side))}
 
 
+def _cell_centres(side: int):
+    """(X, Y): the cell centres of a side x side grid on the unit box, row = y index."""
+    centres = (np.arange(side) + 0.5) / side
+    return np.meshgrid(centres, centres)
+
+
+def _square_lattice(n: int):
+    """(x, y, spacing): a square lattice of n particles (a square number) on the unit box."""
+    side = math.isqrt(n)  # config.validate refuses any other n for a periodic scene
+    spacing = 1.0 / side
+    k = np.arange(n)
+    return (k % side + 0.5) * spacing, (k // side + 0.5) * spacing, spacing
+
+
 def _taylor_green_grid(params: TaylorGreenParams, n: int, rng: np.random.Generator) -> dict:
     from .metrics import taylor_green
 
-    side = math.isqrt(n)
-    centres = (np.arange(side) + 0.5) / side
-    X, Y = np.meshgrid(centres, centres)
+    X, Y = _cell_centres(math.isqrt(n))
     u, v = taylor_green(X, Y, 0.0, 0.0, params.speed)
     return {"u": u, "v": v}
 
@@ -241,14 +253,17 @@ class TaylorGreenParticleParams(TaylorGreenParams):
 def _taylor_green_particles(params: TaylorGreenParticleParams, n: int, rng: np.random.Generator) -> dict:
     from .metrics import taylor_green
 
-    side = math.isqrt(n)  # a square number: config.validate refuses any other n for a periodic scene
-    spacing = 1.0 / side
-    k = np.arange(n)
-    x, y = (k % side + 0.5) * spacing, (k // side + 0.5) * spacing
+    x, y, spacing = _square_lattice(n)
     vx, vy = taylor_green(x, y, 0.0, 0.0, params.speed)
-    h = params.h_over_spacing * spacing
     k2 = 4.0 * math.pi  # twice the vortex's wavenumber: p = rho U^2 / 4 (cos 2kx + cos 2ky)
     head = 0.25 * params.speed ** 2 * (np.cos(k2 * x) + np.cos(k2 * y))
+    return _periodic_lattice(x, y, vx, vy, spacing, head, params)
+
+
+def _periodic_lattice(x, y, vx, vy, spacing: float, head, params) -> dict:
+    """The particle state of a flow on a square lattice in the periodic unit box: moving with
+    (vx, vy), its pressure over density ``head``; ``params`` gives h_over_spacing and speed."""
+    h = params.h_over_spacing * spacing
     return {"x": x, "y": y, "vx": vx, "vy": vy, "size": 1.0, "h": h, "area": lattice_area(spacing, h),
             "spacing": spacing, "head": head, "gravity": (0.0, 0.0), "reference_speed": params.speed,
             "walls": False, "periodic": True}
@@ -277,9 +292,7 @@ def _taylor_green_metrics(state: dict, time: float, params: TaylorGreenParams, s
         return {}
     if "x" in state:
         return taylor_green_error(state["vx"], state["vy"], state["x"], state["y"], time, nu, params.speed)
-    side = state["u"].shape[0]
-    centres = (np.arange(side) + 0.5) / side
-    X, Y = np.meshgrid(centres, centres)
+    X, Y = _cell_centres(state["u"].shape[0])
     return taylor_green_error(state["u"], state["v"], X, Y, time, nu, params.speed)
 
 
@@ -305,9 +318,7 @@ class TaylorVortexParams(StrictModel):
 def _taylor_vortex_grid(params: TaylorVortexParams, n: int, rng: np.random.Generator) -> dict:
     from .metrics import taylor_vortex
 
-    side = math.isqrt(n)
-    centres = (np.arange(side) + 0.5) / side
-    X, Y = np.meshgrid(centres, centres)
+    X, Y = _cell_centres(math.isqrt(n))
     u, v = taylor_vortex(X, Y, 0.0, 0.0, params.speed, params.core_radius)
     return {"u": u, "v": v}
 
@@ -323,16 +334,10 @@ class TaylorVortexParticleParams(TaylorVortexParams):
 def _taylor_vortex_particles(params: TaylorVortexParticleParams, n: int, rng: np.random.Generator) -> dict:
     from .metrics import taylor_vortex, taylor_vortex_head
 
-    side = math.isqrt(n)
-    spacing = 1.0 / side
-    k = np.arange(n)
-    x, y = (k % side + 0.5) * spacing, (k // side + 0.5) * spacing
+    x, y, spacing = _square_lattice(n)
     vx, vy = taylor_vortex(x, y, 0.0, 0.0, params.speed, params.core_radius)
-    h = params.h_over_spacing * spacing
     head = taylor_vortex_head(x, y, 0.0, 0.0, params.speed, params.core_radius)
-    return {"x": x, "y": y, "vx": vx, "vy": vy, "size": 1.0, "h": h, "area": lattice_area(spacing, h),
-            "spacing": spacing, "head": head, "gravity": (0.0, 0.0), "reference_speed": params.speed,
-            "walls": False, "periodic": True}
+    return _periodic_lattice(x, y, vx, vy, spacing, head, params)
 
 
 def _taylor_vortex_validation(params: TaylorVortexParams, solver: BaseModel) -> str:
@@ -354,9 +359,7 @@ def _taylor_vortex_metrics(state: dict, time: float, params: TaylorVortexParams,
     if "x" in state:
         return taylor_vortex_error(state["vx"], state["vy"], state["x"], state["y"], time, nu, params.speed,
                                    params.core_radius)
-    side = state["u"].shape[0]
-    centres = (np.arange(side) + 0.5) / side
-    X, Y = np.meshgrid(centres, centres)
+    X, Y = _cell_centres(state["u"].shape[0])
     return taylor_vortex_error(state["u"], state["v"], X, Y, time, nu, params.speed, params.core_radius)
 
 

@@ -113,20 +113,18 @@ class WorkerPool:
         from .worker import PROTOCOL_ENV
 
         log = scratch / f"worker-{uuid.uuid4().hex[:12]}.log"
+        from ..diskfull import full_as
+
         read, write = os.pipe()
         try:
             env = trial_environment(jit, threads, cache_dir)
             env[PROTOCOL_ENV] = str(write)
-            with open(log, "wb") as err:  # stdout and stderr to the log: the protocol has its own pipe
+            with full_as(log), open(log, "wb") as err:  # stdout and stderr to the log: the protocol has a pipe
                 proc = subprocess.Popen([sys.executable, "-m", "fluidsim.runner.worker", "--serve"],
                                         stdin=subprocess.PIPE, stdout=err, stderr=err, bufsize=0, env=env,
                                         pass_fds=(write,))
-        except OSError as exc:
+        except BaseException:
             os.close(read)
-            from ..diskfull import is_full
-
-            if is_full(exc):
-                raise DiskFull(log, exc.errno) from exc
             raise
         finally:
             os.close(write)
@@ -260,15 +258,11 @@ class WorkerPool:
         return None
 
     def run(self, todo, want_state: bool, on_frame, scratch: Path):
-        from ..diskfull import is_full
+        from ..diskfull import full_as
 
         scratch = Path(scratch)
-        try:
+        with full_as(scratch):
             scratch.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            if is_full(exc):
-                raise DiskFull(scratch, exc.errno) from exc
-            raise
         pending = deque(todo)
         selector = selectors.DefaultSelector()
         try:

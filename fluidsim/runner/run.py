@@ -21,7 +21,7 @@ from importlib import metadata
 from pathlib import Path
 
 from ..config import RunConfig
-from ..diskfull import DiskFull, full_error_of, is_full
+from ..diskfull import full_as, full_error_of
 from .timing import cache_tag, fresh_cache_dir, jit_environment, persistent_cache_dir
 from .worker import PARENT_ENV
 
@@ -84,24 +84,16 @@ def environment() -> dict:
 def trial_dir(scratch: str | Path | None):
     """A temporary folder for one trial's files, under ``scratch`` (a results folder's, which
     ``--resume`` clears after a crash) or the system's; a full disk raises DiskFull."""
-    try:
+    with full_as(scratch or tempfile.gettempdir()):
         if scratch is not None:
             Path(scratch).mkdir(parents=True, exist_ok=True)
         return tempfile.TemporaryDirectory(prefix="fluidsim-trial-", dir=scratch)
-    except OSError as exc:
-        if is_full(exc):
-            raise DiskFull(scratch or tempfile.gettempdir(), exc.errno) from exc
-        raise
 
 
 def write_spec(path: Path, spec: dict) -> None:
     """A trial's spec file (DiskFull where the disk is full)."""
-    try:
+    with full_as(path):
         path.write_text(json.dumps(spec))
-    except OSError as exc:
-        if is_full(exc):
-            raise DiskFull(path, exc.errno) from exc
-        raise
 
 
 def trial_environment(jit: str, threads: int, cache_dir: str | Path | None) -> dict[str, str]:

@@ -97,13 +97,9 @@ def jit_environment(jit: str, threads: int, cache_dir: str | Path | None) -> dic
 def fresh_cache_dir(scratch: str | Path | None = None) -> str:
     """An empty folder for one cold trial's numba cache, under ``scratch`` where given (the
     caller removes it)."""
-    from ..diskfull import DiskFull, is_full
+    from ..diskfull import full_as
 
-    try:
+    with full_as(scratch or tempfile.gettempdir()):
         if scratch is not None:
             Path(scratch).mkdir(parents=True, exist_ok=True)
         return tempfile.mkdtemp(prefix="fluidsim-numba-", dir=scratch)
-    except OSError as exc:
-        if is_full(exc):
-            raise DiskFull(scratch or tempfile.gettempdir(), exc.errno) from exc
-        raise
