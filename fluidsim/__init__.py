@@ -10,7 +10,7 @@ _registry.fill_with(_plugins.load_plugins)
 _flags.HOME_KERNELS.append(_registry.kernel_modules)
 
 
-_API = ("run", "sweep", "plan", "open_results", "Results", "TrialsFailed", "DiskFull")
+_API = ("run", "sweep", "plan", "warmup", "open_results", "Results", "TrialsFailed", "DiskFull")
 
 
 def __getattr__(name: str):

@@ -256,6 +256,19 @@ def plan(config: ConfigLike | None = None, overrides: Iterable[str] = (), *, onl
     return points, reference, source
 
 
+def warmup(config: ConfigLike | None = None, overrides: Iterable[str] = (), *, only: Iterable[str] = (),
+           progress: bool = False, console=None) -> list[dict]:
+    """Compile every kernel a config (or each point of its sweep, and its reference) uses into the
+    persistent numba cache that ``jit: cached`` trials load, so that their first frame loads
+    machine code instead of compiling; changes no result. Returns a row per kernel set (config,
+    algorithm, seconds, status, cache). Errors as ``run``'s."""
+    from .runner.run import warm_cache
+
+    points, reference, _ = plan(config, overrides, only=only)
+    return warm_cache([*points, *([reference] if reference is not None else [])], progress=progress,
+                      console=console)
+
+
 def sweep(config: ConfigLike | None = None, overrides: Iterable[str] = (), out: str | Path | None = None, *,
           only: Iterable[str] = (), resume: str | Path | None = None, executor: str = "local",
           scheduler: str | None = None, scheduler_file: str | Path | None = None, save_state: bool = False,

@@ -159,6 +159,39 @@ def sweep(
 
 
 @app.command()
+def warmup(
+    config: Annotated[Optional[Path], typer.Argument(
+        help="YAML config, with or without a sweep: block (default: configs/essay.yaml).", show_default=False)] = None,
+    set_: SetOption = None,
+    only: Annotated[Optional[list[str]], typer.Option(
+        "--only", metavar="KEY=VALUE", help="Only the points with this value, e.g. --only algorithm=eulerian (repeatable).")] = None,
+    progress: Progress = True,
+) -> None:
+    """Compile a config's (or a sweep's) kernels into the persistent cache that jit: cached loads.
+
+    One fresh process per set of kernels (a one-frame warm run at 4x4); a set already in the cache
+    loads instead of compiling. Changes no result: jit: cached trials then find their kernels,
+    and their first frame loads machine code only. Exit 1 where a kernel set failed to compile.
+    """
+    from . import api
+    from .diskfull import DiskFull
+    from .strict import ConfigError
+
+    err, stdout = _consoles()
+    try:
+        rows = api.warmup(config, set_ or [], only=only or [], progress=progress, console=err)
+    except ConfigError as exc:
+        _fail(str(exc))
+    except DiskFull as exc:
+        _stopped(exc)
+    for row in rows:
+        typer.echo(f"{row['config']} ({row['algorithm']}): {row['status']}, {row['seconds']:.1f} s")
+    failed = [row for row in rows if row["status"] != "ok"]
+    typer.echo(f"{len(rows) - len(failed)} of {len(rows)} kernel set(s) in {rows[0]['cache'] if rows else 'the cache'}")
+    raise typer.Exit(code=1 if failed else 0)
+
+
+@app.command()
 def scenes(
     name: Annotated[Optional[str], typer.Argument(help="Show one scene (default: all).", show_default=False)] = None,
 ) -> None:

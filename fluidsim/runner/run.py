@@ -184,6 +184,48 @@ def _kernel_key(config: RunConfig) -> str:
     return json.dumps(data, sort_keys=True)
 
 
+def kernel_sets(points) -> list[RunConfig]:
+    """One config per set of kernels ``points`` compile (``_kernel_key``), JIT-off points left out."""
+    found: dict[str, RunConfig] = {}
+    for config in points:
+        if config.jit != "off":
+            found.setdefault(_kernel_key(config), config)
+    return list(found.values())
+
+
+def warm_cache(points, progress: bool = False, console=None) -> list[dict]:
+    """``fluidsim warmup``: compile every kernel set of ``points`` into the persistent cache that
+    ``jit: cached`` trials load (persistent_cache_dir()), each in a fresh process (a one-frame
+    warm run at 4x4: prime_cache); a kernel set already there loads instead of compiling. Returns
+    a row per kernel set: its first config's name and algorithm, seconds, status."""
+    import time
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from ..cpus import resolve_threads
+
+    cache_dir = persistent_cache_dir()
+    with full_as(cache_dir):
+        cache_dir.mkdir(parents=True, exist_ok=True)
+    sets = kernel_sets(points)
+    rows = []
+    bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                   console=console, disable=not progress or console is None, transient=False)
+    with bar:
+        task = bar.add_task("warmup: kernel sets", total=len(sets))
+        for config in sets:
+            bar.update(task, description=f"warmup: {config.name}")
+            start = time.perf_counter()
+            done = prime_cache(config, resolve_threads(config.threads)[0], cache_dir)
+            status = done.result.get("status", "error: no status")
+            if status == "ok":
+                _PRIMED.add((str(cache_dir), _kernel_key(config)))
+            rows.append({"config": config.name, "algorithm": config.algorithm, "seconds": time.perf_counter() - start,
+                         "status": status, "cache": str(cache_dir)})
+            bar.advance(task)
+    return rows
+
+
 def trial_setup(config: RunConfig, slots: int = 1, scratch: str | Path | None = None):
     """What a trial's process is started with: (threads, why, cache folder, a fresh folder to
     remove after, what the cache holds). ``jit: cold``/``warm`` get an empty folder (under

@@ -1,0 +1,49 @@
+"""`fluidsim warmup`: a config's kernels compiled into the persistent cache that jit: cached loads,
+so that a cached trial's first frame compiles nothing; one kernel set per distinct set of kernels;
+bad input refused in one line."""
+import subprocess
+import sys
+
+import yaml
+
+from fluidsim.config import validate
+from fluidsim.runner.run import execute_trial, kernel_sets
+
+from .conftest import ROOT
+from .helpers import invoke
+
+CONFIG = {"name": "w", "algorithm": "eulerian", "scene": "random", "n": 64, "frames": 2, "trials": 1, "dt": 0.1,
+          "seed": 1, "jit": "cached", "threads": 1}
+
+
+def test_warmup_fills_the_cache_a_cached_trial_then_only_loads(tmp_path, monkeypatch, worker_env):
+    cache_root = tmp_path / "cache"
+    monkeypatch.setenv("FLUIDSIM_CACHE_DIR", str(cache_root))
+    path = tmp_path / "w.yaml"
+    path.write_text(yaml.safe_dump({**CONFIG, "sweep": {"n": [64, 256], "seed": [1, 2]}}))
+    done = subprocess.run([sys.executable, "-m", "fluidsim", "warmup", str(path), "--no-progress"], cwd=ROOT,
+                          env={**worker_env, "FLUIDSIM_CACHE_DIR": str(cache_root)}, capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "1 of 1 kernel set(s)" in done.stdout  # four points, one set of kernels (size and seed change none)
+    assert list(cache_root.rglob("*.nbi")), "no numba index written"
+    from fluidsim.runner.timing import persistent_cache_dir
+
+    outcome = execute_trial(validate(CONFIG), 1, 1, persistent_cache_dir())
+    frames = outcome.result["frames"]
+    assert outcome.result["status"] == "ok" and frames[0]["compile_ns"] == 0 and frames[0]["jit_ns"] > 0
+
+
+def test_kernel_sets_are_one_per_distinct_set_of_kernels():
+    points = [validate({**CONFIG, "n": n, "seed": s}) for n in (64, 256) for s in (1, 2)]
+    assert len(kernel_sets(points)) == 1
+    other = validate({**CONFIG, "solver": {"dtype": "float64"}})
+    off = validate({**CONFIG, "jit": "off", "algorithm": "sph-grid", "n": 100, "dt": 1e-4})
+    assert len(kernel_sets([*points, other, off])) == 2  # float64 (the default float32's other) is a set of its own; off compiles nothing
+
+
+def test_warmup_refuses_bad_input_in_one_line(tmp_path):
+    path = tmp_path / "w.yaml"
+    path.write_text(yaml.safe_dump({**CONFIG, "n": -4}))
+    result = invoke("warmup", path, "--no-progress")
+    assert result.exit_code == 2 and result.output.count("fluidsim: error:") == 1 and "n" in result.output
