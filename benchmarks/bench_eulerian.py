@@ -25,11 +25,15 @@ PARAMS = {"iterations": 10, "diffusion": 1e-4, "viscosity": 1e-4, "linear_solver
 DT = 0.1
 
 
-SCHEDULES = (("lexicographic", "plain"), ("lexicographic", "wavefront"), ("red-black", "wavefront"))
+SCHEDULES = (("lexicographic", "plain"), ("lexicographic", "wavefront"), ("lexicographic", "auto"),
+             ("red-black", "wavefront"))
 """(ordering, schedule) rows: the essay's loop, the same arithmetic as a wavefront (issue 16; bit for bit
-the plain loop's fields), and red-black (which the schedule does not touch)."""
+the plain loop's fields), the faster of the two as `auto` picks it on this CPU (issue 30; its probe
+reads or writes the machine's wisdom file), and red-black (which the schedule does not touch)."""
 TARGETS = {128: 0.55, 1024: 0.45}
 """Issue 16: the wavefront frame against the C build of the plain lexicographic loop."""
+AUTO_TARGETS = {128: 0.55, 1024: 0.5}
+"""Issue 30: the essay's loop at `schedule: auto` against the C build, on every CPU."""
 
 
 def config(side: int, ordering: str, threads: int, frames: int, dtype: str = "float32",
@@ -170,14 +174,14 @@ def timer_overhead_ns() -> float:
     return statistics.median(samples)
 
 
-def main(cc: str) -> dict:
+def main(cc: str, sides: tuple[int, ...] = SIDES, schedules=SCHEDULES, threads_table: bool = True) -> dict:
     lib32 = load_c(build_c(cc, "stam.c", "libstam_f32.so"))
     lib64 = load_c(build_c(cc, "stam.c", "libstam_f64.so", ("-Dreal=double",)))
     checks = check_same_algorithm(lib64, lib32)
     rows = []
-    for ordering, schedule in SCHEDULES:
+    for ordering, schedule in schedules:
         cache = primed_cache(config(32, ordering, 1, 1, schedule=schedule))
-        for side in SIDES:
+        for side in sides:
             frames = FRAMES[side]
             set_threads(lib32, 1)
             c = CFrame(lib32, initial_state(side, "float32"), ordering)
@@ -192,13 +196,23 @@ def main(cc: str) -> dict:
                 "cached_first_ms": cached["first_frame_ms"],
                 "cached_jit_ms": cached["first_frame_jit_ms"] + cached["setup_jit_ms"],
                 "ns_per_cell_sweep": c_ms * 1e6 / (side * side * 53),
+                "chosen": cold["choices"].get("schedule", "") if schedule == "auto" else "",
             })
             print(markdown_table(rows[-1:], list(rows[-1])), flush=True)
-    threads = thread_rows(lib32)
+    threads = thread_rows(lib32) if threads_table else [{"ordering": "-", "side": "-", "alternating_speedup": ""}]
     overhead = timer_overhead_ns()
     write_tables({"eulerian": rows, "eulerian-threads": threads, "eulerian-check": checks})
-    by = {(r["ordering"], r["side"]): r for r in rows if r["schedule"] != "plain"}
+    by = {(r["ordering"], r["side"]): r for r in rows if r["schedule"] in ("wavefront", "-")}
     plain = {r["side"]: r for r in rows if r["schedule"] == "plain"}
+    auto = {r["side"]: r for r in rows if r["schedule"] == "auto"}
+    if set(sides) != set(SIDES):  # a partial run: the rows and the targets it has
+        lines = [f"auto at {side}^2 picked {auto[side]['chosen']}: {auto[side]['cold_ratio']:.2f}x the C build "
+                 f"(target <= {target}x: {'met' if auto[side]['cold_ratio'] <= target else 'missed'})"
+                 for side, target in AUTO_TARGETS.items() if side in auto]
+        publish("eulerian", "Eulerian frame, float32, 10 iterations, 1 thread (a partial run)", rows,
+                ["ordering", "schedule", "chosen", "side", "c_ms", "cold_ms", "cold_ratio", "cached_ms", "cached_ratio"],
+                "threads", threads, lines or ["-"])
+        return {"rows": rows}
     summary = [
         "C and fluidsim compute the same frame: max relative difference after 5 frames "
         + ", ".join(f"{r['dtype']} {r['ordering']} {r['max_rel_diff']:.1e}" for r in checks),
@@ -211,6 +225,10 @@ def main(cc: str) -> dict:
           f"of the plain loop (target <= {target}x: {'met' if by[('lexicographic', side)]['cold_ratio'] <= target else 'missed'}); "
           f"{plain[side]['cold_ms'] / by[('lexicographic', side)]['cold_ms']:.2f}x faster than fluidsim's plain loop"
           for side, target in TARGETS.items()],
+        *[f"auto at {side}^2 picked {auto[side]['chosen']}: {auto[side]['cold_ratio']:.2f}x the C build of the plain "
+          f"loop (issue 30 target <= {target}x on every CPU: "
+          f"{'met' if auto[side]['cold_ratio'] <= target else 'missed'})" for side, target in AUTO_TARGETS.items()
+          if side in auto],
         *[f"wavefront (the essay's frame) on 2 threads at {r['side']}^2: {r['alternating_speedup']:.2f}x over 1 thread "
           f"in alternating frames of one process, {r['fluidsim_speedup']:.2f}x between fresh-process trials (rounds "
           f"{r['speedup_range']}); the same bits; target >= {THREADS_TARGET}x at 1024^2: "
@@ -218,7 +236,7 @@ def main(cc: str) -> dict:
           for r in threads if r["ordering"] == "lexicographic" and r["side"] == 1024],
     ]
     publish("eulerian", "Eulerian frame, float32, 10 iterations, 1 thread (ms per frame, steady-state medians)", rows,
-            ["ordering", "schedule", "n", "side", "c_ms", "cold_ms", "cold_ratio", "cached_ms", "cached_ratio", "cold_first_ms",
+            ["ordering", "schedule", "chosen", "n", "side", "c_ms", "cold_ms", "cold_ratio", "cached_ms", "cached_ratio", "cold_first_ms",
              "cold_jit_ms", "cached_first_ms", "cached_jit_ms"], "2 threads against 1 (the wavefront pipelined, red-black in row blocks)", threads, summary)
     return {"rows": rows, "threads": threads, "checks": checks}
 
@@ -229,9 +247,12 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--cc", default="cc")
     parser.add_argument("--threads-only", action="store_true", help="only the 2-against-1-thread table")
+    parser.add_argument("--sides", type=int, nargs="+", help="only these sides, lexicographic rows only")
     arguments = parser.parse_args()
     if arguments.threads_only:
         rows = thread_rows(load_c(build_c(arguments.cc, "stam.c", "libstam_f32.so")))
         print(markdown_table(rows, list(rows[-1])))
+    elif arguments.sides:
+        main(arguments.cc, tuple(arguments.sides), [s for s in SCHEDULES if s[0] == "lexicographic"], False)
     else:
         main(arguments.cc)

@@ -80,6 +80,7 @@ def fluidsim_trial(config: dict, jit: str, cache_dir: Path | None = None) -> dic
         "first_frame_compile_ms": frames[0]["compile_ns"] / 1e6,
         "setup_jit_ms": result["setup_jit_ns"] / 1e6,
         "init_jit_ms": result["init_jit_ns"] / 1e6,
+        "choices": result.get("choices", {}),
     }
 
 

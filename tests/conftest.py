@@ -157,3 +157,13 @@ def pytest_collection_modifyitems(config, items):
         shared = [SHARED[name] for name in getattr(item, "fixturenames", ()) if name in SHARED]
         if shared and not item.get_closest_marker("xdist_group"):
             item.add_marker(pytest.mark.xdist_group(shared[0]))
+
+
+def pytest_configure(config):
+    """`schedule: auto` keeps its wisdom beside the numba cache root: the tests keep theirs in a
+    folder of their own (one per xdist worker), so that no test reads what another machine's or
+    another session's probe chose, and none writes into the user's cache."""
+    if "FLUIDSIM_WISDOM" not in os.environ:
+        import tempfile
+
+        os.environ["FLUIDSIM_WISDOM"] = str(Path(tempfile.mkdtemp(prefix="fluidsim-wisdom-")) / "wisdom.json")

@@ -128,7 +128,7 @@ from fluidsim.runner.frames import build_solver
 from tests.test_eulerian import KERNELS, make_solver
 from tests.test_sph import SPH_KERNELS
 for ordering, threads in (("lexicographic", 1), ("red-black", 1), ("red-black", 2)):
-    solver = make_solver(side=8, ordering=ordering, threads=threads)
+    solver = make_solver(side=8, ordering=ordering, threads=threads, schedule="wavefront")
     solver.step(0.1)
     solver.diagnostics()
 make_solver(side=8, advection="linear").step(0.1)

@@ -63,6 +63,11 @@ class Solver(ABC):
                     stage(sub_dt)
                     stage_ns[name] += clock() - t0
 
+    def choices(self) -> dict:
+        """What the solver chose for itself where a parameter said ``auto`` (recorded in
+        meta.json and runs.csv as ``chosen.<key>``); none by default."""
+        return {}
+
     def exercise(self) -> None:
         """Call every kernel a later frame may need that one frame on a tiny scene need not reach
         (``jit: warm`` compiles with it). Leaves the state as it was."""

@@ -108,6 +108,7 @@ def _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on
         take()
     stages = solver.stages()
     result.stages = [name for name, _ in stages]
+    result.choices = solver.choices()
     validation = SCENES[config.scene].metrics(config.algorithm)
     scene_params, solver_params = config.scene_params_model(), config.solver_params()
     dt = config.dt

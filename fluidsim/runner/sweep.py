@@ -106,6 +106,8 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                 meta["stages"][config.name] = result.stages or meta["stages"].get(config.name, [])
                 meta["numba_cache"][config.name] = outcome["numba_cache"]
                 meta["threads"][config.name] = outcome["threads"]
+                if result.choices:
+                    meta.setdefault("choices", {})[config.name] = result.choices
                 meta.setdefault("threads_why", {})[config.name] = outcome.get("threads_why", "")
                 if result.threading_layer:
                     meta["threading_layer"] = result.threading_layer

@@ -27,6 +27,8 @@ class TrialResult:
     """the final state's profiles against published data (scenes that have them)"""
     fresh_process: bool = True
     """whether the trial ran in a process started for it (False: a reused worker's later trial)"""
+    choices: dict = field(default_factory=dict)
+    """what the solver chose where a parameter said auto (solver.choices())"""
     peak_rss_scope: str = "process"
     """what peak_rss_bytes covers: ``trial`` (reset before it, in a reused worker) or ``process``"""
 
@@ -68,6 +70,7 @@ def summarize(config: RunConfig, trial: int, threads: int, result: TrialResult) 
         "peak_rss_bytes": result.peak_rss_bytes, "peak_rss_scope": result.peak_rss_scope,
         "fresh_process": result.fresh_process,
     })
+    row.update({f"chosen.{key}": value for key, value in result.choices.items()})
     note = validation_note(config)
     if note:
         row["validation"] = note

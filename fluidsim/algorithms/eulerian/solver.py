@@ -89,6 +89,7 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         self._advect = make_advect(params, requires, threads, mask, back)
         self._divergence = make_divergence(threads, mask)
         self._subtract = make_subtract(threads, mask)
+        params = self._schedule(params, threads, mask, side, dtype, requires)
         self._solve = make_solve(params, make_sweeps(params, threads, mask), side, dtype)
         # Scalars cast once to the state's dtype so that float32 stays float32 in the kernels.
         self._half_h = self.ftype(0.5 / side)
@@ -96,6 +97,23 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         self._quarter = self.ftype(0.25)
         self._one = self.ftype(1.0)
         self._coefficients: dict[float, tuple] = {}
+
+    def _schedule(self, params, threads: int, mask, side: int, dtype, requires):
+        """``params`` with its schedule resolved (``auto``: schedule.choose), the choice kept for
+        ``choices()``."""
+        from . import schedule
+
+        self._choices = {}
+        if not schedule.runs_lexicographic(params, mask is not None):
+            return params if params.schedule != "auto" else params.model_copy(update={"schedule": "wavefront"})
+        boundary = "obstacles" if mask is not None else "periodic" if requires.periodic else "walls"
+        chosen, self._choices = schedule.choose(
+            params, lambda name: make_sweeps(params.model_copy(update={"schedule": name}), threads, mask), side, dtype,
+            boundary, int(self.bd), threads)
+        return params.model_copy(update={"schedule": chosen})
+
+    def choices(self) -> dict:
+        return dict(self._choices)
 
     def _mask_obstacles(self, circles) -> Mask:
         """Cells whose centre lies in a circle (x, y, r in box lengths) become solid: empty, still."""

@@ -1,0 +1,88 @@
+"""``solver.schedule: auto``: the faster of the schedules that give lexicographic Gauss-Seidel's
+bits, probed once per machine and key and kept in the wisdom file; the same bits whichever it
+picks; recorded in runs.csv and meta.json; nothing chosen where no lexicographic sweep runs."""
+import json
+
+import numpy as np
+import pytest
+
+from fluidsim.algorithms.eulerian import schedule
+from fluidsim.config import validate
+from fluidsim.runner.frames import build_solver
+
+from .helpers import invoke, write_config
+
+LEX = {"name": "s", "algorithm": "eulerian", "scene": "random", "n": 64 * 64, "frames": 3, "trials": 1, "dt": 0.1,
+       "seed": 5, "jit": "cached", "threads": 1,
+       "solver": {"ordering": "lexicographic", "linear_solver": "gauss-seidel", "dtype": "float64"}}
+
+
+def _solver(**solver):
+    config = validate({**LEX, "solver": {**LEX["solver"], **solver}})
+    return config, build_solver(config, threads=1)
+
+
+def _frames(config, solver, count=3):
+    for _ in range(count):
+        solver.step(config.dt)
+    return solver.export()
+
+
+def test_auto_probes_once_keeps_its_wisdom_and_gives_the_plain_loops_bits(tmp_path, monkeypatch):
+    wisdom = tmp_path / "wisdom.json"
+    monkeypatch.setenv("FLUIDSIM_WISDOM", str(wisdom))
+    config, first = _solver(schedule="auto")
+    chosen = first.choices()
+    assert chosen["schedule"] in schedule.CANDIDATES and chosen["schedule_source"] == "probed"
+    assert chosen["schedule_plain_ms"] > 0 and chosen["schedule_wavefront_ms"] > 0
+    kept = json.loads(wisdom.read_text())
+    (entry_key, entry), = kept.items()
+    assert json.loads(entry_key)["cpu"] == schedule.cpu_model() and json.loads(entry_key)["side"] == 64
+    assert entry["schedule"] == chosen["schedule"]
+    _, second = _solver(schedule="auto")
+    assert second.choices()["schedule"] == chosen["schedule"] and second.choices()["schedule_source"].startswith("wisdom")
+    auto = _frames(config, second)
+    for pinned in schedule.CANDIDATES:
+        _, other = _solver(schedule=pinned)
+        assert other.choices() == {"schedule": pinned, "schedule_source": "set"}
+        state = _frames(config, other)
+        for name in ("density", "u", "v"):
+            assert np.array_equal(auto[name], state[name]), (pinned, name)
+
+
+def test_the_wisdom_is_the_cpus_and_a_stale_entry_is_measured_again(tmp_path, monkeypatch):
+    wisdom = tmp_path / "wisdom.json"
+    monkeypatch.setenv("FLUIDSIM_WISDOM", str(wisdom))
+    mine = schedule.key(64, np.float64, "walls", 1)
+    theirs = json.dumps({**json.loads(mine), "cpu": "another CPU"}, sort_keys=True)
+    wisdom.write_text(json.dumps({theirs: {"schedule": "wavefront"}, mine: {"schedule": "no such schedule"}}))
+    _, solver = _solver(schedule="auto")
+    assert solver.choices()["schedule_source"] == "probed"
+    kept = json.loads(wisdom.read_text())
+    assert kept[theirs] == {"schedule": "wavefront"} and kept[mine]["schedule"] in schedule.CANDIDATES
+
+
+def test_nothing_is_chosen_where_no_lexicographic_sweep_runs(tmp_path, monkeypatch):
+    monkeypatch.setenv("FLUIDSIM_WISDOM", str(tmp_path / "wisdom.json"))
+    _, solver = _solver(ordering="red-black", schedule="auto")
+    assert solver.choices() == {} and not (tmp_path / "wisdom.json").exists()
+
+
+@pytest.mark.parametrize("essay", ["essay.yaml", "essay-eulerian.yaml", "jit.yaml", "scaling.yaml"])
+def test_the_essay_configs_keep_the_plain_loop(essay):
+    from .conftest import ROOT
+
+    assert "schedule: plain" in (ROOT / "configs" / essay).read_text()
+
+
+def test_a_run_records_what_auto_chose(tmp_path, monkeypatch, worker_env):
+    monkeypatch.setenv("FLUIDSIM_WISDOM", str(tmp_path / "wisdom.json"))
+    path = write_config(tmp_path, **{**LEX, "n": 256, "jit": "warm", "trials": 1})
+    result = invoke("run", path, "--out", tmp_path / "out", "--no-progress")
+    assert result.exit_code == 0, result.output
+    meta = json.loads((tmp_path / "out" / "meta.json").read_text())
+    chosen = meta["choices"]["s"]["schedule"]
+    assert chosen in schedule.CANDIDATES
+    import pandas as pd
+
+    assert set(pd.read_csv(tmp_path / "out" / "runs.csv")["chosen.schedule"]) == {chosen}
