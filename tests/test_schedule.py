@@ -1,6 +1,7 @@
 """``solver.schedule: auto``: the faster of the schedules that give lexicographic Gauss-Seidel's
-bits, probed once per machine and key and kept in the wisdom file; the same bits whichever it
-picks; recorded in runs.csv and meta.json; nothing chosen where no lexicographic sweep runs."""
+bits, probed once per machine and key (the solver's own frames, from its initial state, which
+the probe leaves as it found it) and kept in the wisdom file; the same bits whichever it picks;
+recorded in runs.csv and meta.json; nothing chosen where no lexicographic sweep runs."""
 import json
 
 import numpy as np
@@ -19,7 +20,9 @@ LEX = {"name": "s", "algorithm": "eulerian", "scene": "random", "n": 64 * 64, "f
 
 def _solver(**solver):
     config = validate({**LEX, "solver": {**LEX["solver"], **solver}})
-    return config, build_solver(config, threads=1)
+    built = build_solver(config, threads=1)
+    built.prepare(config.dt)  # as the runner does, in the set-up: auto's probe
+    return config, built
 
 
 def _frames(config, solver, count=3):
@@ -60,6 +63,16 @@ def test_the_wisdom_is_the_cpus_and_a_stale_entry_is_measured_again(tmp_path, mo
     assert solver.choices()["schedule_source"] == "probed"
     kept = json.loads(wisdom.read_text())
     assert kept[theirs] == {"schedule": "wavefront"} and kept[mine]["schedule"] in schedule.CANDIDATES
+
+
+def test_the_probe_leaves_the_initial_state_as_it_found_it(tmp_path, monkeypatch):
+    monkeypatch.setenv("FLUIDSIM_WISDOM", str(tmp_path / "wisdom.json"))
+    config = validate({**LEX, "solver": {**LEX["solver"], "schedule": "auto", "warm_start": True}})
+    probed, pinned = build_solver(config, threads=1), build_solver(config, threads=1)
+    probed.prepare(config.dt)
+    assert probed.choices()["schedule_source"] == "probed"
+    for name, array in pinned.checkpoint().items():
+        assert np.array_equal(probed.checkpoint()[name], array), name
 
 
 def test_nothing_is_chosen_where_no_lexicographic_sweep_runs(tmp_path, monkeypatch):

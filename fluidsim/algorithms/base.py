@@ -63,6 +63,10 @@ class Solver(ABC):
                     stage(sub_dt)
                     stage_ns[name] += clock() - t0
 
+    def prepare(self, dt: float) -> None:
+        """Anything the solver measures before its first frame (the runner calls it in the
+        set-up, after the solver is built): ``schedule: auto``'s probe. Nothing by default."""
+
     def choices(self) -> dict:
         """What the solver chose for itself where a parameter said ``auto`` (recorded in
         meta.json and runs.csv as ``chosen.<key>``); none by default."""

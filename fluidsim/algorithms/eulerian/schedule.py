@@ -5,8 +5,12 @@ The plain loop and the wavefront (five sweeps in flight on rows two apart, pipel
 threads where there are two or more) give the same fields bit for bit, so the choice is one of
 speed alone, and it depends on the CPU: on an Intel Xeon the wavefront ran the essay's frame 2.6x
 faster than the plain loop at 1024^2; on an AMD EPYC 0.89x. A short probe times both on arrays of
-the run's size, dtype, boundary kind (walls, periodic, obstacles) and thread count, ten sweeps a
-solve, alternating, the median of five rounds, and keeps the faster in the wisdom file
+the run's size, dtype, boundary kind (walls, periodic, obstacles) and thread count: the solver's
+own frame, from its initial state (restored after each), the candidates alternating, 3 to 15
+rounds (about 0.6 s of frames), the medians compared; a solve alone on two arrays misleads, as
+at 1024^2 on an AMD EPYC, where it favoured the wavefront that the whole frame, its six arrays
+competing for the cache, runs slower. It runs in ``prepare(dt)``, which the runner calls in the
+set-up, never in a frame, and keeps the faster in the wisdom file
 (``wisdom_path()``: $FLUIDSIM_WISDOM, else wisdom.json beside the numba cache root, outside any
 cold cache), keyed by the CPU model and the kernels' source (a kernel change measures again).
 A later run of the same key reads it and probes nothing. Runs where lexicographic sweeps do not
@@ -16,8 +20,6 @@ from __future__ import annotations
 
 import json
 import os
-import statistics
-import time
 from pathlib import Path
 
 import numpy as np
@@ -80,45 +82,30 @@ def write_wisdom(entry_key: str, entry: dict, path: Path | None = None) -> None:
         pass
 
 
-def probe(make, side: int, dtype, b: int) -> dict[str, float]:
-    """Median ms of a ten-sweep solve on (side+2)^2 arrays for each candidate; ``make(name)``
-    returns the candidate's sweeps function."""
-    rng = np.random.default_rng(0)
-    x0 = rng.random((side + 2, side + 2)).astype(dtype)
-    x = np.zeros_like(x0)
-    f = np.dtype(dtype).type
-    a, c = f(1.0), f(0.25)
-    sweeps = {name: make(name) for name in CANDIDATES}
-    for run in sweeps.values():  # compile (a cold process) and warm the caches
-        run(np.int64(b), x, x0, a, c, 1)
-    repeats = max(1, min(200, int(4e5 // (side * side))))
-    times: dict[str, list[float]] = {name: [] for name in CANDIDATES}
-    for _ in range(ROUNDS):
-        for name, run in sweeps.items():
-            start = time.perf_counter()
-            for _ in range(repeats):
-                run(np.int64(b), x, x0, a, c, 10)
-            times[name].append((time.perf_counter() - start) / repeats * 1e3)
-    return {name: statistics.median(found) for name, found in times.items()}
-
-
-def choose(params, make, side: int, dtype, boundary: str, b: int, threads: int) -> tuple[str, dict]:
-    """(schedule, what is recorded of the choice) for ``params.schedule`` (auto, wavefront or
-    plain): auto reads the wisdom for this key, or probes and keeps the faster."""
+def lookup(params, entry_key: str) -> tuple[str | None, dict]:
+    """(schedule, what is recorded) where no probe is needed: a schedule the config sets, jit off
+    (interpreted: nothing to measure; plain), or the wisdom's entry for ``entry_key``;
+    (None, {}) where ``auto`` must probe."""
     if params.schedule != "auto":
         return params.schedule, {"schedule": params.schedule, "schedule_source": "set"}
     from numba.core import config as numba_config
 
     if numba_config.DISABLE_JIT:  # interpreted: the schedules' speed is not the machine's
         return "plain", {"schedule": "plain", "schedule_source": "jit off: nothing to measure"}
-    entry_key = key(side, dtype, boundary, threads)
     found = read_wisdom().get(entry_key)
     if isinstance(found, dict) and found.get("schedule") in CANDIDATES:
         return found["schedule"], {"schedule": found["schedule"], "schedule_source": f"wisdom ({wisdom_path()})"}
-    start = time.perf_counter()
-    ms = probe(make, side, dtype, b)
-    spent = (time.perf_counter() - start) * 1e3
-    best = min(CANDIDATES, key=lambda name: ms[name])
-    write_wisdom(entry_key, {"schedule": best, "solve_ms": ms, "probe_ms": spent})
-    return best, {"schedule": best, "schedule_source": "probed", "schedule_probe_ms": spent,
-                  **{f"schedule_{name}_ms": value for name, value in ms.items()}}
+    return None, {}
+
+
+def rounds_for(frame_s: float) -> int:
+    """Alternating rounds a probe times: about 0.6 s of frames in all, 3 to 15 rounds."""
+    return max(3, min(15, int(0.3 / max(frame_s, 1e-6))))
+
+
+def keep(entry_key: str, frame_ms: dict[str, float], spent_ms: float) -> tuple[str, dict]:
+    """The faster candidate by its median frame, kept in the wisdom; and what is recorded."""
+    best = min(CANDIDATES, key=lambda name: frame_ms[name])
+    write_wisdom(entry_key, {"schedule": best, "frame_ms": frame_ms, "probe_ms": spent_ms})
+    return best, {"schedule": best, "schedule_source": "probed", "schedule_probe_ms": spent_ms,
+                  **{f"schedule_{name}_ms": value for name, value in frame_ms.items()}}

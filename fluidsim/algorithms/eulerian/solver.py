@@ -99,18 +99,57 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         self._coefficients: dict[float, tuple] = {}
 
     def _schedule(self, params, threads: int, mask, side: int, dtype, requires):
-        """``params`` with its schedule resolved (``auto``: schedule.choose), the choice kept for
-        ``choices()``."""
+        """``params`` with its schedule resolved where it can be without measuring (set, jit off,
+        the wisdom's); else the wavefront for now, and ``prepare`` probes."""
         from . import schedule
 
-        self._choices = {}
+        self._choices, self._probe = {}, None
         if not schedule.runs_lexicographic(params, mask is not None):
             return params if params.schedule != "auto" else params.model_copy(update={"schedule": "wavefront"})
         boundary = "obstacles" if mask is not None else "periodic" if requires.periodic else "walls"
-        chosen, self._choices = schedule.choose(
-            params, lambda name: make_sweeps(params.model_copy(update={"schedule": name}), threads, mask), side, dtype,
-            boundary, int(self.bd), threads)
+        entry_key = schedule.key(side, dtype, boundary, threads)
+        chosen, self._choices = schedule.lookup(params, entry_key)
+        if chosen is None:
+            self._probe = (entry_key, params, threads, mask, side, dtype)
+            chosen = "wavefront"
         return params.model_copy(update={"schedule": chosen})
+
+    def prepare(self, dt: float) -> None:
+        """``schedule: auto`` without wisdom for this run: time a frame with each candidate from
+        the initial state (restored after each, so the run starts from it), alternating, and keep
+        the faster (schedule.py). In the set-up, never in a frame."""
+        if self._probe is None:
+            return
+        import statistics
+        import time
+
+        from . import schedule
+
+        entry_key, params, threads, mask, side, dtype = self._probe
+        self._probe = None
+        start = time.perf_counter()
+        saved = self.checkpoint()
+        solves = {name: make_solve(params.model_copy(update={"schedule": name}),
+                                   make_sweeps(params.model_copy(update={"schedule": name}), threads, mask), side, dtype)
+                  for name in schedule.CANDIDATES}
+        times: dict[str, list[float]] = {name: [] for name in solves}
+        warm = 0.0
+        for name, solve in solves.items():  # compile (a cold process) and warm the caches
+            self._solve = solve
+            began = time.perf_counter()
+            self.step(dt)
+            warm = max(warm, time.perf_counter() - began)
+            self.restore(saved)
+        for _ in range(schedule.rounds_for(warm)):
+            for name, solve in solves.items():
+                self._solve = solve
+                began = time.perf_counter()
+                self.step(dt)
+                times[name].append((time.perf_counter() - began) * 1e3)
+                self.restore(saved)
+        frame_ms = {name: statistics.median(found) for name, found in times.items()}
+        best, self._choices = schedule.keep(entry_key, frame_ms, (time.perf_counter() - start) * 1e3)
+        self._solve = solves[best]
 
     def choices(self) -> dict:
         return dict(self._choices)
