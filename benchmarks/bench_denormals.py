@@ -23,9 +23,9 @@ FRAMES = 100
 
 
 def cpu_model() -> str:
-    from fluidsim.runner.run import _cpu_model
+    from fluidsim.cpus import cpu_model
 
-    return _cpu_model()
+    return cpu_model()
 
 
 def plume_rows(flush: bool) -> list[dict]:

@@ -39,13 +39,6 @@ CONFIG = {"name": "w", "algorithm": "eulerian", "scene": "random", "n": 16, "fra
           "jit": "warm", "threads": 1}
 
 
-def _cpu() -> str:
-    for line in Path("/proc/cpuinfo").read_text().splitlines() if Path("/proc/cpuinfo").exists() else []:
-        if line.lower().startswith("model name"):
-            return line.split(":", 1)[1].strip()
-    return "unknown CPU"
-
-
 def sweep(folder: Path, trials: int, *args: str, resume: bool = False) -> tuple[float, Path]:
     """Wall seconds of one sweep of ``trials`` warm trials, and its results folder."""
     out = folder / f"out-{trials}-{'-'.join(args) or 'serial'}-{time.monotonic_ns()}"
@@ -125,7 +118,9 @@ def recording_ms(trials_before: int, repeats: int = 50, whole: bool = False) -> 
 
 
 def main(_cc: str = "cc", trials: int = 1000, rounds: int = 3) -> int:
-    cpu = f"{_cpu()}, {os.cpu_count()} CPUs"
+    from fluidsim.cpus import cpu_model
+
+    cpu = f"{cpu_model()}, {os.cpu_count()} CPUs"
     folder = Path(tempfile.mkdtemp(prefix="fluidsim-bench-workers-"))
     rows, notes = [], []
     try:

@@ -46,3 +46,19 @@ def resolve_threads(threads, slots: int = 1) -> tuple[int, str]:
     cpus, why = usable_cpus()
     share = max(1, cpus // max(slots, 1))
     return share, f"auto: {why}" + (f", shared by {slots} trials at once" if slots > 1 else "")
+
+
+def cpu_model() -> str:
+    """The CPU's model name as /proc/cpuinfo gives it (else the platform's processor or machine):
+    the name figures and the schedule's wisdom are kept under."""
+    from pathlib import Path
+
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    import platform
+
+    return platform.processor() or platform.machine()

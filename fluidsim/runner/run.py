@@ -21,6 +21,7 @@ from importlib import metadata
 from pathlib import Path
 
 from ..config import RunConfig
+from ..cpus import cpu_model
 from ..diskfull import full_as, full_error_of
 from .timing import cache_tag, fresh_cache_dir, jit_environment, persistent_cache_dir
 from .worker import PARENT_ENV
@@ -35,16 +36,6 @@ class TrialOutcome:
 
 def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def _git_commit() -> str:
@@ -74,7 +65,7 @@ def environment() -> dict:
     return {
         "fluidsim": _version("fluidsim-frames") or _version("fluidsim"), "python": platform.python_version(), "numpy": _version("numpy"),
         "numba": _version("numba"), "llvmlite": _version("llvmlite"), "git_commit": _git_commit(),
-        "platform": platform.platform(), "cpu_model": _cpu_model(), "cpu_count": os.cpu_count(),
+        "platform": platform.platform(), "cpu_model": cpu_model(), "cpu_count": os.cpu_count(),
         "usable_cpus": usable_cpus()[0],
         "jit_flags": JIT_FLAGS, "parallel_jit_flags": PARALLEL_FLAGS, "kernel_cache_tag": cache_tag(),
         "plugins": provenance(),
@@ -255,7 +246,7 @@ def outcome(result: dict, returncode: int | None, stderr: str, threads: int, thr
     """A finished trial as executors hand it to the sweep: plain, picklable data."""
     return {"result": result, "returncode": returncode, "stderr": stderr[-4000:],
             "threads": threads, "threads_why": threads_why, "host": socket.gethostname(),
-            "machine": f"{_cpu_model()} ({os.cpu_count()} CPUs, {platform.system()} {platform.machine()})",
+            "machine": f"{cpu_model()} ({os.cpu_count()} CPUs, {platform.system()} {platform.machine()})",
             "numba_cache": cache_note, "state": state}
 
 

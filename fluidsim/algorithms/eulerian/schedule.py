@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ...cpus import cpu_model
+
 CANDIDATES = ("plain", "wavefront")
 """The schedules that give the plain loop's bits (their tunings will join them here)."""
 
@@ -34,18 +36,6 @@ def wisdom_path() -> Path:
     from ...kernels.flags import cache_root
 
     return Path(os.environ.get("FLUIDSIM_WISDOM") or cache_root().parent / "wisdom.json")
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    import platform
-
-    return platform.processor() or platform.machine()
 
 
 def runs_lexicographic(params, masked: bool) -> bool:
