@@ -1,7 +1,8 @@
 """``fluidsim render``: pictures of the fluid, as the essay's Figures 1-9 showed it.
 
 Grids: density as an image (speed where a scene carries no density) with velocity streamlines;
-the quadtree adds its leaves outlined (the essay's Figure 3). Particles: dots coloured by density.
+the quadtree adds its leaves outlined (the essay's Figure 3), those wide enough to see
+(``OUTLINE_MIN_PIXELS``), so that small leaves do not hide the field. Particles: dots coloured by density.
 Frames are PNG files and an animated GIF (matplotlib's Pillow writer; no external encoder).
 The solver runs here in this process, untimed: rendering never happens inside a timed frame.
 """
@@ -57,6 +58,18 @@ def _pyplot():
     return plt
 
 
+OUTLINE_MIN_PIXELS = 6.0
+"""A quadtree leaf narrower than this on the picture is not outlined: outlines a few pixels apart
+would cover the field they divide (a refined plume was all cyan)."""
+
+
+def outlined(leaves: np.ndarray, side: int, pixels_per_box: float, minimum: float = OUTLINE_MIN_PIXELS) -> np.ndarray:
+    """Which leaves (rows i0, i1, j0, j1 in finest cells) are outlined: those at least ``minimum``
+    pixels wide when the box is ``pixels_per_box`` pixels across."""
+    leaves = np.asarray(leaves)
+    return (leaves[:, 1] - leaves[:, 0]) / side * pixels_per_box >= minimum
+
+
 def draw(ax, algorithm: str, state: dict, extent: float, title: str) -> None:
     """One picture of ``state`` (as ``export()`` gives it) on ``ax``."""
     if FAMILY[algorithm] == "particles":
@@ -97,10 +110,14 @@ def draw(ax, algorithm: str, state: dict, extent: float, title: str) -> None:
         if "leaves" in state:
             from matplotlib.collections import LineCollection
 
-            i0, i1, j0, j1 = (state["leaves"][:, k] / side for k in range(4))
+            keep = outlined(state["leaves"], side, ax.get_window_extent().width)
+            i0, i1, j0, j1 = (state["leaves"][keep, k] / side for k in range(4))
             segments = np.stack([np.stack([np.c_[i0, j0], np.c_[i1, j0]], 1), np.stack([np.c_[i1, j0], np.c_[i1, j1]], 1),
                                  np.stack([np.c_[i1, j1], np.c_[i0, j1]], 1), np.stack([np.c_[i0, j1], np.c_[i0, j0]], 1)])
             ax.add_collection(LineCollection(segments.reshape(-1, 2, 2), colors="cyan", linewidths=0.3, alpha=0.7))
+            if not keep.all():  # where leaves are small the field itself is the picture
+                ax.text(0.01, 0.01, f"leaves under {OUTLINE_MIN_PIXELS:g} px not outlined ({int((~keep).sum())} of "
+                        f"{len(keep)})", transform=ax.transAxes, fontsize=6, color="cyan", alpha=0.9)
         ax.set(xlim=(0, 1), ylim=(0, 1), xlabel="x (box lengths)", ylabel="y (box lengths)")
     ax.set_aspect("equal")
     ax.set_title(title, fontsize=9)

@@ -34,3 +34,44 @@ def test_render_refuses_bad_frames_in_one_line(tmp_path):
         result = runner.invoke(app, ["render", str(path), "--frames", frames, "--out", str(tmp_path / "r")])
         assert result.exit_code == 2 and "--frames" in result.output and len(result.output.strip().splitlines()) == 1
     assert not (tmp_path / "r").exists()
+
+
+def test_only_leaves_wide_enough_to_see_are_outlined():
+    import numpy as np
+
+    from fluidsim.render import OUTLINE_MIN_PIXELS, outlined
+
+    side, pixels = 256, 400.0  # a cell is 1.56 px: a leaf of 4 cells 6.25 px
+    leaves = np.array([[0, 1, 0, 1], [0, 2, 0, 2], [0, 4, 0, 4], [0, 128, 0, 128]])
+    assert outlined(leaves, side, pixels).tolist() == [False, False, True, True]
+    assert outlined(leaves, side, pixels, minimum=2 * OUTLINE_MIN_PIXELS).tolist() == [False, False, False, True]
+
+
+def test_a_refined_tree_does_not_hide_the_field_under_its_outlines(tmp_path):
+    """A plume refined to 256^2: the picture with outlines differs from the field alone in under a
+    tenth of its pixels (every leaf outlined covered the refined plume)."""
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    from fluidsim.config import validate
+    from fluidsim.render import _pyplot, draw
+    from fluidsim.runner.frames import build_solver
+
+    cfg = validate({"name": "r", "algorithm": "quadtree", "scene": "plume", "n": 256 * 256, "frames": 1, "dt": 0.05,
+                    "solver": {"criterion": "activity", "start": "full", "adapt": False}})
+    state = build_solver(cfg, threads=1).export()
+    assert len(state["leaves"]) == 256 * 256  # every leaf a finest cell
+    plt = _pyplot()
+
+    def picture(with_leaves):
+        fig, ax = plt.subplots(figsize=(5.2, 4.4), dpi=100, layout="constrained")
+        draw(ax, "quadtree", state if with_leaves else {k: v for k, v in state.items() if k != "leaves"}, 1.0, "t")
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png")
+        plt.close(fig)
+        return np.asarray(Image.open(buffer).convert("RGB"), dtype=float)
+
+    changed = np.any(np.abs(picture(True) - picture(False)) > 8, axis=-1)
+    assert changed.mean() < 0.1
