@@ -2,6 +2,7 @@
 os.cpu_count() (a 4-CPU job on a 64-core node must not start 64 numba threads). No numba here."""
 from __future__ import annotations
 
+import functools
 import math
 import os
 from pathlib import Path
@@ -48,11 +49,10 @@ def resolve_threads(threads, slots: int = 1) -> tuple[int, str]:
     return share, f"auto: {why}" + (f", shared by {slots} trials at once" if slots > 1 else "")
 
 
+@functools.lru_cache(maxsize=1)
 def cpu_model() -> str:
     """The CPU's model name as /proc/cpuinfo gives it (else the platform's processor or machine):
     the name figures and the schedule's wisdom are kept under."""
-    from pathlib import Path
-
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.lower().startswith("model name"):

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .diskfull import DiskFull, full_as, is_full
+from .diskfull import full_as
 
 SCHEMA_VERSION = 1
 
@@ -50,43 +50,41 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` so that readers see the old file or the new one, never a part."""
     path = Path(path)
     tmp = None
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException as exc:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
-        if isinstance(exc, OSError) and not isinstance(exc, DiskFull) and is_full(exc):
-            raise DiskFull(path, exc.errno) from exc
-        raise
+    with full_as(path):
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+            with os.fdopen(fd, "wb") as handle:
+                handle.write(data)
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            if tmp is not None and os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
 
 
 def append_bytes(path: Path, data: bytes) -> None:
     """Append ``data`` to the file at ``path`` (flushed to the disk); a write that fails is cut
     back to the size the file had, so the file never ends in part of ``data``."""
-    fd = os.open(path, os.O_WRONLY | os.O_APPEND)
-    try:
-        size = os.fstat(fd).st_size
+    with full_as(path):
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND)
         try:
-            view = memoryview(data)
-            while view:
-                view = view[os.write(fd, view):]
-            os.fsync(fd)
-        except BaseException as exc:
+            size = os.fstat(fd).st_size
             try:
-                os.ftruncate(fd, size)
-            except OSError:
-                pass
-            if isinstance(exc, OSError) and is_full(exc):
-                raise DiskFull(path, exc.errno) from exc
-            raise
-    finally:
-        os.close(fd)
+                view = memoryview(data)
+                while view:
+                    view = view[os.write(fd, view):]
+                os.fsync(fd)
+            except BaseException:
+                try:
+                    os.ftruncate(fd, size)
+                except OSError:
+                    pass
+                raise
+        finally:
+            os.close(fd)
 
 
 def atomic_write_text(path: Path, text: str) -> None:
@@ -188,9 +186,9 @@ class ResultsFolder:
         self._meta_text: str | None = None
         self._loaded = False  # a reader loads the files on its first read; a writer holds its rows
         self.problems: list[str] = []
+        """What could not be read (a line each: file, line, why), for the caller to say."""
         self.cleared: list[str] = []
         """Leftover temporaries ``resume`` removed (paths relative to the folder)."""
-        """What could not be read (a line each: file, line, why), for the caller to say."""
 
     @classmethod
     def resume(cls, path: str | Path) -> "ResultsFolder":

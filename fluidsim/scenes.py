@@ -287,13 +287,20 @@ def _taylor_green_metrics(state: dict, time: float, params: TaylorGreenParams, s
     positions (particles)."""
     from .metrics import taylor_green_error
 
+    return _velocity_against(state, solver, lambda u, v, x, y, nu: taylor_green_error(u, v, x, y, time, nu,
+                                                                                      params.speed))
+
+
+def _velocity_against(state: dict, solver: BaseModel, error) -> dict:
+    """``error(u, v, x, y, nu)`` of an exact solution of viscosity nu = solver.viscosity, at the
+    particles' positions or the grid's cell centres; nothing where the viscosity is auto."""
     nu = _viscosity(solver)
     if nu is None:
         return {}
     if "x" in state:
-        return taylor_green_error(state["vx"], state["vy"], state["x"], state["y"], time, nu, params.speed)
+        return error(state["vx"], state["vy"], state["x"], state["y"], nu)
     X, Y = _cell_centres(state["u"].shape[0])
-    return taylor_green_error(state["u"], state["v"], X, Y, time, nu, params.speed)
+    return error(state["u"], state["v"], X, Y, nu)
 
 
 class TaylorVortexParams(StrictModel):
@@ -353,14 +360,8 @@ def _taylor_vortex_metrics(state: dict, time: float, params: TaylorVortexParams,
     (grids) or particle positions (particles)."""
     from .metrics import taylor_vortex_error
 
-    nu = _viscosity(solver)
-    if nu is None:
-        return {}
-    if "x" in state:
-        return taylor_vortex_error(state["vx"], state["vy"], state["x"], state["y"], time, nu, params.speed,
-                                   params.core_radius)
-    X, Y = _cell_centres(state["u"].shape[0])
-    return taylor_vortex_error(state["u"], state["v"], X, Y, time, nu, params.speed, params.core_radius)
+    return _velocity_against(state, solver, lambda u, v, x, y, nu: taylor_vortex_error(
+        u, v, x, y, time, nu, params.speed, params.core_radius))
 
 
 def _collide_grid(params: CollideGridParams, n: int, rng: np.random.Generator) -> dict:

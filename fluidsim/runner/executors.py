@@ -36,12 +36,16 @@ class LocalExecutor:
         from .run import trial_task
 
         if self.workers is not None:
-            from .pool import WorkerPool
-
             import tempfile
 
+            from .pool import WorkerPool
+
             self.pool = WorkerPool(self.workers, restart=self.restart, vtk_dir=self.vtk_dir)
-            yield from self.pool.run(todo, want_state, on_frame, scratch or tempfile.mkdtemp(prefix="fluidsim-"))
+            if scratch is not None:
+                yield from self.pool.run(todo, want_state, on_frame, scratch)
+                return
+            with tempfile.TemporaryDirectory(prefix="fluidsim-") as own:  # no results folder: the system's
+                yield from self.pool.run(todo, want_state, on_frame, own)
             return
         for config, trial in todo:
             outcome = trial_task(config.model_dump(mode="json"), trial, want_state,
@@ -114,8 +118,10 @@ class DaskExecutor:
                 try:
                     outcome = future.result()
                 except Exception as exc:  # the task itself failed (worker lost, ...): record, go on
-                    if isinstance(exc, DiskFull) or is_full(exc):  # but a full disk stops the sweep
-                        raise exc if isinstance(exc, DiskFull) else DiskFull(full_path(exc, str(exc))) from exc
+                    if isinstance(exc, DiskFull):  # but a full disk stops the sweep
+                        raise
+                    if is_full(exc):
+                        raise DiskFull(full_path(exc, str(exc))) from exc
                     outcome = {"result": {"frames": [], "stages": [],
                                           "status": f"error: dask task failed: {type(exc).__name__}: {exc}"},
                                "returncode": -1, "stderr": "", "threads": 0, "host": "", "numba_cache": "",

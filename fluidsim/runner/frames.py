@@ -44,7 +44,6 @@ def warm_up(config: RunConfig, threads: int) -> None:
     Kernel signatures depend on dtypes only, never on n, so 16 parcels compile them all.
     """
     solver = build_solver(config, threads, n=16)
-    solver.prepare(config.dt)
     solver.exercise()
     solver.step(config.dt)
     solver.diagnostics()

@@ -42,19 +42,20 @@ class _Process:
     proc: subprocess.Popen
     key: tuple
     log: Path
-    cache_dir: str | None
     remove: str | None  # a folder to remove when the process ends (its fresh numba cache)
     reused: bool
     fd: int  # the read end of the process's protocol pipe (worker.PROTOCOL_ENV)
     buffer: bytes = b""
 
-    def stop(self, kill: bool = False) -> None:
+    def end(self, kill: bool = False) -> int:
+        """End the process (killed, or at the end of its input: a served worker then exits, a
+        one-trial one already has) and return its exit code; its log and folders stay."""
         if self.proc.poll() is None:
             try:
                 if kill:
                     self.proc.kill()
                 else:
-                    self.proc.stdin.close()  # a served worker ends at the end of its input
+                    self.proc.stdin.close()
             except OSError:
                 pass
             try:
@@ -62,6 +63,11 @@ class _Process:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()
+        return self.proc.returncode
+
+    def stop(self, kill: bool = False) -> None:
+        """End the process and remove what it leaves: its pipes, its fresh cache, its log."""
+        self.end(kill)
         try:
             self.proc.stdin.close()
         except OSError:
@@ -109,12 +115,11 @@ class WorkerPool:
 
     # -- starting --------------------------------------------------------------------------
     def _spawn(self, key: tuple, jit: str, threads: int, cache_dir, remove, scratch: Path, reused: bool) -> _Process:
+        from ..diskfull import full_as
         from .run import trial_environment
         from .worker import PROTOCOL_ENV
 
         log = scratch / f"worker-{uuid.uuid4().hex[:12]}.log"
-        from ..diskfull import full_as
-
         read, write = os.pipe()
         try:
             env = trial_environment(jit, threads, cache_dir)
@@ -129,7 +134,7 @@ class WorkerPool:
         finally:
             os.close(write)
         self.started["reused" if reused else "fresh"] += 1
-        return _Process(proc, key, log, str(cache_dir) if cache_dir else None, remove, reused, read)
+        return _Process(proc, key, log, remove, reused, read)
 
     def _start(self, slot: int, config, trial: int, want_state: bool, scratch: Path) -> None:
         from ..cpus import resolve_threads
@@ -187,14 +192,8 @@ class WorkerPool:
 
         running = self._running.pop(slot)
         process = running.process
-        if ended and process.proc.poll() is None:
-            process.proc.kill()
-        if ended or not process.reused:
-            try:
-                process.proc.wait(timeout=5)  # a one-trial process ends once it has said done
-            except subprocess.TimeoutExpired:
-                process.proc.kill()
-                process.proc.wait()
+        if ended or not process.reused:  # killed, or a one-trial process ending once it said done
+            process.end(kill=bool(ended))
         stderr = ""
         try:
             with open(process.log, "rb") as log:

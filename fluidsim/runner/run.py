@@ -175,6 +175,15 @@ def _kernel_key(config: RunConfig) -> str:
     return json.dumps(data, sort_keys=True)
 
 
+def _prime(config: RunConfig, threads: int, cache_dir: Path, scratch: str | Path | None = None) -> str:
+    """Prime ``cache_dir`` with ``config``'s kernels (prime_cache) and, where that went ok, mark
+    its kernel set primed for this process; returns the priming's status."""
+    status = prime_cache(config, threads, cache_dir, scratch).result.get("status", "error: no status")
+    if status == "ok":
+        _PRIMED.add((str(cache_dir), _kernel_key(config)))
+    return status
+
+
 def kernel_sets(points) -> list[RunConfig]:
     """One config per set of kernels ``points`` compile (``_kernel_key``), JIT-off points left out."""
     found: dict[str, RunConfig] = {}
@@ -207,10 +216,7 @@ def warm_cache(points, progress: bool = False, console=None) -> list[dict]:
         for config in sets:
             bar.update(task, description=f"warmup: {config.name}")
             start = time.perf_counter()
-            done = prime_cache(config, resolve_threads(config.threads)[0], cache_dir)
-            status = done.result.get("status", "error: no status")
-            if status == "ok":
-                _PRIMED.add((str(cache_dir), _kernel_key(config)))
+            status = _prime(config, resolve_threads(config.threads)[0], cache_dir)
             rows.append({"config": config.name, "algorithm": config.algorithm, "seconds": time.perf_counter() - start,
                          "status": status, "cache": str(cache_dir)})
             bar.advance(task)
@@ -230,8 +236,8 @@ def trial_setup(config: RunConfig, slots: int = 1, scratch: str | Path | None = 
         cache_dir = persistent_cache_dir()
         cache_dir.mkdir(parents=True, exist_ok=True)
         key = (str(cache_dir), _kernel_key(config))
-        if key not in _PRIMED and prime_cache(config, threads, cache_dir, scratch).result.get("status") == "ok":
-            _PRIMED.add(key)
+        if key not in _PRIMED:
+            _prime(config, threads, cache_dir, scratch)
         cache_note = f"primed ({cache_dir})" if key in _PRIMED else "priming failed"
     elif config.jit == "off":
         cache_dir = None

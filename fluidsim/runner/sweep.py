@@ -142,9 +142,8 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
     except KeyboardInterrupt:
         meta["status"] = f"interrupted after {len(folder.finished_trials())} of {len(plan)} trials"
         raise
-    except DiskFull as exc:
+    except DiskFull as exc:  # the API names the folder to resume (api.run, api.sweep)
         meta["status"] = f"stopped after {len(folder.finished_trials())} of {len(plan)} trials: {exc}"
-        exc.folder = str(out_dir)
         raise
     finally:
         executor.close()

@@ -124,11 +124,9 @@ def run_one(spec_path: Path, out_path: Path, fresh: bool) -> bool:
     result.fresh_process, result.peak_rss_scope = fresh, scope
     try:
         atomic_write_text(out_path, json.dumps(asdict(result)))
-    except OSError as exc:
+    except OSError as exc:  # atomic_write_text's DiskFull names out_path
         if is_full(exc):
-            from ..diskfull import full_line
-
-            _say(full_line(exc, str(out_path)))
+            _say(_full_said(exc))
             return False
         raise
     return True

@@ -18,6 +18,7 @@ run (red-black ordering without obstacles) choose nothing.
 """
 from __future__ import annotations
 
+import functools
 import json
 import os
 from pathlib import Path
@@ -28,8 +29,6 @@ from ...cpus import cpu_model
 
 CANDIDATES = ("plain", "wavefront")
 """The schedules that give the plain loop's bits (their tunings will join them here)."""
-
-ROUNDS = 5
 
 
 def wisdom_path() -> Path:
@@ -43,11 +42,17 @@ def runs_lexicographic(params, masked: bool) -> bool:
     return masked or params.ordering == "lexicographic"
 
 
-def key(side: int, dtype, boundary: str, threads: int) -> str:
+@functools.lru_cache(maxsize=1)
+def _kernels_tag() -> str:
+    """The kernels' cache tag, hashed once per process (every solver's key reads it)."""
     from ...kernels.flags import cache_tag
 
+    return cache_tag()
+
+
+def key(side: int, dtype, boundary: str, threads: int) -> str:
     return json.dumps({"cpu": cpu_model(), "side": int(side), "dtype": np.dtype(dtype).name, "boundary": boundary,
-                       "threads": int(threads), "kernels": cache_tag()}, sort_keys=True)
+                       "threads": int(threads), "kernels": _kernels_tag()}, sort_keys=True)
 
 
 def read_wisdom(path: Path | None = None) -> dict:

@@ -104,8 +104,8 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         from . import schedule
 
         self._choices, self._probe = {}, None
-        if not schedule.runs_lexicographic(params, mask is not None):
-            return params if params.schedule != "auto" else params.model_copy(update={"schedule": "wavefront"})
+        if not schedule.runs_lexicographic(params, mask is not None):  # red-black reads no schedule
+            return params
         boundary = "obstacles" if mask is not None else "periodic" if requires.periodic else "walls"
         entry_key = schedule.key(side, dtype, boundary, threads)
         chosen, self._choices = schedule.lookup(params, entry_key)
