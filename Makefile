@@ -8,7 +8,7 @@ RUN_STAMP := $(VENV)/.installed-run
 CC     ?= cc
 RUN_DIR ?= results/runs/essay-$(shell date +%Y%m%d-%H%M%S)
 
-.PHONY: install run test test-fast bench clean
+.PHONY: install run test test-fast bench stability clean
 
 ## `make run` installs what a run needs; `make test` adds the test tools and the optional extras.
 $(RUN_STAMP): pyproject.toml
@@ -49,6 +49,11 @@ test-fast: $(STAMP)
 ## Benchmarks: the C baselines are compiled with the system cc, then measured side by side.
 bench: $(RUN_STAMP)
 	$(PY) benchmarks/run.py --cc '$(CC)'
+
+## SPH's stability region on the dam break (about 7 minutes on 2 cores): results/stability/report.md.
+STABILITY_DIR ?= results/stability-$(shell date +%Y%m%d-%H%M%S)
+stability: $(RUN_STAMP)
+	$(VENV)/bin/fluidsim stability --out $(STABILITY_DIR) --workers 2
 
 clean:
 	rm -rf $(VENV) benchmarks/c/build .pytest_cache examples/*/build examples/*/*.egg-info

@@ -1,14 +1,17 @@
-"""Issue 15's targets on the dam break (a column twice as tall as wide, 0.25 x 0.5 of the box)
-against Martin & Moyce (1952), for both SPH formulations at their default settings:
+"""Issue 28's targets on the dam break (a column twice as tall as wide, 0.25 x 0.5 of the box),
+validated as the field validates it, for both SPH formulations at their default settings:
 
-1. the surge front within 5% of Martin & Moyce's (the larger column) at every frame with
-   1 <= T <= 3, at 40 and at 80 particles across, and an error that falls from 20 to 40 to 80
-   across; the smaller column's figure beside it (the spread of the experiment);
+1. the surge front within 5% of Martin & Moyce's (1952, the larger column) gate-corrected front
+   (their data read at the simulation's T + 0.175, Lethe's correction) at every frame with
+   1 <= T <= 3, at 40 and at 80 particles across, within 3% at 160 across, and a largest error
+   that falls 20 -> 40 -> 80 -> 160; the raw comparison, their smaller column and Koshizuka & Oka
+   (1996, raw) beside it;
 2. no particle above 1.1 x the initial column height while 1 <= T <= 3;
-3. wcsph's frame at 16384 particles within 1.5x of Mueller's: the user's frame (dt = 5 ms,
-   substeps: auto, as configs/dam-break.yaml) and one step at the same dt, each the median of
-   rounds that alternate the formulations in fresh processes, the ratio the median of the
-   rounds' ratios.
+3. the default's (WCSPH's) frame within 1.3x Mueller's (the default before issue 28) at the same
+   particle count: dt = 4 ms frames with substeps: auto (as the accuracy runs and
+   configs/trade-sph.yaml) from the release, the two formulations' frames interleaved in one
+   process (this VM's speed drifts by tens of % between fresh-process rounds), the ratio the
+   median of the frame pairs' ratios.
 
 The accuracy runs are in this process (85 frames of 4 ms: T <= 3.01), kernels compiled first on
 a small copy. Writes benchmarks/out/dam_break.{csv,md}.
@@ -19,13 +22,16 @@ import math
 import statistics
 import time
 
-from common import OUT, fluidsim_trial, markdown_table, write_tables
+from common import OUT, markdown_table, write_tables
 
-ACROSS = (20, 40, 80)
+ACROSS = (20, 40, 80, 160)
 FRAMES, DT = 85, 0.004
 FORMULATIONS = ("mueller", "wcsph")
-SPEED_N = 16384
-ROUNDS = 3
+DEFAULT = "wcsph"
+SPEED_ACROSS = (40, 80)
+SPEED_FRAMES = 40
+COMPARISONS = ("martin_moyce_corrected_max", "martin_moyce_raw_max", "martin_moyce_small_corrected_max",
+               "koshizuka_oka_raw_max", "martin_moyce_corrected_rms")
 
 
 def accuracy(formulation: str, across: int) -> dict:
@@ -47,14 +53,34 @@ def accuracy(formulation: str, across: int) -> dict:
         substeps.append(solver.last_substeps)
         rows.append(metric(solver.export(), frame * DT, params, solver_params))
     summary = trial_summary(rows)
+    worst = max((r for r in rows if 1.0 <= r["surge_T"] <= 3.0), key=lambda r: abs(r["martin_moyce_corrected_error"]))
     return {"formulation": formulation, "across": across, "n": cfg.n, "median_ms": statistics.median(times[1:]),
-            "substeps": statistics.median(substeps), **summary, "finite": solver.is_finite()}
+            "substeps": statistics.median(substeps), **summary, "worst_at_T": worst["surge_T"],
+            "worst_signed": worst["martin_moyce_corrected_error"], "finite": solver.is_finite()}
 
 
-def speed(formulation: str, substeps, dt: float, frames: int) -> float:
-    config = {"name": "speed", "algorithm": "sph-grid", "scene": "dam_break", "n": SPEED_N, "frames": frames,
-              "dt": dt, "seed": 0, "threads": 1, "solver": {"formulation": formulation, "substeps": substeps}}
-    return fluidsim_trial(config, "cold")["steady_median_ms"]
+def speed(n: int, frames: int = SPEED_FRAMES) -> dict:
+    """Both formulations' frames at n particles, interleaved frame by frame in this process (both
+    compiled first), so that the machine's drift falls on both alike: the medians and the median
+    of the frame pairs' ratios."""
+    from fluidsim.config import validate
+    from fluidsim.runner.frames import build_solver
+
+    solvers = {}
+    for formulation in FORMULATIONS:
+        cfg = validate({"name": "speed", "algorithm": "sph-grid", "scene": "dam_break", "n": n, "dt": DT, "threads": 1,
+                        "solver": {"formulation": formulation, "substeps": "auto"}})
+        solvers[formulation] = build_solver(cfg, threads=1)
+    times = {f: [] for f in FORMULATIONS}
+    for frame in range(frames + 1):
+        for formulation in (FORMULATIONS if frame % 2 == 0 else FORMULATIONS[::-1]):
+            start = time.perf_counter()
+            solvers[formulation].step(DT)
+            times[formulation].append((time.perf_counter() - start) * 1e3)
+    mueller, wcsph = times["mueller"][1:], times["wcsph"][1:]  # frame 1 apart
+    return {"mueller_ms": statistics.median(mueller), "wcsph_ms": statistics.median(wcsph),
+            "ratio": statistics.median(w / m for w, m in zip(wcsph, mueller)),
+            "substeps": f"{solvers['mueller'].last_substeps}/{solvers['wcsph'].last_substeps}"}
 
 
 def main(cc: str = "cc") -> dict:
@@ -67,36 +93,36 @@ def main(cc: str = "cc") -> dict:
             rows.append(accuracy(formulation, across))
             print(rows[-1], flush=True)
     speeds = []
-    for label, substeps, dt, frames in (("frame: dt 5 ms, substeps auto", "auto", 0.005, 8),
-                                        ("one step, dt = 50 us (below both bounds)", 1, 5e-5, 30)):
-        rounds = []
-        for _ in range(ROUNDS):
-            rounds.append({f: speed(f, substeps, dt, frames) for f in FORMULATIONS})
-        speeds.append({"case": label, "n": SPEED_N,
-                       "mueller_ms": statistics.median(r["mueller"] for r in rounds),
-                       "wcsph_ms": statistics.median(r["wcsph"] for r in rounds),
-                       "ratio": statistics.median(r["wcsph"] / r["mueller"] for r in rounds)})
+    for across in SPEED_ACROSS:
+        n = 2 * across * across
+        speeds.append({"case": f"dam break, {across} across, dt 4 ms, substeps auto, {SPEED_FRAMES} frames", "n": n,
+                       **speed(n)})
         print(speeds[-1], flush=True)
     notes = []
     for formulation in FORMULATIONS:
         mine = {row["across"]: row for row in rows if row["formulation"] == formulation}
-        worst = {a: mine[a].get("martin_moyce_max", math.nan) for a in ACROSS}
+        worst = {a: mine[a].get("martin_moyce_corrected_max", math.nan) for a in ACROSS}
+        raw = {a: mine[a].get("martin_moyce_raw_max", math.nan) for a in ACROSS}
         met = all(worst[a] <= 0.05 for a in (40, 80))
-        falls = worst[20] > worst[40] > worst[80]
+        fine = worst[160] <= 0.03
+        falls = all(worst[a] > worst[b] for a, b in zip(ACROSS, ACROSS[1:]))
         height = max(mine[a].get("max_height_ratio", math.nan) for a in ACROSS)
-        notes.append(f"{formulation}: largest |error| over 1 <= T <= 3 at 20/40/80 across "
+        notes.append(f"{formulation}{' (default)' if formulation == DEFAULT else ''}: largest |error| against the "
+                     "corrected front over 1 <= T <= 3 at " + "/".join(str(a) for a in ACROSS) + " across "
                      + "/".join(f"{worst[a]:.1%}" for a in ACROSS)
-                     + f" (target <= 5% at 40 and 80: {'met' if met else 'missed'}; falls with resolution: "
-                     + f"{'yes' if falls else 'no'}); highest particle {height:.2f} x the column "
-                     + f"(target <= 1.1: {'met' if height <= 1.1 else 'missed'})")
-    frame = speeds[0]["ratio"]
-    notes.append(f"wcsph / mueller frame at {SPEED_N}: {frame:.2f}x (target <= 1.5x: {'met' if frame <= 1.5 else 'missed'});"
-                 f" one step at the same dt: {speeds[1]['ratio']:.2f}x")
-    columns = ["formulation", "across", "n", "median_ms", "substeps", "martin_moyce_max", "martin_moyce_small_max",
-               "martin_moyce_rms", "max_height_ratio"]
-    text = "\n\n".join(["### Dam break against Martin & Moyce (1952), 1 <= T <= 3", markdown_table(rows, columns),
+                     + f" (<= 5% at 40 and 80: {'met' if met else 'missed'}; <= 3% at 160: {'met' if fine else 'missed'}; "
+                     + f"falls with resolution: {'yes' if falls else 'no'}); raw "
+                     + "/".join(f"{raw[a]:.1%}" for a in ACROSS)
+                     + f"; highest particle {height:.2f} x the column (<= 1.1: {'met' if height <= 1.1 else 'missed'})")
+    for row in speeds:
+        notes.append(f"wcsph / mueller frame at {row['n']}: {row['ratio']:.2f}x (<= 1.3x: "
+                     f"{'met' if row['ratio'] <= 1.3 else 'missed'})")
+    columns = ["formulation", "across", "n", "median_ms", "substeps", *COMPARISONS, "worst_at_T", "worst_signed",
+               "max_height_ratio"]
+    text = "\n\n".join(["### Dam break against Martin & Moyce (1952), corrected (T + 0.175) and raw, and Koshizuka "
+                        "& Oka (1996), 1 <= T <= 3", markdown_table(rows, columns),
                         "### WCSPH's frame against Mueller's, dam break, 1 thread",
-                        markdown_table(speeds, ["case", "n", "mueller_ms", "wcsph_ms", "ratio"]),
+                        markdown_table(speeds, ["case", "n", "mueller_ms", "wcsph_ms", "ratio", "substeps"]),
                         "\n".join(f"- {line}" for line in notes)])
     write_tables({"dam_break": rows, "dam_break-speed": speeds})
     (OUT / "dam_break.md").write_text(text + "\n")

@@ -192,6 +192,49 @@ def warmup(
 
 
 @app.command()
+def stability(
+    out: Annotated[Path, typer.Option("--out", help="Results folder, new or empty.")] = Path("results/stability"),
+    formulation: Annotated[Optional[list[str]], typer.Option(
+        "--formulation", help="SPH formulation(s) to measure (repeatable; default: mueller and wcsph).")] = None,
+    across: Annotated[Optional[list[int]], typer.Option(
+        "--across", help="Particles across the dam break's column (repeatable; default: 20, 40, 80).")] = None,
+    sound: Annotated[Optional[list[float]], typer.Option(
+        "--sound", help="c0 over the reference speed sqrt(2 g H) (repeatable; default: 5, 10, 20, 40; 10 is "
+                        "stiffness: auto).")] = None,
+    until: Annotated[float, typer.Option("--until", help="Run each test to T = t sqrt(2 g / a) = UNTIL.")] = 2.0,
+    ratio: Annotated[float, typer.Option("--ratio", help="Bisect until the stable and unstable dt are this close.")] = 1.05,
+    workers: Annotated[int, typer.Option("--workers", help="Points measured at once, each in its own process "
+                                                           "(one thread).")] = 2,
+    progress: Progress = True,
+) -> None:
+    """Measure each SPH formulation's stability region on the dam break, beside substeps: auto's bound.
+
+    Per formulation, resolution and stiffness: the largest stable dt (one step a frame) by
+    bisection, the bound substeps: auto uses (acoustic CFL, force, viscous) and the largest step
+    auto takes; unstable is a non-finite value, a particle outside the box, or a particle
+    compressed more than 50% above rest. Writes stability.csv, stability.png/svg, meta.json and
+    report.md (last) to --out.
+    """
+    from . import stability as study
+    from .diskfull import DiskFull
+    from .strict import ConfigError
+
+    err, stdout = _consoles()
+    try:
+        paths = study.run_study(out, formulation or study.FORMULATIONS, across or study.ACROSS, sound or study.SOUND,
+                                workers=workers, until=until, ratio=ratio, progress=progress, console=err)
+    except ConfigError as exc:
+        _fail(str(exc))
+    except DiskFull as exc:
+        _stopped(exc)
+    report = paths[-1].read_text()
+    for line in report.splitlines():
+        if line.startswith("- "):
+            typer.echo(line[2:])
+    typer.echo(f"wrote {paths[-1]}")
+
+
+@app.command()
 def scenes(
     name: Annotated[Optional[str], typer.Argument(help="Show one scene (default: all).", show_default=False)] = None,
 ) -> None:

@@ -237,20 +237,40 @@ def particle_reference_error(state: dict[str, np.ndarray], reference: dict[str, 
     return out
 
 
-MARTIN_MOYCE_COLUMNS = {"2.25in": "martin_moyce1952.csv", "1.125in": "martin_moyce1952_small.csv"}
-"""Martin & Moyce's two columns twice as tall as wide, by width a: the larger (the reference every
-dam-break error is read against) and the smaller, whose front runs 1-4% ahead of it at the
-same T (the spread of the experiment, reported beside the error)."""
+SURGE_DATA = {"martin_moyce": "martin_moyce1952.csv", "martin_moyce_small": "martin_moyce1952_small.csv",
+              "koshizuka_oka": "koshizuka_oka1996.csv"}
+"""The shipped surge-front datasets, by the name their metrics carry: Martin & Moyce's (1952) two
+columns twice as tall as wide, the larger (a = 2.25 in, the reference every dam-break target is
+read against) and the smaller (a = 1.125 in, whose front runs 1-4% ahead of the larger's: the
+spread of one experiment), and Koshizuka & Oka's (1996) column of the same shape (5-7% above
+Martin & Moyce at T ~ 1.15, 3-6% below at T ~ 2.3: the spread between experiments)."""
+
+GATE_CORRECTED = ("martin_moyce", "martin_moyce_small")
+"""The datasets read with the gate correction (the scene's ``gate_shift``): Martin & Moyce's gate
+took a finite time to clear the column, so their raw front lags an instantaneous release, and
+validation suites read their curve at the simulation's T + 0.175 (Lethe's dam-break example).
+Koshizuka & Oka's curve starts at its own release (T = 0, Z = 1); no correction of it is
+published, so it is compared raw only."""
+
+GATE_SHIFT = 0.175
+"""The default gate correction in T = t sqrt(2 g / a) (chaos-polymtl/lethe,
+examples/multiphysics/dam-break/dam-break-2d.py)."""
 
 
 @functools.lru_cache(maxsize=None)
-def martin_moyce(column: str = "2.25in") -> tuple[np.ndarray, np.ndarray]:
-    """(T, Z) of Martin & Moyce's (1952) surge front, column height twice its width a; read once
-    per process (every dam-break frame reads it), as read-only arrays."""
-    with resources.files("fluidsim.data").joinpath(MARTIN_MOYCE_COLUMNS[column]).open() as handle:
+def surge_data(name: str = "martin_moyce") -> tuple[np.ndarray, np.ndarray]:
+    """(T, Z) of a shipped surge-front dataset (SURGE_DATA); read once per process (every
+    dam-break frame reads it), as read-only arrays."""
+    with resources.files("fluidsim.data").joinpath(SURGE_DATA[name]).open() as handle:
         data = np.loadtxt((line for line in handle if not line.startswith("#")), delimiter=",", skiprows=1)
     data.setflags(write=False)
     return data[:, 0], data[:, 1]
+
+
+def martin_moyce(column: str = "2.25in") -> tuple[np.ndarray, np.ndarray]:
+    """(T, Z) of Martin & Moyce's (1952) surge front, column height twice its width a: the
+    2.25 in column or the 1.125 in one."""
+    return surge_data({"2.25in": "martin_moyce", "1.125in": "martin_moyce_small"}[column])
 
 
 def surge_front(x: np.ndarray, h: float) -> float:
@@ -271,16 +291,28 @@ def _relative_to(T: float, Z: float, data: tuple[np.ndarray, np.ndarray]) -> flo
     return (Z - published) / published
 
 
+def surge_errors(T: float, Z: float, shift: float = GATE_SHIFT) -> dict[str, float]:
+    """Z's relative error against each dataset at the simulation's T: ``<data>_corrected_error``
+    reads a gate-corrected dataset at T + shift, ``<data>_raw_error`` every dataset at T; NaN
+    outside a dataset's range."""
+    out = {}
+    for name in SURGE_DATA:
+        if name in GATE_CORRECTED:
+            out[f"{name}_corrected_error"] = _relative_to(T + shift, Z, surge_data(name))
+        out[f"{name}_raw_error"] = _relative_to(T, Z, surge_data(name))
+    return out
+
+
 def dam_break_front(state: dict, time: float, width: float, gravity: float, h: float,
-                    height: float | None = None) -> dict[str, float]:
-    """Martin & Moyce's variables for a column of width ``width``: T = t sqrt(2 g / a), Z = front / a,
-    Z's relative error against their larger column at T (``martin_moyce_error``) and their
-    smaller one (``martin_moyce_small_error``), NaN outside the data's range; with the column's
-    initial ``height``, ``surge_height``: the highest particle over that height (spray included)."""
+                    height: float | None = None, shift: float = GATE_SHIFT) -> dict[str, float]:
+    """The dam break's surge front in Martin & Moyce's variables for a column of width ``width``:
+    T = t sqrt(2 g / a) (the simulation's own), Z = front / a, the ``gate_shift`` its corrected
+    errors used, and Z's errors against every dataset (surge_errors: corrected at T + shift, raw
+    at T); with the column's initial
+    ``height``, ``surge_height``: the highest particle over that height (spray included)."""
     T = float(time * np.sqrt(2.0 * gravity / width))
     Z = surge_front(state["x"], h) / width
-    out = {"surge_T": T, "surge_Z": Z, "martin_moyce_error": _relative_to(T, Z, martin_moyce("2.25in")),
-           "martin_moyce_small_error": _relative_to(T, Z, martin_moyce("1.125in"))}
+    out = {"surge_T": T, "surge_Z": Z, "gate_shift": float(shift), **surge_errors(T, Z, shift)}
     if height is not None:
         out["surge_height"] = float(np.max(state["y"])) / height
     return out
@@ -293,26 +325,31 @@ SURGE_START = 1.0
 """Pointwise bounds are read from T = 1 (issue 15's): before it the front has moved less than
 half a column width, and a relative error says little."""
 
+SURGE_ERRORS = tuple(f"{name}_{kind}" for name in SURGE_DATA for kind in ("corrected", "raw")
+                     if kind == "raw" or name in GATE_CORRECTED)
+"""The comparisons a dam-break frame records (``<comparison>_error``) and a trial sums up
+(``<comparison>_max``; ``<comparison>_rms`` for Martin & Moyce's larger column)."""
+
 
 def trial_summary(frames: list[dict]) -> dict[str, float]:
-    """Trial-level errors from a trial's frame rows where a dam break recorded them:
-    ``martin_moyce_rms``, the RMS of the surge front's relative error over the frames with
-    T <= SURGE_WINDOW; and, read pointwise over SURGE_START <= T <= SURGE_WINDOW (an RMS can hide
-    one bad frame), ``martin_moyce_max`` (the largest |error|, larger column),
-    ``martin_moyce_small_max`` (the same against the smaller column) and ``max_height_ratio``
-    (the highest particle over the column's initial height)."""
+    """Trial-level errors from a trial's frame rows where a dam break recorded them, over the
+    simulation's own T: for each comparison (SURGE_ERRORS), ``<comparison>_max``, the largest
+    |error| over SURGE_START <= T <= SURGE_WINDOW (read pointwise: an RMS can hide one bad frame);
+    ``martin_moyce_corrected_rms`` and ``martin_moyce_raw_rms``, the RMS over T <= SURGE_WINDOW;
+    and ``max_height_ratio`` (the highest particle over the column's initial height)."""
     def window(key, start):
         return [row[key] for row in frames if key in row and start <= row.get("surge_T", np.inf) <= SURGE_WINDOW
                 and np.isfinite(row[key])]
 
     out = {}
-    errors = window("martin_moyce_error", -np.inf)
-    if errors:
-        out["martin_moyce_rms"] = float(np.sqrt(np.mean(np.square(errors))))
-    for key, name in (("martin_moyce_error", "martin_moyce_max"), ("martin_moyce_small_error", "martin_moyce_small_max")):
-        values = window(key, SURGE_START)
+    for comparison in SURGE_ERRORS:
+        values = window(f"{comparison}_error", SURGE_START)
         if values:
-            out[name] = float(np.max(np.abs(values)))
+            out[f"{comparison}_max"] = float(np.max(np.abs(values)))
+    for comparison in ("martin_moyce_corrected", "martin_moyce_raw"):
+        errors = window(f"{comparison}_error", -np.inf)
+        if errors:
+            out[f"{comparison}_rms"] = float(np.sqrt(np.mean(np.square(errors))))
     heights = window("surge_height", SURGE_START)
     if heights:
         out["max_height_ratio"] = float(np.max(heights))

@@ -182,6 +182,10 @@ class DamBreakParams(StrictModel):
     h_over_spacing: FiniteFloat = Field(2.7, gt=0, description="support radius / particle spacing (~23 neighbours)")
     gravity: tuple[FiniteFloat, FiniteFloat] = Field((0.0, -9.81), description="body acceleration (m/s^2)")
     walls: bool = Field(True, description="reflecting walls at the box edges (false: open space)")
+    gate_shift: FiniteFloat = Field(
+        0.175, ge=0, description="the gate correction of the surge-front metrics, in T = t sqrt(2 g / a): Martin & "
+                                 "Moyce's data are read at the simulation's T + gate_shift (their gate took a finite "
+                                 "time to clear the column; 0.175 is Lethe's dam-break validation's); the raw comparison is recorded beside it")
 
     @model_validator(mode="after")
     def _check(self):
@@ -463,13 +467,14 @@ def _cavity_profiles(state: dict, params: CavityParams, solver: BaseModel) -> li
 
 
 def _dam_break_metrics(state: dict, time: float, params: "DamBreakParams", solver: BaseModel) -> dict:
-    """The surge front against Martin & Moyce (1952), whose columns were twice as tall as wide."""
+    """The surge front against Martin & Moyce (1952), gate-corrected and raw, and Koshizuka & Oka
+    (1996), whose columns were twice as tall as wide."""
     from .metrics import dam_break_front
 
     width = params.width * params.size
     spacing = math.sqrt(params.width * params.height * params.size ** 2 / len(state["x"]))
     return dam_break_front(state, time, width, math.hypot(*params.gravity), params.h_over_spacing * spacing,
-                           params.height * params.size)
+                           params.height * params.size, params.gate_shift)
 
 
 def _random_particles(params: RandomParticleParams, n: int, rng: np.random.Generator) -> dict:

@@ -12,6 +12,7 @@ import yaml
 from fluidsim.config import load_config, validate
 from fluidsim.runner.frames import build_solver
 from fluidsim.runner.plan import expand
+from fluidsim.strict import ConfigError
 from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -73,14 +74,14 @@ def test_the_essay_configs_give_the_fields_they_gave_before_the_defaults_changed
 def test_mueller_sph_moves_its_particles_as_it_did_before_the_formulations():
     """The essay's SPH (both searches, its random scene) and a dam break at default settings give
     the particles they gave before solver.formulation existed (tests/data/mueller_particles.npz,
-    written by the commit before it)."""
+    written by the commit before it); the dam break with Mueller's formulation named (its default
+    is WCSPH since issue 28)."""
     with np.load(ROOT / "tests" / "data" / "mueller_particles.npz") as before:
         for algorithm in ("sph-brute", "sph-grid"):
             for key, value in _essay_state(algorithm, 1024).items():
                 np.testing.assert_allclose(value, before[f"{algorithm}_{key}"], rtol=1e-12, atol=1e-14)
         cfg = validate({"name": "d", "algorithm": "sph-grid", "scene": "dam_break", "n": 800, "dt": 0.004,
-                        "solver": {"substeps": "auto"}})
-        assert cfg.solver["formulation"] == "mueller"
+                        "solver": {"substeps": "auto", "formulation": "mueller"}})
         solver = build_solver(cfg, threads=1)
         for _ in range(10):
             solver.step(cfg.dt)
@@ -95,8 +96,17 @@ def test_the_defaults_are_the_measured_ones():
     tree = validate({"name": "d", "algorithm": "quadtree", "n": 1024}).solver
     assert (tree["criterion"], tree["lookup"], tree["balance"]) == ("activity", "cell-map", True)
     assert (tree["density_tolerance"], tree["velocity_tolerance"]) == (1e-2, 1e-3)
-    # SPH: Mueller's formulation where there are walls and a free surface, WCSPH in a periodic box
-    assert validate({"name": "d", "algorithm": "sph-grid", "scene": "dam_break", "n": 800}).solver["formulation"] == "mueller"
+    # SPH: WCSPH behind walls with a free surface (issue 28) and in a periodic box; the essay's
+    # random scene keeps Mueller's; a knob of one formulation names it, or is refused
+    for scene in ("dam_break", "drop", "collide", "obstacle"):
+        assert validate({"name": "d", "algorithm": "sph-grid", "scene": scene, "n": 800}).solver["formulation"] == "wcsph"
+    assert validate({"name": "d", "algorithm": "sph-grid", "scene": "random", "n": 800}).solver["formulation"] == "mueller"
+    kept = validate({"name": "d", "algorithm": "sph-grid", "scene": "dam_break", "n": 800,
+                     "solver": {"formulation": "mueller", "wall_damping": 0.3}}).solver
+    assert (kept["formulation"], kept["wall_damping"]) == ("mueller", 0.3)
+    with pytest.raises(ConfigError, match="^solver.wall_damping: a knob of formulation mueller, and scene 'dam_break' "
+                                          "runs wcsph by default; set formulation: mueller"):
+        validate({"name": "d", "algorithm": "sph-grid", "scene": "dam_break", "n": 800, "solver": {"wall_damping": 0.3}})
     periodic = validate({"name": "d", "algorithm": "sph-grid", "scene": "taylor_green", "n": 1024}).solver
     assert (periodic["formulation"], periodic["shifting"], periodic["artificial_viscosity"]) == ("wcsph", "auto", "auto")
     # obstacles are modelled with lexicographic Gauss-Seidel: the defaults fall back, a setting is refused

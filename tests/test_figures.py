@@ -211,8 +211,9 @@ def test_shifting_past_the_default_falls_off_a_cliff():
 
 # -- the dam break against Martin & Moyce (1952), 1 <= T <= 3 (docs/config.md's SPH rows) ---------
 def dam_break_front_error(across: int, **solver) -> float:
-    """The largest |surge-front error| against Martin & Moyce's larger column over 1 <= T <= 3:
-    85 frames of 4 ms, substeps: auto (benchmarks/bench_dam_break.py's runs)."""
+    """The largest |surge-front error| against Martin & Moyce's larger column, gate-corrected (read
+    at T + 0.175), over 1 <= T <= 3: 85 frames of 4 ms, substeps: auto (benchmarks/bench_dam_break.py's
+    runs)."""
     import itertools
 
     from fluidsim.metrics import trial_summary
@@ -221,19 +222,20 @@ def dam_break_front_error(across: int, **solver) -> float:
     for row, state in itertools.islice(dam_break_frames(2 * across * across, 0.004, **solver), 85):
         rows.append(row)
     assert state.is_finite()
-    return trial_summary(rows)["martin_moyce_max"]
+    return trial_summary(rows)["martin_moyce_corrected_max"]
 
 
 DAM_BREAK = {
-    # (across, setting): figure
-    (40, "mueller"): ({"formulation": "mueller"}, 0.105),
-    (80, "mueller"): ({"formulation": "mueller"}, 0.021),
-    (40, "wcsph"): ({"formulation": "wcsph"}, 0.119),  # alpha 0.1 (auto), dummy walls
-    (80, "wcsph"): ({"formulation": "wcsph"}, 0.137),
-    (40, "wcsph, alpha 0.01"): ({"formulation": "wcsph", "artificial_viscosity": 0.01}, 0.172),
-    (40, "wcsph, alpha 0.05"): ({"formulation": "wcsph", "artificial_viscosity": 0.05}, 0.142),
-    (40, "wcsph, alpha 0.2"): ({"formulation": "wcsph", "artificial_viscosity": 0.2}, 0.099),
-    (40, "wcsph, dynamic walls"): ({"formulation": "wcsph", "wall_particles": "dynamic"}, 0.136),
+    # (across, setting): figure (issue 28's corrected comparison, measured on an AMD EPYC)
+    (40, "mueller"): ({"formulation": "mueller"}, 0.163),
+    (80, "mueller"): ({"formulation": "mueller"}, 0.0929),
+    (40, "wcsph"): ({"formulation": "wcsph"}, 0.0331),  # the default: alpha 0.1 (auto), dummy walls
+    (80, "wcsph"): ({"formulation": "wcsph"}, 0.0345),
+    (40, "wcsph, alpha 0.01"): ({"formulation": "wcsph", "artificial_viscosity": 0.01}, 0.0584),
+    (40, "wcsph, alpha 0.05"): ({"formulation": "wcsph", "artificial_viscosity": 0.05}, 0.035),
+    (40, "wcsph, alpha 0.2"): ({"formulation": "wcsph", "artificial_viscosity": 0.2}, 0.0638),
+    (40, "wcsph, dynamic walls"): ({"formulation": "wcsph", "wall_particles": "dynamic"}, 0.0267),
+    (80, "wcsph, dynamic walls"): ({"formulation": "wcsph", "wall_particles": "dynamic"}, 0.0496),
 }
 
 

@@ -17,7 +17,7 @@ LAYERS = (
     ("loading", ("fluidsim.plugins", "fluidsim.config")),
     ("running", ("fluidsim.runner", "fluidsim.render")),
     ("reporting", ("fluidsim.report",)),
-    ("commands", ("fluidsim.api", "fluidsim.cli", "fluidsim.__main__", "fluidsim")),
+    ("commands", ("fluidsim.api", "fluidsim.stability", "fluidsim.cli", "fluidsim.__main__", "fluidsim")),
 )
 """Bottom first. A package named here stands for its modules (``fluidsim.kernels`` for every
 kernel module); ``fluidsim`` itself, the package's __init__, hands the registry its loader."""

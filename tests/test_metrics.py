@@ -70,12 +70,50 @@ def test_the_metric_is_zero_on_ghia_itself_and_reads_the_centrelines():
 
 
 def test_martin_moyce_is_shipped_and_spray_is_not_the_front():
-    from fluidsim.metrics import martin_moyce, surge_front
+    from fluidsim.metrics import martin_moyce, surge_data, surge_front
 
     T, Z = martin_moyce()
     assert T.size == Z.size == 15 and np.all(np.diff(T) > 0) and Z[0] == pytest.approx(1.217)
+    T, Z = surge_data("koshizuka_oka")  # Koshizuka & Oka (1996), from the gate's opening
+    assert T.size == 9 and (T[0], Z[0]) == (0.0, 1.0) and np.all(np.diff(T) > 0) and Z[-1] == pytest.approx(3.624)
     assert surge_front(np.array([0.0, 0.1, 0.2, 0.3, 0.9]), h=0.15) == 0.3  # 0.9 is a lone droplet
     assert surge_front(np.array([0.0, 0.1, 0.2, 0.3]), h=0.15) == 0.3
+
+
+def test_the_gate_correction_reads_martin_and_moyce_at_t_plus_the_shift_and_koshizuka_and_oka_raw():
+    """A front exactly on Martin & Moyce's larger column's data point at T + shift has corrected
+    error 0 there, and its raw error is its distance from the point at T; the same Z at shift 0 is
+    the raw comparison; Koshizuka & Oka are read at T whatever the shift."""
+    from fluidsim.metrics import GATE_SHIFT, martin_moyce, surge_data, surge_errors
+
+    t, z = martin_moyce()
+    T = t[3] - GATE_SHIFT  # the front where the experiment's is at T + shift
+    errors = surge_errors(T, z[3])
+    assert errors["martin_moyce_corrected_error"] == pytest.approx(0.0, abs=1e-12)
+    raw = z[3] / np.interp(T, t, z) - 1.0
+    assert errors["martin_moyce_raw_error"] == pytest.approx(raw) and raw > 0.05  # the raw data lag
+    assert surge_errors(T, z[3], shift=0.0)["martin_moyce_corrected_error"] == pytest.approx(raw)
+    ko_t, ko_z = surge_data("koshizuka_oka")
+    for shift in (0.0, GATE_SHIFT, 0.5):
+        assert surge_errors(T, z[3], shift)["koshizuka_oka_raw_error"] == pytest.approx(z[3] / np.interp(T, ko_t, ko_z) - 1)
+    assert np.isnan(surge_errors(0.5, 1.2)["martin_moyce_raw_error"])  # before the data's first point (0.832)
+    assert np.isfinite(surge_errors(0.7, 1.2)["martin_moyce_corrected_error"])  # 0.875 is inside it
+
+
+def test_a_dam_break_reads_its_gate_shift_from_scene_params():
+    from fluidsim.config import validate
+    from fluidsim.registry import SCENES
+
+    def row(shift):
+        cfg = validate({"name": "db", "algorithm": "sph-grid", "scene": "dam_break", "n": 200, "dt": 0.004,
+                        "scene_params": {} if shift is None else {"gate_shift": shift}})
+        state = {"x": np.array([0.1, 0.2, 0.3]), "y": np.array([0.1, 0.2, 0.3])}
+        return SCENES["dam_break"].metrics("sph-grid")(state, 0.12, cfg.scene_params_model(), cfg.solver_params())
+
+    default, none = row(None), row(0.0)
+    assert default["gate_shift"] == 0.175 and none["gate_shift"] == 0.0
+    assert none["martin_moyce_corrected_error"] == none["martin_moyce_raw_error"] == default["martin_moyce_raw_error"]
+    assert default["martin_moyce_corrected_error"] < default["martin_moyce_raw_error"]  # read later: further ahead
 
 
 def test_particle_states_compare_by_fluid_share_and_by_particle():
@@ -96,9 +134,15 @@ def test_particle_states_compare_by_fluid_share_and_by_particle():
 def test_the_dam_break_trial_error_reads_only_its_window_and_only_a_finite_history():
     from fluidsim.metrics import SURGE_WINDOW, trial_summary
 
-    rows = [{"surge_T": 1.0, "martin_moyce_error": 0.03}, {"surge_T": 2.0, "martin_moyce_error": -0.04},
-            {"surge_T": SURGE_WINDOW + 1, "martin_moyce_error": 0.9}, {"surge_T": 0.1, "martin_moyce_error": np.nan}]
-    assert trial_summary(rows)["martin_moyce_rms"] == pytest.approx(np.sqrt((0.03 ** 2 + 0.04 ** 2) / 2))
+    rows = [{"surge_T": 1.0, "martin_moyce_corrected_error": 0.03, "martin_moyce_raw_error": -0.1},
+            {"surge_T": 2.0, "martin_moyce_corrected_error": -0.04, "martin_moyce_raw_error": 0.02},
+            {"surge_T": SURGE_WINDOW + 1, "martin_moyce_corrected_error": 0.9, "martin_moyce_raw_error": 0.9},
+            {"surge_T": 0.1, "martin_moyce_corrected_error": np.nan, "koshizuka_oka_raw_error": 0.5},
+            {"surge_T": 0.99, "martin_moyce_corrected_error": 0.2}]
+    summary = trial_summary(rows)
+    assert summary["martin_moyce_corrected_rms"] == pytest.approx(np.sqrt((0.03 ** 2 + 0.04 ** 2 + 0.2 ** 2) / 3))
+    assert summary["martin_moyce_corrected_max"] == 0.04  # pointwise from T = 1: 0.99's 0.2 is outside
+    assert summary["martin_moyce_raw_max"] == 0.1 and "koshizuka_oka_raw_max" not in summary  # T = 0.1 < 1
     assert trial_summary([{"mass": 1.0}]) == {}
 
 

@@ -245,7 +245,11 @@ def test_validation_profiles_are_the_final_states_and_the_report_draws_them_over
     frames = pd.read_csv(tmp_path / "runs" / "cav" / "frames.csv")
     assert table.loc["cav", "ghia_rms"] == pytest.approx(frames["ghia_rms"].iloc[-1])
     runs = pd.read_csv(tmp_path / "runs" / "dam" / "runs.csv")
-    assert table.loc["dam", "martin_moyce_rms"] == pytest.approx(runs["martin_moyce_rms"].iloc[0])
+    for column in ("martin_moyce_corrected_rms", "martin_moyce_corrected_max", "martin_moyce_raw_max",
+                   "martin_moyce_small_corrected_max", "koshizuka_oka_raw_max"):  # every comparison, by name
+        assert table.loc["dam", column] == pytest.approx(runs[column].iloc[0]), column
+    assert table.loc["dam", "martin_moyce_corrected_max"] != table.loc["dam", "martin_moyce_raw_max"]
+    assert "gate_shift" in pd.read_csv(tmp_path / "runs" / "dam" / "frames.csv").columns
 
 
 def test_a_cavity_run_compares_with_its_own_reynolds_number_or_records_nothing_and_says_so(tmp_path):
@@ -332,7 +336,7 @@ def test_table1_compares_with_the_essay_only_on_the_essays_scene():
 
 def test_each_algorithm_trades_against_its_own_error():
     """A report over a cavity sweep and a dam-break sweep: the grid's points by ghia_rms, the
-    particles' by martin_moyce_rms, each with its own Pareto frontier."""
+    particles' by martin_moyce_corrected_rms, each with its own Pareto frontier."""
     from fluidsim.report.tables import trade_table
 
     frames = pd.DataFrame([
@@ -342,12 +346,12 @@ def test_each_algorithm_trades_against_its_own_error():
         {"source": "b", "run": r, "trial": 1, "frame": f, "algorithm": "sph-grid", "n": n, "ms": ms,
          "warmup": f == 1, "jit_ns": 0, "compile_ns": 0, "knob": k}
         for r, n, k, ms in (("s1", 800, 1, 4.0), ("s2", 3200, 1, 30.0), ("s3", 3200, 2, 40.0)) for f in (1, 2, 3)])
-    runs = pd.DataFrame([{"source": "b", "run": r, "trial": 1, "martin_moyce_rms": e}
+    runs = pd.DataFrame([{"source": "b", "run": r, "trial": 1, "martin_moyce_corrected_rms": e}
                          for r, e in (("s1", 0.2), ("s2", 0.04), ("s3", 0.05))]
                         + [{"source": "a", "run": r, "trial": 1} for r in ("g1", "g2")])
     table = trade_table(frames, ["algorithm", "n", "knob"], runs).set_index(["algorithm", "steady_median_ms"])
     assert table.loc[("eulerian", 2.0), "metric"] == "ghia_rms" and table.loc[("eulerian", 2.0), "error"] == 0.01
-    assert table.loc[("sph-grid", 30.0), "metric"] == "martin_moyce_rms"
+    assert table.loc[("sph-grid", 30.0), "metric"] == "martin_moyce_corrected_rms"
     assert table["pareto"].tolist() == [True, True, True, True, False]
 
 

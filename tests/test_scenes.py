@@ -24,6 +24,8 @@ def run_frames(solver, dt, frames):
 STAM = ["diffuse_velocity", "project", "advect_velocity", "reproject"]
 DENSITY = ["diffuse_density", "advect_density"]
 SPH = ["neighbours", "density", "forces", "integrate"]
+WALLED = ["neighbours", "density", "walls", "forces", "integrate"]
+"""wcsph, the default in a walled scene with a free surface: its wall particles' pressure"""
 TREE = ["adapt", "neighbours"]
 EXPECTED_STAGES = {
     # Stam's frame in the essay's order; density where the scene carries one; a quadtree adapts
@@ -46,15 +48,15 @@ EXPECTED_STAGES = {
     ("taylor_vortex", "sph-grid"): SPH + ["shift"],
     ("collide", "eulerian"): STAM + DENSITY + ["diffuse_dye", "advect_dye"],  # two fluids
     ("collide", "quadtree"): TREE + STAM + DENSITY + ["diffuse_dye", "advect_dye"],
-    ("collide", "sph-brute"): SPH,
-    ("collide", "sph-grid"): SPH,
+    ("collide", "sph-brute"): WALLED,  # wcsph behind walls with a free surface (issue 28)
+    ("collide", "sph-grid"): WALLED,
     ("obstacle", "eulerian"): ["add_sources"] + STAM + DENSITY,
-    ("obstacle", "sph-brute"): SPH + ["obstacles"],
-    ("obstacle", "sph-grid"): SPH + ["obstacles"],
-    ("drop", "sph-brute"): SPH,
-    ("drop", "sph-grid"): SPH,
-    ("dam_break", "sph-brute"): SPH,  # mueller: no wall particles
-    ("dam_break", "sph-grid"): SPH,
+    ("obstacle", "sph-brute"): WALLED + ["obstacles"],
+    ("obstacle", "sph-grid"): WALLED + ["obstacles"],
+    ("drop", "sph-brute"): WALLED,
+    ("drop", "sph-grid"): WALLED,
+    ("dam_break", "sph-brute"): WALLED,
+    ("dam_break", "sph-grid"): WALLED,
 }
 """Each scene's frame per algorithm at the tests' settings (helpers.scene_config), written out."""
 CASES = [(scene, algorithm) for scene in SCENES for algorithm in SCENES[scene].algorithms()]

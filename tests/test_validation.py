@@ -115,8 +115,8 @@ def _dam_break_rms(**solver) -> float:
     for values, _ in dam_break_frames(3200, 0.002, **solver):
         if values["surge_T"] > 3.0:
             break
-        if np.isfinite(values["martin_moyce_error"]):
-            errors.append(values["martin_moyce_error"])
+        if np.isfinite(values["martin_moyce_raw_error"]):
+            errors.append(values["martin_moyce_raw_error"])
     assert len(errors) > 50
     return float(np.sqrt(np.mean(np.square(errors))))
 

@@ -197,11 +197,15 @@ def _validation(frames, runs, profiles: pd.DataFrame, out: Path, plots) -> list[
             "The final state's profiles (`profiles.csv`) and the surge front's history (`frames.csv`) over the "
             "published data: the lid-driven cavity's centreline velocities against Ghia, Ghia & Shin's (1982) "
             "table of the run's own Reynolds number (1 / viscosity; a run with no table within 1% of it records "
-            "none, and runs.csv's `validation` says so), the dam break's front against Martin & Moyce (1952). "
-            "Each run's first trial is drawn; the table has every trial's error: `martin_moyce_rms` over "
-            f"T <= {SURGE_WINDOW:g}, and read pointwise over 1 <= T <= {SURGE_WINDOW:g} (where an RMS can hide one "
-            "bad frame) `martin_moyce_max`, the largest |error|, `martin_moyce_small_max`, the same against their "
-            "smaller column, and `max_height_ratio`, the highest particle over the column's height.", "",
+            "none, and runs.csv's `validation` says so), the dam break's front against Martin & Moyce (1952), "
+            "corrected for their gate (read at the run's T + `gate_shift`, 0.175 by default, as Lethe's validation "
+            "does) and raw, and against Koshizuka & Oka (1996), raw. "
+            "Each run's first trial is drawn; the table has every trial's errors, read pointwise over "
+            f"1 <= T <= {SURGE_WINDOW:g} (the run's own T; an RMS can hide one bad frame): "
+            "`martin_moyce_corrected_max`, the largest |error| against the corrected front (its RMS over "
+            f"T <= {SURGE_WINDOW:g}: `martin_moyce_corrected_rms`), `martin_moyce_raw_max` the same against the raw "
+            "front, `martin_moyce_small_corrected_max` against their smaller column, `koshizuka_oka_raw_max` "
+            "against Koshizuka & Oka, and `max_height_ratio`, the highest particle over the column's height.", "",
             _image(plots.validation(profiles, fronts, out), "validation"), "", markdown(table), "",
             f"CSV: [{_write_csv(out, 'validation', table)}](validation.csv)", ""] + _convergence(frames, runs, out)
 
@@ -300,9 +304,10 @@ def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]
         lines += ["## Speed against accuracy", "",
                   "Each point's steady median ms per frame against its error "
                   f"({', '.join(sorted(set(trade['metric'])))}: `ghia_rms` is the last frame's centreline RMS against "
-                  "Ghia et al. (1982), `martin_moyce_max` the surge front's largest relative error against Martin & "
-                  f"Moyce (1952) over 1 <= T <= {SURGE_WINDOW:g} (`martin_moyce_rms`, its RMS over T <= "
-                  f"{SURGE_WINDOW:g}, where that was not recorded), `reference_l2_*` the last frame's relative L2 "
+                  "Ghia et al. (1982), `martin_moyce_corrected_max` the surge front's largest relative error against "
+                  f"Martin & Moyce's (1952) gate-corrected front over 1 <= T <= {SURGE_WINDOW:g} "
+                  f"(`martin_moyce_corrected_rms`, its RMS over T <= {SURGE_WINDOW:g}, where that was not recorded), "
+                  "`reference_l2_*` the last frame's relative L2 "
                   "difference from the "
                   "sweep's reference run), and the Pareto frontier: no cheaper setting is as accurate.", "",
                   _image(plots.trade(trade, keys, out), "trade"), ""]

@@ -290,8 +290,9 @@ def across(table: pd.DataFrame, budgets, bounds, out: Path) -> list[str]:
 def validation(profiles: pd.DataFrame, fronts: pd.DataFrame, out: Path) -> list[str]:
     """Computed profiles over the published data they are checked against: one panel per
     profile of profiles.csv (e.g. the cavity's centreline velocities over Ghia et al.'s points)
-    and, where runs recorded a surge front, Z against T over Martin & Moyce's. One line per run."""
-    from ..metrics import martin_moyce
+    and, where runs recorded a surge front, Z against the run's T over Martin & Moyce's (gate-corrected,
+    filled, at each run's gate_shift; raw, open) and Koshizuka & Oka's (raw). One line per run."""
+    from ..metrics import surge_data
 
     plt = _pyplot()
     panels = list(profiles.groupby("profile", sort=True)) if len(profiles) else []
@@ -307,11 +308,22 @@ def validation(profiles: pd.DataFrame, fronts: pd.DataFrame, out: Path) -> list[
         ax.legend(fontsize=6)
     if len(fronts):
         ax = axes.flat[count - 1]
-        t, z = martin_moyce()
         right = max(3.5, float(fronts["surge_T"].max()))
-        ax.plot(t[t <= right], z[t <= right], "ks", ms=4, mfc="none", label="Martin & Moyce (1952), a = 2.25 in")
-        t, z = martin_moyce("1.125in")
-        ax.plot(t[t <= right], z[t <= right], "k^", ms=4, mfc="none", label="Martin & Moyce (1952), a = 1.125 in")
+        shifts = sorted(set(fronts["gate_shift"].dropna())) if "gate_shift" in fronts.columns else []
+        for shift in shifts or [0.0]:  # a gate correction draws the experiment at T - shift in the run's T
+            for name, marker, label in (("martin_moyce", "s", "Martin & Moyce (1952), a = 2.25 in"),
+                                        ("martin_moyce_small", "^", "Martin & Moyce (1952), a = 1.125 in")):
+                t, z = surge_data(name)
+                t = t - shift
+                keep = (t >= 0) & (t <= right)
+                ax.plot(t[keep], z[keep], "k" + marker, ms=4, mfc="k" if shift else "none",
+                        label=f"{label}, corrected (T - {shift:g})" if shift else label)
+        if any(shifts):  # the raw comparison beside the corrected one
+            t, z = surge_data("martin_moyce")
+            ax.plot(t[t <= right], z[t <= right], "s", color="0.6", ms=4, mfc="none",
+                    label="Martin & Moyce (1952), a = 2.25 in, raw")
+        t, z = surge_data("koshizuka_oka")
+        ax.plot(t[t <= right], z[t <= right], "o", color="0.35", ms=4, mfc="none", label="Koshizuka & Oka (1996), raw")
         for (source, run), mine in fronts.groupby(["source", "run"], sort=False):
             trial = mine[mine["trial"] == mine["trial"].min()].sort_values("surge_T")
             ax.plot(trial["surge_T"], trial["surge_Z"], "-", lw=1, label=run)

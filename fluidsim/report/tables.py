@@ -272,13 +272,16 @@ def error_columns() -> tuple[str, ...]:
     return registered()
 
 
-TRIAL_ERROR_COLUMNS = ("martin_moyce_max", "martin_moyce_rms")
+TRIAL_ERROR_COLUMNS = ("martin_moyce_corrected_max", "martin_moyce_corrected_rms")
 """runs.csv columns of a trial's error against published data over its history: the largest
-|error| over 1 <= T <= 3 (read pointwise; the one a trade uses where recorded), its RMS."""
+|error| over 1 <= T <= 3 against Martin & Moyce's gate-corrected front (read pointwise; the one a
+trade uses where recorded), its RMS."""
 
-TRIAL_BOUND_COLUMNS = ("martin_moyce_small_max", "max_height_ratio")
-"""runs.csv columns shown beside those errors: the same bound against Martin & Moyce's smaller
-column, and the highest particle over the initial column's height (1 <= T <= 3)."""
+TRIAL_BOUND_COLUMNS = ("martin_moyce_raw_max", "martin_moyce_small_corrected_max", "koshizuka_oka_raw_max",
+                       "max_height_ratio")
+"""runs.csv columns shown beside those errors: the raw comparison (no gate correction), the
+corrected one against Martin & Moyce's smaller column, the raw one against Koshizuka & Oka, and the
+highest particle over the initial column's height (all over 1 <= T <= 3)."""
 
 
 REFERENCE_COLUMNS = ("reference_l2_density", "reference_l2_velocity")
@@ -301,7 +304,7 @@ def trade_table(frames: pd.DataFrame, keys: list[str], runs: pd.DataFrame | None
     """Per point with an error: steady median ms, the error (median over trials), and whether it
     is on the Pareto frontier of its algorithm (no cheaper point is as accurate). Each algorithm's
     error is the first it has of: its last frame's error against published data (``ghia_rms``),
-    its history's against published data (``martin_moyce_rms``), its end's against the sweep's
+    its history's against published data (``martin_moyce_corrected_max``), its end's against the sweep's
     reference run (``reference_l2_density``). Empty without an error."""
     stats = trial_stats(frames, keys)
     last = frames.sort_values("frame").groupby(TRIAL).tail(1)
@@ -389,7 +392,7 @@ def subnormal_table(frames: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
 
 def validation_table(frames: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     """Per trial with an error against published data: its last frame's ``ghia_rms`` and its
-    dam-break errors and bounds (``martin_moyce_max``, ``martin_moyce_rms``, ...), where recorded."""
+    dam-break errors and bounds (``martin_moyce_corrected_max``, ``martin_moyce_raw_max``, ...), where recorded."""
     columns = [c for c in error_columns() if c in frames.columns]
     last = frames.sort_values("frame").groupby(TRIAL).tail(1)[TRIAL + columns]
     extra = [c for c in TRIAL_ERROR_COLUMNS if c in runs.columns]

@@ -15,9 +15,10 @@ class SPHParams(StrictModel):
 
     formulation: Literal["mueller", "wcsph"] = Field(
         "mueller", description="mueller: Mueller et al.'s (2003) games SPH, the essay's (ideal-gas pressure, "
-                               "Laplacian viscosity, reflecting walls); wcsph: weakly compressible SPH (Tait "
-                               "pressure, Monaghan's artificial viscosity, density diffusion, boundary-particle "
-                               "walls)")
+                               "Laplacian viscosity, reflecting walls), the default in the random scene; wcsph: "
+                               "weakly compressible SPH (Tait pressure, Monaghan's artificial viscosity, density "
+                               "diffusion, boundary-particle walls), the default in a periodic box and behind walls "
+                               "with a free surface (dam_break, drop, collide, obstacle)")
     artificial_viscosity: Literal["auto"] | FiniteFloat = Field(
         "auto", description="wcsph: Monaghan's alpha (0.01-0.1 is usual for dam breaks); auto: one viscosity "
                             "treatment, as DualSPHysics has: alpha = 0.1 where solver.viscosity is auto, 0 where a "
@@ -25,9 +26,10 @@ class SPHParams(StrictModel):
     wall_particles: Literal["dynamic", "dummy"] = Field(
         "dummy", description="wcsph's walls, three layers of fixed particles outside the box: dummy (default, "
                              "measured; Adami et al. 2012): they take the pressure of the fluid beside them (a "
-                             "resting column holds rho0 g d within 1.1%, the dam-break front 11.9% off at 40 across); "
-                             "dynamic (Crespo et al. 2007, DualSPHysics' DBC): their density follows the continuity "
-                             "equation, which keeps the energy exactly (2.2% and 13.6%)")
+                             "resting column holds rho0 g d within 1.1%; the dam-break front within 3.3%/3.4% of "
+                             "Martin & Moyce's corrected front at 40/80 across); dynamic (Crespo et al. 2007, "
+                             "DualSPHysics' DBC): their density follows the continuity equation, which keeps the "
+                             "energy exactly (2.2%; 2.7%/5.0%)")
     density_diffusion: FiniteFloat = Field(
         0.1, ge=0, description="wcsph: delta of Molteni & Colagrossi's density diffusion (0: none)")
 
@@ -82,9 +84,9 @@ class SPHParams(StrictModel):
 
 
 MEASURED = {
-    'formulation': 'dam break, largest error over 1 <= T <= 3 at 40/80 across: mueller 10.5%/2.1%, wcsph 11.9%/13.7%; in a periodic box wcsph (Taylor-Green 128 across: 3.3% against 27%)',
-    'wall_particles': 'wcsph: a resting column within 1.1% of rho0 g d and the dam break 11.9% at 40 across; dynamic walls 2.2% and 13.6%',
-    'artificial_viscosity': 'wcsph dam break at 40 across: alpha 0.01/0.05/0.1/0.2 give 17.2%/14.2%/11.9%/9.9%; 0.1 tops the range dam-break studies use; 0 beside a laminar viscosity',
+    'formulation': "dam break, largest error over 1 <= T <= 3 against Martin & Moyce's gate-corrected front (T + 0.175) at 40/80/160 across: wcsph 3.3%/3.4%/4.8%, mueller 16.3%/9.3%/3.6% (its viscosity, not its physics, met the raw data); in a periodic box wcsph (Taylor-Green 128 across: 3.1% against 27%)",
+    'wall_particles': 'wcsph: a resting column within 1.1% of rho0 g d and the corrected dam-break front 3.3%/3.4% at 40/80 across; dynamic walls 2.2% and 2.7%/5.0% (their front leads further with resolution)',
+    'artificial_viscosity': 'wcsph dam break at 40 across, corrected front: alpha 0.01/0.05/0.1/0.2 give 5.8%/3.5%/3.3%/6.4%; 0.1 tops the range dam-break studies use; 0 beside a laminar viscosity',
     'shifting': 'wcsph Taylor-Green 128 across, 4 passes: 0.15 gives 3.3%, 0.2 14.5% (a cliff); the sweep from 0.05 in docs/measurements/sph-formulations.md',
     'shift_passes': 'wcsph Taylor-Green 128 across, shifting 0.15: 1 pass 5.5%, 4 passes 3.3% at 1.32x the frame of 1',
     'density_diffusion': "wcsph Taylor-Green 128 across: delta 0.05/0.1/0.2 give 3.4%/3.3%/3.4% (0.1 is also Molteni & Colagrossi's and DualSPHysics')",
