@@ -156,8 +156,11 @@ def test_total_momentum_is_conserved_without_walls_and_gravity(rng):
 
 
 def test_a_hydrostatic_column_settles_and_stays_in_the_box():
+    """Mueller's SPH (its viscosity damps the column's sloshing within 0.6 s; WCSPH's resting
+    column is tests/test_wcsph.py's)."""
     config = validate({"name": "column", "algorithm": "sph-grid", "scene": "dam_break", "n": 400, "dt": 0.01,
-                       "scene_params": {"width": 1.0, "height": 0.2}, "solver": {"substeps": "auto"}})
+                       "scene_params": {"width": 1.0, "height": 0.2},
+                       "solver": {"substeps": "auto", "formulation": "mueller"}})
     solver = build_solver(config, threads=1)
     energy = []
     for _ in range(60):

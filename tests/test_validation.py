@@ -109,10 +109,11 @@ def test_the_stability_map_says_stable_beyond_the_bound_or_the_failure():
 
 
 def _dam_break_rms(**solver) -> float:
-    """The surge front's RMS relative error against Martin & Moyce for T <= 3, 40 particles
-    across the column (n = 3200, a column twice as tall as wide, as theirs), Mueller's SPH."""
+    """The surge front's RMS relative error against Martin & Moyce's raw front for T <= 3, 40
+    particles across the column (n = 3200, a column twice as tall as wide, as theirs), Mueller's
+    SPH (named: the dam break's default is WCSPH since issue 28)."""
     errors = []
-    for values, _ in dam_break_frames(3200, 0.002, **solver):
+    for values, _ in dam_break_frames(3200, 0.002, formulation="mueller", **solver):
         if values["surge_T"] > 3.0:
             break
         if np.isfinite(values["martin_moyce_raw_error"]):
@@ -123,8 +124,8 @@ def _dam_break_rms(**solver) -> float:
 
 @pytest.mark.slow
 def test_the_dam_break_front_rms_at_the_default_viscosity_and_at_0_01():
-    """Issue 7's target, 5% RMS for T <= 3 at 40 particles across: the default ('auto'
-    artificial viscosity, 0.033 m^2/s here) slows the surge to 8.3% RMS, missing it; a laminar
+    """Issue 7's target, 5% RMS for T <= 3 at 40 particles across against the raw data, on
+    Mueller's SPH: its 'auto' artificial viscosity (0.033 m^2/s here) slows the surge to 8.3% RMS; a laminar
     viscosity of 0.01 m^2/s gives 4.6% (measured on an AMD EPYC; this docstring once said 7.1%
     and 3.6%, figures no test held). Both held within 1.2x. (The
     largest pointwise errors at the defaults are tests/test_figures.py's.)"""
