@@ -50,7 +50,8 @@ test-fast: $(STAMP)
 bench: $(RUN_STAMP)
 	$(PY) benchmarks/run.py --cc '$(CC)'
 
-## SPH's stability region on the dam break (about 7 minutes on 2 cores): results/stability/report.md.
+## SPH's stability region on the dam break (about 7 minutes on 2 cores) into results/stability-<timestamp>/report.md
+## (results/stability is the committed run).
 STABILITY_DIR ?= results/stability-$(shell date +%Y%m%d-%H%M%S)
 stability: $(RUN_STAMP)
 	$(VENV)/bin/fluidsim stability --out $(STABILITY_DIR) --workers 2

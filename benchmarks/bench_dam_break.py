@@ -53,16 +53,17 @@ def accuracy(formulation: str, across: int) -> dict:
         substeps.append(solver.last_substeps)
         rows.append(metric(solver.export(), frame * DT, params, solver_params))
     summary = trial_summary(rows)
-    worst = max((r for r in rows if 1.0 <= r["surge_T"] <= 3.0), key=lambda r: abs(r["martin_moyce_corrected_error"]))
+    worst = max((r for r in rows if 1.0 <= r["surge_T"] <= 3.0 and math.isfinite(r["martin_moyce_corrected_error"])),
+                key=lambda r: abs(r["martin_moyce_corrected_error"]))
     return {"formulation": formulation, "across": across, "n": cfg.n, "median_ms": statistics.median(times[1:]),
             "substeps": statistics.median(substeps), **summary, "worst_at_T": worst["surge_T"],
             "worst_signed": worst["martin_moyce_corrected_error"], "finite": solver.is_finite()}
 
 
 def speed(n: int, frames: int = SPEED_FRAMES) -> dict:
-    """Both formulations' frames at n particles, interleaved frame by frame in this process (both
-    compiled first), so that the machine's drift falls on both alike: the medians and the median
-    of the frame pairs' ratios."""
+    """Both formulations' frames at n particles, interleaved frame by frame in this process (main
+    compiles both before: frame 1 is left out regardless), so that the machine's drift falls on
+    both alike: the medians and the median of the frame pairs' ratios."""
     from fluidsim.config import validate
     from fluidsim.runner.frames import build_solver
 

@@ -22,7 +22,7 @@ D = ctypes.c_double
 
 def config(algorithm: str, scene: str, n: int, dt: float, frames: int, threads: int = 1) -> dict:
     return {"name": "bench", "algorithm": algorithm, "scene": scene, "n": n, "frames": frames, "dt": dt, "seed": 0,
-            "threads": threads, "solver": {"substeps": 1, "dtype": "float64"}}
+            "threads": threads, "solver": {"formulation": "mueller", "substeps": 1, "dtype": "float64"}}
 
 
 def solver_for(algorithm, scene, n, dt=1e-4):

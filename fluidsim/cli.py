@@ -193,7 +193,8 @@ def warmup(
 
 @app.command()
 def stability(
-    out: Annotated[Path, typer.Option("--out", help="Results folder, new or empty.")] = Path("results/stability"),
+    out: Annotated[Optional[Path], typer.Option(
+        "--out", help="Results folder, new or empty (default: results/stability-<timestamp>).")] = None,
     formulation: Annotated[Optional[list[str]], typer.Option(
         "--formulation", help="SPH formulation(s) to measure (repeatable; default: mueller and wcsph).")] = None,
     across: Annotated[Optional[list[int]], typer.Option(
@@ -205,21 +206,22 @@ def stability(
     ratio: Annotated[float, typer.Option("--ratio", help="Bisect until the stable and unstable dt are this close.")] = 1.05,
     workers: Annotated[int, typer.Option("--workers", help="Points measured at once, each in its own process "
                                                            "(one thread).")] = 2,
-    progress: Progress = True,
+    progress: Annotated[bool, typer.Option("--progress/--no-progress", help="Show a progress bar (points).")] = True,
 ) -> None:
     """Measure each SPH formulation's stability region on the dam break, beside substeps: auto's bound.
 
     Per formulation, resolution and stiffness: the largest stable dt (one step a frame) by
     bisection, the bound substeps: auto uses (acoustic CFL, force, viscous) and the largest step
     auto takes; unstable is a non-finite value, a particle outside the box, or a particle
-    compressed more than 50% above rest. Writes stability.csv, stability.png/svg, meta.json and
-    report.md (last) to --out.
+    compressed more than 50% above rest. Writes stability.csv (each point as it ends),
+    stability.png/svg, meta.json and report.md (last) to --out.
     """
     from . import stability as study
     from .diskfull import DiskFull
     from .strict import ConfigError
 
     err, stdout = _consoles()
+    out = out or Path("results") / f"stability-{_dt.datetime.now():%Y%m%d-%H%M%S}"
     try:
         paths = study.run_study(out, formulation or study.FORMULATIONS, across or study.ACROSS, sound or study.SOUND,
                                 workers=workers, until=until, ratio=ratio, progress=progress, console=err)
@@ -227,6 +229,10 @@ def stability(
         _fail(str(exc))
     except DiskFull as exc:
         _stopped(exc)
+    except (RuntimeError, ValueError) as exc:  # a point found no limit, or its run failed
+        typer.echo(f"fluidsim: error: a stability point failed: {exc}; the finished points are in "
+                   f"{out / 'stability.csv'}", err=True)
+        raise typer.Exit(code=1)
     report = paths[-1].read_text()
     for line in report.splitlines():
         if line.startswith("- "):
@@ -245,7 +251,7 @@ def scenes(
     the essay's setting, or the measurement that chose it. Algorithms and scenes of installed
     plugins are listed with fluidsim's own, and the plugins last (and any that failed to load).
     """
-    from .registry import FAMILY, PARAMS, SCENES, default_origin, stage_names
+    from .registry import ALGORITHMS, FAMILY, PARAMS, SCENES, default_origin, stage_names
 
     if name is not None and name not in SCENES:
         _fail(f"scene: unknown scene {name!r}; choose one of {', '.join(SCENES)}")
@@ -260,14 +266,17 @@ def scenes(
             for key, field in variant.params.model_fields.items():
                 typer.echo(f"      {key} = {getattr(params, key)!r}: {field.description}")
             for algorithm in (a for a, f in FAMILY.items() if f == family and not scene.refusal(a)):
-                names = stage_names(algorithm, PARAMS[algorithm](), requires)
-                typer.echo(f"    {algorithm} frame: {' -> '.join(names)}")
+                here = ALGORITHMS[algorithm].scene_defaults
+                here = dict(here(requires)) if here else {}
+                names = stage_names(algorithm, PARAMS[algorithm](**here), requires)
+                changed = f" (this scene's defaults: {', '.join(f'{k} = {v!r}' for k, v in here.items())})" if here else ""
+                typer.echo(f"    {algorithm} frame: {' -> '.join(names)}{changed}")
         refused = [a for a in FAMILY if scene.refusal(a)]
         if refused:
             typer.echo(f"  not on: {', '.join(refused)}")
         typer.echo("")
-    typer.echo("Solver defaults (each the essay's setting or the best measured one; the essay's own are pinned in "
-               "configs/essay*.yaml):")
+    typer.echo("Solver defaults (each the essay's setting or the best measured one, before a scene's own above; "
+               "the essay's own are pinned in configs/essay*.yaml):")
     shown = [a for a in FAMILY if name is None or not SCENES[name].refusal(a)]
     for algorithm in shown:
         typer.echo(f"  {algorithm}:")

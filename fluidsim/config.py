@@ -151,10 +151,6 @@ def validate(data: dict[str, Any]) -> RunConfig:
         config = RunConfig.model_validate(data)
     except ValidationError as exc:
         raise ConfigError(_first_error(exc, "", RunConfig)) from None
-    try:
-        solver = PARAMS[config.algorithm].model_validate(config.solver)
-    except ValidationError as exc:
-        raise ConfigError(_first_error(exc, "solver", PARAMS[config.algorithm])) from None
     scene_def = SCENES[config.scene]
     if FAMILY[config.algorithm] not in scene_def.variants:
         raise ConfigError(f"scene: {scene_def.refusal(config.algorithm)}")
@@ -167,7 +163,15 @@ def validate(data: dict[str, Any]) -> RunConfig:
     if refusal:
         raise ConfigError(f"scene: {refusal}")
     requires = scene_def.requires(config.algorithm, scene)
-    rules = ALGORITHMS[config.algorithm].rules
+    spec = ALGORITHMS[config.algorithm]
+    given = dict(config.solver)
+    if spec.scene_defaults:  # the scene's own defaults, as if the config had named them
+        given = {**spec.scene_defaults(requires), **given}
+    try:
+        solver = PARAMS[config.algorithm].model_validate(given)
+    except ValidationError as exc:
+        raise ConfigError(_first_error(exc, "solver", PARAMS[config.algorithm])) from None
+    rules = spec.rules
     if rules:  # the algorithm's own defaults and refusals for this scene (its home's rules module)
         solver = rules(config, solver, requires)
     if config.flush_subnormals and config.jit == "off":

@@ -257,6 +257,12 @@ GATE_SHIFT = 0.175
 examples/multiphysics/dam-break/dam-break-2d.py)."""
 
 
+SURGE_ERRORS = tuple(f"{name}_{kind}" for name in SURGE_DATA for kind in ("corrected", "raw")
+                     if kind == "raw" or name in GATE_CORRECTED)
+"""The comparisons a dam-break frame records (``<comparison>_error``) and a trial sums up
+(``<comparison>_max``; ``<comparison>_rms`` for Martin & Moyce's larger column)."""
+
+
 @functools.lru_cache(maxsize=None)
 def surge_data(name: str = "martin_moyce") -> tuple[np.ndarray, np.ndarray]:
     """(T, Z) of a shipped surge-front dataset (SURGE_DATA); read once per process (every
@@ -296,10 +302,9 @@ def surge_errors(T: float, Z: float, shift: float = GATE_SHIFT) -> dict[str, flo
     reads a gate-corrected dataset at T + shift, ``<data>_raw_error`` every dataset at T; NaN
     outside a dataset's range."""
     out = {}
-    for name in SURGE_DATA:
-        if name in GATE_CORRECTED:
-            out[f"{name}_corrected_error"] = _relative_to(T + shift, Z, surge_data(name))
-        out[f"{name}_raw_error"] = _relative_to(T, Z, surge_data(name))
+    for comparison in SURGE_ERRORS:
+        name, kind = comparison.rsplit("_", 1)
+        out[f"{comparison}_error"] = _relative_to(T + shift if kind == "corrected" else T, Z, surge_data(name))
     return out
 
 
@@ -325,10 +330,6 @@ SURGE_START = 1.0
 """Pointwise bounds are read from T = 1 (issue 15's): before it the front has moved less than
 half a column width, and a relative error says little."""
 
-SURGE_ERRORS = tuple(f"{name}_{kind}" for name in SURGE_DATA for kind in ("corrected", "raw")
-                     if kind == "raw" or name in GATE_CORRECTED)
-"""The comparisons a dam-break frame records (``<comparison>_error``) and a trial sums up
-(``<comparison>_max``; ``<comparison>_rms`` for Martin & Moyce's larger column)."""
 
 
 def trial_summary(frames: list[dict]) -> dict[str, float]:

@@ -46,6 +46,10 @@ class AlgorithmSpec:
     rules: Callable[[Any, Any, Any], Any] | None = None
     """(config, solver params, requires) -> solver params: the algorithm's own defaults and
     refusals for a scene (raising fluidsim.strict.ConfigError), or None"""
+    scene_defaults: Callable[[Any], Mapping[str, Any]] | None = None
+    """requires -> the solver defaults this scene changes (e.g. SPH's formulation), filled into
+    the config's ``solver:`` block where it does not set them, before the block is validated (so
+    a knob of the scene's default is accepted as it would be had the config named it), or None"""
     default_origin: str = "the essay's"
     """where its parameters' defaults come from, where no measurement chose them (``fluidsim scenes``)"""
     measured: Mapping[str, str] = field(default_factory=dict)

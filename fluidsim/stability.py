@@ -10,8 +10,8 @@ in dt: one stable dt above an unstable one would be missed (the table keeps ever
 Unstable (``instability``) is, after any step: a non-finite position, velocity or density; a fluid
 particle outside the box (WCSPH: a wall failed to hold one, counted by its clamp); or a fluid
 particle compressed more than DENSITY_BOUND above the rest density. Measured (results/stability):
-the runs ``substeps: auto`` takes compress at most 0.03-2.6% (WCSPH) and 10-24% (Mueller, whose
-summation density piles up where the column hits the wall), the largest stable fixed steps 7-11%
+the runs ``substeps: auto`` takes compress at most 0.03-2.6% (WCSPH) and 10-23% (Mueller, whose
+summation density piles up where the column hits the wall), the largest stable fixed steps 2-11%
 and 23-40%; a run past the limit clumps. The bound is 50%: at 100% the limits are the same, at
 300% Mueller's moves up one bisection step (4%), a run that collapses without a NaN by T = 2.
 
@@ -52,7 +52,7 @@ def compression(solver) -> float:
 
 def instability(solver, hits_before: int = 0) -> str | None:
     """Why the solver's state is unstable, or None: non-finite, a fluid particle outside the box
-    (or a WCSPH wall's clamp that caught one since ``hits_before``), or a fluid particle
+    (or a WCSPH wall's clamp that caught one since ``hits_before`` clamps), or a fluid particle
     compressed above (1 + DENSITY_BOUND) rho0."""
     x, y, vx, vy, rho = solver._fluid_arrays()
     if not (np.isfinite(x).all() and np.isfinite(y).all() and np.isfinite(vx).all() and np.isfinite(vy).all()
@@ -60,12 +60,14 @@ def instability(solver, hits_before: int = 0) -> str | None:
         return "non-finite"
     size = solver.size_value
     outside = int(np.count_nonzero((x < 0) | (x > size) | (y < 0) | (y > size)))
-    outside += int(getattr(solver, "wall_hits", 0)) - hits_before
-    if outside > 0:
+    if outside:
         return f"{outside} particle(s) outside the box"
-    squeezed = float(rho.max()) / solver.params.rest_density - 1.0
+    clamps = int(getattr(solver, "wall_hits", 0)) - hits_before
+    if clamps > 0:
+        return f"{clamps} wall clamp(s): the wall particles failed to hold the fluid"
+    squeezed = compression(solver)
     if squeezed > DENSITY_BOUND:
-        return f"compressed {squeezed:.0%} above rho0 (bound {DENSITY_BOUND:.0%})"
+        return f"compressed {squeezed:.1%} above rho0 (bound {DENSITY_BOUND:.0%})"
     return None
 
 
@@ -73,6 +75,8 @@ def largest_stable(stable: Callable[[float], bool], start: float, ratio: float =
                    limit: int = 40) -> tuple[float, float]:
     """(lo, hi): the largest dt found stable and the smallest found unstable, hi / lo <= ratio,
     by growing (or shrinking) from ``start`` by ``grow`` and then bisecting in log dt."""
+    if not ratio > 1:
+        raise ValueError(f"ratio must be above 1 (got {ratio})")
     lo = hi = None
     dt = start
     for _ in range(limit):
@@ -139,10 +143,10 @@ def try_dt(formulation: str, across: int, sound: float, dt: float, until: float 
 
     config = _config(formulation, across, sound, dt, 1)
     solver = build_solver(config, threads=1)
-    steps, start, peak = _steps(config, until), time.perf_counter(), 0.0
+    steps, start, peak, hits = _steps(config, until), time.perf_counter(), 0.0, solver.wall_hits
     for step in range(1, steps + 1):
         solver.step(dt)
-        reason = instability(solver)
+        reason = instability(solver, hits)
         if reason:
             return Test(dt, False, f"step {step} of {steps}: {reason}", step, time.perf_counter() - start, math.nan)
         peak = max(peak, compression(solver))
@@ -151,19 +155,20 @@ def try_dt(formulation: str, across: int, sound: float, dt: float, until: float 
 
 def auto_steps(formulation: str, across: int, sound: float, frame_dt: float = FRAME_DT, until: float = UNTIL) -> dict:
     """``substeps: auto`` on the same dam break: its bound on the first state (and each part) and
-    the largest and smallest step it takes, frames of frame_dt to T = until."""
+    the largest and smallest step it takes, frames of frame_dt to T = until, checked for
+    instability after each frame (its substeps are within the bound by construction)."""
     from .runner.frames import build_solver
 
     config = _config(formulation, across, sound, frame_dt, "auto")
     solver = build_solver(config, threads=1)
     first = bound_parts(solver)
-    largest, smallest, substeps, reason, peak = 0.0, math.inf, [], None, 0.0
+    largest, smallest, substeps, reason, peak, hits = 0.0, math.inf, [], None, 0.0, solver.wall_hits
     for _ in range(_steps(config, until)):
         solver.step(frame_dt)
         step = frame_dt / solver.last_substeps
         largest, smallest = max(largest, step), min(smallest, step)
         substeps.append(solver.last_substeps)
-        reason = reason or instability(solver)
+        reason = reason or instability(solver, hits)
         peak = max(peak, compression(solver))
     return {**first, "auto_largest_step": largest, "auto_smallest_step": smallest,
             "auto_substeps_total": int(np.sum(substeps)), "auto_outcome": reason or "stable",
@@ -171,17 +176,10 @@ def auto_steps(formulation: str, across: int, sound: float, frame_dt: float = FR
 
 
 def bound_parts(solver) -> dict:
-    """The bound ``substeps: auto`` uses on the solver's state, and its three parts."""
-    vmax = math.sqrt(float(np.max(solver.v2))) if solver.v2.size else 0.0
-    amax = math.sqrt(float(np.max(solver.a2))) if solver.a2.size else 0.0
-    sound = solver.sound_speed
-    if solver.wcsph:
-        sound *= (float(np.max(solver.rho)) / solver.params.rest_density) ** 3
-    h = solver.h_value
-    return {"h": h, "c0": solver.sound_speed, "bound": solver.dt_limit(),
-            "acoustic": solver.params.cfl * h / (sound + vmax),
-            "force": 0.25 * math.sqrt(h / amax) if amax > 0 else math.inf,
-            "viscous": 0.125 * h * h / solver.nu if solver.nu > 0 else math.inf}
+    """The bound ``substeps: auto`` uses on the solver's state, its three parts and its cfl."""
+    parts = solver.dt_limits()
+    return {"h": solver.h_value, "c0": solver.sound_speed, "cfl": solver.params.cfl, "bound": min(parts.values()),
+            **parts}
 
 
 def measure_point(formulation: str, across: int, sound: float, until: float = UNTIL, ratio: float = RATIO,
@@ -212,7 +210,8 @@ def _point(args):
 def study(formulations=FORMULATIONS, across=ACROSS, sound=SOUND, workers: int = 2, until: float = UNTIL,
           ratio: float = RATIO, on_point: Callable[[dict], None] | None = None) -> list[dict]:
     """Every (formulation, across, c0) point, on ``workers`` processes (each one thread), the
-    costliest first so that the pool ends together."""
+    costliest first so that the pool ends together; ``on_point`` sees each row as it ends. A
+    failed point stops the others and raises."""
     import concurrent.futures as cf
     import multiprocessing
 
@@ -225,16 +224,23 @@ def study(formulations=FORMULATIONS, across=ACROSS, sound=SOUND, workers: int = 
             if on_point:
                 on_point(rows[-1])
     else:
-        with cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        pool = cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+        try:
             for future in cf.as_completed([pool.submit(_point, p) for p in points]):
                 rows.append(future.result())
                 if on_point:
                     on_point(rows[-1])
+        except BaseException:  # a point failed, or the user stopped it: stop the others now
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
     order = {f: i for i, f in enumerate(formulations)}
     return sorted(rows, key=lambda r: (order[r["formulation"]], r["across"], r["sound"]))
 
 
-COLUMNS = ("formulation", "across", "n", "sound", "c0", "h", "stable_dt", "unstable_dt", "measured_courant", "bound",
+COLUMNS = ("formulation", "across", "n", "sound", "c0", "h", "cfl", "stable_dt", "unstable_dt", "measured_courant", "bound",
            "acoustic", "force", "viscous", "limit_over_bound", "auto_largest_step", "auto_smallest_step", "margin",
            "auto_substeps_total", "auto_outcome", "auto_peak_compression", "limit_peak_compression", "failure",
            "tests", "seconds", "history")
@@ -251,14 +257,14 @@ def summary_lines(rows: list[dict]) -> list[str]:
         unstable = [r for r in mine if r["auto_outcome"] != "stable"]
         lines.append(
             f"{formulation}: the largest stable step is {min(courant):.2f}-{max(courant):.2f} h / c0 (auto's acoustic "
-            f"bound: cfl 0.4 h / (c + max|v|)); substeps: auto's largest step sits inside it by {worst['margin']:.2f}x at "
+            f"bound: cfl {worst.get('cfl', 0.4):g} h / (c + max|v|)); substeps: auto's largest step sits inside it by {worst['margin']:.2f}x at "
             f"the closest point ({worst['across']} across, c0 = {worst['sound']:g} x the reference speed), "
             + ("and every auto run stayed stable" if not unstable else
                f"and {len(unstable)} auto run(s) went unstable ({unstable[0]['auto_outcome']})"))
     return lines
 
 
-def plot(rows: list[dict], out: Path) -> list[str]:
+def plot(rows: list[dict], out: Path, until: float = UNTIL) -> list[str]:
     """stability.png/svg: per formulation (a column each), the measured largest stable step
     against c0 over the reference speed, one line per resolution, beside the bound substeps: auto
     uses (first state) and the largest step auto took (top); the same limit as a Courant number
@@ -283,9 +289,10 @@ def plot(rows: list[dict], out: Path) -> list[str]:
             top.plot(sound, [r["auto_largest_step"] for r in line], "v:", color=colour, mfc="none", lw=1,
                      label=f"{across} across: auto's largest step")
             bottom.plot(sound, [r["measured_courant"] for r in line], "o-", color=colour, label=f"{across} across")
-        bottom.axhline(0.4, color="k", ls="--", lw=1, label="auto's acoustic bound (cfl 0.4)")
+        cfl = mine[0].get("cfl", 0.4)
+        bottom.axhline(cfl, color="k", ls="--", lw=1, label=f"auto's acoustic bound (cfl {cfl:g})")
         bottom.axhline(1.0, color="0.5", ls=":", lw=1, label="Courant number 1")
-        top.set(xscale="log", yscale="log", ylabel="time step (s)", title=f"{formulation}: dam break to T = {UNTIL:g}")
+        top.set(xscale="log", yscale="log", ylabel="time step (s)", title=f"{formulation}: dam break to T = {until:g}")
         bottom.set(xscale="log", xlabel="c0 / reference speed sqrt(2 g H)", ylabel="largest stable dt c0 / h",
                    ylim=(0, None))
         for ax in (top, bottom):
@@ -309,7 +316,7 @@ def write(rows: list[dict], out: Path, meta: dict) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     table = pd.DataFrame(rows, columns=list(COLUMNS))
     atomic_write_text(out / "stability.csv", table.to_csv(index=False))
-    images = plot(rows, out)
+    images = plot(rows, out, meta["until"])
     atomic_write_text(out / "meta.json", json.dumps(meta, indent=2, sort_keys=True) + "\n")
     shown = ["formulation", "across", "sound", "stable_dt", "measured_courant", "bound", "acoustic", "force",
              "viscous", "auto_largest_step", "margin", "auto_outcome", "auto_peak_compression",
@@ -321,7 +328,7 @@ def write(rows: list[dict], out: Path, meta: dict) -> list[Path]:
         + ", ".join(str(a) for a in meta["across"]) + " particles across the column and c0 = "
         + ", ".join(f"{s:g}" for s in meta["sound"]) + " x the reference speed sqrt(2 g H) (10 is `stiffness: "
         "auto`), beside the bound `substeps: auto` keeps to: the smallest of the acoustic limit cfl h / (c + "
-        "max|v|) (cfl 0.4), the force limit 0.25 sqrt(h / max|a|) and the viscous limit 0.125 h^2 / nu, on the "
+        f"max|v|) (cfl {rows[0].get('cfl', 0.4):g}), the force limit 0.25 sqrt(h / max|a|) and the viscous limit 0.125 h^2 / nu, on the "
         f"first state (`bound`, its parts beside), and the largest step auto took on the same dam break (frames of "
         f"{meta['frame_dt'] * 1e3:g} ms to the same T). `margin` is the measured limit over that step.", "",
         f"Unstable, after any step: a non-finite value; a fluid particle outside the box (WCSPH: a wall particle "
@@ -366,16 +373,25 @@ def run_study(out: Path, formulations=FORMULATIONS, across=ACROSS, sound=SOUND, 
         raise ConfigError(f"--ratio: {ratio} must be a finite bracket ratio above 1 (e.g. 1.05)")
     if workers < 1:
         raise ConfigError(f"--workers: {workers} must be 1 or more")
+    from .results import atomic_write_text
     from .runner.sweep import _progress
 
-    start = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)  # before the study: an unwritable folder fails at once
+    start, done = time.perf_counter(), []
     total = len(formulations) * len(across) * len(sound)
+
+    def finished(row):  # every finished point on disk at once: a crash loses only those in flight
+        import pandas as pd
+
+        done.append(row)
+        atomic_write_text(out / "stability.csv", pd.DataFrame(done, columns=list(COLUMNS)).to_csv(index=False))
+        bar.update(task, advance=1, description=(f"{row['formulation']} {row['across']} across c0 {row['sound']:g}x: "
+                                                 f"limit {row['stable_dt']:.3g} s"))
+
     with _progress(progress, console) as bar:
         task = bar.add_task("stability points", total=total)
         rows = study(formulations, across, sound, workers=min(workers, total), until=until, ratio=ratio,
-                     on_point=lambda row: bar.update(task, advance=1, description=(
-                         f"{row['formulation']} {row['across']} across c0 {row['sound']:g}x: "
-                         f"limit {row['stable_dt']:.3g} s")))
+                     on_point=finished)
     meta = {"formulations": list(formulations), "across": list(across), "sound": list(sound), "until": until,
             "ratio": ratio, "frame_dt": FRAME_DT, "density_bound": DENSITY_BOUND, "workers": min(workers, total),
             "cpu": cpu_model(), "cores": os.cpu_count(), "version": __version__,

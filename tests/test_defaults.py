@@ -96,19 +96,28 @@ def test_the_defaults_are_the_measured_ones():
     tree = validate({"name": "d", "algorithm": "quadtree", "n": 1024}).solver
     assert (tree["criterion"], tree["lookup"], tree["balance"]) == ("activity", "cell-map", True)
     assert (tree["density_tolerance"], tree["velocity_tolerance"]) == (1e-2, 1e-3)
-    # SPH: WCSPH behind walls with a free surface (issue 28) and in a periodic box; the essay's
-    # random scene keeps Mueller's; a knob of one formulation names it, or is refused
-    for scene in ("dam_break", "drop", "collide", "obstacle"):
-        assert validate({"name": "d", "algorithm": "sph-grid", "scene": scene, "n": 800}).solver["formulation"] == "wcsph"
-    assert validate({"name": "d", "algorithm": "sph-grid", "scene": "random", "n": 800}).solver["formulation"] == "mueller"
+    # SPH: WCSPH in a closed box with a free surface (issue 28) and in a periodic box; the essay's
+    # random scene, two fluids and obstacles keep Mueller's; a knob of the scene's default is
+    # accepted as if the config had named it, one of the other formulation is refused
+    for scene, formulation in (("dam_break", "wcsph"), ("drop", "wcsph"), ("collide", "mueller"),
+                               ("obstacle", "mueller"), ("random", "mueller")):
+        assert validate({"name": "d", "algorithm": "sph-grid", "scene": scene, "n": 800}).solver["formulation"] \
+            == formulation, scene
+    periodic = validate({"name": "d", "algorithm": "sph-grid", "scene": "taylor_green", "n": 1024}).solver
+    assert (periodic["formulation"], periodic["shifting"], periodic["artificial_viscosity"]) == ("wcsph", "auto", "auto")
+    knob = validate({"name": "d", "algorithm": "sph-grid", "scene": "dam_break", "n": 800,
+                     "solver": {"artificial_viscosity": 0.05, "wall_particles": "dynamic"}}).solver
+    assert (knob["formulation"], knob["artificial_viscosity"], knob["wall_particles"]) == ("wcsph", 0.05, "dynamic")
     kept = validate({"name": "d", "algorithm": "sph-grid", "scene": "dam_break", "n": 800,
                      "solver": {"formulation": "mueller", "wall_damping": 0.3}}).solver
     assert (kept["formulation"], kept["wall_damping"]) == ("mueller", 0.3)
-    with pytest.raises(ConfigError, match="^solver.wall_damping: a knob of formulation mueller, and scene 'dam_break' "
-                                          "runs wcsph by default; set formulation: mueller"):
+    with pytest.raises(ConfigError, match="^solver: wall_damping is a knob of formulation mueller .*; set "
+                                          "formulation: mueller to keep it, or drop it$"):
         validate({"name": "d", "algorithm": "sph-grid", "scene": "dam_break", "n": 800, "solver": {"wall_damping": 0.3}})
-    periodic = validate({"name": "d", "algorithm": "sph-grid", "scene": "taylor_green", "n": 1024}).solver
-    assert (periodic["formulation"], periodic["shifting"], periodic["artificial_viscosity"]) == ("wcsph", "auto", "auto")
+    with pytest.raises(ConfigError, match="^solver: artificial_viscosity is a knob of formulation wcsph"):
+        validate({"name": "d", "algorithm": "sph-grid", "scene": "random", "n": 800, "solver": {"artificial_viscosity": 0.05}})
+    resolved = validate({"name": "d", "algorithm": "sph-grid", "scene": "dam_break", "n": 800})
+    assert validate(resolved.model_dump()).solver == resolved.solver  # a resolved config validates to itself
     # obstacles are modelled with lexicographic Gauss-Seidel: the defaults fall back, a setting is refused
     channel = validate({"name": "d", "algorithm": "eulerian", "scene": "obstacle", "n": 1024}).solver
     assert (channel["linear_solver"], channel["ordering"], channel["advection"]) == ("gauss-seidel", "lexicographic", "linear")

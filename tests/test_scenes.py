@@ -25,7 +25,7 @@ STAM = ["diffuse_velocity", "project", "advect_velocity", "reproject"]
 DENSITY = ["diffuse_density", "advect_density"]
 SPH = ["neighbours", "density", "forces", "integrate"]
 WALLED = ["neighbours", "density", "walls", "forces", "integrate"]
-"""wcsph, the default in a walled scene with a free surface: its wall particles' pressure"""
+"""wcsph, the default in a closed box with a free surface (dam_break, drop): its wall particles' pressure"""
 TREE = ["adapt", "neighbours"]
 EXPECTED_STAGES = {
     # Stam's frame in the essay's order; density where the scene carries one; a quadtree adapts
@@ -48,12 +48,12 @@ EXPECTED_STAGES = {
     ("taylor_vortex", "sph-grid"): SPH + ["shift"],
     ("collide", "eulerian"): STAM + DENSITY + ["diffuse_dye", "advect_dye"],  # two fluids
     ("collide", "quadtree"): TREE + STAM + DENSITY + ["diffuse_dye", "advect_dye"],
-    ("collide", "sph-brute"): WALLED,  # wcsph behind walls with a free surface (issue 28)
-    ("collide", "sph-grid"): WALLED,
+    ("collide", "sph-brute"): SPH,  # two fluids: mueller (not measured on wcsph)
+    ("collide", "sph-grid"): SPH,
     ("obstacle", "eulerian"): ["add_sources"] + STAM + DENSITY,
-    ("obstacle", "sph-brute"): WALLED + ["obstacles"],
-    ("obstacle", "sph-grid"): WALLED + ["obstacles"],
-    ("drop", "sph-brute"): WALLED,
+    ("obstacle", "sph-brute"): SPH + ["obstacles"],  # mueller: its circles reflect with wall_damping
+    ("obstacle", "sph-grid"): SPH + ["obstacles"],
+    ("drop", "sph-brute"): WALLED,  # wcsph in a closed box with a free surface (issue 28)
     ("drop", "sph-grid"): WALLED,
     ("dam_break", "sph-brute"): WALLED,
     ("dam_break", "sph-grid"): WALLED,

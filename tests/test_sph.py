@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fluidsim.config import validate
-from fluidsim.kernels import cells, sph
+from fluidsim.kernels import cells, sph, wcsph
 from fluidsim.runner.frames import build_solver
 from fluidsim.algorithms.sph.params import SPHParams
 from fluidsim.algorithms.sph.physics import _THREADED as SPH_THREADED
@@ -204,7 +204,7 @@ import sys, numpy as np
 from fluidsim.config import validate
 from fluidsim.runner.frames import build_solver
 config = validate({"name": "x", "algorithm": sys.argv[1], "scene": "dam_break", "n": 40, "dt": 0.002,
-                   "solver": {"substeps": 2}})
+                   "solver": {"substeps": 2, "formulation": sys.argv[3]}})
 solver = build_solver(config, threads=1)
 for _ in range(3):
     solver.step(config.dt)
@@ -212,13 +212,14 @@ np.savez(sys.argv[2], **solver.export())
 """
 
 
+@pytest.mark.parametrize("formulation", ["mueller", "wcsph"])
 @pytest.mark.parametrize("algorithm", ["sph-brute", "sph-grid"])
-def test_jit_off_gives_the_same_particles_as_jit_on(algorithm, tmp_path, worker_env):
+def test_jit_off_gives_the_same_particles_as_jit_on(algorithm, formulation, tmp_path, worker_env):
     out = tmp_path / "off.npz"
-    subprocess.run([sys.executable, "-c", JIT_OFF_SCRIPT, algorithm, str(out)], check=True,
+    subprocess.run([sys.executable, "-c", JIT_OFF_SCRIPT, algorithm, str(out), formulation], check=True,
                    env=dict(worker_env, NUMBA_DISABLE_JIT="1"))
     config = validate({"name": "x", "algorithm": algorithm, "scene": "dam_break", "n": 40, "dt": 0.002,
-                       "solver": {"substeps": 2}})
+                       "solver": {"substeps": 2, "formulation": formulation}})
     solver = build_solver(config, threads=1)
     for _ in range(3):
         solver.step(config.dt)
@@ -229,15 +230,17 @@ def test_jit_off_gives_the_same_particles_as_jit_on(algorithm, tmp_path, worker_
 
 SPH_KERNELS = [cells.bin_particles, cells.permute_particles, cells.pairs_cells, cells.pairs_brute, cells.compact_rows,
                cells.prefix_offsets,
-               sph.compute_density, sph.compute_forces, sph.integrate, sph.max_value, sph.particle_summary]
+               sph.compute_density, sph.compute_forces, sph.integrate, sph.max_value, sph.particle_summary,
+               wcsph.continuity, wcsph.wall_pressure, wcsph.wcsph_forces, wcsph.integrate_wcsph]
 
 
 @pytest.mark.parametrize("threads", [1, 2])
 def test_sph_kernels_gain_no_signatures_as_n_and_dt_change(threads):
     """No new specialisation as n and dt change, on one thread (the serial twins) and on two
     (the parallel kernels)."""
-    def run(n, dt, scene, algorithm):
-        config = validate({"name": "x", "algorithm": algorithm, "scene": scene, "n": n, "dt": dt})
+    def run(n, dt, scene, algorithm, formulation="mueller"):
+        config = validate({"name": "x", "algorithm": algorithm, "scene": scene, "n": n, "dt": dt,
+                           "solver": {"formulation": formulation}})
         solver = build_solver(config, threads=threads)
         solver.step(config.dt)
         solver.diagnostics()
@@ -245,11 +248,14 @@ def test_sph_kernels_gain_no_signatures_as_n_and_dt_change(threads):
     kernels = [k.serial if threads == 1 and hasattr(k, "serial") else k for k in SPH_KERNELS]
     for algorithm in ("sph-brute", "sph-grid"):
         run(16, 1e-4, "random", algorithm)
+        run(16, 1e-4, "dam_break", algorithm, "wcsph")
     before = {k.__name__: len(k.signatures) for k in kernels}
-    assert all(count >= 1 for count in before.values()), before  # the run used these kernels
+    assert all(count >= 1 for count in before.values()), before  # the runs used these kernels
     for algorithm in ("sph-brute", "sph-grid"):
-        for n, dt, scene in ((100, 3e-4, "random"), (37, 1, "dam_break"), (500, 2e-5, "dam_break")):
-            run(n, dt, scene, algorithm)
+        for n, dt, scene, formulation in ((100, 3e-4, "random", "mueller"), (37, 1, "dam_break", "mueller"),
+                                          (500, 2e-5, "dam_break", "mueller"), (37, 1, "dam_break", "wcsph"),
+                                          (500, 2e-5, "dam_break", "wcsph")):
+            run(n, dt, scene, algorithm, formulation)
     assert {k.__name__: len(k.signatures) for k in kernels} == before
 
 

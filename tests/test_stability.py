@@ -31,14 +31,21 @@ def test_each_kind_of_unstable_is_seen_and_a_resting_column_is_stable(formulatio
     solver.rho[np.flatnonzero(fluid)[5]] = rho0 * (1 + stability.DENSITY_BOUND) * 0.999
     assert stability.instability(solver) is None  # just inside the stated bound
     solver.rho[np.flatnonzero(fluid)[5]] = rho0 * (1 + stability.DENSITY_BOUND) * 1.01
-    assert stability.instability(solver).startswith("compressed 51% above rho0")
+    assert stability.instability(solver).startswith("compressed 51.5% above rho0")
 
 
-def test_a_wall_that_failed_to_hold_a_particle_is_a_particle_outside_the_box():
+def test_a_wall_that_failed_to_hold_a_particle_is_unstable():
+    """A fluid particle thrown through the wall particles in one step is put back by their clamp,
+    which counts it; instability sees the count (since the clamps it was given)."""
     solver = _solver("wcsph")
-    solver.wall_hits += 2  # the clamp behind the wall particles put two back
-    assert stability.instability(solver) == "2 particle(s) outside the box"
-    assert stability.instability(solver, hits_before=2) is None
+    fluid = np.flatnonzero(solver.ids < solver.n)
+    nearest = fluid[np.argmin(solver.x[fluid])]
+    solver.vx[nearest] = -1000.0  # 0.1 box lengths in 1e-4 s: past the three wall layers
+    before = solver.wall_hits
+    solver.step(1e-4)
+    assert solver.wall_hits > before
+    assert stability.instability(solver, before).endswith("wall clamp(s): the wall particles failed to hold the fluid")
+    assert "wall clamp" not in (stability.instability(solver, solver.wall_hits) or "")  # counted since
 
 
 @pytest.mark.parametrize("threshold", [1e-5, 3.3e-4, 0.07])
@@ -55,9 +62,11 @@ def test_the_bisection_brackets_a_monotone_threshold_within_its_ratio(threshold,
     assert len(tried) < 40
 
 
-def test_the_bisection_says_where_it_found_no_limit():
+def test_the_bisection_says_where_it_found_no_limit_and_refuses_a_ratio_it_cannot_reach():
     with pytest.raises(RuntimeError, match="no stability limit"):
         stability.largest_stable(lambda dt: True, 1.0, limit=5)
+    with pytest.raises(ValueError, match="ratio must be above 1"):
+        stability.largest_stable(lambda dt: dt < 1, 1.0, ratio=1.0)
 
 
 def test_a_dt_far_above_the_bound_is_unstable_and_the_bound_itself_is_stable():
@@ -69,8 +78,9 @@ def test_a_dt_far_above_the_bound_is_unstable_and_the_bound_itself_is_stable():
         ok = stability.try_dt(formulation, 20, 10.0, bound["bound"], until=0.5)
         assert ok.stable and ok.reason == "stable"
         bad = stability.try_dt(formulation, 20, 10.0, 30 * bound["bound"], until=0.5)
-        assert not bad.stable and bad.steps < math.ceil(0.5 / math.sqrt(2 * 9.81 / 0.25) / (30 * bound["bound"])) + 1
-        assert bad.reason.startswith("step ")
+        steps = stability._steps(stability._config(formulation, 20, 10.0, 30 * bound["bound"], 1), 0.5)
+        assert not bad.stable and bad.steps < steps  # it stopped at the step that went unstable
+        assert bad.reason.startswith(f"step {bad.steps} of {steps}: ")
 
 
 def test_the_stiffness_of_a_point_is_its_sound_speed_over_the_reference_speed():

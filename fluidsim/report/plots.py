@@ -292,7 +292,7 @@ def validation(profiles: pd.DataFrame, fronts: pd.DataFrame, out: Path) -> list[
     profile of profiles.csv (e.g. the cavity's centreline velocities over Ghia et al.'s points)
     and, where runs recorded a surge front, Z against the run's T over Martin & Moyce's (gate-corrected,
     filled, at each run's gate_shift; raw, open) and Koshizuka & Oka's (raw). One line per run."""
-    from ..metrics import surge_data
+    from ..metrics import GATE_CORRECTED, surge_data
 
     plt = _pyplot()
     panels = list(profiles.groupby("profile", sort=True)) if len(profiles) else []
@@ -310,18 +310,20 @@ def validation(profiles: pd.DataFrame, fronts: pd.DataFrame, out: Path) -> list[
         ax = axes.flat[count - 1]
         right = max(3.5, float(fronts["surge_T"].max()))
         shifts = sorted(set(fronts["gate_shift"].dropna())) if "gate_shift" in fronts.columns else []
-        for shift in shifts or [0.0]:  # a gate correction draws the experiment at T - shift in the run's T
-            for name, marker, label in (("martin_moyce", "s", "Martin & Moyce (1952), a = 2.25 in"),
-                                        ("martin_moyce_small", "^", "Martin & Moyce (1952), a = 1.125 in")):
+        labels = {"martin_moyce": ("s", "Martin & Moyce (1952), a = 2.25 in"),
+                  "martin_moyce_small": ("^", "Martin & Moyce (1952), a = 1.125 in")}
+        corrected = [shift for shift in shifts if shift > 0]
+        for shift in corrected:  # a gate correction draws the experiment at T - shift in the run's T
+            for name in GATE_CORRECTED:
+                marker, label = labels[name]
                 t, z = surge_data(name)
-                t = t - shift
-                keep = (t >= 0) & (t <= right)
-                ax.plot(t[keep], z[keep], "k" + marker, ms=4, mfc="k" if shift else "none",
-                        label=f"{label}, corrected (T - {shift:g})" if shift else label)
-        if any(shifts):  # the raw comparison beside the corrected one
-            t, z = surge_data("martin_moyce")
-            ax.plot(t[t <= right], z[t <= right], "s", color="0.6", ms=4, mfc="none",
-                    label="Martin & Moyce (1952), a = 2.25 in, raw")
+                keep = (t - shift >= 0) & (t - shift <= right)
+                ax.plot(t[keep] - shift, z[keep], "k" + marker, ms=4, label=f"{label}, corrected (T - {shift:g})")
+        for name in GATE_CORRECTED[:1] if corrected else GATE_CORRECTED:  # the raw comparison beside it
+            marker, label = labels[name]
+            t, z = surge_data(name)
+            ax.plot(t[t <= right], z[t <= right], marker, color="0.6" if corrected else "k", ms=4, mfc="none",
+                    label=f"{label}, raw")
         t, z = surge_data("koshizuka_oka")
         ax.plot(t[t <= right], z[t <= right], "o", color="0.35", ms=4, mfc="none", label="Koshizuka & Oka (1996), raw")
         for (source, run), mine in fronts.groupby(["source", "run"], sort=False):

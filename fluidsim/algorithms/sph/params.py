@@ -17,8 +17,8 @@ class SPHParams(StrictModel):
         "mueller", description="mueller: Mueller et al.'s (2003) games SPH, the essay's (ideal-gas pressure, "
                                "Laplacian viscosity, reflecting walls), the default in the random scene; wcsph: "
                                "weakly compressible SPH (Tait pressure, Monaghan's artificial viscosity, density "
-                               "diffusion, boundary-particle walls), the default in a periodic box and behind walls "
-                               "with a free surface (dam_break, drop, collide, obstacle)")
+                               "diffusion, boundary-particle walls), the default in a periodic box and in a closed "
+                               "box with a free surface (dam_break, drop)")
     artificial_viscosity: Literal["auto"] | FiniteFloat = Field(
         "auto", description="wcsph: Monaghan's alpha (0.01-0.1 is usual for dam breaks); auto: one viscosity "
                             "treatment, as DualSPHysics has: alpha = 0.1 where solver.viscosity is auto, 0 where a "
@@ -79,12 +79,13 @@ class SPHParams(StrictModel):
         if self.formulation == "mueller" and given:
             raise ValueError(f"{given[0]} is a knob of formulation wcsph; set formulation: wcsph, or drop it")
         if self.formulation == "wcsph" and self.wall_damping != type(self).model_fields["wall_damping"].default:
-            raise ValueError("wall_damping is a knob of formulation mueller (wcsph's walls are particles); drop it")
+            raise ValueError("wall_damping is a knob of formulation mueller (wcsph's walls are particles); set "
+                             "formulation: mueller to keep it, or drop it")
         return self
 
 
 MEASURED = {
-    'formulation': "dam break, largest error over 1 <= T <= 3 against Martin & Moyce's gate-corrected front (T + 0.175) at 40/80/160 across: wcsph 3.3%/3.4%/4.8%, mueller 16.3%/9.3%/3.6% (its viscosity, not its physics, met the raw data); in a periodic box wcsph (Taylor-Green 128 across: 3.1% against 27%)",
+    'formulation': "mueller here, wcsph where a scene's defaults say (a periodic box; a closed box with a free surface: dam_break, drop): dam break, largest error over 1 <= T <= 3 against Martin & Moyce's gate-corrected front (T + 0.175) at 40/80/160 across: wcsph 3.3%/3.4%/4.8%, mueller 16.3%/9.3%/3.6% (its viscosity, not its physics, met the raw data); in a periodic box wcsph (Taylor-Green 128 across: 3.1% against 27%)",
     'wall_particles': 'wcsph: a resting column within 1.1% of rho0 g d and the corrected dam-break front 3.3%/3.4% at 40/80 across; dynamic walls 2.2% and 2.7%/5.0% (their front leads further with resolution)',
     'artificial_viscosity': 'wcsph dam break at 40 across, corrected front: alpha 0.01/0.05/0.1/0.2 give 5.8%/3.5%/3.3%/6.4%; 0.1 tops the range dam-break studies use; 0 beside a laminar viscosity',
     'shifting': 'wcsph Taylor-Green 128 across, 4 passes: 0.15 gives 3.3%, 0.2 14.5% (a cliff); the sweep from 0.05 in docs/measurements/sph-formulations.md',

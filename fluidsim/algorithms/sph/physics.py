@@ -234,19 +234,21 @@ class SPHSolver(Solver):
                                               self.ftype(dt), self.size, mode, self.v2))
 
     # -- observation --------------------------------------------------------------------
-    def dt_limit(self) -> float:
-        """The explicit time-step bound of the current state (CFL, force, viscous)."""
+    def dt_limits(self) -> dict[str, float]:
+        """The explicit time-step bound's parts on the current state: ``acoustic`` (CFL), ``force``
+        and ``viscous`` (inf where there is no acceleration or no viscosity)."""
         vmax = math.sqrt(max_value(self.v2))
         amax = math.sqrt(max_value(self.a2))
         sound = self.sound_speed
         if self.wcsph:  # Tait's sound speed c0 (rho / rho0)^3 at the densest particle
             sound *= (max_value(self.rho) / self.params.rest_density) ** 3
-        limits = [self.params.cfl * self.h_value / (sound + vmax)]
-        if amax > 0:
-            limits.append(0.25 * math.sqrt(self.h_value / amax))
-        if self.nu > 0:
-            limits.append(0.125 * self.h_value ** 2 / self.nu)
-        return min(limits)
+        return {"acoustic": self.params.cfl * self.h_value / (sound + vmax),
+                "force": 0.25 * math.sqrt(self.h_value / amax) if amax > 0 else math.inf,
+                "viscous": 0.125 * self.h_value ** 2 / self.nu if self.nu > 0 else math.inf}
+
+    def dt_limit(self) -> float:
+        """The explicit time-step bound of the current state: the smallest of dt_limits'."""
+        return min(self.dt_limits().values())
 
     def _fluid_arrays(self) -> tuple[np.ndarray, ...]:
         """x, y, vx, vy, rho of the fluid particles (the wall particles left out)."""
