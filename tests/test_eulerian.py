@@ -139,6 +139,11 @@ for algorithm, n in (("sph-brute", 50), ("sph-grid", 50), ("quadtree", 64)):
                                     "solver": {"advection": "maccormack"} if algorithm == "quadtree" else {}}), threads=2)
     solver.step(1e-4)
     solver.diagnostics()
+for algorithm in ("sph-brute", "sph-grid"):  # WCSPH's kernels (tests.test_sph.SPH_KERNELS lists them)
+    solver = build_solver(validate({"name": "x", "algorithm": algorithm, "scene": "dam_break", "n": 50, "dt": 1e-4,
+                                    "solver": {"formulation": "wcsph"}}), threads=2)
+    solver.step(1e-4)
+    solver.diagnostics()
 solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "plume", "n": 256, "dt": 0.05,
                                 "solver": {"criterion": "activity", "balance": True, "start": "active"}}), threads=1)
 solver.exercise()  # adaptation's kernels, as the runner primes them: the first frame may not adapt
