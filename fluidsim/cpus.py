@@ -49,14 +49,36 @@ def resolve_threads(threads, slots: int = 1) -> tuple[int, str]:
     return share, f"auto: {why}" + (f", shared by {slots} trials at once" if slots > 1 else "")
 
 
+def model_from_cpuinfo(text: str) -> str | None:
+    """The first processor's model name in /proc/cpuinfo's text, with its family, model and
+    stepping where the file gives them: a VM's name can be generic ("AMD EPYC", "Intel(R) Xeon(R)
+    Processor") for CPUs of different generations, which time the same code differently (a Zen 3
+    host ran the essay's wavefront 1.16x the plain loop at 1024^2 where an earlier "AMD EPYC" ran
+    it 0.89x), so the name alone must not key the schedule's wisdom or label a figure."""
+    fields: dict[str, str] = {}
+    for line in text.splitlines():
+        if not line.strip():
+            if fields:
+                break  # the first processor's block only
+            continue
+        key, _, value = line.partition(":")
+        fields.setdefault(key.strip().lower(), value.strip())
+    name = fields.get("model name")
+    if not name:
+        return None
+    ids = [f"{key} {fields[key]}" for key in ("cpu family", "model", "stepping") if fields.get(key)]
+    return f"{name} ({', '.join(ids)})" if ids else name
+
+
 @functools.lru_cache(maxsize=1)
 def cpu_model() -> str:
-    """The CPU's model name as /proc/cpuinfo gives it (else the platform's processor or machine):
-    the name figures and the schedule's wisdom are kept under."""
+    """The CPU's model as /proc/cpuinfo gives it (model_from_cpuinfo: the name with family, model
+    and stepping), else the platform's processor or machine: the name figures and the schedule's
+    wisdom are kept under."""
     try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                return line.split(":", 1)[1].strip()
+        found = model_from_cpuinfo(Path("/proc/cpuinfo").read_text())
+        if found:
+            return found
     except OSError:
         pass
     import platform

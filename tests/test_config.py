@@ -111,6 +111,19 @@ def test_a_config_that_is_not_a_small_text_file_exits_2_with_one_line(case, tmp_
         assert "Traceback" not in result.output and not (tmp_path / "out").exists()
 
 
+def test_a_cpu_is_named_with_its_family_model_and_stepping():
+    """Two generations a VM names alike ("AMD EPYC") are told apart; the first processor is read."""
+    from fluidsim.cpus import model_from_cpuinfo
+
+    zen3 = "processor\t: 0\ncpu family\t: 25\nmodel\t\t: 1\nmodel name\t: AMD EPYC\nstepping\t: 1\n\n"
+    zen2 = zen3.replace("25", "23").replace("model\t\t: 1", "model\t\t: 49")
+    assert model_from_cpuinfo(zen3) == "AMD EPYC (cpu family 25, model 1, stepping 1)"
+    assert model_from_cpuinfo(zen2) == "AMD EPYC (cpu family 23, model 49, stepping 1)"
+    assert model_from_cpuinfo(zen3 + zen2.replace("AMD EPYC", "other")) == model_from_cpuinfo(zen3)
+    assert model_from_cpuinfo("processor\t: 0\nmodel name\t: Apple M2\n") == "Apple M2"  # no ids: the name
+    assert model_from_cpuinfo("processor\t: 0\nBogoMIPS\t: 50\n") is None
+
+
 def test_threads_auto_counts_the_cpus_this_process_may_use(tmp_path, monkeypatch):
     """The affinity mask, capped by a cgroup quota (v2's cpu.max), shared among trials at once."""
     import os
