@@ -181,20 +181,22 @@ def test_the_wavefront_is_the_plain_loop_bit_for_bit(dtype):
     """Every boundary code, sides 1 and 2, odd and non-power-of-two sides, 1..40 sweeps (groups
     of five and the remainders), from a random guess (a warm start) and from its own ghosts:
     every cell of the result, ghosts and corners included, has the plain loop's bits."""
-    from fluidsim.kernels.gauss_seidel import gauss_seidel_wavefront
+    from fluidsim.kernels.gauss_seidel import SKEW, gauss_seidel_wavefront, gauss_seidel_wavefront_skewed
 
     rng = np.random.default_rng(16)
-    for side in (1, 2, 3, 7, 10, 33, 48):
+    assert 4 * SKEW < 33  # sides 33 and up run the skewed rows, those below the plain five rows
+    for side in (1, 2, 3, 7, 10, 33, 48, 100):
         for b in range(10):
             for iterations in range(0, 41) if side in (7, 33) else (0, 1, 4, 5, 6, 10, 11, 23):
                 x = rng.standard_normal((side + 2, side + 2)).astype(dtype)
                 x0 = rng.standard_normal((side + 2, side + 2)).astype(dtype)
                 a = dtype(rng.uniform(0.05, 20.0))
                 c = dtype(1.0 / (1.0 + 4.0 * a))
-                plain, wave = x.copy(), x.copy()
+                plain, wave, skewed = x.copy(), x.copy(), x.copy()
                 gauss_seidel(np.int64(b), plain, x0, a, c, iterations)
                 gauss_seidel_wavefront(np.int64(b), wave, x0, a, c, iterations)
-                assert _same_bits(plain, wave), (side, b, iterations)
+                gauss_seidel_wavefront_skewed(np.int64(b), skewed, x0, a, c, iterations)
+                assert _same_bits(plain, wave) and _same_bits(plain, skewed), (side, b, iterations)
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
@@ -286,15 +288,16 @@ def test_a_solver_frame_is_the_same_on_either_schedule(scene, solver, two_thread
     from fluidsim.runner.frames import build_solver
 
     states = {}
-    for schedule, threads in (("plain", 1), ("wavefront", 1), ("wavefront", 2)):  # 2: pipelined, rows in blocks
+    for schedule, threads in (("plain", 1), ("wavefront", 1), ("wavefront", 2), ("skewed", 1)):  # 2: pipelined
         cfg = validate({"name": "w", "algorithm": "eulerian", "scene": scene, "n": 37 * 37 if scene != "plume" else 48 * 48,
                         "dt": 0.02, "solver": {"ordering": "lexicographic", "schedule": schedule, **solver}})
         state = build_solver(cfg, threads=threads)
         for _ in range(4):
             state.step(cfg.dt)
         states[schedule, threads] = [getattr(state, k).copy() for k in ("d", "u", "v")]
-    for plain, wave, pipelined in zip(states["plain", 1], states["wavefront", 1], states["wavefront", 2]):
-        assert _same_bits(plain, wave) and _same_bits(plain, pipelined)
+    for plain, wave, pipelined, skewed in zip(states["plain", 1], states["wavefront", 1], states["wavefront", 2],
+                                              states["skewed", 1]):
+        assert _same_bits(plain, wave) and _same_bits(plain, pipelined) and _same_bits(plain, skewed)
 
 
 def test_the_periodic_boundary_wraps_every_ghost_to_the_opposite_side():

@@ -37,7 +37,9 @@ def test_auto_probes_once_keeps_its_wisdom_and_gives_the_plain_loops_bits(tmp_pa
     config, first = _solver(schedule="auto")
     chosen = first.choices()
     assert chosen["schedule"] in schedule.CANDIDATES and chosen["schedule_source"] == "probed"
-    assert chosen["schedule_plain_ms"] > 0 and chosen["schedule_wavefront_ms"] > 0
+    assert chosen["schedule_plain_ms"] > 0 and chosen["schedule_wavefront_ms"] > 0 and chosen["schedule_skewed_ms"] > 0
+    assert schedule.candidates(1, False) == ("plain", "wavefront", "skewed")
+    assert schedule.candidates(2, False) == schedule.candidates(1, True) == ("plain", "wavefront")  # skewed = wavefront
     kept = json.loads(wisdom.read_text())
     (entry_key, entry), = kept.items()
     assert json.loads(entry_key)["cpu"] == schedule.cpu_model() and json.loads(entry_key)["side"] == 64

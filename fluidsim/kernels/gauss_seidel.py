@@ -60,19 +60,55 @@ def _sweep_rows5(x, x0, a, c_recip, j, n):
         x[j4, i] = (x0[j4, i] + a * (x[j4, i + 1] + x[j4 - 1, i] + x[j4 + 1, i] + x[j4, i - 1])) * c_recip
 
 
-@jit
-def gauss_seidel_wavefront(b, x, x0, a, c_recip, iterations):
-    """gauss_seidel, bit for bit, with its sweeps run as a wavefront (``schedule: wavefront``).
+SKEW = 8
+"""Columns each of the skewed wavefront's rows in flight runs behind the one before it."""
 
-    Sweeps go in groups of SWEEP_GROUP; at step t sweep k of the group updates row t - 2k. Row
-    j of sweep k reads row j - 1 of sweep k (one step earlier), row j + 1 of sweep k - 1 (one step
-    earlier, not yet swept again) and its own row's cells in order, exactly what the plain loop
-    gives it, so every cell sees the same operands in the same order. The ghosts follow each row:
-    a row's side ghosts are set as a sweep leaves it, the bottom (top) ghost row as it leaves row
-    1 (row n), and the corners, which no stencil reads, after the last sweep, all by set_bnd's
-    own parts. A group's rows are loaded once for all its sweeps. A periodic box (whose first
-    row reads the last row's previous sweep) runs the sweeps one after another.
-    """
+
+@jit
+def _sweep_span(x, x0, a, c_recip, j, lo, hi):
+    """Cells lo..hi of row j, left to right: gauss_seidel's cell update, the same expression."""
+    for i in range(lo, hi + 1):
+        x[j, i] = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
+
+
+@jit
+def _sweep_rows5_skewed(x, x0, a, c_recip, j, n):
+    """_sweep_rows5's five rows with row j - 2k running SKEW k columns behind row j. Within one
+    step of the wavefront the five rows are independent (each reads rows the step does not
+    write), so any interleaving of them gives the same bits; the skew puts the cells in flight on
+    different cache sets where a row's pitch is close to a multiple of 4 KiB (1024^2 float32:
+    4,104 bytes), so that the 16 rows the step touches stop evicting each other from the L1 cache
+    (its ways are 4 KiB apart). Where n <= 4 SKEW, the rows as _sweep_rows5 runs them."""
+    if n <= 4 * SKEW:
+        _sweep_rows5(x, x0, a, c_recip, j, n)
+        return
+    j1 = j - 2
+    j2 = j - 4
+    j3 = j - 6
+    j4 = j - 8
+    _sweep_span(x, x0, a, c_recip, j, 1, 4 * SKEW)
+    _sweep_span(x, x0, a, c_recip, j1, 1, 3 * SKEW)
+    _sweep_span(x, x0, a, c_recip, j2, 1, 2 * SKEW)
+    _sweep_span(x, x0, a, c_recip, j3, 1, SKEW)
+    for i in range(4 * SKEW + 1, n + 1):
+        x[j, i] = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
+        i1 = i - SKEW
+        x[j1, i1] = (x0[j1, i1] + a * (x[j1, i1 + 1] + x[j1 - 1, i1] + x[j1 + 1, i1] + x[j1, i1 - 1])) * c_recip
+        i2 = i - 2 * SKEW
+        x[j2, i2] = (x0[j2, i2] + a * (x[j2, i2 + 1] + x[j2 - 1, i2] + x[j2 + 1, i2] + x[j2, i2 - 1])) * c_recip
+        i3 = i - 3 * SKEW
+        x[j3, i3] = (x0[j3, i3] + a * (x[j3, i3 + 1] + x[j3 - 1, i3] + x[j3 + 1, i3] + x[j3, i3 - 1])) * c_recip
+        i4 = i - 4 * SKEW
+        x[j4, i4] = (x0[j4, i4] + a * (x[j4, i4 + 1] + x[j4 - 1, i4] + x[j4 + 1, i4] + x[j4, i4 - 1])) * c_recip
+    _sweep_span(x, x0, a, c_recip, j1, n - SKEW + 1, n)
+    _sweep_span(x, x0, a, c_recip, j2, n - 2 * SKEW + 1, n)
+    _sweep_span(x, x0, a, c_recip, j3, n - 3 * SKEW + 1, n)
+    _sweep_span(x, x0, a, c_recip, j4, n - 4 * SKEW + 1, n)
+
+
+@jit
+def _wavefront(b, x, x0, a, c_recip, iterations, skewed):
+    """gauss_seidel_wavefront's schedule; ``skewed`` runs its full steps as _sweep_rows5_skewed."""
     n = x.shape[0] - 2
     if b == PERIODIC:  # sweep by sweep, the plain loop's order
         for _ in range(iterations):
@@ -88,7 +124,9 @@ def gauss_seidel_wavefront(b, x, x0, a, c_recip, iterations):
         for t in range(1, n + 2 * (group - 1) + 1):
             first = max(0, (t - n + 1) // 2)  # the sweeps with a row 1 <= t - 2k <= n at this step
             last = min(group - 1, (t - 1) // 2)
-            if last - first + 1 == SWEEP_GROUP:
+            if last - first + 1 == SWEEP_GROUP and skewed:
+                _sweep_rows5_skewed(x, x0, a, c_recip, t - 2 * first, n)
+            elif last - first + 1 == SWEEP_GROUP:
                 _sweep_rows5(x, x0, a, c_recip, t - 2 * first, n)
             else:
                 for k in range(first, last + 1):
@@ -97,6 +135,29 @@ def gauss_seidel_wavefront(b, x, x0, a, c_recip, iterations):
                 wall_ghosts(b, x, t - 2 * k, n)
         done += group
     set_corners(x, n)
+
+
+@jit
+def gauss_seidel_wavefront(b, x, x0, a, c_recip, iterations):
+    """gauss_seidel, bit for bit, with its sweeps run as a wavefront (``schedule: wavefront``).
+
+    Sweeps go in groups of SWEEP_GROUP; at step t sweep k of the group updates row t - 2k. Row
+    j of sweep k reads row j - 1 of sweep k (one step earlier), row j + 1 of sweep k - 1 (one step
+    earlier, not yet swept again) and its own row's cells in order, exactly what the plain loop
+    gives it, so every cell sees the same operands in the same order. The ghosts follow each row:
+    a row's side ghosts are set as a sweep leaves it, the bottom (top) ghost row as it leaves row
+    1 (row n), and the corners, which no stencil reads, after the last sweep, all by set_bnd's
+    own parts. A group's rows are loaded once for all its sweeps. A periodic box (whose first
+    row reads the last row's previous sweep) runs the sweeps one after another.
+    """
+    _wavefront(b, x, x0, a, c_recip, iterations, False)
+
+
+@jit
+def gauss_seidel_wavefront_skewed(b, x, x0, a, c_recip, iterations):
+    """gauss_seidel_wavefront, bit for bit, its five rows in flight SKEW columns apart
+    (_sweep_rows5_skewed; ``schedule: skewed``)."""
+    _wavefront(b, x, x0, a, c_recip, iterations, True)
 
 
 PROGRESS_STRIDE = 8

@@ -27,8 +27,14 @@ import numpy as np
 
 from ...cpus import cpu_model
 
-CANDIDATES = ("plain", "wavefront")
-"""The schedules that give the plain loop's bits (their tunings will join them here)."""
+CANDIDATES = ("plain", "wavefront", "skewed")
+"""The schedules that give the plain loop's bits (``candidates`` says which differ for a run)."""
+
+
+def candidates(threads: int, masked: bool) -> tuple[str, ...]:
+    """The schedules a probe times for a run: all of CANDIDATES on one thread without obstacles;
+    elsewhere skewed runs the wavefront, so it is not timed twice."""
+    return CANDIDATES if threads <= 1 and not masked else tuple(c for c in CANDIDATES if c != "skewed")
 
 
 def wisdom_path() -> Path:

@@ -131,7 +131,7 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         saved = self.checkpoint()
         solves = {name: make_solve(params.model_copy(update={"schedule": name}),
                                    make_sweeps(params.model_copy(update={"schedule": name}), threads, mask), side, dtype)
-                  for name in schedule.CANDIDATES}
+                  for name in schedule.candidates(threads, mask is not None)}
         times: dict[str, list[float]] = {name: [] for name in solves}
         warm = 0.0
         for name, solve in solves.items():  # compile (a cold process) and warm the caches
