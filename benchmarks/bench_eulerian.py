@@ -25,11 +25,12 @@ PARAMS = {"iterations": 10, "diffusion": 1e-4, "viscosity": 1e-4, "linear_solver
 DT = 0.1
 
 
-SCHEDULES = (("lexicographic", "plain"), ("lexicographic", "wavefront"), ("lexicographic", "auto"),
-             ("red-black", "wavefront"))
+SCHEDULES = (("lexicographic", "plain"), ("lexicographic", "wavefront"), ("lexicographic", "skewed"),
+             ("lexicographic", "auto"), ("red-black", "wavefront"))
 """(ordering, schedule) rows: the essay's loop, the same arithmetic as a wavefront (issue 16; bit for bit
-the plain loop's fields), the faster of the two as `auto` picks it on this CPU (issue 30; its probe
-reads or writes the machine's wisdom file), and red-black (which the schedule does not touch)."""
+the plain loop's fields) and as the skewed wavefront (issue 30, item 4), the fastest of them as
+`auto` picks it on this CPU (issue 30; its probe reads or writes the machine's wisdom file), and
+red-black (which the schedule does not touch)."""
 TARGETS = {128: 0.55, 1024: 0.45}
 """Issue 16: the wavefront frame against the C build of the plain lexicographic loop."""
 AUTO_TARGETS = {128: 0.55, 1024: 0.5}

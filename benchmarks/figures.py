@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import platform
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -95,7 +94,7 @@ FIGURES = [
            over=({"case": "sph-grid, defaults, 1 shift pass, 128 across"}, "median_ms")),
     Figure("faster-than-c.md: schedule auto's frame at 128^2, x the C build (AMD EPYC)", EPYC, 0.58, "eulerian",
            {"ordering": "lexicographic", "schedule": "auto", "side": "128"}, "cold_ratio"),
-    Figure("faster-than-c.md: schedule auto's frame at 1024^2, x the C build (AMD EPYC)", EPYC, 1.09, "eulerian",
+    Figure("faster-than-c.md: schedule auto's frame at 1024^2, x the C build (AMD EPYC)", EPYC, 0.59, "eulerian",
            {"ordering": "lexicographic", "schedule": "auto", "side": "1024"}, "cold_ratio"),
     Figure("README, usage.md: 1,000 warm trials of a 16-cell config with --workers 2, s (AMD EPYC)", EPYC, 15.8,
            "workers", {"measure": "1000 warm trials, --workers 2 (s)"}, "median"),
@@ -123,13 +122,11 @@ def _value(rows: list[dict], match: dict, column: str, worst: bool | None = None
 
 
 def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
+    """fluidsim's own name for this CPU (with family, model and stepping: figures match on its
+    start, the name)."""
+    from fluidsim.cpus import cpu_model as named
+
+    return named()
 
 
 def check(out: Path = OUT, cpu: str | None = None) -> tuple[list[dict], bool]:

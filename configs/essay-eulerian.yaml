@@ -21,7 +21,7 @@ solver:
   linear_solver: gauss-seidel
   warm_start: false         # each pressure solve from zero, as Stam's code does
   advection: linear         # Stam's bilinear back-trace
-  schedule: plain           # Stam's loop, sweep after sweep (the auto default picks the faster of it and the wavefront: the same bits)
+  schedule: plain           # Stam's loop, sweep after sweep (the auto default picks the fastest of it and the wavefronts: the same bits)
 scene_params:
   density: [0.0, 100.0]
   velocity: [-1.0, 1.0]

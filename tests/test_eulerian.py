@@ -84,7 +84,8 @@ def test_export_and_nbytes_follow_the_results_contract():
     assert solver.parcels() == 100
 
 
-KERNELS = [boundaries.set_bnd, gauss_seidel.gauss_seidel, gauss_seidel.gauss_seidel_wavefront, gauss_seidel.gauss_seidel_rb,
+KERNELS = [boundaries.set_bnd, gauss_seidel.gauss_seidel, gauss_seidel.gauss_seidel_wavefront,
+           gauss_seidel.gauss_seidel_wavefront_skewed, gauss_seidel.gauss_seidel_rb,
            gauss_seidel.gauss_seidel_rb_parallel, projection.divergence, projection.subtract_gradient, fields.copy_into,
            fields.field_summary, projection.max_abs_divergence, advection.advect_walls,
            advection.advect_maccormack, multigrid.restrict_residual, multigrid.prolong_add]
@@ -133,6 +134,7 @@ for ordering, threads in (("lexicographic", 1), ("red-black", 1), ("red-black", 
     solver.diagnostics()
 make_solver(side=8, advection="linear").step(0.1)
 make_solver(side=8, ordering="lexicographic", schedule="plain").step(0.1)
+make_solver(side=8, ordering="lexicographic", schedule="skewed").step(0.1)
 from tests.test_quadtree_solver import QUADTREE_KERNELS
 for algorithm, n in (("sph-brute", 50), ("sph-grid", 50), ("quadtree", 64)):
     solver = build_solver(validate({"name": "x", "algorithm": algorithm, "n": n, "dt": 1e-4,

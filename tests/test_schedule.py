@@ -40,6 +40,8 @@ def test_auto_probes_once_keeps_its_wisdom_and_gives_the_plain_loops_bits(tmp_pa
     assert chosen["schedule_plain_ms"] > 0 and chosen["schedule_wavefront_ms"] > 0 and chosen["schedule_skewed_ms"] > 0
     assert schedule.candidates(1, False) == ("plain", "wavefront", "skewed")
     assert schedule.candidates(2, False) == schedule.candidates(1, True) == ("plain", "wavefront")  # skewed = wavefront
+    assert schedule.candidates(1, False, side=32) == ("plain", "wavefront")  # 4 SKEW: the five rows unskewed
+    assert schedule.candidates(1, False, boundary="periodic") == ("plain",)  # every schedule is the plain loop
     kept = json.loads(wisdom.read_text())
     (entry_key, entry), = kept.items()
     assert json.loads(entry_key)["cpu"] == schedule.cpu_model() and json.loads(entry_key)["side"] == 64
@@ -101,3 +103,28 @@ def test_a_run_records_what_auto_chose(tmp_path, monkeypatch, worker_env):
     import pandas as pd
 
     assert set(pd.read_csv(tmp_path / "out" / "runs.csv")["chosen.schedule"]) == {chosen}
+
+
+@pytest.mark.parametrize("scene, threads", [("obstacle", 1), ("random", 2), ("taylor_green", 1)])
+def test_auto_probes_what_differs_with_obstacles_threads_or_a_periodic_box(scene, threads, tmp_path, monkeypatch,
+                                                                          two_threads):
+    """Where skewed runs the wavefront (obstacles, two threads) the probe times plain and the
+    wavefront only, and where every schedule is the plain loop (a periodic box) the plain loop
+    only; it keeps the faster of those and gives the plain loop's bits."""
+    monkeypatch.setenv("FLUIDSIM_WISDOM", str(tmp_path / "wisdom.json"))
+    base = {**LEX, "scene": scene, "n": 48 * 48, "threads": threads,
+            "solver": {**LEX["solver"], **({"linear_solver": "gauss-seidel"} if scene != "obstacle" else {})}}
+    results = {}
+    for pinned in ("auto", "plain"):
+        config = validate({**base, "solver": {**base["solver"], "schedule": pinned}})
+        solver = build_solver(config, threads=threads)
+        solver.prepare(config.dt)
+        if pinned == "auto":
+            chosen = solver.choices()
+            timed = {key.removeprefix("schedule_").removesuffix("_ms") for key in chosen
+                     if key.endswith("_ms") and key != "schedule_probe_ms"}
+            expected = {"plain"} if scene == "taylor_green" else {"plain", "wavefront"}
+            assert timed == expected and chosen["schedule"] in expected, chosen
+        results[pinned] = _frames(config, solver)
+    for key, value in results["plain"].items():
+        assert np.array_equal(value, results["auto"][key]), key

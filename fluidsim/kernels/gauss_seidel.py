@@ -2,7 +2,8 @@
 
 The grid's layout, the dtype rule and the references: fluidsim.kernels.boundaries.
 
-Four orders of the same sweep: plain (Stam's lexicographic loop), wavefront (its bits, five
+Four orders of the same sweep (the wavefront also skewed: its rows in flight 8 columns apart, the
+same bits): plain (Stam's lexicographic loop), wavefront (its bits, five
 sweeps at a time; pipelined over threads), red-black (vectorised and threaded), and masked
 (fluid cells only, for obstacles).
 The masked kernels model obstacles (``fluid``, ``solids``, ``solid_start``: fluidsim.kernels.boundaries).

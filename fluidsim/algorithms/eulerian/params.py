@@ -28,7 +28,7 @@ class EulerianParams(StamParams):
                                   "back-trace (the essay's)")
     schedule: Literal["auto", "wavefront", "skewed", "plain"] = Field(
         "auto", description="how lexicographic Gauss-Seidel runs its sweeps, every schedule giving the plain loop's "
-                            "bits: auto (default): the faster of the two on this CPU at the run's size, dtype, "
+                            "bits: auto (default): the fastest of them on this CPU at the run's size, dtype, "
                             "boundary and threads, its own frame timed once per machine and kept in the wisdom file "
                             "(algorithms/eulerian/schedule.py); wavefront: five sweeps at a time on rows two apart "
                             "(2.1-2.6x the plain loop on an Intel Xeon, 0.89x at 1024^2 on an AMD EPYC); skewed: the "

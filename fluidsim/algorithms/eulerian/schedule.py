@@ -1,13 +1,15 @@
 """``solver.schedule: auto``: which of the schedules that give lexicographic Gauss-Seidel's bits runs
 fastest here, measured once per machine and kept, as FFTW keeps its wisdom.
 
-The plain loop and the wavefront (five sweeps in flight on rows two apart, pipelined over the
-threads where there are two or more) give the same fields bit for bit, so the choice is one of
-speed alone, and it depends on the CPU: on an Intel Xeon the wavefront ran the essay's frame 2.6x
-faster than the plain loop at 1024^2; on an AMD EPYC 0.89x. A short probe times both on arrays of
+The plain loop, the wavefront (five sweeps in flight on rows two apart, pipelined over the
+threads where there are two or more) and the skewed wavefront (its rows in flight 8 columns apart)
+give the same fields bit for bit, so the choice is one of speed alone, and it depends on the CPU
+and the size: on an Intel Xeon the wavefront ran the essay's frame 2.6x faster than the plain loop
+at 1024^2; on an AMD EPYC 0.89x, where the skewed one ran it 1.68x. A short probe times each
+(``candidates``) on arrays of
 the run's size, dtype, boundary kind (walls, periodic, obstacles) and thread count: the solver's
 own frame, from its initial state (restored after each), the candidates alternating, 3 to 15
-rounds (about 0.6 s of frames), the medians compared; a solve alone on two arrays misleads, as
+rounds (about 0.3 s of frames per candidate), the medians compared; a solve alone on two arrays misleads, as
 at 1024^2 on an AMD EPYC, where it favoured the wavefront that the whole frame, its six arrays
 competing for the cache, runs slower. It runs in ``prepare(dt)``, which the runner calls in the
 set-up, never in a frame, and keeps the faster in the wisdom file
@@ -31,10 +33,17 @@ CANDIDATES = ("plain", "wavefront", "skewed")
 """The schedules that give the plain loop's bits (``candidates`` says which differ for a run)."""
 
 
-def candidates(threads: int, masked: bool) -> tuple[str, ...]:
-    """The schedules a probe times for a run: all of CANDIDATES on one thread without obstacles;
-    elsewhere skewed runs the wavefront, so it is not timed twice."""
-    return CANDIDATES if threads <= 1 and not masked else tuple(c for c in CANDIDATES if c != "skewed")
+def candidates(threads: int, masked: bool, side: int = 1 << 30, boundary: str = "walls") -> tuple[str, ...]:
+    """The schedules a probe times for a run, none twice: skewed runs the wavefront itself with
+    two or more threads, with obstacles, and where a side is at most 4 SKEW columns; a periodic box
+    runs the plain loop on every schedule, so only that is timed there."""
+    from ...kernels.gauss_seidel import SKEW
+
+    if boundary == "periodic":
+        return ("plain",)
+    if threads > 1 or masked or side <= 4 * SKEW:
+        return tuple(c for c in CANDIDATES if c != "skewed")
+    return CANDIDATES
 
 
 def wisdom_path() -> Path:
@@ -100,13 +109,13 @@ def lookup(params, entry_key: str) -> tuple[str | None, dict]:
 
 
 def rounds_for(frame_s: float) -> int:
-    """Alternating rounds a probe times: about 0.6 s of frames in all, 3 to 15 rounds."""
+    """Alternating rounds a probe times: about 0.3 s of frames per candidate, 3 to 15 rounds."""
     return max(3, min(15, int(0.3 / max(frame_s, 1e-6))))
 
 
 def keep(entry_key: str, frame_ms: dict[str, float], spent_ms: float) -> tuple[str, dict]:
     """The faster candidate by its median frame, kept in the wisdom; and what is recorded."""
-    best = min(CANDIDATES, key=lambda name: frame_ms[name])
+    best = min(frame_ms, key=frame_ms.get)  # of the candidates the probe timed
     write_wisdom(entry_key, {"schedule": best, "frame_ms": frame_ms, "probe_ms": spent_ms})
     return best, {"schedule": best, "schedule_source": "probed", "schedule_probe_ms": spent_ms,
                   **{f"schedule_{name}_ms": value for name, value in frame_ms.items()}}

@@ -110,7 +110,7 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         entry_key = schedule.key(side, dtype, boundary, threads)
         chosen, self._choices = schedule.lookup(params, entry_key)
         if chosen is None:
-            self._probe = (entry_key, params, threads, mask, side, dtype)
+            self._probe = (entry_key, params, threads, mask, side, dtype, boundary)
             chosen = "wavefront"
         return params.model_copy(update={"schedule": chosen})
 
@@ -125,13 +125,13 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
 
         from . import schedule
 
-        entry_key, params, threads, mask, side, dtype = self._probe
+        entry_key, params, threads, mask, side, dtype, boundary = self._probe
         self._probe = None
         start = time.perf_counter()
         saved = self.checkpoint()
         solves = {name: make_solve(params.model_copy(update={"schedule": name}),
                                    make_sweeps(params.model_copy(update={"schedule": name}), threads, mask), side, dtype)
-                  for name in schedule.candidates(threads, mask is not None)}
+                  for name in schedule.candidates(threads, mask is not None, side, boundary)}
         times: dict[str, list[float]] = {name: [] for name in solves}
         warm = 0.0
         for name, solve in solves.items():  # compile (a cold process) and warm the caches
