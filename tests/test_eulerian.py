@@ -108,6 +108,7 @@ def test_kernels_gain_no_signatures_as_n_and_dt_change():
             frames(8, 0.1, dtype=dtype, ordering=ordering, **ESSAY_SOLVES)
             make_solver(ordering=ordering, threads=threads, dtype=dtype, **ESSAY_SOLVES).step(0.1)
         frames(8, 0.1, dtype=dtype, ordering="lexicographic", schedule="plain", **ESSAY_SOLVES)
+        frames(8, 0.1, dtype=dtype, ordering="lexicographic", schedule="skewed", **ESSAY_SOLVES)
         frames(8, 0.1, dtype=dtype)  # the defaults: multigrid, MacCormack
     before = {k.__name__: len(k.signatures) for k in KERNELS}
     # f32 and f64 each (other tests in the same process may have added the periodic box's)
@@ -119,6 +120,7 @@ def test_kernels_gain_no_signatures_as_n_and_dt_change():
             frames(side, dt, dtype=dtype)
             frames(side, dt, dtype=dtype, ordering="lexicographic", **ESSAY_SOLVES)
             frames(side, dt, dtype=dtype, ordering="lexicographic", schedule="plain", **ESSAY_SOLVES)
+            frames(side, dt, dtype=dtype, ordering="lexicographic", schedule="skewed", **ESSAY_SOLVES)
     assert {k.__name__: len(k.signatures) for k in KERNELS} == before
 
 
