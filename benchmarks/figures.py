@@ -17,6 +17,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from fluidsim.cpus import cpu_model  # fluidsim's own name (with family, model, stepping): figures match its start
+
 OUT = Path(__file__).resolve().parent / "out"
 REGRESSION = 1.5
 """A figure this many times worse than stated, on the CPU that stated it, fails `make bench`."""
@@ -119,14 +121,6 @@ def _value(rows: list[dict], match: dict, column: str, worst: bool | None = None
     if not found or (worst is None and len(found) != 1):
         return None
     return found[0] if worst is None else (max(found) if worst else min(found))
-
-
-def cpu_model() -> str:
-    """fluidsim's own name for this CPU (with family, model and stepping: figures match on its
-    start, the name)."""
-    from fluidsim.cpus import cpu_model as named
-
-    return named()
 
 
 def check(out: Path = OUT, cpu: str | None = None) -> tuple[list[dict], bool]:

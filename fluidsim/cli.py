@@ -251,7 +251,7 @@ def scenes(
     the essay's setting, or the measurement that chose it. Algorithms and scenes of installed
     plugins are listed with fluidsim's own, and the plugins last (and any that failed to load).
     """
-    from .registry import ALGORITHMS, FAMILY, PARAMS, SCENES, default_origin, stage_names
+    from .registry import FAMILY, PARAMS, SCENES, default_origin, scene_solver_defaults, stage_names
 
     if name is not None and name not in SCENES:
         _fail(f"scene: unknown scene {name!r}; choose one of {', '.join(SCENES)}")
@@ -266,8 +266,7 @@ def scenes(
             for key, field in variant.params.model_fields.items():
                 typer.echo(f"      {key} = {getattr(params, key)!r}: {field.description}")
             for algorithm in (a for a, f in FAMILY.items() if f == family and not scene.refusal(a)):
-                here = ALGORITHMS[algorithm].scene_defaults
-                here = dict(here(requires)) if here else {}
+                here = scene_solver_defaults(algorithm, requires)
                 names = stage_names(algorithm, PARAMS[algorithm](**here), requires)
                 changed = f" (this scene's defaults: {', '.join(f'{k} = {v!r}' for k, v in here.items())})" if here else ""
                 typer.echo(f"    {algorithm} frame: {' -> '.join(names)}{changed}")

@@ -14,7 +14,7 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, ValidationError, field_validator
 
-from .registry import ALGORITHMS, FAMILY, GRID_ALGORITHMS, PARAMS, SCENES
+from .registry import ALGORITHMS, FAMILY, GRID_ALGORITHMS, PARAMS, SCENES, scene_solver_defaults
 from .strict import ConfigError, FieldRefusal, StrictModel
 
 JIT_MODES = ("cold", "cached", "warm", "off")
@@ -164,9 +164,8 @@ def validate(data: dict[str, Any]) -> RunConfig:
         raise ConfigError(f"scene: {refusal}")
     requires = scene_def.requires(config.algorithm, scene)
     spec = ALGORITHMS[config.algorithm]
-    given = dict(config.solver)
-    if spec.scene_defaults:  # the scene's own defaults, as if the config had named them
-        given = {**spec.scene_defaults(requires), **given}
+    # the scene's own defaults, as if the config had named them
+    given = {**scene_solver_defaults(config.algorithm, requires), **config.solver}
     try:
         solver = PARAMS[config.algorithm].model_validate(given)
     except ValidationError as exc:

@@ -185,6 +185,13 @@ def stage_names(algorithm: str, params, requires: "Requirements") -> list[str]:
     return get(algorithm).stages(params, requires)
 
 
+def scene_solver_defaults(algorithm: str, requires: "Requirements") -> dict:
+    """The solver defaults a scene with ``requires`` sets for ``algorithm`` (its spec's
+    ``scene_defaults``), which a config's own ``solver:`` keys override; {} where it sets none."""
+    hook = get(algorithm).scene_defaults
+    return dict(hook(requires)) if hook else {}
+
+
 def kernel_modules() -> tuple[str, ...]:
     """Every kernel module the registered algorithms name (``AlgorithmSpec.kernels``)."""
     return tuple(m for spec in ALGORITHMS.values() for m in spec.kernels)

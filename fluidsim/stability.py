@@ -23,6 +23,7 @@ measured limit over that step. Orchestration only: the solvers' kernels do the w
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -44,31 +45,31 @@ FRAME_DT = 0.004
 RATIO = 1.05
 
 
-def compression(solver) -> float:
-    """The largest fluid density over rho0, less 1."""
-    rho = solver._fluid_arrays()[4]
-    return float(rho.max()) / solver.params.rest_density - 1.0
-
-
-def instability(solver, hits_before: int = 0) -> str | None:
-    """Why the solver's state is unstable, or None: non-finite, a fluid particle outside the box
+def assess(solver, hits_before: int = 0) -> tuple[str | None, float]:
+    """(why the solver's state is unstable or None, its largest fluid density over rho0 less 1),
+    from one read of the fluid's arrays. Unstable: non-finite, a fluid particle outside the box
     (or a WCSPH wall's clamp that caught one since ``hits_before`` clamps), or a fluid particle
     compressed above (1 + DENSITY_BOUND) rho0."""
     x, y, vx, vy, rho = solver._fluid_arrays()
     if not (np.isfinite(x).all() and np.isfinite(y).all() and np.isfinite(vx).all() and np.isfinite(vy).all()
             and np.isfinite(rho).all()):
-        return "non-finite"
+        return "non-finite", math.nan
+    squeezed = float(rho.max()) / solver.params.rest_density - 1.0
     size = solver.size_value
     outside = int(np.count_nonzero((x < 0) | (x > size) | (y < 0) | (y > size)))
     if outside:
-        return f"{outside} particle(s) outside the box"
+        return f"{outside} particle(s) outside the box", squeezed
     clamps = int(getattr(solver, "wall_hits", 0)) - hits_before
     if clamps > 0:
-        return f"{clamps} wall clamp(s): the wall particles failed to hold the fluid"
-    squeezed = compression(solver)
+        return f"{clamps} wall clamp(s): the wall particles failed to hold the fluid", squeezed
     if squeezed > DENSITY_BOUND:
-        return f"compressed {squeezed:.1%} above rho0 (bound {DENSITY_BOUND:.0%})"
-    return None
+        return f"compressed {squeezed:.1%} above rho0 (bound {DENSITY_BOUND:.0%})", squeezed
+    return None, squeezed
+
+
+def instability(solver, hits_before: int = 0) -> str | None:
+    """Why the solver's state is unstable (assess), or None."""
+    return assess(solver, hits_before)[0]
 
 
 def largest_stable(stable: Callable[[float], bool], start: float, ratio: float = RATIO, grow: float = 2.0,
@@ -101,6 +102,7 @@ def largest_stable(stable: Callable[[float], bool], start: float, ratio: float =
     return lo, hi
 
 
+@functools.lru_cache(maxsize=None)
 def reference_speed(across: int) -> float:
     """The dam break's reference speed sqrt(2 g H) (H the top particle's height) at this
     resolution: ``stiffness: auto`` is (10 x it)^2."""
@@ -146,10 +148,10 @@ def try_dt(formulation: str, across: int, sound: float, dt: float, until: float 
     steps, start, peak, hits = _steps(config, until), time.perf_counter(), 0.0, solver.wall_hits
     for step in range(1, steps + 1):
         solver.step(dt)
-        reason = instability(solver, hits)
+        reason, squeezed = assess(solver, hits)
         if reason:
             return Test(dt, False, f"step {step} of {steps}: {reason}", step, time.perf_counter() - start, math.nan)
-        peak = max(peak, compression(solver))
+        peak = max(peak, squeezed)
     return Test(dt, True, "stable", steps, time.perf_counter() - start, peak)
 
 
@@ -168,8 +170,8 @@ def auto_steps(formulation: str, across: int, sound: float, frame_dt: float = FR
         step = frame_dt / solver.last_substeps
         largest, smallest = max(largest, step), min(smallest, step)
         substeps.append(solver.last_substeps)
-        reason = reason or instability(solver, hits)
-        peak = max(peak, compression(solver))
+        found, squeezed = assess(solver, hits)
+        reason, peak = reason or found, max(peak, squeezed)
     return {**first, "auto_largest_step": largest, "auto_smallest_step": smallest,
             "auto_substeps_total": int(np.sum(substeps)), "auto_outcome": reason or "stable",
             "auto_peak_compression": peak}
@@ -199,8 +201,8 @@ def measure_point(formulation: str, across: int, sound: float, until: float = UN
     return {"formulation": formulation, "across": across, "n": 2 * across * across, "sound": sound, **auto,
             "stable_dt": lo, "unstable_dt": hi, "measured_courant": lo * auto["c0"] / auto["h"],
             "limit_over_bound": lo / auto["bound"], "margin": lo / auto["auto_largest_step"],
-            "failure": failed.reason, "limit_peak_compression": kept.peak_compression, "tests": len(tests), "seconds": time.perf_counter() - start,
-            "history": ";".join(f"{t.dt:.4g}:{'ok' if t.stable else 'x'}" for t in tests)}
+            "failure": failed.reason, "limit_peak_compression": kept.peak_compression, "tests": len(tests),
+            "seconds": time.perf_counter() - start, "history": ";".join(f"{t.dt:.4g}:{'ok' if t.stable else 'x'}" for t in tests)}
 
 
 def _point(args):

@@ -39,10 +39,16 @@ SWEEP_GROUP = 5
 
 
 @jit
-def _sweep_row(x, x0, a, c_recip, j, n):
-    """One sweep of row j, left to right: gauss_seidel's cell update, the same expression."""
-    for i in range(1, n + 1):
+def _sweep_span(x, x0, a, c_recip, j, lo, hi):
+    """Cells lo..hi of row j, left to right: gauss_seidel's cell update, the same expression."""
+    for i in range(lo, hi + 1):
         x[j, i] = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
+
+
+@jit
+def _sweep_row(x, x0, a, c_recip, j, n):
+    """One sweep of row j, left to right (all of it: _sweep_span's cells 1..n)."""
+    _sweep_span(x, x0, a, c_recip, j, 1, n)
 
 
 @jit
@@ -63,13 +69,6 @@ def _sweep_rows5(x, x0, a, c_recip, j, n):
 
 SKEW = 8
 """Columns each of the skewed wavefront's rows in flight runs behind the one before it."""
-
-
-@jit
-def _sweep_span(x, x0, a, c_recip, j, lo, hi):
-    """Cells lo..hi of row j, left to right: gauss_seidel's cell update, the same expression."""
-    for i in range(lo, hi + 1):
-        x[j, i] = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + x[j, i - 1])) * c_recip
 
 
 @jit
