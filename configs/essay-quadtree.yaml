@@ -27,6 +27,9 @@ solver:
   balance: false
   start: full
   adapt_every: 1
+  linear_solver: gauss-seidel  # the essay's: `iterations` sweeps per solve, each from zero
+  warm_start: false
+  advection: linear            # Stam's back-trace
 scene_params:
   density: [0.0, 100.0]
   velocity: [-1.0, 1.0]

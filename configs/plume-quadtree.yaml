@@ -27,6 +27,8 @@ solver:
   velocity_tolerance: 0.001
   balance: true
   lookup: cell-map     # leaves found from a map of the finest cells: same results, O(1) lookups
+  linear_solver: gauss-seidel  # the essay's solves, with which these figures were measured (against the
+  warm_start: false            # uniform grid with the same solves); the defaults converge them (multigrid)
 scene_params:
   center: [0.5, 0.1]
   radius: 0.02

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from fluidsim.config import validate
 from fluidsim.kernels import quadtree as qt
 from fluidsim.runner.frames import build_solver
-from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
+from fluidsim.algorithms.quadtree.params import ESSAY_SOLVES, UNIFORM_AS_QUADTREE
 
 ESSAY_TREE = {"criterion": "spread", "balance": False, "lookup": "tree"}
 """The essay's adaptation (the defaults are the activity criterion, graded, with the cell map)."""
@@ -25,11 +25,11 @@ EQUAL_SCRIPT = """
 import sys, numpy as np
 from fluidsim.config import validate
 from fluidsim.runner.frames import build_solver
-from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
+from fluidsim.algorithms.quadtree.params import ESSAY_SOLVES, UNIFORM_AS_QUADTREE
 base = {"name": "x", "scene": "random", "n": int(sys.argv[2]), "dt": 0.1, "seed": 5}
 e = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": sys.argv[1], **UNIFORM_AS_QUADTREE}}),
                  threads=1)
-q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"dtype": sys.argv[1], "adapt": False}}), threads=1)
+q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"dtype": sys.argv[1], "adapt": False, **ESSAY_SOLVES}}), threads=1)
 for _ in range(4):
     e.step(0.1)
     q.step(0.1)
@@ -54,7 +54,7 @@ def test_fully_refined_matches_the_uniform_solver_to_rounding_with_contraction()
     solvers then differ by a few ulps per frame, here held to 1e-12 relative over 4 frames."""
     base = {"name": "x", "scene": "random", "n": 256, "dt": 0.1, "seed": 5}
     e = build_solver(validate({**base, "algorithm": "eulerian", "solver": {"dtype": "float64", **UNIFORM_AS_QUADTREE}}), threads=1)
-    q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"dtype": "float64", "adapt": False}}), threads=1)
+    q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"dtype": "float64", "adapt": False, **ESSAY_SOLVES}}), threads=1)
     for _ in range(4):
         e.step(0.1)
         q.step(0.1)
@@ -173,10 +173,10 @@ PLUME_SCRIPT = """
 import numpy as np
 from fluidsim.config import validate
 from fluidsim.runner.frames import build_solver
-from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
+from fluidsim.algorithms.quadtree.params import ESSAY_SOLVES, UNIFORM_AS_QUADTREE
 base = {"name": "x", "scene": "plume", "n": 1024, "dt": 0.05, "scene_params": {"radius": 0.1}}
 e = build_solver(validate({**base, "algorithm": "eulerian", "solver": UNIFORM_AS_QUADTREE}), threads=1)
-q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"adapt": False}}), threads=1)
+q = build_solver(validate({**base, "algorithm": "quadtree", "solver": {"adapt": False, **ESSAY_SOLVES}}), threads=1)
 for _ in range(5):
     e.step(0.05)
     q.step(0.05)
@@ -236,7 +236,7 @@ def test_balance_marks_grade_any_sequence_of_random_marks():
     """Random split and merge wishes, graded by balance_marks, leave a 2:1 tree every time."""
     rng = np.random.default_rng(3)
     solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "random", "n": 32 * 32,
-                                    "dt": 0.1, "solver": {"dtype": "float64", "adapt": False}}), threads=1)
+                                    "dt": 0.1, "solver": {"dtype": "float64", "adapt": False, **ESSAY_SOLVES}}), threads=1)
     for _ in range(25):
         count = solver.count
         delta = rng.choice(np.array([-1, 0, 1], np.int8), size=count, p=[0.6, 0.3, 0.1])

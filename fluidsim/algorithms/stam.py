@@ -30,6 +30,10 @@ class StamParams(StrictModel):
     dtype: Literal["float32", "float64"] = Field("float32", description="floating type of the state (Java float: float32)")
     substeps: int = Field(1, ge=1, description="steps per frame, each of dt / substeps (1: one update a frame, the "
                                                "essay's); a frame's simulated time stays dt, its Courant number falls")
+    cycles: int = Field(1, ge=1, description="multigrid V-cycles per linear solve (with a tolerance: at most this many)")
+    tolerance: FiniteFloat | None = Field(
+        None, gt=0, description="multigrid: stop a solve's cycles once its largest residual is at most this fraction of its "
+                          "largest right-hand side, checked before each cycle (null, the default: always `cycles`)")
 
 
 

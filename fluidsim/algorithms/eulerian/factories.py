@@ -61,13 +61,16 @@ class VCycles:
     """``cycles`` V(2,2)-cycles for (k + 4a) x - a sum = rhs, with the signature of a Gauss-Seidel
     solve (``iterations`` unused; k is 1 for diffusion, 0 for the pressure): ``smooth`` sweeps
     before and after each coarse correction and on the coarsest grid, the grid halving while its
-    side is even and above 4."""
+    side is even and above 4. With a ``tolerance``, the cycles stop once the largest residual,
+    checked before each, is at most tolerance x the largest right-hand side."""
 
     PRE, POST, COARSEST = 2, 2, 30
     """Gauss-Seidel sweeps before and after each coarse correction, and on the coarsest grid."""
 
-    def __init__(self, smooth: Callable, side: int, dtype: np.dtype, cycles: int):
+    def __init__(self, smooth: Callable, side: int, dtype: np.dtype, cycles: int, tolerance: float | None = None):
         self.smooth, self.cycles, self.ftype = smooth, int(cycles), np.dtype(dtype).type
+        self.tolerance = tolerance
+        self.last_residuals: list[float] = []  # with a tolerance: the largest residual before each cycle and after
         self.levels = []  # (x, rhs) of each coarser grid, while the side halves evenly
         size = side
         while size % 2 == 0 and size > 4:
@@ -76,8 +79,21 @@ class VCycles:
 
     def __call__(self, b, x, rhs, a, c_recip, iterations) -> None:
         k = float(np.rint(1.0 / float(c_recip) - 4.0 * float(a)))
+        if self.tolerance is None:
+            for _ in range(self.cycles):
+                self._vcycle(np.int64(b), x, rhs, float(a), k, 0)
+            return
+        f = self.ftype
+        diag = f(k + 4.0 * float(a))
+        limit = self.tolerance * float(np.abs(rhs[1:-1, 1:-1]).max())
+        self.last_residuals = []
         for _ in range(self.cycles):
+            residual = mg.residual_norm(x, rhs, f(a), diag)
+            self.last_residuals.append(residual)
+            if residual <= limit:
+                return
             self._vcycle(np.int64(b), x, rhs, float(a), k, 0)
+        self.last_residuals.append(mg.residual_norm(x, rhs, f(a), diag))
 
     def _vcycle(self, b, x, rhs, a: float, k: float, level: int) -> None:
         f = self.ftype
@@ -98,7 +114,7 @@ def make_solve(params, sweeps: Callable, side: int, dtype: np.dtype) -> Callable
     """``(b, x, x0, a, c_recip, iterations)``: every linear solve (diffusion, pressure): multigrid's
     V-cycles smoothed by ``sweeps``, or ``sweeps`` alone (``iterations`` of them)."""
     if params.linear_solver == "multigrid":
-        return VCycles(sweeps, side, dtype, params.cycles)
+        return VCycles(sweeps, side, dtype, params.cycles, params.tolerance)
     return sweeps
 
 

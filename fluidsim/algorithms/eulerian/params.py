@@ -20,7 +20,6 @@ class EulerianParams(StamParams):
         "multigrid", description="multigrid (default, measured): `cycles` V(2,2)-cycles per solve, Gauss-Seidel "
                                  "smoothing in the chosen ordering; gauss-seidel: `iterations` sweeps per solve (the "
                                  "essay's; obstacles: gauss-seidel unless set)")
-    cycles: int = Field(1, ge=1, description="multigrid V-cycles per linear solve")
     advection: Literal["linear", "maccormack"] = Field(
         "maccormack", description="maccormack (default, measured): Selle et al.'s (2008) MacCormack correction of "
                                   "the back-trace, limited to the traced cells' extremes (second order where the "

@@ -185,6 +185,8 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         fine, coarse = np.zeros((6, 6), self.d.dtype), np.zeros((4, 4), self.d.dtype)
         mg.restrict_residual(self.bp, fine, fine.copy(), f(1.0), f(4.0), coarse, coarse.copy())
         mg.prolong_add(self.bp, coarse, fine)
+        if self.params.tolerance is not None:
+            mg.residual_norm(fine, fine, f(1.0), f(4.0))
 
     # -- coefficients -------------------------------------------------------------------
     def _coeffs(self, dt: float):

@@ -41,17 +41,37 @@ class QuadtreeParams(StamParams):
                             "frame")
     adapt_every: int = Field(1, ge=1, description="adapt on every k-th frame only (1: every frame, the essay's); "
                                                   "the regrid interval of adaptive mesh codes")
+    linear_solver: Literal["gauss-seidel", "multigrid"] = Field(
+        "multigrid", description="multigrid (default, measured): `cycles` V(2,2)-cycles per solve on the tree's own "
+                                 "levels (the tree cut at each depth, leaves coarser than a level relaxed on it too; "
+                                 "face-flux operators, children's residuals summed, bilinear prolongation); "
+                                 "gauss-seidel: `iterations` sweeps per solve (the essay's)")
+    warm_start: bool = Field(True, description="start each pressure solve from the previous frame's pressure, carried "
+                                               "through adaptation and checkpoints (default, measured); false: from "
+                                               "zero, as Stam's code does")
     advection: Literal["linear", "maccormack"] = Field(
-        "linear", description="linear: Stam's bilinear back-trace between leaves (the essay's; the default until "
-                              "maccormack is measured on the plume); maccormack: Selle et al.'s (2008) MacCormack "
-                              "correction, limited to the traced leaves' extremes")
+        "maccormack", description="maccormack (default, measured): Selle et al.'s (2008) MacCormack correction, "
+                                  "limited to the traced leaves' extremes; linear: Stam's bilinear back-trace "
+                                  "between leaves (the essay's)")
 
+
+ESSAY_SOLVES = {"linear_solver": "gauss-seidel", "warm_start": False}
+"""The quadtree's solves as the essay made them (`iterations` Gauss-Seidel sweeps from zero);
+with them, a fully refined tree without adaptation computes what the uniform grid computes at
+UNIFORM_AS_QUADTREE, operation for operation."""
 
 UNIFORM_AS_QUADTREE = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "warm_start": False,
                        "advection": "linear"}
-"""The uniform grid's settings that model what the quadtree's defaults do (lexicographic
-Gauss-Seidel sweeps from zero, Stam's back-trace): the reference a quadtree run is compared
-with, so that the difference is the tree's and not the solves' (docs/config.md, "Defaults")."""
+"""The uniform grid's settings that model the quadtree's at ESSAY_SOLVES (lexicographic
+Gauss-Seidel sweeps from zero, Stam's back-trace): the essay's-solves reference a quadtree run is
+compared with, so that the difference is the tree's and not the solves' (docs/config.md,
+"Defaults")."""
+
+UNIFORM_AS_QUADTREE_MULTIGRID = {"linear_solver": "multigrid", "ordering": "lexicographic", "warm_start": True,
+                                 "advection": "linear"}
+"""The uniform grid's settings that model the quadtree's multigrid (lexicographic V(2,2)-cycles,
+warm pressures, Stam's back-trace, `cycles` and `tolerance` as set): on a fully refined tree
+without adaptation the two agree to rounding (tested)."""
 
 
 MEASURED = {

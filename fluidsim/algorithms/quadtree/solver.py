@@ -22,6 +22,7 @@ from ...kernels.sources import add_source, clamp_share, decay
 from ...registry import Requirements
 from ..base import Solver, core_margin
 from ..stam import CarriedScalars, FixedSubsteps
+from .multigrid import TreeMultigrid
 from .params import QuadtreeParams
 
 
@@ -39,6 +40,9 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
     """Rows of ``fields``: state, scratch, and source rates (split copies and merge averages
     every row, so a source's integral is kept through any adaptation). The first three are the
     rows adaptation reads (qt.DENSITY, qt.U, qt.V)."""
+    PRESSURES = ("p_project", "p_reproject")
+    """Rows of the two projections' pressures, kept from frame to frame (warm_start): carried
+    through adaptation (a split copies its leaf's, a merge averages four) and checkpoints."""
     SOURCES = {"density_source": ("d", "sd"), "u_source": ("u", "su"), "v_source": ("v", "sv")}
     """scene key -> (field, its rate row)."""
 
@@ -53,7 +57,8 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
             (np.int64(PERIODIC), np.int64(PERIODIC)) if requires.periodic else (np.int64(X_COMPONENT), np.int64(Y_COMPONENT))
         self.bd = np.int64(PERIODIC if requires.periodic else SCALAR)  # the scalars' and the pressure's
         # e: the second fluid's dye; sk: the sink's decay rate (carried through adaptation like a source)
-        self.rows = self.FIELDS + (("e", "e0") if requires.two_fluids else ()) + (("sk",) if requires.sinks else ())
+        self.rows = self.FIELDS + (("e", "e0") if requires.two_fluids else ()) + (("sk",) if requires.sinks else ()) \
+            + (self.PRESSURES if params.warm_start else ())
         self._max_level = np.int64(64 if params.max_level is None else params.max_level)  # 64: no limit
         self._full_blocks = qt.max_internal_nodes(n)
         # the starting tree: the essay's fully refined one, or (start: active, adapting on activity)
@@ -86,6 +91,8 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self.leaf_at = np.zeros((n, n) if self._use_map else (1, 1), qt.INDEX)
         self._bundle()
         self._relisted: int | None = None  # the leaf count an adaptation listed, until the faces follow
+        self._multigrid = TreeMultigrid(self, params.cycles, params.tolerance) \
+            if params.linear_solver == "multigrid" else None
         self._rebuild()
         if marked is not None and params.balance:
             self._grade()
@@ -107,7 +114,8 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
                                    + ([self.rows.index("sk")] if requires.sinks else []), np.int64)
         # rows a frame carries to the next (state, live source rates); d0, u0, v0 and e0 are
         # scratch, rewritten before they are read, so adaptation need not move them
-        self._carried = np.array([self.rows.index(r) for r in ("d", "u", "v") + (("e",) if requires.two_fluids else ())]
+        self._carried = np.array([self.rows.index(r) for r in ("d", "u", "v") + (("e",) if requires.two_fluids else ())
+                                  + (self.PRESSURES if params.warm_start else ())]
                                  + list(self._keep_rows), np.int64)
         self._half_h = self.ftype(0.5 / n)
         self._half_n = self.ftype(0.5 * n)
@@ -225,9 +233,12 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
             self.count, self._relisted = self._relisted, None
         qt.build_faces(self.nodes, self.count, self.capacity, self._use_map, self._geometry, self._faces)
         self._coefficients = {}
+        if self._multigrid is not None:
+            self._multigrid.invalidate()
 
     def _set_borders(self) -> None:
-        for b, row in ((self.bd, self.d), (self.bx, self.u), (self.by, self.v)):
+        pressures = tuple((self.bd, getattr(self, name)) for name in self.PRESSURES) if self.params.warm_start else ()
+        for b, row in ((self.bd, self.d), (self.bx, self.u), (self.by, self.v)) + pressures:
             qt.set_border(b, row, self.side, self.count, self.border_leaf)
         if self.requires.two_fluids:
             qt.set_border(self.bd, self.e, self.side, self.count, self.border_leaf)
@@ -244,7 +255,7 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         found = self._coefficients.get(coefficient)
         if found is None or found[0] != dt:
             a, c = self._buffers(coefficient)
-            scale = dt * coefficient * float(self.side) ** 2
+            scale = self._scale(coefficient, dt)
             qt.solve_coefficients(self.areas, self.weight_sums, self.count, scale, a, c)
             a1 = scale / 1.0  # the same expressions at area 1, weights 4
             c1 = 1.0 / (1.0 + a1 * 4.0)
@@ -267,10 +278,18 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
             found = self._coefficient_buffers[role] = (np.empty_like(self.areas), np.empty_like(self.areas))
         return found
 
-    def _solve(self, b, x, rhs, coefficients):
+    def _solve(self, b, x, rhs, coefficients, key, scale: float | None):
+        """One linear solve: multigrid's V-cycles or ``iterations`` Gauss-Seidel sweeps. ``key``
+        names the coefficients, ``scale`` is dt coeff n^2 (None: the pressure)."""
+        if self._multigrid is not None:
+            self._multigrid.solve(np.int64(b), x, rhs, coefficients, key, scale)
+            return
         a, c, a1, c1 = coefficients
         qt.gauss_seidel_leaves(np.int64(b), x, rhs, a, c, a1, c1, self.params.iterations, self.count, self.side,
                                self._faces, self._geometry)
+
+    def _scale(self, coefficient: float, dt: float) -> float:
+        return dt * coefficient * float(self.side) ** 2
 
     # -- stages -------------------------------------------------------------------------
     def adapt(self, dt: float) -> None:
@@ -301,11 +320,14 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
 
     def exercise(self) -> None:
         """Adaptation's kernels (grading, scatter, split/merge, gather) with no mark set: a tiny
-        warm-up scene rarely adapts, and a frame that first does would compile them."""
+        warm-up scene rarely adapts, and a frame that first does would compile them; and the
+        tree multigrid's transfers."""
         self._delta[:self.count] = 0
         self._apply_marks(balance=True)
         self._dirty = True
         self.neighbours(0.0)
+        if self._multigrid is not None:  # and the multigrid's, which a 4 x 4 tree has no level for
+            self._multigrid.exercise()
 
     def add_sources(self, dt: float) -> None:
         """Stam's add_source per node: every row of a sourced field gains dt * rate (empty and
@@ -340,12 +362,16 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         live = self._live
         self.u0[:live] = self.u[:live]
         self.v0[:live] = self.v[:live]
-        self._solve(self.bx, self.u0, self.u, coefficients)
-        self._solve(self.by, self.v0, self.v, coefficients)
+        key, scale = (self.params.viscosity, dt), self._scale(self.params.viscosity, dt)
+        self._solve(self.bx, self.u0, self.u, coefficients, key, scale)
+        self._solve(self.by, self.v0, self.v, coefficients, key, scale)
 
-    def _project(self, u, v, p, div) -> None:
+    def _project(self, u, v, p, div, which: int) -> None:
         qt.divergence_leaves(u, v, div, p, self._half_h, self.count, self.side, self._faces, self._geometry)
-        self._solve(self.bd, p, div, self._pressure_coefficients())
+        if self.params.warm_start:  # last frame's pressure of this projection, its walls refreshed
+            p = getattr(self, self.PRESSURES[which])
+            qt.set_border(self.bd, p, self.side, self.count, self.border_leaf)
+        self._solve(self.bd, p, div, self._pressure_coefficients(), "pressure", None)
         qt.subtract_gradient_leaves(u, v, p, self._half_n, self.bx, self.by, self.count, self.side, self._faces,
                                     self._geometry)
 
@@ -354,7 +380,7 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
             live = self._live
             self.u0[:live] = self.u[:live]
             self.v0[:live] = self.v[:live]
-        self._project(self.u0, self.v0, self.u, self.v)
+        self._project(self.u0, self.v0, self.u, self.v, 0)
 
     def advect_velocity(self, dt: float) -> None:
         dt0 = self.ftype(dt * self.side)
@@ -378,14 +404,14 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
             qt.maccormack_leaves(b, x, x0, back, u, v, dt0, *trace)
 
     def reproject(self, dt: float) -> None:
-        self._project(self.u, self.v, self.u0, self.v0)
+        self._project(self.u, self.v, self.u0, self.v0, 1)
 
     def _diffuse_scalar(self, x, x0, dt: float) -> None:
         """x0 <- implicit diffusion of x (the density's or the dye's), per leaf."""
         coefficients = self._solve_coefficients(self.params.diffusion, dt)
         live = self._live
         x0[:live] = x[:live]
-        self._solve(self.bd, x0, x, coefficients)
+        self._solve(self.bd, x0, x, coefficients, (self.params.diffusion, dt), self._scale(self.params.diffusion, dt))
 
     def _advect_scalar(self, x, x0, diffused: bool, dt: float) -> None:
         """x <- x0 carried along (u, v); without a diffusion stage, x itself is carried."""
@@ -466,6 +492,8 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         super().restore(saved)
         self._relisted = None
         self._coefficients = {}  # per-leaf coefficients follow the restored tree
+        if self._multigrid is not None:
+            self._multigrid.invalidate()
 
     def export(self) -> dict[str, np.ndarray]:
         out = {"density": self._uniform(self.d), "u": self._uniform(self.u), "v": self._uniform(self.v),

@@ -157,6 +157,15 @@ def climb_to(nodes, k, i, j):
 @jit
 def collect_leaves(nodes, out):
     """Write the non-empty leaves into out (row-major by lower-left cell); returns the count.
+    (collect_cut with no depth limit.)"""
+    return collect_cut(nodes, np.int64(1 << 62), out)
+
+
+@jit
+def collect_cut(nodes, depth, out):
+    """Write the leaves of the tree cut at ``depth`` into out, row-major by lower-left cell:
+    every non-empty node of level ``depth`` and every non-empty leaf above it (the leaves of the
+    tree whose nodes below ``depth`` are removed: a multigrid level). Returns the count.
 
     Row-major order makes a fully refined tree's sweeps visit cells in the uniform grid's order.
     A depth-first walk in Z order (SW, SE, NW, NE) lists the leaves of any one row of lower
@@ -177,7 +186,7 @@ def collect_leaves(nodes, out):
         top -= 1
         k = stack[top]
         first = nodes[k, CHILD]
-        if first == LEAF:
+        if first == LEAF or nodes[k, LEVEL] >= depth:
             if nodes[k, I1] > nodes[k, I0] and nodes[k, J1] > nodes[k, J0]:  # non-empty
                 z_order[count] = k
                 row[count] = nodes[k, J0]
