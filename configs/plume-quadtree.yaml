@@ -29,6 +29,7 @@ solver:
   lookup: cell-map     # leaves found from a map of the finest cells: same results, O(1) lookups
   linear_solver: gauss-seidel  # the essay's solves, with which these figures were measured (against the
   warm_start: false            # uniform grid with the same solves); the defaults converge them (multigrid)
+  advection: linear            # and Stam's back-trace, as measured (the default is MacCormack)
 scene_params:
   center: [0.5, 0.1]
   radius: 0.02

@@ -149,7 +149,8 @@ for algorithm in ("sph-brute", "sph-grid"):  # WCSPH's kernels (tests.test_sph.S
     solver.step(1e-4)
     solver.diagnostics()
 solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "plume", "n": 256, "dt": 0.05,
-                                "solver": {"criterion": "activity", "balance": True, "start": "active"}}), threads=1)
+                                "solver": {"criterion": "activity", "balance": True, "start": "active",
+                                           "advection": "linear"}}), threads=1)  # Stam's back-trace; multigrid
 solver.exercise()  # adaptation's kernels, as the runner primes them: the first frame may not adapt
 solver.step(0.05)
 print(json.dumps({k.__name__: [sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values())]
@@ -167,7 +168,7 @@ def test_every_kernel_is_cached_and_a_second_process_loads_all_of_them(tmp_path,
     assert all(misses > 0 and hits == 0 for hits, misses in runs[0].values()), runs[0]
     assert all(misses == 0 for hits, misses in runs[1].values()), runs[1]  # nothing compiled again
     # kernels only ever called from other kernels are inside their callers' cached code
-    callee_only = {"split", "merge", "face_neighbours"}
+    callee_only = {"split", "merge", "face_neighbours", "collect_cut"}
     assert all(hits > 0 for name, (hits, _) in runs[1].items() if name not in callee_only), runs[1]
 
 

@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from fluidsim.config import validate
 from fluidsim.kernels import quadtree as qt
+from fluidsim.kernels.quadtree import multigrid as tmg
 from fluidsim.runner.frames import build_solver
 from fluidsim.algorithms.quadtree.params import ESSAY_SOLVES, UNIFORM_AS_QUADTREE
 
@@ -19,7 +20,8 @@ QUADTREE_KERNELS = [qt.split, qt.merge, qt.collect_leaves, qt.face_neighbours, q
                     qt.set_border, qt.gauss_seidel_leaves, qt.divergence_leaves, qt.subtract_gradient_leaves,
                     qt.advect_leaves, qt.advect_velocity_leaves, qt.gather, qt.scatter, qt.mark_adaptation, qt.balance_marks, qt.apply_adaptation, qt.refine_all,
                     qt.load_cells, qt.solve_coefficients, qt.pressure_coefficients, qt.count_refinement,
-                    qt.refine_where, qt.maccormack_leaves]
+                    qt.refine_where, qt.maccormack_leaves, qt.collect_cut, tmg.deepest_level, tmg.coarsen_level,
+                    tmg.restrict_leaves, tmg.prolong_leaves]
 
 EQUAL_SCRIPT = """
 import sys, numpy as np
@@ -224,7 +226,7 @@ def _graded(solver) -> bool:
 def test_activity_adaptation_conserves_mass_keeps_a_graded_partition_and_coarsens_the_empty_box(side):
     solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "plume", "n": side * side,
                                     "dt": 0.05, "solver": {"dtype": "float64", "criterion": "activity",
-                                                           "balance": True}}), threads=1)
+                                                           "balance": True, **ESSAY_SOLVES}}), threads=1)
     for _ in range(15):
         _step_checking_that_adaptation_conserves_mass(solver, 0.05)
         assert _leaf_partition_ok(solver)
@@ -271,7 +273,8 @@ def test_the_activity_tree_tracks_the_uniform_plume_and_the_error_grows_as_the_t
     errors, leaves = [], []
     for tolerance in (3e-3, 3e-2, 1e-1):
         solver = build_solver(validate({**base, "algorithm": "quadtree", "solver": {
-            "dtype": "float64", "criterion": "activity", "balance": True, "velocity_tolerance": tolerance}}), threads=1)
+            "dtype": "float64", "criterion": "activity", "balance": True, "velocity_tolerance": tolerance,
+            **ESSAY_SOLVES}}), threads=1)
         for _ in range(40):
             solver.step(0.05)
         density = solver.export()["density"]
@@ -333,7 +336,7 @@ def test_a_tree_of_coarse_leaves_is_stams_solver_on_the_coarse_grid():
     coarse = _smooth_fields(32)
     fine = {k: np.kron(v, np.ones((2, 2))) for k, v in coarse.items()}
     grid = solver_class("eulerian")(coarse, EulerianParams(dtype="float64", **UNIFORM_AS_QUADTREE))
-    tree = solver_class("quadtree")(fine, QuadtreeParams(dtype="float64", adapt=False, max_level=5))
+    tree = solver_class("quadtree")(fine, QuadtreeParams(dtype="float64", adapt=False, max_level=5, **ESSAY_SOLVES))
     assert tree.count == 32 * 32
     for _ in range(10):
         grid.step(0.02)
@@ -508,7 +511,7 @@ def test_the_arrays_grow_with_the_tree_and_growing_changes_no_bit():
     source), graded, in arrays sized for that tree, and they grow as it does: the run equals,
     bit for bit, one whose arrays were sized for the fully refined tree from the start, and
     holds far less."""
-    solver = {"dtype": "float32", "criterion": "activity", "balance": True, "lookup": "cell-map"}
+    solver = {"dtype": "float32", "criterion": "activity", "balance": True, "lookup": "cell-map", **ESSAY_SOLVES}
     base = {"name": "x", "algorithm": "quadtree", "scene": "plume", "n": 128 * 128, "dt": 0.05}
     config = validate({**base, "solver": {**solver, "start": "active"}})
     small, full = build_solver(config, threads=1), build_solver(config, threads=1)

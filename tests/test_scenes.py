@@ -140,11 +140,12 @@ def test_the_lid_slides_at_unit_speed_over_no_slip_walls(algorithm):
 
 
 def test_the_quadtree_fully_refined_matches_the_uniform_cavity():
-    from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
+    from fluidsim.algorithms.quadtree.params import ESSAY_SOLVES, UNIFORM_AS_QUADTREE
 
     uniform = run_frames(build_solver(scene_config("eulerian", "cavity", n=256, solver={"dtype": "float64", "viscosity": 0.01,
                                                                                **UNIFORM_AS_QUADTREE}), threads=1), 0.1, 5)
-    tree = run_frames(build_solver(scene_config("quadtree", "cavity", n=256, solver={"dtype": "float64", "viscosity": 0.01, "adapt": False}), threads=1), 0.1, 5)
+    tree = run_frames(build_solver(scene_config("quadtree", "cavity", n=256, solver={"dtype": "float64", "viscosity": 0.01, "adapt": False,
+                                                                                         **ESSAY_SOLVES}), threads=1), 0.1, 5)
     for key in ("u", "v"):  # the same stencils; FMA contraction differs with loop shape, so not bit for bit
         assert np.allclose(tree.export()[key], uniform.export()[key], rtol=0, atol=1e-12)
 

@@ -13,7 +13,7 @@ from fluidsim.runner.frames import build_solver
 from fluidsim.registry import SCENES, Requirements
 from fluidsim.algorithms.eulerian.solver import EulerianSolver
 from fluidsim.algorithms.eulerian.params import EulerianParams
-from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
+from fluidsim.algorithms.quadtree.params import ESSAY_SOLVES, UNIFORM_AS_QUADTREE
 
 from .helpers import vortex, vortex_error_at_t1
 
@@ -113,7 +113,7 @@ def test_the_quadtree_in_the_periodic_box_is_the_uniform_solver_where_it_is_full
     everywhere and the tree stays fully refined: issue 14's 1.5x of the uniform grid's error."""
     side = 32
     runs = {}
-    for algorithm, solver in (("eulerian", UNIFORM_AS_QUADTREE), ("quadtree", {"adapt": adapt})):
+    for algorithm, solver in (("eulerian", UNIFORM_AS_QUADTREE), ("quadtree", {"adapt": adapt, **ESSAY_SOLVES})):
         cfg = validate({"name": "tg", "algorithm": algorithm, "scene": "taylor_green", "n": side * side,
                         "dt": 0.25 / side, "solver": {"viscosity": 0.01, "dtype": "float64", **solver}})
         state = build_solver(cfg, threads=1)
@@ -139,7 +139,8 @@ def test_a_coarse_tree_in_the_periodic_box_is_the_coarse_uniform_solver():
     fine = {k: np.kron(a, np.ones((2, 2))) for k, a in coarse.items()}
     periodic = Requirements(density=False, periodic=True)
     grid = EulerianSolver(coarse, EulerianParams(dtype="float64", viscosity=0.01, **UNIFORM_AS_QUADTREE), requires=periodic)
-    tree = solver_class("quadtree")(fine, QuadtreeParams(dtype="float64", viscosity=0.01, adapt=False, max_level=4),
+    tree = solver_class("quadtree")(fine, QuadtreeParams(dtype="float64", viscosity=0.01, adapt=False, max_level=4,
+                                                         **ESSAY_SOLVES),
                                     requires=periodic)
     assert tree.count == 16 * 16
     for _ in range(10):
@@ -235,7 +236,7 @@ def test_maccormack_on_the_quadtree_is_the_uniform_grids_where_the_tree_is_fully
     side = 32
     runs = {}
     for algorithm, solver in (("eulerian", {**UNIFORM_AS_QUADTREE, "advection": "maccormack"}),
-                              ("quadtree", {"adapt": False, "advection": "maccormack"})):
+                              ("quadtree", {**ESSAY_SOLVES, "adapt": False, "advection": "maccormack"})):
         cfg = validate({"name": "tg", "algorithm": algorithm, "scene": "taylor_green", "n": side * side,
                         "dt": 0.25 / side, "solver": {"viscosity": 0.01, "dtype": "float64", **solver}})
         state = build_solver(cfg, threads=1)
@@ -251,6 +252,7 @@ def test_maccormack_on_the_quadtree_is_the_uniform_grids_where_the_tree_is_fully
 def test_maccormack_on_an_adapting_tree_keeps_the_maximum_principle(dt):
     cfg = validate({"name": "q", "algorithm": "quadtree", "scene": "random", "n": 32 * 32, "dt": dt, "seed": 4,
                     "solver": {"dtype": "float64", "advection": "maccormack", "criterion": "spread", "balance": False,
+                               "linear_solver": "gauss-seidel", "warm_start": False,  # the essay's solves: a tree that adapts
                                "diffusion": 0.0, "viscosity": 0.0}})
     solver = build_solver(cfg, threads=1)
     start = solver.diagnostics()

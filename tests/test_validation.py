@@ -158,7 +158,8 @@ def test_the_core_divergence_leaves_out_the_walls_and_is_what_projection_fixes(a
     def last(iterations):
         return trial_frames({"algorithm": algorithm, "scene": "cavity", "n": 32 * 32, "dt": 0.05, "frames": 5,
                         "solver": {"dtype": "float64", "viscosity": 0.01, "iterations": iterations,
-                                   **({"adapt": False} if algorithm == "quadtree" else {"linear_solver": "gauss-seidel"})}})[-1]
+                                   **({"adapt": False, "linear_solver": "gauss-seidel"} if algorithm == "quadtree"
+                                      else {"linear_solver": "gauss-seidel"})}})[-1]
 
     rough, converged = last(5), last(200)
     assert rough["core_divergence"] < rough["max_divergence"]

@@ -55,8 +55,9 @@ class QuadtreeParams(StamParams):
                                   "between leaves (the essay's)")
 
 
-ESSAY_SOLVES = {"linear_solver": "gauss-seidel", "warm_start": False}
-"""The quadtree's solves as the essay made them (`iterations` Gauss-Seidel sweeps from zero);
+ESSAY_SOLVES = {"linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear"}
+"""The quadtree's solves as the essay made them (`iterations` Gauss-Seidel sweeps from zero, Stam's
+back-trace);
 with them, a fully refined tree without adaptation computes what the uniform grid computes at
 UNIFORM_AS_QUADTREE, operation for operation."""
 

@@ -19,12 +19,12 @@ from .layout import *  # noqa: F401,F403  (the layout's names are the package's 
 from .leaves import (divergence_leaves, gather, gauss_seidel_leaves, load_cells, pressure_coefficients, scatter,
                      set_border, solve_coefficients, subtract_gradient_leaves)
 from .neighbours import face_neighbours, paint_leaves
-from .tree import (area, can_split, collect_leaves, count_refinement, grown_tree, locate, max_internal_nodes, may_split,
+from .tree import (area, can_split, collect_cut, collect_leaves, count_refinement, grown_tree, locate, max_internal_nodes, may_split,
                    merge, new_tree, refine_all, refine_where, split)
 
 __all__ = [
     "Adaptation", "Faces", "Leaves", "Tree", "advect_leaves", "advect_velocity_leaves", "apply_adaptation", "area",
-    "balance_marks", "build_faces", "can_split", "collect_leaves", "count_refinement", "divergence_leaves",
+    "balance_marks", "build_faces", "can_split", "collect_cut", "collect_leaves", "count_refinement", "divergence_leaves",
     "face_neighbours", "gather", "gauss_seidel_leaves", "grown_tree", "load_cells", "locate", "maccormack_leaves",
     "mark_adaptation", "max_internal_nodes", "may_split", "merge", "new_tree", "paint_leaves",
     "pressure_coefficients", "refine_all", "refine_where", "scatter", "set_border", "solve_coefficients", "split",
