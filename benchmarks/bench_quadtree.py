@@ -11,6 +11,8 @@
    starting trees (VARIANTS).
 3. the trade curve: velocity_tolerance against time and error at 1024^2 and 2048^2, subnormals
    flushed (quadtree_trade.csv).
+4. both at their defaults (the tree's multigrid and MacCormack against the uniform grid's), the
+   plume at 1024^2 by velocity_tolerance (quadtree_converged.csv): issue 27's target.
 """
 from __future__ import annotations
 
@@ -29,6 +31,11 @@ PLUME_SIDES = (1024, 2048)
 TRADE = {1024: (1e-1, 3e-2, 1e-2, 7e-3, 5e-3, 3e-3, 1e-3, 3e-4), 2048: (3e-3, 1e-3, 3e-4)}
 """velocity_tolerance values of the trade curve at each finest resolution (subnormals flushed)."""
 FRAMES = 100
+CONVERGED_SIDE = 1024
+CONVERGED_TOLERANCES = (1e-3, 1e-2, 3e-2, 1e-1)
+"""velocity_tolerance values of the tree at its defaults (multigrid, MacCormack) against the uniform
+grid at its defaults, at CONVERGED_SIDE^2, subnormals flushed: issue 27's target (within 5% at
+4x or more the uniform grid's speed)."""
 VARIANTS = (("tree", "full"), ("cell-map", "full"), ("cell-map", "active"))
 """The quadtree's variants on the plume, side by side, as (lookup, start): Samet's search and point
 search (the essay's), the cell map, and the cell map on a tree that starts refined only where the
@@ -71,22 +78,25 @@ def random_rows() -> list[dict]:
     return rows
 
 
-def plume_solver(side: int, algorithm: str, **solver):
+def plume_solver(side: int, algorithm: str, converged: bool = False, **solver):
+    """The plume at side^2: with the essay's solves on both (configs/plume-quadtree.yaml, the
+    uniform grid at UNIFORM_AS_QUADTREE), or ``converged``: configs/plume.yaml, each algorithm at
+    its defaults (multigrid)."""
     from fluidsim.config import validate
     from fluidsim.runner.frames import build_solver
 
-    config = load("plume" if algorithm == "eulerian" else "plume-quadtree")
-    config.update(n=side * side)
+    config = load("plume" if algorithm == "eulerian" or converged else "plume-quadtree")
+    config.update(n=side * side, algorithm=algorithm)
     from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
 
-    same = {} if algorithm != "eulerian" else UNIFORM_AS_QUADTREE  # the reference that matches the tree's run
+    same = UNIFORM_AS_QUADTREE if algorithm == "eulerian" and not converged else {}  # the reference that matches
     config["solver"] = {**config["solver"], **same, **solver}
     cfg = validate(config)
     return build_solver(cfg, threads=1), cfg.dt
 
 
-def plume_run(side: int, algorithm: str, **solver) -> dict:
-    state, dt = plume_solver(side, algorithm, **solver)
+def plume_run(side: int, algorithm: str, converged: bool = False, **solver) -> dict:
+    state, dt = plume_solver(side, algorithm, converged, **solver)
     start = time.perf_counter()
     frames = time_frames(lambda: state.step(dt), FRAMES)
     total = time.perf_counter() - start
@@ -107,6 +117,8 @@ def main(cc: str = "cc") -> None:
     plume_run(64, "quadtree")  # compile (or load) the kernels before timing
     plume_run(64, "quadtree", lookup="cell-map")
     plume_run(64, "quadtree", lookup="cell-map", start="active")
+    plume_run(64, "eulerian", converged=True)
+    plume_run(64, "quadtree", converged=True)
     random = random_rows()
     plume, trade = [], []
     # Both solvers with IEEE gradual underflow and with subnormals flushed (flush_subnormals):
@@ -143,8 +155,27 @@ def main(cc: str = "cc") -> None:
                     print(trade[-1], flush=True)
             del uniform
     if SUPPORTED:
+        set_flush(True)
+    converged = []
+    uniform = plume_run(CONVERGED_SIDE, "eulerian", converged=True)
+    reference = uniform["state"].export()["density"].astype(np.float64)
+    for tolerance in CONVERGED_TOLERANCES:
+        run = plume_run(CONVERGED_SIDE, "quadtree", converged=True, velocity_tolerance=tolerance)
+        converged.append({"finest": f"{CONVERGED_SIDE}^2", "velocity_tolerance": tolerance,
+                          "uniform_ms": uniform["median_ms"], "quadtree_ms": run["median_ms"],
+                          "speedup_median": uniform["median_ms"] / run["median_ms"],
+                          "l2_error": l2_error(run["state"], reference), "leaf_fraction": run["parcels"] / CONVERGED_SIDE ** 2})
+        print(converged[-1], flush=True)
+        del run
+    del uniform
+    best = max((row for row in converged if row["l2_error"] <= 0.05), key=lambda row: row["speedup_median"], default=None)
+    verdict = ("none within 5%" if best is None else
+               f"fastest within 5%: {best['speedup_median']:.2f}x at {best['l2_error']:.2%} "
+               f"(target >= 4x: {'met' if best['speedup_median'] >= 4 else 'missed'})")
+    if SUPPORTED:
         set_flush(False)
-    write_tables({"quadtree_random": random, "quadtree_plume": plume, "quadtree_trade": trade})
+    write_tables({"quadtree_random": random, "quadtree_plume": plume, "quadtree_trade": trade,
+                  "quadtree_converged": converged})
     text = "\n\n".join([
         "### Quadtree on `random` (essay settings), median steady frame, ms", markdown_table(
             random, ["n", "eulerian_ms", "quadtree_ms", "ratio", "ratio_range", "quadtree_map_ms", "ratio_map",
@@ -152,6 +183,8 @@ def main(cc: str = "cc") -> None:
         f"### Quadtree on `plume`, {FRAMES} frames (median of the second half; total includes the tree's warm-up)",
         markdown_table(plume, list(plume[0])),
         "### Trade curve (velocity_tolerance)", markdown_table(trade, list(trade[0])),
+        f"### Both at their defaults (converged solves), {CONVERGED_SIDE}^2, subnormals flushed",
+        markdown_table(converged, list(converged[0])), f"- {verdict}",
     ])
     OUT.mkdir(exist_ok=True)
     (OUT / "quadtree.md").write_text(text + "\n")

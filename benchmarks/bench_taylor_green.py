@@ -4,8 +4,9 @@ relative L2 velocity error of the last frame, with the steady median ms of a fra
 1. the uniform grid's best setting at 128^2 (MacCormack, converged solves, CFL 0.25): <= 1%;
    Stam's back-trace beside it;
 2. the quadtree within 1.5x of the uniform grid's error at the same finest resolution: the
-   same solves and advection on both (Gauss-Seidel sweeps: the quadtree has no multigrid), and
-   the quadtree's best against the uniform grid's best;
+   same solves and advection on both (Gauss-Seidel sweeps), and the quadtree's best against the
+   uniform grid's best; and both at their defaults (the tree's multigrid): the error within 1.3x,
+   the median frame within 1.5x (issue 27);
 3. SPH at 128 particles across <= 5%, at default settings (WCSPH with particle shifting in a
    periodic box); Mueller's formulation (the essay's) with and without shifting beside it, at
    32, 64 and 128 across (the best reached is reported, met or not).
@@ -49,16 +50,18 @@ def run(algorithm: str, n: int, dt: float, solver: dict) -> dict:
 
 def main(cc: str = "cc") -> list[dict]:
     del cc  # no C baseline: the exact solution is the reference
-    from fluidsim.algorithms.quadtree.params import UNIFORM_AS_QUADTREE
+    from fluidsim.algorithms.quadtree.params import ESSAY_SOLVES, UNIFORM_AS_QUADTREE
 
     grid_cases = [
         ("uniform grid, best: MacCormack, 4 V-cycles", "eulerian", {"advection": "maccormack", "cycles": 4}),
         ("uniform grid, Stam's back-trace, 4 V-cycles", "eulerian", {"advection": "linear", "cycles": 4}),
         ("uniform grid, 40 sweeps, Stam (the quadtree's solves)", "eulerian", {**UNIFORM_AS_QUADTREE, "iterations": 40}),
-        ("quadtree, 40 sweeps, Stam", "quadtree", {"iterations": 40}),
+        ("quadtree, 40 sweeps, Stam", "quadtree", {**ESSAY_SOLVES, "iterations": 40}),
         ("uniform grid, 40 sweeps, MacCormack", "eulerian", {**UNIFORM_AS_QUADTREE, "iterations": 40,
                                                             "advection": "maccormack"}),
-        ("quadtree, 40 sweeps, MacCormack", "quadtree", {"iterations": 40, "advection": "maccormack"}),
+        ("quadtree, 40 sweeps, MacCormack", "quadtree", {**ESSAY_SOLVES, "iterations": 40, "advection": "maccormack"}),
+        ("uniform grid, defaults", "eulerian", {}),
+        ("quadtree, defaults (multigrid on its levels, MacCormack)", "quadtree", {}),
     ]
     sph_cases = [(f"sph-grid, mueller, {side} across{', shifting 0.02' if shifting else ''}", side,
                   {"formulation": "mueller", "shifting": shifting}) for shifting in (0.0, 0.02) for side in (32, 64, 128)]
@@ -82,6 +85,9 @@ def main(cc: str = "cc") -> list[dict]:
     same_mc = by["quadtree, 40 sweeps, MacCormack"]["error"] / by["uniform grid, 40 sweeps, MacCormack"]["error"]
     best_tree = min(by["quadtree, 40 sweeps, Stam"]["error"], by["quadtree, 40 sweeps, MacCormack"]["error"])
     best_grid = by["uniform grid, best: MacCormack, 4 V-cycles"]["error"]
+    tree_defaults, grid_defaults = by["quadtree, defaults (multigrid on its levels, MacCormack)"], by["uniform grid, defaults"]
+    tree_error = tree_defaults["error"] / grid_defaults["error"]
+    tree_frame = tree_defaults["median_ms"] / grid_defaults["median_ms"]
     sph_best = min((row for row in rows if row["algorithm"] == "sph-grid"), key=lambda row: row["error"])
     sph_128 = by["sph-grid, defaults (wcsph), 128 across"]["error"]
     mueller_128 = min(by["sph-grid, mueller, 128 across"]["error"], by["sph-grid, mueller, 128 across, shifting 0.02"]["error"])
@@ -89,7 +95,10 @@ def main(cc: str = "cc") -> list[dict]:
         f"uniform grid's best at {SIDE}^2: {best_grid:.2%} (target <= 1%: {'met' if best_grid <= 0.01 else 'missed'})",
         f"quadtree / uniform at equal solves and advection: {same:.2f}x (Stam), {same_mc:.2f}x (MacCormack) "
         f"(target <= 1.5x: {'met' if max(same, same_mc) <= 1.5 else 'missed'}); the quadtree's best against the "
-        f"uniform grid's best: {best_tree / best_grid:.1f}x (no multigrid on the tree)",
+        f"uniform grid's best: {best_tree / best_grid:.1f}x (the tree at 40 sweeps)",
+        f"quadtree / uniform grid, both at their defaults: error {tree_error:.2f}x (target <= 1.3x: "
+        f"{'met' if tree_error <= 1.3 else 'missed'}), median frame {tree_frame:.2f}x (target <= 1.5x: "
+        f"{'met' if tree_frame <= 1.5 else 'missed'})",
         f"SPH at 128 across, defaults: {sph_128:.2%} (target <= 5%: {'met' if sph_128 <= 0.05 else 'missed'}); "
         f"Mueller's best at 128: {mueller_128:.1%}; the best reached: {sph_best['error']:.2%} ({sph_best['case']})",
     ]

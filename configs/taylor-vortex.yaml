@@ -6,8 +6,8 @@
 # walls (grids) or the periodic images (particles) change the exact field by less than
 # taylor_vortex_wall_speed (below 1e-79 of the peak speed here). SPH's viscosity is the physical
 # one, set to the grids' default so that Re is the same. The quadtree refines only near the
-# vortex; its solves are still 10 Gauss-Seidel sweeps (issue 27 brings multigrid). About 4 minutes
-# on 2 cores.
+# vortex; its solves are multigrid V-cycles on its own levels (its default). About 4 minutes on 2
+# cores at the solves it had before (10 Gauss-Seidel sweeps); not re-timed since.
 name: taylor-vortex
 scene: taylor_vortex
 frames: 200

@@ -8,8 +8,9 @@
 #             or sweeps (the essay's 10 lexicographic sweeps from zero among them), and substeps (a
 #             frame of k steps of dt / k: the grids' answer to a fixed frame time);
 #   quadtree  the same resolutions, sweeps, advection, the activity criterion's velocity
-#             tolerance, trees held coarser than the finest cells (max_level), and substeps (it has
-#             no multigrid: Gauss-Seidel sweeps are its solves);
+#             tolerance, trees held coarser than the finest cells (max_level), and substeps, all with
+#             the Gauss-Seidel sweeps from zero that results/trade-all was run with (pinned: the tree's
+#             default is now multigrid on its levels, docs/measurements/quadtree.md);
 #   particles 32, 64, 128 across (n = 1024, 4096, 16384): Mueller's formulation (the essay's,
 #             pinned) with auto and fixed substeps and particle shifting, and WCSPH at its
 #             defaults (the default in a periodic box: shifting 0.15 in 4 passes a step);
@@ -52,24 +53,24 @@ sweep:
     n: [1024, 4096, 16384]
     solver.iterations: [10, 40]
   - cases:
-      - {algorithm: quadtree, solver: {viscosity: 0.01}}
+      - {algorithm: quadtree, solver: {viscosity: 0.01, linear_solver: gauss-seidel, warm_start: false, advection: linear}}
     n: [1024, 4096, 16384]
     solver.iterations: [10, 40]
     solver.velocity_tolerance: [0.001, 0.1]
   - cases:
-      - {algorithm: quadtree, solver: {viscosity: 0.01, adapt: false, iterations: 40}}
+      - {algorithm: quadtree, solver: {viscosity: 0.01, adapt: false, iterations: 40, linear_solver: gauss-seidel, warm_start: false, advection: linear}}
     n: [16384]
     solver.max_level: [5, 6]   # leaves of 4 x 4 and 2 x 2 finest cells
   - cases:
-      - {algorithm: quadtree, solver: {viscosity: 0.01, iterations: 40}}
+      - {algorithm: quadtree, solver: {viscosity: 0.01, iterations: 40, linear_solver: gauss-seidel, warm_start: false, advection: linear}}
     n: [16384]
     solver.substeps: [4]
   - cases:
-      - {algorithm: quadtree, solver: {viscosity: 0.01, advection: maccormack}}
+      - {algorithm: quadtree, solver: {viscosity: 0.01, advection: maccormack, linear_solver: gauss-seidel, warm_start: false}}
     n: [1024, 4096, 16384]
     solver.iterations: [10, 40]
   - cases:
-      - {algorithm: quadtree, solver: {viscosity: 0.01, advection: maccormack, iterations: 40}}
+      - {algorithm: quadtree, solver: {viscosity: 0.01, advection: maccormack, iterations: 40, linear_solver: gauss-seidel, warm_start: false}}
     n: [4096]
     solver.substeps: [4]
   - cases:

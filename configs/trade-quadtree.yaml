@@ -13,7 +13,9 @@ dt: 0.05
 jit: cached
 flush_subnormals: true   # the empty far field decays through float32's subnormals; see benchmarks/bench_denormals.py
 threads: 1
-solver: {criterion: activity, balance: true, dtype: float32, lookup: cell-map}
+solver: {criterion: activity, balance: true, dtype: float32, lookup: cell-map,
+         linear_solver: gauss-seidel, warm_start: false, advection: linear}   # the reference's solves (the
+                                                                          # defaults: multigrid, MacCormack)
 reference:
   algorithm: eulerian   # with the tree's solves and advection, so the error is what the tree changes
   solver: {dtype: float32, linear_solver: gauss-seidel, ordering: lexicographic, warm_start: false, advection: linear}

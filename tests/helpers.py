@@ -94,26 +94,26 @@ def environment_restored():
         os.environ.update(saved)
 
 
-def vortex(side, advection="maccormack", **solver):
-    """The Taylor-Green vortex on the uniform grid at side^2, Re = 100, CFL 0.25 at the peak speed,
-    float64 unless ``solver`` says otherwise: (solver, config)."""
+def vortex(side, advection="maccormack", algorithm="eulerian", **solver):
+    """The Taylor-Green vortex on a grid (the uniform one unless told) at side^2, Re = 100, CFL
+    0.25 at the peak speed, float64 unless ``solver`` says otherwise: (solver, config)."""
     from fluidsim.runner.frames import build_solver
 
     dt = 0.25 / side
-    cfg = validate({"name": "tg", "algorithm": "eulerian", "scene": "taylor_green", "n": side * side, "dt": dt,
+    cfg = validate({"name": "tg", "algorithm": algorithm, "scene": "taylor_green", "n": side * side, "dt": dt,
                     "solver": {"viscosity": 0.01, "dtype": "float64", "advection": advection, **solver}})
     return build_solver(cfg, threads=1), cfg
 
 
-def vortex_error_at_t1(side, advection, **solver) -> dict:
+def vortex_error_at_t1(side, advection, algorithm="eulerian", **solver) -> dict:
     """The vortex's metrics (tg_l2_velocity, ...) against the exact solution at t = 1."""
     from fluidsim.registry import SCENES
 
-    state, cfg = vortex(side, advection, **solver)
+    state, cfg = vortex(side, advection, algorithm, **solver)
     frames = round(1.0 / cfg.dt)
     for _ in range(frames):
         state.step(cfg.dt)
-    metric = SCENES["taylor_green"].metrics("eulerian")
+    metric = SCENES["taylor_green"].metrics(algorithm)
     return metric(state.export(), frames * cfg.dt, cfg.scene_params_model(), cfg.solver_params())
 
 

@@ -136,17 +136,21 @@ def test_the_plume_on_the_quadtree_with_its_defaults_keeps_the_fluid():
     the uniform run at its own defaults (converged solves, MacCormack). With the essay's spread
     thresholds as defaults the tree lost most of the fluid (105% density error, 39% of the mass
     at 256^2); with the essay's solves (10 sweeps from zero, Stam's back-trace) it ended 57% off
-    the converged run; the measured defaults (multigrid on the tree, MacCormack) end 0.75% off
-    (96^2, 40 frames), within the issue's 5%."""
+    the converged run, with Stam's back-trace alone 37%; the measured defaults (multigrid on the
+    tree, MacCormack) end 0.75% off (96^2, 40 frames), within the issue's 5%."""
     uniform = _plume([])
     reference = uniform.export()["density"]
     errors, mass = {}, {}
     for name, sets in (("defaults", []), ("essay", ["solver.criterion=spread", "solver.lookup=tree",
                                                     "solver.balance=false"]),
-                       ("essay solves", [f"solver.{key}={str(value).lower()}" for key, value in ESSAY_SOLVES.items()])):
+                       ("essay solves", [f"solver.{key}={str(value).lower()}" for key, value in ESSAY_SOLVES.items()]),
+                       ("back-trace", ["solver.advection=linear"])):
         tree = _plume(["algorithm=quadtree", *sets])
         errors[name] = np.linalg.norm(tree.export()["density"] - reference) / np.linalg.norm(reference)
         mass[name] = tree.diagnostics()["mass"] / uniform.diagnostics()["mass"]
     assert errors["defaults"] < 0.05 and mass["defaults"] == pytest.approx(1.0, abs=0.02)  # measured 0.75%, 1.003
     assert errors["essay"] > 0.5  # the essay's thresholds: the failure the defaults no longer give
     assert errors["essay solves"] > 0.3  # the essay's solves: measured 57%
+    # docs/config.md's figures, each within 1.2x (tests/test_figures.py's rule)
+    for name, figure in (("defaults", 0.0075), ("essay solves", 0.57), ("back-trace", 0.37)):
+        assert figure / 1.2 <= errors[name] <= figure * 1.2, (name, errors[name])

@@ -137,6 +137,16 @@ def test_the_grid_vortex_figures_at_the_defaults_one_cycle():
     assert _within(mac, 0.0129) and _within(linear, 0.089) and _within(converged, 0.085), (mac, linear, converged)
 
 
+@pytest.mark.slow
+def test_the_quadtree_vortex_figures_at_the_defaults():
+    """The quadtree at its defaults (multigrid on its levels, MacCormack) 0.886% against Stam's
+    back-trace 8.49%, 128^2, float32; within the issue's 1.3x of the uniform grid's 1.29%."""
+    mac = vortex_error_at_t1(128, "maccormack", "quadtree", dtype="float32")["tg_l2_velocity"]
+    linear = vortex_error_at_t1(128, "linear", "quadtree", dtype="float32")["tg_l2_velocity"]
+    assert _within(mac, 0.00886) and _within(linear, 0.0849), (mac, linear)
+    assert mac < 1.3 * 0.0129
+
+
 # -- the C build of the essay's frame computes the same arithmetic (README: faster than C) ---------
 def test_the_essays_frame_is_the_c_builds_arithmetic(tmp_path):
     """benchmarks/c/stam.c, built as bench_eulerian builds it (-O3 -march=native), and fluidsim's

@@ -55,6 +55,25 @@ def source_stages(requires: Requirements) -> list[str]:
     return names + (["sinks"] if requires.sinks else []) + (["buoyancy"] if requires.buoyancy else [])
 
 
+def run_cycles(cycles: int, limit: float | None, cycle, residual) -> list[float]:
+    """A multigrid solve of both grids: ``cycles`` calls of ``cycle()``, or, with a ``limit``
+    (solver.tolerance x the largest right-hand side), stopping at the first ``residual()``
+    checked before a cycle that is at most it. Returns the residuals checked, before each cycle
+    run and after the last ([] without a limit)."""
+    if limit is None:
+        for _ in range(cycles):
+            cycle()
+        return []
+    residuals = []
+    for _ in range(cycles):
+        residuals.append(residual())
+        if residuals[-1] <= limit:
+            return residuals
+        cycle()
+    residuals.append(residual())
+    return residuals
+
+
 class FixedSubsteps:
     """A grid solver's frame of ``params.substeps`` equal steps (Stam's method is stable at any
     dt; substeps buy accuracy, as they do a real-time frame of fixed simulated time)."""

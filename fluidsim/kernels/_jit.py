@@ -21,6 +21,10 @@ if not os.environ.get("NUMBA_CACHE_DIR"):
 
 jit = njit(**JIT_FLAGS)
 
+jit_inline = njit(inline="always", **JIT_FLAGS)
+"""A helper inlined into its callers in numba's IR, where a call per item of a loop is costly
+(quadtree multigrid's leaf residual: 4.5-8x slower as a plain jit call, measured)."""
+
 jit_exact = njit(**EXACT_FLAGS)
 """A helper without FMA contraction (flags.EXACT_FLAGS): it rounds the same in every loop."""
 

@@ -25,6 +25,7 @@ from ...kernels.gauss_seidel import (gauss_seidel, gauss_seidel_masked, gauss_se
 from ...kernels.projection import (divergence, divergence_masked, divergence_threaded, subtract_gradient,
                                    subtract_gradient_masked, subtract_gradient_threaded)
 from ...registry import Requirements
+from ..stam import run_cycles
 
 
 class Mask(NamedTuple):
@@ -79,21 +80,10 @@ class VCycles:
 
     def __call__(self, b, x, rhs, a, c_recip, iterations) -> None:
         k = float(np.rint(1.0 / float(c_recip) - 4.0 * float(a)))
-        if self.tolerance is None:
-            for _ in range(self.cycles):
-                self._vcycle(np.int64(b), x, rhs, float(a), k, 0)
-            return
         f = self.ftype
-        diag = f(k + 4.0 * float(a))
-        limit = self.tolerance * float(np.abs(rhs[1:-1, 1:-1]).max())
-        self.last_residuals = []
-        for _ in range(self.cycles):
-            residual = mg.residual_norm(x, rhs, f(a), diag)
-            self.last_residuals.append(residual)
-            if residual <= limit:
-                return
-            self._vcycle(np.int64(b), x, rhs, float(a), k, 0)
-        self.last_residuals.append(mg.residual_norm(x, rhs, f(a), diag))
+        limit = None if self.tolerance is None else self.tolerance * float(np.abs(rhs[1:-1, 1:-1]).max())
+        self.last_residuals = run_cycles(self.cycles, limit, lambda: self._vcycle(np.int64(b), x, rhs, float(a), k, 0),
+                                         lambda: mg.residual_norm(x, rhs, f(a), f(k + 4.0 * float(a))))
 
     def _vcycle(self, b, x, rhs, a: float, k: float, level: int) -> None:
         f = self.ftype

@@ -2,9 +2,9 @@
 level, transfer and residual is defined), orchestrated in Python a level at a time, as the
 uniform grid's VCycles is (algorithms/eulerian/factories.py).
 
-The hierarchy is the tree cut at each depth from the deepest leaf's level - 1 up to depth 1
-(at most 4 entries), rebuilt only when the tree changes; its arrays are kept and grown, as the
-solver's own are.
+The hierarchy is the tree cut at each depth from the deepest leaf's level - 1 up to depth 2
+(at most 4 x 4 entries), rebuilt only when the tree changes; its arrays are kept and grown, as
+the solver's own are.
 """
 from __future__ import annotations
 
@@ -13,9 +13,11 @@ import numpy as np
 from ...kernels import quadtree as qt
 from ...kernels.boundaries import HOMOGENEOUS
 from ...kernels.quadtree import multigrid as tmg
+from ..stam import run_cycles
 
 COARSEST_DEPTH = 2
-"""The coarsest level: the tree cut at depth 1 (at most four entries)."""
+"""The coarsest level: the tree cut at depth 2 (at most 4 x 4 entries, the uniform grid's
+coarsest: a fully refined tree then has the uniform multigrid's levels)."""
 
 
 class Level:
@@ -25,10 +27,10 @@ class Level:
     ``parent``, ``prolong``, ``carried`` of each of its entries)."""
 
     def __init__(self):
-        self.capacity = 0
+        self.capacity = 0  # entries the arrays hold (none until size() first makes them)
         self.count = 0
-        self.coefficients: dict = {}
-        self.ids = np.zeros(0, qt.INDEX)
+        self.coefficients: dict = {}  # key -> (a, c) of the current tree, in the key's own buffers
+        self._buffers: dict = {}
 
     def buffers(self, key):
         """(a, c) arrays of one solve's coefficients (a pair per key, reused while they fit)."""
@@ -38,10 +40,12 @@ class Level:
                                           np.zeros(self.capacity, self.areas.dtype))
         return found
 
-    def size(self, entries: int, faces: int, n: int, dtype, leaf_at, position_of) -> None:
-        """Arrays for ``entries`` entries and ``faces`` faces (kept while they fit)."""
-        if entries > self.capacity or faces > self.ids.shape[0]:
-            self.capacity = entries
+    def size(self, needed: int, room: int, n: int, dtype, leaf_at, position_of) -> None:
+        """Arrays for ``needed`` entries (and as many faces as a tree of them may have, the
+        solver's bound), kept while they fit, else made for ``room``."""
+        if needed > self.capacity:
+            entries = self.capacity = room
+            faces = 6 * room + 4 * n + 16
             self.leaves = np.zeros(entries, qt.INDEX)
             self.boxes = np.zeros((entries, 4), np.int64)
             self.centres = np.zeros((2, entries), dtype)
@@ -101,11 +105,11 @@ class TreeMultigrid:
         fine_count, fine_geometry, fine_faces = s.count, s._geometry, s._faces
         for index, depth in enumerate(depths):
             level = self.levels[index]
-            faces = 6 * fine_count + 4 * n + 16  # as the solver's bound (a cut has no more entries than the finer level)
-            level.size(fine_count, faces, n, dtype, s.leaf_at, self._positions[index % 2])
+            # room to grow into, as the solver's arrays have (a cut has no more entries than the finer level)
+            room = s._room(fine_count, n * n)
+            level.size(fine_count, room, n, dtype, s.leaf_at, self._positions[index % 2])
             parent, prolong, carried = self._transfers[index]
             if parent.shape[0] < fine_count:
-                room = fine_count + fine_count // 4
                 parent, prolong, carried = (np.zeros(room, qt.INDEX), np.zeros((room, 4), qt.INDEX),
                                             np.zeros(room, np.bool_))
                 self._transfers[index] = (parent, prolong, carried)
@@ -150,21 +154,11 @@ class TreeMultigrid:
             self._build()
         s = self.solver
         k = 0.0 if scale is None else 1.0
-        a, c, _, _ = coefficients
-        limit = None
-        self.last_residuals = []
-        if self.tolerance is not None:
-            count = s.count
-            limit = self.tolerance * float(np.abs(rhs[:count]).max()) if count else 0.0
-        for _ in range(self.cycles):
-            if limit is not None:
-                residual = tmg.residual_leaves(k, x, rhs, a, np.int64(s.count), s._faces)
-                self.last_residuals.append(residual)
-                if residual <= limit:
-                    return
-            self._vcycle(np.int64(b), x, rhs, coefficients, k, key, scale, -1)
-        if limit is not None:
-            self.last_residuals.append(tmg.residual_leaves(k, x, rhs, a, np.int64(s.count), s._faces))
+        count = s.count
+        limit = None if self.tolerance is None else self.tolerance * float(np.abs(rhs[:count]).max())
+        self.last_residuals = run_cycles(
+            self.cycles, limit, lambda: self._vcycle(np.int64(b), x, rhs, coefficients, k, key, scale, -1),
+            lambda: tmg.residual_leaves(k, x, rhs, coefficients[0], np.int64(count), s._faces))
 
     def _vcycle(self, b, x, rhs, coefficients, k, key, scale, index: int) -> None:
         """One V-cycle on level ``index`` (-1: the finest, the solver's leaves)."""

@@ -57,9 +57,8 @@ class QuadtreeParams(StamParams):
 
 ESSAY_SOLVES = {"linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear"}
 """The quadtree's solves as the essay made them (`iterations` Gauss-Seidel sweeps from zero, Stam's
-back-trace);
-with them, a fully refined tree without adaptation computes what the uniform grid computes at
-UNIFORM_AS_QUADTREE, operation for operation."""
+back-trace); with them, a fully refined tree without adaptation computes what the uniform grid
+computes at UNIFORM_AS_QUADTREE, operation for operation."""
 
 UNIFORM_AS_QUADTREE = {"linear_solver": "gauss-seidel", "ordering": "lexicographic", "warm_start": False,
                        "advection": "linear"}
@@ -76,6 +75,10 @@ without adaptation the two agree to rounding (tested)."""
 
 
 MEASURED = {
+    'linear_solver': "plume (configs/plume.yaml --set algorithm=quadtree, 96^2, 40 frames) against the uniform run at its defaults: multigrid on the tree's levels 0.75%, the essay's 10 sweeps from zero 57%",
+    'warm_start': 'with multigrid, the plume figure of linear_solver (each pressure solve starts from the last frame\'s, carried through adaptation)',
+    'cycles': "the uniform grid's measured setting (cavity 128^2: 2 cycles 0.555% against 1 cycle's 0.57% for 1.8x the time)",
+    'advection': "the plume of linear_solver: MacCormack 0.75% against Stam's back-trace 37%; Taylor-Green 128^2, Re = 100, t = 1: 0.89% against 8.5%",
     'criterion': "plume 1024^2 and 2048^2: density within 0.57% and 4.3% of the uniform run at 4.9x and 12.6x its speed; the essay's spread thresholds lose 99%",
     'velocity_tolerance': 'plume trade curve: the loosest tolerance within 5% of the uniform run at 1024^2 and 2048^2',
     'density_tolerance': 'the plume configuration the activity criterion was measured with',

@@ -57,8 +57,9 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
             (np.int64(PERIODIC), np.int64(PERIODIC)) if requires.periodic else (np.int64(X_COMPONENT), np.int64(Y_COMPONENT))
         self.bd = np.int64(PERIODIC if requires.periodic else SCALAR)  # the scalars' and the pressure's
         # e: the second fluid's dye; sk: the sink's decay rate (carried through adaptation like a source)
+        self._warm = self.PRESSURES if params.warm_start else ()  # the rows of the pressures kept, if any
         self.rows = self.FIELDS + (("e", "e0") if requires.two_fluids else ()) + (("sk",) if requires.sinks else ()) \
-            + (self.PRESSURES if params.warm_start else ())
+            + self._warm
         self._max_level = np.int64(64 if params.max_level is None else params.max_level)  # 64: no limit
         self._full_blocks = qt.max_internal_nodes(n)
         # the starting tree: the essay's fully refined one, or (start: active, adapting on activity)
@@ -115,7 +116,7 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         # rows a frame carries to the next (state, live source rates); d0, u0, v0 and e0 are
         # scratch, rewritten before they are read, so adaptation need not move them
         self._carried = np.array([self.rows.index(r) for r in ("d", "u", "v") + (("e",) if requires.two_fluids else ())
-                                  + (self.PRESSURES if params.warm_start else ())]
+                                  + self._warm]
                                  + list(self._keep_rows), np.int64)
         self._half_h = self.ftype(0.5 / n)
         self._half_n = self.ftype(0.5 * n)
@@ -237,7 +238,7 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
             self._multigrid.invalidate()
 
     def _set_borders(self) -> None:
-        pressures = tuple((self.bd, getattr(self, name)) for name in self.PRESSURES) if self.params.warm_start else ()
+        pressures = tuple((self.bd, getattr(self, name)) for name in self._warm)
         for b, row in ((self.bd, self.d), (self.bx, self.u), (self.by, self.v)) + pressures:
             qt.set_border(b, row, self.side, self.count, self.border_leaf)
         if self.requires.two_fluids:
@@ -278,11 +279,14 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
             found = self._coefficient_buffers[role] = (np.empty_like(self.areas), np.empty_like(self.areas))
         return found
 
-    def _solve(self, b, x, rhs, coefficients, key, scale: float | None):
-        """One linear solve: multigrid's V-cycles or ``iterations`` Gauss-Seidel sweeps. ``key``
-        names the coefficients, ``scale`` is dt coeff n^2 (None: the pressure)."""
+    def _solve(self, b, x, rhs, coefficients, coefficient: float | None = None, dt: float = 0.0):
+        """One linear solve: multigrid's V-cycles or ``iterations`` Gauss-Seidel sweeps; a
+        diffusion's with its ``coefficient`` and ``dt`` (None: the pressure's)."""
         if self._multigrid is not None:
-            self._multigrid.solve(np.int64(b), x, rhs, coefficients, key, scale)
+            if coefficient is None:
+                self._multigrid.solve(np.int64(b), x, rhs, coefficients, "pressure", None)
+            else:
+                self._multigrid.solve(np.int64(b), x, rhs, coefficients, (coefficient, dt), self._scale(coefficient, dt))
             return
         a, c, a1, c1 = coefficients
         qt.gauss_seidel_leaves(np.int64(b), x, rhs, a, c, a1, c1, self.params.iterations, self.count, self.side,
@@ -362,16 +366,14 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         live = self._live
         self.u0[:live] = self.u[:live]
         self.v0[:live] = self.v[:live]
-        key, scale = (self.params.viscosity, dt), self._scale(self.params.viscosity, dt)
-        self._solve(self.bx, self.u0, self.u, coefficients, key, scale)
-        self._solve(self.by, self.v0, self.v, coefficients, key, scale)
+        self._solve(self.bx, self.u0, self.u, coefficients, self.params.viscosity, dt)
+        self._solve(self.by, self.v0, self.v, coefficients, self.params.viscosity, dt)
 
     def _project(self, u, v, p, div, which: int) -> None:
         qt.divergence_leaves(u, v, div, p, self._half_h, self.count, self.side, self._faces, self._geometry)
-        if self.params.warm_start:  # last frame's pressure of this projection, its walls refreshed
-            p = getattr(self, self.PRESSURES[which])
-            qt.set_border(self.bd, p, self.side, self.count, self.border_leaf)
-        self._solve(self.bd, p, div, self._pressure_coefficients(), "pressure", None)
+        if self._warm:  # last frame's pressure of this projection (its walls set by its solve, or
+            p = getattr(self, self._warm[which])  # by _set_borders after an adaptation)
+        self._solve(self.bd, p, div, self._pressure_coefficients())
         qt.subtract_gradient_leaves(u, v, p, self._half_n, self.bx, self.by, self.count, self.side, self._faces,
                                     self._geometry)
 
@@ -411,7 +413,7 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
         coefficients = self._solve_coefficients(self.params.diffusion, dt)
         live = self._live
         x0[:live] = x[:live]
-        self._solve(self.bd, x0, x, coefficients, (self.params.diffusion, dt), self._scale(self.params.diffusion, dt))
+        self._solve(self.bd, x0, x, coefficients, self.params.diffusion, dt)
 
     def _advect_scalar(self, x, x0, diffused: bool, dt: float) -> None:
         """x <- x0 carried along (u, v); without a diffusion stage, x itself is carried."""

@@ -12,6 +12,21 @@ from .neighbours import _map_border, _map_run, face_neighbours, paint_leaves
 
 
 @jit
+def place_leaves(nodes, leaves, count, position_of, boxes, centres):
+    """For each listed leaf (``leaves[position]``, a node): position_of[node] = position, its
+    cells [I0, I1) x [J0, J1) in boxes[position], its centre in Stam units in centres."""
+    for position in range(count):
+        k = leaves[position]
+        position_of[k] = position
+        boxes[position, I0] = nodes[k, I0]
+        boxes[position, I1] = nodes[k, I1]
+        boxes[position, J0] = nodes[k, J0]
+        boxes[position, J1] = nodes[k, J1]
+        centres[X, position] = 0.5 * (boxes[position, I0] + boxes[position, I1]) + 0.5  # Stam units
+        centres[Y, position] = 0.5 * (boxes[position, J0] + boxes[position, J1]) + 0.5
+
+
+@jit
 def build_faces(nodes, count, capacity, use_map, geometry, faces):
     """CSR faces of every leaf, in the order E, S, N, W (the uniform stencil's summation order),
     in position space: the solver's arrays hold leaf ``position`` (row-major) at index position
@@ -34,15 +49,7 @@ def build_faces(nodes, count, capacity, use_map, geometry, faces):
     offsets, ids, weight, length, direction_of, stencil = (faces[F_OFFSETS], faces[F_IDS], faces[F_WEIGHT], faces[F_LENGTH],
                                                            faces[F_DIRECTION], faces[F_STENCIL])
     n = nodes[ROOT, I1]
-    for position in range(count):
-        k = leaves[position]
-        position_of[k] = position
-        boxes[position, I0] = nodes[k, I0]
-        boxes[position, I1] = nodes[k, I1]
-        boxes[position, J0] = nodes[k, J0]
-        boxes[position, J1] = nodes[k, J1]
-        centres[X, position] = 0.5 * (boxes[position, I0] + boxes[position, I1]) + 0.5  # Stam units
-        centres[Y, position] = 0.5 * (boxes[position, J0] + boxes[position, J1]) + 0.5
+    place_leaves(nodes, leaves, count, position_of, boxes, centres)
     if use_map:
         paint_leaves(boxes, count, leaf_at)
     out = np.empty(4 * n + 4, np.int64)

@@ -20,18 +20,19 @@ that lead to the same coarse entry and summing their lengths). So:
   walls), a leaf present on both levels its own error;
 - every level's operator is the same face-flux operator on that level's leaves.
 On a fully refined tree level d is the uniform grid of side 2^d and each of these is
-kernels/multigrid.py's (the pressure's wall ghosts alike; a reflected component's wall faces
-keep the finest ghosts' distance, half a finest cell beyond the wall, where the uniform coarse
-grid puts its ghost half a coarse cell beyond).
+kernels/multigrid.py's, walls included: a coarse entry's wall ghost mirrors the entry across the
+wall, as the uniform coarse grid's ghost cell does (the finest leaves' ghosts lie half a finest
+cell beyond the wall, as build_faces weighs them).
 """
 import numpy as np
 
-from .._jit import jit
+from .._jit import jit, jit_inline
 from .layout import (
     CHILD, CORNER_NE, CORNER_NW, CORNER_SE, CORNER_SW, EAST, FOUR_FACES, F_DIRECTION, F_IDS, F_LENGTH, F_OFFSETS,
     F_STENCIL, F_WEIGHT, I0, I1, J0, J1, LEAF, LEVEL, L_AREAS, L_BORDER_LEAF, L_BOXES, L_CENTRES, L_LEAVES,
-    L_POSITION_OF, L_WEIGHT_SUMS, NORTH, PARENT, ROOT, SOUTH, UNIT_COARSE, WEST, X, Y,
+    L_POSITION_OF, L_WEIGHT_SUMS, NORTH, PARENT, ROOT, SOUTH, UNIT_COARSE, WEST,
 )
+from .faces import place_leaves
 from .leaves import set_border
 from .tree import collect_cut
 
@@ -66,16 +67,9 @@ def coarsen_level(nodes, depth, fine_count, fine, fine_faces, coarse, coarse_fac
     f_offsets, f_ids, f_length, f_direction = (fine_faces[F_OFFSETS], fine_faces[F_IDS], fine_faces[F_LENGTH],
                                                fine_faces[F_DIRECTION])
     count = collect_cut(nodes, depth, leaves)
+    place_leaves(nodes, leaves, count, position_of, boxes, centres)
     for position in range(count):
-        k = leaves[position]
-        position_of[k] = position
-        boxes[position, I0] = nodes[k, I0]
-        boxes[position, I1] = nodes[k, I1]
-        boxes[position, J0] = nodes[k, J0]
-        boxes[position, J1] = nodes[k, J1]
-        centres[X, position] = 0.5 * (nodes[k, I0] + nodes[k, I1]) + 0.5  # Stam units, as build_faces
-        centres[Y, position] = 0.5 * (nodes[k, J0] + nodes[k, J1]) + 0.5
-        areas[position] = (nodes[k, I1] - nodes[k, I0]) * (nodes[k, J1] - nodes[k, J0])
+        areas[position] = (boxes[position, I1] - boxes[position, I0]) * (boxes[position, J1] - boxes[position, J0])
     for e in range(fine_count):
         k = fine_leaves[e]
         if nodes[k, LEVEL] > depth:
@@ -233,13 +227,7 @@ def restrict_leaves(k, x, rhs, a, count, faces, areas, parent, coarse_count, coa
         coarse_x[P] = 0.0
     worst = 0.0
     for e in range(count):
-        acc = 0.0
-        total = 0.0
-        for f in range(offsets[e], offsets[e + 1]):
-            acc += np.float64(weight[f]) * np.float64(x[ids[f]])
-            total += np.float64(weight[f])
-        ae = np.float64(a[e])
-        r = np.float64(rhs[e]) - (k + ae * total) * np.float64(x[e]) + ae * acc
+        r = _residual(k, x, rhs, a, e, offsets, ids, weight)
         if abs(r) > worst:
             worst = abs(r)
         mass = np.float64(areas[e]) if k != 0.0 else 1.0
@@ -256,16 +244,23 @@ def residual_leaves(k, x, rhs, a, count, faces):
     offsets, ids, weight = faces[F_OFFSETS], faces[F_IDS], faces[F_WEIGHT]
     worst = 0.0
     for e in range(count):
-        acc = 0.0
-        total = 0.0
-        for f in range(offsets[e], offsets[e + 1]):
-            acc += np.float64(weight[f]) * np.float64(x[ids[f]])
-            total += np.float64(weight[f])
-        ae = np.float64(a[e])
-        r = abs(np.float64(rhs[e]) - (k + ae * total) * np.float64(x[e]) + ae * acc)
+        r = abs(_residual(k, x, rhs, a, e, offsets, ids, weight))
         if r > worst:
             worst = r
     return worst
+
+
+@jit_inline
+def _residual(k, x, rhs, a, e, offsets, ids, weight):
+    """Leaf e's residual rhs_e - (k + a_e W_e) x_e + a_e sum w x_f, in float64 (W_e its faces'
+    weights summed here, as the faces hold them)."""
+    acc = 0.0
+    total = 0.0
+    for f in range(offsets[e], offsets[e + 1]):
+        acc += np.float64(weight[f]) * np.float64(x[ids[f]])
+        total += np.float64(weight[f])
+    ae = np.float64(a[e])
+    return np.float64(rhs[e]) - (k + ae * total) * np.float64(x[e]) + ae * acc
 
 
 @jit
