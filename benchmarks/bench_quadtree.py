@@ -11,8 +11,16 @@
    starting trees (VARIANTS).
 3. the trade curve: velocity_tolerance against time and error at 1024^2 and 2048^2, subnormals
    flushed (quadtree_trade.csv).
+   Sections 2 and 3 give each error twice: against the uniform run with the same (the essay's)
+   solves (``l2_error``), and against the converged reference (``converged_l2_error``): the uniform
+   grid with 4 warm multigrid V-cycles a solve and MacCormack, run once per resolution.
 4. both at their defaults (the tree's multigrid and MacCormack against the uniform grid's), the
-   plume at 1024^2 by velocity_tolerance (quadtree_converged.csv): issue 27's target.
+   plume at 1024^2 by velocity_tolerance, against the converged reference's density and speed,
+   the uniform grid at its defaults beside (quadtree_converged.csv): issue 27's target.
+5. taylor_vortex at 512^2 and 1024^2 finest, both at their defaults, 200 frames of dt 0.0025, each
+   trial in a fresh process with a primed cache, TV_ROUNDS rounds: the last frame's error against
+   the exact solution and the median steady frame (quadtree_vortex.csv): issue 27's target (within
+   1.2x the uniform grid's error at 0.25x its frame or less).
 """
 from __future__ import annotations
 
@@ -36,6 +44,10 @@ CONVERGED_TOLERANCES = (1e-3, 1e-2, 3e-2, 1e-1)
 """velocity_tolerance values of the tree at its defaults (multigrid, MacCormack) against the uniform
 grid at its defaults, at CONVERGED_SIDE^2, subnormals flushed: issue 27's target (within 5% at
 4x or more the uniform grid's speed)."""
+CONVERGED = {"cycles": 4}
+"""The converged reference's solver settings over the uniform grid's defaults (issue 27)."""
+TV_SIDES = (512, 1024)
+TV_ROUNDS = 2
 VARIANTS = (("tree", "full"), ("cell-map", "full"), ("cell-map", "active"))
 """The quadtree's variants on the plume, side by side, as (lookup, start): Samet's search and point
 search (the essay's), the cell map, and the cell map on a tree that starts refined only where the
@@ -81,7 +93,7 @@ def random_rows() -> list[dict]:
 def plume_solver(side: int, algorithm: str, converged: bool = False, **solver):
     """The plume at side^2: with the essay's solves on both (configs/plume-quadtree.yaml, the
     uniform grid at UNIFORM_AS_QUADTREE), or ``converged``: configs/plume.yaml, each algorithm at
-    its defaults (multigrid)."""
+    its defaults (multigrid), ``solver`` over them (CONVERGED: the converged reference)."""
     from fluidsim.config import validate
     from fluidsim.runner.frames import build_solver
 
@@ -109,6 +121,41 @@ def l2_error(state, reference) -> float:
     return float(np.linalg.norm(density - reference) / np.linalg.norm(reference))
 
 
+def vortex_rows() -> tuple[list[dict], list[str]]:
+    """taylor_vortex at TV_SIDES finest, both algorithms at their defaults (configs/taylor-vortex.yaml),
+    each trial in a fresh process with a primed cache, TV_ROUNDS rounds of one trial each; the last
+    frame's error and the median steady frame; and the verdicts against issue 27's target."""
+    base = load("taylor-vortex")
+    base = {key: value for key, value in base.items() if key != "sweep"}
+    rows, verdicts = [], []
+    for side in TV_SIDES:
+        configs = {}
+        for algorithm in ("eulerian", "quadtree"):
+            config = {**base, "name": f"tv-{algorithm}", "algorithm": algorithm, "n": side * side}
+            configs[algorithm] = (config, primed_cache(config))
+        measured = {algorithm: [] for algorithm in configs}
+        for _ in range(TV_ROUNDS):
+            for algorithm, (config, cache) in configs.items():
+                trial = fluidsim_trial(config, "cached", cache)
+                measured[algorithm].append((trial["steady_median_ms"], trial["frames"][-1]["taylor_vortex_l2_velocity"],
+                                            trial["frames"][-1]["parcels"]))
+        row = {"finest": f"{side}^2", "rounds": TV_ROUNDS}
+        for algorithm, values in measured.items():
+            row[f"{algorithm}_ms"] = statistics.median(v[0] for v in values)
+            row[f"{algorithm}_error"] = values[-1][1]  # the same bits every round
+            row[f"{algorithm}_parcels"] = values[-1][2]
+        ratios = [q[0] / e[0] for q, e in zip(measured["quadtree"], measured["eulerian"])]
+        row["frame_ratio"] = statistics.median(ratios)
+        row["frame_ratio_range"] = f"{min(ratios):.2f}-{max(ratios):.2f}"
+        row["error_ratio"] = row["quadtree_error"] / row["eulerian_error"]
+        rows.append(row)
+        print(row, flush=True)
+        verdicts.append(f"taylor_vortex {side}^2: error {row['error_ratio']:.2f}x the uniform grid's (target <= 1.2x: "
+                        f"{'met' if row['error_ratio'] <= 1.2 else 'missed'}), frame {row['frame_ratio']:.2f}x "
+                        f"(target <= 0.25x: {'met' if row['frame_ratio'] <= 0.25 else 'missed'})")
+    return rows, verdicts
+
+
 def main(cc: str = "cc") -> None:
     del cc  # no C baseline here: the uniform solver is the baseline
     from fluidsim.kernels.fpmode import SUPPORTED, set_flush
@@ -120,7 +167,8 @@ def main(cc: str = "cc") -> None:
     plume_run(64, "eulerian", converged=True)
     plume_run(64, "quadtree", converged=True)
     random = random_rows()
-    plume, trade = [], []
+    vortex, vortex_verdicts = vortex_rows()
+    plume, trade, converged_density = [], [], {}
     # Both solvers with IEEE gradual underflow and with subnormals flushed (flush_subnormals):
     # the uniform grid's empty far field decays through the subnormal range, which some CPUs
     # charge for (benchmarks/bench_denormals.py), so the ratio depends on it.
@@ -128,6 +176,10 @@ def main(cc: str = "cc") -> None:
         if SUPPORTED:
             set_flush(flush)
         for side in PLUME_SIDES:
+            if side not in converged_density:  # once per resolution: its answer hardly depends on the flush
+                run = plume_run(side, "eulerian", converged=True, **CONVERGED)
+                converged_density[side] = run["state"].export()["density"].astype(np.float64)
+                del run
             uniform = plume_run(side, "eulerian")
             reference = uniform["state"].export()["density"].astype(np.float64)
             for lookup, start in VARIANTS:
@@ -138,6 +190,8 @@ def main(cc: str = "cc") -> None:
                     "quadtree_ms": tree["median_ms"], "speedup_median": uniform["median_ms"] / tree["median_ms"],
                     "speedup_total": uniform["total_s"] / tree["total_s"],
                     "l2_error": l2_error(tree["state"], reference),
+                    "converged_l2_error": l2_error(tree["state"], converged_density[side]),
+                    "uniform_converged_l2_error": l2_error(uniform["state"], converged_density[side]),
                     "leaves": tree["parcels"], "leaf_fraction": tree["parcels"] / side ** 2,
                     "uniform_bytes_per_cell": uniform["bytes"] / uniform["parcels"],
                     "quadtree_bytes_per_leaf": tree["bytes"] / tree["parcels"],
@@ -151,31 +205,39 @@ def main(cc: str = "cc") -> None:
                                   "median_ms": run["median_ms"], "total_s": run["total_s"],
                                   "uniform_median_ms": uniform["median_ms"], "uniform_total_s": uniform["total_s"],
                                   "speedup_median": uniform["median_ms"] / run["median_ms"],
-                                  "l2_error": l2_error(run["state"], reference), "leaves": run["parcels"]})
+                                  "l2_error": l2_error(run["state"], reference),
+                                  "converged_l2_error": l2_error(run["state"], converged_density[side]),
+                                  "leaves": run["parcels"]})
                     print(trade[-1], flush=True)
             del uniform
     if SUPPORTED:
         set_flush(True)
     converged = []
-    uniform = plume_run(CONVERGED_SIDE, "eulerian", converged=True)
-    reference = uniform["state"].export()["density"].astype(np.float64)
+    reference_run = plume_run(CONVERGED_SIDE, "eulerian", converged=True, **CONVERGED)
+    reference = reference_run["state"].export()["density"].astype(np.float64)
+    del reference_run["state"]
+
+    def converged_row(label: str, run: dict) -> dict:
+        row = {"finest": f"{CONVERGED_SIDE}^2", "run": label, "converged_ms": reference_run["median_ms"],
+               "ms": run["median_ms"], "speedup_median": reference_run["median_ms"] / run["median_ms"],
+               "l2_error": l2_error(run.pop("state"), reference), "leaf_fraction": run["parcels"] / CONVERGED_SIDE ** 2}
+        print(row, flush=True)
+        return row
+
+    converged.append(converged_row("uniform grid, defaults", plume_run(CONVERGED_SIDE, "eulerian", converged=True)))
     for tolerance in CONVERGED_TOLERANCES:
-        run = plume_run(CONVERGED_SIDE, "quadtree", converged=True, velocity_tolerance=tolerance)
-        converged.append({"finest": f"{CONVERGED_SIDE}^2", "velocity_tolerance": tolerance,
-                          "uniform_ms": uniform["median_ms"], "quadtree_ms": run["median_ms"],
-                          "speedup_median": uniform["median_ms"] / run["median_ms"],
-                          "l2_error": l2_error(run["state"], reference), "leaf_fraction": run["parcels"] / CONVERGED_SIDE ** 2})
-        print(converged[-1], flush=True)
-        del run
-    del uniform
-    best = max((row for row in converged if row["l2_error"] <= 0.05), key=lambda row: row["speedup_median"], default=None)
+        converged.append(converged_row(f"quadtree, defaults, velocity_tolerance {tolerance:g}",
+                                       plume_run(CONVERGED_SIDE, "quadtree", converged=True,
+                                                 velocity_tolerance=tolerance)))
+    trees = [row for row in converged if row["run"].startswith("quadtree")]
+    best = max((row for row in trees if row["l2_error"] <= 0.05), key=lambda row: row["speedup_median"], default=None)
     verdict = ("none within 5%" if best is None else
-               f"fastest within 5%: {best['speedup_median']:.2f}x at {best['l2_error']:.2%} "
-               f"(target >= 4x: {'met' if best['speedup_median'] >= 4 else 'missed'})")
+               f"fastest within 5% of the converged reference: {best['speedup_median']:.2f}x its speed at "
+               f"{best['l2_error']:.2%} ({best['run']}; target >= 4x: {'met' if best['speedup_median'] >= 4 else 'missed'})")
     if SUPPORTED:
         set_flush(False)
     write_tables({"quadtree_random": random, "quadtree_plume": plume, "quadtree_trade": trade,
-                  "quadtree_converged": converged})
+                  "quadtree_converged": converged, "quadtree_vortex": vortex})
     text = "\n\n".join([
         "### Quadtree on `random` (essay settings), median steady frame, ms", markdown_table(
             random, ["n", "eulerian_ms", "quadtree_ms", "ratio", "ratio_range", "quadtree_map_ms", "ratio_map",
@@ -185,6 +247,8 @@ def main(cc: str = "cc") -> None:
         "### Trade curve (velocity_tolerance)", markdown_table(trade, list(trade[0])),
         f"### Both at their defaults (converged solves), {CONVERGED_SIDE}^2, subnormals flushed",
         markdown_table(converged, list(converged[0])), f"- {verdict}",
+        f"### taylor_vortex, both at their defaults, {TV_ROUNDS} rounds of fresh-process trials",
+        markdown_table(vortex, list(vortex[0])), "\n".join(f"- {line}" for line in vortex_verdicts),
     ])
     OUT.mkdir(exist_ok=True)
     (OUT / "quadtree.md").write_text(text + "\n")

@@ -214,13 +214,15 @@ def run(config: ConfigLike, overrides: Iterable[str] = (), out: str | Path | Non
 
 def plan(config: ConfigLike | None = None, overrides: Iterable[str] = (), *, only: Iterable[str] = (),
          resume: str | Path | None = None):
-    """(points, reference, source) of a sweep: what ``sweep`` would run, validated (ConfigError
-    naming every refused point), without running it (the CLI's --dry-run)."""
+    """(points, references, source) of a sweep: what ``sweep`` would run, validated (ConfigError
+    naming every refused point), without running it (the CLI's --dry-run); ``references`` maps
+    each reference run's label to its config ({} without one; ``""`` labels a lone mapping)."""
     from .config import validate
-    from .runner.plan import check_reference, expand, reference_of, select
+    from .results import reference_runs
+    from .runner.plan import check_reference, expand, references_of, select
 
     overrides, only = list(overrides), list(only)
-    points, source, reference = None, {}, None
+    points, source, references = None, {}, {}
     if resume is not None:
         resume = Path(resume)
         meta_path = resume / "meta.json"
@@ -229,12 +231,11 @@ def plan(config: ConfigLike | None = None, overrides: Iterable[str] = (), *, onl
         try:
             meta = json.loads(meta_path.read_text())
             points = [validate(c) for c in meta.get("configs", [meta.get("config")])]
-        except (OSError, ValueError, TypeError, AttributeError) as exc:
+            references = {label: validate(info["config"]) for label, info in reference_runs(meta).items()}
+        except (OSError, ValueError, TypeError, AttributeError, KeyError) as exc:
             message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise ConfigError(f"--resume (resume=): {meta_path} cannot be read ({message}); it is not a sweep "
                               "fluidsim can continue") from None
-        if meta.get("reference"):
-            reference = validate(meta["reference"]["config"])
     if config is not None or resume is None:
         data, where = _data(config if config is not None else ROOT_CONFIGS / "essay.yaml")
         if "name" not in data:
@@ -242,7 +243,7 @@ def plan(config: ConfigLike | None = None, overrides: Iterable[str] = (), *, onl
         source = {"name": data["name"], "config_path": where, "overrides": overrides, "sweep": data.get("sweep")}
         try:
             planned = expand(data, overrides)
-            reference = reference_of(data, overrides) or reference
+            references = references_of(data, overrides) or references
         except ConfigError as exc:
             raise ConfigError(f"{where}: {exc}") from None
         planned = select(planned, only) if only else planned
@@ -252,8 +253,8 @@ def plan(config: ConfigLike | None = None, overrides: Iterable[str] = (), *, onl
         points = planned
     elif only:
         points = select(points, only)
-    check_reference(reference, points)
-    return points, reference, source
+    check_reference(references, points)
+    return points, references, source
 
 
 def warmup(config: ConfigLike | None = None, overrides: Iterable[str] = (), *, only: Iterable[str] = (),
@@ -264,8 +265,8 @@ def warmup(config: ConfigLike | None = None, overrides: Iterable[str] = (), *, o
     algorithm, seconds, status, cache). Errors as ``run``'s."""
     from .runner.run import warm_cache
 
-    points, reference, _ = plan(config, overrides, only=only)
-    return warm_cache([*points, *([reference] if reference is not None else [])], progress=progress,
+    points, references, _ = plan(config, overrides, only=only)
+    return warm_cache([*points, *references.values()], progress=progress,
                       console=console)
 
 
@@ -285,7 +286,7 @@ def sweep(config: ConfigLike | None = None, overrides: Iterable[str] = (), out: 
 
     if resume is not None and out is not None:
         raise ConfigError("--out (out=): a resumed sweep continues in its own folder; drop out")
-    points, reference, source = plan(config, overrides, only=only, resume=resume)
+    points, references, source = plan(config, overrides, only=only, resume=resume)
     _check_memory(points, workers or 1)
     runner = make_executor(executor, scheduler, str(scheduler_file) if scheduler_file else None, workers=workers)
     target = Path(resume) if resume is not None else Path(out) if out is not None else \
@@ -294,7 +295,7 @@ def sweep(config: ConfigLike | None = None, overrides: Iterable[str] = (), out: 
         _check_out(target)
     try:
         code = run_plan(points, target, executor=runner, resume=resume is not None, save_state=save_state,
-                        progress=progress, console=console, source=source, reference=reference)
+                        progress=progress, console=console, source=source, references=references)
     except ResultsError:
         runner.close()
         raise

@@ -138,7 +138,7 @@ def sweep(
     err, stdout = _consoles()
     try:
         if dry_run:
-            points, _, _ = api.plan(config, set_ or [], only=only or [], resume=resume)
+            points, references, _ = api.plan(config, set_ or [], only=only or [], resume=resume)
         else:
             if resume is not None and out is not None:
                 raise ConfigError("--out: --resume continues in its own folder; drop --out")
@@ -152,7 +152,11 @@ def sweep(
     if dry_run:
         for point in points:
             typer.echo(f"{point.name}: {point.algorithm} n={point.n} trials={point.trials} frames={point.frames} jit={point.jit}")
-        typer.echo(f"{len(points)} point(s), {sum(p.trials for p in points)} trial(s)")
+        for label, reference in references.items():
+            typer.echo(f"{reference.name} (reference{f' {label!r}' if label else ''}, run once first): "
+                       f"{reference.algorithm} n={reference.n} frames={reference.frames}")
+        typer.echo(f"{len(points)} point(s), {sum(p.trials for p in points)} trial(s)"
+                   + (f", {len(references)} reference run(s)" if references else ""))
         raise typer.Exit()
     _print_sweep_summary(results.folder, stdout)
     raise typer.Exit(code=results.returncode)

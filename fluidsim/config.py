@@ -79,8 +79,9 @@ class RunConfig(StrictModel):
     solver: dict[str, Any] = Field(default_factory=dict, description="the algorithm's parameters")
     scene_params: dict[str, Any] = Field(default_factory=dict, description="the scene's parameters")
     sweep: dict[str, list[Any]] = Field(default_factory=dict, description="key -> list of values (fluidsim sweep)")
-    reference: dict[str, Any] = Field(default_factory=dict, description="a sweep's reference run: config keys that "
-                                                                         "replace the file's (fluidsim sweep)")
+    reference: dict[str, Any] | list[dict[str, Any]] = Field(
+        default_factory=dict, description="a sweep's reference run: config keys that replace the file's, or a list "
+                                          "of them each with a label (fluidsim sweep)")
 
     @field_validator("algorithm", "scene")
     @classmethod

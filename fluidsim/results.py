@@ -426,3 +426,11 @@ def load_checkpoint(path: Path) -> dict:
     meta = {key: raw.pop(key) for key in ("frames", "time", "config")}
     return {"arrays": raw, "frames": int(meta["frames"]), "time": float(meta["time"]),
             "config": json.loads(str(meta["config"]))}
+
+
+def reference_runs(meta: dict) -> dict[str, dict]:
+    """meta.json's reference runs by label: ``references`` (label -> config, state, steady
+    median), or the lone ``reference`` of folders written before references had labels."""
+    if meta.get("references"):
+        return dict(meta["references"])
+    return {"": meta["reference"]} if meta.get("reference") else {}

@@ -267,8 +267,83 @@ def test_a_reference_of_the_other_kind_is_refused():
     from fluidsim.strict import ConfigError
     from fluidsim.runner.plan import check_reference
 
-    grid = validate({"name": "g", "algorithm": "eulerian", "scene": "cavity", "n": 256})
-    particles = validate({"name": "p", "algorithm": "sph-grid", "scene": "dam_break", "n": 400})
-    check_reference(particles, [validate({"name": "q", "algorithm": "sph-brute", "scene": "dam_break", "n": 100})])
+    grid = validate({"name": "g", "algorithm": "eulerian", "scene": "taylor_green", "n": 256})
+    particles = validate({"name": "p", "algorithm": "sph-grid", "scene": "taylor_green", "n": 400})
+    check_reference({"": particles}, [validate({"name": "q", "algorithm": "sph-brute", "scene": "taylor_green",
+                                                "n": 100})])
     with pytest.raises(ConfigError, match="reference: p is a particle run"):
-        check_reference(grid, [particles])
+        check_reference({"": grid}, [particles])
+    with pytest.raises(ConfigError, match=r"reference \(fine\): p is a particle run"):
+        check_reference({"fine": grid}, [particles])
+
+
+def test_a_reference_list_needs_a_label_each_and_names_its_runs_by_it():
+    from fluidsim.results import reference_runs
+    from fluidsim.runner.plan import references_of
+    from fluidsim.strict import ConfigError
+
+    base = {**BASE, "sweep": {"n": [64]}}
+    assert references_of(base) == {}
+    lone = references_of({**base, "reference": {"n": 256}})
+    assert list(lone) == [""] and lone[""].name == "sw-reference" and lone[""].n == 256 and lone[""].trials == 1
+    two = references_of({**base, "reference": [{"label": "fine", "n": 256},
+                                               {"label": "slow", "solver": {"iterations": 40}}]})
+    assert list(two) == ["fine", "slow"]
+    assert (two["fine"].name, two["fine"].n, two["slow"].name, two["slow"].solver["iterations"]) == \
+        ("sw-reference-fine", 256, "sw-reference-slow", 40)
+    assert two["slow"].solver["dtype"] == "float32"  # solver: replaces the file's whole (float64 there)
+    for bad, message in (([{"n": 256}], r"reference\[0\]\.label: every reference of a list needs a label"),
+                         ([{"label": "Fine!", "n": 256}], r"reference\[0\]\.label"),
+                         ([{"label": "a"}, {"label": "a"}], r"reference\[1\]\.label: 'a' names two references"),
+                         ([{"label": "a", "n": -4}], r"reference\[0\]: n"),
+                         ("fine", "reference: expected a mapping")):
+        with pytest.raises(ConfigError, match=message):
+            references_of({**base, "reference": bad})
+    from fluidsim.runner.plan import check_reference
+
+    points = expand({**base, "sweep": {"n": [64, 256]}})  # sides 8 and 16
+    check_reference(references_of({**base, "reference": {"n": 1024}}), points)  # 32^2 averages onto both
+    with pytest.raises(ConfigError, match=r"reference: n: its grid \(24\^2\) is not a multiple of sw-n256's "
+                                          r"\(16\^2\), .*use n: 1024"):
+        check_reference(references_of({**base, "reference": {"n": 576}}), points)
+    elsewhere = references_of({**base, "reference": {"scene": "cavity"}})
+    with pytest.raises(ConfigError, match="reference: it runs scene 'cavity', which no point of the sweep runs"):
+        check_reference(elsewhere, points)
+    # meta.json: folders written before labels hold one "reference"; newer ones "references"
+    old = {"reference": {"config": {"n": 1}}}
+    assert reference_runs(old) == {"": {"config": {"n": 1}}} and reference_runs({}) == {}
+    assert reference_runs({**old, "references": {"a": {"config": {"n": 2}}}}) == {"a": {"config": {"n": 2}}}
+
+
+@pytest.mark.slow
+def test_a_sweep_compares_every_point_with_each_labelled_reference(tmp_path):
+    data = {"name": "two", "algorithm": "eulerian", "scene": "plume", "n": 256, "frames": 6, "trials": 1, "dt": 0.05,
+            "jit": "cached", "solver": {"linear_solver": "gauss-seidel", "warm_start": False},
+            "reference": [{"label": "converged", "solver": {"cycles": 4}},
+                          {"label": "same", "solver": {"linear_solver": "gauss-seidel", "warm_start": False,
+                                                       "iterations": 4}}],
+            "sweep": {"solver.iterations": [4, 80]}}
+    out = tmp_path / "out"
+    dry = invoke("sweep", write(tmp_path, data), "--dry-run")
+    assert dry.exit_code == 0 and "two-reference-converged (reference 'converged', run once first)" in dry.output
+    assert "2 point(s), 2 trial(s), 2 reference run(s)" in dry.output
+    result = invoke("sweep", write(tmp_path, data), "--out", out, "--no-progress")
+    assert result.exit_code == 0, result.output
+    runs = pd.read_csv(out / "runs.csv").set_index("solver.iterations")
+    assert "reference_l2_density" not in runs  # a list's references are named by their labels only
+    # the point that repeats a reference's own settings is that reference, bit for bit
+    assert runs.at[4, "reference_same_l2_density"] == 0 and runs.at[4, "reference_same_l2_velocity"] == 0
+    # converged solves land nearer the converged reference than 4 sweeps from zero do
+    assert runs.at[80, "reference_converged_l2_velocity"] < runs.at[4, "reference_converged_l2_velocity"]
+    meta = json.loads((out / "meta.json").read_text())
+    assert list(meta["references"]) == ["converged", "same"] and "reference" not in meta
+    assert meta["references"]["converged"]["config"]["solver"]["cycles"] == 4
+    assert (out / "reference" / "two-reference-same.npz").is_file()
+    report = invoke("report", out)
+    assert report.exit_code == 0, report.output
+    trade = pd.read_csv(out / "trade.csv")  # a frontier against each reference
+    assert sorted(set(trade["metric"])) == ["reference_converged_l2_density", "reference_same_l2_density"]
+    assert set(pd.read_csv(out / "cheapest.csv")["metric"]) == set(trade["metric"])
+    text = (out / "report.md").read_text()
+    assert "Reference run 'converged' (`reference_converged_l2_*`): eulerian, n = 256" in text
+    assert "cycles: 4" in text

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from ..metrics import SURGE_WINDOW
-from ..results import ResultsError, ResultsFolder, atomic_write_text
+from ..results import ResultsError, ResultsFolder, atomic_write_text, reference_runs
 from . import tables
 
 ESSAY_N = 12544
@@ -148,6 +148,7 @@ def build(root: Path, out: Path, n: int | None = None, pyperf: Path | None = Non
     lines = ["# fluidsim report", "",
              f"{len(metas)} results folder(s), {len(runs)} trial(s) recorded, {len(frames)} frame(s); "
              f"{len(failed)} failed trial(s), {len(missing)} missing.", ""]
+    lines += _scenes(runs)
     if unread:
         lines += ["Left out, because it could not be read:", ""] + [f"- {line}" for line in unread] + [""]
     lines += _perturbed(metas)
@@ -307,16 +308,18 @@ def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]
                   "Ghia et al. (1982), `martin_moyce_corrected_max` the surge front's largest relative error against "
                   f"Martin & Moyce's (1952) gate-corrected front over 1 <= T <= {SURGE_WINDOW:g} "
                   f"(`martin_moyce_corrected_rms`, its RMS over T <= {SURGE_WINDOW:g}, where that was not recorded), "
-                  "`reference_l2_*` the last frame's relative L2 "
-                  "difference from the "
-                  "sweep's reference run), and the Pareto frontier: no cheaper setting is as accurate.", "",
+                  "`reference_l2_*` the last frame's relative L2 difference from the sweep's reference run, "
+                  "`reference_<label>_l2_*` from its reference of that label, each with a frontier of its own), "
+                  "and the Pareto frontier: no cheaper setting is as accurate.", "",
                   _image(plots.trade(trade, keys, out), "trade"), ""]
         for meta in metas.values():
-            ref = meta.get("reference")
-            if ref:
+            for label, ref in reference_runs(meta).items():
                 c = ref["config"]
-                lines += [f"Reference run: {c['algorithm']}, n = {c['n']}, {c['frames']} frames; steady median "
-                          f"{ref.get('steady_median_ms') or float('nan'):.3g} ms per frame.", ""]
+                solver = ", ".join(f"{k}: {v}" for k, v in (c.get("solver") or {}).items())
+                metric = f"reference_{label}_l2_*" if label else "reference_l2_*"
+                lines += [f"Reference run{f' {label!r}' if label else ''} (`{metric}`): {c['algorithm']}, "
+                          f"n = {c['n']}, {c['frames']} frames" + (f", solver {{{solver}}}" if solver else "")
+                          + f"; steady median {ref.get('steady_median_ms') or float('nan'):.3g} ms per frame.", ""]
         lines += ["### Cheapest setting per error", "",
                   markdown(cheapest), "", markdown(trade), "",
                   f"CSV: [{_write_csv(out, 'trade', trade)}](trade.csv), [{_write_csv(out, 'cheapest', cheapest)}](cheapest.csv)", ""]
@@ -340,27 +343,51 @@ def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]
     return lines
 
 
-def _across(trade: pd.DataFrame, keys: list[str], out: Path, plots) -> list[str]:
-    """The frontier across algorithms where two or more were measured with one error metric."""
-    across = tables.across_table(trade)
-    if not len(across):
+def _scenes(runs: pd.DataFrame) -> list[str]:
+    """What the trials simulated: each scene, its description and its trial count."""
+    if not len(runs) or "scene" not in runs.columns:
         return []
+    from ..registry import SCENES
+
+    counts = runs["scene"].value_counts(sort=False)
+    described = [f"`{name}` ({count} trial(s)): {SCENES[name].description}" if name in SCENES
+                 else f"`{name}` ({count} trial(s))" for name, count in counts.items()]
+    if len(described) == 1:
+        return [f"Scene: {described[0]}", ""]
+    return ["Scenes:", "", *[f"- {line}" for line in described], ""]
+
+
+def _across(trade: pd.DataFrame, keys: list[str], out: Path, plots) -> list[str]:
+    """The frontier across algorithms for each error metric that two or more algorithms were
+    measured with (the most common first): on a sweep over scenes, a frontier per scene."""
+    lines = []
+    for k, metric in enumerate(tables.shared_metrics(trade)):
+        lines += _across_one(tables.across_table(trade, metric), keys, out, plots, "" if k == 0 else f"_{k + 1}")
+    return lines
+
+
+def _across_one(across: pd.DataFrame, keys: list[str], out: Path, plots, suffix: str) -> list[str]:
+    across = across.dropna(axis=1, how="all")  # another scene's keys
+    keys = [k for k in keys if k in across.columns]
     cheapest = tables.cheapest_across(across, keys)
     budget = tables.best_within_budget(across, keys)
     metric = across["metric"].iloc[0]
-    return ["## Which algorithm for a given accuracy", "",
+    scenes = sorted(set(across["scene"])) if "scene" in across.columns else []
+    on = f" on `{', '.join(scenes)}`" if scenes else ""
+    return [f"## Which algorithm for a given accuracy{on}" + (f" (`{metric}`)" if suffix else ""), "",
             f"Every algorithm's points on one error (`{metric}`, the last frame's), the frontier across them (no point "
             "of any algorithm is cheaper and at least as accurate), the cheapest setting for each error bound, and the "
             "most accurate within a frame budget of 16.7 ms and 33 ms (60 and 30 frames a second). The ms are steady "
             "medians of one frame, which advances the same simulated time on every algorithm when the sweep runs "
             "them at one `dt`.", "",
-            _image(plots.across(across, tables.FRAME_BUDGETS_MS, tables.ERROR_BOUNDS, out), "across"), "",
+            _image(plots.across(across, tables.FRAME_BUDGETS_MS, tables.ERROR_BOUNDS, out, f"across{suffix}"),
+                   "across"), "",
             "### The cheapest setting per error bound", "", markdown(cheapest), "",
             "### The most accurate within a frame budget", "", markdown(budget), "",
             "### The frontier", "", markdown(across[across["frontier"]]), "",
-            f"CSV: [{_write_csv(out, 'across', across)}](across.csv), "
-            f"[{_write_csv(out, 'across_cheapest', cheapest)}](across_cheapest.csv), "
-            f"[{_write_csv(out, 'across_budget', budget)}](across_budget.csv)", ""]
+            f"CSV: [{_write_csv(out, f'across{suffix}', across)}](across{suffix}.csv), "
+            f"[{_write_csv(out, f'across{suffix}_cheapest', cheapest)}](across{suffix}_cheapest.csv), "
+            f"[{_write_csv(out, f'across{suffix}_budget', budget)}](across{suffix}_budget.csv)", ""]
 
 
 def _hosts(runs: pd.DataFrame) -> list[str]:

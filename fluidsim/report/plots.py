@@ -231,12 +231,14 @@ def jit_modes(warm: pd.DataFrame, out: Path, keys: list[str] | None = None) -> l
 
 
 def trade(table: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
-    """ms per frame against error, log-log, one panel per algorithm, the Pareto frontier drawn."""
+    """ms per frame against error, log-log, one panel per algorithm (and per metric, where the
+    trade has several: one per reference run), the Pareto frontier drawn."""
     plt = _pyplot()
-    algorithms = list(table.groupby("algorithm"))
-    fig, axes = plt.subplots(1, len(algorithms), figsize=(6.2 * len(algorithms), 4.6), squeeze=False)
+    panels = list(table.groupby(["algorithm", "metric"], sort=False))
+    several = table["metric"].nunique() > 1
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.6), squeeze=False)
     settings = [k for k in keys if k != "algorithm"]  # n too: the particle count is one of SPH's knobs
-    for ax, (algorithm, points) in zip(axes.flat, algorithms):
+    for ax, ((algorithm, metric), points) in zip(axes.flat, panels):
         colour = COLOURS.get(algorithm, "k")
         ax.loglog(points["steady_median_ms"], points["error"], "o", color=colour, alpha=0.5, label="settings")
         front = points[points["pareto"]].sort_values("steady_median_ms")
@@ -253,13 +255,23 @@ def trade(table: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
         for axis in (ax.xaxis, ax.yaxis):
             axis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
             axis.set_minor_formatter(ticker.NullFormatter())
-        ax.set(xlabel="steady time per frame (ms)", ylabel=f"error ({points['metric'].iloc[0]})",
-               title=f"{TITLES.get(algorithm, algorithm)}: speed against accuracy")
+        ax.set(xlabel="steady time per frame (ms)", ylabel=f"error ({metric})",
+               title=f"{TITLES.get(algorithm, algorithm)}: speed against accuracy"
+                     + (f"\nagainst {_reference_name(metric)}" if several else ""))
         ax.legend(fontsize=7)
     return save(fig, out, "trade")
 
 
-def across(table: pd.DataFrame, budgets, bounds, out: Path) -> list[str]:
+def _reference_name(metric: str) -> str:
+    """The reference a trade metric compares with: ``reference_converged_l2_density`` ->
+    "the reference 'converged'"; a published metric's own name otherwise."""
+    if metric.startswith("reference_") and metric.endswith("_l2_density"):
+        label = metric[len("reference_"):-len("_l2_density")]
+        return f"the reference {label!r}" if label else "the reference"
+    return metric
+
+
+def across(table: pd.DataFrame, budgets, bounds, out: Path, stem: str = "across") -> list[str]:
     """Every algorithm's points in one log-log panel, ms per frame against error, with the
     frontier across algorithms, the frame budgets (vertical) and the error bounds (horizontal)."""
     plt = _pyplot()
@@ -282,9 +294,10 @@ def across(table: pd.DataFrame, budgets, bounds, out: Path) -> list[str]:
         axis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
         axis.set_minor_formatter(ticker.NullFormatter())
     ax.set(xlabel="steady time per frame (ms)", ylabel=f"error ({table['metric'].iloc[0]})",
-           title="Which algorithm for a given accuracy")
+           title="Which algorithm for a given accuracy"
+                 + (f" on {', '.join(sorted(set(table['scene'])))}" if "scene" in table.columns else ""))
     ax.legend(fontsize=8)
-    return save(fig, out, "across")
+    return save(fig, out, stem)
 
 
 def validation(profiles: pd.DataFrame, fronts: pd.DataFrame, out: Path) -> list[str]:

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from importlib import resources
 
+import re
+
 import numpy as np
 import pandas as pd
 
@@ -285,7 +287,15 @@ highest particle over the initial column's height (all over 1 <= T <= 3)."""
 
 
 REFERENCE_COLUMNS = ("reference_l2_density", "reference_l2_velocity")
-"""runs.csv columns of a trial's final error against the sweep's reference run."""
+"""runs.csv columns of a trial's final error against the sweep's reference run (a labelled
+reference's: ``reference_<label>_l2_density`` and so on)."""
+REFERENCE_DENSITY = re.compile(r"reference(_[a-z][a-z0-9_]*)?_l2_density")
+"""The density error column of the sweep's reference, or of each labelled one."""
+
+
+def reference_density_columns(runs: pd.DataFrame | None) -> list[str]:
+    """runs.csv's density error columns against the sweep's references, in their order."""
+    return [] if runs is None else [c for c in runs.columns if REFERENCE_DENSITY.fullmatch(c)]
 
 
 def _mark_frontier(points: pd.DataFrame, column: str) -> pd.DataFrame:
@@ -302,50 +312,57 @@ def _mark_frontier(points: pd.DataFrame, column: str) -> pd.DataFrame:
 
 def trade_table(frames: pd.DataFrame, keys: list[str], runs: pd.DataFrame | None = None) -> pd.DataFrame:
     """Per point with an error: steady median ms, the error (median over trials), and whether it
-    is on the Pareto frontier of its algorithm (no cheaper point is as accurate). Each algorithm's
-    error is the first it has of: its last frame's error against published data (``ghia_rms``),
-    its history's against published data (``martin_moyce_corrected_max``), its end's against the sweep's
-    reference run (``reference_l2_density``). Empty without an error."""
+    is on the Pareto frontier of its algorithm and metric (no cheaper point is as accurate). Each
+    algorithm's error is the first it has of: its last frame's error against published data
+    (``ghia_rms``), its history's against published data (``martin_moyce_corrected_max``); without
+    one, its end's against each of the sweep's reference runs (``reference_l2_density``, or
+    ``reference_<label>_l2_density`` per labelled reference: a frontier each). Empty without an error."""
     stats = trial_stats(frames, keys)
     last = frames.sort_values("frame").groupby(TRIAL).tail(1)
     tables = []
     by_scene = ["scene"] if "scene" in keys else []  # a sweep over scenes: each scene its own error and frontier
     for _, mine in stats.groupby(["algorithm", *by_scene], sort=True):
-        sources = [(c, last) for c in error_columns()] + [(c, runs) for c in TRIAL_ERROR_COLUMNS + REFERENCE_COLUMNS[:1]]
-        for error, table in sources:
+        found = []
+        for error, table in [(c, last) for c in error_columns()] + [(c, runs) for c in TRIAL_ERROR_COLUMNS]:
             if table is None or error not in table.columns:
                 continue
             values = mine.merge(table[TRIAL + [error]], on=TRIAL)
             if values[error].notna().any():
+                found = [(error, values)]
                 break
-        else:
-            continue
-        by = values.groupby(keys, dropna=False)
-        out = pd.DataFrame({"steady_median_ms": by["steady_median_ms"].median(), "error": by[error].median(),
-                            "trials": by["trial"].size()}).reset_index()
-        out.insert(len(keys), "metric", error)
-        tables.append(_mark_frontier(out, "pareto"))
+        if not found:
+            for error in reference_density_columns(runs):
+                values = mine.merge(runs[TRIAL + [error]], on=TRIAL)
+                if values[error].notna().any():
+                    found.append((error, values))
+        for error, values in found:
+            by = values.groupby(keys, dropna=False)
+            out = pd.DataFrame({"steady_median_ms": by["steady_median_ms"].median(), "error": by[error].median(),
+                                "trials": by["trial"].size()}).reset_index()
+            out.insert(len(keys), "metric", error)
+            tables.append(_mark_frontier(out, "pareto"))
     if not tables:
         return pd.DataFrame()
-    return pd.concat(tables).sort_values(["algorithm", "steady_median_ms"]).reset_index(drop=True)
+    return pd.concat(tables).sort_values(["algorithm", "metric", "steady_median_ms"]).reset_index(drop=True)
 
 
 def cheapest_table(trade: pd.DataFrame, keys: list[str], tolerances=(0.1, 0.05, 0.02, 0.01, 0.005)) -> pd.DataFrame:
-    """Per algorithm and error tolerance e: the cheapest point whose error is at most e."""
+    """Per algorithm and error tolerance e: the cheapest point whose error is at most e (per
+    algorithm and metric where the trade measured more than one, as against several references)."""
     rows = []
-    for algorithm, points in trade.groupby("algorithm"):
+    for (algorithm, metric), points in trade.groupby(["algorithm", "metric"], sort=False):
         settings = [k for k in keys if k != "algorithm" and points[k].nunique() > 1]
         for e in tolerances:
             ok = points[points["error"] <= e]
+            row = {"algorithm": algorithm, "metric": metric, "error_at_most": e}
             if ok.empty:
-                rows.append({"algorithm": algorithm, "error_at_most": e, "steady_median_ms": np.nan, "error": np.nan,
-                             "setting": "none measured"})
+                rows.append({**row, "steady_median_ms": np.nan, "error": np.nan, "setting": "none measured"})
                 continue
             best = ok.loc[ok["steady_median_ms"].idxmin()]
-            rows.append({"algorithm": algorithm, "error_at_most": e, "steady_median_ms": best["steady_median_ms"],
-                         "error": best["error"],
+            rows.append({**row, "steady_median_ms": best["steady_median_ms"], "error": best["error"],
                          "setting": ", ".join(f"{short_key(k)}={best[k]}" for k in settings)})
-    return pd.DataFrame(rows)
+    out = pd.DataFrame(rows)
+    return out if out["metric"].nunique() > 1 else out.drop(columns="metric")
 
 
 def stability_table(frames: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
@@ -441,17 +458,24 @@ FRAME_BUDGETS_MS = (1000.0 / 60.0, 1000.0 / 30.0)
 """Frame budgets of the cross-algorithm table: 60 and 30 frames a second."""
 
 
-def across_table(trade: pd.DataFrame) -> pd.DataFrame:
-    """The trade's points of the one error metric that two or more algorithms share (the most
-    common), each marked ``frontier`` where no point of any algorithm is cheaper and at least as
-    accurate. Empty where no two algorithms share a metric."""
+def shared_metrics(trade: pd.DataFrame) -> list[str]:
+    """The trade's error metrics that two or more algorithms share, the most points first."""
     if not len(trade):
-        return pd.DataFrame()
+        return []
     shared = trade.groupby("metric")["algorithm"].nunique()
     shared = shared[shared >= 2]
-    if shared.empty:
+    counts = trade[trade["metric"].isin(shared.index)]["metric"].value_counts()
+    return list(counts.index)
+
+
+def across_table(trade: pd.DataFrame, metric: str | None = None) -> pd.DataFrame:
+    """The trade's points of one error metric that two or more algorithms share (by default the
+    most common), each marked ``frontier`` where no point of any algorithm is cheaper and at least
+    as accurate. Empty where no two algorithms share a metric."""
+    metrics = shared_metrics(trade)
+    if not metrics:
         return pd.DataFrame()
-    metric = trade[trade["metric"].isin(shared.index)]["metric"].value_counts().index[0]
+    metric = metric or metrics[0]
     out = _mark_frontier(trade[(trade["metric"] == metric) & trade["error"].notna()].copy(), "frontier")
     return out.sort_values("steady_median_ms").reset_index(drop=True)
 

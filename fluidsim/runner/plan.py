@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import math
 import re
 from typing import Any
 
@@ -37,8 +38,9 @@ def _merge(base: dict[str, Any], patch: dict[str, Any]) -> dict[str, Any]:
 
 
 def _token(key: str, value: Any) -> str:
-    if key == CASES:
-        return str(value.get("algorithm", "case")) if isinstance(value, dict) else "case"
+    if key == CASES:  # a case is named by what it sets of its algorithm and scene
+        named = [str(value[k]) for k in ("algorithm", "scene") if k in value] if isinstance(value, dict) else []
+        return re.sub(r"[^A-Za-z0-9._-]+", "_", "-".join(named)) if named else "case"
     leaf = key.split(".")[-1]
     text = str(value) if leaf in _BARE else f"{leaf}{value}"
     return re.sub(r"[^A-Za-z0-9._-]+", "_", text)
@@ -113,36 +115,79 @@ def expand(data: dict[str, Any], overrides: list[str] | tuple[str, ...] = ()) ->
     return points
 
 
-def reference_of(data: dict[str, Any], overrides: list[str] | tuple[str, ...] = ()) -> RunConfig | None:
-    """The sweep's reference run, or None: ``reference:``'s keys replace the file's (``solver:`` and
-    ``scene_params:`` whole, so the reference may be another algorithm), one trial."""
+LABEL = re.compile(r"[a-z][a-z0-9_]*")
+"""A reference's label: its runs.csv columns are ``reference_<label>_l2_density`` and so on."""
+
+
+def references_of(data: dict[str, Any], overrides: list[str] | tuple[str, ...] = ()) -> dict[str, RunConfig]:
+    """The sweep's reference runs by label ({} without ``reference:``), one trial each.
+
+    ``reference:`` is a mapping of config keys (one reference, label ``""``: its columns are
+    ``reference_l2_*``) or a list of such mappings, each with a ``label`` (columns
+    ``reference_<label>_l2_*``). Its keys replace the file's (``solver:`` and ``scene_params:``
+    whole, so a reference may be another algorithm)."""
     data = apply_overrides(data, overrides)
     patch = data.pop("reference", None)
     data.pop("sweep", None)
     if not patch:
-        return None
-    if not isinstance(patch, dict):
-        raise ConfigError("reference: expected a mapping of config keys, e.g. reference: {n: 65536, solver: {iterations: 100}}")
-    point = {**copy.deepcopy(data), **copy.deepcopy(patch)}
-    point.update(name=f"{data.get('name', 'sweep')}-reference", trials=1)
-    try:
-        config = validate(point)
-    except ConfigError as exc:
-        raise ConfigError(f"reference: {exc}") from None
-    return config
+        return {}
+    name = data.get("name", "sweep")
+    if isinstance(patch, dict):
+        patches = [("", "reference", patch)]
+    elif isinstance(patch, list) and all(isinstance(item, dict) for item in patch):
+        patches, seen = [], set()
+        for k, item in enumerate(patch):
+            label = item.get("label")
+            if not isinstance(label, str) or not LABEL.fullmatch(label):
+                raise ConfigError(f"reference[{k}].label: every reference of a list needs a label of lower-case "
+                                  "letters, digits and _ (its runs.csv columns are reference_<label>_l2_*), "
+                                  "e.g. label: converged")
+            if label in seen:
+                raise ConfigError(f"reference[{k}].label: {label!r} names two references; give each its own label")
+            seen.add(label)
+            patches.append((label, f"reference[{k}]", {key: value for key, value in item.items() if key != "label"}))
+    else:
+        raise ConfigError("reference: expected a mapping of config keys, e.g. reference: {n: 65536, solver: "
+                          "{iterations: 100}}, or a list of them, each with a label")
+    out = {}
+    for label, where, keys in patches:
+        point = {**copy.deepcopy(data), **copy.deepcopy(keys)}
+        point.update(name=f"{name}-reference" + (f"-{label}" if label else ""), trials=1)
+        try:
+            out[label] = validate(point)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+    return out
 
 
-def check_reference(reference: RunConfig | None, points: list[RunConfig]) -> None:
-    """ConfigError unless every point compares with the reference: grid fields with a grid run's,
-    particles with a particle run's."""
-    if reference is None:
-        return
-    for point in points:
-        if (point.algorithm in GRID_ALGORITHMS) != (reference.algorithm in GRID_ALGORITHMS):
-            kind = "grid" if point.algorithm in GRID_ALGORITHMS else "particle"
-            choices = " or ".join(GRID_ALGORITHMS if point.algorithm in GRID_ALGORITHMS else PARTICLE_ALGORITHMS)
-            raise ConfigError(f"reference: {point.name} is a {kind} run and compares only with a {kind} run; "
-                              f"use algorithm: {choices}")
+def compares(point: RunConfig, reference: RunConfig) -> bool:
+    """Whether a sweep compares ``point`` with ``reference``: a reference is another run of its
+    own scene, so a sweep over several scenes compares each point only with its scene's references
+    (the others record nothing for it)."""
+    return point.scene == reference.scene
+
+
+def check_reference(references: dict[str, RunConfig], points: list[RunConfig]) -> None:
+    """ConfigError unless every point compares with every reference of its scene: grid fields
+    with a grid run's, particles with a particle run's; and unless each reference has a point."""
+    for label, reference in references.items():
+        where = f"reference ({label})" if label else "reference"
+        mine = [point for point in points if compares(point, reference)]
+        if points and not mine:
+            raise ConfigError(f"{where}: it runs scene {reference.scene!r}, which no point of the sweep runs; "
+                              "set the reference's scene: to one the sweep runs")
+        for point in mine:
+            if (point.algorithm in GRID_ALGORITHMS) != (reference.algorithm in GRID_ALGORITHMS):
+                kind = "grid" if point.algorithm in GRID_ALGORITHMS else "particle"
+                choices = " or ".join(GRID_ALGORITHMS if point.algorithm in GRID_ALGORITHMS else PARTICLE_ALGORITHMS)
+                raise ConfigError(f"{where}: {point.name} is a {kind} run and compares only with a {kind} run; "
+                                  f"use algorithm: {choices}")
+            side, ref_side = math.isqrt(point.n), math.isqrt(reference.n)
+            if point.algorithm in GRID_ALGORITHMS and ref_side % side:
+                raise ConfigError(f"{where}: n: its grid ({ref_side}^2) is not a multiple of {point.name}'s "
+                                  f"({side}^2), so the reference cannot be averaged onto it; use n: "
+                                  f"{(side * max(1, round(ref_side / side))) ** 2} (a side that is a multiple "
+                                  f"of {side})")
 
 
 def select(points: list[RunConfig], only: list[str] | tuple[str, ...]) -> list[RunConfig]:

@@ -14,7 +14,7 @@ from ..config import RunConfig, validate
 from ..cpus import resolve_threads
 from ..diskfull import DiskFull
 from .executors import LocalExecutor
-from .plan import trials_of
+from .plan import compares, trials_of
 
 SUBNORMAL_WARNING = 0.01
 """A trial whose state held more than this share of subnormal values is named on the console."""
@@ -28,12 +28,13 @@ def _now() -> str:
 
 def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = False, save_state: bool = False,
              progress: bool = True, console=None, source: dict[str, Any] | None = None,
-             reference: RunConfig | None = None) -> int:
+             references: dict[str, RunConfig] | None = None) -> int:
     """Run every trial of ``points`` not yet in ``out_dir``; 0 if every planned trial ended ok, else 1.
 
     Each finished trial is appended at once (atomic rewrites), and meta.json is rewritten after
     it, so a sweep killed at any moment loses at most the trials in flight; ``resume`` skips
-    every trial runs.csv already holds, whatever its status.
+    every trial runs.csv already holds, whatever its status. ``references`` (label -> config) run
+    once each, first; every point's last state is compared with each (``_against``).
     """
     from ..results import ResultsFolder
     from .trial import TrialResult, summarize, validation_note
@@ -69,16 +70,17 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
     folder.write_meta(meta)
     done = folder.finished_trials()
     todo = [(c, t) for c, t in plan if (c.name, t) not in done]
-    reference_state = None
-    if reference is not None:
-        try:
-            reference_state = _reference_state(reference, folder, executor, meta)
-        except RuntimeError as exc:
-            meta.update(status=f"failed: {exc}", end=_now())
-            folder.write_meta(meta)
-            if console is not None:
-                console.print(f"[red]{exc}[/red]")
-            return 1
+    references = references or {}
+    reference_states = {}
+    try:
+        for label, reference in references.items():
+            reference_states[label] = _reference_state(label, reference, folder, executor, meta)
+    except RuntimeError as exc:
+        meta.update(status=f"failed: {exc}", end=_now())
+        folder.write_meta(meta)
+        if console is not None:
+            console.print(f"[red]{exc}[/red]")
+        return 1
 
     if console is not None:  # a comparison that cannot be made is said once, before anything runs
         for note in dict.fromkeys(validation_note(c) for c in points):
@@ -99,7 +101,7 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                     bar.reset(frames_task, total=config.frames, description=f"{config.name} trial {trial}: frames")
                 bar.update(frames_task, completed=frame)
 
-            for config, trial, outcome in executor.run(todo, save_state or reference is not None, on_frame,
+            for config, trial, outcome in executor.run(todo, save_state or bool(references), on_frame,
                                                        scratch=folder.scratch):
                 known = TrialResult.__dataclass_fields__  # a worker of another version may send more
                 result = TrialResult(**{k: v for k, v in outcome["result"].items() if k in known})
@@ -118,8 +120,11 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                 row = summarize(config, trial, outcome["threads"], result)
                 row["host"] = outcome["host"]
                 row["machine"] = outcome.get("machine", "")
-                if reference_state is not None and outcome.get("state") and result.status == "ok":
-                    row.update(_against(reference_state, outcome["state"]))
+                if reference_states and outcome.get("state") and result.status == "ok":
+                    state = _comparable(outcome["state"])
+                    for label, reference_state in reference_states.items():
+                        if compares(config, references[label]):
+                            row.update(_against(label, reference_state, state))
                 keys = {k: row[k] for k in ("run", "algorithm", "scene", "n", "trial")}
                 folder.append_trial(result.frames, row, [{**keys, **p} for p in result.profiles])
                 folder.write_meta(meta)
@@ -170,8 +175,10 @@ def perturbation(concurrent: int, cores: int, threads: int = 1) -> str:
             "with trials run the same way, and time with --workers 1 (or fewer workers than cores)")
 
 
-def _reference_state(reference: RunConfig, folder, executor, meta: dict) -> dict:
-    """Run the sweep's reference once (or find it from a previous run) and return its exported state."""
+def _reference_state(label: str, reference: RunConfig, folder, executor, meta: dict) -> dict:
+    """Run a reference of the sweep once (or find it from a previous run) and return its exported
+    state; meta.json's ``references`` records it by label (and ``reference``, for the lone
+    unlabelled one, as folders always have)."""
     from ..results import atomic_write_bytes
 
     path = folder.path / "reference" / f"{reference.name}.npz"
@@ -180,12 +187,15 @@ def _reference_state(reference: RunConfig, folder, executor, meta: dict) -> dict
 
         for _, _, outcome in executor.run([(reference, 1)], True, lambda *args: None, scratch=folder.scratch):
             if outcome["result"].get("status") != "ok" or not outcome.get("state"):
-                raise RuntimeError(f"the reference run failed: {outcome['result'].get('status')}")
+                which = f"the reference run {label!r}" if label else "the reference run"
+                raise RuntimeError(f"{which} failed: {outcome['result'].get('status')}")
             atomic_write_bytes(path, outcome["state"])
             steady = [f["time_ns"] / 1e6 for f in outcome["result"]["frames"] if not f["warmup"]]
-            meta["reference"] = {"config": reference.model_dump(mode="json"),
-                                 "state": str(path.relative_to(folder.path)),
-                                 "steady_median_ms": statistics.median(steady) if steady else None}
+            info = {"config": reference.model_dump(mode="json"), "state": str(path.relative_to(folder.path)),
+                    "steady_median_ms": statistics.median(steady) if steady else None}
+            meta.setdefault("references", {})[label] = info
+            if not label:
+                meta["reference"] = info
         folder.write_meta(meta)
     return _comparable(path)
 
@@ -205,13 +215,16 @@ def _comparable(source) -> dict:
         return {"x": data["x"], "y": data["y"], "size": float(getattr(scene, "size", 1.0))}
 
 
-def _against(reference: dict, state_bytes: bytes) -> dict:
+def _against(label: str, reference: dict, state: dict) -> dict:
+    """A point's errors against one reference (``_comparable`` states): runs.csv columns
+    ``reference_l2_*``, or ``reference_<label>_l2_*`` for a labelled reference."""
     from ..metrics import particle_reference_error, reference_error
 
-    state = _comparable(state_bytes)
-    if "x" in state:
-        return particle_reference_error(state, reference, reference["size"])
-    return reference_error(state, reference)
+    errors = (particle_reference_error(state, reference, reference["size"]) if "x" in state
+              else reference_error(state, reference))
+    if not label:
+        return errors
+    return {key.replace("reference_", f"reference_{label}_", 1): value for key, value in errors.items()}
 
 
 def _clock(seconds: float) -> str:
