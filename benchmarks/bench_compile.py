@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -28,6 +29,11 @@ CASES = {
     "sph-brute (the essay's)": {"algorithm": "sph-brute", "n": 1024, "solver": {"formulation": "mueller"}},
     "sph-grid (the essay's)": {"algorithm": "sph-grid", "n": 1024, "solver": {"formulation": "mueller"}},
 }
+COLD_N = 4096
+COLD_ROUNDS = 3
+"""Issue 27's cold-start target: the quadtree's cold start (set-up compile + frame 1, the probe's
+``total_s`` in a fresh process with an empty cache) at its defaults within 1.5x the uniform grid's,
+at n = COLD_N, both measured in interleaved rounds of this run."""
 TOP = 8
 """Kernels listed per case, by exclusive compile time."""
 
@@ -90,11 +96,24 @@ def main(cc: str = "cc") -> dict:
         for name, seconds in sorted(profile["kernels"].items(), key=lambda kv: -kv[1])[:TOP]:
             kernels.append({"case": label, "kernel": name, "exclusive_ms": 1e3 * seconds,
                             "share": seconds / compiled if compiled else 0.0})
-    write_tables({"compile": rows, "compile-kernels": kernels})
+    cold = {"eulerian": [], "quadtree": []}
+    for _ in range(COLD_ROUNDS):
+        for algorithm in cold:
+            cold[algorithm].append(compile_profile({"algorithm": algorithm, "n": COLD_N})["total_s"])
+    ratios = [q / e for q, e in zip(cold["quadtree"], cold["eulerian"])]
+    ratio = statistics.median(ratios)
+    starts = [{"n": COLD_N, "rounds": COLD_ROUNDS, "eulerian_s": statistics.median(cold["eulerian"]),
+               "quadtree_s": statistics.median(cold["quadtree"]), "ratio": ratio,
+               "ratio_range": f"{min(ratios):.2f}-{max(ratios):.2f}",
+               "target": f"<= 1.5x: {'met' if ratio <= 1.5 else 'missed'}"}]
+    print(starts[-1], flush=True)
+    write_tables({"compile": rows, "compile-kernels": kernels, "compile-cold-start": starts})
     text = "\n\n".join(["### Cold first frame per algorithm (ms; target <= 2000 cold, <= 30 cached)",
                         markdown_table(rows, list(rows[0])),
                         f"### The {TOP} costliest kernels to compile per case (exclusive of their callees)",
-                        markdown_table(kernels, list(kernels[0]))])
+                        markdown_table(kernels, list(kernels[0])),
+                        f"### Cold start at n = {COLD_N}, both at their defaults (set-up compile + frame 1, s; "
+                        f"issue 27: the quadtree within 1.5x)", markdown_table(starts, list(starts[0]))])
     OUT.mkdir(exist_ok=True)
     (OUT / "compile.md").write_text(text + "\n")
     print(text)

@@ -17,6 +17,10 @@
 4. both at their defaults (the tree's multigrid and MacCormack against the uniform grid's), the
    plume at 1024^2 by velocity_tolerance, against the converged reference's density and speed,
    the uniform grid at its defaults beside (quadtree_converged.csv): issue 27's target.
+1b. a fully refined tree (adapt: false) on the random scene against the uniform grid, both at
+   their defaults (the tree's multigrid is the grid's, smoothed lexicographically), at 128^2 and
+   1024^2, FULL_FRAMES frames each in this process, FULL_ROUNDS interleaved rounds
+   (quadtree_full.csv): issue 27's target (the tree's steady frame within 1.3x).
 5. taylor_vortex at 512^2 and 1024^2 finest, both at their defaults, 200 frames of dt 0.0025, each
    trial in a fresh process with a primed cache, TV_ROUNDS rounds: the last frame's error against
    the exact solution and the median steady frame (quadtree_vortex.csv): issue 27's target (within
@@ -46,6 +50,9 @@ grid at its defaults, at CONVERGED_SIDE^2, subnormals flushed: issue 27's target
 4x or more the uniform grid's speed)."""
 CONVERGED = {"cycles": 4}
 """The converged reference's solver settings over the uniform grid's defaults (issue 27)."""
+FULL_SIDES = (128, 1024)
+FULL_FRAMES = 30
+FULL_ROUNDS = 3
 TV_SIDES = (512, 1024)
 TV_ROUNDS = 2
 VARIANTS = (("tree", "full"), ("cell-map", "full"), ("cell-map", "active"))
@@ -121,6 +128,33 @@ def l2_error(state, reference) -> float:
     return float(np.linalg.norm(density - reference) / np.linalg.norm(reference))
 
 
+def full_rows() -> tuple[list[dict], list[str]]:
+    """The random scene at FULL_SIDES, the tree fully refined and never adapting, against the
+    uniform grid, both at their defaults: median steady frame per round, the ratio's median."""
+    from fluidsim.config import validate
+    from fluidsim.runner.frames import build_solver
+
+    rows, verdicts = [], []
+    for side in FULL_SIDES:
+        ms = {"eulerian": [], "quadtree": []}
+        for _ in range(FULL_ROUNDS):
+            for algorithm, solver in (("eulerian", {}), ("quadtree", {"adapt": False})):
+                cfg = validate({"name": "full", "algorithm": algorithm, "scene": "random", "n": side * side,
+                                "dt": 0.1, "seed": 0, "threads": 1, "solver": solver})
+                state = build_solver(cfg, threads=1)
+                ms[algorithm].append(statistics.median(time_frames(lambda: state.step(cfg.dt), FULL_FRAMES)[1:]))
+                del state
+        ratios = [q / e for q, e in zip(ms["quadtree"], ms["eulerian"])]
+        row = {"n": side * side, "rounds": FULL_ROUNDS, "eulerian_ms": statistics.median(ms["eulerian"]),
+               "quadtree_ms": statistics.median(ms["quadtree"]), "ratio": statistics.median(ratios),
+               "ratio_range": f"{min(ratios):.2f}-{max(ratios):.2f}"}
+        rows.append(row)
+        print(row, flush=True)
+        verdicts.append(f"fully refined tree, random scene, {side}^2: {row['ratio']:.2f}x the uniform grid's frame "
+                        f"(target <= 1.3x: {'met' if row['ratio'] <= 1.3 else 'missed'})")
+    return rows, verdicts
+
+
 def vortex_rows() -> tuple[list[dict], list[str]]:
     """taylor_vortex at TV_SIDES finest, both algorithms at their defaults (configs/taylor-vortex.yaml),
     each trial in a fresh process with a primed cache, TV_ROUNDS rounds of one trial each; the last
@@ -167,6 +201,7 @@ def main(cc: str = "cc") -> None:
     plume_run(64, "eulerian", converged=True)
     plume_run(64, "quadtree", converged=True)
     random = random_rows()
+    full, full_verdicts = full_rows()
     vortex, vortex_verdicts = vortex_rows()
     plume, trade, converged_density = [], [], {}
     # Both solvers with IEEE gradual underflow and with subnormals flushed (flush_subnormals):
@@ -237,11 +272,13 @@ def main(cc: str = "cc") -> None:
     if SUPPORTED:
         set_flush(False)
     write_tables({"quadtree_random": random, "quadtree_plume": plume, "quadtree_trade": trade,
-                  "quadtree_converged": converged, "quadtree_vortex": vortex})
+                  "quadtree_converged": converged, "quadtree_vortex": vortex, "quadtree_full": full})
     text = "\n\n".join([
         "### Quadtree on `random` (essay settings), median steady frame, ms", markdown_table(
             random, ["n", "eulerian_ms", "quadtree_ms", "ratio", "ratio_range", "quadtree_map_ms", "ratio_map",
                      "ratio_map_range"]),
+        f"### A fully refined tree (adapt: false) on `random`, both at their defaults, {FULL_FRAMES} frames, "
+        f"{FULL_ROUNDS} rounds", markdown_table(full, list(full[0])), "\n".join(f"- {line}" for line in full_verdicts),
         f"### Quadtree on `plume`, {FRAMES} frames (median of the second half; total includes the tree's warm-up)",
         markdown_table(plume, list(plume[0])),
         "### Trade curve (velocity_tolerance)", markdown_table(trade, list(trade[0])),
