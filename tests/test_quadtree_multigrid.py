@@ -87,6 +87,19 @@ def test_coarse_levels_are_the_tree_cut_and_conserve_the_restricted_residual():
                 if t < level.count:
                     pairs[(e, t)] = pairs.get((e, t), 0.0) + float(level.length[f])
         assert all(pairs[(e, t)] == pairs[(t, e)] for e, t in pairs)
+        # a wall's ghost slots are runs of cells beside one entry: one wall face an entry and side,
+        # the runs' lengths cover each wall once, and a level of few entries has few slots
+        walls = {}
+        for e in range(level.count):
+            for f in range(level.offsets[e], level.offsets[e + 1]):
+                if int(level.ids[f]) >= level.count:
+                    key = (e, int(level.direction[f]))
+                    assert key not in walls
+                    walls[key] = float(level.length[f])
+        for direction in range(4):
+            assert sum(length for (e, d), length in walls.items() if d == direction) == n
+        assert level.side <= min(level.count, n)
+    assert mg.levels[mg.depths - 1].side == 4  # the coarsest, 4 x 4: a slot a cell of its own side
     rng = np.random.default_rng(0)
     x, rhs = rng.standard_normal(tree.u.shape), rng.standard_normal(tree.u.shape)
     qt.set_border(tree.bd, x, n, tree.count, tree.border_leaf)
@@ -104,6 +117,16 @@ def test_coarse_levels_are_the_tree_cut_and_conserve_the_restricted_residual():
         assert worst == pytest.approx(np.abs(fine).max(), rel=1e-12)
         coarse_mass = np.ones(coarse.count) if k == 0 else coarse.areas[:coarse.count]
         assert (coarse.rhs[:coarse.count] * coarse_mass).sum() == pytest.approx((fine * mass).sum(), rel=1e-10)
+
+
+def test_a_periodic_box_keeps_a_ghost_slot_a_wall_cell_on_every_level():
+    """In a periodic box a ghost copies the opposite wall's entry, which need not line up with this
+    wall's runs: every level keeps one slot a finest wall cell, and the solve still converges."""
+    tree = _tree("taylor_green", 32, frames=2)
+    mg = tree._multigrid
+    mg._build()
+    assert mg.depths >= 2 and all(level.side == tree.side for level in mg.levels[:mg.depths])
+    assert max(_factors(tree, "pressure")) < 0.3
 
 
 @pytest.mark.parametrize("dtype, tolerance", [("float64", 1e-12), ("float32", 1e-4)])

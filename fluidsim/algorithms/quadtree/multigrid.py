@@ -29,6 +29,7 @@ class Level:
     def __init__(self):
         self.capacity = 0  # entries the arrays hold (none until size() first makes them)
         self.count = 0
+        self.side = 0  # ghost slots a wall: a run of wall cells beside one entry each (coarsen_level)
         self.coefficients: dict = {}  # key -> (a, c) of the current tree, in the key's own buffers
         self._buffers: dict = {}
 
@@ -61,6 +62,7 @@ class Level:
             self.rhs = np.zeros(entries + 4 * n + 4, dtype)
             self._buffers = {}
             self.border_leaf = np.zeros(4 * n, qt.INDEX)
+            self.first = np.zeros(4 * n, qt.INDEX)  # each ghost slot's first wall cell
         self.geometry = tuple(qt.Leaves(self.leaves, position_of, self.boxes, self.centres, self.areas,
                                         self.weight_sums, leaf_at, self.border_leaf))
         self.faces = tuple(qt.Faces(self.offsets, self.ids, self.weight, self.length, self.direction, self.stencil))
@@ -84,6 +86,9 @@ class TreeMultigrid:
         self.stale = True
         self._transfers: list[tuple] = []  # per finer level: (parent, prolong, carried)
         self._positions = (np.zeros(0, qt.INDEX), np.zeros(0, qt.INDEX))
+        n = solver.side  # the finest level's ghost slots: one a wall cell
+        self._finest_first = np.tile(np.arange(n, dtype=qt.INDEX), 4)
+        self._periodic = bool(solver.requires.periodic)
         self.last_residuals: list[float] = []  # the largest residual before each cycle and after the last
 
     def invalidate(self) -> None:
@@ -103,6 +108,7 @@ class TreeMultigrid:
         while len(self._transfers) < len(depths):
             self._transfers.append((np.zeros(0, qt.INDEX), np.zeros((0, 4), qt.INDEX), np.zeros(0, np.bool_)))
         fine_count, fine_geometry, fine_faces = s.count, s._geometry, s._faces
+        fine_side, fine_first = n, self._finest_first
         for index, depth in enumerate(depths):
             level = self.levels[index]
             # room to grow into, as the solver's arrays have (a cut has no more entries than the finer level)
@@ -113,9 +119,11 @@ class TreeMultigrid:
                 parent, prolong, carried = (np.zeros(room, qt.INDEX), np.zeros((room, 4), qt.INDEX),
                                             np.zeros(room, np.bool_))
                 self._transfers[index] = (parent, prolong, carried)
-            level.count, _ = tmg.coarsen_level(s.nodes, np.int64(depth), np.int64(fine_count), fine_geometry,
-                                               fine_faces, level.geometry, level.faces, parent, prolong, carried)
+            level.count, _, level.side = tmg.coarsen_level(
+                s.nodes, np.int64(depth), np.int64(fine_count), fine_geometry, fine_faces, np.int64(fine_side),
+                fine_first, self._periodic, level.geometry, level.faces, level.first, parent, prolong, carried)
             fine_count, fine_geometry, fine_faces = level.count, level.geometry, level.faces
+            fine_side, fine_first = level.side, level.first
         self.depths = len(depths)
         self.stale = False
 
@@ -163,12 +171,11 @@ class TreeMultigrid:
     def _vcycle(self, b, x, rhs, coefficients, k, key, scale, index: int) -> None:
         """One V-cycle on level ``index`` (-1: the finest, the solver's leaves)."""
         s = self.solver
-        n = s.side
         if index < 0:
-            count, faces, geometry, areas = s.count, s._faces, s._geometry, s.areas
+            count, faces, geometry, areas, n = s.count, s._faces, s._geometry, s.areas, s.side
         else:
             level = self.levels[index]
-            count, faces, geometry, areas = level.count, level.faces, level.geometry, level.areas
+            count, faces, geometry, areas, n = level.count, level.faces, level.geometry, level.areas, level.side
         a, c, a1, c1 = coefficients
         iterations = self.COARSEST if index + 1 == self.depths else self.PRE
         qt.gauss_seidel_leaves(b, x, rhs, a, c, a1, c1, iterations, count, n, faces, geometry)
@@ -178,7 +185,7 @@ class TreeMultigrid:
         parent, prolong, carried = self._transfers[index + 1]
         correction = np.int64(HOMOGENEOUS[int(b)])
         tmg.restrict_leaves(k, x, rhs, a, np.int64(count), faces, areas, parent, np.int64(coarse.count), coarse.areas,
-                            coarse.rhs, coarse.x, np.int64(n))
+                            coarse.rhs, coarse.x, np.int64(coarse.side))
         ca, cc = self._coefficients(coarse, key, scale)
         self._vcycle(correction, coarse.x, coarse.rhs, (ca, cc, a1, c1), k, key, scale, index + 1)
         tmg.prolong_leaves(b, coarse.x, x, np.int64(count), prolong, carried, np.int64(n), geometry[qt.L_BORDER_LEAF])

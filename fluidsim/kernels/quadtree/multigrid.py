@@ -49,14 +49,24 @@ def deepest_level(nodes, leaves, count):
 
 
 @jit
-def coarsen_level(nodes, depth, fine_count, fine, fine_faces, coarse, coarse_faces, parent, prolong, carried):
+def coarsen_level(nodes, depth, fine_count, fine, fine_faces, fine_side, fine_first, periodic, coarse, coarse_faces,
+                  run_first, parent, prolong, carried):
     """Level ``depth`` (the tree cut there) from level depth + 1 (``fine``, ``fine_faces``: a
-    layout.Leaves and Faces whose leaves, position_of (valid for its entries' nodes), boxes and
-    faces are read). Writes ``coarse``'s leaves, position_of, boxes, centres, areas, weight_sums
-    and border_leaf and ``coarse_faces``; per fine entry e its coarse entry ``parent[e]``,
-    whether it is that same leaf (``carried[e]``), and the four coarse slots its bilinear
-    prolongation reads (``prolong[e]``: parent, across x, across y, diagonal; ghosts at walls).
-    Returns (coarse count, faces written)."""
+    layout.Leaves and Faces whose leaves, position_of (valid for its entries' nodes), boxes,
+    border_leaf and faces are read; ``fine_side`` ghost slots a wall, the first finest cell of
+    each in ``fine_first``). Writes ``coarse``'s leaves, position_of, boxes, centres, areas,
+    weight_sums and border_leaf, ``coarse_faces`` and ``run_first`` (each ghost slot's first wall cell); per fine entry e its coarse
+    entry ``parent[e]``, whether it is that same leaf (``carried[e]``), and the four coarse slots
+    its bilinear prolongation reads (``prolong[e]``: parent, across x, across y, diagonal; ghosts
+    at walls). Returns (coarse count, faces written, ghost slots a wall).
+
+    A coarse level's ghost slot along a wall is a run of finest cells beside one entry, not a
+    cell: every ghost cell of the run holds the same value (the entry's, reflected or not), so
+    the entry's wall faces merge into one and set_border fills one slot a run (the walls of the
+    finest level hold n slots each, for a level of big entries a few). Walls are padded to the
+    longest (the last run repeated), so that set_border's slot = base + direction * side + run
+    holds. A periodic box keeps a slot per cell: its ghosts copy the opposite wall's entries,
+    which need not line up with this wall's runs."""
     n = nodes[ROOT, I1]
     leaves, position_of, boxes, centres = coarse[L_LEAVES], coarse[L_POSITION_OF], coarse[L_BOXES], coarse[L_CENTRES]
     areas, weight_sums, border_leaf = coarse[L_AREAS], coarse[L_WEIGHT_SUMS], coarse[L_BORDER_LEAF]
@@ -78,7 +88,38 @@ def coarsen_level(nodes, depth, fine_count, fine, fine_faces, coarse, coarse_fac
         else:
             parent[e] = position_of[k]
             carried[e] = True
+    # the walls' runs: consecutive fine slots beside one coarse entry merge (not in a periodic box)
+    fine_border = fine[L_BORDER_LEAF]
+    run_of = np.empty(4 * fine_side, np.int64)  # fine slot -> coarse run
+    entry_of = np.empty((4, n), np.int64)
+    start_of = np.empty((4, n), np.int64)
+    runs = np.zeros(4, np.int64)
+    for direction in range(4):
+        held = 0
+        for r in range(fine_side):
+            entry = np.int64(parent[fine_border[direction * fine_side + r]])
+            cell = np.int64(fine_first[direction * fine_side + r])
+            if periodic or held == 0 or entry != entry_of[direction, held - 1]:
+                if held == 0 or cell != start_of[direction, held - 1]:  # a padded slot repeats the last run
+                    entry_of[direction, held] = entry
+                    start_of[direction, held] = cell
+                    held += 1
+            run_of[direction * fine_side + r] = held - 1
+        runs[direction] = held
+    side = runs.max()
+    cell_run = np.empty((4, n), np.int64)  # finest wall cell -> coarse run
+    for direction in range(4):
+        held = runs[direction]
+        for q in range(side):
+            last = min(q, held - 1)
+            border_leaf[direction * side + q] = entry_of[direction, last]
+            run_first[direction * side + q] = start_of[direction, last]
+        for q in range(held):
+            end = start_of[direction, q + 1] if q + 1 < held else n
+            for cell in range(start_of[direction, q], end):
+                cell_run[direction, cell] = q
     members = np.empty(4, np.int64)
+    cursor = np.empty(4, np.int64)
     m = 0
     for position in range(count):
         offsets[position] = m
@@ -94,27 +135,28 @@ def coarsen_level(nodes, depth, fine_count, fine, fine_faces, coarse, coarse_fac
                 if nodes[child, I1] > nodes[child, I0] and nodes[child, J1] > nodes[child, J0]:
                     members[held] = fine_position[child]
                     held += 1
-        for direction in range(4):  # E, S, N, W, as build_faces
+        for h in range(held):
+            cursor[h] = f_offsets[members[h]]
+        for direction in range(4):  # E, S, N, W, as build_faces (each entry's faces are in that order)
+            side_start = m  # this direction's faces, where a merge finds its own
             for h in range(held):
-                e = members[h]
-                for f in range(f_offsets[e], f_offsets[e + 1]):
-                    if f_direction[f] != direction:
-                        continue
+                end = np.int64(f_offsets[members[h] + 1])
+                start = cursor[h]
+                f = start
+                while f < end and f_direction[f] == direction:
+                    f += 1
+                cursor[h] = f
+                for f in range(start, cursor[h]):
                     t = np.int64(f_ids[f])
-                    if t >= fine_count:  # a border slot: the same ghost cell on this level
-                        cell = t - fine_count - direction * n
-                        border_leaf[direction * n + cell] = position
-                        ids[m] = count + direction * n + cell
-                        length[m] = 1.0
-                        direction_of[m] = direction
-                        m += 1
-                        continue
-                    target = parent[t]
+                    if t >= fine_count:  # a border slot: this level's run holding it
+                        target = count + direction * side + run_of[t - fine_count]
+                    else:
+                        target = parent[t]
                     if target == position:  # a face between two children
                         continue
                     found = -1
-                    for g in range(offsets[position], m):
-                        if ids[g] == target and direction_of[g] == direction:
+                    for g in range(side_start, m):
+                        if ids[g] == target:
                             found = g
                             break
                     if found >= 0:
@@ -171,40 +213,44 @@ def coarsen_level(nodes, depth, fine_count, fine, fine_faces, coarse, coarse_fac
         py = py0 + sy * (boxes[P, J1] - boxes[P, J0])
         dx = EAST if sx > 0 else WEST
         dy = NORTH if sy > 0 else SOUTH
-        across_x = _across(P, dx, cy, count, n, offsets, ids, direction_of, boxes) if sx != 0 else P
-        across_y = _across(P, dy, cx, count, n, offsets, ids, direction_of, boxes) if sy != 0 else P
+        across_x = _across(P, dx, cy, count, n, side, run_first, offsets, ids, direction_of, boxes) if sx != 0 else P
+        across_y = _across(P, dy, cx, count, n, side, run_first, offsets, ids, direction_of, boxes) if sy != 0 else P
         if sx == 0:
             diagonal = across_y
         elif sy == 0:
             diagonal = across_x
         elif across_x >= count:  # beyond the x wall: its ghost at the diagonal's row, or a corner
             if 0.0 <= py < n:
-                diagonal = count + dx * n + np.int64(np.floor(py))
+                diagonal = count + dx * side + cell_run[dx, np.int64(np.floor(py))]
             else:
-                diagonal = count + 4 * n + (CORNER_SW if sx < 0 and sy < 0 else CORNER_SE if sy < 0
-                                            else CORNER_NW if sx < 0 else CORNER_NE)
+                diagonal = count + 4 * side + (CORNER_SW if sx < 0 and sy < 0 else CORNER_SE if sy < 0
+                                               else CORNER_NW if sx < 0 else CORNER_NE)
         elif boxes[across_x, I0] <= px < boxes[across_x, I1] and boxes[across_x, J0] <= py < boxes[across_x, J1]:
             diagonal = across_x  # a coarser leaf across x covers the diagonal point too
         else:
-            diagonal = _across(across_x, dy, px, count, n, offsets, ids, direction_of, boxes)
+            diagonal = _across(across_x, dy, px, count, n, side, run_first, offsets, ids, direction_of, boxes)
         prolong[e, 0] = P
         prolong[e, 1] = across_x
         prolong[e, 2] = across_y
         prolong[e, 3] = diagonal
-    return count, m
+    return count, m, side
 
 
 @jit
-def _across(position, direction, along, count, n, offsets, ids, direction_of, boxes):
+def _across(position, direction, along, count, n, side, first, offsets, ids, direction_of, boxes):
     """The slot across ``position``'s side ``direction`` at coordinate ``along`` on that side
-    (a row for east/west, a column for north/south; finest-cell units): an entry or a ghost."""
+    (a row for east/west, a column for north/south; finest-cell units): an entry or a ghost (a
+    run of ``side`` a wall, from its ``first`` cell to the next run's)."""
     for g in range(offsets[position], offsets[position + 1]):
         if direction_of[g] != direction:
             continue
         t = np.int64(ids[g])
         if t >= count:
-            cell = t - count - direction * n
-            lo, hi = np.float64(cell), np.float64(cell + 1)
+            q = t - count - direction * side
+            lo = np.float64(first[direction * side + q])
+            hi = np.float64(first[direction * side + q + 1]) if q + 1 < side else np.float64(n)
+            if hi <= lo:  # the last run, padded
+                hi = np.float64(n)
         elif direction == EAST or direction == WEST:
             lo, hi = np.float64(boxes[t, J0]), np.float64(boxes[t, J1])
         else:
