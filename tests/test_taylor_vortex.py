@@ -122,3 +122,20 @@ def test_the_quadtree_refines_only_near_the_vortex():
     for _ in range(2):
         solver.step(config.dt)
     assert solver.parcels() < 0.25 * 256 * 256
+
+
+def test_at_its_defaults_the_quadtree_matches_the_uniform_grid_on_the_vortex_with_few_leaves():
+    """Both algorithms at their defaults, 128^2 finest, to t = 0.5 (configs/taylor-vortex.yaml's run):
+    the tree's multigrid on its own levels ends within 1% of the uniform grid's error (measured
+    6.866% both; the essay's 10 sweeps left it 47% off) on under a tenth of the cells as leaves
+    (1,084 of 16,384). The README's 512^2 and 1024^2 figures are bench_quadtree.py's section 5."""
+    errors, leaves = {}, {}
+    for algorithm in ("eulerian", "quadtree"):
+        config = validate({"name": "v", "algorithm": algorithm, "scene": "taylor_vortex", "n": 128 * 128,
+                           "frames": 200, "trials": 1, "jit": "warm", "threads": 1, "dt": 0.0025})
+        result, _ = run_trial(config, 1, 1)
+        errors[algorithm] = result.frames[-1]["taylor_vortex_l2_velocity"]
+        leaves[algorithm] = result.frames[-1]["parcels"]
+    assert abs(errors["quadtree"] / errors["eulerian"] - 1) < 0.01, errors
+    assert 0.05 < errors["eulerian"] < 0.08, errors  # the time step's error at dt 0.0025 (docs: 6.9%)
+    assert leaves["quadtree"] < 0.1 * 128 * 128, leaves
