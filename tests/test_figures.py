@@ -345,7 +345,7 @@ def test_make_bench_fails_a_speed_figure_that_regressed_on_its_own_cpu(tmp_path)
     xeon = figures.XEON
     for figure in figures.FIGURES:  # every figure names a table some benchmark writes
         assert figure.table in {"eulerian", "eulerian-threads", "quadtree_plume", "quadtree_random", "cavity",
-                                "taylor_green", "workers"}, figure
+                                "taylor_green", "workers", "quadtree_vortex", "quadtree_full"}, figure
 
     def write(ratio_128, speedup):
         with open(tmp_path / "eulerian.csv", "w") as handle:

@@ -8,9 +8,8 @@ not have is NaN there, so every grouping keeps NaN keys (``dropna=False``).
 """
 from __future__ import annotations
 
-from importlib import resources
-
 import re
+from importlib import resources
 
 import numpy as np
 import pandas as pd
