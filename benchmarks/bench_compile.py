@@ -17,7 +17,7 @@ import subprocess
 import sys
 import tempfile
 
-from common import HERE, OUT, fluidsim_trial, markdown_table, primed_cache, write_tables
+from common import HERE, OUT, fluidsim_trial, markdown_table, primed_cache, ratio_over_rounds, write_tables
 
 CASES = {
     "eulerian (the essay's solves, wavefront)": {
@@ -100,11 +100,9 @@ def main(cc: str = "cc") -> dict:
     for _ in range(COLD_ROUNDS):
         for algorithm in cold:
             cold[algorithm].append(compile_profile({"algorithm": algorithm, "n": COLD_N})["total_s"])
-    ratios = [q / e for q, e in zip(cold["quadtree"], cold["eulerian"])]
-    ratio = statistics.median(ratios)
+    ratio, spread = ratio_over_rounds(cold["quadtree"], cold["eulerian"])
     starts = [{"n": COLD_N, "rounds": COLD_ROUNDS, "eulerian_s": statistics.median(cold["eulerian"]),
-               "quadtree_s": statistics.median(cold["quadtree"]), "ratio": ratio,
-               "ratio_range": f"{min(ratios):.2f}-{max(ratios):.2f}",
+               "quadtree_s": statistics.median(cold["quadtree"]), "ratio": ratio, "ratio_range": spread,
                "target": f"<= 1.5x: {'met' if ratio <= 1.5 else 'missed'}"}]
     print(starts[-1], flush=True)
     write_tables({"compile": rows, "compile-kernels": kernels, "compile-cold-start": starts})

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from common import OUT, fluidsim_trial, markdown_table, primed_cache, time_frames, write_tables
+from common import OUT, fluidsim_trial, markdown_table, primed_cache, ratio_over_rounds, time_frames, write_tables
 
 ROOT = Path(__file__).resolve().parent.parent
 ESSAY_SIDES = (32, 64, 96, 112, 128)
@@ -71,6 +71,17 @@ in turn, so that the ratio of a round compares trials taken seconds apart (this 
 by 1.5x over minutes, and a slow spell taken by one solver alone would read as a ratio)."""
 
 
+def fresh_rounds(configs: dict[str, dict], rounds: int) -> dict[str, list[dict]]:
+    """Each config's trials (fluidsim_trial: a fresh process loading kernels primed into a cache of
+    its own), ``rounds`` rounds of one trial of every config in turn, by column."""
+    primed = {column: (config, primed_cache(config)) for column, config in configs.items()}
+    trials = {column: [] for column in configs}
+    for _ in range(rounds):
+        for column, (config, cache) in primed.items():
+            trials[column].append(fluidsim_trial(config, "cached", cache))
+    return trials
+
+
 def random_rows() -> list[dict]:
     rows = []
     solvers = (("eulerian", "essay-eulerian", {}), ("quadtree", "essay-quadtree", {}),
@@ -79,19 +90,14 @@ def random_rows() -> list[dict]:
         configs = {}
         for column, name, solver in solvers:
             config = load(name)
-            config = {**config, "n": side * side, "trials": 1, "solver": {**config.get("solver", {}), **solver}}
-            configs[column] = (config, primed_cache(config))
-        medians = {column: [] for column in configs}
-        for _ in range(ROUNDS):
-            for column, (config, cache) in configs.items():
-                medians[column].append(fluidsim_trial(config, "cached", cache)["steady_median_ms"])
+            configs[column] = {**config, "n": side * side, "trials": 1, "solver": {**config.get("solver", {}), **solver}}
+        medians = {column: [trial["steady_median_ms"] for trial in trials]
+                   for column, trials in fresh_rounds(configs, ROUNDS).items()}
         row = {"n": side * side, "rounds": ROUNDS}
         for column in configs:
             row[f"{column}_ms"] = statistics.median(medians[column])
         for column, key in (("quadtree", "ratio"), ("quadtree_map", "ratio_map")):
-            ratios = [q / e for q, e in zip(medians[column], medians["eulerian"])]
-            row[key] = statistics.median(ratios)
-            row[f"{key}_range"] = f"{min(ratios):.2f}-{max(ratios):.2f}"
+            row[key], row[f"{key}_range"] = ratio_over_rounds(medians[column], medians["eulerian"])
         rows.append(row)
         print(row, flush=True)
     return rows
@@ -144,10 +150,9 @@ def full_rows() -> tuple[list[dict], list[str]]:
                 state = build_solver(cfg, threads=1)
                 ms[algorithm].append(statistics.median(time_frames(lambda: state.step(cfg.dt), FULL_FRAMES)[1:]))
                 del state
-        ratios = [q / e for q, e in zip(ms["quadtree"], ms["eulerian"])]
         row = {"n": side * side, "rounds": FULL_ROUNDS, "eulerian_ms": statistics.median(ms["eulerian"]),
-               "quadtree_ms": statistics.median(ms["quadtree"]), "ratio": statistics.median(ratios),
-               "ratio_range": f"{min(ratios):.2f}-{max(ratios):.2f}"}
+               "quadtree_ms": statistics.median(ms["quadtree"])}
+        row["ratio"], row["ratio_range"] = ratio_over_rounds(ms["quadtree"], ms["eulerian"])
         rows.append(row)
         print(row, flush=True)
         verdicts.append(f"fully refined tree, random scene, {side}^2: {row['ratio']:.2f}x the uniform grid's frame "
@@ -163,24 +168,17 @@ def vortex_rows() -> tuple[list[dict], list[str]]:
     base = {key: value for key, value in base.items() if key != "sweep"}
     rows, verdicts = [], []
     for side in TV_SIDES:
-        configs = {}
-        for algorithm in ("eulerian", "quadtree"):
-            config = {**base, "name": f"tv-{algorithm}", "algorithm": algorithm, "n": side * side}
-            configs[algorithm] = (config, primed_cache(config))
-        measured = {algorithm: [] for algorithm in configs}
-        for _ in range(TV_ROUNDS):
-            for algorithm, (config, cache) in configs.items():
-                trial = fluidsim_trial(config, "cached", cache)
-                measured[algorithm].append((trial["steady_median_ms"], trial["frames"][-1]["taylor_vortex_l2_velocity"],
-                                            trial["frames"][-1]["parcels"]))
+        configs = {algorithm: {**base, "name": f"tv-{algorithm}", "algorithm": algorithm, "n": side * side}
+                   for algorithm in ("eulerian", "quadtree")}
+        trials = fresh_rounds(configs, TV_ROUNDS)
+        ms = {algorithm: [trial["steady_median_ms"] for trial in mine] for algorithm, mine in trials.items()}
         row = {"finest": f"{side}^2", "rounds": TV_ROUNDS}
-        for algorithm, values in measured.items():
-            row[f"{algorithm}_ms"] = statistics.median(v[0] for v in values)
-            row[f"{algorithm}_error"] = values[-1][1]  # the same bits every round
-            row[f"{algorithm}_parcels"] = values[-1][2]
-        ratios = [q[0] / e[0] for q, e in zip(measured["quadtree"], measured["eulerian"])]
-        row["frame_ratio"] = statistics.median(ratios)
-        row["frame_ratio_range"] = f"{min(ratios):.2f}-{max(ratios):.2f}"
+        for algorithm, mine in trials.items():
+            last = mine[-1]["frames"][-1]  # the same bits every round
+            row[f"{algorithm}_ms"] = statistics.median(ms[algorithm])
+            row[f"{algorithm}_error"] = last["taylor_vortex_l2_velocity"]
+            row[f"{algorithm}_parcels"] = last["parcels"]
+        row["frame_ratio"], row["frame_ratio_range"] = ratio_over_rounds(ms["quadtree"], ms["eulerian"])
         row["error_ratio"] = row["quadtree_error"] / row["eulerian_error"]
         rows.append(row)
         print(row, flush=True)

@@ -52,6 +52,12 @@ def time_frames(step, frames: int) -> list[float]:
     return times
 
 
+def ratio_over_rounds(numerators: list[float], denominators: list[float]) -> tuple[float, str]:
+    """The median of each round's ratio, and their range as text."""
+    ratios = [q / e for q, e in zip(numerators, denominators)]
+    return statistics.median(ratios), f"{min(ratios):.2f}-{max(ratios):.2f}"
+
+
 def fluidsim_trial(config: dict, jit: str, cache_dir: Path | None = None) -> dict:
     """One fluidsim trial in a fresh process; returns its frames and summary figures (ms)."""
     cfg = validate({**config, "jit": jit, "trials": 1})

@@ -14,7 +14,7 @@ import pandas as pd
 from ..registry import COLOURS, THEORY, TITLES  # the registry: each algorithm's colour and title
 from ..results import atomic_write_bytes
 from .fits import order_function
-from .tables import groups, short_key
+from .tables import REFERENCE_DENSITY, groups, short_key
 
 
 def _pyplot():
@@ -265,10 +265,10 @@ def trade(table: pd.DataFrame, keys: list[str], out: Path) -> list[str]:
 def _reference_name(metric: str) -> str:
     """The reference a trade metric compares with: ``reference_converged_l2_density`` ->
     "the reference 'converged'"; a published metric's own name otherwise."""
-    if metric.startswith("reference_") and metric.endswith("_l2_density"):
-        label = metric[len("reference_"):-len("_l2_density")]
-        return f"the reference {label!r}" if label else "the reference"
-    return metric
+    found = REFERENCE_DENSITY.fullmatch(metric)
+    if found is None:
+        return metric
+    return f"the reference {found.group(1)[1:]!r}" if found.group(1) else "the reference"
 
 
 def across(table: pd.DataFrame, budgets, bounds, out: Path, stem: str = "across") -> list[str]:

@@ -40,9 +40,10 @@ def _merge(base: dict[str, Any], patch: dict[str, Any]) -> dict[str, Any]:
 def _token(key: str, value: Any) -> str:
     if key == CASES:  # a case is named by what it sets of its algorithm and scene
         named = [str(value[k]) for k in ("algorithm", "scene") if k in value] if isinstance(value, dict) else []
-        return re.sub(r"[^A-Za-z0-9._-]+", "_", "-".join(named)) if named else "case"
-    leaf = key.split(".")[-1]
-    text = str(value) if leaf in _BARE else f"{leaf}{value}"
+        text = "-".join(named) or "case"
+    else:
+        leaf = key.split(".")[-1]
+        text = str(value) if leaf in _BARE else f"{leaf}{value}"
     return re.sub(r"[^A-Za-z0-9._-]+", "_", text)
 
 

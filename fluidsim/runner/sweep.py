@@ -120,11 +120,11 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                 row = summarize(config, trial, outcome["threads"], result)
                 row["host"] = outcome["host"]
                 row["machine"] = outcome.get("machine", "")
-                if reference_states and outcome.get("state") and result.status == "ok":
-                    state = _comparable(outcome["state"])
-                    for label, reference_state in reference_states.items():
-                        if compares(config, references[label]):
-                            row.update(_against(label, reference_state, state))
+                mine = [label for label in reference_states if compares(config, references[label])]
+                if mine and outcome.get("state") and result.status == "ok":
+                    state = _comparable(outcome["state"])  # read once, only where a reference compares
+                    for label in mine:
+                        row.update(_against(label, reference_states[label], state))
                 keys = {k: row[k] for k in ("run", "algorithm", "scene", "n", "trial")}
                 folder.append_trial(result.frames, row, [{**keys, **p} for p in result.profiles])
                 folder.write_meta(meta)

@@ -22,7 +22,8 @@ coarsest: a fully refined tree then has the uniform multigrid's levels)."""
 
 class Level:
     """One coarse level: the tree cut at a depth, in position space as the solver's leaves are
-    (entries, then 4n border slots and 4 corners), with its faces, its solve's unknown and
+    (entries, then 4 x ``side`` ghost slots, each a run of wall cells, and 4 corners; the arrays
+    have room for the finest level's 4n), with its faces, its solve's unknown and
     right-hand side, and the transfers from the next finer level (held by the finer level:
     ``parent``, ``prolong``, ``carried`` of each of its entries)."""
 

@@ -55,10 +55,10 @@ def coarsen_level(nodes, depth, fine_count, fine, fine_faces, fine_side, fine_fi
     layout.Leaves and Faces whose leaves, position_of (valid for its entries' nodes), boxes,
     border_leaf and faces are read; ``fine_side`` ghost slots a wall, the first finest cell of
     each in ``fine_first``). Writes ``coarse``'s leaves, position_of, boxes, centres, areas,
-    weight_sums and border_leaf, ``coarse_faces`` and ``run_first`` (each ghost slot's first wall cell); per fine entry e its coarse
-    entry ``parent[e]``, whether it is that same leaf (``carried[e]``), and the four coarse slots
-    its bilinear prolongation reads (``prolong[e]``: parent, across x, across y, diagonal; ghosts
-    at walls). Returns (coarse count, faces written, ghost slots a wall).
+    weight_sums and border_leaf, ``coarse_faces`` and ``run_first`` (each ghost slot's first wall
+    cell); per fine entry e its coarse entry ``parent[e]``, whether it is that same leaf
+    (``carried[e]``), and the four coarse slots its bilinear prolongation reads (``prolong[e]``:
+    parent, across x, across y, diagonal; ghosts at walls). Returns (coarse count, faces written, ghost slots a wall).
 
     A coarse level's ghost slot along a wall is a run of finest cells beside one entry, not a
     cell: every ghost cell of the run holds the same value (the entry's, reflected or not), so
