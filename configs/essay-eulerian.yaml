@@ -12,6 +12,7 @@ dt: 0.1
 seed: 0
 threads: 1   # one thread: the essay's code is serial (it names parallel computation as future work)
 jit: cold
+compile: serial   # each kernel as it is first called, inside the frames: the essay's warm-up (not compiled ahead)
 solver:
   iterations: 10          # the essay's Gauss-Seidel sweeps per solve
   diffusion: 0.0001

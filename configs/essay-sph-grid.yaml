@@ -12,6 +12,7 @@ dt: 0.0001             # ABOVE the explicit bound (dt_limit: 5e-5 at 1024 down t
 seed: 0
 threads: 1   # one thread: the essay's code is serial (it names parallel computation as future work)
 jit: cold
+compile: serial   # each kernel as it is first called, inside the frames: the essay's warm-up (not compiled ahead)
 solver:
   formulation: mueller # Mueller et al.'s (2003) games SPH, the essay's
   shifting: 0          # no particle shifting, the essay's

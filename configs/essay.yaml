@@ -10,6 +10,7 @@ trials: 3
 seed: 0
 threads: 1   # one thread: the essay's code is serial (it names parallel computation as future work)
 jit: cold
+compile: serial   # each kernel as it is first called, inside the frames: the essay's warm-up (not compiled ahead)
 sweep:
   cases:
     - algorithm: eulerian

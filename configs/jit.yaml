@@ -10,6 +10,7 @@ scene: random
 frames: 10
 trials: 3
 seed: 0
+compile: serial   # each kernel as it is first called, inside the frames: the essay's warm-up (not compiled ahead)
 threads: 1   # one thread: the essay's code is serial (it names parallel computation as future work)
 sweep:
   cases:

@@ -12,6 +12,7 @@ frames: 10
 trials: 3
 seed: 0
 jit: cached
+compile: serial   # each kernel as it is first called, inside the frames: the essay's warm-up (not compiled ahead)
 sweep:
   - cases:
       - algorithm: eulerian

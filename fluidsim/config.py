@@ -67,6 +67,13 @@ class RunConfig(StrictModel):
     dt: FiniteFloat = Field(0.1, gt=0, description="time step per frame")
     seed: int = Field(0, ge=0, description="seed of the scene's random draws")
     jit: Literal[JIT_MODES] = Field("cold", description="cold | cached | warm | off")  # type: ignore[valid-type]
+    compile: Literal["parallel", "serial"] = Field(
+        "parallel", description="jit: cold: parallel (default) compiles the kernels the trial's kernel list names "
+                                "in compile_workers processes before its set-up (fluidsim.runner.ahead); serial: "
+                                "each kernel as it is first called, inside the set-up and frames (the essay's)")
+    compile_workers: Annotated[int, Field(ge=1)] | Literal["auto"] = Field(
+        "auto", description="processes that compile ahead; auto (default): the CPUs this process may use, shared "
+                            "among the trials run at once")
     threads: Annotated[int, Field(ge=1)] | Literal["auto"] | None = Field(
         "auto", description="numba threads; auto (default): the CPUs this process may use (its affinity mask "
                                   "and cgroup quota), shared among the trials run at once; meta.json says which")

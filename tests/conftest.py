@@ -161,10 +161,13 @@ def pytest_collection_modifyitems(config, items):
 
 
 def pytest_configure(config):
-    """`schedule: auto` keeps its wisdom beside the numba cache root: the tests keep theirs in a
-    folder of their own (one per xdist worker), so that no test reads what another machine's or
-    another session's probe chose, and none writes into the user's cache."""
-    if "FLUIDSIM_WISDOM" not in os.environ:
-        import tempfile
+    """`schedule: auto` keeps its wisdom, and cold trials their kernel lists, beside the numba
+    cache root: the tests keep theirs in a folder of their own (one per xdist worker), so that no
+    test reads what another machine's or another session's probe chose, and none writes into the
+    user's cache."""
+    import tempfile
 
+    if "FLUIDSIM_WISDOM" not in os.environ:
         os.environ["FLUIDSIM_WISDOM"] = str(Path(tempfile.mkdtemp(prefix="fluidsim-wisdom-")) / "wisdom.json")
+    if "FLUIDSIM_KERNEL_LISTS" not in os.environ:  # cold trials' kernel lists (runner.ahead), likewise
+        os.environ["FLUIDSIM_KERNEL_LISTS"] = tempfile.mkdtemp(prefix="fluidsim-kernel-lists-")

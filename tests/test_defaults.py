@@ -47,6 +47,9 @@ def test_every_essay_config_pins_the_essays_settings():
             assert point.solver[key] == value, (source, point.name, key)
         if source != "scaling":  # the essay's timings: one thread (the default is every core)
             assert point.threads == 1, (source, point.name)
+        # compiled as each kernel is first called, as Java's JIT warms up inside the frames (the
+        # default compiles a cold trial's kernels ahead, in parallel)
+        assert point.compile == "serial", (source, point.name)
         seen.add(point.algorithm)
     assert seen == set(ESSAY)
 

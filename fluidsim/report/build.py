@@ -282,13 +282,15 @@ def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]
         lines += [f"### {plots._label({**row, 'n': at}, keys)}", "", markdown(body.head(RAW_FRAMES), "{:.2f}"), ""]
         if more > 0:
             lines += [f"({more} more frames in raw.csv.)", ""]
-    warm = tables.warmup_table(frames, keys)
+    warm = tables.warmup_table(frames, keys, runs)
     _write_csv(out, "warmup", warm)
     lines += ["## The JIT question: warm-up", "",
               "First-frame cost, the share of it spent in numba's JIT (`jit_share`: compiling or loading from "
               "the cache; `compile_share`: compiling only), frames with JIT work, and frames until steady state "
               f"(frames before the first from which every frame is within {tables.STEADY_WITHIN:g}x the median "
-              "of the trial's second half; the same rule reads the essay's Java tables).", "",
+              "of the trial's second half; the same rule reads the essay's Java tables). Trials that compiled "
+              "ahead (`compile: parallel`) add `ahead_jit_ms`, spent before the set-up in no frame, and "
+              "`cold_start_ms`, every JIT cost up to the end of frame 1.", "",
               markdown(warm), "", "CSV: [warmup.csv](warmup.csv)", "",
               _image(plots.warmup(frames, tables.essay_raw(), keys, at, out), "warm-up"), ""]
     if "jit" in keys:

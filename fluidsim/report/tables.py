@@ -165,12 +165,15 @@ def raw_table(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
                                         key=lambda c: int(c.split("_")[1]))]]
 
 
-def warmup_table(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
+def warmup_table(frames: pd.DataFrame, keys: list[str], runs: pd.DataFrame | None = None) -> pd.DataFrame:
     """The JIT question per point: first-frame cost, the compile share of it, frames to steady state.
 
     Means over trials, except frames_to_steady (median). ``jit_share`` counts compiling and
-    loading from numba's cache; ``compile_share`` compiling only. Essay rows (Java, N = 12544,
-    its Tables 2-5) are added, read with the same frames_to_steady rule.
+    loading from numba's cache; ``compile_share`` compiling only. Where ``runs`` has trials that
+    compiled ahead (``compile: parallel``, runner.ahead), their ``ahead_jit_ms`` (before the
+    set-up, in no frame) and ``cold_start_ms`` (every JIT cost up to the end of frame 1) are
+    added, so that a frame 1 without compile hides none. Essay rows (Java, N = 12544, its Tables
+    2-5) are added, read with the same frames_to_steady rule.
     """
     stats = trial_stats(frames, keys)
     by = stats.groupby(keys, dropna=False)
@@ -186,6 +189,9 @@ def warmup_table(frames: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     out["jit_share"] = out["first_frame_jit_ms"] / out["first_frame_ms"]
     out["compile_share"] = out["first_frame_compile_ms"] / out["first_frame_ms"]
     out["first_over_steady"] = out["first_frame_ms"] / out["steady_median_ms"]
+    if runs is not None and "ahead_jit_ms" in runs.columns and (runs["ahead_jit_ms"].fillna(0) > 0).any():
+        starts = runs.groupby(keys, dropna=False)[["ahead_jit_ms", "cold_start_ms"]].mean()
+        out = out.join(starts)
     out = out.reset_index()
     out.insert(0, "source", "fluidsim")
     essay = []

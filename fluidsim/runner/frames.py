@@ -51,11 +51,13 @@ def warm_up(config: RunConfig, threads: int) -> None:
 
 
 def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[int], None] | None = None,
-              restart: dict | None = None, vtk=None) -> tuple[TrialResult, object]:
+              restart: dict | None = None, vtk=None, compile_workers: int = 1) -> tuple[TrialResult, object]:
     """Run ``config.frames`` frames; returns the result and the solver (for its final state).
 
     ``restart`` (``load_checkpoint``) continues a saved solver state; ``vtk`` (a VtkSeries)
-    receives frame 0 and every frame, written after the frame's timer stopped.
+    receives frame 0 and every frame, written after the frame's timer stopped. A cold trial
+    keeps its kernel list (runner.ahead) and, with ``compile: parallel``, compiles what the list
+    names in ``compile_workers`` processes before its set-up, timed as ``ahead_jit_ns``.
     """
     from .timing import JitEvents
 
@@ -63,7 +65,7 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
     events = JitEvents() if jit_on else None
     take = events.take if events else (lambda: (0, 0))
     result = TrialResult()
-    threads_before = flushed_before = None
+    threads_before = flushed_before = listing = None
     try:
         if jit_on:
             import numba
@@ -78,8 +80,21 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
 
                 flushed_before = set_flush(True)
             result.init_jit_ns = take()[1]
+        if config.jit == "cold":
+            from .ahead import Listing, compile_ahead
+
+            listing = Listing(config, threads)
+            if config.compile == "parallel":
+                start = time.perf_counter_ns()
+                result.compile, result.ahead = compile_ahead(listing, compile_workers)
+                result.ahead_jit_ns = time.perf_counter_ns() - start
+                take()
+            else:
+                result.compile = "serial (compile: serial)"
         return _frames(config, trial, threads, on_frame, restart, vtk, result, take, jit_on)
     finally:  # the process as it was, whatever raised: a caller's (a test's, a notebook's) next run
+        if listing is not None:
+            listing.close()
         if events is not None:
             events.close()
         if flushed_before is not None:

@@ -169,7 +169,7 @@ class WorkerPool:
 
         tmp = trial_dir(scratch)
         folder = Path(tmp.name)
-        spec = {"config": config.model_dump(mode="json"), "trial": trial, "threads": threads,
+        spec = {"config": config.model_dump(mode="json"), "trial": trial, "threads": threads, "slots": self.workers,
                 "state_path": str(folder / "state.npz") if want_state else None, "restart_path": self.restart,
                 "vtk_dir": self.vtk_dir}
         write_spec(folder / "spec.json", spec)

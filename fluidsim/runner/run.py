@@ -97,12 +97,13 @@ def trial_environment(jit: str, threads: int, cache_dir: str | Path | None) -> d
 def execute_trial(config: RunConfig, trial: int, threads: int, cache_dir: str | Path | None,
                   state_path: Path | None = None, on_frame=None, jit: str | None = None,
                   restart_path: str | None = None, vtk_dir: str | None = None,
-                  scratch: str | Path | None = None) -> TrialOutcome:
+                  scratch: str | Path | None = None, slots: int = 1) -> TrialOutcome:
     """Run one trial in a fresh ``python -m fluidsim.runner.worker`` process (its files in a
-    temporary folder under ``scratch``); DiskFull where it, or this process, found no space."""
+    temporary folder under ``scratch``; ``slots``: the trials this machine runs at once, which
+    share its cores); DiskFull where it, or this process, found no space."""
     with trial_dir(scratch) as tmp:
         spec_path, out_path = Path(tmp) / "spec.json", Path(tmp) / "result.json"
-        spec = {"config": config.model_dump(mode="json"), "trial": trial, "threads": threads,
+        spec = {"config": config.model_dump(mode="json"), "trial": trial, "threads": threads, "slots": slots,
                 "state_path": str(state_path) if state_path else None, "restart_path": restart_path,
                 "vtk_dir": vtk_dir}
         write_spec(spec_path, spec)
@@ -170,7 +171,7 @@ _PRIMED: set[tuple[str, str]] = set()
 def _kernel_key(config: RunConfig) -> str:
     """What decides which kernels a config compiles: everything but size, length, seed and name."""
     data = config.model_dump(mode="json")
-    for key in ("name", "n", "frames", "trials", "seed", "jit", "sweep", "timeout_s"):
+    for key in ("name", "n", "frames", "trials", "seed", "jit", "sweep", "timeout_s", "compile", "compile_workers"):
         data.pop(key, None)
     return json.dumps(data, sort_keys=True)
 
@@ -273,7 +274,7 @@ def trial_task(config_json: dict, trial: int, want_state: bool = False, slots: i
         with trial_dir(scratch) as tmp:
             state_path = Path(tmp) / "state.npz" if want_state else None
             done = execute_trial(config, trial, threads, cache_dir, state_path=state_path, on_frame=on_frame,
-                                 restart_path=restart_path, vtk_dir=vtk_dir, scratch=scratch)
+                                 restart_path=restart_path, vtk_dir=vtk_dir, scratch=scratch, slots=slots)
             state = state_path.read_bytes() if state_path is not None and state_path.exists() else None
     finally:
         if fresh is not None:

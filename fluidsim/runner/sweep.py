@@ -107,6 +107,11 @@ def run_plan(points: list[RunConfig], out_dir, *, executor=None, resume: bool = 
                 result = TrialResult(**{k: v for k, v in outcome["result"].items() if k in known})
                 meta["stages"][config.name] = result.stages or meta["stages"].get(config.name, [])
                 meta["numba_cache"][config.name] = outcome["numba_cache"]
+                if config.jit == "cold":  # compiled ahead in parallel, or serially, and why (runner.ahead)
+                    seen = meta.setdefault("compile", {}).setdefault(config.name, {"compile": config.compile,
+                                                                                  "outcomes": []})
+                    if result.compile and result.compile not in seen["outcomes"]:
+                        seen["outcomes"].append(result.compile)
                 meta["threads"][config.name] = outcome["threads"]
                 if result.choices:
                     meta.setdefault("choices", {})[config.name] = result.choices

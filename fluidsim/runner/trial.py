@@ -20,6 +20,12 @@ class TrialResult:
     init_jit_ns: int = 0
     setup_jit_ns: int = 0
     warm_jit_ns: int = 0
+    ahead_jit_ns: int = 0
+    """wall time of compiling ahead (runner.ahead), before the set-up"""
+    compile: str = ""
+    """how a cold trial compiled: ``parallel: K processes, N kernels listed`` or ``serial: why``"""
+    ahead: list[dict] = field(default_factory=list)
+    """each kernel compiled ahead: kernel, process, ms (and error where it did not compile)"""
     peak_rss_bytes: int = 0
     threading_layer: str = ""
     start_time: float = 0.0
@@ -64,7 +70,9 @@ def summarize(config: RunConfig, trial: int, threads: int, result: TrialResult) 
         "compile_ms": sum(r["compile_ns"] for r in result.frames) / 1e6,
         "jit_ms": sum(r["jit_ns"] for r in result.frames) / 1e6,
         "init_jit_ms": result.init_jit_ns / 1e6, "setup_jit_ms": result.setup_jit_ns / 1e6,
-        "warm_jit_ms": result.warm_jit_ns / 1e6,
+        "warm_jit_ms": result.warm_jit_ns / 1e6, "ahead_jit_ms": result.ahead_jit_ns / 1e6,
+        "cold_start_ms": (result.init_jit_ns + result.ahead_jit_ns + result.warm_jit_ns + result.setup_jit_ns) / 1e6
+        + stat(times[:1], np.sum), "compile": result.compile,
         "frame_rate_hz": 1000.0 / mean if mean > 0 else float("nan"),
         "state_bytes": result.state_bytes, "bytes_per_parcel": result.state_bytes / max(config.n, 1),
         "peak_rss_bytes": result.peak_rss_bytes, "peak_rss_scope": result.peak_rss_scope,

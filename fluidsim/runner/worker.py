@@ -2,7 +2,8 @@
 ``python -m fluidsim.runner.worker --serve`` (a reused worker) runs one trial for each line
 ``SPEC<TAB>OUT`` read on stdin, until stdin closes.
 
-SPEC is a JSON file {config, trial, threads, state_path, restart_path, vtk_dir}; OUT receives the
+SPEC is a JSON file {config, trial, threads, slots, state_path, restart_path, vtk_dir} (slots:
+how many trials the machine runs at once, which share its cores among compile_workers); OUT receives the
 TrialResult as JSON, written atomically. On stdout, each finished frame prints ``frame K`` (after
 the frame's timer stopped) for the parent's progress; a served trial begins with ``start`` and
 ends with ``done``; a write that found the disk full prints ``full ERRNO PATH`` instead of a
@@ -109,7 +110,11 @@ def run_one(spec_path: Path, out_path: Path, fresh: bool) -> bool:
             from ..vtk import VtkSeries
 
             vtk = VtkSeries(Path(spec["vtk_dir"]), f"{config.name}-trial{spec['trial']}")
-        result, solver = run_trial(config, spec["trial"], spec["threads"], on_frame=on_frame, restart=restart, vtk=vtk)
+        from ..cpus import resolve_threads
+
+        workers = resolve_threads(config.compile_workers, spec.get("slots", 1))[0]
+        result, solver = run_trial(config, spec["trial"], spec["threads"], on_frame=on_frame, restart=restart, vtk=vtk,
+                                   compile_workers=workers)
         if spec.get("state_path"):
             frames = len(result.frames) + (restart["frames"] if restart else 0)
             time_ = result.start_time + len(result.frames) * config.dt

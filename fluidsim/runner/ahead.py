@@ -1,0 +1,298 @@
+"""Compiling ahead: a cold trial's kernels compiled in parallel processes into its own empty cache.
+
+numba compiles one kernel at a time in a process (its global compiler lock holds through each
+compile), so a cold trial pays its kernels' compile times one after another: about 85 compiles,
+26 s, for the quadtree at its defaults on an AMD EPYC. With ``compile: parallel`` (the default) a
+cold trial whose kernel set has a *kernel list* here starts K - 1 helper processes (K: the cores
+this trial may use, ``compile_workers``) before its set-up; each of the K processes takes the
+next kernel nobody has claimed, costliest first, and compiles it for the argument types the list
+names. numba's ``cache=True`` writes each into the trial's ``NUMBA_CACHE_DIR`` (empty when the
+trial began), from which the trial's set-up and frames then load what another process compiled.
+The wall time of it all is the trial's ``ahead_jit_ns``, part of its cold start.
+
+The kernel list of a kernel set (``run._kernel_key``: the config less its size, length, seed and
+name; and the threads) is what an earlier cold trial of it compiled: each outermost compile of a
+kernel numba caches (its callees compile inside it), by module and name, with the numba types of
+its arguments (pickled) and its seconds. A list therefore names only what a run passes: the
+quadtree's adaptation kernels only where it adapted, its lookup's kernels only for the lookup in
+use. Lists live in ``kernel_lists_dir()`` (outside any numba cache, which a cold trial must find
+empty), in a folder per ``source_tag()`` (the package's source and the kernel cache tag), so no
+list outlives the code that recorded it. A kernel set with no list compiles serially, as each
+kernel is first called, and records one; a trial that still compiled a kernel its list lacked
+(a code path an earlier trial never reached) adds it.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import pickle
+import subprocess
+import sys
+import tempfile
+import time
+from functools import lru_cache
+from pathlib import Path
+
+LIST_VERSION = 1
+
+
+def kernel_lists_dir() -> Path:
+    """$FLUIDSIM_KERNEL_LISTS, else kernel-lists/ beside the numba cache root."""
+    from ..kernels.flags import cache_root
+
+    return Path(os.environ.get("FLUIDSIM_KERNEL_LISTS") or cache_root().parent / "kernel-lists")
+
+
+@lru_cache(maxsize=1)
+def source_tag() -> str:
+    """A hash of every Python source of the fluidsim package and of the kernel cache tag (which
+    covers plugins' kernel modules): a solver that calls its kernels differently gets new lists."""
+    from .timing import cache_tag
+
+    digest = hashlib.sha1(cache_tag().encode())
+    root = Path(__file__).resolve().parents[1]
+    for source in sorted(root.rglob("*.py")):
+        digest.update(str(source.relative_to(root)).encode())
+        digest.update(source.read_bytes())
+    return digest.hexdigest()[:12]
+
+
+def list_path(config, threads: int) -> Path:
+    """The kernel list of ``config``'s kernel set at ``threads`` threads."""
+    from .run import _kernel_key
+
+    key = hashlib.sha1(f"{_kernel_key(config)}|threads={threads}".encode()).hexdigest()[:16]
+    return kernel_lists_dir() / source_tag() / f"{config.algorithm}-{key}.pkl"
+
+
+def read_list(path: Path) -> list[dict]:
+    """The kernels of a list in schedule() order ([] where there is none, or it cannot be read)."""
+    try:
+        data = pickle.loads(path.read_bytes())
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, TypeError, ValueError):
+        return []
+    if not isinstance(data, dict) or data.get("version") != LIST_VERSION:
+        return []
+    return schedule(data["kernels"])
+
+
+def write_list(path: Path, kernels: list[dict]) -> None:
+    """A kernel list, written atomically (a failure to write loses only the list)."""
+    from ..results import atomic_write_bytes
+
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(path, pickle.dumps({"version": LIST_VERSION, "kernels": kernels}))
+    except OSError:
+        pass
+
+
+def kernel_id(module: str, qualname: str, args) -> str:
+    """A listed kernel's name: module, qualname and a hash of its argument types' names (numba
+    names a type by all that tells it apart; two pickles of one type may differ)."""
+    return f"{module}.{qualname}|{hashlib.sha1(str(tuple(args)).encode()).hexdigest()[:12]}"
+
+
+def resolve(module: str, qualname: str):
+    """The dispatcher named ``module``.``qualname`` (a threaded kernel's serial twin,
+    ``<name>_serial``, as ``<name>.serial``), or None."""
+    import importlib
+
+    try:
+        found = importlib.import_module(module)
+    except ImportError:
+        return None
+    for part in qualname.split("."):
+        nxt = getattr(found, part, None)
+        if nxt is None and part.endswith("_serial"):
+            nxt = getattr(getattr(found, part.removesuffix("_serial"), None), "serial", None)
+        if nxt is None:
+            return None
+        found = nxt
+    return found if hasattr(found, "compile") and hasattr(found, "py_func") else None
+
+
+def recorder():
+    """A numba event listener that lists each compile of a cached, findable kernel (``.kernels``:
+    id, module, qualname, args, seconds exclusive of the listed kernels compiled inside it, and
+    ``needs``: the ids of those, its callees)."""
+    from numba.core.caching import NullCache
+    from numba.core.event import Listener
+
+    class Recorder(Listener):
+        def __init__(self):
+            self.stack: list[list] = []  # [start, seconds of listed kernels inside, their ids]
+            self.kernels: list[dict] = []
+
+        def on_start(self, event):
+            self.stack.append([time.perf_counter(), 0.0, []])
+
+        def on_end(self, event):
+            started, inner, needs = self.stack.pop()
+            spent = time.perf_counter() - started
+            entry = self._entry(event.data["dispatcher"], event.data["args"])
+            if entry is not None:
+                entry.update(seconds=spent - inner, needs=needs)
+                self.kernels.append(entry)
+            if self.stack:  # an unlisted compile (numba's own) passes its listed callees up
+                self.stack[-1][1] += spent if entry is not None else inner
+                self.stack[-1][2].extend([entry["id"]] if entry is not None else needs)
+
+        @staticmethod
+        def _entry(dispatcher, args) -> dict | None:
+            func = dispatcher.py_func
+            if isinstance(getattr(dispatcher, "_cache", None), NullCache) or \
+                    resolve(func.__module__, func.__qualname__) is not dispatcher:
+                return None
+            try:
+                pickle.dumps(args)
+            except Exception:  # noqa: BLE001 - a type that does not pickle is compiled where called
+                return None
+            ident = kernel_id(func.__module__, func.__qualname__, args)
+            return {"id": ident, "module": func.__module__, "qualname": func.__qualname__, "args": args}
+
+    return Recorder()
+
+
+def schedule(kernels: list[dict]) -> list[dict]:
+    """``kernels`` in the order processes take them: by the compile time on the longest chain of
+    callers each one holds up (its own seconds plus its costliest caller's chain), longest first."""
+    callers: dict[str, list[str]] = {}
+    for kernel in kernels:
+        for need in kernel["needs"]:
+            callers.setdefault(need, []).append(kernel["id"])
+    seconds = {kernel["id"]: kernel["seconds"] for kernel in kernels}
+    chain: dict[str, float] = {}
+
+    def chain_of(ident: str, seen: frozenset = frozenset()) -> float:
+        if ident not in chain:
+            above = [chain_of(c, seen | {ident}) for c in callers.get(ident, ()) if c in seconds and c not in seen]
+            chain[ident] = seconds[ident] + max(above, default=0.0)
+        return chain[ident]
+
+    return sorted(kernels, key=lambda kernel: -chain_of(kernel["id"]))
+
+
+class Listing:
+    """A cold trial's kernel list: read at its start, extended with what it still compiled."""
+
+    def __init__(self, config, threads: int):
+        from numba.core import event
+
+        self.path = list_path(config, threads)
+        self.known = read_list(self.path)
+        self._recorder = recorder()
+        event.register("numba:compile", self._recorder)
+
+    def close(self) -> None:
+        """Stop listening, and add to the list the kernels it lacked that this trial compiled."""
+        from numba.core import event
+
+        event.unregister("numba:compile", self._recorder)
+        seen = {kernel["id"] for kernel in self.known}
+        new = [kernel for kernel in self._recorder.kernels if kernel["id"] not in seen]
+        if new:
+            write_list(self.path, self.known + new)
+
+
+def _claim(claims: Path, name: str) -> bool:
+    try:
+        os.close(os.open(claims / name, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        return True
+    except FileExistsError:
+        return False
+
+
+def compile_claimed(kernels: list[dict], claims: Path, process: int, poll_s: float = 0.005,
+                    stall_s: float = 20.0) -> list[dict]:
+    """Compile the kernels of ``kernels`` (schedule() order) that this process claims first (a
+    file in ``claims``), each once the listed callees it needs are compiled (``<i>.done``), so
+    that it loads them from the cache (after ``stall_s`` with nothing new done, whatever is free:
+    a helper that died leaves its claim undone); rows of kernel, process, ms, and error where one
+    did not compile (the trial then compiles it where it calls it)."""
+    index = {kernel["id"]: i for i, kernel in enumerate(kernels)}
+    needs = [[index[n] for n in kernel["needs"] if n in index] for kernel in kernels]
+    rows = []
+    seen, changed = set(), time.monotonic()
+    while True:
+        names = set(os.listdir(claims))
+        if names != seen:
+            seen, changed = names, time.monotonic()
+        free = [i for i in range(len(kernels)) if str(i) not in names]
+        ready = [i for i in free if all(f"{n}.done" in names for n in needs[i])]
+        if not free:
+            return rows
+        if not ready and time.monotonic() - changed < stall_s:
+            time.sleep(poll_s)
+            continue
+        i = (ready or free)[0]
+        if not _claim(claims, str(i)):
+            continue
+        kernel = kernels[i]
+        start = time.perf_counter()
+        row = {"kernel": f"{kernel['module'].removeprefix('fluidsim.')}.{kernel['qualname']}", "process": process}
+        dispatcher = resolve(kernel["module"], kernel["qualname"])
+        try:
+            if dispatcher is None:
+                raise LookupError("not found")
+            dispatcher.compile(tuple(kernel["args"]))
+        except Exception as exc:  # noqa: BLE001 - recorded; the trial compiles it on its first call
+            row["error"] = f"{type(exc).__name__}: {exc}"[:200]
+        row["ms"] = 1e3 * (time.perf_counter() - start)
+        rows.append(row)
+        _claim(claims, f"{i}.done")
+
+
+def compile_ahead(listing: Listing, workers: int) -> tuple[str, list[dict]]:
+    """Compile ``listing``'s kernels in this process and ``workers - 1`` helpers, into the
+    process's NUMBA_CACHE_DIR; returns what was done (the trial's ``compile`` note) and a row per
+    kernel (compile_claimed's)."""
+    from .worker import PARENT_ENV
+
+    kernels = listing.known
+    if not kernels:
+        return "serial: no kernel list for this kernel set yet (this trial records one)", []
+    if workers <= 1:
+        return "serial: one core for this trial (compile_workers)", []
+    claims = Path(tempfile.mkdtemp(prefix="fluidsim-claims-"))
+    env = dict(os.environ, **{PARENT_ENV: str(os.getpid())})
+    helpers = [subprocess.Popen([sys.executable, "-m", "fluidsim.runner.ahead", str(listing.path), str(claims),
+                                 str(k)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+               for k in range(1, min(workers, len(kernels)))]
+    try:
+        rows = compile_claimed(kernels, claims, 0)
+        failed = 0
+        for helper in helpers:
+            out, err = helper.communicate()
+            try:
+                rows += json.loads(out.strip().splitlines()[-1])
+            except (ValueError, IndexError):
+                failed += 1
+    finally:
+        for helper in helpers:
+            if helper.poll() is None:
+                helper.kill()
+                helper.wait()
+        for claim in claims.iterdir():
+            claim.unlink()
+        claims.rmdir()
+    errors = sum("error" in row for row in rows)
+    note = (f"parallel: {len(helpers) + 1} processes, {len(kernels)} kernels listed"
+            + (f", {errors} did not compile ahead" if errors else "")
+            + (f", {failed} helper(s) failed" if failed else ""))
+    return note, rows
+
+
+def main(argv: list[str]) -> int:
+    """A helper: ``python -m fluidsim.runner.ahead LIST CLAIMS PROCESS``; prints its rows as JSON."""
+    from .worker import die_with_parent
+
+    die_with_parent()
+    rows = compile_claimed(read_list(Path(argv[0])), Path(argv[1]), int(argv[2]))
+    print(json.dumps(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
