@@ -6,12 +6,20 @@ in a fresh process with an empty cache, listens to numba's ``numba:compile`` eve
 reports each kernel's compile time exclusive of the kernels it calls (which compile, nested,
 inside it), next to the frame's own figures from the runner (`fluidsim_trial`: frame 1, its
 compile share, and a cached process's frame 1).
+
+Issue 30's cold start (every JIT cost a cold trial pays up to the end of frame 1, the runner's
+``cold_start_ms``, wall time) at n = COLD_N, before and after compiling ahead: each case as a
+cold trial with ``compile: serial`` (each kernel as first called; it records the kernel list,
+in a folder of this benchmark's own) and with ``compile: parallel`` (runner.ahead: the list
+compiled by ``compile_workers`` processes, auto: the cores), in interleaved rounds; and each
+kernel of a parallel trial, the process that compiled it and its ms.
 Writes benchmarks/out/compile.{csv,md}.
 """
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -29,6 +37,22 @@ CASES = {
     "sph-brute (the essay's)": {"algorithm": "sph-brute", "n": 1024, "solver": {"formulation": "mueller"}},
     "sph-grid (the essay's)": {"algorithm": "sph-grid", "n": 1024, "solver": {"formulation": "mueller"}},
 }
+AHEAD_CASES = {
+    "eulerian (defaults)": {"algorithm": "eulerian"},
+    "quadtree (defaults)": {"algorithm": "quadtree"},
+    "sph-brute (defaults)": {"algorithm": "sph-brute"},
+    "sph-grid (defaults)": {"algorithm": "sph-grid"},
+    "eulerian (the essay's)": {"algorithm": "eulerian", "solver": {
+        "iterations": 10, "linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear",
+        "ordering": "lexicographic", "schedule": "plain"}},
+    "quadtree (the essay's)": {"algorithm": "quadtree", "solver": {
+        "iterations": 10, "linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear",
+        "criterion": "spread", "balance": False, "lookup": "tree"}},
+    "sph-brute (the essay's)": {"algorithm": "sph-brute", "solver": {"formulation": "mueller"}},
+    "sph-grid (the essay's)": {"algorithm": "sph-grid", "solver": {"formulation": "mueller"}},
+}
+"""Issue 30's cold-start cases: every algorithm at its defaults (target <= 2.5 s) and at the
+essay's settings (target <= 2 s; the essay's configs compile serially, `compile: serial`)."""
 COLD_N = 4096
 COLD_ROUNDS = 3
 """Issue 27's cold-start target: the quadtree's cold start (set-up compile + frame 1, the probe's
@@ -77,6 +101,48 @@ def compile_profile(case: dict) -> dict:
     return json.loads(out.strip().splitlines()[-1])
 
 
+def compile_ahead_rounds() -> tuple[list[dict], list[dict], dict]:
+    """Each AHEAD_CASES case at COLD_N as a cold trial compiled serially and ahead, COLD_ROUNDS
+    interleaved rounds (the first serial trial records the kernel list the parallel ones read);
+    rows of medians, rows of each kernel compiled ahead, and the seconds of every round."""
+    lists = tempfile.mkdtemp(prefix="fluidsim-bench-lists-")
+    before = os.environ.get("FLUIDSIM_KERNEL_LISTS")
+    os.environ["FLUIDSIM_KERNEL_LISTS"] = lists  # the trials inherit it: lists of this run's own
+    timed = {label: {"serial": [], "parallel": []} for label in AHEAD_CASES}
+    last = {}
+    try:
+        for _ in range(COLD_ROUNDS):
+            for label, case in AHEAD_CASES.items():
+                for mode in ("serial", "parallel"):
+                    config = {"name": "ahead", "scene": "random", "frames": 2, "dt": 0.01, "seed": 0, "threads": 1,
+                              "n": COLD_N, "compile": mode, **case}
+                    trial = fluidsim_trial(config, "cold")
+                    timed[label][mode].append(trial["cold_start_ms"] / 1e3)
+                    if mode == "parallel":
+                        last[label] = trial
+    finally:
+        shutil.rmtree(lists, ignore_errors=True)
+        if before is None:
+            os.environ.pop("FLUIDSIM_KERNEL_LISTS", None)
+        else:
+            os.environ["FLUIDSIM_KERNEL_LISTS"] = before
+    rows, kernels = [], []
+    for label, modes in timed.items():
+        serial, parallel = statistics.median(modes["serial"]), statistics.median(modes["parallel"])
+        ratio, spread = ratio_over_rounds(modes["parallel"], modes["serial"])
+        target = 2.0 if "essay" in label else 2.5
+        rows.append({"case": label, "serial_s": serial, "parallel_s": parallel, "parallel_over_serial": ratio,
+                     "ratio_range": spread, "ahead_s": last[label]["ahead_jit_ms"] / 1e3,
+                     "compile": last[label]["compile"],
+                     "target": f"<= {target:g} s: serial {'met' if serial <= target else 'missed'}, "
+                               f"parallel {'met' if parallel <= target else 'missed'}"})
+        print(rows[-1], flush=True)
+        for row in sorted(last[label]["ahead"], key=lambda r: -r["ms"])[:TOP]:
+            kernels.append({"case": label, "kernel": row["kernel"], "process": row["process"], "ms": row["ms"],
+                            "error": row.get("error", "")})
+    return rows, kernels, timed
+
+
 def main(cc: str = "cc") -> dict:
     del cc  # no C baseline: numba's own compile time is measured
     rows, kernels = [], []
@@ -96,22 +162,31 @@ def main(cc: str = "cc") -> dict:
         for name, seconds in sorted(profile["kernels"].items(), key=lambda kv: -kv[1])[:TOP]:
             kernels.append({"case": label, "kernel": name, "exclusive_ms": 1e3 * seconds,
                             "share": seconds / compiled if compiled else 0.0})
-    cold = {"eulerian": [], "quadtree": []}
-    for _ in range(COLD_ROUNDS):
-        for algorithm in cold:
-            cold[algorithm].append(compile_profile({"algorithm": algorithm, "n": COLD_N})["total_s"])
-    ratio, spread = ratio_over_rounds(cold["quadtree"], cold["eulerian"])
-    starts = [{"n": COLD_N, "rounds": COLD_ROUNDS, "eulerian_s": statistics.median(cold["eulerian"]),
-               "quadtree_s": statistics.median(cold["quadtree"]), "ratio": ratio, "ratio_range": spread,
-               "target": f"<= 1.5x: {'met' if ratio <= 1.5 else 'missed'}"}]
-    print(starts[-1], flush=True)
-    write_tables({"compile": rows, "compile-kernels": kernels, "compile-cold-start": starts})
+    ahead, ahead_kernels, timed = compile_ahead_rounds()
+    ratio, spread = ratio_over_rounds(timed["quadtree (defaults)"]["parallel"], timed["eulerian (defaults)"]["parallel"])
+    starts = [{"n": COLD_N, "rounds": COLD_ROUNDS, "compile": "parallel",
+               "eulerian_s": statistics.median(timed["eulerian (defaults)"]["parallel"]),
+               "quadtree_s": statistics.median(timed["quadtree (defaults)"]["parallel"]), "ratio": ratio,
+               "ratio_range": spread, "target": f"<= 1.5x: {'met' if ratio <= 1.5 else 'missed'}"}]
+    ratio, spread = ratio_over_rounds(timed["quadtree (defaults)"]["serial"], timed["eulerian (defaults)"]["serial"])
+    starts.append({"n": COLD_N, "rounds": COLD_ROUNDS, "compile": "serial",
+                   "eulerian_s": statistics.median(timed["eulerian (defaults)"]["serial"]),
+                   "quadtree_s": statistics.median(timed["quadtree (defaults)"]["serial"]), "ratio": ratio,
+                   "ratio_range": spread, "target": f"<= 1.5x: {'met' if ratio <= 1.5 else 'missed'}"})
+    print(starts, flush=True)
+    write_tables({"compile": rows, "compile-kernels": kernels, "compile-cold-start": starts,
+                  "compile-ahead": ahead, "compile-ahead-kernels": ahead_kernels})
     text = "\n\n".join(["### Cold first frame per algorithm (ms; target <= 2000 cold, <= 30 cached)",
                         markdown_table(rows, list(rows[0])),
                         f"### The {TOP} costliest kernels to compile per case (exclusive of their callees)",
                         markdown_table(kernels, list(kernels[0])),
-                        f"### Cold start at n = {COLD_N}, both at their defaults (set-up compile + frame 1, s; "
-                        f"issue 27: the quadtree within 1.5x)", markdown_table(starts, list(starts[0]))])
+                        f"### Cold start at n = {COLD_N}, before and after compiling ahead (every JIT cost up to "
+                        f"the end of frame 1, s; medians of {COLD_ROUNDS} interleaved rounds; issue 30: <= 2.5 s at "
+                        "the defaults, <= 2 s at the essay's settings)", markdown_table(ahead, list(ahead[0])),
+                        f"### Each kernel compiled ahead, n = {COLD_N} (the last parallel trial of each case; "
+                        "process 0 is the trial's own)", markdown_table(ahead_kernels, list(ahead_kernels[0])),
+                        f"### Cold start at n = {COLD_N}, both at their defaults (issue 27: the quadtree within "
+                        "1.5x the uniform grid)", markdown_table(starts, list(starts[0]))])
     OUT.mkdir(exist_ok=True)
     (OUT / "compile.md").write_text(text + "\n")
     print(text)

@@ -86,6 +86,11 @@ def fluidsim_trial(config: dict, jit: str, cache_dir: Path | None = None) -> dic
         "first_frame_compile_ms": frames[0]["compile_ns"] / 1e6,
         "setup_jit_ms": result["setup_jit_ns"] / 1e6,
         "init_jit_ms": result["init_jit_ns"] / 1e6,
+        "ahead_jit_ms": result.get("ahead_jit_ns", 0) / 1e6,
+        "cold_start_ms": (result["init_jit_ns"] + result.get("ahead_jit_ns", 0) + result["warm_jit_ns"]
+                          + result["setup_jit_ns"] + frames[0]["time_ns"]) / 1e6,
+        "compile": result.get("compile", ""),
+        "ahead": result.get("ahead", []),
         "choices": result.get("choices", {}),
     }
 

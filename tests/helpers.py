@@ -16,7 +16,8 @@ from fluidsim.registry import FAMILY
 runner = CliRunner()
 
 BASE = {"name": "tiny", "algorithm": "eulerian", "scene": "random", "n": 256, "frames": 3, "trials": 2, "dt": 0.1,
-        "seed": 3, "jit": "cold", "solver": {"iterations": 10, "dtype": "float64"}}
+        "seed": 3, "jit": "cold", "compile": "serial", "solver": {"iterations": 10, "dtype": "float64"}}
+"""A cold run that compiles in its frame 1, as the essay's does (tests/test_ahead.py tests compiling ahead)."""
 
 
 def write_config(tmp_path, **changes) -> Path:

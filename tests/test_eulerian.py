@@ -150,7 +150,8 @@ for algorithm in ("sph-brute", "sph-grid"):  # WCSPH's kernels (tests.test_sph.S
     solver.diagnostics()
 solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "plume", "n": 256, "dt": 0.05,
                                 "solver": {"criterion": "activity", "balance": True, "start": "active",
-                                           "advection": "linear"}}), threads=1)  # Stam's back-trace; multigrid
+                                           "advection": "linear", "lookup": "tree"}}),
+                     threads=1)  # Stam's back-trace; multigrid; Samet's search
 solver.exercise()  # adaptation's kernels, as the runner primes them: the first frame may not adapt
 solver.step(0.05)
 print(json.dumps({k.__name__: [sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values())]

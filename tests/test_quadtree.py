@@ -139,7 +139,7 @@ def _assert_map_faces_equal_samets(nodes, n):
                   "stencil": np.zeros(n * n, np.int8), "centres": np.zeros((2, n * n))}
         geometry = qt.Leaves(leaves, *(arrays[k] for k in ("position_of", "boxes", "centres", "areas", "weight_sums",
                                                              "leaf_at", "border_leaf")))
-        faces = qt.build_faces(nodes, count, capacity, use_map, tuple(geometry),
+        faces = qt.build_faces[use_map](nodes, count, capacity, tuple(geometry),
                                tuple(qt.Faces(*(arrays[k] for k in ("offsets", "ids", "weight", "length", "direction",
                                                                    "stencil")))))
         built[use_map] = (faces, arrays)

@@ -16,11 +16,12 @@ from fluidsim.algorithms.quadtree.params import ESSAY_SOLVES, UNIFORM_AS_QUADTRE
 ESSAY_TREE = {"criterion": "spread", "balance": False, "lookup": "tree"}
 """The essay's adaptation (the defaults are the activity criterion, graded, with the cell map)."""
 
-QUADTREE_KERNELS = [qt.split, qt.merge, qt.collect_leaves, qt.face_neighbours, qt.build_faces,
-                    qt.set_border, qt.gauss_seidel_leaves, qt.divergence_leaves, qt.subtract_gradient_leaves,
-                    qt.advect_leaves, qt.advect_velocity_leaves, qt.gather, qt.scatter, qt.mark_adaptation, qt.balance_marks, qt.apply_adaptation, qt.refine_all,
+QUADTREE_KERNELS = [qt.split, qt.merge, qt.collect_leaves, qt.face_neighbours, qt.build_faces[True],
+                    qt.build_faces[False], qt.set_border, qt.gauss_seidel_leaves, qt.divergence_leaves,
+                    qt.subtract_gradient_leaves, qt.advect_leaves[True], qt.advect_leaves[False],
+                    qt.advect_velocity_leaves[False], qt.gather, qt.scatter, qt.mark_adaptation, qt.balance_marks, qt.apply_adaptation, qt.refine_all,
                     qt.load_cells, qt.solve_coefficients, qt.pressure_coefficients, qt.count_refinement,
-                    qt.refine_where, qt.maccormack_leaves, qt.collect_cut, tmg.deepest_level, tmg.coarsen_level,
+                    qt.refine_where, qt.maccormack_leaves[True], qt.collect_cut, tmg.deepest_level, tmg.coarsen_level,
                     tmg.restrict_leaves, tmg.prolong_leaves]
 
 EQUAL_SCRIPT = """

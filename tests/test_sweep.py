@@ -22,7 +22,7 @@ from .helpers import environment_restored
 runner = CliRunner()
 
 BASE = {"name": "sw", "algorithm": "eulerian", "scene": "random", "n": 64, "frames": 2, "trials": 2, "dt": 0.1,
-        "seed": 1, "jit": "cold", "solver": {"iterations": 4, "dtype": "float64"}}
+        "seed": 1, "jit": "cold", "compile": "serial", "solver": {"iterations": 4, "dtype": "float64"}}
 
 
 def write(tmp_path, data, name="sweep.yaml") -> Path:

@@ -44,6 +44,48 @@ def jit_parallel(function):
     return dispatcher
 
 
+class Variants:
+    """A kernel compiled once per value of a module-level switch that its source reads (a global
+    bool numba freezes as a constant and prunes the branches of): ``kernel[value]`` is the
+    dispatcher of that value, so a run compiles only the code its setting reaches (the quadtree's
+    lookup: its cell map's kernels, or Samet's search, never both). Each variant is a copy of the
+    function named ``<name>_<suffix>`` (numba's cache keeps them apart, as jit_parallel's twin),
+    made on first use, once its module holds all its globals."""
+
+    def __init__(self, function, switch: str, suffixes: dict):
+        self.py_func, self.switch, self.suffixes = function, switch, suffixes
+        self.__name__, self.__qualname__, self.__doc__ = function.__name__, function.__qualname__, function.__doc__
+        self.__module__ = function.__module__
+        self._made: dict = {}
+
+    def __getitem__(self, value):
+        found = self._made.get(value)
+        if found is None:
+            suffix = self.suffixes[value]
+            scope = dict(self.py_func.__globals__)
+            scope[self.switch] = value
+            twin = types.FunctionType(self.py_func.__code__, scope, f"{self.py_func.__name__}_{suffix}",
+                                      self.py_func.__defaults__, self.py_func.__closure__)
+            twin.__qualname__ = f"{self.py_func.__qualname__}_{suffix}"
+            twin.__doc__ = self.py_func.__doc__
+            found = self._made[value] = njit(**JIT_FLAGS)(twin)
+        return found
+
+    def named(self, suffix: str):
+        """The variant whose name ends in ``_<suffix>``, or None."""
+        for value, known in self.suffixes.items():
+            if known == suffix:
+                return self[value]
+        return None
+
+
+def jit_variants(switch: str, **suffixes):
+    """``@jit_variants("USE_MAP", map=True, tree=False)``: a Variants kernel (``kernel[True]``
+    is ``<name>_map``)."""
+    by_value = {value: suffix for suffix, value in suffixes.items()}
+    return lambda function: Variants(function, switch, by_value)
+
+
 def for_threads(kernel, threads: int):
     """``kernel`` where a run has 2+ threads, else its serial twin (same results, bit for bit:
     a prange loop's items are independent)."""

@@ -96,7 +96,8 @@ def kernel_id(module: str, qualname: str, args) -> str:
 
 def resolve(module: str, qualname: str):
     """The dispatcher named ``module``.``qualname`` (a threaded kernel's serial twin,
-    ``<name>_serial``, as ``<name>.serial``), or None."""
+    ``<name>_serial``, as ``<name>.serial``; a variant ``<name>_<suffix>`` of a _jit.Variants
+    kernel as ``<name>.named(suffix)``), or None."""
     import importlib
 
     try:
@@ -105,8 +106,11 @@ def resolve(module: str, qualname: str):
         return None
     for part in qualname.split("."):
         nxt = getattr(found, part, None)
-        if nxt is None and part.endswith("_serial"):
-            nxt = getattr(getattr(found, part.removesuffix("_serial"), None), "serial", None)
+        if nxt is None and "_" in part:
+            base, _, suffix = part.rpartition("_")
+            twins = getattr(found, base, None)
+            nxt = getattr(twins, "serial", None) if suffix == "serial" else \
+                twins.named(suffix) if hasattr(twins, "named") else None
         if nxt is None:
             return None
         found = nxt

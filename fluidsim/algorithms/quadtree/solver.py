@@ -232,7 +232,7 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
             self.count = qt.collect_leaves(self.nodes, self.leaves)
         else:
             self.count, self._relisted = self._relisted, None
-        qt.build_faces(self.nodes, self.count, self.capacity, self._use_map, self._geometry, self._faces)
+        qt.build_faces[self._use_map](self.nodes, self.count, self.capacity, self._geometry, self._faces)
         self._coefficients = {}
         if self._multigrid is not None:
             self._multigrid.invalidate()
@@ -390,20 +390,21 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
             self._advect(self.bx, self.u, self.u0, self.u0, self.v0, dt0)
             self._advect(self.by, self.v, self.v0, self.u0, self.v0, dt0)
             return
-        qt.advect_velocity_leaves(self.u, self.v, self.u0, self.v0, dt0, self.bx, self.by, self.nodes, self.count,
-                                  self.side, self._use_map, self._geometry)
+        qt.advect_velocity_leaves[self._use_map](self.u, self.v, self.u0, self.v0, dt0, self.bx, self.by, self.nodes,
+                                                 self.count, self.side, self._geometry)
 
     def _advect(self, b, x, x0, u, v, dt0) -> None:
         """x <- x0 carried along (u, v): Stam's back-trace, then with maccormack the backward trace
         of its result and the limited correction."""
-        trace = (self.nodes, self.count, self.side, self._use_map, self._geometry)
-        qt.advect_leaves(b, x, x0, u, v, dt0, *trace)
+        trace = (self.nodes, self.count, self.side, self._geometry)
+        advect = qt.advect_leaves[self._use_map]  # the lookup's variant only (_jit.Variants)
+        advect(b, x, x0, u, v, dt0, *trace)
         if self.params.advection == "maccormack":
             if self._back is None or self._back.shape != x.shape:  # the rows grow with the tree (start: active)
                 self._back = np.zeros_like(x)
             back = self._back
-            qt.advect_leaves(b, back, x, u, v, -dt0, *trace)
-            qt.maccormack_leaves(b, x, x0, back, u, v, dt0, *trace)
+            advect(b, back, x, u, v, -dt0, *trace)
+            qt.maccormack_leaves[self._use_map](b, x, x0, back, u, v, dt0, *trace)
 
     def reproject(self, dt: float) -> None:
         self._project(self.u, self.v, self.u0, self.v0, 1)

@@ -8,7 +8,7 @@ Stam's bilinear interpolation, operation for operation.
 """
 import numpy as np
 
-from .._jit import jit
+from .._jit import jit, jit_variants
 from ..advection import clamp_trace, wrap_trace
 from ..boundaries import PERIODIC
 from .layout import (
@@ -17,6 +17,10 @@ from .layout import (
 )
 from .leaves import set_border
 from .tree import climb_to, descend
+
+USE_MAP = False
+"""The switch of the lookup's variants (``kernel[use_map]``, _jit.Variants): True reads leaves off
+the cell map, False finds them by Samet's point search; each variant compiles only its own."""
 
 
 @jit
@@ -166,18 +170,18 @@ def _map_slot(leaf_at, si, sj, n, base):
     return leaf_at[sj - 1, si - 1]
 
 
-@jit
-def advect_leaves(b, d, d0, u, v, dt0, nodes, count, n, use_map, geometry):
+@jit_variants("USE_MAP", map=True, tree=False)
+def advect_leaves(b, d, d0, u, v, dt0, nodes, count, n, geometry):
     """Stam's semi-Lagrangian advect from each leaf centre: back-trace, clamp to [0.5, n + 0.5] (b
-    = PERIODIC: wrap, with ``use_map`` only),
+    = PERIODIC: wrap, with the map only),
     bilinear interpolation of d0 on the lattice of the leaf holding the traced point (_tree_trace;
-    with ``use_map`` every leaf read off the cell map). A convex combination: no new extremum,
+    with the map, ``advect_leaves[True]``, every leaf read off the cell map). A convex combination: no new extremum,
     for any dt. Position space; ``geometry`` is a layout.Leaves."""
     leaves, position_of, border_leaf = geometry[L_LEAVES], geometry[L_POSITION_OF], geometry[L_BORDER_LEAF]
     boxes, leaf_at, centres, areas = geometry[L_BOXES], geometry[L_LEAF_AT], geometry[L_CENTRES], geometry[L_AREAS]
     one = d0.dtype.type(1.0)
     periodic = b == PERIODIC
-    if use_map:  # one loop per lookup: a loop that branches between them per leaf ran 2x slower
+    if USE_MAP:  # one loop per lookup: a loop that branches between them per leaf ran 2x slower
         for i in range(count):
             x, y, p = _map_point(i, u, v, dt0, n, centres, leaf_at, periodic)
             # a point in a finest cell, its stencil inside the walls: Stam's, read off the map.
@@ -198,15 +202,15 @@ def advect_leaves(b, d, d0, u, v, dt0, nodes, count, n, use_map, geometry):
     set_border(b, d, n, count, border_leaf)
 
 
-@jit
-def advect_velocity_leaves(u, v, u0, v0, dt0, bx, by, nodes, count, n, use_map, geometry):
+@jit_variants("USE_MAP", map=True, tree=False)
+def advect_velocity_leaves(u, v, u0, v0, dt0, bx, by, nodes, count, n, geometry):
     """advect_leaves of u0 into u and v0 into v, both traced through (u0, v0): one point search
     serves both components (the uniform solver's two advect calls, fused; same arithmetic)."""
     leaves, position_of, border_leaf = geometry[L_LEAVES], geometry[L_POSITION_OF], geometry[L_BORDER_LEAF]
     boxes, leaf_at, centres, areas = geometry[L_BOXES], geometry[L_LEAF_AT], geometry[L_CENTRES], geometry[L_AREAS]
     one = u0.dtype.type(1.0)
     periodic = bx == PERIODIC
-    if use_map:  # as advect_leaves
+    if USE_MAP:  # as advect_leaves
         for i in range(count):
             x, y, p = _map_point(i, u0, v0, dt0, n, centres, leaf_at, periodic)
             xf, yf = np.floor(x), np.floor(y)
@@ -228,8 +232,8 @@ def advect_velocity_leaves(u, v, u0, v0, dt0, bx, by, nodes, count, n, use_map, 
     set_border(by, v, n, count, border_leaf)
 
 
-@jit
-def maccormack_leaves(b, d, d0, back, u, v, dt0, nodes, count, n, use_map, geometry):
+@jit_variants("USE_MAP", map=True, tree=False)
+def maccormack_leaves(b, d, d0, back, u, v, dt0, nodes, count, n, geometry):
     """The MacCormack correction on leaves (Selle et al. 2008; grid's advect_maccormack): d holds
     the forward step A(d0), back the backward step A(d) along (-u, -v); d becomes d + (d0 - back)
     / 2, clamped to [min, max] of the four stencil values of d0 the forward step interpolated
@@ -239,7 +243,7 @@ def maccormack_leaves(b, d, d0, back, u, v, dt0, nodes, count, n, use_map, geome
     periodic = b == PERIODIC
     half = d0.dtype.type(0.5)
     for i in range(count):
-        if use_map:
+        if USE_MAP:
             x, y, p = _map_point(i, u, v, dt0, n, centres, leaf_at, periodic)
             a, bb, c, e, _, _ = _map_stencil(x, y, p, n, count, boxes, leaf_at)
         else:

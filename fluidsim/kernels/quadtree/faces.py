@@ -2,13 +2,17 @@
 geometry the sweeps read (boxes, centres, areas, weight sums), in position space."""
 import numpy as np
 
-from .._jit import jit
+from .._jit import jit, jit_variants
 from .layout import (
     EAST, FOUR_FACES, F_DIRECTION, F_IDS, F_LENGTH, F_OFFSETS, F_STENCIL, F_WEIGHT, I0, I1, J0, J1, L_AREAS,
     L_BORDER_LEAF, L_BOXES, L_CENTRES, L_LEAF_AT, L_LEAVES, L_POSITION_OF, L_WEIGHT_SUMS, NORTH, ROOT, SOUTH,
     STACK_SIZE, UNIT_COARSE, UNIT_FINEST, WEST, X, Y,
 )
 from .neighbours import _map_border, _map_run, face_neighbours, paint_leaves
+
+USE_MAP = False
+"""The switch of build_faces' variants (``build_faces[use_map]``, _jit.Variants): True reads
+neighbours off the cell map, False finds them by Samet's search; each compiles only its own."""
 
 
 @jit
@@ -26,12 +30,12 @@ def place_leaves(nodes, leaves, count, position_of, boxes, centres):
         centres[Y, position] = 0.5 * (boxes[position, J0] + boxes[position, J1]) + 0.5
 
 
-@jit
-def build_faces(nodes, count, capacity, use_map, geometry, faces):
+@jit_variants("USE_MAP", map=True, tree=False)
+def build_faces(nodes, count, capacity, geometry, faces):
     """CSR faces of every leaf, in the order E, S, N, W (the uniform stencil's summation order),
     in position space: the solver's arrays hold leaf ``position`` (row-major) at index position
     and the ghost slots after the leaves, at count + direction * n + cell (then 4 corners).
-    Neighbours come from Samet's search, or with ``use_map`` from the cell map ``leaf_at``
+    Neighbours come from Samet's search, or with the map (``build_faces[True]``) from the cell map ``leaf_at``
     (painted here first): the same faces in the same order.
 
     For face f between leaf i and neighbour j: weight = face length / centre distance (cell
@@ -50,7 +54,7 @@ def build_faces(nodes, count, capacity, use_map, geometry, faces):
                                                            faces[F_DIRECTION], faces[F_STENCIL])
     n = nodes[ROOT, I1]
     place_leaves(nodes, leaves, count, position_of, boxes, centres)
-    if use_map:
+    if USE_MAP:
         paint_leaves(boxes, count, leaf_at)
     out = np.empty(4 * n + 4, np.int64)
     stack = np.empty(STACK_SIZE, np.int64)
@@ -60,7 +64,7 @@ def build_faces(nodes, count, capacity, use_map, geometry, faces):
         i0, i1, j0, j1 = boxes[position, I0], boxes[position, I1], boxes[position, J0], boxes[position, J1]
         cx = 0.5 * (i0 + i1)
         cy = 0.5 * (j0 + j1)
-        if use_map and i1 - i0 == 1 and j1 - j0 == 1 and 0 < i0 and i1 < n and 0 < j0 and j1 < n:
+        if USE_MAP and i1 - i0 == 1 and j1 - j0 == 1 and 0 < i0 and i1 < n and 0 < j0 and j1 < n:
             # a finest cell inside the walls: one neighbour per side (none is finer), read off the
             # map; the general formulas below with face length 1 (weight 1 among finest cells)
             east, south, north, west = leaf_at[j0, i1], leaf_at[j0 - 1, i0], leaf_at[j1, i0], leaf_at[j0, i0 - 1]
@@ -82,7 +86,7 @@ def build_faces(nodes, count, capacity, use_map, geometry, faces):
             stencil[position] = UNIT_FINEST if total == 4.0 and west == position - 1 else FOUR_FACES
             continue
         for direction in range(4):
-            if use_map:  # the leaves across each face, read off the map (a helper called per direction ran 10x slower)
+            if USE_MAP:  # the leaves across each face, read off the map (a helper called per direction ran 10x slower)
                 if direction == EAST:
                     found = _map_run(leaf_at, i1, j0, j1, True, out) if i1 < n else \
                         _map_border(capacity, EAST, n, j0, j1, out)
@@ -113,7 +117,7 @@ def build_faces(nodes, count, capacity, use_map, geometry, faces):
                         distance = cy + 0.5
                     ids[m] = count + direction * n + cell
                 else:
-                    pt = t if use_map else position_of[t]
+                    pt = t if USE_MAP else position_of[t]
                     if direction == EAST or direction == WEST:
                         face = min(j1, boxes[pt, J1]) - max(j0, boxes[pt, J0])
                         distance = abs(0.5 * (boxes[pt, I0] + boxes[pt, I1]) - cx)
