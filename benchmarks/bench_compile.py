@@ -27,6 +27,9 @@ import tempfile
 
 from common import HERE, OUT, fluidsim_trial, markdown_table, primed_cache, ratio_over_rounds, write_tables
 
+from fluidsim.config import validate
+from fluidsim.runner.ahead import list_path, read_list
+
 CASES = {
     "eulerian (the essay's solves, wavefront)": {
         "algorithm": "eulerian", "n": 16384,
@@ -109,7 +112,7 @@ def compile_ahead_rounds() -> tuple[list[dict], list[dict], dict]:
     before = os.environ.get("FLUIDSIM_KERNEL_LISTS")
     os.environ["FLUIDSIM_KERNEL_LISTS"] = lists  # the trials inherit it: lists of this run's own
     timed = {label: {"serial": [], "parallel": []} for label in AHEAD_CASES}
-    last = {}
+    last, serial_ms = {}, {}
     try:
         for _ in range(COLD_ROUNDS):
             for label, case in AHEAD_CASES.items():
@@ -120,6 +123,11 @@ def compile_ahead_rounds() -> tuple[list[dict], list[dict], dict]:
                     timed[label][mode].append(trial["cold_start_ms"] / 1e3)
                     if mode == "parallel":
                         last[label] = trial
+        for label, case in AHEAD_CASES.items():  # each kernel's serial seconds, as the list recorded them
+            config = validate({"name": "ahead", "scene": "random", "dt": 0.01, "seed": 0, "threads": 1, "n": COLD_N,
+                               "jit": "cold", **case})
+            serial_ms[label] = {f"{k['module'].removeprefix('fluidsim.')}.{k['qualname']}": 1e3 * k["seconds"]
+                                for k in read_list(list_path(config, 1))}
     finally:
         shutil.rmtree(lists, ignore_errors=True)
         if before is None:
@@ -138,8 +146,9 @@ def compile_ahead_rounds() -> tuple[list[dict], list[dict], dict]:
                                f"parallel {'met' if parallel <= target else 'missed'}"})
         print(rows[-1], flush=True)
         for row in sorted(last[label]["ahead"], key=lambda r: -r["ms"])[:TOP]:
-            kernels.append({"case": label, "kernel": row["kernel"], "process": row["process"], "ms": row["ms"],
-                            "error": row.get("error", "")})
+            kernels.append({"case": label, "kernel": row["kernel"],
+                            "serial_ms": serial_ms[label].get(row["kernel"], float("nan")),
+                            "process": row["process"], "ahead_ms": row["ms"], "error": row.get("error", "")})
     return rows, kernels, timed
 
 
@@ -183,8 +192,10 @@ def main(cc: str = "cc") -> dict:
                         f"### Cold start at n = {COLD_N}, before and after compiling ahead (every JIT cost up to "
                         f"the end of frame 1, s; medians of {COLD_ROUNDS} interleaved rounds; issue 30: <= 2.5 s at "
                         "the defaults, <= 2 s at the essay's settings)", markdown_table(ahead, list(ahead[0])),
-                        f"### Each kernel compiled ahead, n = {COLD_N} (the last parallel trial of each case; "
-                        "process 0 is the trial's own)", markdown_table(ahead_kernels, list(ahead_kernels[0])),
+                        f"### The {TOP} costliest kernels compiled ahead per case, n = {COLD_N} (the last parallel "
+                        "trial of each case, process 0 the trial's own; `serial_ms`: the kernel's compile in a "
+                        "serial trial, exclusive of the listed kernels compiled inside it, as its kernel list "
+                        "recorded it; `ahead_ms`: its compile ahead, its callees loaded from the cache)", markdown_table(ahead_kernels, list(ahead_kernels[0])),
                         f"### Cold start at n = {COLD_N}, both at their defaults (issue 27: the quadtree within "
                         "1.5x the uniform grid)", markdown_table(starts, list(starts[0]))])
     OUT.mkdir(exist_ok=True)

@@ -121,3 +121,24 @@ def test_bad_compile_settings_are_refused_in_one_line(tmp_path, value, worker_en
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert key in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
     assert os.listdir(tmp_path) == ["bad.yaml"]  # no results folder begun
+
+
+def test_compile_ahead_in_this_process_starts_its_own_helpers(tmp_path):
+    """run_trial called in-process (no helpers started before it): compile_ahead starts them,
+    tells them to go, and every listed kernel is compiled once, by one process or the other."""
+    from types import SimpleNamespace
+
+    from numba import types
+
+    from fluidsim.runner.ahead import compile_ahead, write_list
+
+    kernels = [{**_kernel(f"probe-{t}", 0.1), "args": (types.Array(t, 1, "C"),)}
+               for t in (types.float64, types.float32, types.int64)]
+    for kernel in kernels:
+        kernel["id"] = kernel_id(kernel["module"], kernel["qualname"], kernel["args"])
+    path = tmp_path / "list.pkl"
+    write_list(path, kernels)
+    note, rows = compile_ahead(SimpleNamespace(known=read_list(path), path=path), 2)
+    assert note == "parallel: 2 processes, 3 kernels listed", note
+    assert len(rows) == 3 and not any("error" in row for row in rows), rows
+    assert {row["process"] for row in rows} <= {0, 1}

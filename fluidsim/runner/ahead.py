@@ -248,53 +248,95 @@ def compile_claimed(kernels: list[dict], claims: Path, process: int, poll_s: flo
         _claim(claims, f"{i}.done")
 
 
-def compile_ahead(listing: Listing, workers: int) -> tuple[str, list[dict]]:
-    """Compile ``listing``'s kernels in this process and ``workers - 1`` helpers, into the
-    process's NUMBA_CACHE_DIR; returns what was done (the trial's ``compile`` note) and a row per
-    kernel (compile_claimed's)."""
-    from .worker import PARENT_ENV
+class Helpers:
+    """The helper processes of one cold trial, started early: each imports numba and its
+    kernels' modules (no compiling) and waits for ``go`` in the claims folder, which
+    compile_ahead writes when its timer starts, so their start-up overlaps the trial's own
+    imports and nothing they compile falls outside ``ahead_jit_ns``."""
 
-    kernels = listing.known
-    if not kernels:
-        return "serial: no kernel list for this kernel set yet (this trial records one)", []
-    if workers <= 1:
-        return "serial: one core for this trial (compile_workers)", []
-    claims = Path(tempfile.mkdtemp(prefix="fluidsim-claims-"))
-    env = dict(os.environ, **{PARENT_ENV: str(os.getpid())})
-    helpers = [subprocess.Popen([sys.executable, "-m", "fluidsim.runner.ahead", str(listing.path), str(claims),
-                                 str(k)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-               for k in range(1, min(workers, len(kernels)))]
-    try:
-        rows = compile_claimed(kernels, claims, 0)
-        failed = 0
-        for helper in helpers:
-            out, err = helper.communicate()
+    def __init__(self, path: Path, count: int):
+        from .worker import PARENT_ENV
+
+        self.claims = Path(tempfile.mkdtemp(prefix="fluidsim-claims-"))
+        env = dict(os.environ, **{PARENT_ENV: str(os.getpid())})
+        self.procs = [subprocess.Popen([sys.executable, "-m", "fluidsim.runner.ahead", str(path), str(self.claims),
+                                        str(k)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                      for k in range(1, count)]
+
+    def go(self) -> None:
+        _claim(self.claims, "go")
+
+    def collect(self) -> tuple[list[dict], int]:
+        """Each helper's rows, and how many failed to give any."""
+        rows, failed = [], 0
+        for proc in self.procs:
+            out, _ = proc.communicate()
             try:
                 rows += json.loads(out.strip().splitlines()[-1])
             except (ValueError, IndexError):
                 failed += 1
-    finally:
-        for helper in helpers:
-            if helper.poll() is None:
-                helper.kill()
-                helper.wait()
-        for claim in claims.iterdir():
+        return rows, failed
+
+    def close(self) -> None:
+        for proc in self.procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        for claim in self.claims.iterdir():
             claim.unlink()
-        claims.rmdir()
+        self.claims.rmdir()
+
+
+def start_helpers(config, threads: int, workers: int) -> Helpers | None:
+    """The helpers of a cold ``compile: parallel`` trial whose kernel set has a list, started
+    before the trial's own imports; None where there is nothing to start."""
+    if config.jit != "cold" or config.compile != "parallel" or workers <= 1:
+        return None
+    path = list_path(config, threads)  # not read here: unpickling numba's types imports numba
+    return Helpers(path, workers) if path.exists() else None
+
+
+def compile_ahead(listing: Listing, workers: int, helpers: Helpers | None = None) -> tuple[str, list[dict]]:
+    """Compile ``listing``'s kernels in this process and ``workers - 1`` helpers (``helpers``,
+    started earlier, or started now), into the process's NUMBA_CACHE_DIR; returns what was done
+    (the trial's ``compile`` note) and a row per kernel (compile_claimed's)."""
+    kernels = listing.known
+    if not kernels:
+        if helpers is not None:
+            helpers.close()
+        return "serial: no kernel list for this kernel set yet (this trial records one)", []
+    if workers <= 1:
+        return "serial: one core for this trial (compile_workers)", []
+    if helpers is None:
+        helpers = Helpers(listing.path, min(workers, len(kernels)))
+    # (helpers started early are ``workers - 1``; one that finds nothing to claim ends at once)
+    try:
+        helpers.go()
+        rows = compile_claimed(kernels, helpers.claims, 0)
+        more, failed = helpers.collect()
+        rows += more
+    finally:
+        helpers.close()
     errors = sum("error" in row for row in rows)
-    note = (f"parallel: {len(helpers) + 1} processes, {len(kernels)} kernels listed"
+    note = (f"parallel: {len(helpers.procs) + 1} processes, {len(kernels)} kernels listed"
             + (f", {errors} did not compile ahead" if errors else "")
             + (f", {failed} helper(s) failed" if failed else ""))
     return note, rows
 
 
 def main(argv: list[str]) -> int:
-    """A helper: ``python -m fluidsim.runner.ahead LIST CLAIMS PROCESS``; prints its rows as JSON."""
+    """A helper: ``python -m fluidsim.runner.ahead LIST CLAIMS PROCESS``: imports its kernels'
+    modules, waits for CLAIMS/go, compiles what it claims; prints its rows as JSON."""
     from .worker import die_with_parent
 
     die_with_parent()
-    rows = compile_claimed(read_list(Path(argv[0])), Path(argv[1]), int(argv[2]))
-    print(json.dumps(rows))
+    kernels = read_list(Path(argv[0]))
+    for kernel in kernels:  # imports only: numba compiles nothing until a kernel is compiled
+        resolve(kernel["module"], kernel["qualname"])
+    claims = Path(argv[1])
+    while not (claims / "go").exists():
+        time.sleep(0.002)
+    print(json.dumps(compile_claimed(kernels, claims, int(argv[2]))))
     return 0
 
 

@@ -51,13 +51,15 @@ def warm_up(config: RunConfig, threads: int) -> None:
 
 
 def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[int], None] | None = None,
-              restart: dict | None = None, vtk=None, compile_workers: int = 1) -> tuple[TrialResult, object]:
+              restart: dict | None = None, vtk=None, compile_workers: int = 1,
+              helpers=None) -> tuple[TrialResult, object]:
     """Run ``config.frames`` frames; returns the result and the solver (for its final state).
 
     ``restart`` (``load_checkpoint``) continues a saved solver state; ``vtk`` (a VtkSeries)
     receives frame 0 and every frame, written after the frame's timer stopped. A cold trial
     keeps its kernel list (runner.ahead) and, with ``compile: parallel``, compiles what the list
-    names in ``compile_workers`` processes before its set-up, timed as ``ahead_jit_ns``.
+    names in ``compile_workers`` processes before its set-up, timed as ``ahead_jit_ns``
+    (``helpers``: ahead.start_helpers's, started before this process's imports, else started here).
     """
     from .timing import JitEvents
 
@@ -86,7 +88,8 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
             listing = Listing(config, threads)
             if config.compile == "parallel":
                 start = time.perf_counter_ns()
-                result.compile, result.ahead = compile_ahead(listing, compile_workers)
+                result.compile, result.ahead = compile_ahead(listing, compile_workers, helpers)
+                helpers = None
                 result.ahead_jit_ns = time.perf_counter_ns() - start
                 take()
             else:
@@ -95,6 +98,8 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
     finally:  # the process as it was, whatever raised: a caller's (a test's, a notebook's) next run
         if listing is not None:
             listing.close()
+        if helpers is not None:  # started, never told to go (the trial ended first)
+            helpers.close()
         if events is not None:
             events.close()
         if flushed_before is not None:

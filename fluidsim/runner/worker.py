@@ -90,14 +90,21 @@ def _full_where(exc: BaseException) -> str:
 def run_one(spec_path: Path, out_path: Path, fresh: bool) -> bool:
     """One trial from its spec file; False where a write found the disk full (said on stdout)."""
     from ..config import validate
+    from ..cpus import resolve_threads
+    from .ahead import start_helpers
+
+    spec = json.loads(spec_path.read_text())
+    config = validate(spec["config"])
+    workers = resolve_threads(config.compile_workers, spec.get("slots", 1))[0]
+    # a cold trial's helpers first: their start-up runs beside this process's imports (numba's)
+    helpers = start_helpers(config, spec["threads"], workers)
+
     from ..diskfull import is_full
     from ..memory import reset_peak_rss
     from ..results import atomic_write_text, load_checkpoint, save_state, state_with_checkpoint
     from .frames import run_trial
     from .trial import TrialResult
 
-    spec = json.loads(spec_path.read_text())
-    config = validate(spec["config"])
     scope = "trial" if not fresh and reset_peak_rss() else "process"
 
     def on_frame(frame: int) -> None:
@@ -110,11 +117,8 @@ def run_one(spec_path: Path, out_path: Path, fresh: bool) -> bool:
             from ..vtk import VtkSeries
 
             vtk = VtkSeries(Path(spec["vtk_dir"]), f"{config.name}-trial{spec['trial']}")
-        from ..cpus import resolve_threads
-
-        workers = resolve_threads(config.compile_workers, spec.get("slots", 1))[0]
         result, solver = run_trial(config, spec["trial"], spec["threads"], on_frame=on_frame, restart=restart, vtk=vtk,
-                                   compile_workers=workers)
+                                   compile_workers=workers, helpers=helpers)
         if spec.get("state_path"):
             frames = len(result.frames) + (restart["frames"] if restart else 0)
             time_ = result.start_time + len(result.frames) * config.dt
