@@ -162,9 +162,9 @@ def pytest_collection_modifyitems(config, items):
 
 def pytest_configure(config):
     """`schedule: auto` keeps its wisdom, and cold trials their kernel lists, beside the numba
-    cache root: the tests keep theirs in a folder of their own (one per xdist worker), so that no
-    test reads what another machine's or another session's probe chose, and none writes into the
-    user's cache."""
+    cache root: the tests keep theirs in a folder of their own (one per test session, which its
+    xdist workers inherit), so that no test reads what another machine's or another session's
+    probe chose, and none writes into the user's cache."""
     import tempfile
 
     if "FLUIDSIM_WISDOM" not in os.environ:

@@ -288,9 +288,11 @@ def _sections(frames, runs, out: Path, at: int, plots, metas: dict) -> list[str]
               "First-frame cost, the share of it spent in numba's JIT (`jit_share`: compiling or loading from "
               "the cache; `compile_share`: compiling only), frames with JIT work, and frames until steady state "
               f"(frames before the first from which every frame is within {tables.STEADY_WITHIN:g}x the median "
-              "of the trial's second half; the same rule reads the essay's Java tables). Trials that compiled "
-              "ahead (`compile: parallel`) add `ahead_jit_ms`, spent before the set-up in no frame, and "
-              "`cold_start_ms`, every JIT cost up to the end of frame 1.", "",
+              "of the trial's second half; the same rule reads the essay's Java tables). Where trials compiled "
+              "ahead (`compile: parallel`): `cold_start_ms`, every JIT cost up to the end of frame 1 (mean over "
+              "all trials), `compiled_ahead`, how many of them did (the first cold trial of a kernel set "
+              "compiles serially and records its kernel list), and their `ahead_jit_ms`, spent before the "
+              "set-up, in no frame.", "",
               markdown(warm), "", "CSV: [warmup.csv](warmup.csv)", "",
               _image(plots.warmup(frames, tables.essay_raw(), keys, at, out), "warm-up"), ""]
     if "jit" in keys:

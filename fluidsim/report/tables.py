@@ -170,9 +170,10 @@ def warmup_table(frames: pd.DataFrame, keys: list[str], runs: pd.DataFrame | Non
 
     Means over trials, except frames_to_steady (median). ``jit_share`` counts compiling and
     loading from numba's cache; ``compile_share`` compiling only. Where ``runs`` has trials that
-    compiled ahead (``compile: parallel``, runner.ahead), their ``ahead_jit_ms`` (before the
-    set-up, in no frame) and ``cold_start_ms`` (every JIT cost up to the end of frame 1) are
-    added, so that a frame 1 without compile hides none. Essay rows (Java, N = 12544, its Tables
+    compiled ahead (``compile: parallel``, runner.ahead), ``cold_start_ms`` (every JIT cost up
+    to the end of frame 1, the mean over all trials), ``compiled_ahead`` (how many trials did)
+    and their mean ``ahead_jit_ms`` (before the set-up, in no frame) are added, so that a frame 1
+    without compile hides none. Essay rows (Java, N = 12544, its Tables
     2-5) are added, read with the same frames_to_steady rule.
     """
     stats = trial_stats(frames, keys)
@@ -189,9 +190,15 @@ def warmup_table(frames: pd.DataFrame, keys: list[str], runs: pd.DataFrame | Non
     out["jit_share"] = out["first_frame_jit_ms"] / out["first_frame_ms"]
     out["compile_share"] = out["first_frame_compile_ms"] / out["first_frame_ms"]
     out["first_over_steady"] = out["first_frame_ms"] / out["steady_median_ms"]
-    if runs is not None and "ahead_jit_ms" in runs.columns and (runs["ahead_jit_ms"].fillna(0) > 0).any():
-        starts = runs.groupby(keys, dropna=False)[["ahead_jit_ms", "cold_start_ms"]].mean()
-        out = out.join(starts)
+    if runs is not None and "compile" in runs.columns and \
+            runs["compile"].fillna("").astype(str).str.startswith("parallel").any():
+        ahead = runs.assign(ahead=runs["compile"].fillna("").astype(str).str.startswith("parallel"))
+        by_point = ahead.groupby(keys, dropna=False)
+        out = out.join(pd.DataFrame({
+            "cold_start_ms": by_point["cold_start_ms"].mean(),  # every trial, however it compiled
+            "compiled_ahead": by_point["ahead"].sum().astype(int),  # of `trials`
+            "ahead_jit_ms": ahead[ahead["ahead"]].groupby(keys, dropna=False)["ahead_jit_ms"].mean(),
+        }))
     out = out.reset_index()
     out.insert(0, "source", "fluidsim")
     essay = []

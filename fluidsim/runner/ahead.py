@@ -27,6 +27,7 @@ import hashlib
 import json
 import os
 import pickle
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -67,24 +68,33 @@ def list_path(config, threads: int) -> Path:
 
 
 def read_list(path: Path) -> list[dict]:
-    """The kernels of a list in schedule() order ([] where there is none, or it cannot be read)."""
+    """The kernels of a list in schedule() order ([] where there is none or it cannot be read; an
+    entry whose argument types no longer unpickle is left out, alone)."""
     try:
         data = pickle.loads(path.read_bytes())
-    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, TypeError, ValueError):
+        if not isinstance(data, dict) or data.get("version") != LIST_VERSION:
+            return []
+        kernels = []
+        for entry in data["kernels"]:
+            try:
+                kernels.append({**entry, "args": pickle.loads(entry["args"])})
+            except Exception:  # noqa: BLE001 - a type numba no longer has: that kernel compiles where called
+                continue
+        return schedule(kernels)
+    except Exception:  # noqa: BLE001 - a damaged list is no list: the trial compiles serially, and records one
         return []
-    if not isinstance(data, dict) or data.get("version") != LIST_VERSION:
-        return []
-    return schedule(data["kernels"])
 
 
 def write_list(path: Path, kernels: list[dict]) -> None:
-    """A kernel list, written atomically (a failure to write loses only the list)."""
+    """A kernel list, written atomically (a failure to write loses only the list); each entry's
+    argument types pickled on their own, so that one that stops unpickling costs only itself."""
     from ..results import atomic_write_bytes
 
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_bytes(path, pickle.dumps({"version": LIST_VERSION, "kernels": kernels}))
-    except OSError:
+        entries = [{**kernel, "args": pickle.dumps(kernel["args"])} for kernel in kernels]
+        atomic_write_bytes(path, pickle.dumps({"version": LIST_VERSION, "kernels": entries}))
+    except (OSError, pickle.PicklingError):
         pass
 
 
@@ -150,13 +160,34 @@ def recorder():
                     resolve(func.__module__, func.__qualname__) is not dispatcher:
                 return None
             try:
-                pickle.dumps(args)
-            except Exception:  # noqa: BLE001 - a type that does not pickle is compiled where called
+                pickle.loads(pickle.dumps(args))
+            except Exception:  # noqa: BLE001 - a type that does not pickle back is compiled where called
                 return None
             ident = kernel_id(func.__module__, func.__qualname__, args)
-            return {"id": ident, "module": func.__module__, "qualname": func.__qualname__, "args": args}
+            return {"id": ident, "module": func.__module__, "qualname": func.__qualname__, "args": args,
+                    "dispatcher": dispatcher}
 
     return Recorder()
+
+
+def callees_of(dispatcher, args) -> set[str]:
+    """The ids of the kernels a compiled overload calls (its typed IR's calls of dispatchers):
+    a callee first compiled under another caller is still one this caller waits for."""
+    from numba.core import types
+
+    cres = dispatcher.overloads.get(tuple(args))
+    annotation = getattr(cres, "type_annotation", None)
+    if annotation is None:
+        return set()
+    found = set()
+    for expr, signature in annotation.calltypes.items():
+        if getattr(expr, "op", None) != "call" or signature is None:
+            continue
+        callee = annotation.typemap.get(expr.func.name)
+        if isinstance(callee, types.Dispatcher):
+            func = callee.dispatcher.py_func
+            found.add(kernel_id(func.__module__, func.__qualname__, signature.args))
+    return found
 
 
 def schedule(kernels: list[dict]) -> list[dict]:
@@ -194,27 +225,71 @@ class Listing:
         from numba.core import event
 
         event.unregister("numba:compile", self._recorder)
+        # a compile that raised added no overload: it lists nothing (numba 0.68's Event.is_failed
+        # reads true for every end event, so the overloads tell)
+        recorded = [kernel for kernel in self._recorder.kernels
+                    if tuple(kernel["args"]) in kernel["dispatcher"].overloads]
+        ids = {kernel["id"] for kernel in recorded} | {kernel["id"] for kernel in self.known}
+        for kernel in recorded:
+            try:
+                calls = callees_of(kernel["dispatcher"], kernel["args"])
+            except Exception:  # noqa: BLE001 - numba's typed IR is not an API: the nesting alone then
+                calls = set()
+            kernel["needs"] = sorted((set(kernel["needs"]) | calls) & ids - {kernel["id"]})
         seen = {kernel["id"] for kernel in self.known}
-        new = [kernel for kernel in self._recorder.kernels if kernel["id"] not in seen]
+        new = [{k: v for k, v in kernel.items() if k != "dispatcher"} for kernel in recorded if kernel["id"] not in seen]
         if new:
-            write_list(self.path, self.known + new)
+            now = read_list(self.path)  # another trial of the kernel set may have written it since
+            have = {kernel["id"] for kernel in now}
+            write_list(self.path, now + [kernel for kernel in self.known + new if kernel["id"] not in have])
 
 
-def _claim(claims: Path, name: str) -> bool:
+def _claim(claims: Path, name: str, process: int = 0) -> bool:
     try:
-        os.close(os.open(claims / name, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
-        return True
+        handle = os.open(claims / name, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
     except FileExistsError:
         return False
+    os.write(handle, str(process).encode())
+    os.close(handle)
+    return True
+
+
+def guard_cache_writes() -> bool:
+    """Serialise numba's cache index across processes: IndexDataCacheFile.save reads a
+    function's index, adds an entry and writes it back without a lock, so two processes saving two
+    signatures of one function at once could both take the first free data file, one signature's
+    index entry then naming the other's code. Each save and load of an index holds an flock on
+    ``<index>.lock`` (in the processes that compile ahead only). False where there is no flock."""
+    try:
+        import fcntl
+    except ImportError:
+        return False
+    from numba.core import caching
+
+    cache_file = caching.IndexDataCacheFile
+    if getattr(cache_file, "_fluidsim_locked", False):
+        return True
+
+    def locked(method):
+        def under_lock(self, *args):
+            with open(self._index_path + ".lock", "a") as handle:
+                fcntl.flock(handle, fcntl.LOCK_EX)
+                return method(self, *args)
+        return under_lock
+
+    cache_file.save, cache_file.load = locked(cache_file.save), locked(cache_file.load)
+    cache_file._fluidsim_locked = True
+    return True
 
 
 def compile_claimed(kernels: list[dict], claims: Path, process: int, poll_s: float = 0.005,
-                    stall_s: float = 20.0) -> list[dict]:
+                    stall_s: float = 20.0, helpers: list | None = None) -> list[dict]:
     """Compile the kernels of ``kernels`` (schedule() order) that this process claims first (a
     file in ``claims``), each once the listed callees it needs are compiled (``<i>.done``), so
-    that it loads them from the cache (after ``stall_s`` with nothing new done, whatever is free:
-    a helper that died leaves its claim undone); rows of kernel, process, ms, and error where one
-    did not compile (the trial then compiles it where it calls it)."""
+    that it loads them from the cache; where ``stall_s`` passes with nothing new done, or one of
+    ``helpers`` (processes) has died, whatever is free (a dead helper leaves its claim undone).
+    Rows of kernel, process, ms, and error where one did not compile (the trial then compiles it
+    where it calls it)."""
     index = {kernel["id"]: i for i, kernel in enumerate(kernels)}
     needs = [[index[n] for n in kernel["needs"] if n in index] for kernel in kernels]
     rows = []
@@ -224,14 +299,15 @@ def compile_claimed(kernels: list[dict], claims: Path, process: int, poll_s: flo
         if names != seen:
             seen, changed = names, time.monotonic()
         free = [i for i in range(len(kernels)) if str(i) not in names]
-        ready = [i for i in free if all(f"{n}.done" in names for n in needs[i])]
         if not free:
             return rows
-        if not ready and time.monotonic() - changed < stall_s:
+        ready = [i for i in free if all(f"{n}.done" in names for n in needs[i])]
+        stalled = time.monotonic() - changed >= stall_s or any(p.poll() is not None for p in helpers or ())
+        if not ready and not stalled:
             time.sleep(poll_s)
             continue
         i = (ready or free)[0]
-        if not _claim(claims, str(i)):
+        if not _claim(claims, str(i), process):
             continue
         kernel = kernels[i]
         start = time.perf_counter()
@@ -245,98 +321,123 @@ def compile_claimed(kernels: list[dict], claims: Path, process: int, poll_s: flo
             row["error"] = f"{type(exc).__name__}: {exc}"[:200]
         row["ms"] = 1e3 * (time.perf_counter() - start)
         rows.append(row)
-        _claim(claims, f"{i}.done")
+        _claim(claims, f"{i}.done", process)
+
+
+LIST_NAME = "list.pkl"
+"""The trial's own list, written into the claims folder before ``go``: every process numbers
+the kernels alike, whatever another trial wrote to the kernel set's list meanwhile."""
 
 
 class Helpers:
     """The helper processes of one cold trial, started early: each imports numba and its
     kernels' modules (no compiling) and waits for ``go`` in the claims folder, which
-    compile_ahead writes when its timer starts, so their start-up overlaps the trial's own
-    imports and nothing they compile falls outside ``ahead_jit_ns``."""
+    compile_ahead writes when its timer starts (the trial's list beside it), so their start-up
+    overlaps the trial's own imports and nothing they compile falls outside ``ahead_jit_ns``."""
 
-    def __init__(self, path: Path, count: int):
+    def __init__(self, path: Path, count: int, cache_dir: str | None = None):
         from .worker import PARENT_ENV
 
         self.claims = Path(tempfile.mkdtemp(prefix="fluidsim-claims-"))
         env = dict(os.environ, **{PARENT_ENV: str(os.getpid())})
-        self.procs = [subprocess.Popen([sys.executable, "-m", "fluidsim.runner.ahead", str(path), str(self.claims),
-                                        str(k)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-                      for k in range(1, count)]
+        if cache_dir:
+            env["NUMBA_CACHE_DIR"] = cache_dir
+        self.procs: list[subprocess.Popen] = []
+        self._closed = False
+        try:
+            for k in range(1, count):
+                with open(self.claims / f"helper-{k}.err", "w") as err:
+                    self.procs.append(subprocess.Popen(
+                        [sys.executable, "-m", "fluidsim.runner.ahead", str(path), str(self.claims), str(k)],
+                        stdout=subprocess.PIPE, stderr=err, text=True, env=env))
+        except BaseException:
+            self.close()
+            raise
 
-    def go(self) -> None:
+    def go(self, kernels: list[dict]) -> None:
+        write_list(self.claims / LIST_NAME, kernels)
         _claim(self.claims, "go")
 
-    def collect(self) -> tuple[list[dict], int]:
-        """Each helper's rows, and how many failed to give any."""
-        rows, failed = [], 0
-        for proc in self.procs:
+    def collect(self) -> tuple[list[dict], list[str]]:
+        """Each helper's rows, and the last line each failed helper wrote on stderr."""
+        rows, failed = [], []
+        for k, proc in enumerate(self.procs, start=1):
             out, _ = proc.communicate()
             try:
                 rows += json.loads(out.strip().splitlines()[-1])
             except (ValueError, IndexError):
-                failed += 1
+                lines = (self.claims / f"helper-{k}.err").read_text(errors="replace").strip().splitlines()
+                failed.append(lines[-1][:200] if lines else f"exit code {proc.returncode}")
         return rows, failed
 
     def close(self) -> None:
+        """Kill what still runs and remove the claims folder (once; again does nothing)."""
+        if self._closed:
+            return
+        self._closed = True
         for proc in self.procs:
             if proc.poll() is None:
                 proc.kill()
                 proc.wait()
-        for claim in self.claims.iterdir():
-            claim.unlink()
-        self.claims.rmdir()
+        shutil.rmtree(self.claims, ignore_errors=True)
 
 
 def start_helpers(config, threads: int, workers: int) -> Helpers | None:
     """The helpers of a cold ``compile: parallel`` trial whose kernel set has a list, started
-    before the trial's own imports; None where there is nothing to start."""
+    before the trial's own imports; None where there is nothing to start, or they could not be."""
     if config.jit != "cold" or config.compile != "parallel" or workers <= 1:
         return None
-    path = list_path(config, threads)  # not read here: unpickling numba's types imports numba
-    return Helpers(path, workers) if path.exists() else None
+    try:
+        path = list_path(config, threads)  # not read here: unpickling numba's types imports numba
+        return Helpers(path, workers) if path.exists() else None
+    except OSError:  # no temporary folder, no process: compile_ahead starts them, or compiles serially
+        return None
 
 
 def compile_ahead(listing: Listing, workers: int, helpers: Helpers | None = None) -> tuple[str, list[dict]]:
     """Compile ``listing``'s kernels in this process and ``workers - 1`` helpers (``helpers``,
     started earlier, or started now), into the process's NUMBA_CACHE_DIR; returns what was done
-    (the trial's ``compile`` note) and a row per kernel (compile_claimed's)."""
+    (the trial's ``compile`` note) and a row per kernel (compile_claimed's). Closes ``helpers``."""
+    import numba
+
     kernels = listing.known
-    if not kernels:
-        if helpers is not None:
-            helpers.close()
-        return "serial: no kernel list for this kernel set yet (this trial records one)", []
-    if workers <= 1:
-        return "serial: one core for this trial (compile_workers)", []
-    if helpers is None:
-        helpers = Helpers(listing.path, min(workers, len(kernels)))
-    # (helpers started early are ``workers - 1``; one that finds nothing to claim ends at once)
     try:
-        helpers.go()
-        rows = compile_claimed(kernels, helpers.claims, 0)
+        if not kernels:
+            return "serial: no kernel list for this kernel set yet (this trial records one)", []
+        if workers <= 1:
+            return "serial: one core for this trial (compile_workers)", []
+        if not guard_cache_writes():
+            return "serial: no file locks here (fcntl) to share numba's cache between processes", []
+        if helpers is None:  # one that finds nothing to claim ends at once
+            helpers = Helpers(listing.path, min(workers, len(kernels)), numba.config.CACHE_DIR)
+        helpers.go(kernels)
+        rows = compile_claimed(kernels, helpers.claims, 0, helpers=helpers.procs)
         more, failed = helpers.collect()
         rows += more
     finally:
-        helpers.close()
+        if helpers is not None:
+            helpers.close()
     errors = sum("error" in row for row in rows)
     note = (f"parallel: {len(helpers.procs) + 1} processes, {len(kernels)} kernels listed"
             + (f", {errors} did not compile ahead" if errors else "")
-            + (f", {failed} helper(s) failed" if failed else ""))
+            + (f", {len(failed)} helper(s) failed ({'; '.join(failed)})" if failed else ""))
     return note, rows
 
 
 def main(argv: list[str]) -> int:
     """A helper: ``python -m fluidsim.runner.ahead LIST CLAIMS PROCESS``: imports its kernels'
-    modules, waits for CLAIMS/go, compiles what it claims; prints its rows as JSON."""
+    modules, waits for CLAIMS/go, then compiles what it claims of the trial's list
+    (CLAIMS/list.pkl); prints its rows as JSON."""
     from .worker import die_with_parent
 
     die_with_parent()
-    kernels = read_list(Path(argv[0]))
-    for kernel in kernels:  # imports only: numba compiles nothing until a kernel is compiled
+    for kernel in read_list(Path(argv[0])):  # imports only: numba compiles nothing yet
         resolve(kernel["module"], kernel["qualname"])
+    guard_cache_writes()
     claims = Path(argv[1])
     while not (claims / "go").exists():
         time.sleep(0.002)
-    print(json.dumps(compile_claimed(kernels, claims, int(argv[2]))))
+    print(json.dumps(compile_claimed(read_list(claims / LIST_NAME), claims, int(argv[2]))))
     return 0
 
 

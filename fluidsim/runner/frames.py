@@ -88,8 +88,13 @@ def run_trial(config: RunConfig, trial: int, threads: int, on_frame: Callable[[i
             listing = Listing(config, threads)
             if config.compile == "parallel":
                 start = time.perf_counter_ns()
-                result.compile, result.ahead = compile_ahead(listing, compile_workers, helpers)
-                helpers = None
+                given, helpers = helpers, None  # compile_ahead closes them
+                try:
+                    result.compile, result.ahead = compile_ahead(listing, compile_workers, given)
+                except Exception as exc:  # what did not compile ahead compiles where it is called
+                    if is_full(exc):
+                        raise
+                    result.compile = f"serial: compiling ahead failed ({type(exc).__name__}: {exc})"[:300]
                 result.ahead_jit_ns = time.perf_counter_ns() - start
                 take()
             else:

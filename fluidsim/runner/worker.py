@@ -130,6 +130,9 @@ def run_one(spec_path: Path, out_path: Path, fresh: bool) -> bool:
             return False
         traceback.print_exc(file=sys.stderr)
         result = TrialResult(status=f"error: {type(exc).__name__}: {exc}".replace("\n", " "))
+    finally:
+        if helpers is not None:  # a trial that ended before it compiled ahead: its helpers go too
+            helpers.close()
     result.fresh_process, result.peak_rss_scope = fresh, scope
     try:
         atomic_write_text(out_path, json.dumps(asdict(result)))
