@@ -336,7 +336,7 @@ class Helpers:
     overlaps the trial's own imports and nothing they compile falls outside ``ahead_jit_ns``."""
 
     def __init__(self, path: Path, count: int, cache_dir: str | None = None):
-        from .worker import PARENT_ENV
+        from .parent import PARENT_ENV
 
         self.claims = Path(tempfile.mkdtemp(prefix="fluidsim-claims-"))
         env = dict(os.environ, **{PARENT_ENV: str(os.getpid())})
@@ -428,7 +428,7 @@ def main(argv: list[str]) -> int:
     """A helper: ``python -m fluidsim.runner.ahead LIST CLAIMS PROCESS``: imports its kernels'
     modules, waits for CLAIMS/go, then compiles what it claims of the trial's list
     (CLAIMS/list.pkl); prints its rows as JSON."""
-    from .worker import die_with_parent
+    from .parent import die_with_parent
 
     die_with_parent()
     for kernel in read_list(Path(argv[0])):  # imports only: numba compiles nothing yet

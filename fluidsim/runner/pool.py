@@ -11,7 +11,7 @@ keep a fresh process each, by their definition, in the same slots.
 All processes are started, fed and read from the calling thread (a selector over their
 stdout), so Linux's parent-death signal, which follows the thread that started a child, holds
 for as long as the sweep does: workers die with their parent, even one killed by SIGKILL
-(``worker.die_with_parent``). A worker that dies in a trial (a segfault, the OOM killer) has
+(``parent.die_with_parent``). A worker that dies in a trial (a segfault, the OOM killer) has
 that trial recorded as failed, not retried (a trial that kills its process would kill the next
 one too), and is replaced for the next trial. A trial past its ``timeout_s`` is killed with its
 worker, recorded as timed out.

@@ -24,7 +24,7 @@ from ..config import RunConfig
 from ..cpus import cpu_model
 from ..diskfull import full_as, full_error_of
 from .timing import cache_tag, fresh_cache_dir, jit_environment, persistent_cache_dir
-from .worker import PARENT_ENV
+from .parent import PARENT_ENV
 
 
 @dataclass
