@@ -388,13 +388,17 @@ def _print_summary(out: Path, console) -> None:
     from .results import ResultsFolder
 
     runs = ResultsFolder(out).read_runs()
+    # a cold trial that compiled ahead did so before its frames: its seconds shown beside theirs
+    ahead = "ahead_jit_ms" in runs.columns and bool((runs["ahead_jit_ms"].fillna(0) > 1).any())
     table = Table(title=f"{out}")
-    for column in ("algorithm", "n", "trial", "first ms", "mean ms", "median ms", "steady mean ms", "compile ms", "Hz", "status"):
+    columns = ("algorithm", "n", "trial", "first ms", "mean ms", "median ms", "steady mean ms", "compile ms",
+               *(("ahead ms",) if ahead else ()), "Hz", "status")
+    for column in columns:
         table.add_column(column, justify="left" if column in ("algorithm", "status") else "right")
     for row in runs.itertuples():
         table.add_row(row.algorithm, str(row.n), str(row.trial), f"{row.first_frame_ms:.2f}", f"{row.mean_ms:.2f}",
                       f"{row.median_ms:.2f}", f"{row.steady_mean_ms:.2f}", f"{row.compile_ms:.1f}",
-                      f"{row.frame_rate_hz:.0f}", str(row.status))
+                      *((f"{row.ahead_jit_ms:.1f}",) if ahead else ()), f"{row.frame_rate_hz:.0f}", str(row.status))
     console.print(table)
 
 

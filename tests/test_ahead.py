@@ -29,6 +29,8 @@ def _run(tmp_path, config: dict, worker_env, lists) -> tuple[pd.DataFrame, pd.Da
                           env={**worker_env, "FLUIDSIM_KERNEL_LISTS": str(lists)}, capture_output=True, text=True,
                           timeout=900)
     assert done.returncode == 0, done.stderr
+    if config.get("compile", "parallel") == "parallel" and config["trials"] > 1:
+        assert "ahead ms" in done.stdout  # the summary shows the seconds compiled ahead beside the frames'
     return (pd.read_csv(out / "runs.csv"), pd.read_csv(out / "frames.csv"),
             json.loads((out / "meta.json").read_text()))
 
