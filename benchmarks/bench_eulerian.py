@@ -26,9 +26,9 @@ DT = 0.1
 
 
 SCHEDULES = (("lexicographic", "plain"), ("lexicographic", "wavefront"), ("lexicographic", "skewed"),
-             ("lexicographic", "auto"), ("red-black", "wavefront"))
+             ("lexicographic", "wavefront10"), ("lexicographic", "auto"), ("red-black", "wavefront"))
 """(ordering, schedule) rows: the essay's loop, the same arithmetic as a wavefront (issue 16; bit for bit
-the plain loop's fields) and as the skewed wavefront (issue 30, item 4), the fastest of them as
+the plain loop's fields), as the skewed wavefront and as the ten-wide one (issue 30, item 4), the fastest of them as
 `auto` picks it on this CPU (issue 30; its probe reads or writes the machine's wisdom file), and
 red-black (which the schedule does not touch)."""
 TARGETS = {128: 0.55, 1024: 0.45}

@@ -179,9 +179,12 @@ def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
 def test_the_wavefront_is_the_plain_loop_bit_for_bit(dtype):
     """Every boundary code, sides 1 and 2, odd and non-power-of-two sides, 1..40 sweeps (groups
-    of five and the remainders), from a random guess (a warm start) and from its own ghosts:
-    every cell of the result, ghosts and corners included, has the plain loop's bits."""
-    from fluidsim.kernels.gauss_seidel import SKEW, gauss_seidel_wavefront, gauss_seidel_wavefront_skewed
+    of five or ten and the remainders), from a random guess (a warm start) and from its own ghosts:
+    every cell of the result, ghosts and corners included, has the plain loop's bits, on the
+    wavefront, the skewed one and the ten-wide one (the multi-row steps carry the left neighbour
+    in a register)."""
+    from fluidsim.kernels.gauss_seidel import (SKEW, gauss_seidel_wavefront, gauss_seidel_wavefront10,
+                                               gauss_seidel_wavefront_skewed)
 
     rng = np.random.default_rng(16)
     assert 4 * SKEW < 33  # sides 33 and up run the skewed rows, those below the plain five rows
@@ -192,11 +195,13 @@ def test_the_wavefront_is_the_plain_loop_bit_for_bit(dtype):
                 x0 = rng.standard_normal((side + 2, side + 2)).astype(dtype)
                 a = dtype(rng.uniform(0.05, 20.0))
                 c = dtype(1.0 / (1.0 + 4.0 * a))
-                plain, wave, skewed = x.copy(), x.copy(), x.copy()
+                plain, wave, skewed, wide = x.copy(), x.copy(), x.copy(), x.copy()
                 gauss_seidel(np.int64(b), plain, x0, a, c, iterations)
                 gauss_seidel_wavefront(np.int64(b), wave, x0, a, c, iterations)
                 gauss_seidel_wavefront_skewed(np.int64(b), skewed, x0, a, c, iterations)
+                gauss_seidel_wavefront10(np.int64(b), wide, x0, a, c, iterations)
                 assert _same_bits(plain, wave) and _same_bits(plain, skewed), (side, b, iterations)
+                assert _same_bits(plain, wide), (side, b, iterations)
 
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
@@ -288,16 +293,17 @@ def test_a_solver_frame_is_the_same_on_either_schedule(scene, solver, two_thread
     from fluidsim.runner.frames import build_solver
 
     states = {}
-    for schedule, threads in (("plain", 1), ("wavefront", 1), ("wavefront", 2), ("skewed", 1)):  # 2: pipelined
+    for schedule, threads in (("plain", 1), ("wavefront", 1), ("wavefront", 2), ("skewed", 1), ("wavefront10", 1)):
         cfg = validate({"name": "w", "algorithm": "eulerian", "scene": scene, "n": 37 * 37 if scene != "plume" else 48 * 48,
                         "dt": 0.02, "solver": {"ordering": "lexicographic", "schedule": schedule, **solver}})
         state = build_solver(cfg, threads=threads)
         for _ in range(4):
             state.step(cfg.dt)
         states[schedule, threads] = [getattr(state, k).copy() for k in ("d", "u", "v")]
-    for plain, wave, pipelined, skewed in zip(states["plain", 1], states["wavefront", 1], states["wavefront", 2],
-                                              states["skewed", 1]):
+    for plain, wave, pipelined, skewed, wide in zip(states["plain", 1], states["wavefront", 1], states["wavefront", 2],
+                                                    states["skewed", 1], states["wavefront10", 1]):  # 2: pipelined
         assert _same_bits(plain, wave) and _same_bits(plain, pipelined) and _same_bits(plain, skewed)
+        assert _same_bits(plain, wide)
 
 
 def test_the_periodic_boundary_wraps_every_ghost_to_the_opposite_side():

@@ -37,10 +37,13 @@ def test_auto_probes_once_keeps_its_wisdom_and_gives_the_plain_loops_bits(tmp_pa
     config, first = _solver(schedule="auto")
     chosen = first.choices()
     assert chosen["schedule"] in schedule.CANDIDATES and chosen["schedule_source"] == "probed"
-    assert chosen["schedule_plain_ms"] > 0 and chosen["schedule_wavefront_ms"] > 0 and chosen["schedule_skewed_ms"] > 0
-    assert schedule.candidates(1, False) == ("plain", "wavefront", "skewed")
-    assert schedule.candidates(2, False) == schedule.candidates(1, True) == ("plain", "wavefront")  # skewed = wavefront
-    assert schedule.candidates(1, False, side=32) == ("plain", "wavefront")  # 4 SKEW: the five rows unskewed
+    timed = schedule.candidates(1, False, 64, "walls", schedule.sweeps_per_call(first.params))
+    assert all(chosen[f"schedule_{name}_ms"] > 0 for name in timed) and "skewed" in timed
+    assert schedule.candidates(1, False) == ("plain", "wavefront", "skewed", "wavefront10")
+    assert schedule.candidates(2, False) == schedule.candidates(1, True) == ("plain", "wavefront")  # the wavefront itself
+    assert schedule.candidates(1, False, side=32) == ("plain", "wavefront", "wavefront10")  # 4 SKEW: rows unskewed
+    assert schedule.candidates(1, False, sweeps=5) == ("plain", "wavefront", "skewed")  # no group of ten
+    assert schedule.candidates(1, False, sweeps=2) == ("plain", "wavefront")  # multigrid's smoothing: no step to skew
     assert schedule.candidates(1, False, boundary="periodic") == ("plain",)  # every schedule is the plain loop
     kept = json.loads(wisdom.read_text())
     (entry_key, entry), = kept.items()

@@ -20,7 +20,8 @@ from ...kernels import multigrid as mg
 from ...kernels.advection import advect_maccormack, advect_masked, advect_walls, advect_walls_threaded, advect_wrapped
 from ...kernels.boundaries import HOMOGENEOUS
 from ...kernels.gauss_seidel import (gauss_seidel, gauss_seidel_masked, gauss_seidel_masked_wavefront, gauss_seidel_rb,
-                                     gauss_seidel_rb_parallel, gauss_seidel_wavefront, gauss_seidel_wavefront_skewed,
+                                     gauss_seidel_rb_parallel, gauss_seidel_wavefront, gauss_seidel_wavefront10,
+                                     gauss_seidel_wavefront_skewed,
                                      gauss_seidel_wavefront_threaded, wavefront_progress)
 from ...kernels.projection import (divergence, divergence_masked, divergence_threaded, subtract_gradient,
                                    subtract_gradient_masked, subtract_gradient_threaded)
@@ -41,7 +42,8 @@ def make_sweeps(params, threads: int, mask: Mask | None) -> Callable:
     """``(b, x, x0, a, c_recip, iterations)``: Gauss-Seidel sweeps in the configured order and
     schedule (multigrid's smoother, or the whole solve)."""
     skewed = params.schedule == "skewed"
-    wavefront = params.schedule == "wavefront" or skewed  # masked or threaded, skewed runs the wavefront
+    wide = params.schedule == "wavefront10"
+    wavefront = params.schedule == "wavefront" or skewed or wide  # masked or threaded: the wavefront
     if mask is not None:
         fluid, solids, start = mask
         if wavefront:
@@ -51,7 +53,11 @@ def make_sweeps(params, threads: int, mask: Mask | None) -> Callable:
         if wavefront and threads > 1:  # the groups pipelined over the threads, the same bits
             progress = wavefront_progress(int(threads))
             return lambda b, x, x0, a, c, it: gauss_seidel_wavefront_threaded(b, x, x0, a, c, it, progress)
-        return gauss_seidel_wavefront_skewed if skewed else gauss_seidel_wavefront if wavefront else gauss_seidel
+        if skewed:
+            return gauss_seidel_wavefront_skewed
+        if wide:
+            return gauss_seidel_wavefront10
+        return gauss_seidel_wavefront if wavefront else gauss_seidel
     if threads > 1:
         blocks = int(threads)
         return lambda b, x, x0, a, c, it: gauss_seidel_rb_parallel(b, x, x0, a, c, it, blocks)

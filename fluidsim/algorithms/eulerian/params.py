@@ -25,7 +25,7 @@ class EulerianParams(StamParams):
                                   "the back-trace, limited to the traced cells' extremes (second order where the "
                                   "field is smooth; obstacles: linear unless set); linear: Stam's bilinear "
                                   "back-trace (the essay's)")
-    schedule: Literal["auto", "wavefront", "skewed", "plain"] = Field(
+    schedule: Literal["auto", "wavefront", "skewed", "wavefront10", "plain"] = Field(
         "auto", description="how lexicographic Gauss-Seidel runs its sweeps, every schedule giving the plain loop's "
                             "bits: auto (default): the fastest of them on this CPU at the run's size, dtype, "
                             "boundary and threads, its own frame timed once per machine and kept in the wisdom file "
@@ -33,7 +33,9 @@ class EulerianParams(StamParams):
                             "(2.1-2.6x the plain loop on an Intel Xeon, 0.89x at 1024^2 on an AMD EPYC); skewed: the "
                             "wavefront with its rows in flight 8 columns apart, so that rows whose pitch is near a "
                             "multiple of 4 KiB (1024^2 float32) do not evict each other from the L1 cache (one "
-                            "thread, no obstacles; else the wavefront); plain: one sweep after another (Stam's loop). "
+                            "thread, no obstacles; else the wavefront); wavefront10: ten sweeps in flight, the "
+                            "essay's ten in one pass over the arrays (one thread, no obstacles; else the wavefront); "
+                            "plain: one sweep after another (Stam's loop). "
                             "Red-black sweeps are not affected")
 
 

@@ -2,8 +2,9 @@
 fastest here, measured once per machine and kept, as FFTW keeps its wisdom.
 
 The plain loop, the wavefront (five sweeps in flight on rows two apart, pipelined over the
-threads where there are two or more) and the skewed wavefront (its rows in flight 8 columns apart)
-give the same fields bit for bit, so the choice is one of speed alone, and it depends on the CPU
+threads where there are two or more), the skewed wavefront (its rows in flight 8 columns apart)
+and the wide one (ten sweeps in flight, one pass over the arrays for ten sweeps) give the same
+fields bit for bit, so the choice is one of speed alone, and it depends on the CPU
 and the size: on an Intel Xeon the wavefront ran the essay's frame 2.6x faster than the plain loop
 at 1024^2; on an AMD EPYC 0.89x, where the skewed one ran it 1.68x. A short probe times each
 (``candidates``) on arrays of
@@ -14,7 +15,8 @@ at 1024^2 on an AMD EPYC, where it favoured the wavefront that the whole frame, 
 competing for the cache, runs slower. It runs in ``prepare(dt)``, which the runner calls in the
 set-up, never in a frame, and keeps the faster in the wisdom file
 (``wisdom_path()``: $FLUIDSIM_WISDOM, else wisdom.json beside the numba cache root, outside any
-cold cache), keyed by the CPU model and the kernels' source (a kernel change measures again).
+cold cache), keyed by the CPU model, the sweeps a call runs and the kernels' source (a kernel change measures
+again).
 A later run of the same key reads it and probes nothing. Runs where lexicographic sweeps do not
 run (red-black ordering without obstacles) choose nothing.
 """
@@ -29,21 +31,26 @@ import numpy as np
 
 from ...cpus import cpu_model
 
-CANDIDATES = ("plain", "wavefront", "skewed")
+CANDIDATES = ("plain", "wavefront", "skewed", "wavefront10")
 """The schedules that give the plain loop's bits (``candidates`` says which differ for a run)."""
 
 
-def candidates(threads: int, masked: bool, side: int = 1 << 30, boundary: str = "walls") -> tuple[str, ...]:
-    """The schedules a probe times for a run, none twice: skewed runs the wavefront itself with
-    two or more threads, with obstacles, and where a side is at most 4 SKEW columns; a periodic box
-    runs the plain loop on every schedule, so only that is timed there."""
-    from ...kernels.gauss_seidel import SKEW
+def candidates(threads: int, masked: bool, side: int = 1 << 30, boundary: str = "walls",
+               sweeps: int = 10) -> tuple[str, ...]:
+    """The schedules a probe times for a run, none twice. With two or more threads or obstacles,
+    skewed and wavefront10 run the wavefront itself. skewed differs from the wavefront only where
+    it skews a step (five sweeps or more a call, on a side above 4 SKEW), and wavefront10 only
+    where a call sweeps WIDE_GROUP times or more (not multigrid's two-sweep smoothing, whose
+    groups never fill). A periodic box runs the plain loop on every schedule, so only that is
+    timed there."""
+    from ...kernels.gauss_seidel import SKEW, SWEEP_GROUP, WIDE_GROUP
 
     if boundary == "periodic":
         return ("plain",)
-    if threads > 1 or masked or side <= 4 * SKEW:
-        return tuple(c for c in CANDIDATES if c != "skewed")
-    return CANDIDATES
+    if threads > 1 or masked:
+        return ("plain", "wavefront")
+    skews = side > 4 * SKEW and sweeps >= SWEEP_GROUP
+    return ("plain", "wavefront", *(("skewed",) if skews else ()), *(("wavefront10",) if sweeps >= WIDE_GROUP else ()))
 
 
 def wisdom_path() -> Path:
@@ -65,9 +72,21 @@ def _kernels_tag() -> str:
     return cache_tag()
 
 
-def key(side: int, dtype, boundary: str, threads: int) -> str:
+def sweeps_per_call(params) -> int:
+    """Sweeps one call of the schedule runs: the solve's ``iterations``, or multigrid's smoothing
+    before (and after) each coarse correction."""
+    if params.linear_solver == "gauss-seidel":
+        return int(params.iterations)
+    from .factories import VCycles
+
+    return VCycles.PRE
+
+
+def key(side: int, dtype, boundary: str, threads: int, sweeps: int = 10) -> str:
+    """The wisdom's key: what the choice depends on (a frame of ten-sweep solves and one of
+    multigrid's two-sweep smoothing can choose differently)."""
     return json.dumps({"cpu": cpu_model(), "side": int(side), "dtype": np.dtype(dtype).name, "boundary": boundary,
-                       "threads": int(threads), "kernels": _kernels_tag()}, sort_keys=True)
+                       "threads": int(threads), "sweeps": int(sweeps), "kernels": _kernels_tag()}, sort_keys=True)
 
 
 def read_wisdom(path: Path | None = None) -> dict:

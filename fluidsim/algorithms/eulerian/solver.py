@@ -107,10 +107,11 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         if not schedule.runs_lexicographic(params, mask is not None):  # red-black reads no schedule
             return params
         boundary = "obstacles" if mask is not None else "periodic" if requires.periodic else "walls"
-        entry_key = schedule.key(side, dtype, boundary, threads)
+        sweeps = schedule.sweeps_per_call(params)
+        entry_key = schedule.key(side, dtype, boundary, threads, sweeps)
         chosen, self._choices = schedule.lookup(params, entry_key)
         if chosen is None:
-            self._probe = (entry_key, params, threads, mask, side, dtype, boundary)
+            self._probe = (entry_key, params, threads, mask, side, dtype, boundary, sweeps)
             chosen = "wavefront"
         return params.model_copy(update={"schedule": chosen})
 
@@ -125,13 +126,13 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
 
         from . import schedule
 
-        entry_key, params, threads, mask, side, dtype, boundary = self._probe
+        entry_key, params, threads, mask, side, dtype, boundary, sweeps = self._probe
         self._probe = None
         start = time.perf_counter()
         saved = self.checkpoint()
         solves = {name: make_solve(params.model_copy(update={"schedule": name}),
                                    make_sweeps(params.model_copy(update={"schedule": name}), threads, mask), side, dtype)
-                  for name in schedule.candidates(threads, mask is not None, side, boundary)}
+                  for name in schedule.candidates(threads, mask is not None, side, boundary, sweeps)}
         times: dict[str, list[float]] = {name: [] for name in solves}
         warm = 0.0
         for name, solve in solves.items():  # compile (a cold process) and warm the caches
