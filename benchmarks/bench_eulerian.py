@@ -181,13 +181,14 @@ def main(cc: str, sides: tuple[int, ...] = SIDES, schedules=SCHEDULES, threads_t
     checks = check_same_algorithm(lib64, lib32)
     rows = []
     for ordering, schedule in schedules:
-        cache = primed_cache(config(32, ordering, 1, 1, schedule=schedule))
         for side in sides:
             frames = FRAMES[side]
             set_threads(lib32, 1)
             c = CFrame(lib32, initial_state(side, "float32"), ordering)
             c_ms = statistics.median(time_frames(c, frames)[1:])
             cold = fluidsim_trial(config(side, ordering, 1, frames, schedule=schedule), "cold")
+            # primed after the cold trial, whose probe (auto) wrote this size's choice for the priming to compile
+            cache = primed_cache(config(32, ordering, 1, 1, schedule=schedule))
             cached = fluidsim_trial(config(side, ordering, 1, frames, schedule=schedule), "cached", cache)
             rows.append({
                 "ordering": ordering, "schedule": schedule if ordering == "lexicographic" else "-", "side": side, "n": side * side, "threads": 1, "frames": frames,

@@ -72,6 +72,33 @@ def test_the_wisdom_is_the_cpus_and_a_stale_entry_is_measured_again(tmp_path, mo
     assert kept[theirs] == {"schedule": "wavefront"} and kept[mine]["schedule"] in schedule.CANDIDATES
 
 
+def test_a_warm_up_compiles_what_the_wisdom_chose_at_other_sizes(tmp_path, monkeypatch):
+    """A warm-up (and the cache priming, which runs one) works at 4x4, where auto would probe
+    its own size only; the run it stands for reads its own size's choice from the wisdom. So
+    exercise() compiles every schedule the wisdom chose on this CPU for runs like this one, at
+    any size, and none chosen for another dtype or sweep count."""
+    from fluidsim.algorithms.eulerian import solver as eulerian_solver
+    from fluidsim.runner.frames import warm_up
+
+    wisdom = tmp_path / "wisdom.json"
+    monkeypatch.setenv("FLUIDSIM_WISDOM", str(wisdom))
+    entries = {schedule.key(1024, np.float64, "walls", 1): {"schedule": "skewed"},
+               schedule.key(256, np.float64, "walls", 1): {"schedule": "wavefront10"},
+               schedule.key(512, np.float32, "walls", 1): {"schedule": "plain"},  # another dtype
+               schedule.key(2048, np.float64, "walls", 1, sweeps=20): {"schedule": "plain"}}  # another solve
+    wisdom.write_text(json.dumps(entries))
+    assert schedule.chosen_here(np.float64, "walls", 1, 10) == ("skewed", "wavefront10")
+    asked = []
+    real = eulerian_solver.make_sweeps
+    monkeypatch.setattr(eulerian_solver, "make_sweeps",
+                        lambda params, *rest: asked.append(params.schedule) or real(params, *rest))
+    warm_up(validate({**LEX, "solver": {**LEX["solver"], "schedule": "auto"}}), 1)
+    assert {"skewed", "wavefront10"} <= set(asked) and "plain" not in asked, asked
+    asked.clear()
+    warm_up(validate({**LEX, "solver": {**LEX["solver"], "schedule": "wavefront"}}), 1)
+    assert asked == ["wavefront"], asked  # pinned: the solver's own sweeps, made once, and nothing else
+
+
 def test_the_probe_leaves_the_initial_state_as_it_found_it(tmp_path, monkeypatch):
     monkeypatch.setenv("FLUIDSIM_WISDOM", str(tmp_path / "wisdom.json"))
     config = validate({**LEX, "solver": {**LEX["solver"], "schedule": "auto", "warm_start": True}})

@@ -127,6 +127,23 @@ def lookup(params, entry_key: str) -> tuple[str | None, dict]:
     return None, {}
 
 
+def chosen_here(dtype, boundary: str, threads: int, sweeps: int) -> tuple[str, ...]:
+    """The schedules the wisdom chose on this CPU for runs like this one at any size: what a
+    warm-up at a tiny size compiles for ``auto``, so that a run of another size that reads its
+    choice from the wisdom finds that kernel compiled (``jit: warm``) or cached (``cached``)."""
+    like = json.loads(key(0, dtype, boundary, threads, sweeps))
+    found = set()
+    for entry_key, entry in read_wisdom().items():
+        try:
+            fields = json.loads(entry_key)
+        except ValueError:
+            continue
+        if (isinstance(fields, dict) and isinstance(entry, dict) and entry.get("schedule") in CANDIDATES
+                and {k: v for k, v in fields.items() if k != "side"} == {k: v for k, v in like.items() if k != "side"}):
+            found.add(entry["schedule"])
+    return tuple(sorted(found))
+
+
 def rounds_for(frame_s: float) -> int:
     """Alternating rounds a probe times: about 0.3 s of frames per candidate, 3 to 15 rounds."""
     return max(3, min(15, int(0.3 / max(frame_s, 1e-6))))

@@ -103,11 +103,13 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         the wisdom's); else the wavefront for now, and ``prepare`` probes."""
         from . import schedule
 
-        self._choices, self._probe = {}, None
+        self._choices, self._probe, self._auto = {}, None, None
         if not schedule.runs_lexicographic(params, mask is not None):  # red-black reads no schedule
             return params
         boundary = "obstacles" if mask is not None else "periodic" if requires.periodic else "walls"
         sweeps = schedule.sweeps_per_call(params)
+        if params.schedule == "auto":
+            self._auto = (params, threads, mask, dtype, boundary, sweeps)
         entry_key = schedule.key(side, dtype, boundary, threads, sweeps)
         chosen, self._choices = schedule.lookup(params, entry_key)
         if chosen is None:
@@ -179,10 +181,21 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
 
     def exercise(self) -> None:
         """Compile multigrid's restriction and prolongation, which a grid too small to coarsen
-        (the 4x4 warm-up scene) never reaches."""
+        (the 4x4 warm-up scene) never reaches; and under ``schedule: auto`` the sweeps of every
+        schedule the wisdom chose on this CPU for runs like this one at any size, since the run
+        this warm-up stands for may read another choice at its own size (measured: a cached
+        trial at 1024^2 compiled the skewed wavefront in frame 1, 1.3 s, after a warm-up at 4x4
+        that probed only the schedules of its own size)."""
+        f = self.ftype
+        if self._auto is not None:
+            from . import schedule
+
+            params, threads, mask, dtype, boundary, sweeps = self._auto
+            for name in schedule.chosen_here(dtype, boundary, threads, sweeps):
+                sweep = make_sweeps(params.model_copy(update={"schedule": name}), threads, mask)
+                sweep(self.bd, self.d.copy(), self.d0.copy(), f(0.1), f(1.0 / 1.4), 1)
         if self.params.linear_solver != "multigrid":
             return
-        f = self.ftype
         fine, coarse = np.zeros((6, 6), self.d.dtype), np.zeros((4, 4), self.d.dtype)
         mg.restrict_residual(self.bp, fine, fine.copy(), f(1.0), f(4.0), coarse, coarse.copy())
         mg.prolong_add(self.bp, coarse, fine)
