@@ -29,8 +29,9 @@ class EulerianParams(StamParams):
         "auto", description="how lexicographic Gauss-Seidel runs its sweeps, every schedule giving the plain loop's "
                             "bits: auto (default): the fastest of them on this CPU at the run's size, dtype, "
                             "boundary and threads, its own frame timed once per machine and kept in the wisdom file "
-                            "(algorithms/eulerian/schedule.py); wavefront: five sweeps at a time on rows two apart "
-                            "(2.1-2.6x the plain loop on an Intel Xeon, 0.89x at 1024^2 on an AMD EPYC); skewed: the "
+                            "(algorithms/eulerian/schedule.py); wavefront: five sweeps at a time on rows two apart, "
+                            "each row's left neighbour carried in a register (2.5x the plain loop at 128^2 on an AMD "
+                            "EPYC, 1.3x at 1024^2); skewed: the "
                             "wavefront with its rows in flight 8 columns apart, so that rows whose pitch is near a "
                             "multiple of 4 KiB (1024^2 float32) do not evict each other from the L1 cache (one "
                             "thread, no obstacles; else the wavefront); wavefront10: ten sweeps in flight, the "
@@ -45,7 +46,7 @@ MEASURED = {
     'ordering': "cavity 128^2, Re = 100, multigrid, Stam's back-trace: red-black 0.99 ms and 0.57% against lexicographic 1.25 ms and 0.66%",
     'warm_start': 'cavity 128^2, Re = 100: 10 warm sweeps 4.7% against 11.7% cold, at 0.94x the cost',
     'advection': "Taylor-Green 128^2, Re = 100, t = 1, one V-cycle (the default): 1.29% velocity error against Stam's 8.9%; converged solves (4 V-cycles): 0.89% against 8.5%",
-    'schedule': "the essay's frame: the wavefront 2.1x and 2.6x the plain loop at 128^2 and 1024^2 on an Intel Xeon, 2.05x at 256^2 but 0.89x at 1024^2 on an AMD EPYC; the skewed wavefront 1.68x at 1024^2 there (the wavefront 1.17x) but 1.23x at 128^2 (1.85x): the choice is the CPU's and the size's, so auto measures it",
+    'schedule': "the essay's frame: the wavefront 2.1x and 2.6x the plain loop at 128^2 and 1024^2 on an Intel Xeon (before its rows carried the left neighbour); on an AMD EPYC (family 25) the wavefront 2.5x at 128^2 but 1.3x at 1024^2, the skewed wavefront 1.9x at 1024^2 but 1.35x at 128^2, the ten-wide one 2.1x at 128^2 and 1.0x at 1024^2: the choice is the CPU's and the size's, so auto measures it",
 }
 """parameter -> the measurement that chose its default (docs/config.md, "Defaults"); every
 other default is the essay's own setting."""
