@@ -47,13 +47,20 @@ def wrap_trace(x, y, half, side):
 @jit
 def backtrace_weights(x, y, half, upper, one):
     """Clamp a back-traced point to [0.5, n + 0.5] (``clamp_trace``) and return its lower-left
-    cell and bilinear weights (i0, j0, s0, s1, t0, t1)."""
+    cell and bilinear weights (i0, j0, s0, s1, t0, t1). The cell's indices are unsigned: the
+    clamp makes them 0..n, and numba wraps a signed index that might be negative (a shift, a
+    mask and an add for each of the four loads a sample makes, a fifth of the back-trace's
+    instructions); add ``ONE`` to them, not 1, since uint64 + int64 types as float64."""
     x, y = clamp_trace(x, y, half, upper)
     x_floor = np.floor(x)
     y_floor = np.floor(y)
     s1 = x - x_floor
     t1 = y - y_floor
-    return int(x_floor), int(y_floor), one - s1, s1, one - t1, t1
+    return np.uint64(int(x_floor)), np.uint64(int(y_floor)), one - s1, s1, one - t1, t1
+
+
+ONE = np.uint64(1)
+"""1 as the unsigned cell indices of backtrace_weights take it."""
 
 
 @jit_exact
@@ -62,7 +69,7 @@ def bilinear(d0, j0, i0, s0, s1, t0, t1):
     written: each sum here offers two products to fuse, and with contraction LLVM chose by the
     loop around it, so advect_walls and its threaded row blocks differed by an ulp (flags.EXACT_FLAGS;
     the cost, measured: docs/testing.md)."""
-    return s0 * (t0 * d0[j0, i0] + t1 * d0[j0 + 1, i0]) + s1 * (t0 * d0[j0, i0 + 1] + t1 * d0[j0 + 1, i0 + 1])
+    return s0 * (t0 * d0[j0, i0] + t1 * d0[j0 + ONE, i0]) + s1 * (t0 * d0[j0, i0 + ONE] + t1 * d0[j0 + ONE, i0 + ONE])
 
 
 @jit
@@ -175,8 +182,8 @@ def advect_maccormack(b, d, d0, u, v, dt0, back, wrapped=None):
             if wrapped is not None:
                 x, y = wrap_trace(x, y, half, side)
             i0, j0, _, _, _, _ = backtrace_weights(x, y, half, upper, one)
-            a, c = d0[j0, i0], d0[j0 + 1, i0]
-            e, f = d0[j0, i0 + 1], d0[j0 + 1, i0 + 1]
+            a, c = d0[j0, i0], d0[j0 + ONE, i0]
+            e, f = d0[j0, i0 + ONE], d0[j0 + ONE, i0 + ONE]
             low = min(min(a, c), min(e, f))
             high = max(max(a, c), max(e, f))
             value = d[j, i] + corr * (d0[j, i] - back[j, i])
