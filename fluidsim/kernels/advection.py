@@ -16,12 +16,12 @@ the four cells the forward step interpolated, so the maximum principle still hol
 import numpy as np
 from numba import prange
 
-from ._jit import jit, jit_exact, jit_parallel
+from ._jit import jit, jit_exact, jit_inline, jit_parallel
 from .boundaries import apply_solids, set_bnd
 from .periodic import wrap_into
 
 
-@jit
+@jit_inline
 def clamp_trace(x, y, half, upper):
     """A back-traced point (cell units, 1-based with ghost cells at 0 and n+1) clamped to
     [0.5, n + 0.5]. Written as comparisons so that a NaN trace also lands in range: a non-finite
@@ -44,7 +44,7 @@ def wrap_trace(x, y, half, side):
     return wrap_into(x - half, side) + half, wrap_into(y - half, side) + half
 
 
-@jit
+@jit_inline
 def backtrace_weights(x, y, half, upper, one):
     """Clamp a back-traced point to [0.5, n + 0.5] (``clamp_trace``) and return its lower-left
     cell and bilinear weights (i0, j0, s0, s1, t0, t1). The cell's indices are unsigned: the
@@ -72,7 +72,7 @@ def bilinear(d0, j0, i0, s0, s1, t0, t1):
     return s0 * (t0 * d0[j0, i0] + t1 * d0[j0 + ONE, i0]) + s1 * (t0 * d0[j0, i0 + ONE] + t1 * d0[j0 + ONE, i0 + ONE])
 
 
-@jit
+@jit_inline
 def sample_back(d0, u, v, j, i, fj, fi, dt0, half, upper, one):
     """d0 bilinearly interpolated at the point cell (i, j)'s centre came from one step ago."""
     i0, j0, s0, s1, t0, t1 = backtrace_weights(fi - dt0 * u[j, i], fj - dt0 * v[j, i], half, upper, one)

@@ -23,7 +23,7 @@ solid cells, in row order; ``solid_start``: (n+3,) int64, row j's solids at
 ``solids[solid_start[j]:solid_start[j+1]]``. These kernels run only where a scene has obstacles;
 the essay's are untouched.
 """
-from ._jit import jit
+from ._jit import jit, jit_inline
 
 SCALAR = 0
 """``b`` of set_bnd for a scalar field (density, pressure): boundary copies the fluid."""
@@ -84,7 +84,7 @@ def set_bnd(b, x):
     set_corners(x, n)
 
 
-@jit
+@jit_inline
 def set_corners(x, n):
     """Each corner the mean of the two ghosts beside it (no stencil reads a corner)."""
     x[0, 0] = 0.5 * (x[1, 0] + x[0, 1])
@@ -93,11 +93,15 @@ def set_corners(x, n):
     x[n + 1, n + 1] = 0.5 * (x[n + 1, n] + x[n, n + 1])
 
 
-@jit
+@jit_inline
 def wall_ghosts(b, x, k, n):
     """set_bnd's walls (every code but PERIODIC) for row k: its left and right ghosts from its
     fluid cells, and for k = 1 (k = n) the bottom (top) ghost row from row k. The wavefront
-    sweeps call it as each row's sweep ends; set_bnd calls it for every row, then set_corners."""
+    sweeps call it as each row's sweep ends; set_bnd calls it for every row, then set_corners.
+    Inlined in numba's IR (as set_corners, and the back-trace's helpers in advection.py): a
+    helper numba compiles as a kernel of its own costs a cold start its own pipeline (0.1-0.5 s
+    each), where LLVM inlined it anyway. set_bnd itself, with its loop, stays a kernel: inlined
+    in its seven callers it tripled their compile (measured: 15.5 s against 4.7 s)."""
     if b >= CHANNEL_X:
         two = x.dtype.type(2.0) if b == CHANNEL_X else x.dtype.type(0.0)
         if b == CHANNEL_X or b == CHANNEL_X0:
