@@ -15,10 +15,9 @@ at 1024^2 on an AMD EPYC, where it favoured the wavefront that the whole frame, 
 competing for the cache, runs slower. It runs in ``prepare(dt)``, which the runner calls in the
 set-up, never in a frame, and keeps the faster in the wisdom file
 (``wisdom_path()``: $FLUIDSIM_WISDOM, else wisdom.json beside the numba cache root, outside any
-cold cache), keyed by the CPU model, the sweeps a call runs and the kernels' source (a kernel change measures
-again).
-A later run of the same key reads it and probes nothing. Runs where lexicographic sweeps do not
-run (red-black ordering without obstacles) choose nothing.
+cold cache), keyed by the CPU model, the sweeps a call runs and the kernels' source (a kernel
+change measures again). A later run of the same key reads it and probes nothing. Runs where
+lexicographic sweeps do not run (red-black ordering without obstacles) choose nothing.
 """
 from __future__ import annotations
 
