@@ -10,6 +10,7 @@ Before timing, C and fluidsim are run from the same initial state and their fiel
 from __future__ import annotations
 
 import ctypes
+import shutil
 import statistics
 import time
 
@@ -181,14 +182,17 @@ def main(cc: str, sides: tuple[int, ...] = SIDES, schedules=SCHEDULES, threads_t
     checks = check_same_algorithm(lib64, lib32)
     rows = []
     for ordering, schedule in schedules:
+        cache = None
         for side in sides:
             frames = FRAMES[side]
             set_threads(lib32, 1)
             c = CFrame(lib32, initial_state(side, "float32"), ordering)
             c_ms = statistics.median(time_frames(c, frames)[1:])
             cold = fluidsim_trial(config(side, ordering, 1, frames, schedule=schedule), "cold")
-            # primed after the cold trial, whose probe (auto) wrote this size's choice for the priming to compile
-            cache = primed_cache(config(32, ordering, 1, 1, schedule=schedule))
+            if cache is None or schedule == "auto":  # auto: primed after the cold trial, whose probe
+                if cache is not None:                 # wrote this size's choice for the priming to compile
+                    shutil.rmtree(cache, ignore_errors=True)
+                cache = primed_cache(config(32, ordering, 1, 1, schedule=schedule))
             cached = fluidsim_trial(config(side, ordering, 1, frames, schedule=schedule), "cached", cache)
             rows.append({
                 "ordering": ordering, "schedule": schedule if ordering == "lexicographic" else "-", "side": side, "n": side * side, "threads": 1, "frames": frames,
@@ -201,6 +205,7 @@ def main(cc: str, sides: tuple[int, ...] = SIDES, schedules=SCHEDULES, threads_t
                 "chosen": cold["choices"].get("schedule", "") if schedule == "auto" else "",
             })
             print(markdown_table(rows[-1:], list(rows[-1])), flush=True)
+        shutil.rmtree(cache, ignore_errors=True)
     threads = thread_rows(lib32) if threads_table else [{"ordering": "-", "side": "-", "alternating_speedup": ""}]
     overhead = timer_overhead_ns()
     write_tables({"eulerian": rows, "eulerian-threads": threads, "eulerian-check": checks})

@@ -85,7 +85,8 @@ def test_export_and_nbytes_follow_the_results_contract():
 
 
 KERNELS = [boundaries.set_bnd, gauss_seidel.gauss_seidel, gauss_seidel.gauss_seidel_wavefront,
-           gauss_seidel.gauss_seidel_wavefront_skewed, gauss_seidel.gauss_seidel_rb,
+           gauss_seidel.gauss_seidel_wavefront_skewed, gauss_seidel.gauss_seidel_wavefront10,
+           gauss_seidel.gauss_seidel_rb,
            gauss_seidel.gauss_seidel_rb_parallel, projection.divergence, projection.subtract_gradient, fields.copy_into,
            fields.field_summary, projection.max_abs_divergence, advection.advect_walls,
            advection.advect_maccormack, multigrid.restrict_residual, multigrid.prolong_add]
@@ -109,6 +110,7 @@ def test_kernels_gain_no_signatures_as_n_and_dt_change():
             make_solver(ordering=ordering, threads=threads, dtype=dtype, **ESSAY_SOLVES).step(0.1)
         frames(8, 0.1, dtype=dtype, ordering="lexicographic", schedule="plain", **ESSAY_SOLVES)
         frames(8, 0.1, dtype=dtype, ordering="lexicographic", schedule="skewed", **ESSAY_SOLVES)
+        frames(8, 0.1, dtype=dtype, ordering="lexicographic", schedule="wavefront10", **ESSAY_SOLVES)
         frames(8, 0.1, dtype=dtype)  # the defaults: multigrid, MacCormack
     before = {k.__name__: len(k.signatures) for k in KERNELS}
     # f32 and f64 each (other tests in the same process may have added the periodic box's)
@@ -121,6 +123,7 @@ def test_kernels_gain_no_signatures_as_n_and_dt_change():
             frames(side, dt, dtype=dtype, ordering="lexicographic", **ESSAY_SOLVES)
             frames(side, dt, dtype=dtype, ordering="lexicographic", schedule="plain", **ESSAY_SOLVES)
             frames(side, dt, dtype=dtype, ordering="lexicographic", schedule="skewed", **ESSAY_SOLVES)
+            frames(side, dt, dtype=dtype, ordering="lexicographic", schedule="wavefront10", **ESSAY_SOLVES)
     assert {k.__name__: len(k.signatures) for k in KERNELS} == before
 
 
@@ -137,6 +140,7 @@ for ordering, threads in (("lexicographic", 1), ("red-black", 1), ("red-black", 
 make_solver(side=8, advection="linear").step(0.1)
 make_solver(side=8, ordering="lexicographic", schedule="plain").step(0.1)
 make_solver(side=8, ordering="lexicographic", schedule="skewed").step(0.1)
+make_solver(side=8, ordering="lexicographic", schedule="wavefront10").step(0.1)
 from tests.test_quadtree_solver import QUADTREE_KERNELS
 for algorithm, n in (("sph-brute", 50), ("sph-grid", 50), ("quadtree", 64)):
     solver = build_solver(validate({"name": "x", "algorithm": algorithm, "n": n, "dt": 1e-4,

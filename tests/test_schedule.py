@@ -18,6 +18,9 @@ LEX = {"name": "s", "algorithm": "eulerian", "scene": "random", "n": 64 * 64, "f
        "solver": {"ordering": "lexicographic", "linear_solver": "gauss-seidel", "dtype": "float64"}}
 
 
+CANDIDATES_ALL = ("plain", "wavefront", "skewed", "wavefront10")
+
+
 def _solver(**solver):
     config = validate({**LEX, "solver": {**LEX["solver"], **solver}})
     built = build_solver(config, threads=1)
@@ -37,14 +40,23 @@ def test_auto_probes_once_keeps_its_wisdom_and_gives_the_plain_loops_bits(tmp_pa
     config, first = _solver(schedule="auto")
     chosen = first.choices()
     assert chosen["schedule"] in schedule.CANDIDATES and chosen["schedule_source"] == "probed"
-    timed = schedule.candidates(1, False, 64, "walls", schedule.sweeps_per_call(first.params))
+    timed = schedule.candidates(1, False, schedule.calls_of(first.params, 64), "walls")
     assert all(chosen[f"schedule_{name}_ms"] > 0 for name in timed) and "skewed" in timed
     assert schedule.candidates(1, False) == ("plain", "wavefront", "skewed", "wavefront10")
     assert schedule.candidates(2, False) == schedule.candidates(1, True) == ("plain", "wavefront")  # the wavefront itself
-    assert schedule.candidates(1, False, side=32) == ("plain", "wavefront", "wavefront10")  # 4 SKEW: rows unskewed
-    assert schedule.candidates(1, False, sweeps=5) == ("plain", "wavefront", "skewed")  # no group of ten
-    assert schedule.candidates(1, False, sweeps=2) == ("plain", "wavefront")  # multigrid's smoothing: no step to skew
+    assert schedule.candidates(1, False, ((32, 10),)) == ("plain", "wavefront", "wavefront10")  # 4 SKEW: rows unskewed
+    assert schedule.candidates(1, False, ((64, 5),)) == ("plain", "wavefront", "skewed")  # groups of five only
+    assert schedule.candidates(1, False, ((64, 7),)) == ("plain", "wavefront", "skewed", "wavefront10")  # 7 vs 5 + 2
+    assert schedule.candidates(1, False, ((64, 2),)) == ("plain", "wavefront")  # no step to skew, no group to widen
     assert schedule.candidates(1, False, boundary="periodic") == ("plain",)  # every schedule is the plain loop
+    # multigrid: two sweeps on every grid but the coarsest, 30 there (an odd side is its own coarsest)
+    multigrid = validate({**LEX, "solver": {**LEX["solver"], "linear_solver": "multigrid"}}).solver_params()
+    assert schedule.calls_of(multigrid, 1024) == ((1024, 2), (4, 30))
+    assert schedule.candidates(1, False, schedule.calls_of(multigrid, 1024)) == ("plain", "wavefront", "wavefront10")
+    assert schedule.calls_of(multigrid, 1000) == ((1000, 2), (125, 30))  # 30 sweeps on 125^2: skewed differs
+    assert schedule.candidates(1, False, schedule.calls_of(multigrid, 1000)) == CANDIDATES_ALL
+    assert schedule.calls_of(multigrid, 37) == ((37, 30),)
+    assert schedule.solve_of(multigrid) == "multigrid" and schedule.solve_of(first.params) == "gauss-seidel 10"
     kept = json.loads(wisdom.read_text())
     (entry_key, entry), = kept.items()
     assert json.loads(entry_key)["cpu"] == schedule.cpu_model() and json.loads(entry_key)["side"] == 64
@@ -85,9 +97,9 @@ def test_a_warm_up_compiles_what_the_wisdom_chose_at_other_sizes(tmp_path, monke
     entries = {schedule.key(1024, np.float64, "walls", 1): {"schedule": "skewed"},
                schedule.key(256, np.float64, "walls", 1): {"schedule": "wavefront10"},
                schedule.key(512, np.float32, "walls", 1): {"schedule": "plain"},  # another dtype
-               schedule.key(2048, np.float64, "walls", 1, sweeps=20): {"schedule": "plain"}}  # another solve
+               schedule.key(2048, np.float64, "walls", 1, "multigrid"): {"schedule": "plain"}}  # another solve
     wisdom.write_text(json.dumps(entries))
-    assert schedule.chosen_here(np.float64, "walls", 1, 10) == ("skewed", "wavefront10")
+    assert schedule.chosen_here(np.float64, "walls", 1, "gauss-seidel 10") == ("skewed", "wavefront10")
     asked = []
     real = eulerian_solver.make_sweeps
     monkeypatch.setattr(eulerian_solver, "make_sweeps",

@@ -11,7 +11,7 @@ The masked kernels model obstacles (``fluid``, ``solids``, ``solid_start``: flui
 import numpy as np
 from numba import prange
 
-from ._jit import jit, jit_parallel
+from ._jit import jit, jit_parallel, jit_variants
 from .atomics import store_release, wait_at_least
 from .boundaries import PERIODIC, apply_solids, set_bnd, set_corners, wall_ghosts
 
@@ -59,6 +59,7 @@ def _sweep_rows5(x, x0, a, c_recip, j, n):
     the same bits): loaded back from memory, each chain ran through a store-to-load forward,
     which LLVM keeps because it cannot prove the rows do not alias (on an AMD EPYC the solve
     alone ran 1.6-1.8x faster at 128^2 and 1024^2)."""
+    ftype = x.dtype.type  # the carried value rounded as the store rounds it, whatever a's type
     j1 = j - 2
     j2 = j - 4
     j3 = j - 6
@@ -69,15 +70,15 @@ def _sweep_rows5(x, x0, a, c_recip, j, n):
     left3 = x[j3, 0]
     left4 = x[j4, 0]
     for i in range(1, n + 1):
-        left0 = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + left0)) * c_recip
+        left0 = ftype((x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + left0)) * c_recip)
         x[j, i] = left0
-        left1 = (x0[j1, i] + a * (x[j1, i + 1] + x[j1 - 1, i] + x[j1 + 1, i] + left1)) * c_recip
+        left1 = ftype((x0[j1, i] + a * (x[j1, i + 1] + x[j1 - 1, i] + x[j1 + 1, i] + left1)) * c_recip)
         x[j1, i] = left1
-        left2 = (x0[j2, i] + a * (x[j2, i + 1] + x[j2 - 1, i] + x[j2 + 1, i] + left2)) * c_recip
+        left2 = ftype((x0[j2, i] + a * (x[j2, i + 1] + x[j2 - 1, i] + x[j2 + 1, i] + left2)) * c_recip)
         x[j2, i] = left2
-        left3 = (x0[j3, i] + a * (x[j3, i + 1] + x[j3 - 1, i] + x[j3 + 1, i] + left3)) * c_recip
+        left3 = ftype((x0[j3, i] + a * (x[j3, i + 1] + x[j3 - 1, i] + x[j3 + 1, i] + left3)) * c_recip)
         x[j3, i] = left3
-        left4 = (x0[j4, i] + a * (x[j4, i + 1] + x[j4 - 1, i] + x[j4 + 1, i] + left4)) * c_recip
+        left4 = ftype((x0[j4, i] + a * (x[j4, i + 1] + x[j4 - 1, i] + x[j4 + 1, i] + left4)) * c_recip)
         x[j4, i] = left4
 
 
@@ -90,6 +91,7 @@ the arrays for the essay's ten sweeps where the five-sweep wavefront makes two."
 def _sweep_rows10(x, x0, a, c_recip, j, n):
     """Rows j, j-2, ..., j-18, each one sweep later than the last, cell i of each in turn
     (_sweep_rows5's step for ten sweeps in flight: the ten rows share no cell of their stencils)."""
+    ftype = x.dtype.type  # the carried value rounded as the store rounds it, whatever a's type
     j1 = j - 2
     j2 = j - 4
     j3 = j - 6
@@ -110,25 +112,25 @@ def _sweep_rows10(x, x0, a, c_recip, j, n):
     left8 = x[j8, 0]
     left9 = x[j9, 0]
     for i in range(1, n + 1):
-        left0 = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + left0)) * c_recip
+        left0 = ftype((x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + left0)) * c_recip)
         x[j, i] = left0
-        left1 = (x0[j1, i] + a * (x[j1, i + 1] + x[j1 - 1, i] + x[j1 + 1, i] + left1)) * c_recip
+        left1 = ftype((x0[j1, i] + a * (x[j1, i + 1] + x[j1 - 1, i] + x[j1 + 1, i] + left1)) * c_recip)
         x[j1, i] = left1
-        left2 = (x0[j2, i] + a * (x[j2, i + 1] + x[j2 - 1, i] + x[j2 + 1, i] + left2)) * c_recip
+        left2 = ftype((x0[j2, i] + a * (x[j2, i + 1] + x[j2 - 1, i] + x[j2 + 1, i] + left2)) * c_recip)
         x[j2, i] = left2
-        left3 = (x0[j3, i] + a * (x[j3, i + 1] + x[j3 - 1, i] + x[j3 + 1, i] + left3)) * c_recip
+        left3 = ftype((x0[j3, i] + a * (x[j3, i + 1] + x[j3 - 1, i] + x[j3 + 1, i] + left3)) * c_recip)
         x[j3, i] = left3
-        left4 = (x0[j4, i] + a * (x[j4, i + 1] + x[j4 - 1, i] + x[j4 + 1, i] + left4)) * c_recip
+        left4 = ftype((x0[j4, i] + a * (x[j4, i + 1] + x[j4 - 1, i] + x[j4 + 1, i] + left4)) * c_recip)
         x[j4, i] = left4
-        left5 = (x0[j5, i] + a * (x[j5, i + 1] + x[j5 - 1, i] + x[j5 + 1, i] + left5)) * c_recip
+        left5 = ftype((x0[j5, i] + a * (x[j5, i + 1] + x[j5 - 1, i] + x[j5 + 1, i] + left5)) * c_recip)
         x[j5, i] = left5
-        left6 = (x0[j6, i] + a * (x[j6, i + 1] + x[j6 - 1, i] + x[j6 + 1, i] + left6)) * c_recip
+        left6 = ftype((x0[j6, i] + a * (x[j6, i + 1] + x[j6 - 1, i] + x[j6 + 1, i] + left6)) * c_recip)
         x[j6, i] = left6
-        left7 = (x0[j7, i] + a * (x[j7, i + 1] + x[j7 - 1, i] + x[j7 + 1, i] + left7)) * c_recip
+        left7 = ftype((x0[j7, i] + a * (x[j7, i + 1] + x[j7 - 1, i] + x[j7 + 1, i] + left7)) * c_recip)
         x[j7, i] = left7
-        left8 = (x0[j8, i] + a * (x[j8, i + 1] + x[j8 - 1, i] + x[j8 + 1, i] + left8)) * c_recip
+        left8 = ftype((x0[j8, i] + a * (x[j8, i + 1] + x[j8 - 1, i] + x[j8 + 1, i] + left8)) * c_recip)
         x[j8, i] = left8
-        left9 = (x0[j9, i] + a * (x[j9, i + 1] + x[j9 - 1, i] + x[j9 + 1, i] + left9)) * c_recip
+        left9 = ftype((x0[j9, i] + a * (x[j9, i + 1] + x[j9 - 1, i] + x[j9 + 1, i] + left9)) * c_recip)
         x[j9, i] = left9
 
 
@@ -144,6 +146,7 @@ def _sweep_rows5_skewed(x, x0, a, c_recip, j, n):
     different cache sets where a row's pitch is close to a multiple of 4 KiB (1024^2 float32:
     4,104 bytes), so that the 16 rows the step touches stop evicting each other from the L1 cache
     (its ways are 4 KiB apart). Where n <= 4 SKEW, the rows as _sweep_rows5 runs them."""
+    ftype = x.dtype.type  # the carried value rounded as the store rounds it, whatever a's type
     if n <= 4 * SKEW:
         _sweep_rows5(x, x0, a, c_recip, j, n)
         return
@@ -161,19 +164,19 @@ def _sweep_rows5_skewed(x, x0, a, c_recip, j, n):
     left3 = x[j3, SKEW]
     left4 = x[j4, 0]
     for i in range(4 * SKEW + 1, n + 1):
-        left0 = (x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + left0)) * c_recip
+        left0 = ftype((x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + left0)) * c_recip)
         x[j, i] = left0
         i1 = i - SKEW
-        left1 = (x0[j1, i1] + a * (x[j1, i1 + 1] + x[j1 - 1, i1] + x[j1 + 1, i1] + left1)) * c_recip
+        left1 = ftype((x0[j1, i1] + a * (x[j1, i1 + 1] + x[j1 - 1, i1] + x[j1 + 1, i1] + left1)) * c_recip)
         x[j1, i1] = left1
         i2 = i - 2 * SKEW
-        left2 = (x0[j2, i2] + a * (x[j2, i2 + 1] + x[j2 - 1, i2] + x[j2 + 1, i2] + left2)) * c_recip
+        left2 = ftype((x0[j2, i2] + a * (x[j2, i2 + 1] + x[j2 - 1, i2] + x[j2 + 1, i2] + left2)) * c_recip)
         x[j2, i2] = left2
         i3 = i - 3 * SKEW
-        left3 = (x0[j3, i3] + a * (x[j3, i3 + 1] + x[j3 - 1, i3] + x[j3 + 1, i3] + left3)) * c_recip
+        left3 = ftype((x0[j3, i3] + a * (x[j3, i3 + 1] + x[j3 - 1, i3] + x[j3 + 1, i3] + left3)) * c_recip)
         x[j3, i3] = left3
         i4 = i - 4 * SKEW
-        left4 = (x0[j4, i4] + a * (x[j4, i4 + 1] + x[j4 - 1, i4] + x[j4 + 1, i4] + left4)) * c_recip
+        left4 = ftype((x0[j4, i4] + a * (x[j4, i4 + 1] + x[j4 - 1, i4] + x[j4 + 1, i4] + left4)) * c_recip)
         x[j4, i4] = left4
     _sweep_span(x, x0, a, c_recip, j1, n - SKEW + 1, n)
     _sweep_span(x, x0, a, c_recip, j2, n - 2 * SKEW + 1, n)
@@ -181,12 +184,19 @@ def _sweep_rows5_skewed(x, x0, a, c_recip, j, n):
     _sweep_span(x, x0, a, c_recip, j4, n - 4 * SKEW + 1, n)
 
 
-@jit
-def _wavefront(b, x, x0, a, c_recip, iterations, skewed, width):
-    """gauss_seidel_wavefront's schedule with ``width`` sweeps in flight (SWEEP_GROUP or
-    WIDE_GROUP); ``skewed`` runs its full five-row steps as _sweep_rows5_skewed. Any interleaving
-    of one step's rows gives the same bits, so a step of five or ten rows takes its unrolled loop
-    (a ten-wide group ramps through five rows twice) and the rest sweep row by row."""
+STEP = 0
+"""_wavefront's variant: 0 the wavefront, 1 skewed, 2 ten wide (a module-level switch numba
+freezes per variant, so each compiles only the step kernels it calls)."""
+
+
+@jit_variants("STEP", five=0, skewed=1, wide=2)
+def _wavefront(b, x, x0, a, c_recip, iterations):
+    """gauss_seidel_wavefront's schedule, WIDE_GROUP sweeps in flight where STEP is 2, else
+    SWEEP_GROUP; where STEP is 1 its full five-row steps run as _sweep_rows5_skewed. Any
+    interleaving of one step's rows gives the same bits, so a step of five or ten rows takes its
+    unrolled loop (a ten-wide group ramps through five rows twice) and the rest sweep row by
+    row."""
+    width = WIDE_GROUP if STEP == 2 else SWEEP_GROUP
     n = x.shape[0] - 2
     if b == PERIODIC:  # sweep by sweep, the plain loop's order
         for _ in range(iterations):
@@ -203,9 +213,9 @@ def _wavefront(b, x, x0, a, c_recip, iterations, skewed, width):
             first = max(0, (t - n + 1) // 2)  # the sweeps with a row 1 <= t - 2k <= n at this step
             last = min(group - 1, (t - 1) // 2)
             rows = last - first + 1
-            if rows == WIDE_GROUP:
+            if STEP == 2 and rows == WIDE_GROUP:
                 _sweep_rows10(x, x0, a, c_recip, t - 2 * first, n)
-            elif rows == SWEEP_GROUP and skewed:
+            elif STEP == 1 and rows == SWEEP_GROUP:
                 _sweep_rows5_skewed(x, x0, a, c_recip, t - 2 * first, n)
             elif rows == SWEEP_GROUP:
                 _sweep_rows5(x, x0, a, c_recip, t - 2 * first, n)
@@ -216,6 +226,9 @@ def _wavefront(b, x, x0, a, c_recip, iterations, skewed, width):
                 wall_ghosts(b, x, t - 2 * k, n)
         done += group
     set_corners(x, n)
+
+
+_wavefront_five, _wavefront_skewed, _wavefront_wide = _wavefront[0], _wavefront[1], _wavefront[2]
 
 
 @jit
@@ -231,14 +244,14 @@ def gauss_seidel_wavefront(b, x, x0, a, c_recip, iterations):
     own parts. A group's rows are loaded once for all its sweeps. A periodic box (whose first
     row reads the last row's previous sweep) runs the sweeps one after another.
     """
-    _wavefront(b, x, x0, a, c_recip, iterations, False, SWEEP_GROUP)
+    _wavefront_five(b, x, x0, a, c_recip, iterations)
 
 
 @jit
 def gauss_seidel_wavefront_skewed(b, x, x0, a, c_recip, iterations):
     """gauss_seidel_wavefront, bit for bit, its five rows in flight SKEW columns apart
     (_sweep_rows5_skewed; ``schedule: skewed``)."""
-    _wavefront(b, x, x0, a, c_recip, iterations, True, SWEEP_GROUP)
+    _wavefront_skewed(b, x, x0, a, c_recip, iterations)
 
 
 @jit
@@ -246,7 +259,7 @@ def gauss_seidel_wavefront10(b, x, x0, a, c_recip, iterations):
     """gauss_seidel_wavefront, bit for bit, with WIDE_GROUP sweeps in flight (_sweep_rows10;
     ``schedule: wavefront10``): the essay's ten sweeps in one pass over the arrays, ten chains to
     hide a load's latency where the five-sweep wavefront has five."""
-    _wavefront(b, x, x0, a, c_recip, iterations, False, WIDE_GROUP)
+    _wavefront_wide(b, x, x0, a, c_recip, iterations)
 
 
 PROGRESS_STRIDE = 8

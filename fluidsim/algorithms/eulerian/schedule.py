@@ -15,8 +15,8 @@ at 1024^2 on an AMD EPYC, where it favoured the wavefront that the whole frame, 
 competing for the cache, runs slower. It runs in ``prepare(dt)``, which the runner calls in the
 set-up, never in a frame, and keeps the faster in the wisdom file
 (``wisdom_path()``: $FLUIDSIM_WISDOM, else wisdom.json beside the numba cache root, outside any
-cold cache), keyed by the CPU model, the sweeps a call runs and the kernels' source (a kernel
-change measures again). A later run of the same key reads it and probes nothing. Runs where
+cold cache), keyed by the CPU model, the solve (its kind and sweeps) and the kernels' source (a
+kernel change measures again). A later run of the same key reads it and probes nothing. Runs where
 lexicographic sweeps do not run (red-black ordering without obstacles) choose nothing.
 """
 from __future__ import annotations
@@ -34,22 +34,22 @@ CANDIDATES = ("plain", "wavefront", "skewed", "wavefront10")
 """The schedules that give the plain loop's bits (``candidates`` says which differ for a run)."""
 
 
-def candidates(threads: int, masked: bool, side: int = 1 << 30, boundary: str = "walls",
-               sweeps: int = 10) -> tuple[str, ...]:
-    """The schedules a probe times for a run, none twice. With two or more threads or obstacles,
-    skewed and wavefront10 run the wavefront itself. skewed differs from the wavefront only where
-    it skews a step (five sweeps or more a call, on a side above 4 SKEW), and wavefront10 only
-    where a call sweeps WIDE_GROUP times or more (not multigrid's two-sweep smoothing, whose
-    groups never fill). A periodic box runs the plain loop on every schedule, so only that is
-    timed there."""
-    from ...kernels.gauss_seidel import SKEW, SWEEP_GROUP, WIDE_GROUP
+def candidates(threads: int, masked: bool, calls=((1 << 30, 10),), boundary: str = "walls") -> tuple[str, ...]:
+    """The schedules a probe times for a run, none twice; ``calls`` are the (side, sweeps) of the
+    sweeps a solve makes (``calls_of``). With two or more threads or obstacles, skewed and
+    wavefront10 run the wavefront itself. skewed differs from the wavefront only where a call
+    skews a step (five sweeps or more on a side above 4 SKEW), wavefront10 only where a call
+    sweeps more than SWEEP_GROUP times (its groups then hold more than five). A periodic box runs
+    the plain loop on every schedule, so only that is timed there."""
+    from ...kernels.gauss_seidel import SKEW, SWEEP_GROUP
 
     if boundary == "periodic":
         return ("plain",)
     if threads > 1 or masked:
         return ("plain", "wavefront")
-    skews = side > 4 * SKEW and sweeps >= SWEEP_GROUP
-    return ("plain", "wavefront", *(("skewed",) if skews else ()), *(("wavefront10",) if sweeps >= WIDE_GROUP else ()))
+    skews = any(side > 4 * SKEW and sweeps >= SWEEP_GROUP for side, sweeps in calls)
+    wide = any(sweeps > SWEEP_GROUP for _, sweeps in calls)
+    return ("plain", "wavefront", *(("skewed",) if skews else ()), *(("wavefront10",) if wide else ()))
 
 
 def wisdom_path() -> Path:
@@ -71,21 +71,35 @@ def _kernels_tag() -> str:
     return cache_tag()
 
 
-def sweeps_per_call(params) -> int:
-    """Sweeps one call of the schedule runs: the solve's ``iterations``, or multigrid's smoothing
-    before (and after) each coarse correction."""
+def calls_of(params, side: int) -> tuple[tuple[int, int], ...]:
+    """The (side, sweeps) of each kind of call a solve makes to its sweeps: Gauss-Seidel's
+    ``iterations`` on the grid; multigrid's smoothing (VCycles.PRE and POST) on every grid but
+    the coarsest, and VCycles.COARSEST sweeps there (the grid halves while its side is even and
+    above 4; an odd side is its own coarsest grid)."""
     if params.linear_solver == "gauss-seidel":
-        return int(params.iterations)
+        return ((int(side), int(params.iterations)),)
     from .factories import VCycles
 
-    return VCycles.PRE
+    coarsest = int(side)
+    while coarsest % 2 == 0 and coarsest > 4:
+        coarsest //= 2
+    if coarsest == side:
+        return ((coarsest, VCycles.COARSEST),)
+    return ((int(side), VCycles.PRE), (coarsest, VCycles.COARSEST))
 
 
-def key(side: int, dtype, boundary: str, threads: int, sweeps: int = 10) -> str:
-    """The wisdom's key: what the choice depends on (a frame of ten-sweep solves and one of
-    multigrid's two-sweep smoothing can choose differently)."""
+def solve_of(params) -> str:
+    """What the wisdom's key says of the solve (a frame of ten-sweep solves and one of V-cycles
+    can choose differently)."""
+    if params.linear_solver == "gauss-seidel":
+        return f"gauss-seidel {int(params.iterations)}"
+    return str(params.linear_solver)
+
+
+def key(side: int, dtype, boundary: str, threads: int, solve: str = "gauss-seidel 10") -> str:
+    """The wisdom's key: what the choice depends on."""
     return json.dumps({"cpu": cpu_model(), "side": int(side), "dtype": np.dtype(dtype).name, "boundary": boundary,
-                       "threads": int(threads), "sweeps": int(sweeps), "kernels": _kernels_tag()}, sort_keys=True)
+                       "threads": int(threads), "solve": solve, "kernels": _kernels_tag()}, sort_keys=True)
 
 
 def read_wisdom(path: Path | None = None) -> dict:
@@ -126,11 +140,11 @@ def lookup(params, entry_key: str) -> tuple[str | None, dict]:
     return None, {}
 
 
-def chosen_here(dtype, boundary: str, threads: int, sweeps: int) -> tuple[str, ...]:
+def chosen_here(dtype, boundary: str, threads: int, solve: str) -> tuple[str, ...]:
     """The schedules the wisdom chose on this CPU for runs like this one at any size: what a
     warm-up at a tiny size compiles for ``auto``, so that a run of another size that reads its
     choice from the wisdom finds that kernel compiled (``jit: warm``) or cached (``cached``)."""
-    like = json.loads(key(0, dtype, boundary, threads, sweeps))
+    like = json.loads(key(0, dtype, boundary, threads, solve))
     found = set()
     for entry_key, entry in read_wisdom().items():
         try:

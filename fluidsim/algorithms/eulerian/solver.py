@@ -107,13 +107,13 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         if not schedule.runs_lexicographic(params, mask is not None):  # red-black reads no schedule
             return params
         boundary = "obstacles" if mask is not None else "periodic" if requires.periodic else "walls"
-        sweeps = schedule.sweeps_per_call(params)
+        solve = schedule.solve_of(params)
         if params.schedule == "auto":
-            self._auto = (params, threads, mask, dtype, boundary, sweeps)
-        entry_key = schedule.key(side, dtype, boundary, threads, sweeps)
+            self._auto = (params, threads, mask, dtype, boundary, solve)
+        entry_key = schedule.key(side, dtype, boundary, threads, solve)
         chosen, self._choices = schedule.lookup(params, entry_key)
         if chosen is None:
-            self._probe = (entry_key, params, threads, mask, side, dtype, boundary, sweeps)
+            self._probe = (entry_key, params, threads, mask, side, dtype, boundary)
             chosen = "wavefront"
         return params.model_copy(update={"schedule": chosen})
 
@@ -128,13 +128,13 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
 
         from . import schedule
 
-        entry_key, params, threads, mask, side, dtype, boundary, sweeps = self._probe
+        entry_key, params, threads, mask, side, dtype, boundary = self._probe
         self._probe = None
         start = time.perf_counter()
         saved = self.checkpoint()
         solves = {name: make_solve(params.model_copy(update={"schedule": name}),
                                    make_sweeps(params.model_copy(update={"schedule": name}), threads, mask), side, dtype)
-                  for name in schedule.candidates(threads, mask is not None, side, boundary, sweeps)}
+                  for name in schedule.candidates(threads, mask is not None, schedule.calls_of(params, side), boundary)}
         times: dict[str, list[float]] = {name: [] for name in solves}
         warm = 0.0
         for name, solve in solves.items():  # compile (a cold process) and warm the caches
@@ -190,8 +190,8 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         if self._auto is not None:
             from . import schedule
 
-            params, threads, mask, dtype, boundary, sweeps = self._auto
-            for name in schedule.chosen_here(dtype, boundary, threads, sweeps):
+            params, threads, mask, dtype, boundary, solve = self._auto
+            for name in schedule.chosen_here(dtype, boundary, threads, solve):
                 sweep = make_sweeps(params.model_copy(update={"schedule": name}), threads, mask)
                 sweep(self.bd, self.d.copy(), self.d0.copy(), f(0.1), f(1.0 / 1.4), 1)
         if self.params.linear_solver != "multigrid":
