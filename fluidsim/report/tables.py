@@ -190,9 +190,11 @@ def warmup_table(frames: pd.DataFrame, keys: list[str], runs: pd.DataFrame | Non
     out["jit_share"] = out["first_frame_jit_ms"] / out["first_frame_ms"]
     out["compile_share"] = out["first_frame_compile_ms"] / out["first_frame_ms"]
     out["first_over_steady"] = out["first_frame_ms"] / out["steady_median_ms"]
-    if runs is not None and "compile" in runs.columns and \
-            runs["compile"].fillna("").astype(str).str.startswith("parallel").any():
-        ahead = runs.assign(ahead=runs["compile"].fillna("").astype(str).str.startswith("parallel"))
+    # read as text: a folder whose trials all compiled serially or not at all holds an empty (float) column
+    parallel = (runs["compile"].astype(object).where(runs["compile"].notna(), "").astype(str).str.startswith("parallel")
+                if runs is not None and "compile" in runs.columns else None)
+    if parallel is not None and parallel.any():
+        ahead = runs.assign(ahead=parallel)
         by_point = ahead.groupby(keys, dropna=False)
         out = out.join(pd.DataFrame({
             "cold_start_ms": by_point["cold_start_ms"].mean(),  # every trial, however it compiled
