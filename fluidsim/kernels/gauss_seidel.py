@@ -228,6 +228,7 @@ def _wavefront(b, x, x0, a, c_recip, iterations):
     set_corners(x, n)
 
 
+# made here, at import: every global _wavefront reads is defined above
 _wavefront_five, _wavefront_skewed, _wavefront_wide = _wavefront[0], _wavefront[1], _wavefront[2]
 
 

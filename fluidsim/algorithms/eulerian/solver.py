@@ -100,20 +100,21 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
 
     def _schedule(self, params, threads: int, mask, side: int, dtype, requires):
         """``params`` with its schedule resolved where it can be without measuring (set, jit off,
-        the wisdom's); else the wavefront for now, and ``prepare`` probes."""
+        the wisdom's); else the wavefront for now, and ``prepare`` probes. Under ``auto`` the run's
+        (params, threads, mask, side, dtype, boundary) stay in ``_auto`` for the probe and the
+        warm-up, and ``_probe`` holds the wisdom's key while a probe is owed."""
         from . import schedule
 
         self._choices, self._probe, self._auto = {}, None, None
         if not schedule.runs_lexicographic(params, mask is not None):  # red-black reads no schedule
             return params
         boundary = "obstacles" if mask is not None else "periodic" if requires.periodic else "walls"
-        solve = schedule.solve_of(params)
         if params.schedule == "auto":
-            self._auto = (params, threads, mask, dtype, boundary, solve)
-        entry_key = schedule.key(side, dtype, boundary, threads, solve)
+            self._auto = (params, threads, mask, side, dtype, boundary)
+        entry_key = schedule.key(side, dtype, boundary, threads, schedule.solve_of(params))
         chosen, self._choices = schedule.lookup(params, entry_key)
-        if chosen is None:
-            self._probe = (entry_key, params, threads, mask, side, dtype, boundary)
+        if chosen is None:  # only under auto (lookup resolves a set schedule and jit off)
+            self._probe = entry_key
             chosen = "wavefront"
         return params.model_copy(update={"schedule": chosen})
 
@@ -128,7 +129,7 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
 
         from . import schedule
 
-        entry_key, params, threads, mask, side, dtype, boundary = self._probe
+        entry_key, (params, threads, mask, side, dtype, boundary) = self._probe, self._auto
         self._probe = None
         start = time.perf_counter()
         saved = self.checkpoint()
@@ -190,8 +191,8 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
         if self._auto is not None:
             from . import schedule
 
-            params, threads, mask, dtype, boundary, solve = self._auto
-            for name in schedule.chosen_here(dtype, boundary, threads, solve):
+            params, threads, mask, _, dtype, boundary = self._auto
+            for name in schedule.chosen_here(dtype, boundary, threads, schedule.solve_of(params)):
                 sweep = make_sweeps(params.model_copy(update={"schedule": name}), threads, mask)
                 sweep(self.bd, self.d.copy(), self.d0.copy(), f(0.1), f(1.0 / 1.4), 1)
         if self.params.linear_solver != "multigrid":
