@@ -190,8 +190,8 @@ def warmup_table(frames: pd.DataFrame, keys: list[str], runs: pd.DataFrame | Non
     out["jit_share"] = out["first_frame_jit_ms"] / out["first_frame_ms"]
     out["compile_share"] = out["first_frame_compile_ms"] / out["first_frame_ms"]
     out["first_over_steady"] = out["first_frame_ms"] / out["steady_median_ms"]
-    # read as text: a folder whose trials all compiled serially or not at all holds an empty (float) column
-    parallel = (runs["compile"].astype(object).where(runs["compile"].notna(), "").astype(str).str.startswith("parallel")
+    # as text: a folder whose trials all compiled serially or not at all holds an empty (float) column
+    parallel = (runs["compile"].astype(str).str.startswith("parallel")
                 if runs is not None and "compile" in runs.columns else None)
     if parallel is not None and parallel.any():
         ahead = runs.assign(ahead=parallel)
