@@ -172,16 +172,13 @@ def main(cc: str = "cc") -> dict:
             kernels.append({"case": label, "kernel": name, "exclusive_ms": 1e3 * seconds,
                             "share": seconds / compiled if compiled else 0.0})
     ahead, ahead_kernels, timed = compile_ahead_rounds()
-    ratio, spread = ratio_over_rounds(timed["quadtree (defaults)"]["parallel"], timed["eulerian (defaults)"]["parallel"])
-    starts = [{"n": COLD_N, "rounds": COLD_ROUNDS, "compile": "parallel",
-               "eulerian_s": statistics.median(timed["eulerian (defaults)"]["parallel"]),
-               "quadtree_s": statistics.median(timed["quadtree (defaults)"]["parallel"]), "ratio": ratio,
-               "ratio_range": spread, "target": f"<= 1.5x: {'met' if ratio <= 1.5 else 'missed'}"}]
-    ratio, spread = ratio_over_rounds(timed["quadtree (defaults)"]["serial"], timed["eulerian (defaults)"]["serial"])
-    starts.append({"n": COLD_N, "rounds": COLD_ROUNDS, "compile": "serial",
-                   "eulerian_s": statistics.median(timed["eulerian (defaults)"]["serial"]),
-                   "quadtree_s": statistics.median(timed["quadtree (defaults)"]["serial"]), "ratio": ratio,
-                   "ratio_range": spread, "target": f"<= 1.5x: {'met' if ratio <= 1.5 else 'missed'}"})
+    starts = []
+    for mode in ("parallel", "serial"):
+        grid, tree = timed["eulerian (defaults)"][mode], timed["quadtree (defaults)"][mode]
+        ratio, spread = ratio_over_rounds(tree, grid)
+        starts.append({"n": COLD_N, "rounds": COLD_ROUNDS, "compile": mode, "eulerian_s": statistics.median(grid),
+                       "quadtree_s": statistics.median(tree), "ratio": ratio, "ratio_range": spread,
+                       "target": f"<= 1.5x: {'met' if ratio <= 1.5 else 'missed'}"})
     print(starts, flush=True)
     write_tables({"compile": rows, "compile-kernels": kernels, "compile-cold-start": starts,
                   "compile-ahead": ahead, "compile-ahead-kernels": ahead_kernels})
