@@ -31,6 +31,7 @@ solver:
   linear_solver: gauss-seidel  # the essay's: `iterations` sweeps per solve, each from zero
   warm_start: false
   advection: linear            # Stam's back-trace
+  block: 1                     # leaves of one cell
 scene_params:
   density: [0.0, 100.0]
   velocity: [-1.0, 1.0]

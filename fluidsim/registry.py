@@ -32,7 +32,8 @@ class AlgorithmSpec:
     capabilities: frozenset[str]
     """the scene requirements it can model (density, sources, gravity, ...)"""
     solver: str
-    """"module:Class" of its Solver (imports numba; imported only when a trial builds one)"""
+    """"module:callable" of its Solver class, or of a function that builds one from the same
+    arguments (imports numba; imported only when a trial builds one)"""
     stages: Callable[[Any, Any], list[str]]
     """(params, requires) -> its frame's stage names, in order (the list ``fluidsim scenes`` shows
     is the list the solver runs)"""
@@ -57,6 +58,8 @@ class AlgorithmSpec:
     kernels: tuple[str, ...] = ()
     """modules (or packages) holding its numba kernels outside fluidsim/kernels/: the kernel cache
     tag hashes their source, so a changed callee in them never loads stale machine code"""
+    warm_n: Callable[[Any], int] | None = None
+    """(solver params) -> n of the tiny scene a warm-up runs (None: 16, a 4 x 4 grid)"""
 
 
 class UnknownAlgorithm(ValueError):

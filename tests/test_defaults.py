@@ -24,7 +24,7 @@ ESSAY = {
     "quadtree": {"iterations": 10, "diffusion": 1e-4, "viscosity": 1e-4, "dtype": "float32", "adapt": True,
                  "coarsen_threshold": 0.4, "refine_threshold": 40.0, "criterion": "spread", "lookup": "tree",
                  "balance": False, "start": "full", "adapt_every": 1, "max_level": None,
-                 "linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear"},
+                 "linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear", "block": 1},
     "sph-brute": {"formulation": "mueller", "shifting": 0.0, "substeps": 1, "dtype": "float64"},
     "sph-grid": {"formulation": "mueller", "shifting": 0.0, "substeps": 1, "dtype": "float64"},
 }

@@ -41,9 +41,11 @@ def build_solver(config: RunConfig, threads: int, n: int | None = None, seed: in
 def warm_up(config: RunConfig, threads: int) -> None:
     """Compile every kernel a frame uses by running one frame on a tiny copy of the scene.
 
-    Kernel signatures depend on dtypes only, never on n, so 16 parcels compile them all.
+    Kernel signatures depend on dtypes only, never on n, so 16 parcels compile them all (an
+    algorithm's spec may ask for more, ``warm_n``: block leaves need two blocks a side).
     """
-    solver = build_solver(config, threads, n=16)
+    warm_n = get(config.algorithm).warm_n
+    solver = build_solver(config, threads, n=16 if warm_n is None else warm_n(config.solver_params()))
     solver.exercise()
     solver.step(config.dt)
     solver.diagnostics()

@@ -12,7 +12,8 @@ from .stages import quadtree_stages
 
 SPEC = AlgorithmSpec(
     "quadtree", "grid", QuadtreeParams, GRID_CAPABILITIES,
-    solver="fluidsim.algorithms.quadtree.solver:QuadtreeSolver", stages=quadtree_stages,
+    solver="fluidsim.algorithms.quadtree.solver:quadtree_solver", stages=quadtree_stages,
     theory=("n log n", "O(n log n)", None), title="Quadtree-optimised Eulerian", colour="#ff7f0e",
     rules=quadtree_rules, bytes_per_parcel=800, measured=MEASURED,
+    warm_n=lambda params: max(16, (2 * params.block) ** 2),
 )

@@ -49,6 +49,10 @@ class QuadtreeParams(StamParams):
     warm_start: bool = Field(True, description="start each pressure solve from the previous frame's pressure, carried "
                                                "through adaptation and checkpoints (default, measured); false: from "
                                                "zero, as Stam's code does")
+    block: Literal[1, 2, 4, 8, 16] = Field(
+        1, description="cells a leaf side: 1 (default, the essay's): each leaf one cell; b > 1: each leaf a b x b "
+                       "block of cells with a ghost ring, the uniform grid's stencils run inside blocks and the tree "
+                       "is that of the (side / b)^2 blocks (side / b a power of two; lookup: cell-map)")
     advection: Literal["linear", "maccormack"] = Field(
         "maccormack", description="maccormack (default, measured): Selle et al.'s (2008) MacCormack correction, "
                                   "limited to the traced leaves' extremes; linear: Stam's bilinear back-trace "

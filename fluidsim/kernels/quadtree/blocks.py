@@ -1,0 +1,529 @@
+"""Block leaves (``solver.block`` b > 1; issue 27, item 4): each leaf of the tree holds b x b cells
+and a one-cell ghost ring, ``x[position, b + 2, b + 2]`` (row = y), and the uniform grid's
+five-point stencils run inside each block, as block-structured AMR codes do (ForestClaw's
+patches on p4est leaves, AMReX's boxes). The tree itself is the quadtree of the
+(n / b) x (n / b) grid of blocks (``m`` = n / b a side, a power of two, so every leaf is a square
+aligned to its size): its boxes, its cell map ``leaf_at`` (the leaf over each block cell) and its
+adaptation are the cell-leaf tree's.
+
+Units: a block level with ``bk`` cells a block side (b on the finest, b/2 ... 1 on multigrid's
+coarser block levels) measures in units of 1/bk of a block cell, so a leaf of ``S`` block cells
+a side has cells ``S`` units wide, and its block starts at (I0 * bk, J0 * bk).
+
+Ghosts come from the neighbour across each side: a leaf of the same size copies its edge row
+(``links``, the fast path of a fully refined tree); any other takes, per ghost cell, the
+neighbour's cell containing it (a coarser neighbour: injection) or the mean of the neighbour's
+cells over it (a finer one); a wall reflects the block's own edge cell by Stam's set_bnd rules.
+The four corner ghosts (for bilinear sampling and prolongation only) are looked up the same way,
+or at a wall taken from the adjacent ghost, Stam's corner average where two walls meet.
+"""
+import numpy as np
+
+from .._jit import jit, jit_inline
+from ..boundaries import LID_X, NO_SLIP_Y, PERIODIC, X_COMPONENT, Y_COMPONENT
+from ..periodic import wrap_into
+from .layout import EAST, I0, I1, J0, J1, NORTH, SOUTH, WEST
+
+SHIFT = 4
+"""links[i, SHIFT]: log2 of leaf i's side in block cells."""
+GENERAL = np.uint32(0xFFFFFFFE)
+"""links[i, side]: no single neighbour of the same size there (look each ghost up)."""
+WALL = np.uint32(0xFFFFFFFF)
+"""links[i, side]: the box's wall (a box with walls)."""
+
+
+@jit
+def block_links(count, boxes, leaf_at, m, periodic, links):
+    """links[i, side] for each leaf and side (EAST, SOUTH, NORTH, WEST): the position of the leaf
+    of the same size and alignment across that side, else GENERAL (or WALL at a wall of a box
+    with walls); links[i, SHIFT]: log2 of the leaf's side in block cells (a lookup shifts
+    instead of dividing: a 64-bit division is tens of cycles). ``boxes`` in block cells;
+    ``leaf_at`` is the (m, m) cell map."""
+    for i in range(count):
+        i0, i1, j0, j1 = boxes[i, I0], boxes[i, I1], boxes[i, J0], boxes[i, J1]
+        size = i1 - i0
+        links[i, SHIFT] = log2(size)
+        for side in range(4):
+            if side == EAST:
+                ci, cj = i1, j0
+            elif side == WEST:
+                ci, cj = i0 - 1, j0
+            elif side == NORTH:
+                ci, cj = i0, j1
+            else:
+                ci, cj = i0, j0 - 1
+            if ci < 0 or ci >= m or cj < 0 or cj >= m:
+                if not periodic:
+                    links[i, side] = WALL
+                    continue
+                ci = (ci + m) % m
+                cj = (cj + m) % m
+            k = leaf_at[cj, ci]
+            same = boxes[k, I1] - boxes[k, I0] == size
+            if side == EAST or side == WEST:
+                same = same and boxes[k, J0] == j0
+            else:
+                same = same and boxes[k, I0] == i0
+            if same:
+                links[i, side] = k
+            else:
+                links[i, side] = GENERAL
+
+
+@jit_inline
+def log2(size):
+    """log2 of a power of two (a side, in cells or block cells)."""
+    shift = 0
+    while (1 << shift) < size:
+        shift += 1
+    return shift
+
+
+@jit_inline
+def wall_value(code, side, value, two):
+    """The ghost of ``value`` (the block's edge cell) across a wall on ``side``: Stam's set_bnd
+    (boundaries.py's codes): a scalar copies; the normal velocity component reflects; a lid-driven
+    box's components both reflect, the x one about the lid's unit speed at the north wall (``two``:
+    2 in the field's dtype)."""
+    normal_x = side == EAST or side == WEST
+    if code == LID_X or code == NO_SLIP_Y:
+        if code == LID_X and side == NORTH:
+            return two - value
+        return -value
+    if (code == X_COMPONENT and normal_x) or (code == Y_COMPONENT and not normal_x):
+        return -value
+    return value
+
+
+@jit_inline
+def cell_value(x, X, Y, size, boxes, leaf_at, links, bshift):
+    """The field over the square [X, X + size) x [Y, Y + size) (units of this level, inside the
+    box): the containing cell of the leaf there if that leaf's cells are at least ``size``
+    wide, else the mean of its cells over the square."""
+    k = leaf_at[Y >> bshift, X >> bshift]
+    ws = np.int64(links[k, SHIFT])
+    width = np.int64(1) << ws
+    if width >= size:
+        return x[k, 1 + ((Y - (boxes[k, J0] << bshift)) >> ws), 1 + ((X - (boxes[k, I0] << bshift)) >> ws)]
+    total = x.dtype.type(0)
+    parts = size >> ws
+    for q in range(parts):
+        for p in range(parts):
+            Xs = X + p * width
+            Ys = Y + q * width
+            k = leaf_at[Ys >> bshift, Xs >> bshift]
+            w = np.int64(links[k, SHIFT])
+            total += x[k, 1 + ((Ys - (boxes[k, J0] << bshift)) >> w), 1 + ((Xs - (boxes[k, I0] << bshift)) >> w)]
+    return total / x.dtype.type(parts * parts)
+
+
+@jit_inline
+def flux_ghost(x, X, Y, size, side, own, boxes, leaf_at, links, bshift):
+    """The ghost of cell ``own`` (``size`` wide) across a coarse/fine side, for the five-point
+    operator: own + w (sum of the neighbours across the face - their count x own), with the
+    cell-leaf tree's face weight w = face length / centre distance = 2 / (1 + r) per face (r: the
+    ratio of the two cells' sizes). The flux seen from either side is then the same, as the
+    tree's face-flux operators make it (so the pressure's Neumann problem keeps its compatibility
+    condition, and multigrid converges on it)."""
+    k = leaf_at[Y >> bshift, X >> bshift]
+    ws = np.int64(links[k, SHIFT])
+    width = np.int64(1) << ws
+    ftype = x.dtype.type
+    if width >= size:  # one coarser neighbour (r = width / size)
+        nb = x[k, 1 + ((Y - (boxes[k, J0] << bshift)) >> ws), 1 + ((X - (boxes[k, I0] << bshift)) >> ws)]
+        w = ftype(2.0) / (ftype(1.0) + ftype(width // size))
+        return own + w * (nb - own)
+    parts = size >> ws  # r finer neighbours along the face
+    total = ftype(0)
+    for p in range(parts):
+        if side == EAST:
+            Xs, Ys = X, Y + p * width
+        elif side == WEST:
+            Xs, Ys = X + size - width, Y + p * width
+        elif side == NORTH:
+            Xs, Ys = X + p * width, Y
+        else:
+            Xs, Ys = X + p * width, Y + size - width
+        k = leaf_at[Ys >> bshift, Xs >> bshift]
+        w = np.int64(links[k, SHIFT])
+        total += x[k, 1 + ((Ys - (boxes[k, J0] << bshift)) >> w), 1 + ((Xs - (boxes[k, I0] << bshift)) >> w)]
+    return own + ftype(2.0) / (ftype(parts) + ftype(1.0)) * (total - ftype(parts) * own)
+
+
+@jit
+def fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk, corners, flux):
+    """Every leaf's ghost ring of one field at a level of ``bk`` cells a block side (module
+    docstring); the corners too where ``corners``. ``flux``: for a linear solve's operator, a
+    ghost across a coarse/fine side is ``flux_ghost``'s, so that the two sides' fluxes agree."""
+    n_units = m * bk
+    bshift = log2(bk)
+    periodic = code == PERIODIC
+    two = x.dtype.type(2.0)
+    for i in range(count):
+        size = boxes[i, I1] - boxes[i, I0]
+        X0 = boxes[i, I0] * bk
+        Y0 = boxes[i, J0] * bk
+        for side in range(4):
+            k = links[i, side]
+            if k < GENERAL:
+                if side == EAST:
+                    for r in range(1, bk + 1):
+                        x[i, r, bk + 1] = x[k, r, 1]
+                elif side == WEST:
+                    for r in range(1, bk + 1):
+                        x[i, r, 0] = x[k, r, bk]
+                elif side == NORTH:
+                    for c in range(1, bk + 1):
+                        x[i, bk + 1, c] = x[k, 1, c]
+                else:
+                    for c in range(1, bk + 1):
+                        x[i, 0, c] = x[k, bk, c]
+            elif k == WALL:
+                if side == EAST:
+                    for r in range(1, bk + 1):
+                        x[i, r, bk + 1] = wall_value(code, side, x[i, r, bk], two)
+                elif side == WEST:
+                    for r in range(1, bk + 1):
+                        x[i, r, 0] = wall_value(code, side, x[i, r, 1], two)
+                elif side == NORTH:
+                    for c in range(1, bk + 1):
+                        x[i, bk + 1, c] = wall_value(code, side, x[i, bk, c], two)
+                else:
+                    for c in range(1, bk + 1):
+                        x[i, 0, c] = wall_value(code, side, x[i, 1, c], two)
+            else:
+                for t in range(bk):
+                    if side == EAST or side == WEST:
+                        X = X0 + bk * size if side == EAST else X0 - size
+                        Y = Y0 + t * size
+                    else:
+                        X = X0 + t * size
+                        Y = Y0 + bk * size if side == NORTH else Y0 - size
+                    if periodic:
+                        X = (X + n_units) % n_units
+                        Y = (Y + n_units) % n_units
+                    if flux:
+                        if side == EAST:
+                            own = x[i, 1 + t, bk]
+                        elif side == WEST:
+                            own = x[i, 1 + t, 1]
+                        elif side == NORTH:
+                            own = x[i, bk, 1 + t]
+                        else:
+                            own = x[i, 1, 1 + t]
+                        value = flux_ghost(x, X, Y, size, side, own, boxes, leaf_at, links, bshift)
+                    else:
+                        value = cell_value(x, X, Y, size, boxes, leaf_at, links, bshift)
+                    if side == EAST:
+                        x[i, 1 + t, bk + 1] = value
+                    elif side == WEST:
+                        x[i, 1 + t, 0] = value
+                    elif side == NORTH:
+                        x[i, bk + 1, 1 + t] = value
+                    else:
+                        x[i, 0, 1 + t] = value
+        if corners:
+            for corner in range(4):
+                east = corner == 1 or corner == 3
+                north = corner >= 2
+                r = bk + 1 if north else 0
+                c = bk + 1 if east else 0
+                X = X0 + bk * size if east else X0 - size
+                Y = Y0 + bk * size if north else Y0 - size
+                out_x = X < 0 or X >= n_units
+                out_y = Y < 0 or Y >= n_units
+                if periodic:
+                    x[i, r, c] = cell_value(x, (X + n_units) % n_units, (Y + n_units) % n_units, size, boxes,
+                                            leaf_at, links, bshift)
+                elif out_x and out_y:  # Stam's corner: the mean of the two ghosts beside it
+                    x[i, r, c] = x.dtype.type(0.5) * (x[i, r, bk if east else 1] + x[i, bk if north else 1, c])
+                elif out_x:  # beyond the east or west wall: the wall's image of the ghost beside it
+                    x[i, r, c] = wall_value(code, EAST if east else WEST, x[i, r, bk if east else 1], two)
+                elif out_y:
+                    x[i, r, c] = wall_value(code, NORTH if north else SOUTH, x[i, bk if north else 1, c], two)
+                else:
+                    x[i, r, c] = cell_value(x, X, Y, size, boxes, leaf_at, links, bshift)
+
+
+@jit_inline
+def _coefficients(pressure, scale, width, ftype):
+    """(a, diagonal) of a leaf whose cells are ``width`` units wide: the pressure's (1, 4), or a
+    diffusion's (scale / width^2, 1 + 4a), scale = dt coeff (m bk)^2."""
+    if pressure:
+        return ftype(1.0), ftype(4.0)
+    a = scale / (np.float64(width) * np.float64(width))
+    return ftype(a), ftype(1.0 + 4.0 * a)
+
+
+@jit
+def block_sweeps(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, scale, iterations):
+    """``iterations`` Gauss-Seidel sweeps of diagonal x - a sum(neighbours) = rhs: each refills
+    the ghosts, then sweeps every block lexicographically with the uniform grid's five-point
+    stencil (Stam's lin_solve inside the block; ghosts held for the sweep, as a block-Jacobi
+    coupling between blocks). The west neighbour is carried in a register, and its term is added
+    last, as (rhs + a (E + S + N)) c + (a c) west, so that the chain from cell to cell is one
+    fused multiply-add (Stam's sum order would put four dependent operations on it)."""
+    ftype = x.dtype.type
+    for _ in range(iterations):
+        fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk, False, True)
+        for i in range(count):
+            a, diagonal = _coefficients(pressure, scale, boxes[i, I1] - boxes[i, I0], ftype)
+            c = ftype(1.0) / diagonal
+            ac = a * c
+            for r in range(1, bk + 1):
+                left = x[i, r, 0]
+                for col in range(1, bk + 1):
+                    # only the west term waits on the cell just updated: one fused multiply-add a
+                    # cell on the sweep's critical path (the rest overlaps it)
+                    rest = (rhs[i, r, col] + a * (x[i, r, col + 1] + x[i, r - 1, col] + x[i, r + 1, col])) * c
+                    left = rest + ac * left
+                    x[i, r, col] = left
+
+
+@jit
+def block_residual(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, scale):
+    """The largest |rhs - (diagonal x - a sum(neighbours))| over every cell (ghosts refilled)."""
+    ftype = x.dtype.type
+    fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk, False, True)
+    worst = 0.0
+    for i in range(count):
+        a, diagonal = _coefficients(pressure, scale, boxes[i, I1] - boxes[i, I0], ftype)
+        for r in range(1, bk + 1):
+            for col in range(1, bk + 1):
+                res = rhs[i, r, col] - (diagonal * x[i, r, col]
+                                        - a * (x[i, r, col - 1] + x[i, r, col + 1] + x[i, r - 1, col] + x[i, r + 1, col]))
+                worst = max(worst, abs(np.float64(res)))
+    return worst
+
+
+@jit
+def block_restrict(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, scale, coarse_rhs, coarse_x):
+    """The residual of each 2 x 2 cells, in float64, to the next coarser block level (bk / 2 cells
+    a side): summed for the pressure (its equation is h^2-scaled, so the coarse one weighs 4
+    fine cells' worth), averaged for a diffusion; the coarse unknown set to zero."""
+    ftype = x.dtype.type
+    fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk, False, True)
+    half = bk // 2
+    weight = 1.0 if pressure else 0.25
+    for i in range(count):
+        a, diagonal = _coefficients(pressure, scale, boxes[i, I1] - boxes[i, I0], ftype)
+        for R in range(1, half + 1):
+            for C in range(1, half + 1):
+                total = 0.0
+                for r in range(2 * R - 1, 2 * R + 1):
+                    for col in range(2 * C - 1, 2 * C + 1):
+                        total += np.float64(rhs[i, r, col]) - (
+                            np.float64(diagonal) * x[i, r, col]
+                            - np.float64(a) * (np.float64(x[i, r, col - 1]) + x[i, r, col + 1] + x[i, r - 1, col]
+                                               + x[i, r + 1, col]))
+                coarse_rhs[i, R, C] = weight * total
+                coarse_x[i, R, C] = 0.0
+
+
+@jit
+def block_prolong(code, coarse, x, count, boxes, leaf_at, links, m, bk):
+    """x += the coarse correction (bk / 2 cells a block side), bilinear: each fine cell takes 9/16
+    of its coarse cell, 3/16 of the coarse cells across its two near sides and 1/16 of the
+    diagonal one (the coarse ghosts and corners refilled first, ``code`` homogeneous)."""
+    half = bk // 2
+    fill_ghosts(code, coarse, count, boxes, leaf_at, links, m, half, True, False)
+    ftype = x.dtype.type
+    w9, w3, w1 = ftype(9.0 / 16.0), ftype(3.0 / 16.0), ftype(1.0 / 16.0)
+    for i in range(count):
+        for r in range(1, bk + 1):
+            R = (r + 1) // 2
+            dr = -1 if r % 2 == 1 else 1
+            for col in range(1, bk + 1):
+                C = (col + 1) // 2
+                dc = -1 if col % 2 == 1 else 1
+                x[i, r, col] += w9 * coarse[i, R, C] + w3 * (coarse[i, R, C + dc] + coarse[i, R + dr, C]) \
+                    + w1 * coarse[i, R + dr, C + dc]
+
+
+@jit
+def block_divergence(bx, by, u, v, rhs, p, count, boxes, leaf_at, links, m, b, inverse_n):
+    """Stam's rhs = -h/2 (u_E - u_W + v_N - v_S), p = 0, in every block (h = width / n: the
+    leaf's cell size), from the velocity's refilled ghosts."""
+    fill_ghosts(bx, u, count, boxes, leaf_at, links, m, b, False, False)
+    fill_ghosts(by, v, count, boxes, leaf_at, links, m, b, False, False)
+    ftype = u.dtype.type
+    for i in range(count):
+        scale = ftype(-0.5 * np.float64(boxes[i, I1] - boxes[i, I0]) * inverse_n)
+        for r in range(1, b + 1):
+            for col in range(1, b + 1):
+                rhs[i, r, col] = scale * (u[i, r, col + 1] - u[i, r, col - 1] + v[i, r + 1, col] - v[i, r - 1, col])
+                p[i, r, col] = 0.0
+
+
+@jit
+def block_gradient(bd, u, v, p, count, boxes, leaf_at, links, m, b, n):
+    """(u, v) -= grad p = (p_E - p_W, p_N - p_S) / 2h in every block (p's ghosts refilled)."""
+    fill_ghosts(bd, p, count, boxes, leaf_at, links, m, b, False, False)
+    ftype = u.dtype.type
+    for i in range(count):
+        scale = ftype(0.5 * np.float64(n) / np.float64(boxes[i, I1] - boxes[i, I0]))
+        for r in range(1, b + 1):
+            for col in range(1, b + 1):
+                u[i, r, col] -= scale * (p[i, r, col + 1] - p[i, r, col - 1])
+                v[i, r, col] -= scale * (p[i, r + 1, col] - p[i, r - 1, col])
+
+
+@jit_inline
+def _trace(X, Y, boxes, leaf_at, links, bshift, n, periodic, ftype):
+    """A traced point (finest-cell units, walls at 0 and n) clamped into the box (wrapped in a
+    periodic one) and its leaf k, lower-left cell (padded indices) and bilinear weights. Written
+    as comparisons so that a non-finite trace also lands in range (bounds checks are off)."""
+    side = ftype(n)
+    zero = ftype(0.0)
+    if periodic:
+        X = wrap_into(X, side)
+        Y = wrap_into(Y, side)
+    else:
+        if not X >= zero:
+            X = zero
+        if X > side:
+            X = side
+        if not Y >= zero:
+            Y = zero
+        if Y > side:
+            Y = side
+    last = (n >> bshift) - 1
+    ci = min(np.int64(X) >> bshift, last)
+    cj = min(np.int64(Y) >> bshift, last)
+    k = leaf_at[cj, ci]
+    inverse = ftype(1.0) / ftype(np.int64(1) << np.int64(links[k, SHIFT]))  # a power of two: exact
+    lx = (X - ftype(boxes[k, I0] << bshift)) * inverse - ftype(0.5)
+    ly = (Y - ftype(boxes[k, J0] << bshift)) * inverse - ftype(0.5)
+    fx = np.floor(lx)
+    fy = np.floor(ly)
+    s1 = lx - fx
+    t1 = ly - fy
+    return k, np.int64(fy) + 1, np.int64(fx) + 1, ftype(1.0) - s1, s1, ftype(1.0) - t1, t1
+
+
+@jit_inline
+def _locate(i, r, col, q, du, dv, b, x0, y0, width, dt0, boxes, leaf_at, links, bshift, n, periodic, ftype):
+    """The leaf, lower-left padded cell and bilinear weights of the point cell (r, col) of leaf i
+    came from (velocity (du, dv); q = dt0 / width). Most points stay in their own block, whose
+    ghost ring reaches them: local coordinates, no lookup; any other takes the general trace."""
+    lx = ftype(col - 1) - q * du
+    ly = ftype(r - 1) - q * dv
+    low = ftype(-0.5)
+    high = ftype(b) - ftype(0.5)
+    if lx >= low and lx < high and ly >= low and ly < high:
+        fx = np.floor(lx)
+        fy = np.floor(ly)
+        s1 = lx - fx
+        t1 = ly - fy
+        return i, np.int64(fy) + 1, np.int64(fx) + 1, ftype(1.0) - s1, s1, ftype(1.0) - t1, t1
+    half = ftype(0.5)
+    X = x0 + (ftype(col - 1) + half) * width - dt0 * du
+    Y = y0 + (ftype(r - 1) + half) * width - dt0 * dv
+    return _trace(X, Y, boxes, leaf_at, links, bshift, n, periodic, ftype)
+
+
+@jit
+def block_advect(code, d, d0, u, v, dt0, count, boxes, leaf_at, links, m, b, n):
+    """d = d0 carried along (u, v) for one step: each cell's centre traced back dt0 = dt n finest
+    cells per unit speed, d0 sampled bilinearly in the block it lands in (its ghost ring and
+    corners refilled first). ``code`` is d0's boundary code (PERIODIC wraps the trace)."""
+    fill_ghosts(code, d0, count, boxes, leaf_at, links, m, b, True, False)
+    periodic = code == PERIODIC
+    ftype = d0.dtype.type
+    bshift = log2(b)
+    for i in range(count):
+        width = ftype(boxes[i, I1] - boxes[i, I0])
+        q = dt0 / width
+        x0 = ftype(boxes[i, I0] * b)
+        y0 = ftype(boxes[i, J0] * b)
+        for r in range(1, b + 1):
+            for col in range(1, b + 1):
+                k, R, C, s0, s1, t0, t1 = _locate(i, r, col, q, u[i, r, col], v[i, r, col], b, x0, y0, width, dt0,
+                                                  boxes, leaf_at, links, bshift, n, periodic, ftype)
+                d[i, r, col] = s0 * (t0 * d0[k, R, C] + t1 * d0[k, R + 1, C]) \
+                    + s1 * (t0 * d0[k, R, C + 1] + t1 * d0[k, R + 1, C + 1])
+
+
+@jit
+def block_maccormack(code, d, d0, back, u, v, dt0, count, boxes, leaf_at, links, m, b, n):
+    """Selle et al.'s (2008) limited MacCormack step, as the uniform grid's advect_maccormack:
+    d = A(d0); back = A(d) along (-u, -v); d + (d0 - back) / 2 clamped to the range of the four
+    cells of d0 the forward trace interpolated."""
+    block_advect(code, d, d0, u, v, dt0, count, boxes, leaf_at, links, m, b, n)
+    block_advect(code, back, d, u, v, -dt0, count, boxes, leaf_at, links, m, b, n)
+    periodic = code == PERIODIC
+    ftype = d0.dtype.type
+    bshift = log2(b)
+    corr = ftype(0.5)
+    for i in range(count):
+        width = ftype(boxes[i, I1] - boxes[i, I0])
+        q = dt0 / width
+        x0 = ftype(boxes[i, I0] * b)
+        y0 = ftype(boxes[i, J0] * b)
+        for r in range(1, b + 1):
+            for col in range(1, b + 1):
+                k, R, C, _, _, _, _ = _locate(i, r, col, q, u[i, r, col], v[i, r, col], b, x0, y0, width, dt0,
+                                              boxes, leaf_at, links, bshift, n, periodic, ftype)
+                p, q2 = d0[k, R, C], d0[k, R + 1, C]
+                e, f = d0[k, R, C + 1], d0[k, R + 1, C + 1]
+                low = min(min(p, q2), min(e, f))
+                high = max(max(p, q2), max(e, f))
+                value = d[i, r, col] + corr * (d0[i, r, col] - back[i, r, col])
+                if value < low:
+                    value = low
+                if value > high:
+                    value = high
+                d[i, r, col] = value
+
+
+@jit
+def block_resample(old, new, rows, count, boxes, old_boxes, old_leaf_at, old_links, b):
+    """Each carried row's blocks after the tree changed: a leaf that survived copies its block;
+    a leaf split from an old one takes the old cell over each of its cells (injection: the
+    integral kept); a leaf merged from old ones takes the mean of the old cells over each cell."""
+    bshift = log2(b)
+    for i in range(count):
+        I, J = boxes[i, I0], boxes[i, J0]
+        size = boxes[i, I1] - I
+        o = old_leaf_at[J, I]
+        old_size = old_boxes[o, I1] - old_boxes[o, I0]
+        if old_boxes[o, I0] == I and old_boxes[o, J0] == J and old_size == size:
+            for row in rows:
+                for r in range(1, b + 1):
+                    for c in range(1, b + 1):
+                        new[row, i, r, c] = old[row, o, r, c]
+            continue
+        for r in range(b):
+            for c in range(b):
+                X = I * b + c * size
+                Y = J * b + r * size
+                for row in rows:
+                    new[row, i, r + 1, c + 1] = cell_value(old[row], X, Y, size, old_boxes, old_leaf_at, old_links,
+                                                                   bshift)
+
+
+@jit
+def block_summary(x, count, b, out):
+    """out[i] = the largest |x| over leaf i's cells: what the tree's activity marks read."""
+    for i in range(count):
+        top = 0.0
+        for r in range(1, b + 1):
+            for c in range(1, b + 1):
+                top = max(top, abs(np.float64(x[i, r, c])))
+        out[i] = top
+
+
+@jit
+def load_blocks(cells, count, boxes, b, out):
+    """out[i] = the finest-grid field ``cells[y, x]`` averaged over each of leaf i's cells."""
+    for i in range(count):
+        size = boxes[i, I1] - boxes[i, I0]
+        for r in range(b):
+            for c in range(b):
+                total = 0.0
+                y0 = boxes[i, J0] * b + r * size
+                x0 = boxes[i, I0] * b + c * size
+                for y in range(y0, y0 + size):
+                    for xx in range(x0, x0 + size):
+                        total += cells[y, xx]
+                out[i, r + 1, c + 1] = total / (size * size)
