@@ -7,6 +7,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+import bench_blocks  # noqa: E402
 import bench_cavity  # noqa: E402
 import bench_compile  # noqa: E402
 import bench_denormals  # noqa: E402
@@ -21,7 +22,7 @@ import figures  # noqa: E402
 BENCHMARKS = {"eulerian": bench_eulerian.main, "quadtree": bench_quadtree.main, "sph": bench_sph.main,
               "cavity": bench_cavity.main, "denormals": bench_denormals.main, "taylor_green": bench_taylor_green.main,
               "dam_break": bench_dam_break.main, "compile": bench_compile.main,
-              "workers": bench_workers.main}
+              "workers": bench_workers.main, "blocks": bench_blocks.main}
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__)

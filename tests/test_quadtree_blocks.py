@@ -136,3 +136,28 @@ def test_a_block_with_samets_search_is_refused():
     with pytest.raises(ConfigError, match=r"^solver.max_level: 5 is deeper than a 16\^2 tree of 4\^2 blocks goes"):
         validate({"name": "b", "scene": "random", "n": 64 * 64, "algorithm": "quadtree",
                   "solver": {"block": 4, "max_level": 5}})
+
+
+def test_the_warm_up_compiles_every_kernel_a_block_frame_calls():
+    """The warm-up scene of block leaves is 4 x 4 blocks (the spec's warm_n), so its tree has a
+    coarse level and its multigrid compiles the tree's transfers: a later frame at another size
+    compiles nothing."""
+    from numba.core.registry import CPUDispatcher
+
+    import fluidsim.kernels.quadtree as qt
+    from fluidsim.kernels.quadtree import blocks as kb
+    from fluidsim.kernels.quadtree import multigrid as tmg
+    from fluidsim.runner.frames import warm_up
+
+    def signatures():
+        return {(module.__name__, name): len(kernel.signatures) for module in (kb, qt, tmg)
+                for name, kernel in vars(module).items() if isinstance(kernel, CPUDispatcher)}
+
+    config = validate({"name": "w", "scene": "taylor_vortex", "n": 128 * 128, "algorithm": "quadtree",
+                       "solver": {"block": 8}})
+    warm_up(config, 1)
+    before = signatures()
+    solver = build_solver(config, threads=1)
+    solver.step(config.dt)
+    solver.diagnostics()
+    assert signatures() == before

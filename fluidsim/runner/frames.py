@@ -42,7 +42,7 @@ def warm_up(config: RunConfig, threads: int) -> None:
     """Compile every kernel a frame uses by running one frame on a tiny copy of the scene.
 
     Kernel signatures depend on dtypes only, never on n, so 16 parcels compile them all (an
-    algorithm's spec may ask for more, ``warm_n``: block leaves need two blocks a side).
+    algorithm's spec may ask for more, ``warm_n``: block leaves need 4 x 4 blocks).
     """
     warm_n = get(config.algorithm).warm_n
     solver = build_solver(config, threads, n=16 if warm_n is None else warm_n(config.solver_params()))

@@ -71,7 +71,7 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self.tree = QuadtreeSolver(summary, params.model_copy(update={"block": 1}), threads, requires)
         self._warm = self.PRESSURES if params.warm_start else ()
         self.rows = self.FIELDS + (("e", "e0") if requires.two_fluids else ()) + (("sk",) if requires.sinks else ()) \
-            + self._warm
+            + self._warm + (("low", "high") if params.advection == "maccormack" else ())
         self.sourced = [(field, rate) for key, (field, rate) in self.SOURCES.items()
                         if key in fields and np.any(fields[key])]
         carried = ["d", "u", "v"] + (["e"] if requires.two_fluids else []) + list(self._warm) \
@@ -119,6 +119,9 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         if getattr(self, "_links_array", None) is None or self._links_array.shape[0] < t.leaf_capacity:
             self._links_array = np.zeros((t.leaf_capacity, 5), qt.INDEX)
         kb.block_links(np.int64(t.count), t.boxes, t.leaf_at, np.int64(self.m), self._periodic, self._links_array)
+        if getattr(self, "_frame", None) is None or self._frame.shape[0] < t.leaf_capacity:
+            self._frame = np.zeros((t.leaf_capacity, 4), self.cells.dtype)
+        kb.block_frames(np.int64(t.count), t.boxes, np.int64(self.block), self._frame)
         self._where = (np.int64(t.count), t.boxes, t.leaf_at, self._links_array, np.int64(self.m))
 
     def _level(self, bk: int) -> tuple[np.ndarray, np.ndarray]:
@@ -277,9 +280,9 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
     def _advect(self, code, x, x0, u, v, dt: float) -> None:
         count, boxes, leaf_at, links, m64 = self._where
         dt0 = self.ftype(dt * self.side)
-        where = (count, boxes, leaf_at, links, m64, np.int64(self.block), np.int64(self.side))
+        where = (count, boxes, leaf_at, links, m64, np.int64(self.block), np.int64(self.side), self._frame)
         if self.params.advection == "maccormack":
-            kb.block_maccormack(code, x, x0, self.back, u, v, dt0, *where)
+            kb.block_maccormack(code, x, x0, self.back, self.low, self.high, u, v, dt0, *where)
         else:
             kb.block_advect(code, x, x0, u, v, dt0, *where)
 

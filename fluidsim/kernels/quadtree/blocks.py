@@ -262,7 +262,9 @@ def block_sweeps(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, sc
     stencil (Stam's lin_solve inside the block; ghosts held for the sweep, as a block-Jacobi
     coupling between blocks). The west neighbour is carried in a register, and its term is added
     last, as (rhs + a (E + S + N)) c + (a c) west, so that the chain from cell to cell is one
-    fused multiply-add (Stam's sum order would put four dependent operations on it)."""
+    fused multiply-add (Stam's sum order would put four dependent operations on it). Two rows in
+    flight, the second a cell behind (the same bits), measured slower: 6.4 against 4.8 ms for 4
+    sweeps at 1024^2, blocks of 16."""
     ftype = x.dtype.type
     for _ in range(iterations):
         fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk, False, True)
@@ -298,24 +300,27 @@ def block_residual(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, 
 
 @jit
 def block_restrict(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, scale, coarse_rhs, coarse_x):
-    """The residual of each 2 x 2 cells, in float64, to the next coarser block level (bk / 2 cells
-    a side): summed for the pressure (its equation is h^2-scaled, so the coarse one weighs 4
-    fine cells' worth), averaged for a diffusion; the coarse unknown set to zero."""
+    """The residual of each 2 x 2 cells to the next coarser block level (bk / 2 cells a side):
+    summed for the pressure (its equation is h^2-scaled, so the coarse one weighs 4 fine cells'
+    worth), averaged for a diffusion; the coarse unknown set to zero. The four cells' neighbour
+    sums are the group's own sum twice plus its eight outer neighbours."""
     ftype = x.dtype.type
     fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk, False, True)
     half = bk // 2
-    weight = 1.0 if pressure else 0.25
+    weight = ftype(1.0 if pressure else 0.25)
     for i in range(count):
         a, diagonal = _coefficients(pressure, scale, boxes[i, I1] - boxes[i, I0], ftype)
+        inner = diagonal - ftype(2.0) * a
         for R in range(1, half + 1):
+            r0 = 2 * R - 1
+            r1 = r0 + 1
             for C in range(1, half + 1):
-                total = 0.0
-                for r in range(2 * R - 1, 2 * R + 1):
-                    for col in range(2 * C - 1, 2 * C + 1):
-                        total += np.float64(rhs[i, r, col]) - (
-                            np.float64(diagonal) * x[i, r, col]
-                            - np.float64(a) * (np.float64(x[i, r, col - 1]) + x[i, r, col + 1] + x[i, r - 1, col]
-                                               + x[i, r + 1, col]))
+                c0 = 2 * C - 1
+                c1 = c0 + 1
+                own = x[i, r0, c0] + x[i, r0, c1] + x[i, r1, c0] + x[i, r1, c1]
+                outer = (x[i, r0, c0 - 1] + x[i, r1, c0 - 1]) + (x[i, r0, c1 + 1] + x[i, r1, c1 + 1]) \
+                    + (x[i, r0 - 1, c0] + x[i, r0 - 1, c1]) + (x[i, r1 + 1, c0] + x[i, r1 + 1, c1])
+                total = (rhs[i, r0, c0] + rhs[i, r0, c1] + rhs[i, r1, c0] + rhs[i, r1, c1]) - inner * own + a * outer
                 coarse_rhs[i, R, C] = weight * total
                 coarse_x[i, R, C] = 0.0
 
@@ -330,14 +335,17 @@ def block_prolong(code, coarse, x, count, boxes, leaf_at, links, m, bk):
     ftype = x.dtype.type
     w9, w3, w1 = ftype(9.0 / 16.0), ftype(3.0 / 16.0), ftype(1.0 / 16.0)
     for i in range(count):
-        for r in range(1, bk + 1):
-            R = (r + 1) // 2
-            dr = -1 if r % 2 == 1 else 1
-            for col in range(1, bk + 1):
-                C = (col + 1) // 2
-                dc = -1 if col % 2 == 1 else 1
-                x[i, r, col] += w9 * coarse[i, R, C] + w3 * (coarse[i, R, C + dc] + coarse[i, R + dr, C]) \
-                    + w1 * coarse[i, R + dr, C + dc]
+        for R in range(1, half + 1):
+            r0 = 2 * R - 1
+            for C in range(1, half + 1):
+                c0 = 2 * C - 1
+                centre = w9 * coarse[i, R, C]
+                west, east = w3 * coarse[i, R, C - 1], w3 * coarse[i, R, C + 1]
+                south, north = w3 * coarse[i, R - 1, C], w3 * coarse[i, R + 1, C]
+                x[i, r0, c0] += centre + (west + south) + w1 * coarse[i, R - 1, C - 1]
+                x[i, r0, c0 + 1] += centre + (east + south) + w1 * coarse[i, R - 1, C + 1]
+                x[i, r0 + 1, c0] += centre + (west + north) + w1 * coarse[i, R + 1, C - 1]
+                x[i, r0 + 1, c0 + 1] += centre + (east + north) + w1 * coarse[i, R + 1, C + 1]
 
 
 @jit
@@ -369,7 +377,7 @@ def block_gradient(bd, u, v, p, count, boxes, leaf_at, links, m, b, n):
 
 
 @jit_inline
-def _trace(X, Y, boxes, leaf_at, links, bshift, n, periodic, ftype):
+def _trace(X, Y, frame, leaf_at, bshift, n, periodic, ftype):
     """A traced point (finest-cell units, walls at 0 and n) clamped into the box (wrapped in a
     periodic one) and its leaf k, lower-left cell (padded indices) and bilinear weights. Written
     as comparisons so that a non-finite trace also lands in range (bounds checks are off)."""
@@ -388,92 +396,98 @@ def _trace(X, Y, boxes, leaf_at, links, bshift, n, periodic, ftype):
         if Y > side:
             Y = side
     last = (n >> bshift) - 1
-    ci = min(np.int64(X) >> bshift, last)
-    cj = min(np.int64(Y) >> bshift, last)
-    k = leaf_at[cj, ci]
-    inverse = ftype(1.0) / ftype(np.int64(1) << np.int64(links[k, SHIFT]))  # a power of two: exact
-    lx = (X - ftype(boxes[k, I0] << bshift)) * inverse - ftype(0.5)
-    ly = (Y - ftype(boxes[k, J0] << bshift)) * inverse - ftype(0.5)
+    k = leaf_at[min(np.int64(Y) >> bshift, last), min(np.int64(X) >> bshift, last)]
+    lx = (X - frame[k, 0]) * frame[k, 2] - ftype(0.5)
+    ly = (Y - frame[k, 1]) * frame[k, 2] - ftype(0.5)
     fx = np.floor(lx)
     fy = np.floor(ly)
     s1 = lx - fx
     t1 = ly - fy
-    return k, np.int64(fy) + 1, np.int64(fx) + 1, ftype(1.0) - s1, s1, ftype(1.0) - t1, t1
+    return np.uint64(k), np.uint64(np.int64(fy) + 1), np.uint64(np.int64(fx) + 1), ftype(1.0) - s1, s1, \
+        ftype(1.0) - t1, t1
 
 
-@jit_inline
-def _locate(i, r, col, q, du, dv, b, x0, y0, width, dt0, boxes, leaf_at, links, bshift, n, periodic, ftype):
-    """The leaf, lower-left padded cell and bilinear weights of the point cell (r, col) of leaf i
-    came from (velocity (du, dv); q = dt0 / width). Most points stay in their own block, whose
-    ghost ring reaches them: local coordinates, no lookup; any other takes the general trace."""
-    lx = ftype(col - 1) - q * du
-    ly = ftype(r - 1) - q * dv
-    low = ftype(-0.5)
-    high = ftype(b) - ftype(0.5)
-    if lx >= low and lx < high and ly >= low and ly < high:
-        fx = np.floor(lx)
-        fy = np.floor(ly)
-        s1 = lx - fx
-        t1 = ly - fy
-        return i, np.int64(fy) + 1, np.int64(fx) + 1, ftype(1.0) - s1, s1, ftype(1.0) - t1, t1
-    half = ftype(0.5)
-    X = x0 + (ftype(col - 1) + half) * width - dt0 * du
-    Y = y0 + (ftype(r - 1) + half) * width - dt0 * dv
-    return _trace(X, Y, boxes, leaf_at, links, bshift, n, periodic, ftype)
+ONE = np.uint64(1)
+"""1 as the unsigned indices of a sample take it (numba wraps a signed index that might be
+negative: a compare and an add for each load; uint64 + int64 would type as float64)."""
 
 
 @jit
-def block_advect(code, d, d0, u, v, dt0, count, boxes, leaf_at, links, m, b, n):
+def block_frames(count, boxes, b, frame):
+    """frame[i] = (x0, y0, 1 / width, width) of leaf i in finest cells, in the fields' dtype: what a
+    trace reads of the leaf it lands in (one row, not the box, the shift and a division)."""
+    ftype = frame.dtype.type
+    for i in range(count):
+        width = boxes[i, I1] - boxes[i, I0]
+        frame[i, 0] = ftype(boxes[i, I0] * b)
+        frame[i, 1] = ftype(boxes[i, J0] * b)
+        frame[i, 2] = ftype(1.0) / ftype(width)  # a power of two: exact
+        frame[i, 3] = ftype(width)
+
+
+@jit
+def _advect_cells(d, d0, u, v, dt0, count, frame, leaf_at, b, n, periodic, limits, low, high):
+    """advect's sweep over every cell (d0's ghosts filled); ``limits``: also the range of the four
+    cells each sample interpolated, into ``low`` and ``high`` (MacCormack's limiter)."""
+    ftype = d0.dtype.type
+    bshift = log2(b)
+    edge_low = ftype(-0.5)
+    edge_high = ftype(b) - ftype(0.5)
+    half = ftype(0.5)
+    one = ftype(1.0)
+    for i in range(count):
+        x0, y0, width = frame[i, 0], frame[i, 1], frame[i, 3]
+        q = dt0 * frame[i, 2]
+        for r in range(1, b + 1):
+            for col in range(1, b + 1):
+                du, dv = u[i, r, col], v[i, r, col]
+                lx = ftype(col - 1) - q * du
+                ly = ftype(r - 1) - q * dv
+                if lx >= edge_low and lx < edge_high and ly >= edge_low and ly < edge_high:
+                    # the point stays in this block, whose ghost ring reaches it: no lookup
+                    fx = np.floor(lx)
+                    fy = np.floor(ly)
+                    s1 = lx - fx
+                    t1 = ly - fy
+                    k, R, C = np.uint64(i), np.uint64(np.int64(fy) + 1), np.uint64(np.int64(fx) + 1)
+                    s0, t0 = one - s1, one - t1
+                else:
+                    X = x0 + (ftype(col - 1) + half) * width - dt0 * du
+                    Y = y0 + (ftype(r - 1) + half) * width - dt0 * dv
+                    k, R, C, s0, s1, t0, t1 = _trace(X, Y, frame, leaf_at, bshift, n, periodic, ftype)
+                a, c = d0[k, R, C], d0[k, R + ONE, C]
+                e, f = d0[k, R, C + ONE], d0[k, R + ONE, C + ONE]
+                d[i, r, col] = s0 * (t0 * a + t1 * c) + s1 * (t0 * e + t1 * f)
+                if limits:
+                    low[i, r, col] = min(min(a, c), min(e, f))
+                    high[i, r, col] = max(max(a, c), max(e, f))
+
+
+@jit
+def block_advect(code, d, d0, u, v, dt0, count, boxes, leaf_at, links, m, b, n, frame):
     """d = d0 carried along (u, v) for one step: each cell's centre traced back dt0 = dt n finest
     cells per unit speed, d0 sampled bilinearly in the block it lands in (its ghost ring and
     corners refilled first). ``code`` is d0's boundary code (PERIODIC wraps the trace)."""
     fill_ghosts(code, d0, count, boxes, leaf_at, links, m, b, True, False)
-    periodic = code == PERIODIC
-    ftype = d0.dtype.type
-    bshift = log2(b)
-    for i in range(count):
-        width = ftype(boxes[i, I1] - boxes[i, I0])
-        q = dt0 / width
-        x0 = ftype(boxes[i, I0] * b)
-        y0 = ftype(boxes[i, J0] * b)
-        for r in range(1, b + 1):
-            for col in range(1, b + 1):
-                k, R, C, s0, s1, t0, t1 = _locate(i, r, col, q, u[i, r, col], v[i, r, col], b, x0, y0, width, dt0,
-                                                  boxes, leaf_at, links, bshift, n, periodic, ftype)
-                d[i, r, col] = s0 * (t0 * d0[k, R, C] + t1 * d0[k, R + 1, C]) \
-                    + s1 * (t0 * d0[k, R, C + 1] + t1 * d0[k, R + 1, C + 1])
+    _advect_cells(d, d0, u, v, dt0, count, frame, leaf_at, b, n, code == PERIODIC, False, d, d)
 
 
 @jit
-def block_maccormack(code, d, d0, back, u, v, dt0, count, boxes, leaf_at, links, m, b, n):
+def block_maccormack(code, d, d0, back, low, high, u, v, dt0, count, boxes, leaf_at, links, m, b, n, frame):
     """Selle et al.'s (2008) limited MacCormack step, as the uniform grid's advect_maccormack:
-    d = A(d0); back = A(d) along (-u, -v); d + (d0 - back) / 2 clamped to the range of the four
-    cells of d0 the forward trace interpolated."""
-    block_advect(code, d, d0, u, v, dt0, count, boxes, leaf_at, links, m, b, n)
-    block_advect(code, back, d, u, v, -dt0, count, boxes, leaf_at, links, m, b, n)
+    d = A(d0), keeping the range [low, high] of the four cells of d0 each sample interpolated;
+    back = A(d) along (-u, -v); d + (d0 - back) / 2 clamped to that range."""
     periodic = code == PERIODIC
-    ftype = d0.dtype.type
-    bshift = log2(b)
-    corr = ftype(0.5)
+    fill_ghosts(code, d0, count, boxes, leaf_at, links, m, b, True, False)
+    _advect_cells(d, d0, u, v, dt0, count, frame, leaf_at, b, n, periodic, True, low, high)
+    fill_ghosts(code, d, count, boxes, leaf_at, links, m, b, True, False)
+    _advect_cells(back, d, u, v, -dt0, count, frame, leaf_at, b, n, periodic, False, d, d)
+    corr = d0.dtype.type(0.5)
     for i in range(count):
-        width = ftype(boxes[i, I1] - boxes[i, I0])
-        q = dt0 / width
-        x0 = ftype(boxes[i, I0] * b)
-        y0 = ftype(boxes[i, J0] * b)
         for r in range(1, b + 1):
             for col in range(1, b + 1):
-                k, R, C, _, _, _, _ = _locate(i, r, col, q, u[i, r, col], v[i, r, col], b, x0, y0, width, dt0,
-                                              boxes, leaf_at, links, bshift, n, periodic, ftype)
-                p, q2 = d0[k, R, C], d0[k, R + 1, C]
-                e, f = d0[k, R, C + 1], d0[k, R + 1, C + 1]
-                low = min(min(p, q2), min(e, f))
-                high = max(max(p, q2), max(e, f))
                 value = d[i, r, col] + corr * (d0[i, r, col] - back[i, r, col])
-                if value < low:
-                    value = low
-                if value > high:
-                    value = high
-                d[i, r, col] = value
+                d[i, r, col] = min(max(value, low[i, r, col]), high[i, r, col])
 
 
 @jit

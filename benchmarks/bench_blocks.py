@@ -1,0 +1,121 @@
+"""Block leaves (solver.block, issue 27 item 4) against the uniform grid and the cell-leaf tree,
+side by side in one process (kernels compiled beforehand), one thread, rounds interleaved:
+
+1. random, the tree fully refined (adapt: false), every solver at its defaults, at 128^2 and
+   1024^2: median steady frame per round, the ratio to the uniform grid's the median over rounds
+   (issue 27's target: within 1.3x);
+2. taylor_vortex at 512^2 and 1024^2 finest, every solver at its defaults (configs/taylor-vortex.yaml:
+   200 frames of dt 0.0025): the last frame's velocity error against the exact vortex and the
+   median steady frame (target: within 1.2x the grid's error at 0.25x its frame or less);
+3. taylor_green 128^2, Re = 100, to t = 1 (bench_taylor_green's defaults case): error and frame
+   (target: error within 1.3x the grid's, frame within 1.5x).
+"""
+from __future__ import annotations
+
+import statistics
+
+from common import OUT, markdown_table, ratio_over_rounds, time_frames, write_tables
+
+BLOCKS = (8, 16)
+FULL_SIDES = (128, 1024)
+FULL_FRAMES = {128: 30, 1024: 8}
+ROUNDS = 3
+TV_SIDES = (512, 1024)
+
+
+def _solver(algorithm: str, scene: str, side: int, solver: dict, **config):
+    from fluidsim.config import validate
+    from fluidsim.runner.frames import build_solver
+
+    cfg = validate({"name": "blocks", "algorithm": algorithm, "scene": scene, "n": side * side, "threads": 1,
+                    "seed": 0, "solver": solver, **config})
+    return cfg, build_solver(cfg, threads=1)
+
+
+def _columns() -> list[tuple[str, str, dict]]:
+    return [("uniform", "eulerian", {}), ("cells", "quadtree", {})] + \
+        [(f"block{b}", "quadtree", {"block": b}) for b in BLOCKS]
+
+
+def full_rows() -> tuple[list[dict], list[str]]:
+    rows, verdicts = [], []
+    for side in FULL_SIDES:
+        ms: dict[str, list[float]] = {column: [] for column, _, _ in _columns()}
+        for _ in range(ROUNDS):
+            for column, algorithm, solver in _columns():
+                extra = {} if algorithm == "eulerian" else {"adapt": False}
+                cfg, state = _solver(algorithm, "random", side, {**solver, **extra}, dt=0.1)
+                state.step(cfg.dt)
+                ms[column].append(statistics.median(time_frames(lambda: state.step(cfg.dt), FULL_FRAMES[side])))
+                del state
+        row = {"side": side, "rounds": ROUNDS}
+        for column in ms:
+            row[f"{column}_ms"] = statistics.median(ms[column])
+        for column in ms:
+            if column != "uniform":
+                row[f"{column}_ratio"], row[f"{column}_range"] = ratio_over_rounds(ms[column], ms["uniform"])
+        rows.append(row)
+        print(row, flush=True)
+        for column in ms:
+            if column != "uniform":
+                ratio = row[f"{column}_ratio"]
+                verdicts.append(f"fully refined {column}, random {side}^2: {ratio:.2f}x the uniform grid's frame "
+                                f"(target <= 1.3x: {'met' if ratio <= 1.3 else 'missed'})")
+    return rows, verdicts
+
+
+def _error(scene: str, cfg, state, time: float, key: str) -> float:
+    from fluidsim.registry import SCENES
+
+    return SCENES[scene].metrics(cfg.algorithm)(state.export(), time, cfg.scene_params_model(),
+                                                cfg.solver_params())[key]
+
+
+def accuracy_rows() -> tuple[list[dict], list[str]]:
+    cases = [("taylor_vortex", side, 200, 0.0025, {}, "taylor_vortex_l2_velocity", 1.2, 0.25) for side in TV_SIDES]
+    cases.append(("taylor_green", 128, 512, 1.0 / 512, {"viscosity": 0.01}, "tg_l2_velocity", 1.3, 1.5))
+    rows, verdicts = [], []
+    for scene, side, frames, dt, solver, key, error_target, frame_target in cases:
+        row = {"scene": scene, "side": side, "frames": frames}
+        for column, algorithm, own in _columns():
+            if column == "cells" and scene == "taylor_vortex":
+                continue  # bench_quadtree's section 5 measures the cell-leaf tree here (fresh processes)
+            cfg, state = _solver(algorithm, scene, side, {**solver, **own}, dt=dt)
+            times = time_frames(lambda: state.step(dt), frames)
+            row[f"{column}_ms"] = statistics.median(times[1:])
+            row[f"{column}_error"] = _error(scene, cfg, state, frames * dt, key)
+            row[f"{column}_parcels"] = state.parcels()
+            del state
+        rows.append(row)
+        print(row, flush=True)
+        for column in [c for c, _, _ in _columns()[1:] if f"{c}_ms" in row]:
+            error = row[f"{column}_error"] / row["uniform_error"]
+            frame = row[f"{column}_ms"] / row["uniform_ms"]
+            verdicts.append(f"{scene} {side}^2, {column}: error {error:.2f}x the grid's (target <= {error_target}x: "
+                            f"{'met' if error <= error_target else 'missed'}), frame {frame:.2f}x (target <= "
+                            f"{frame_target}x: {'met' if frame <= frame_target else 'missed'})")
+    return rows, verdicts
+
+
+def main(cc: str = "cc") -> None:
+    del cc  # no C baseline: the uniform grid is the baseline
+    for column, algorithm, solver in _columns():  # compile (or load) every kernel before timing
+        _solver(algorithm, "random", 64, {**solver, "adapt": False} if algorithm == "quadtree" else solver,
+                dt=0.1)[1].step(0.1)
+    full, full_verdicts = full_rows()
+    accuracy, accuracy_verdicts = accuracy_rows()
+    write_tables({"blocks_full": full, "blocks_accuracy": accuracy})
+    text = "\n\n".join([
+        "### Fully refined trees (adapt: false) on `random`, every solver at its defaults, median steady frame, ms",
+        markdown_table(full, list(full[0])),
+        "### taylor_vortex and taylor_green at the defaults: last frame's velocity error, median steady frame",
+        markdown_table(accuracy, list(dict.fromkeys(key for row in accuracy for key in row))),
+        "\n".join(f"- {line}" for line in full_verdicts + accuracy_verdicts),
+    ])
+    OUT.mkdir(exist_ok=True)
+    (OUT / "blocks.md").write_text(text + "\n")
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
