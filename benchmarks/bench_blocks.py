@@ -8,7 +8,11 @@ side by side in one process (kernels compiled beforehand), one thread, rounds in
    200 frames of dt 0.0025): the last frame's velocity error against the exact vortex and the
    median steady frame (target: within 1.2x the grid's error at 0.25x its frame or less);
 3. taylor_green 128^2, Re = 100, to t = 1 (bench_taylor_green's defaults case): error and frame
-   (target: error within 1.3x the grid's, frame within 1.5x).
+   (target: error within 1.3x the grid's, frame within 1.5x);
+4. the plume (configs/plume.yaml) at 1024^2, 100 frames, subnormals flushed: the density's relative
+   L2 error against the converged reference (the uniform grid with 4 V-cycles a solve) and the
+   speed-up over it, blocks at the defaults and at looser velocity tolerances, the uniform grid
+   at its defaults beside (target: within 5% at 4x the reference's speed or more).
 """
 from __future__ import annotations
 
@@ -21,6 +25,9 @@ FULL_SIDES = (128, 1024)
 FULL_FRAMES = {128: 30, 1024: 8}
 ROUNDS = 3
 TV_SIDES = (512, 1024)
+PLUME_SIDE = 1024
+PLUME_FRAMES = 100
+PLUME_TOLERANCES = (1e-3, 1e-2, 3e-2)
 
 
 def _solver(algorithm: str, scene: str, side: int, solver: dict, **config):
@@ -97,6 +104,48 @@ def accuracy_rows() -> tuple[list[dict], list[str]]:
     return rows, verdicts
 
 
+def plume_rows() -> tuple[list[dict], list[str]]:
+    import numpy as np
+    import yaml
+
+    from common import HERE
+
+    base = yaml.safe_load((HERE.parent / "configs" / "plume.yaml").read_text())
+    base = {key: value for key, value in base.items() if key not in ("name", "frames", "trials", "jit")}
+
+    def run(label: str, algorithm: str, solver: dict) -> dict:
+        from fluidsim.config import validate
+        from fluidsim.runner.frames import build_solver
+
+        cfg = validate({**base, "name": "plume", "algorithm": algorithm, "n": PLUME_SIDE ** 2, "threads": 1,
+                        "solver": {**base.get("solver", {}), **solver}})
+        state = build_solver(cfg, threads=1)
+        times = time_frames(lambda: state.step(cfg.dt), PLUME_FRAMES)
+        density = state.export()["density"].astype(np.float64)
+        return {"case": label, "median_ms": statistics.median(times[PLUME_FRAMES // 2:]), "density": density,
+                "parcels": state.parcels(), "bytes_per_parcel": state.nbytes() / state.parcels()}
+
+    cases = [run("converged reference (4 V-cycles)", "eulerian", {"cycles": 4}),
+             run("uniform grid, defaults", "eulerian", {})]
+    for block in BLOCKS:
+        for tolerance in PLUME_TOLERANCES:
+            cases.append(run(f"block {block}, velocity_tolerance {tolerance:g}", "quadtree",
+                             {"block": block, "velocity_tolerance": tolerance}))
+    reference = cases[0]
+    rows, verdicts = [], []
+    for case in cases:
+        error = float(np.linalg.norm(case["density"] - reference["density"]) / np.linalg.norm(reference["density"]))
+        row = {"case": case["case"], "median_ms": case["median_ms"], "speed_up": reference["median_ms"] / case["median_ms"],
+               "error": error, "parcels": case["parcels"], "bytes_per_parcel": case["bytes_per_parcel"]}
+        rows.append(row)
+        print(row, flush=True)
+        if case["case"].startswith("block"):
+            verdicts.append(f"plume {PLUME_SIDE}^2, {case['case']}: {error:.2%} off the converged run at "
+                            f"{row['speed_up']:.2f}x its speed (target within 5% at >= 4x: "
+                            f"{'met' if error <= 0.05 and row['speed_up'] >= 4 else 'missed'})")
+    return rows, verdicts
+
+
 def main(cc: str = "cc") -> None:
     del cc  # no C baseline: the uniform grid is the baseline
     for column, algorithm, solver in _columns():  # compile (or load) every kernel before timing
@@ -104,13 +153,23 @@ def main(cc: str = "cc") -> None:
                 dt=0.1)[1].step(0.1)
     full, full_verdicts = full_rows()
     accuracy, accuracy_verdicts = accuracy_rows()
-    write_tables({"blocks_full": full, "blocks_accuracy": accuracy})
+    from fluidsim.kernels.fpmode import SUPPORTED, set_flush
+
+    flushed = set_flush(True) if SUPPORTED else None
+    try:
+        plume, plume_verdicts = plume_rows()
+    finally:
+        if flushed is not None:
+            set_flush(flushed)
+    write_tables({"blocks_full": full, "blocks_accuracy": accuracy, "blocks_plume": plume})
     text = "\n\n".join([
         "### Fully refined trees (adapt: false) on `random`, every solver at its defaults, median steady frame, ms",
         markdown_table(full, list(full[0])),
         "### taylor_vortex and taylor_green at the defaults: last frame's velocity error, median steady frame",
         markdown_table(accuracy, list(dict.fromkeys(key for row in accuracy for key in row))),
-        "\n".join(f"- {line}" for line in full_verdicts + accuracy_verdicts),
+        f"### The plume at {PLUME_SIDE}^2, {PLUME_FRAMES} frames, subnormals flushed, against the converged reference",
+        markdown_table(plume, list(plume[0])),
+        "\n".join(f"- {line}" for line in full_verdicts + accuracy_verdicts + plume_verdicts),
     ])
     OUT.mkdir(exist_ok=True)
     (OUT / "blocks.md").write_text(text + "\n")

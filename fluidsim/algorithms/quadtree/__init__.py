@@ -15,5 +15,5 @@ SPEC = AlgorithmSpec(
     solver="fluidsim.algorithms.quadtree.solver:quadtree_solver", stages=quadtree_stages,
     theory=("n log n", "O(n log n)", None), title="Quadtree-optimised Eulerian", colour="#ff7f0e",
     rules=quadtree_rules, bytes_per_parcel=800, measured=MEASURED,
-    warm_n=lambda params: max(16, (4 * params.block) ** 2),  # 4 x 4 blocks: a tree with a coarse level
+    warm_n=lambda params: max(16, (4 * params.block) ** 2),  # 4 x 4 blocks: a tree with two coarse cuts
 )

@@ -13,9 +13,11 @@ row's blocks resampled into the new tree: a surviving leaf copies its block, a s
 injects its parent's cells, a merged one averages its children's), then Stam's stages on blocks.
 
 Linear solves: ``gauss-seidel``: ``iterations`` sweeps, each refilling the ghosts and sweeping
-every block; ``multigrid``: V(2,2)-cycles that halve the blocks' cells (b, b/2, ..., 2) and then
-continue on the tree's own levels with one cell a leaf (the tree's multigrid, TreeMultigrid, as
-the cell-leaf quadtree runs it), so the hierarchy reaches the tree's coarsest level.
+every block; ``multigrid``: V(2,2)-cycles on the tree's own levels, as the cell-leaf tree's, but
+each level's entries blocks of b x b cells: the tree cut at each depth from the deepest leaf's
+level - 1 to the root, a parent's block holding its four children's 2 x 2 groups (restriction)
+and giving them its cells bilinearly (prolongation), a leaf on both levels its own; the root's one
+block then halves its cells down to 4 x 4, where 30 sweeps solve.
 """
 from __future__ import annotations
 
@@ -37,6 +39,30 @@ def block_max(field: np.ndarray, b: int) -> np.ndarray:
     return np.abs(np.asarray(field, np.float64)).reshape(n // b, b, n // b, b).max(axis=(1, 3))
 
 
+class CutLevel:
+    """One coarse multigrid level of block leaves: the tree cut at a depth (kernels' block_cut), its
+    entries' node ids, boxes, cell map and links, its solve's unknown and right-hand side, and
+    the finer level's transfer maps (``parent``, ``carried`` of each finer entry)."""
+
+    def __init__(self):
+        self.capacity = 0
+        self.count = 0
+
+    def size(self, needed: int, m: int, b: int, dtype) -> None:
+        """Arrays for ``needed`` entries (no cut has more than the finer level), kept while they fit."""
+        if needed > self.capacity:
+            self.capacity = needed
+            self.nodes = np.zeros(needed, qt.INDEX)
+            self.boxes = np.zeros((needed, 4), np.int64)
+            self.links = np.zeros((needed, 5), qt.INDEX)
+            self.parent = np.zeros(needed, qt.INDEX)
+            self.carried = np.zeros(needed, np.bool_)
+            self.x = np.zeros((needed, b + 2, b + 2), dtype)
+            self.rhs = np.zeros((needed, b + 2, b + 2), dtype)
+        if not hasattr(self, "leaf_at"):
+            self.leaf_at = np.zeros((m, m), qt.INDEX)
+
+
 class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
     """Stam's stable fluids on a quadtree whose leaves are b x b blocks of cells (module docstring).
     ``cells[row, position, b + 2, b + 2]`` holds every row's blocks in the tree's leaf order."""
@@ -46,9 +72,9 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
     FIELDS = ("d", "u", "v", "d0", "u0", "v0", "sd", "su", "sv", "back")
     SOURCES = {"density_source": ("d", "sd"), "u_source": ("u", "su"), "v_source": ("v", "sv")}
     PRESSURES = ("p_project", "p_reproject")
-    PRE, POST = 2, 2
-    """Gauss-Seidel sweeps before and after each coarse correction (the tree's own levels then
-    run TreeMultigrid's, with its 30 sweeps on the coarsest)."""
+    PRE, POST, COARSEST = 2, 2, 30
+    """Gauss-Seidel sweeps before and after each coarse correction, and on the coarsest level
+    (the uniform grid's V(2,2) and its coarsest solve)."""
 
     def __init__(self, fields: dict[str, np.ndarray], params: QuadtreeParams, threads: int = 1,
                  requires: Requirements = Requirements()):
@@ -68,7 +94,9 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         summary = {key: block_max(value, b) for key, value in fields.items()
                    if isinstance(value, np.ndarray) and value.shape == (n, n)}
         summary.update({key: value for key, value in fields.items() if key not in summary})
-        self.tree = QuadtreeSolver(summary, params.model_copy(update={"block": 1}), threads, requires)
+        # the tree runs no solve of its own: no multigrid hierarchy, no pressure rows
+        self.tree = QuadtreeSolver(summary, params.model_copy(update={"block": 1, "linear_solver": "gauss-seidel",
+                                                                      "warm_start": False}), threads, requires)
         self._warm = self.PRESSURES if params.warm_start else ()
         self.rows = self.FIELDS + (("e", "e0") if requires.two_fluids else ()) + (("sk",) if requires.sinks else ()) \
             + self._warm + (("low", "high") if params.advection == "maccormack" else ())
@@ -89,8 +117,11 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
                            getattr(self, row))
         self._buoyancy = float(fields.get("buoyancy", 0.0))
         self._links()
-        self._levels: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # bk -> (x, rhs) of a coarse block level
-        self._bottom: tuple[np.ndarray, np.ndarray] | None = None  # the tree level's (x, rhs)
+        self._levels: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # bk -> (x, rhs) of the root's halved levels
+        self._cuts: list[CutLevel] = []  # the multigrid's coarse levels (_build_cuts)
+        self._depths = 0
+        self._stale = True
+        self._node_positions: np.ndarray | None = None
         self._multigrid = params.linear_solver == "multigrid"
         self._frames_seen = 0
         self._old: tuple | None = None  # the tree before an adaptation, until the blocks follow
@@ -165,6 +196,7 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self.cells, self._spare = self._spare, self.cells
         self._views()
         self._links()
+        self._stale = True
 
     def exercise(self) -> None:
         """The tree's adaptation and multigrid kernels, and the blocks' resample (onto the same
@@ -209,48 +241,74 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
             return
         tolerance = self.params.tolerance
         limit = None if tolerance is None else tolerance * float(np.abs(rhs[:self.tree.count]).max())
+        if self._stale:
+            self._build_cuts()
         self.last_residuals = run_cycles(
-            self.params.cycles, limit, lambda: self._vcycle(int(code), x, rhs, b, coefficient, dt),
+            self.params.cycles, limit, lambda: self._vcycle(int(code), x, rhs, -1, coefficient, dt),
             lambda: kb.block_residual(np.int64(code), x, rhs, count, boxes, leaf_at, links, m64, np.int64(b), pressure,
                                       scale))
 
-    def _vcycle(self, code: int, x, rhs, bk: int, coefficient, dt: float) -> None:
-        """One V-cycle on the block level of ``bk`` cells a side; below bk = 2 the tree's own."""
+    def _build_cuts(self) -> None:
+        """The multigrid's coarse levels: the tree of blocks cut at each depth from the deepest
+        leaf's level - 1 to the root (block_cut), each entry a block of b x b cells."""
+        t, b, m = self.tree, self.block, self.m
+        deepest = int(kb.deepest(t.nodes, t.leaves, np.int64(t.count)))
+        fine_nodes, fine_count = t.leaves, t.count
+        if self._node_positions is None or self._node_positions.shape[0] < t.capacity:
+            self._node_positions = np.zeros(t.capacity, qt.INDEX)
+        while len(self._cuts) < deepest:
+            self._cuts.append(CutLevel())
+        for index, depth in enumerate(range(deepest - 1, -1, -1)):
+            level = self._cuts[index]
+            level.size(fine_count, m, b, self.cells.dtype)
+            level.count = int(kb.block_cut(t.nodes, np.int64(depth), fine_nodes, np.int64(fine_count), level.nodes,
+                                           level.boxes, level.leaf_at, self._node_positions, level.parent,
+                                           level.carried))
+            kb.block_links(np.int64(level.count), level.boxes, level.leaf_at, np.int64(m), self._periodic, level.links)
+            level.where = (np.int64(level.count), level.boxes, level.leaf_at, level.links, np.int64(m))
+            fine_nodes, fine_count = level.nodes, level.count
+        self._depths = deepest
+        self._stale = False
+
+    def _vcycle(self, code: int, x, rhs, index: int, coefficient, dt: float) -> None:
+        """One V-cycle from the cut ``index`` (-1: the leaves): PRE sweeps, the residual to the next
+        cut, its correction, POST sweeps; the root's one block halves its cells instead."""
+        if index + 1 == self._depths:  # the root, one block
+            where = self._where if index < 0 else self._cuts[index].where
+            self._halving(code, x, rhs, where, self.block, coefficient, dt)
+            return
+        pressure = coefficient is None
+        scale = 0.0 if pressure else dt * coefficient * float(self.m * self.block) ** 2
+        b64 = np.int64(self.block)
+        count, boxes, leaf_at, links, m64 = where = self._where if index < 0 else self._cuts[index].where
+        kb.block_sweeps(np.int64(code), x, rhs, *where, b64, pressure, scale, np.int64(self.PRE))
+        coarse = self._cuts[index + 1]
+        parent, carried = (coarse.parent, coarse.carried)  # the finer level's maps, held by the coarse level
+        kb.cut_restrict(np.int64(code), x, rhs, *where, b64, pressure, scale, parent, carried, coarse.boxes,
+                        coarse.rhs, coarse.x)
+        correction = HOMOGENEOUS[code]
+        self._vcycle(correction, coarse.x, coarse.rhs, index + 1, coefficient, dt)
+        kb.cut_prolong(np.int64(correction), coarse.x, x, count, boxes, parent, carried, *coarse.where, b64)
+        kb.block_sweeps(np.int64(code), x, rhs, *where, b64, pressure, scale, np.int64(self.POST))
+
+    def _halving(self, code: int, x, rhs, where, bk: int, coefficient, dt: float) -> None:
+        """The coarsest cut's V-cycle (the root: one block): its cells halved, bk, bk/2, ... down to
+        4 x 4 (or the block's own 2 x 2), where COARSEST sweeps solve (the uniform grid's coarsest)."""
         pressure = coefficient is None
         scale = 0.0 if pressure else dt * coefficient * float(self.m * bk) ** 2
-        count, boxes, leaf_at, links, m64 = self._where
-        kb.block_sweeps(np.int64(code), x, rhs, count, boxes, leaf_at, links, m64, np.int64(bk), pressure, scale,
-                        np.int64(self.PRE))
+        bk64 = np.int64(bk)
+        if bk <= 4:
+            kb.block_sweeps(np.int64(code), x, rhs, *where, bk64, pressure, scale, np.int64(self.COARSEST))
+            return
+        kb.block_sweeps(np.int64(code), x, rhs, *where, bk64, pressure, scale, np.int64(self.PRE))
         half = bk // 2
         cx, crhs = self._level(half)
-        kb.block_restrict(np.int64(code), x, rhs, count, boxes, leaf_at, links, m64, np.int64(bk), pressure, scale,
-                          crhs, cx)
+        kb.block_restrict(np.int64(code), x, rhs, *where, bk64, pressure, scale, crhs, cx)
         correction = HOMOGENEOUS[code]
-        if half == 1:
-            self._tree_cycle(correction, cx, crhs, coefficient, dt)
-        else:
-            self._vcycle(correction, cx, crhs, half, coefficient, dt)
-        kb.block_prolong(np.int64(correction), cx, x, count, boxes, leaf_at, links, m64, np.int64(bk))
-        kb.block_sweeps(np.int64(code), x, rhs, count, boxes, leaf_at, links, m64, np.int64(bk), pressure, scale,
-                        np.int64(self.POST))
+        self._halving(correction, cx, crhs, where, half, coefficient, dt)
+        kb.block_prolong(np.int64(correction), cx, x, *where, bk64)
+        kb.block_sweeps(np.int64(code), x, rhs, *where, bk64, pressure, scale, np.int64(self.POST))
 
-    def _tree_cycle(self, code: int, cx, crhs, coefficient, dt: float) -> None:
-        """The correction on one cell a leaf: one V-cycle of the tree's multigrid from zero."""
-        t = self.tree
-        slots = t.pf.shape[1]
-        if self._bottom is None or self._bottom[0].shape[0] != slots:
-            self._bottom = (np.zeros(slots, t.ftype), np.zeros(slots, t.ftype))
-        x, rhs = self._bottom
-        count = t.count
-        x[:] = 0.0
-        rhs[:] = 0.0
-        rhs[:count] = crhs[:count, 1, 1]
-        if coefficient is None:
-            t._multigrid.cycle(code, x, rhs, t._pressure_coefficients(), "pressure", None)
-        else:
-            t._multigrid.cycle(code, x, rhs, t._solve_coefficients(coefficient, dt), (coefficient, dt),
-                               t._scale(coefficient, dt))
-        cx[:count, 1, 1] = x[:count]
 
     # -- stages ---------------------------------------------------------------------------
     def diffuse_velocity(self, dt: float) -> None:
@@ -388,6 +446,7 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
             setattr(self, name, saved[f"scalar.{name}"].item())
         self._old = None
         self._links()
+        self._stale = True
 
     def export(self) -> dict[str, np.ndarray]:
         out = {"density": self._uniform(self.d), "u": self._uniform(self.u), "v": self._uniform(self.v),

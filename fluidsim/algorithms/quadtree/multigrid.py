@@ -169,13 +169,6 @@ class TreeMultigrid:
             self.cycles, limit, lambda: self._vcycle(np.int64(b), x, rhs, coefficients, k, key, scale, -1),
             lambda: tmg.residual_leaves(k, x, rhs, coefficients[0], np.int64(count), s._faces))
 
-    def cycle(self, b, x, rhs, coefficients, key, scale: float | None) -> None:
-        """One V-cycle from the finest level (the solver's leaves), ``solve``'s arguments: the
-        coarse correction of the block leaves' multigrid (algorithms/quadtree/blocks.py)."""
-        if self.stale:
-            self._build()
-        self._vcycle(np.int64(b), x, rhs, coefficients, 0.0 if scale is None else 1.0, key, scale, -1)
-
     def _vcycle(self, b, x, rhs, coefficients, k, key, scale, index: int) -> None:
         """One V-cycle on level ``index`` (-1: the finest, the solver's leaves)."""
         s = self.solver

@@ -22,7 +22,8 @@ import numpy as np
 from .._jit import jit, jit_inline
 from ..boundaries import LID_X, NO_SLIP_Y, PERIODIC, X_COMPONENT, Y_COMPONENT
 from ..periodic import wrap_into
-from .layout import EAST, I0, I1, J0, J1, NORTH, SOUTH, WEST
+from .layout import EAST, I0, I1, J0, J1, LEVEL, NORTH, PARENT, SOUTH, WEST
+from .tree import collect_cut
 
 SHIFT = 4
 """links[i, SHIFT]: log2 of leaf i's side in block cells."""
@@ -541,3 +542,111 @@ def load_blocks(cells, count, boxes, b, out):
                     for xx in range(x0, x0 + size):
                         total += cells[y, xx]
                 out[i, r + 1, c + 1] = total / (size * size)
+
+
+# -- multigrid on the tree's cuts: coarse levels of whole blocks --------------------------------------
+
+@jit
+def block_cut(nodes, depth, fine_nodes, fine_count, cut_nodes, boxes, leaf_at, position_of, parent, carried):
+    """The tree of blocks cut at ``depth`` as a multigrid level: every node of that level and every
+    leaf above it (collect_cut), each a block of as many cells as a leaf (so a coarse entry's
+    cells are twice its children's), with its boxes and cell map; and, for each entry of the
+    finer level (``fine_nodes``), the position of the coarse entry it restricts to (``parent``)
+    and whether it is that entry itself (``carried``: a leaf on both levels). Returns the count."""
+    count = collect_cut(nodes, depth, cut_nodes)
+    for p in range(count):
+        k = cut_nodes[p]
+        boxes[p, I0], boxes[p, I1], boxes[p, J0], boxes[p, J1] = nodes[k, I0], nodes[k, I1], nodes[k, J0], nodes[k, J1]
+        position_of[k] = p
+        for j in range(nodes[k, J0], nodes[k, J1]):
+            for i in range(nodes[k, I0], nodes[k, I1]):
+                leaf_at[j, i] = p
+    for f in range(fine_count):
+        k = fine_nodes[f]
+        if nodes[k, LEVEL] > depth:
+            parent[f] = position_of[nodes[k, PARENT]]
+            carried[f] = False
+        else:
+            parent[f] = position_of[k]
+            carried[f] = True
+    return count
+
+
+@jit
+def cut_restrict(code, x, rhs, count, boxes, leaf_at, links, m, b, pressure, scale, parent, carried, coarse_boxes,
+                 coarse_rhs, coarse_x):
+    """The residual to the next cut (block_cut): a carried entry keeps its cells' residuals; a
+    child's 2 x 2 groups fill its quadrant of the parent's block, summed for the pressure
+    (h^2-scaled), averaged for a diffusion (block_restrict's groups). The coarse unknown is zero."""
+    ftype = x.dtype.type
+    fill_ghosts(code, x, count, boxes, leaf_at, links, m, b, False, True)
+    half = b // 2
+    weight = ftype(1.0 if pressure else 0.25)
+    for f in range(count):
+        a, diagonal = _coefficients(pressure, scale, boxes[f, I1] - boxes[f, I0], ftype)
+        pc = parent[f]
+        if carried[f]:
+            for r in range(1, b + 1):
+                for col in range(1, b + 1):
+                    coarse_rhs[pc, r, col] = rhs[f, r, col] - (diagonal * x[f, r, col] - a * (
+                        x[f, r, col - 1] + x[f, r, col + 1] + x[f, r - 1, col] + x[f, r + 1, col]))
+                    coarse_x[pc, r, col] = 0.0
+            continue
+        inner = diagonal - ftype(2.0) * a
+        oR = half if boxes[f, J0] > coarse_boxes[pc, J0] else 0
+        oC = half if boxes[f, I0] > coarse_boxes[pc, I0] else 0
+        for R in range(1, half + 1):
+            r0 = 2 * R - 1
+            r1 = r0 + 1
+            for C in range(1, half + 1):
+                c0 = 2 * C - 1
+                c1 = c0 + 1
+                own = x[f, r0, c0] + x[f, r0, c1] + x[f, r1, c0] + x[f, r1, c1]
+                outer = (x[f, r0, c0 - 1] + x[f, r1, c0 - 1]) + (x[f, r0, c1 + 1] + x[f, r1, c1 + 1]) \
+                    + (x[f, r0 - 1, c0] + x[f, r0 - 1, c1]) + (x[f, r1 + 1, c0] + x[f, r1 + 1, c1])
+                total = (rhs[f, r0, c0] + rhs[f, r0, c1] + rhs[f, r1, c0] + rhs[f, r1, c1]) - inner * own + a * outer
+                coarse_rhs[pc, oR + R, oC + C] = weight * total
+                coarse_x[pc, oR + R, oC + C] = 0.0
+
+
+@jit
+def cut_prolong(code, coarse_x, x, count, boxes, parent, carried, coarse_count, coarse_boxes, coarse_leaf_at,
+                coarse_links, m, b):
+    """x += the next cut's correction: a carried entry adds its own cells'; a child takes its
+    quadrant of the parent's block bilinearly (block_prolong's weights; the coarse ghosts and
+    corners refilled first, ``code`` homogeneous)."""
+    fill_ghosts(code, coarse_x, coarse_count, coarse_boxes, coarse_leaf_at, coarse_links, m, b, True, False)
+    ftype = x.dtype.type
+    w9, w3, w1 = ftype(9.0 / 16.0), ftype(3.0 / 16.0), ftype(1.0 / 16.0)
+    half = b // 2
+    for f in range(count):
+        pc = parent[f]
+        if carried[f]:
+            for r in range(1, b + 1):
+                for col in range(1, b + 1):
+                    x[f, r, col] += coarse_x[pc, r, col]
+            continue
+        oR = half if boxes[f, J0] > coarse_boxes[pc, J0] else 0
+        oC = half if boxes[f, I0] > coarse_boxes[pc, I0] else 0
+        for R in range(1, half + 1):
+            r0 = 2 * R - 1
+            P = oR + R
+            for C in range(1, half + 1):
+                c0 = 2 * C - 1
+                Q = oC + C
+                centre = w9 * coarse_x[pc, P, Q]
+                west, east = w3 * coarse_x[pc, P, Q - 1], w3 * coarse_x[pc, P, Q + 1]
+                south, north = w3 * coarse_x[pc, P - 1, Q], w3 * coarse_x[pc, P + 1, Q]
+                x[f, r0, c0] += centre + (west + south) + w1 * coarse_x[pc, P - 1, Q - 1]
+                x[f, r0, c0 + 1] += centre + (east + south) + w1 * coarse_x[pc, P - 1, Q + 1]
+                x[f, r0 + 1, c0] += centre + (west + north) + w1 * coarse_x[pc, P + 1, Q - 1]
+                x[f, r0 + 1, c0 + 1] += centre + (east + north) + w1 * coarse_x[pc, P + 1, Q + 1]
+
+
+@jit
+def deepest(nodes, leaves, count):
+    """The deepest level of the listed leaves."""
+    top = 0
+    for p in range(count):
+        top = max(top, nodes[leaves[p], LEVEL])
+    return top
