@@ -27,7 +27,7 @@ ROUNDS = 3
 TV_SIDES = (512, 1024)
 PLUME_SIDE = 1024
 PLUME_FRAMES = 100
-PLUME_TOLERANCES = (1e-3, 1e-2, 3e-2)
+PLUME_TOLERANCES = (1e-3, 3e-2, 1e-1)
 
 
 def _solver(algorithm: str, scene: str, side: int, solver: dict, **config):
