@@ -30,6 +30,7 @@ solver:
   linear_solver: gauss-seidel  # the essay's solves, with which these figures were measured (against the
   warm_start: false            # uniform grid with the same solves); the defaults converge them (multigrid)
   advection: linear            # and Stam's back-trace, as measured (the default is MacCormack)
+  block: 1                     # cell leaves, as measured (the default, auto, makes blocks of 16 at 1024^2)
 scene_params:
   center: [0.5, 0.1]
   radius: 0.02

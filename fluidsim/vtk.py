@@ -34,9 +34,18 @@ def mesh(state: dict[str, np.ndarray]):
         return meshio.Mesh(points, [("vertex", np.arange(n).reshape(-1, 1))],
                            point_data={"density": np.asarray(state["rho"], np.float64), "velocity": velocity})
     side = state["density"].shape[0]
-    if "leaves" in state:  # the quadtree: one quad per leaf, its value read at its lower-left cell
-        leaves = state["leaves"]
+    if "leaves" in state:  # the quadtree: one quad per leaf (per cell of a block leaf), its value read at
+        leaves = state["leaves"]  # its lower-left finest cell
         i0, i1, j0, j1 = (leaves[:, k] for k in range(4))
+        block = int(state.get("block", 1))
+        if block > 1:  # b x b cells a leaf, each (leaf side / b) finest cells wide
+            shape = (len(leaves), block, block)  # leaf, row, column
+            width = ((i1 - i0) // block)[:, None, None]
+            offsets = np.arange(block)
+            i0 = np.broadcast_to(i0[:, None, None] + offsets[None, None, :] * width, shape).ravel()
+            j0 = np.broadcast_to(j0[:, None, None] + offsets[None, :, None] * width, shape).ravel()
+            width = np.broadcast_to(width, shape).ravel()
+            i1, j1 = i0 + width, j0 + width
         pick = (j0, i0)
     else:
         j, i = np.divmod(np.arange(side * side), side)

@@ -38,7 +38,7 @@ BAD = {
     "boolean in a range": (None, {"scene_params": {"density": [0.0, True]}}, "scene_params.density: true is a boolean"),
     "number for a boolean": (None, {"flush_subnormals": 1}, "flush_subnormals: 1 is not a boolean; write true or false"),
     "text for a boolean": (None, {"solver": {"warm_start": "yes"}}, "solver.warm_start: 'yes' is not a boolean"),
-    "max_level past the finest": (None, {"algorithm": "quadtree", "solver": {"max_level": 60}},
+    "max_level past the finest": (None, {"algorithm": "quadtree", "solver": {"max_level": 60, "block": 1}},
                                   "solver.max_level: 60 is deeper than a 16^2 tree goes (its one-cell leaves are at "
                                   "level 4); use 0-4"),
     "zero tolerance": (None, {"algorithm": "quadtree", "solver": {"velocity_tolerance": 0.0}},

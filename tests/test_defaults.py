@@ -100,6 +100,12 @@ def test_the_defaults_are_the_measured_ones():
     tree = validate({"name": "d", "algorithm": "quadtree", "n": 1024}).solver
     assert (tree["criterion"], tree["lookup"], tree["balance"]) == ("activity", "cell-map", True)
     assert (tree["density_tolerance"], tree["velocity_tolerance"]) == (1e-2, 1e-3)
+    # block: auto resolves by the side: blocks of 16 where side / 16 is a power of two of at least
+    # 4, else the largest of 8, 4, 2 that is, else cell leaves (and with Samet's search)
+    for side, block in ((32, 8), (64, 16), (96, 1), (128, 16), (1024, 16), (16, 4), (8, 2), (4, 1), (48, 1)):
+        assert validate({"name": "d", "algorithm": "quadtree", "n": side * side}).solver["block"] == block, side
+    assert validate({"name": "d", "algorithm": "quadtree", "n": 128 * 128, "solver": {"lookup": "tree"}}).solver[
+        "block"] == 1
     # SPH: WCSPH in a closed box with a free surface (issue 28) and in a periodic box; the essay's
     # random scene, two fluids and obstacles keep Mueller's; a knob of the scene's default is
     # accepted as if the config had named it, one of the other formulation is refused

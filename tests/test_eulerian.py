@@ -144,7 +144,8 @@ make_solver(side=8, ordering="lexicographic", schedule="wavefront10").step(0.1)
 from tests.test_quadtree_solver import QUADTREE_KERNELS
 for algorithm, n in (("sph-brute", 50), ("sph-grid", 50), ("quadtree", 64)):
     solver = build_solver(validate({"name": "x", "algorithm": algorithm, "n": n, "dt": 1e-4,
-                                    "solver": {"advection": "maccormack"} if algorithm == "quadtree" else {}}), threads=2)
+                                    "solver": {"advection": "maccormack", "block": 1} if algorithm == "quadtree" else {}}),
+                          threads=2)
     solver.step(1e-4)
     solver.diagnostics()
 for algorithm in ("sph-brute", "sph-grid"):  # WCSPH's kernels (tests.test_sph.SPH_KERNELS lists them)
@@ -158,8 +159,15 @@ solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "
                      threads=1)  # Stam's back-trace; multigrid; Samet's search
 solver.exercise()  # adaptation's kernels, as the runner primes them: the first frame may not adapt
 solver.step(0.05)
+from tests.test_quadtree_blocks import BLOCK_KERNELS
+for advection, tolerance, n in (("maccormack", None, 1024), ("linear", 1e-3, 256)):  # block leaves (auto: blocks of
+    solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "plume", "n": n, "dt": 0.05,  # 8, 4
+                                    "solver": {"advection": advection, "tolerance": tolerance}}), threads=1)
+    solver.exercise()
+    solver.step(0.05)
+    solver.diagnostics()
 print(json.dumps({k.__name__: [sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values())]
-                  for k in KERNELS + SPH_KERNELS + QUADTREE_KERNELS}))
+                  for k in KERNELS + SPH_KERNELS + QUADTREE_KERNELS + BLOCK_KERNELS}))
 """
 
 
@@ -173,7 +181,7 @@ def test_every_kernel_is_cached_and_a_second_process_loads_all_of_them(tmp_path,
     assert all(misses > 0 and hits == 0 for hits, misses in runs[0].values()), runs[0]
     assert all(misses == 0 for hits, misses in runs[1].values()), runs[1]  # nothing compiled again
     # kernels only ever called from other kernels are inside their callers' cached code
-    callee_only = {"split", "merge", "face_neighbours", "collect_cut"}
+    callee_only = {"split", "merge", "face_neighbours", "collect_cut", "_advect_cells", "fill_ghosts"}
     assert all(hits > 0 for name, (hits, _) in runs[1].items() if name not in callee_only), runs[1]
 
 

@@ -139,11 +139,13 @@ def test_the_grid_vortex_figures_at_the_defaults_one_cycle():
 
 @pytest.mark.slow
 def test_the_quadtree_vortex_figures_at_the_defaults():
-    """The quadtree at its defaults (multigrid on its levels, MacCormack) 0.886% against Stam's
-    back-trace 8.49%, 128^2, float32; within the issue's 1.3x of the uniform grid's 1.29%."""
+    """The quadtree at its defaults (blocks of 16 here, multigrid on its levels, MacCormack) 0.879%
+    against Stam's back-trace 8.49%, 128^2, float32; cell leaves 0.886%; within the issue's 1.3x
+    of the uniform grid's 1.29%."""
     mac = vortex_error_at_t1(128, "maccormack", "quadtree", dtype="float32")["tg_l2_velocity"]
     linear = vortex_error_at_t1(128, "linear", "quadtree", dtype="float32")["tg_l2_velocity"]
-    assert _within(mac, 0.00886) and _within(linear, 0.0849), (mac, linear)
+    cells = vortex_error_at_t1(128, "maccormack", "quadtree", dtype="float32", block=1)["tg_l2_velocity"]
+    assert _within(mac, 0.00879) and _within(linear, 0.0849) and _within(cells, 0.00886), (mac, linear, cells)
     assert mac < 1.3 * 0.0129
 
 

@@ -13,7 +13,7 @@ from fluidsim.runner.frames import build_solver
 
 def _tree(scene: str, side: int, frames: int = 0, **solver):
     config = validate({"name": "mg", "algorithm": "quadtree", "scene": scene, "n": side * side,
-                       "dt": 0.05 if scene == "plume" else 0.1, "solver": {"dtype": "float64", **solver}})
+                       "dt": 0.05 if scene == "plume" else 0.1, "solver": {"dtype": "float64", "block": 1, **solver}})
     tree = build_solver(config, threads=1)
     for _ in range(frames):
         tree.step(config.dt)
@@ -139,7 +139,7 @@ def test_a_fully_refined_tree_runs_the_uniform_grids_multigrid(dtype, tolerance)
     grid = build_solver(validate({**base, "algorithm": "eulerian",
                                   "solver": {"dtype": dtype, **UNIFORM_AS_QUADTREE_MULTIGRID}}), threads=1)
     tree = build_solver(validate({**base, "algorithm": "quadtree",
-                                  "solver": {"dtype": dtype, "adapt": False, "advection": "linear"}}), threads=1)
+                                  "solver": {"dtype": dtype, "adapt": False, "advection": "linear", "block": 1}}), threads=1)
     assert tree._multigrid is not None and len(grid._solve.levels) == 4
     for _ in range(4):
         grid.step(0.1)
@@ -197,8 +197,9 @@ def test_the_tolerance_stops_the_cycles_once_the_residual_is_small_enough(algori
     config = {"name": "t", "algorithm": algorithm, "scene": "plume", "n": 64 * 64, "dt": 0.05}
     taken = {}
     for tolerance in (1e-2, 1e-7):
+        cells = {"block": 1} if algorithm == "quadtree" else {}
         solver = build_solver(validate({**config, "solver": {"dtype": "float64", "cycles": 40,
-                                                             "tolerance": tolerance}}), threads=1)
+                                                             "tolerance": tolerance, **cells}}), threads=1)
         for _ in range(3):
             solver.step(0.05)
         mg = solver._multigrid if algorithm == "quadtree" else solver._solve

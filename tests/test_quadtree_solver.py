@@ -7,11 +7,20 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fluidsim.config import validate
+from fluidsim.config import validate as _validate
 from fluidsim.kernels import quadtree as qt
 from fluidsim.kernels.quadtree import multigrid as tmg
 from fluidsim.runner.frames import build_solver
 from fluidsim.algorithms.quadtree.params import ESSAY_SOLVES, UNIFORM_AS_QUADTREE
+
+
+def validate(data):
+    """config.validate with cell leaves (``block: 1``) unless a test sets a block: this module
+    tests the cell-leaf tree (block leaves: test_quadtree_blocks.py)."""
+    if data.get("algorithm") == "quadtree":
+        data = {**data, "solver": {"block": 1, **data.get("solver", {})}}
+    return _validate(data)
+
 
 ESSAY_TREE = {"criterion": "spread", "balance": False, "lookup": "tree"}
 """The essay's adaptation (the defaults are the activity criterion, graded, with the cell map)."""
@@ -126,19 +135,20 @@ import sys, numpy as np
 from fluidsim.config import validate
 from fluidsim.runner.frames import build_solver
 solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "random", "n": 64, "dt": 0.1,
-                                "solver": {"dtype": "float64"}}), threads=1)
+                                "solver": {"dtype": "float64", "block": int(sys.argv[2])}}), threads=1)
 for _ in range(3):
     solver.step(0.1)
 np.savez(sys.argv[1], **solver.export())
 """
 
 
-def test_jit_off_gives_the_same_tree_and_fields_as_jit_on(tmp_path, worker_env):
+@pytest.mark.parametrize("block", [1, 2])  # cell leaves; block leaves (a 4 x 4 tree of 2 x 2 blocks)
+def test_jit_off_gives_the_same_tree_and_fields_as_jit_on(block, tmp_path, worker_env):
     out = tmp_path / "off.npz"
-    subprocess.run([sys.executable, "-c", JIT_OFF_SCRIPT, str(out)], check=True,
+    subprocess.run([sys.executable, "-c", JIT_OFF_SCRIPT, str(out), str(block)], check=True,
                    env=dict(worker_env, NUMBA_DISABLE_JIT="1"))
     solver = build_solver(validate({"name": "x", "algorithm": "quadtree", "scene": "random", "n": 64, "dt": 0.1,
-                                    "solver": {"dtype": "float64"}}), threads=1)
+                                    "solver": {"dtype": "float64", "block": block}}), threads=1)
     for _ in range(3):
         solver.step(0.1)
     with np.load(out) as off:

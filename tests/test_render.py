@@ -60,7 +60,7 @@ def test_a_refined_tree_does_not_hide_the_field_under_its_outlines(tmp_path):
     from fluidsim.runner.frames import build_solver
 
     cfg = validate({"name": "r", "algorithm": "quadtree", "scene": "plume", "n": 256 * 256, "frames": 1, "dt": 0.05,
-                    "solver": {"criterion": "activity", "start": "full", "adapt": False}})
+                    "solver": {"criterion": "activity", "start": "full", "adapt": False, "block": 1}})
     state = build_solver(cfg, threads=1).export()
     assert len(state["leaves"]) == 256 * 256  # every leaf a finest cell
     plt = _pyplot()

@@ -16,7 +16,9 @@ from .helpers import runner
 CASES = {
     "eulerian": {"algorithm": "eulerian", "scene": "plume", "n": 256, "dt": 0.05, "solver": {"dtype": "float32"}},
     "quadtree": {"algorithm": "quadtree", "scene": "plume", "n": 256, "dt": 0.05,
-                 "solver": {"criterion": "activity", "balance": True}},
+                 "solver": {"criterion": "activity", "balance": True}},  # blocks of 4 (block: auto)
+    "quadtree-cells": {"algorithm": "quadtree", "scene": "plume", "n": 256, "dt": 0.05,
+                       "solver": {"criterion": "activity", "balance": True, "block": 1}},
     "sph-grid": {"algorithm": "sph-grid", "scene": "dam_break", "n": 300, "dt": 0.002, "solver": {"substeps": "auto"}},
     "sph-brute": {"algorithm": "sph-brute", "scene": "random", "n": 200, "dt": 1e-5, "solver": {}},
 }
@@ -48,7 +50,7 @@ def test_a_restart_continues_bit_for_bit(algorithm, tmp_path):
     assert not np.array_equal(load_state(half)[next(iter(a))], a[next(iter(a))])  # the halves really differ
 
 
-@pytest.mark.parametrize("algorithm", ["eulerian", "quadtree", "sph-grid"])
+@pytest.mark.parametrize("algorithm", ["eulerian", "quadtree", "quadtree-cells", "sph-grid"])
 def test_vtk_series_holds_every_frame_with_its_time(algorithm, tmp_path):
     import meshio
 
@@ -63,7 +65,7 @@ def test_vtk_series_holds_every_frame_with_its_time(algorithm, tmp_path):
         assert np.allclose(mesh.point_data["density"], final["rho"]) and mesh.points.shape[0] == case["n"]
     else:
         density = mesh.cell_data["density"][0]
-        cells = final["leaves"].shape[0] if algorithm == "quadtree" else case["n"]
+        cells = final["leaves"].shape[0] * int(final.get("block", 1)) ** 2 if "leaves" in final else case["n"]
         assert density.shape == (cells,) and mesh.points.shape[0] == 4 * cells
         area = np.prod(np.ptp(mesh.points[mesh.cells[0].data][:, :, :2], axis=1), axis=1)
         assert np.isclose(area.sum(), 1.0)  # the cells tile the box

@@ -253,7 +253,7 @@ def test_maccormack_on_an_adapting_tree_keeps_the_maximum_principle(dt):
     cfg = validate({"name": "q", "algorithm": "quadtree", "scene": "random", "n": 32 * 32, "dt": dt, "seed": 4,
                     "solver": {"dtype": "float64", "advection": "maccormack", "criterion": "spread", "balance": False,
                                "linear_solver": "gauss-seidel", "warm_start": False,  # the essay's solves: a tree that adapts
-                               "diffusion": 0.0, "viscosity": 0.0}})
+                               "diffusion": 0.0, "viscosity": 0.0, "block": 1}})
     solver = build_solver(cfg, threads=1)
     start = solver.diagnostics()
     counts = set()

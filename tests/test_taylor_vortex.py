@@ -117,7 +117,7 @@ def test_the_quadtree_refines_only_near_the_vortex():
     """Most of the box is at rest: a tree at 256^2 finest holds under a quarter of its cells as
     leaves after adapting to the vortex, and its leaves sit near the core."""
     config = validate({"name": "v", "algorithm": "quadtree", "scene": "taylor_vortex", "n": 256 * 256, "frames": 2,
-                       "trials": 1, "jit": "warm", "threads": 1, "dt": 0.01})
+                       "trials": 1, "jit": "warm", "threads": 1, "dt": 0.01, "solver": {"block": 1}})
     solver = build_solver(config, threads=1)
     for _ in range(2):
         solver.step(config.dt)
@@ -127,15 +127,20 @@ def test_the_quadtree_refines_only_near_the_vortex():
 def test_at_its_defaults_the_quadtree_matches_the_uniform_grid_on_the_vortex_with_few_leaves():
     """Both algorithms at their defaults, 128^2 finest, to t = 0.5 (configs/taylor-vortex.yaml's run):
     the tree's multigrid on its own levels ends within 1% of the uniform grid's error (measured
-    6.866% both; the essay's 10 sweeps left it 47% off) on under a tenth of the cells as leaves
-    (1,084 of 16,384). The README's 512^2 and 1024^2 figures are bench_quadtree.py's section 5."""
+    6.866% both; the essay's 10 sweeps left it 47% off), in blocks of 16 (the default here) and in
+    cell leaves, these on under a tenth of the cells as leaves (1,084 of 16,384; blocks of 16 hold
+    7,168 cells, a 8 x 8 tree of blocks being coarse at this size). The README's 512^2 and 1024^2
+    figures are bench_quadtree.py's section 5 and bench_blocks.py's section 2."""
     errors, leaves = {}, {}
-    for algorithm in ("eulerian", "quadtree"):
+    for name, algorithm, solver in (("eulerian", "eulerian", {}), ("blocks", "quadtree", {}),
+                                    ("cells", "quadtree", {"block": 1})):
         config = validate({"name": "v", "algorithm": algorithm, "scene": "taylor_vortex", "n": 128 * 128,
-                           "frames": 200, "trials": 1, "jit": "warm", "threads": 1, "dt": 0.0025})
+                           "frames": 200, "trials": 1, "jit": "warm", "threads": 1, "dt": 0.0025, "solver": solver})
         result, _ = run_trial(config, 1, 1)
-        errors[algorithm] = result.frames[-1]["taylor_vortex_l2_velocity"]
-        leaves[algorithm] = result.frames[-1]["parcels"]
-    assert abs(errors["quadtree"] / errors["eulerian"] - 1) < 0.01, errors
+        errors[name] = result.frames[-1]["taylor_vortex_l2_velocity"]
+        leaves[name] = result.frames[-1]["parcels"]
+    assert abs(errors["blocks"] / errors["eulerian"] - 1) < 0.01, errors
+    assert abs(errors["cells"] / errors["eulerian"] - 1) < 0.01, errors
     assert 0.05 < errors["eulerian"] < 0.08, errors  # the time step's error at dt 0.0025 (docs: 6.9%)
-    assert leaves["quadtree"] < 0.1 * 128 * 128, leaves
+    assert leaves["cells"] < 0.1 * 128 * 128, leaves
+    assert leaves["blocks"] < 0.5 * 128 * 128, leaves

@@ -10,10 +10,18 @@ from .params import MEASURED, QuadtreeParams
 from .rules import quadtree_rules
 from .stages import quadtree_stages
 
+def warm_n(params) -> int:
+    """The warm-up scene: 4 x 4 blocks (a tree with two coarse cuts), or 4 x 4 cells (block: 1). A
+    run's block is resolved by the rules before this is asked, so ``auto`` here means cell leaves
+    only where no side was known (the side^2 of 16 has none above 1)."""
+    block = 1 if params.block == "auto" else int(params.block)
+    return max(16, (4 * block) ** 2)
+
+
 SPEC = AlgorithmSpec(
     "quadtree", "grid", QuadtreeParams, GRID_CAPABILITIES,
-    solver="fluidsim.algorithms.quadtree.solver:quadtree_solver", stages=quadtree_stages,
+    solver="fluidsim.algorithms.quadtree.factory:quadtree_solver", stages=quadtree_stages,
     theory=("n log n", "O(n log n)", None), title="Quadtree-optimised Eulerian", colour="#ff7f0e",
     rules=quadtree_rules, bytes_per_parcel=800, measured=MEASURED,
-    warm_n=lambda params: max(16, (4 * params.block) ** 2),  # 4 x 4 blocks: a tree with two coarse cuts
+    warm_n=warm_n,
 )

@@ -31,6 +31,7 @@ from ...registry import Requirements
 from ..base import Solver, core_margin
 from ..stam import CarriedScalars, FixedSubsteps, run_cycles
 from .params import QuadtreeParams
+from .solver import QuadtreeSolver
 
 
 def block_max(field: np.ndarray, b: int) -> np.ndarray:
@@ -78,8 +79,6 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
 
     def __init__(self, fields: dict[str, np.ndarray], params: QuadtreeParams, threads: int = 1,
                  requires: Requirements = Requirements()):
-        from .solver import QuadtreeSolver
-
         dtype = self._plan(params, requires)
         fields = dict(fields)
         fields.setdefault("density", np.zeros_like(fields["u"]))
@@ -450,7 +449,7 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
 
     def export(self) -> dict[str, np.ndarray]:
         out = {"density": self._uniform(self.d), "u": self._uniform(self.u), "v": self._uniform(self.v),
-               "leaves": self.tree.boxes[:self.tree.count] * self.block}
+               "leaves": self.tree.boxes[:self.tree.count] * self.block, "block": np.asarray(self.block)}
         if self.requires.two_fluids:
             out["dye"] = self._uniform(self.e)
         return out

@@ -49,17 +49,41 @@ class QuadtreeParams(StamParams):
     warm_start: bool = Field(True, description="start each pressure solve from the previous frame's pressure, carried "
                                                "through adaptation and checkpoints (default, measured); false: from "
                                                "zero, as Stam's code does")
-    block: Literal[1, 2, 4, 8, 16] = Field(
-        1, description="cells a leaf side: 1 (default, the essay's): each leaf one cell; b > 1: each leaf a b x b "
-                       "block of cells with a ghost ring, the uniform grid's stencils run inside blocks and the tree "
-                       "is that of the (side / b)^2 blocks (side / b a power of two; lookup: cell-map)")
+    block: Literal["auto", 1, 2, 4, 8, 16] = Field(
+        "auto", description="cells a leaf side: auto (default, measured): 16 where side / 16 is a power of two of at "
+                            "least 4 (so 64^2, 128^2, ... 2048^2), else the largest of 8, 4, 2 that is, else 1; 1 "
+                            "(the essay's): each leaf one cell; b > 1: each leaf a b x b block of cells with a ghost "
+                            "ring, the uniform grid's stencils run inside blocks and the tree is that of the "
+                            "(side / b)^2 blocks (side / b a power of two; lookup: cell-map)")
     advection: Literal["linear", "maccormack"] = Field(
         "maccormack", description="maccormack (default, measured): Selle et al.'s (2008) MacCormack correction, "
                                   "limited to the traced leaves' extremes; linear: Stam's bilinear back-trace "
                                   "between leaves (the essay's)")
 
 
-ESSAY_SOLVES = {"linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear"}
+BLOCKS = (16, 8, 4, 2)
+"""The block sizes ``block: auto`` tries, the best measured first."""
+
+
+def auto_block(side: int, lookup: str = "cell-map") -> int:
+    """``block: auto``'s choice for a side^2 grid: the first of BLOCKS that divides the side into
+    a power of two of at least 4 blocks a side (a tree with coarse levels), else 1 (cell leaves;
+    also with Samet's search, which cannot find blocks)."""
+    if lookup != "cell-map":
+        return 1
+    for block in BLOCKS:
+        blocks = side // block
+        if side % block == 0 and blocks >= 4 and blocks & (blocks - 1) == 0:
+            return block
+    return 1
+
+
+def block_of(params, side: int) -> int:
+    """The block a solver of these parameters uses on a side^2 grid (``auto`` resolved)."""
+    return auto_block(side, params.lookup) if params.block == "auto" else int(params.block)
+
+
+ESSAY_SOLVES = {"linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear", "block": 1}
 """The quadtree's solves as the essay made them (`iterations` Gauss-Seidel sweeps from zero, Stam's
 back-trace); with them, a fully refined tree without adaptation computes what the uniform grid
 computes at UNIFORM_AS_QUADTREE, operation for operation."""
@@ -73,6 +97,7 @@ compared with, so that the difference is the tree's and not the solves' (docs/co
 
 UNIFORM_AS_QUADTREE_MULTIGRID = {"linear_solver": "multigrid", "ordering": "lexicographic", "warm_start": True,
                                  "advection": "linear"}
+
 """The uniform grid's settings that model the quadtree's multigrid (lexicographic V(2,2)-cycles,
 warm pressures, Stam's back-trace, `cycles` and `tolerance` as set): on a fully refined tree
 without adaptation the two agree to rounding (tested)."""
@@ -88,6 +113,7 @@ MEASURED = {
     'density_tolerance': 'the plume configuration the activity criterion was measured with',
     'balance': 'the plume configuration the activity criterion was measured with (2:1 graded)',
     'lookup': "random scene at the essay's N: 1.46-1.72x the uniform frame against Samet's 2.9-6.1x, the same results bit for bit",
+    'block': "blocks of 16: a fully refined random scene at 1.01x (128^2) and 1.09x (1024^2) the uniform grid's frame against cell leaves' 2.48x and 2.85x; Taylor-Green 128^2 0.879% (cells 0.886%) at 0.52-0.91x the grid's frame; the converged plume at 1024^2 1.48% off at 2.33x the reference's speed (cells 1.23% at 0.42x); the sparse vortex at 512^2 0.31x the grid's frame (cells 0.26x)",
 }
 """parameter -> the measurement that chose its default (docs/config.md, "Defaults"); every
 other default is the essay's own setting."""

@@ -26,17 +26,6 @@ from .multigrid import TreeMultigrid
 from .params import QuadtreeParams
 
 
-def quadtree_solver(fields: dict[str, np.ndarray], params: QuadtreeParams, threads: int = 1,
-                    requires: Requirements = Requirements()) -> Solver:
-    """The quadtree the parameters ask for: cell leaves (``block: 1``, the essay's) or block
-    leaves (blocks.BlockTreeSolver)."""
-    if params.block > 1:
-        from .blocks import BlockTreeSolver
-
-        return BlockTreeSolver(fields, params, threads, requires)
-    return QuadtreeSolver(fields, params, threads, requires)
-
-
 class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
     """The tree's fields live in two spaces. Node space, ``fields[rows, capacity]``,
     holds a value per node for split and merge. Position space, ``pf[rows, n^2 + ghosts]``, holds
