@@ -53,24 +53,24 @@ sweep:
     n: [1024, 4096, 16384]
     solver.iterations: [10, 40]
   - cases:
-      - {algorithm: quadtree, solver: {viscosity: 0.01, linear_solver: gauss-seidel, warm_start: false, advection: linear}}
+      - {algorithm: quadtree, solver: {viscosity: 0.01, block: 1, linear_solver: gauss-seidel, warm_start: false, advection: linear}}
     n: [1024, 4096, 16384]
     solver.iterations: [10, 40]
     solver.velocity_tolerance: [0.001, 0.1]
   - cases:
-      - {algorithm: quadtree, solver: {viscosity: 0.01, adapt: false, iterations: 40, linear_solver: gauss-seidel, warm_start: false, advection: linear}}
+      - {algorithm: quadtree, solver: {viscosity: 0.01, block: 1, adapt: false, iterations: 40, linear_solver: gauss-seidel, warm_start: false, advection: linear}}
     n: [16384]
     solver.max_level: [5, 6]   # leaves of 4 x 4 and 2 x 2 finest cells
   - cases:
-      - {algorithm: quadtree, solver: {viscosity: 0.01, iterations: 40, linear_solver: gauss-seidel, warm_start: false, advection: linear}}
+      - {algorithm: quadtree, solver: {viscosity: 0.01, block: 1, iterations: 40, linear_solver: gauss-seidel, warm_start: false, advection: linear}}
     n: [16384]
     solver.substeps: [4]
   - cases:
-      - {algorithm: quadtree, solver: {viscosity: 0.01, advection: maccormack, linear_solver: gauss-seidel, warm_start: false}}
+      - {algorithm: quadtree, solver: {viscosity: 0.01, block: 1, advection: maccormack, linear_solver: gauss-seidel, warm_start: false}}
     n: [1024, 4096, 16384]
     solver.iterations: [10, 40]
   - cases:
-      - {algorithm: quadtree, solver: {viscosity: 0.01, advection: maccormack, iterations: 40, linear_solver: gauss-seidel, warm_start: false}}
+      - {algorithm: quadtree, solver: {viscosity: 0.01, block: 1, advection: maccormack, iterations: 40, linear_solver: gauss-seidel, warm_start: false}}
     n: [4096]
     solver.substeps: [4]
   - cases:

@@ -19,7 +19,7 @@ dt: 0.05
 jit: cached
 flush_subnormals: true   # the empty far field decays through float32's subnormals; see benchmarks/bench_denormals.py
 threads: 1
-solver: {criterion: activity, balance: true, dtype: float32, lookup: cell-map}
+solver: {criterion: activity, balance: true, dtype: float32, lookup: cell-map, block: 1}  # cell leaves, as measured
 reference:
   - label: converged
     algorithm: eulerian

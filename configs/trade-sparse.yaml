@@ -35,14 +35,19 @@ sweep:
   - algorithm: [eulerian]
     n: [16384, 65536, 262144]
     solver.cycles: [1, 4]
-  - algorithm: [eulerian, quadtree]   # issue 27's target sizes, 512^2 and 1024^2 finest, at the defaults
+  - cases:                            # issue 27's target sizes, 512^2 and 1024^2 finest, at the defaults
+      - {algorithm: eulerian}
+      - {algorithm: quadtree, solver: {block: 1}}   # cell leaves, as results/trade-sparse holds them
     n: [1048576]
   - algorithm: [quadtree]
     n: [16384, 65536, 262144]
     solver.velocity_tolerance: [0.001, 0.01, 0.1]
     solver.adapt_every: [1, 4]
-  - algorithm: [eulerian, quadtree]   # a frame of 4 steps of dt / 4: at dt 0.0025 the grids' error is
-    n: [65536, 262144]                # the time step's (6% at every size from 256^2 up)
+    solver.block: [1]
+  - cases:                            # a frame of 4 steps of dt / 4: at dt 0.0025 the grids' error is
+      - {algorithm: eulerian}         # the time step's (6% at every size from 256^2 up)
+      - {algorithm: quadtree, solver: {block: 1}}
+    n: [65536, 262144]
     solver.substeps: [4]
   - cases:
       - {algorithm: sph-grid, solver: {viscosity: 0.0001, substeps: auto}}
@@ -61,3 +66,4 @@ sweep:
     n: [16384, 65536]
     solver.velocity_tolerance: [0.001, 0.01, 0.03, 0.1]
     solver.adapt_every: [1, 4]
+    solver.block: [1]
