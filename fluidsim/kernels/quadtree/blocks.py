@@ -21,6 +21,7 @@ import numpy as np
 
 from .._jit import jit, jit_inline
 from ..boundaries import LID_X, NO_SLIP_Y, PERIODIC, X_COMPONENT, Y_COMPONENT
+from ..advection import clamp_trace
 from ..periodic import wrap_into
 from .layout import EAST, I0, I1, J0, J1, LEVEL, NORTH, PARENT, SOUTH, WEST
 from .tree import collect_cut
@@ -299,6 +300,30 @@ def block_residual(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, 
     return worst
 
 
+@jit_inline
+def _group_residual(x, rhs, i, r0, c0, inner, a):
+    """The summed residual of leaf i's 2 x 2 cells from (r0, c0): their four cells' neighbour
+    sums are the group's own sum twice plus its eight outer neighbours (inner = diagonal - 2a)."""
+    r1, c1 = r0 + 1, c0 + 1
+    own = x[i, r0, c0] + x[i, r0, c1] + x[i, r1, c0] + x[i, r1, c1]
+    outer = (x[i, r0, c0 - 1] + x[i, r1, c0 - 1]) + (x[i, r0, c1 + 1] + x[i, r1, c1 + 1]) \
+        + (x[i, r0 - 1, c0] + x[i, r0 - 1, c1]) + (x[i, r1 + 1, c0] + x[i, r1 + 1, c1])
+    return (rhs[i, r0, c0] + rhs[i, r0, c1] + rhs[i, r1, c0] + rhs[i, r1, c1]) - inner * own + a * outer
+
+
+@jit_inline
+def _prolong_group(coarse, k, R, C, x, i, r0, c0, w9, w3, w1):
+    """x[i]'s 2 x 2 cells from (r0, c0) += coarse[k]'s cell (R, C), bilinearly: 9/16 of it, 3/16
+    of each of the two coarse cells across the fine cell's near sides, 1/16 of the diagonal one."""
+    centre = w9 * coarse[k, R, C]
+    west, east = w3 * coarse[k, R, C - 1], w3 * coarse[k, R, C + 1]
+    south, north = w3 * coarse[k, R - 1, C], w3 * coarse[k, R + 1, C]
+    x[i, r0, c0] += centre + (west + south) + w1 * coarse[k, R - 1, C - 1]
+    x[i, r0, c0 + 1] += centre + (east + south) + w1 * coarse[k, R - 1, C + 1]
+    x[i, r0 + 1, c0] += centre + (west + north) + w1 * coarse[k, R + 1, C - 1]
+    x[i, r0 + 1, c0 + 1] += centre + (east + north) + w1 * coarse[k, R + 1, C + 1]
+
+
 @jit
 def block_restrict(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, scale, coarse_rhs, coarse_x):
     """The residual of each 2 x 2 cells to the next coarser block level (bk / 2 cells a side):
@@ -313,16 +338,8 @@ def block_restrict(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, 
         a, diagonal = _coefficients(pressure, scale, boxes[i, I1] - boxes[i, I0], ftype)
         inner = diagonal - ftype(2.0) * a
         for R in range(1, half + 1):
-            r0 = 2 * R - 1
-            r1 = r0 + 1
             for C in range(1, half + 1):
-                c0 = 2 * C - 1
-                c1 = c0 + 1
-                own = x[i, r0, c0] + x[i, r0, c1] + x[i, r1, c0] + x[i, r1, c1]
-                outer = (x[i, r0, c0 - 1] + x[i, r1, c0 - 1]) + (x[i, r0, c1 + 1] + x[i, r1, c1 + 1]) \
-                    + (x[i, r0 - 1, c0] + x[i, r0 - 1, c1]) + (x[i, r1 + 1, c0] + x[i, r1 + 1, c1])
-                total = (rhs[i, r0, c0] + rhs[i, r0, c1] + rhs[i, r1, c0] + rhs[i, r1, c1]) - inner * own + a * outer
-                coarse_rhs[i, R, C] = weight * total
+                coarse_rhs[i, R, C] = weight * _group_residual(x, rhs, i, 2 * R - 1, 2 * C - 1, inner, a)
                 coarse_x[i, R, C] = 0.0
 
 
@@ -337,16 +354,8 @@ def block_prolong(code, coarse, x, count, boxes, leaf_at, links, m, bk):
     w9, w3, w1 = ftype(9.0 / 16.0), ftype(3.0 / 16.0), ftype(1.0 / 16.0)
     for i in range(count):
         for R in range(1, half + 1):
-            r0 = 2 * R - 1
             for C in range(1, half + 1):
-                c0 = 2 * C - 1
-                centre = w9 * coarse[i, R, C]
-                west, east = w3 * coarse[i, R, C - 1], w3 * coarse[i, R, C + 1]
-                south, north = w3 * coarse[i, R - 1, C], w3 * coarse[i, R + 1, C]
-                x[i, r0, c0] += centre + (west + south) + w1 * coarse[i, R - 1, C - 1]
-                x[i, r0, c0 + 1] += centre + (east + south) + w1 * coarse[i, R - 1, C + 1]
-                x[i, r0 + 1, c0] += centre + (west + north) + w1 * coarse[i, R + 1, C - 1]
-                x[i, r0 + 1, c0 + 1] += centre + (east + north) + w1 * coarse[i, R + 1, C + 1]
+                _prolong_group(coarse, i, R, C, x, i, 2 * R - 1, 2 * C - 1, w9, w3, w1)
 
 
 @jit
@@ -383,19 +392,11 @@ def _trace(X, Y, frame, leaf_at, bshift, n, periodic, ftype):
     periodic one) and its leaf k, lower-left cell (padded indices) and bilinear weights. Written
     as comparisons so that a non-finite trace also lands in range (bounds checks are off)."""
     side = ftype(n)
-    zero = ftype(0.0)
     if periodic:
         X = wrap_into(X, side)
         Y = wrap_into(Y, side)
     else:
-        if not X >= zero:
-            X = zero
-        if X > side:
-            X = side
-        if not Y >= zero:
-            Y = zero
-        if Y > side:
-            Y = side
+        X, Y = clamp_trace(X, Y, ftype(0.0), side)
     last = (n >> bshift) - 1
     k = leaf_at[min(np.int64(Y) >> bshift, last), min(np.int64(X) >> bshift, last)]
     lx = (X - frame[k, 0]) * frame[k, 2] - ftype(0.5)
@@ -596,16 +597,8 @@ def cut_restrict(code, x, rhs, count, boxes, leaf_at, links, m, b, pressure, sca
         oR = half if boxes[f, J0] > coarse_boxes[pc, J0] else 0
         oC = half if boxes[f, I0] > coarse_boxes[pc, I0] else 0
         for R in range(1, half + 1):
-            r0 = 2 * R - 1
-            r1 = r0 + 1
             for C in range(1, half + 1):
-                c0 = 2 * C - 1
-                c1 = c0 + 1
-                own = x[f, r0, c0] + x[f, r0, c1] + x[f, r1, c0] + x[f, r1, c1]
-                outer = (x[f, r0, c0 - 1] + x[f, r1, c0 - 1]) + (x[f, r0, c1 + 1] + x[f, r1, c1 + 1]) \
-                    + (x[f, r0 - 1, c0] + x[f, r0 - 1, c1]) + (x[f, r1 + 1, c0] + x[f, r1 + 1, c1])
-                total = (rhs[f, r0, c0] + rhs[f, r0, c1] + rhs[f, r1, c0] + rhs[f, r1, c1]) - inner * own + a * outer
-                coarse_rhs[pc, oR + R, oC + C] = weight * total
+                coarse_rhs[pc, oR + R, oC + C] = weight * _group_residual(x, rhs, f, 2 * R - 1, 2 * C - 1, inner, a)
                 coarse_x[pc, oR + R, oC + C] = 0.0
 
 
@@ -629,18 +622,8 @@ def cut_prolong(code, coarse_x, x, count, boxes, parent, carried, coarse_count, 
         oR = half if boxes[f, J0] > coarse_boxes[pc, J0] else 0
         oC = half if boxes[f, I0] > coarse_boxes[pc, I0] else 0
         for R in range(1, half + 1):
-            r0 = 2 * R - 1
-            P = oR + R
             for C in range(1, half + 1):
-                c0 = 2 * C - 1
-                Q = oC + C
-                centre = w9 * coarse_x[pc, P, Q]
-                west, east = w3 * coarse_x[pc, P, Q - 1], w3 * coarse_x[pc, P, Q + 1]
-                south, north = w3 * coarse_x[pc, P - 1, Q], w3 * coarse_x[pc, P + 1, Q]
-                x[f, r0, c0] += centre + (west + south) + w1 * coarse_x[pc, P - 1, Q - 1]
-                x[f, r0, c0 + 1] += centre + (east + south) + w1 * coarse_x[pc, P - 1, Q + 1]
-                x[f, r0 + 1, c0] += centre + (west + north) + w1 * coarse_x[pc, P + 1, Q - 1]
-                x[f, r0 + 1, c0 + 1] += centre + (east + north) + w1 * coarse_x[pc, P + 1, Q + 1]
+                _prolong_group(coarse_x, pc, oR + R, oC + C, x, f, 2 * R - 1, 2 * C - 1, w9, w3, w1)
 
 
 @jit
