@@ -97,7 +97,7 @@ def wall_value(code, side, value, two):
     return value
 
 
-@jit_inline
+@jit
 def cell_value(x, X, Y, size, boxes, leaf_at, links, bshift):
     """The field over the square [X, X + size) x [Y, Y + size) (units of this level, inside the
     box): the containing cell of the leaf there if that leaf's cells are at least ``size``
@@ -119,7 +119,7 @@ def cell_value(x, X, Y, size, boxes, leaf_at, links, bshift):
     return total / x.dtype.type(parts * parts)
 
 
-@jit_inline
+@jit
 def flux_ghost(x, X, Y, size, side, own, boxes, leaf_at, links, bshift):
     """The ghost of cell ``own`` (``size`` wide) across a coarse/fine side, for the five-point
     operator: own + w (sum of the neighbours across the face - their count x own), with the
@@ -153,10 +153,10 @@ def flux_ghost(x, X, Y, size, side, own, boxes, leaf_at, links, bshift):
 
 
 @jit
-def fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk, corners, flux):
-    """Every leaf's ghost ring of one field at a level of ``bk`` cells a block side (module
-    docstring); the corners too where ``corners``. ``flux``: for a linear solve's operator, a
-    ghost across a coarse/fine side is ``flux_ghost``'s, so that the two sides' fluxes agree."""
+def _fill_edges(code, x, count, boxes, leaf_at, links, m, bk, flux):
+    """The four edges of every leaf's ghost ring (fill_ghosts); ``flux``: flux_ghost's values across
+    coarse/fine sides. The general path calls cell_value and flux_ghost rather than inlining them:
+    each literal flag is a specialisation of its own, and inlined helpers tripled its compile."""
     n_units = m * bk
     bshift = log2(bk)
     periodic = code == PERIODIC
@@ -224,27 +224,56 @@ def fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk, corners, flux):
                         x[i, bk + 1, 1 + t] = value
                     else:
                         x[i, 0, 1 + t] = value
-        if corners:
-            for corner in range(4):
-                east = corner == 1 or corner == 3
-                north = corner >= 2
-                r = bk + 1 if north else 0
-                c = bk + 1 if east else 0
-                X = X0 + bk * size if east else X0 - size
-                Y = Y0 + bk * size if north else Y0 - size
-                out_x = X < 0 or X >= n_units
-                out_y = Y < 0 or Y >= n_units
-                if periodic:
-                    x[i, r, c] = cell_value(x, (X + n_units) % n_units, (Y + n_units) % n_units, size, boxes,
-                                            leaf_at, links, bshift)
-                elif out_x and out_y:  # Stam's corner: the mean of the two ghosts beside it
-                    x[i, r, c] = x.dtype.type(0.5) * (x[i, r, bk if east else 1] + x[i, bk if north else 1, c])
-                elif out_x:  # beyond the east or west wall: the wall's image of the ghost beside it
-                    x[i, r, c] = wall_value(code, EAST if east else WEST, x[i, r, bk if east else 1], two)
-                elif out_y:
-                    x[i, r, c] = wall_value(code, NORTH if north else SOUTH, x[i, bk if north else 1, c], two)
-                else:
-                    x[i, r, c] = cell_value(x, X, Y, size, boxes, leaf_at, links, bshift)
+
+
+@jit
+def _fill_corners(code, x, count, boxes, leaf_at, links, m, bk):
+    """The four corner ghosts of every leaf (after its edges): looked up as an edge ghost is, or
+    at a wall the wall's image of the ghost beside it, Stam's mean of the two where walls meet."""
+    n_units = m * bk
+    bshift = log2(bk)
+    periodic = code == PERIODIC
+    two = x.dtype.type(2.0)
+    for i in range(count):
+        size = boxes[i, I1] - boxes[i, I0]
+        X0 = boxes[i, I0] * bk
+        Y0 = boxes[i, J0] * bk
+        for corner in range(4):
+            east = corner == 1 or corner == 3
+            north = corner >= 2
+            r = bk + 1 if north else 0
+            c = bk + 1 if east else 0
+            X = X0 + bk * size if east else X0 - size
+            Y = Y0 + bk * size if north else Y0 - size
+            out_x = X < 0 or X >= n_units
+            out_y = Y < 0 or Y >= n_units
+            if periodic:
+                x[i, r, c] = cell_value(x, (X + n_units) % n_units, (Y + n_units) % n_units, size, boxes,
+                                        leaf_at, links, bshift)
+            elif out_x and out_y:  # Stam's corner: the mean of the two ghosts beside it
+                x[i, r, c] = x.dtype.type(0.5) * (x[i, r, bk if east else 1] + x[i, bk if north else 1, c])
+            elif out_x:  # beyond the east or west wall: the wall's image of the ghost beside it
+                x[i, r, c] = wall_value(code, EAST if east else WEST, x[i, r, bk if east else 1], two)
+            elif out_y:
+                x[i, r, c] = wall_value(code, NORTH if north else SOUTH, x[i, bk if north else 1, c], two)
+            else:
+                x[i, r, c] = cell_value(x, X, Y, size, boxes, leaf_at, links, bshift)
+
+
+
+@jit_inline
+def fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk):
+    """Every leaf's ghost ring of one field, corners included, at a level of ``bk`` cells a block
+    side (module docstring): what sampling (the trace, the prolongation) reads."""
+    _fill_edges(code, x, count, boxes, leaf_at, links, m, bk, False)
+    _fill_corners(code, x, count, boxes, leaf_at, links, m, bk)
+
+
+@jit_inline
+def fill_flux_ghosts(code, x, count, boxes, leaf_at, links, m, bk):
+    """The ghost edges a linear solve's five-point operator reads: across a coarse/fine side
+    ``flux_ghost``'s, so that the two sides' fluxes agree (no corners: the stencil has none)."""
+    _fill_edges(code, x, count, boxes, leaf_at, links, m, bk, True)
 
 
 @jit_inline
@@ -269,7 +298,7 @@ def block_sweeps(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, sc
     sweeps at 1024^2, blocks of 16."""
     ftype = x.dtype.type
     for _ in range(iterations):
-        fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk, False, True)
+        fill_flux_ghosts(code, x, count, boxes, leaf_at, links, m, bk)
         for i in range(count):
             a, diagonal = _coefficients(pressure, scale, boxes[i, I1] - boxes[i, I0], ftype)
             c = ftype(1.0) / diagonal
@@ -288,7 +317,7 @@ def block_sweeps(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, sc
 def block_residual(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, scale):
     """The largest |rhs - (diagonal x - a sum(neighbours))| over every cell (ghosts refilled)."""
     ftype = x.dtype.type
-    fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk, False, True)
+    fill_flux_ghosts(code, x, count, boxes, leaf_at, links, m, bk)
     worst = 0.0
     for i in range(count):
         a, diagonal = _coefficients(pressure, scale, boxes[i, I1] - boxes[i, I0], ftype)
@@ -331,7 +360,7 @@ def block_restrict(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, 
     worth), averaged for a diffusion; the coarse unknown set to zero. The four cells' neighbour
     sums are the group's own sum twice plus its eight outer neighbours."""
     ftype = x.dtype.type
-    fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk, False, True)
+    fill_flux_ghosts(code, x, count, boxes, leaf_at, links, m, bk)
     half = bk // 2
     weight = ftype(1.0 if pressure else 0.25)
     for i in range(count):
@@ -349,7 +378,7 @@ def block_prolong(code, coarse, x, count, boxes, leaf_at, links, m, bk):
     of its coarse cell, 3/16 of the coarse cells across its two near sides and 1/16 of the
     diagonal one (the coarse ghosts and corners refilled first, ``code`` homogeneous)."""
     half = bk // 2
-    fill_ghosts(code, coarse, count, boxes, leaf_at, links, m, half, True, False)
+    fill_ghosts(code, coarse, count, boxes, leaf_at, links, m, half)
     ftype = x.dtype.type
     w9, w3, w1 = ftype(9.0 / 16.0), ftype(3.0 / 16.0), ftype(1.0 / 16.0)
     for i in range(count):
@@ -362,8 +391,8 @@ def block_prolong(code, coarse, x, count, boxes, leaf_at, links, m, bk):
 def block_divergence(bx, by, u, v, rhs, p, count, boxes, leaf_at, links, m, b, inverse_n):
     """Stam's rhs = -h/2 (u_E - u_W + v_N - v_S), p = 0, in every block (h = width / n: the
     leaf's cell size), from the velocity's refilled ghosts."""
-    fill_ghosts(bx, u, count, boxes, leaf_at, links, m, b, False, False)
-    fill_ghosts(by, v, count, boxes, leaf_at, links, m, b, False, False)
+    _fill_edges(bx, u, count, boxes, leaf_at, links, m, b, False)
+    _fill_edges(by, v, count, boxes, leaf_at, links, m, b, False)
     ftype = u.dtype.type
     for i in range(count):
         scale = ftype(-0.5 * np.float64(boxes[i, I1] - boxes[i, I0]) * inverse_n)
@@ -376,7 +405,7 @@ def block_divergence(bx, by, u, v, rhs, p, count, boxes, leaf_at, links, m, b, i
 @jit
 def block_gradient(bd, u, v, p, count, boxes, leaf_at, links, m, b, n):
     """(u, v) -= grad p = (p_E - p_W, p_N - p_S) / 2h in every block (p's ghosts refilled)."""
-    fill_ghosts(bd, p, count, boxes, leaf_at, links, m, b, False, False)
+    _fill_edges(bd, p, count, boxes, leaf_at, links, m, b, False)
     ftype = u.dtype.type
     for i in range(count):
         scale = ftype(0.5 * np.float64(n) / np.float64(boxes[i, I1] - boxes[i, I0]))
@@ -470,7 +499,7 @@ def block_advect(code, d, d0, u, v, dt0, count, boxes, leaf_at, links, m, b, n, 
     """d = d0 carried along (u, v) for one step: each cell's centre traced back dt0 = dt n finest
     cells per unit speed, d0 sampled bilinearly in the block it lands in (its ghost ring and
     corners refilled first). ``code`` is d0's boundary code (PERIODIC wraps the trace)."""
-    fill_ghosts(code, d0, count, boxes, leaf_at, links, m, b, True, False)
+    fill_ghosts(code, d0, count, boxes, leaf_at, links, m, b)
     _advect_cells(d, d0, u, v, dt0, count, frame, leaf_at, b, n, code == PERIODIC, False, d, d)
 
 
@@ -480,9 +509,9 @@ def block_maccormack(code, d, d0, back, low, high, u, v, dt0, count, boxes, leaf
     d = A(d0), keeping the range [low, high] of the four cells of d0 each sample interpolated;
     back = A(d) along (-u, -v); d + (d0 - back) / 2 clamped to that range."""
     periodic = code == PERIODIC
-    fill_ghosts(code, d0, count, boxes, leaf_at, links, m, b, True, False)
+    fill_ghosts(code, d0, count, boxes, leaf_at, links, m, b)
     _advect_cells(d, d0, u, v, dt0, count, frame, leaf_at, b, n, periodic, True, low, high)
-    fill_ghosts(code, d, count, boxes, leaf_at, links, m, b, True, False)
+    fill_ghosts(code, d, count, boxes, leaf_at, links, m, b)
     _advect_cells(back, d, u, v, -dt0, count, frame, leaf_at, b, n, periodic, False, d, d)
     corr = d0.dtype.type(0.5)
     for i in range(count):
@@ -580,7 +609,7 @@ def cut_restrict(code, x, rhs, count, boxes, leaf_at, links, m, b, pressure, sca
     child's 2 x 2 groups fill its quadrant of the parent's block, summed for the pressure
     (h^2-scaled), averaged for a diffusion (block_restrict's groups). The coarse unknown is zero."""
     ftype = x.dtype.type
-    fill_ghosts(code, x, count, boxes, leaf_at, links, m, b, False, True)
+    fill_flux_ghosts(code, x, count, boxes, leaf_at, links, m, b)
     half = b // 2
     weight = ftype(1.0 if pressure else 0.25)
     for f in range(count):
@@ -608,7 +637,7 @@ def cut_prolong(code, coarse_x, x, count, boxes, parent, carried, coarse_count, 
     """x += the next cut's correction: a carried entry adds its own cells'; a child takes its
     quadrant of the parent's block bilinearly (block_prolong's weights; the coarse ghosts and
     corners refilled first, ``code`` homogeneous)."""
-    fill_ghosts(code, coarse_x, coarse_count, coarse_boxes, coarse_leaf_at, coarse_links, m, b, True, False)
+    fill_ghosts(code, coarse_x, coarse_count, coarse_boxes, coarse_leaf_at, coarse_links, m, b)
     ftype = x.dtype.type
     w9, w3, w1 = ftype(9.0 / 16.0), ftype(3.0 / 16.0), ftype(1.0 / 16.0)
     half = b // 2
