@@ -106,6 +106,8 @@ def test_the_defaults_are_the_measured_ones():
         assert validate({"name": "d", "algorithm": "quadtree", "n": side * side}).solver["block"] == block, side
     assert validate({"name": "d", "algorithm": "quadtree", "n": 128 * 128, "solver": {"lookup": "tree"}}).solver[
         "block"] == 1
+    assert validate({"name": "d", "algorithm": "quadtree", "n": 128 * 128, "solver": {"balance": False}}).solver[
+        "block"] == 1
     # SPH: WCSPH in a closed box with a free surface (issue 28) and in a periodic box; the essay's
     # random scene, two fluids and obstacles keep Mueller's; a knob of the scene's default is
     # accepted as if the config had named it, one of the other formulation is refused

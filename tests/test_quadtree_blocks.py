@@ -140,6 +140,12 @@ def test_a_block_with_samets_search_is_refused():
                   "solver": {"block": 4, "lookup": "tree"}})
     with pytest.raises(ConfigError, match="solver.block"):
         validate({"name": "b", "scene": "random", "n": 64 * 64, "algorithm": "quadtree", "solver": {"block": 3}})
+    with pytest.raises(ConfigError, match=r"^solver.balance: false leaves blocks \(block: 8\) beside leaves"):
+        validate({"name": "b", "scene": "random", "n": 64 * 64, "algorithm": "quadtree",
+                  "solver": {"block": 8, "balance": False}})
+    ungraded = validate({"name": "b", "scene": "random", "n": 64 * 64, "algorithm": "quadtree",
+                         "solver": {"balance": False}})
+    assert ungraded.solver["block"] == 1  # auto: cell leaves on an ungraded tree
     with pytest.raises(ConfigError, match=r"^solver.max_level: 5 is deeper than a 16\^2 tree of 4\^2 blocks goes"):
         validate({"name": "b", "scene": "random", "n": 64 * 64, "algorithm": "quadtree",
                   "solver": {"block": 4, "max_level": 5}})

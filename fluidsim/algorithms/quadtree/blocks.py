@@ -4,8 +4,9 @@ Each leaf holds b x b cells and a ghost ring (kernels/quadtree/blocks.py), so a 
 uniform grid's five-point stencils inside blocks and pays the tree's indirection once a block
 side, not once a cell. The tree is the cell-leaf quadtree of the (n / b)^2 grid of blocks, a
 ``QuadtreeSolver`` kept inside (``tree``): its nodes, leaves, cell map and adaptation are used as
-they are; its own fields hold, per leaf, what adaptation reads (the block's largest |d|, |u|,
-|v|, and the source rates' largest), refreshed before each marking.
+they are; its own fields hold, per leaf, what adaptation reads: the block's largest |d|, |u|, |v|,
+refreshed before each marking, and the source rates' largest, loaded once and carried by the
+tree's own splits (copies) and merges (means), as the cell-leaf tree carries its rates.
 
 A frame, in the essay's order, as the cell-leaf tree's: sources, adapt (mark on the blocks'
 summaries, split and merge the tree of blocks), neighbours (the tree's rebuild; each carried

@@ -65,11 +65,12 @@ BLOCKS = (16, 8, 4, 2)
 """The block sizes ``block: auto`` tries, the best measured first."""
 
 
-def auto_block(side: int, lookup: str = "cell-map") -> int:
+def auto_block(side: int, lookup: str = "cell-map", balance: bool = True) -> int:
     """``block: auto``'s choice for a side^2 grid: the first of BLOCKS that divides the side into
     a power of two of at least 4 blocks a side (a tree with coarse levels), else 1 (cell leaves;
-    also with Samet's search, which cannot find blocks)."""
-    if lookup != "cell-map":
+    also with Samet's search, which cannot find blocks, and on an ungraded tree, whose ghosts
+    may face leaves of several sizes)."""
+    if lookup != "cell-map" or not balance:
         return 1
     for block in BLOCKS:
         blocks = side // block
@@ -80,7 +81,7 @@ def auto_block(side: int, lookup: str = "cell-map") -> int:
 
 def block_of(params, side: int) -> int:
     """The block a solver of these parameters uses on a side^2 grid (``auto`` resolved)."""
-    return auto_block(side, params.lookup) if params.block == "auto" else int(params.block)
+    return auto_block(side, params.lookup, params.balance) if params.block == "auto" else int(params.block)
 
 
 ESSAY_SOLVES = {"linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear", "block": 1}

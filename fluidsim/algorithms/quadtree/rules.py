@@ -17,7 +17,7 @@ def quadtree_rules(config, solver, requires):
     from .params import auto_block
 
     if solver.block == "auto":
-        solver = solver.model_copy(update={"block": auto_block(config.side, solver.lookup)})
+        solver = solver.model_copy(update={"block": auto_block(config.side, solver.lookup, solver.balance)})
     if solver.block > 1:
         blocks = config.side // solver.block
         if config.side % solver.block or blocks & (blocks - 1):
@@ -28,6 +28,9 @@ def quadtree_rules(config, solver, requires):
         if solver.lookup != "cell-map":
             raise ConfigError(f"solver.lookup: {solver.lookup} cannot find leaves of blocks (block: {solver.block}): "
                               "use lookup: cell-map, or block: 1")
+        if not solver.balance:
+            raise ConfigError(f"solver.balance: false leaves blocks (block: {solver.block}) beside leaves of several "
+                              "sizes, where their ghosts and fluxes are not exact: use balance: true, or block: 1")
     finest = finest_level(config.side // solver.block)
     if solver.max_level is not None and solver.max_level > finest:
         what = f"{config.side}^2 tree goes (its one-cell leaves" if solver.block == 1 else \
