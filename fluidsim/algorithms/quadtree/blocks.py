@@ -140,10 +140,7 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
             grown[:, :self.cells.shape[1]] = self.cells
             self.cells = grown
             self._spare = None
-            self._levels = {}
             self._views()
-        if self._links_array.shape[0] < capacity:
-            self._links_array = np.zeros((capacity, 5), qt.INDEX)
 
     def _links(self) -> None:
         t = self.tree
@@ -175,8 +172,13 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
             kb.block_summary(getattr(self, mine), count, b, getattr(t, theirs))
         marks = qt.mark_adaptation(t.nodes, t.pf, t.count, t._geometry, t._faces, t._rule, t._hot, t._delta)
         if marks:
-            self._old = (t.boxes[:t.count].copy(), t.leaf_at.copy(), self._links_array[:t.count].copy())
+            self._snapshot()
             t._apply_marks(p.balance)
+
+    def _snapshot(self) -> None:
+        """The tree's boxes, cell map and links as they are, for the resample after it changes."""
+        t = self.tree
+        self._old = (t.boxes[:t.count].copy(), t.leaf_at.copy(), self._links_array[:t.count].copy())
 
     def neighbours(self, dt: float) -> None:
         """After a change of the tree: its leaves and faces rebuilt, each carried row's blocks
@@ -202,11 +204,9 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         """The tree's adaptation and multigrid kernels, and the blocks' resample (onto the same
         tree), for a warm-up scene that never adapts."""
         self.tree.exercise()
-        t = self.tree
-        self._old = (t.boxes[:t.count].copy(), t.leaf_at.copy(), self._links_array[:t.count].copy())
-        t._dirty = True
+        self._snapshot()
+        self.tree._dirty = True
         self.neighbours(0.0)
-        self._links()
 
     # -- sources --------------------------------------------------------------------------
     def _flat(self, row: np.ndarray) -> np.ndarray:
@@ -231,9 +231,8 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
     def _solve(self, code, x, rhs, coefficient: float | None = None, dt: float = 0.0) -> None:
         """One linear solve of diagonal x - a sum(neighbours) = rhs on the blocks: multigrid's
         V-cycles or ``iterations`` block Gauss-Seidel sweeps (``coefficient`` None: the pressure)."""
-        b, m = self.block, self.m
-        pressure = coefficient is None
-        scale = 0.0 if pressure else dt * coefficient * float(m * b) ** 2
+        b = self.block
+        pressure, scale = coefficient is None, self._scale(coefficient, dt, b)
         count, boxes, leaf_at, links, m64 = self._where
         if not self._multigrid:
             kb.block_sweeps(np.int64(code), x, rhs, count, boxes, leaf_at, links, m64, np.int64(b), pressure, scale,
@@ -247,6 +246,11 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
             self.params.cycles, limit, lambda: self._vcycle(int(code), x, rhs, -1, coefficient, dt),
             lambda: kb.block_residual(np.int64(code), x, rhs, count, boxes, leaf_at, links, m64, np.int64(b), pressure,
                                       scale))
+
+    def _scale(self, coefficient: float | None, dt: float, bk: int) -> float:
+        """dt coeff (m bk)^2: a diffusion's a = scale / width^2 at a level of bk cells a block side
+        (0 for the pressure, whose a is 1)."""
+        return 0.0 if coefficient is None else dt * coefficient * float(self.m * bk) ** 2
 
     def _build_cuts(self) -> None:
         """The multigrid's coarse levels: the tree of blocks cut at each depth from the deepest
@@ -277,8 +281,7 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
             where = self._where if index < 0 else self._cuts[index].where
             self._halving(code, x, rhs, where, self.block, coefficient, dt)
             return
-        pressure = coefficient is None
-        scale = 0.0 if pressure else dt * coefficient * float(self.m * self.block) ** 2
+        pressure, scale = coefficient is None, self._scale(coefficient, dt, self.block)
         b64 = np.int64(self.block)
         count, boxes, leaf_at, links, m64 = where = self._where if index < 0 else self._cuts[index].where
         kb.block_sweeps(np.int64(code), x, rhs, *where, b64, pressure, scale, np.int64(self.PRE))
@@ -294,8 +297,7 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
     def _halving(self, code: int, x, rhs, where, bk: int, coefficient, dt: float) -> None:
         """The coarsest cut's V-cycle (the root: one block): its cells halved, bk, bk/2, ... down to
         4 x 4 (or the block's own 2 x 2), where COARSEST sweeps solve (the uniform grid's coarsest)."""
-        pressure = coefficient is None
-        scale = 0.0 if pressure else dt * coefficient * float(self.m * bk) ** 2
+        pressure, scale = coefficient is None, self._scale(coefficient, dt, bk)
         bk64 = np.int64(bk)
         if bk <= 4:
             kb.block_sweeps(np.int64(code), x, rhs, *where, bk64, pressure, scale, np.int64(self.COARSEST))
@@ -308,7 +310,6 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self._halving(correction, cx, crhs, where, half, coefficient, dt)
         kb.block_prolong(np.int64(correction), cx, x, *where, bk64)
         kb.block_sweeps(np.int64(code), x, rhs, *where, bk64, pressure, scale, np.int64(self.POST))
-
 
     # -- stages ---------------------------------------------------------------------------
     def diffuse_velocity(self, dt: float) -> None:

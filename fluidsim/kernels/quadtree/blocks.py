@@ -97,25 +97,28 @@ def wall_value(code, side, value, two):
     return value
 
 
+@jit_inline
+def _cell_at(x, X, Y, boxes, leaf_at, links, bshift):
+    """The field's value in the cell that holds unit (X, Y) of this level, and that cell's width."""
+    k = leaf_at[Y >> bshift, X >> bshift]
+    ws = np.int64(links[k, SHIFT])
+    return x[k, 1 + ((Y - (boxes[k, J0] << bshift)) >> ws), 1 + ((X - (boxes[k, I0] << bshift)) >> ws)], \
+        np.int64(1) << ws
+
+
 @jit
 def cell_value(x, X, Y, size, boxes, leaf_at, links, bshift):
     """The field over the square [X, X + size) x [Y, Y + size) (units of this level, inside the
     box): the containing cell of the leaf there if that leaf's cells are at least ``size``
     wide, else the mean of its cells over the square."""
-    k = leaf_at[Y >> bshift, X >> bshift]
-    ws = np.int64(links[k, SHIFT])
-    width = np.int64(1) << ws
+    value, width = _cell_at(x, X, Y, boxes, leaf_at, links, bshift)
     if width >= size:
-        return x[k, 1 + ((Y - (boxes[k, J0] << bshift)) >> ws), 1 + ((X - (boxes[k, I0] << bshift)) >> ws)]
+        return value
     total = x.dtype.type(0)
-    parts = size >> ws
+    parts = size // width
     for q in range(parts):
         for p in range(parts):
-            Xs = X + p * width
-            Ys = Y + q * width
-            k = leaf_at[Ys >> bshift, Xs >> bshift]
-            w = np.int64(links[k, SHIFT])
-            total += x[k, 1 + ((Ys - (boxes[k, J0] << bshift)) >> w), 1 + ((Xs - (boxes[k, I0] << bshift)) >> w)]
+            total += _cell_at(x, X + p * width, Y + q * width, boxes, leaf_at, links, bshift)[0]
     return total / x.dtype.type(parts * parts)
 
 
@@ -127,15 +130,12 @@ def flux_ghost(x, X, Y, size, side, own, boxes, leaf_at, links, bshift):
     ratio of the two cells' sizes). The flux seen from either side is then the same, as the
     tree's face-flux operators make it (so the pressure's Neumann problem keeps its compatibility
     condition, and multigrid converges on it)."""
-    k = leaf_at[Y >> bshift, X >> bshift]
-    ws = np.int64(links[k, SHIFT])
-    width = np.int64(1) << ws
+    nb, width = _cell_at(x, X, Y, boxes, leaf_at, links, bshift)
     ftype = x.dtype.type
     if width >= size:  # one coarser neighbour (r = width / size)
-        nb = x[k, 1 + ((Y - (boxes[k, J0] << bshift)) >> ws), 1 + ((X - (boxes[k, I0] << bshift)) >> ws)]
         w = ftype(2.0) / (ftype(1.0) + ftype(width // size))
         return own + w * (nb - own)
-    parts = size >> ws  # r finer neighbours along the face
+    parts = size // width  # r finer neighbours along the face
     total = ftype(0)
     for p in range(parts):
         if side == EAST:
@@ -146,9 +146,7 @@ def flux_ghost(x, X, Y, size, side, own, boxes, leaf_at, links, bshift):
             Xs, Ys = X + p * width, Y
         else:
             Xs, Ys = X + p * width, Y + size - width
-        k = leaf_at[Ys >> bshift, Xs >> bshift]
-        w = np.int64(links[k, SHIFT])
-        total += x[k, 1 + ((Ys - (boxes[k, J0] << bshift)) >> w), 1 + ((Xs - (boxes[k, I0] << bshift)) >> w)]
+        total += _cell_at(x, Xs, Ys, boxes, leaf_at, links, bshift)[0]
     return own + ftype(2.0) / (ftype(parts) + ftype(1.0)) * (total - ftype(parts) * own)
 
 
@@ -260,7 +258,6 @@ def _fill_corners(code, x, count, boxes, leaf_at, links, m, bk):
                 x[i, r, c] = cell_value(x, X, Y, size, boxes, leaf_at, links, bshift)
 
 
-
 @jit_inline
 def fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk):
     """Every leaf's ghost ring of one field, corners included, at a level of ``bk`` cells a block
@@ -313,6 +310,13 @@ def block_sweeps(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, sc
                     x[i, r, col] = left
 
 
+@jit_inline
+def _cell_residual(x, rhs, i, r, col, diagonal, a):
+    """rhs - (diagonal x - a sum(neighbours)) at leaf i's cell (r, col)."""
+    return rhs[i, r, col] - (diagonal * x[i, r, col]
+                             - a * (x[i, r, col - 1] + x[i, r, col + 1] + x[i, r - 1, col] + x[i, r + 1, col]))
+
+
 @jit
 def block_residual(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, scale):
     """The largest |rhs - (diagonal x - a sum(neighbours))| over every cell (ghosts refilled)."""
@@ -323,9 +327,7 @@ def block_residual(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, 
         a, diagonal = _coefficients(pressure, scale, boxes[i, I1] - boxes[i, I0], ftype)
         for r in range(1, bk + 1):
             for col in range(1, bk + 1):
-                res = rhs[i, r, col] - (diagonal * x[i, r, col]
-                                        - a * (x[i, r, col - 1] + x[i, r, col + 1] + x[i, r - 1, col] + x[i, r + 1, col]))
-                worst = max(worst, abs(np.float64(res)))
+                worst = max(worst, abs(np.float64(_cell_residual(x, rhs, i, r, col, diagonal, a))))
     return worst
 
 
@@ -416,6 +418,17 @@ def block_gradient(bd, u, v, p, count, boxes, leaf_at, links, m, b, n):
 
 
 @jit_inline
+def _weights(lx, ly, one):
+    """The lower-left padded cell (unsigned) and bilinear weights of local cell coordinates
+    (lx, ly) >= -1 (cell centres at 0, 1, ...)."""
+    fx = np.floor(lx)
+    fy = np.floor(ly)
+    s1 = lx - fx
+    t1 = ly - fy
+    return np.uint64(np.int64(fy) + 1), np.uint64(np.int64(fx) + 1), one - s1, s1, one - t1, t1
+
+
+@jit_inline
 def _trace(X, Y, frame, leaf_at, bshift, n, periodic, ftype):
     """A traced point (finest-cell units, walls at 0 and n) clamped into the box (wrapped in a
     periodic one) and its leaf k, lower-left cell (padded indices) and bilinear weights. Written
@@ -428,14 +441,9 @@ def _trace(X, Y, frame, leaf_at, bshift, n, periodic, ftype):
         X, Y = clamp_trace(X, Y, ftype(0.0), side)
     last = (n >> bshift) - 1
     k = leaf_at[min(np.int64(Y) >> bshift, last), min(np.int64(X) >> bshift, last)]
-    lx = (X - frame[k, 0]) * frame[k, 2] - ftype(0.5)
-    ly = (Y - frame[k, 1]) * frame[k, 2] - ftype(0.5)
-    fx = np.floor(lx)
-    fy = np.floor(ly)
-    s1 = lx - fx
-    t1 = ly - fy
-    return np.uint64(k), np.uint64(np.int64(fy) + 1), np.uint64(np.int64(fx) + 1), ftype(1.0) - s1, s1, \
-        ftype(1.0) - t1, t1
+    R, C, s0, s1, t0, t1 = _weights((X - frame[k, 0]) * frame[k, 2] - ftype(0.5),
+                                    (Y - frame[k, 1]) * frame[k, 2] - ftype(0.5), ftype(1.0))
+    return np.uint64(k), R, C, s0, s1, t0, t1
 
 
 ONE = np.uint64(1)
@@ -476,12 +484,8 @@ def _advect_cells(d, d0, u, v, dt0, count, frame, leaf_at, b, n, periodic, limit
                 ly = ftype(r - 1) - q * dv
                 if lx >= edge_low and lx < edge_high and ly >= edge_low and ly < edge_high:
                     # the point stays in this block, whose ghost ring reaches it: no lookup
-                    fx = np.floor(lx)
-                    fy = np.floor(ly)
-                    s1 = lx - fx
-                    t1 = ly - fy
-                    k, R, C = np.uint64(i), np.uint64(np.int64(fy) + 1), np.uint64(np.int64(fx) + 1)
-                    s0, t0 = one - s1, one - t1
+                    k = np.uint64(i)
+                    R, C, s0, s1, t0, t1 = _weights(lx, ly, one)
                 else:
                     X = x0 + (ftype(col - 1) + half) * width - dt0 * du
                     Y = y0 + (ftype(r - 1) + half) * width - dt0 * dv
@@ -618,8 +622,7 @@ def cut_restrict(code, x, rhs, count, boxes, leaf_at, links, m, b, pressure, sca
         if carried[f]:
             for r in range(1, b + 1):
                 for col in range(1, b + 1):
-                    coarse_rhs[pc, r, col] = rhs[f, r, col] - (diagonal * x[f, r, col] - a * (
-                        x[f, r, col - 1] + x[f, r, col + 1] + x[f, r - 1, col] + x[f, r + 1, col]))
+                    coarse_rhs[pc, r, col] = _cell_residual(x, rhs, f, r, col, diagonal, a)
                     coarse_x[pc, r, col] = 0.0
             continue
         inner = diagonal - ftype(2.0) * a
