@@ -106,7 +106,7 @@ def _cell_at(x, X, Y, boxes, leaf_at, links, bshift):
         np.int64(1) << ws
 
 
-@jit
+@jit_inline
 def cell_value(x, X, Y, size, boxes, leaf_at, links, bshift):
     """The field over the square [X, X + size) x [Y, Y + size) (units of this level, inside the
     box): the containing cell of the leaf there if that leaf's cells are at least ``size``
@@ -122,7 +122,7 @@ def cell_value(x, X, Y, size, boxes, leaf_at, links, bshift):
     return total / x.dtype.type(parts * parts)
 
 
-@jit
+@jit_inline
 def flux_ghost(x, X, Y, size, side, own, boxes, leaf_at, links, bshift):
     """The ghost of cell ``own`` (``size`` wide) across a coarse/fine side, for the five-point
     operator: own + w (sum of the neighbours across the face - their count x own), with the
@@ -153,8 +153,10 @@ def flux_ghost(x, X, Y, size, side, own, boxes, leaf_at, links, bshift):
 @jit
 def _fill_edges(code, x, count, boxes, leaf_at, links, m, bk, flux):
     """The four edges of every leaf's ghost ring (fill_ghosts); ``flux``: flux_ghost's values across
-    coarse/fine sides. The general path calls cell_value and flux_ghost rather than inlining them:
-    each literal flag is a specialisation of its own, and inlined helpers tripled its compile."""
+    coarse/fine sides. Callers pass ``flux`` as a comparison (``bk > 0``), not a constant: numba
+    types a constant as a literal and compiles a specialisation for each (three of about 3 s
+    each, once); a runtime bool compiles one, with the lookups inlined (kernels of their own, they
+    cost a sparse tree 40% of its frame: taylor_vortex 512^2 in blocks of 8, 5.9 against 4.2 ms)."""
     n_units = m * bk
     bshift = log2(bk)
     periodic = code == PERIODIC
@@ -262,7 +264,7 @@ def _fill_corners(code, x, count, boxes, leaf_at, links, m, bk):
 def fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk):
     """Every leaf's ghost ring of one field, corners included, at a level of ``bk`` cells a block
     side (module docstring): what sampling (the trace, the prolongation) reads."""
-    _fill_edges(code, x, count, boxes, leaf_at, links, m, bk, False)
+    _fill_edges(code, x, count, boxes, leaf_at, links, m, bk, bk < 0)  # False, typed as a runtime bool
     _fill_corners(code, x, count, boxes, leaf_at, links, m, bk)
 
 
@@ -270,7 +272,7 @@ def fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk):
 def fill_flux_ghosts(code, x, count, boxes, leaf_at, links, m, bk):
     """The ghost edges a linear solve's five-point operator reads: across a coarse/fine side
     ``flux_ghost``'s, so that the two sides' fluxes agree (no corners: the stencil has none)."""
-    _fill_edges(code, x, count, boxes, leaf_at, links, m, bk, True)
+    _fill_edges(code, x, count, boxes, leaf_at, links, m, bk, bk > 0)  # True, typed as a runtime bool
 
 
 @jit_inline
@@ -393,8 +395,8 @@ def block_prolong(code, coarse, x, count, boxes, leaf_at, links, m, bk):
 def block_divergence(bx, by, u, v, rhs, p, count, boxes, leaf_at, links, m, b, inverse_n):
     """Stam's rhs = -h/2 (u_E - u_W + v_N - v_S), p = 0, in every block (h = width / n: the
     leaf's cell size), from the velocity's refilled ghosts."""
-    _fill_edges(bx, u, count, boxes, leaf_at, links, m, b, False)
-    _fill_edges(by, v, count, boxes, leaf_at, links, m, b, False)
+    _fill_edges(bx, u, count, boxes, leaf_at, links, m, b, b < 0)
+    _fill_edges(by, v, count, boxes, leaf_at, links, m, b, b < 0)
     ftype = u.dtype.type
     for i in range(count):
         scale = ftype(-0.5 * np.float64(boxes[i, I1] - boxes[i, I0]) * inverse_n)
@@ -407,7 +409,7 @@ def block_divergence(bx, by, u, v, rhs, p, count, boxes, leaf_at, links, m, b, i
 @jit
 def block_gradient(bd, u, v, p, count, boxes, leaf_at, links, m, b, n):
     """(u, v) -= grad p = (p_E - p_W, p_N - p_S) / 2h in every block (p's ghosts refilled)."""
-    _fill_edges(bd, p, count, boxes, leaf_at, links, m, b, False)
+    _fill_edges(bd, p, count, boxes, leaf_at, links, m, b, b < 0)
     ftype = u.dtype.type
     for i in range(count):
         scale = ftype(0.5 * np.float64(n) / np.float64(boxes[i, I1] - boxes[i, I0]))
