@@ -181,7 +181,8 @@ def test_every_kernel_is_cached_and_a_second_process_loads_all_of_them(tmp_path,
     assert all(misses > 0 and hits == 0 for hits, misses in runs[0].values()), runs[0]
     assert all(misses == 0 for hits, misses in runs[1].values()), runs[1]  # nothing compiled again
     # kernels only ever called from other kernels are inside their callers' cached code
-    callee_only = {"split", "merge", "face_neighbours", "collect_cut", "_advect_cells", "_fill_edges", "_fill_corners"}
+    callee_only = {"split", "merge", "face_neighbours", "collect_cut", "_advect_cells", "_fill_edges", "_fill_corners",
+                   "_planned_flux", "_planned_value"}
     assert all(hits > 0 for name, (hits, _) in runs[1].items() if name not in callee_only), runs[1]
 
 

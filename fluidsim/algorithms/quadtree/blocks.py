@@ -150,7 +150,9 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         if getattr(self, "_frame", None) is None or self._frame.shape[0] < t.leaf_capacity:
             self._frame = np.zeros((t.leaf_capacity, 4), self.cells.dtype)
         kb.block_frames(np.int64(t.count), t.boxes, np.int64(self.block), self._frame)
-        self._where = (np.int64(t.count), t.boxes, t.leaf_at, self._links_array, np.int64(self.m))
+        plan = kb.ghost_plan(np.int64(t.count), t.boxes, t.leaf_at, self._links_array, np.int64(self.m),
+                             np.int64(self.block), self._periodic, self.cells)
+        self._where = (np.int64(t.count), t.boxes, t.leaf_at, self._links_array, np.int64(self.m), plan)
 
     def _level(self, bk: int) -> tuple[np.ndarray, np.ndarray]:
         found = self._levels.get(bk)
@@ -233,10 +235,9 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         V-cycles or ``iterations`` block Gauss-Seidel sweeps (``coefficient`` None: the pressure)."""
         b = self.block
         pressure, scale = coefficient is None, self._scale(coefficient, dt, b)
-        count, boxes, leaf_at, links, m64 = self._where
+        where = self._where
         if not self._multigrid:
-            kb.block_sweeps(np.int64(code), x, rhs, count, boxes, leaf_at, links, m64, np.int64(b), pressure, scale,
-                            np.int64(self.params.iterations))
+            kb.block_sweeps(np.int64(code), x, rhs, *where, np.int64(b), pressure, scale, np.int64(self.params.iterations))
             return
         tolerance = self.params.tolerance
         limit = None if tolerance is None else tolerance * float(np.abs(rhs[:self.tree.count]).max())
@@ -244,8 +245,7 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
             self._build_cuts()
         self.last_residuals = run_cycles(
             self.params.cycles, limit, lambda: self._vcycle(int(code), x, rhs, -1, coefficient, dt),
-            lambda: kb.block_residual(np.int64(code), x, rhs, count, boxes, leaf_at, links, m64, np.int64(b), pressure,
-                                      scale))
+            lambda: kb.block_residual(np.int64(code), x, rhs, *where, np.int64(b), pressure, scale))
 
     def _scale(self, coefficient: float | None, dt: float, bk: int) -> float:
         """dt coeff (m bk)^2: a diffusion's a = scale / width^2 at a level of bk cells a block side
@@ -269,7 +269,9 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
                                            level.boxes, level.leaf_at, self._node_positions, level.parent,
                                            level.carried))
             kb.block_links(np.int64(level.count), level.boxes, level.leaf_at, np.int64(m), self._periodic, level.links)
-            level.where = (np.int64(level.count), level.boxes, level.leaf_at, level.links, np.int64(m))
+            plan = kb.ghost_plan(np.int64(level.count), level.boxes, level.leaf_at, level.links, np.int64(m),
+                                 np.int64(b), self._periodic, self.cells)
+            level.where = (np.int64(level.count), level.boxes, level.leaf_at, level.links, np.int64(m), plan)
             fine_nodes, fine_count = level.nodes, level.count
         self._depths = deepest
         self._stale = False
@@ -283,7 +285,8 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
             return
         pressure, scale = coefficient is None, self._scale(coefficient, dt, self.block)
         b64 = np.int64(self.block)
-        count, boxes, leaf_at, links, m64 = where = self._where if index < 0 else self._cuts[index].where
+        where = self._where if index < 0 else self._cuts[index].where
+        count, boxes = where[0], where[1]
         kb.block_sweeps(np.int64(code), x, rhs, *where, b64, pressure, scale, np.int64(self.PRE))
         coarse = self._cuts[index + 1]
         parent, carried = (coarse.parent, coarse.carried)  # the finer level's maps, held by the coarse level
@@ -319,13 +322,12 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self._solve(self.by, self.v0, self.v, self.params.viscosity, dt)
 
     def _project(self, u, v, p, div, which: int) -> None:
-        count, boxes, leaf_at, links, m64 = self._where
-        b = np.int64(self.block)
-        kb.block_divergence(self.bx, self.by, u, v, div, p, count, boxes, leaf_at, links, m64, b, 1.0 / self.side)
+        where, b = self._where, np.int64(self.block)
+        kb.block_divergence(self.bx, self.by, u, v, div, p, *where, b, 1.0 / self.side)
         if self._warm:
             p = getattr(self, self._warm[which])
         self._solve(self.bd, p, div)
-        kb.block_gradient(self.bd, u, v, p, count, boxes, leaf_at, links, m64, b, np.int64(self.side))
+        kb.block_gradient(self.bd, u, v, p, *where, b, np.int64(self.side))
 
     def project(self, dt: float) -> None:
         if "diffuse_velocity" not in self.names:
@@ -337,9 +339,8 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self._project(self.u, self.v, self.u0, self.v0, 1)
 
     def _advect(self, code, x, x0, u, v, dt: float) -> None:
-        count, boxes, leaf_at, links, m64 = self._where
         dt0 = self.ftype(dt * self.side)
-        where = (count, boxes, leaf_at, links, m64, np.int64(self.block), np.int64(self.side), self._frame)
+        where = self._where + (np.int64(self.block), np.int64(self.side), self._frame)
         if self.params.advection == "maccormack":
             kb.block_maccormack(code, x, x0, self.back, self.low, self.high, u, v, dt0, *where)
         else:
@@ -391,10 +392,8 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         h = self._widths().astype(np.float64) / self.side
         area = (h * h)[:, None, None]
         d, u, v = self._inner(self.d), self._inner(self.u), self._inner(self.v)
-        count64, boxes, leaf_at, links, m64 = self._where
         div, p = self.d0, self.v0  # scratch, rewritten before a frame reads them
-        kb.block_divergence(self.bx, self.by, self.u, self.v, div, p, count64, boxes, leaf_at, links, m64,
-                            np.int64(self.block), 1.0 / self.side)
+        kb.block_divergence(self.bx, self.by, self.u, self.v, div, p, *self._where, np.int64(self.block), 1.0 / self.side)
         physical = np.abs(self._inner(div)) / area
         b, box = self.block, self.tree.boxes[:count]
         low, high = core_margin(self.side), self.side - core_margin(self.side)

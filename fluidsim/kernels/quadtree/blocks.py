@@ -13,7 +13,9 @@ a side has cells ``S`` units wide, and its block starts at (I0 * bk, J0 * bk).
 Ghosts come from the neighbour across each side: a leaf of the same size copies its edge row
 (``links``, the fast path of a fully refined tree); any other takes, per ghost cell, the
 neighbour's cell containing it (a coarser neighbour: injection) or the mean of the neighbour's
-cells over it (a finer one); a wall reflects the block's own edge cell by Stam's set_bnd rules.
+cells over it (a finer one), through a ghost plan (``ghost_plan``: each such ghost's source cells
+as flat indices, looked up once per tree, a gather per fill); a wall reflects the block's own
+edge cell by Stam's set_bnd rules.
 The four corner ghosts (for bilinear sampling and prolongation only) are looked up the same way,
 or at a wall taken from the adjacent ghost, Stam's corner average where two walls meet.
 """
@@ -32,6 +34,9 @@ GENERAL = np.uint32(0xFFFFFFFE)
 """links[i, side]: no single neighbour of the same size there (look each ghost up)."""
 WALL = np.uint32(0xFFFFFFFF)
 """links[i, side]: the box's wall (a box with walls)."""
+ONE = np.uint64(1)
+"""1 as the unsigned indices of a sample take it (numba wraps a signed index that might be
+negative: a compare and an add for each load; uint64 + int64 would type as float64)."""
 
 
 @jit
@@ -98,12 +103,19 @@ def wall_value(code, side, value, two):
 
 
 @jit_inline
-def _cell_at(x, X, Y, boxes, leaf_at, links, bshift):
-    """The field's value in the cell that holds unit (X, Y) of this level, and that cell's width."""
+def _cell_rc(X, Y, boxes, leaf_at, links, bshift):
+    """The leaf k and padded cell (r, c) that hold unit (X, Y) of this level, and that cell's width."""
     k = leaf_at[Y >> bshift, X >> bshift]
     ws = np.int64(links[k, SHIFT])
-    return x[k, 1 + ((Y - (boxes[k, J0] << bshift)) >> ws), 1 + ((X - (boxes[k, I0] << bshift)) >> ws)], \
+    return k, 1 + ((Y - (boxes[k, J0] << bshift)) >> ws), 1 + ((X - (boxes[k, I0] << bshift)) >> ws), \
         np.int64(1) << ws
+
+
+@jit_inline
+def _cell_at(x, X, Y, boxes, leaf_at, links, bshift):
+    """The field's value in the cell that holds unit (X, Y) of this level, and that cell's width."""
+    k, r, c, width = _cell_rc(X, Y, boxes, leaf_at, links, bshift)
+    return x[k, r, c], width
 
 
 @jit_inline
@@ -122,49 +134,13 @@ def cell_value(x, X, Y, size, boxes, leaf_at, links, bshift):
     return total / x.dtype.type(parts * parts)
 
 
-@jit_inline
-def flux_ghost(x, X, Y, size, side, own, boxes, leaf_at, links, bshift):
-    """The ghost of cell ``own`` (``size`` wide) across a coarse/fine side, for the five-point
-    operator: own + w (sum of the neighbours across the face - their count x own), with the
-    cell-leaf tree's face weight w = face length / centre distance = 2 / (1 + r) per face (r: the
-    ratio of the two cells' sizes). The flux seen from either side is then the same, as the
-    tree's face-flux operators make it (so the pressure's Neumann problem keeps its compatibility
-    condition, and multigrid converges on it)."""
-    nb, width = _cell_at(x, X, Y, boxes, leaf_at, links, bshift)
-    ftype = x.dtype.type
-    if width >= size:  # one coarser neighbour (r = width / size)
-        w = ftype(2.0) / (ftype(1.0) + ftype(width // size))
-        return own + w * (nb - own)
-    parts = size // width  # r finer neighbours along the face
-    total = ftype(0)
-    for p in range(parts):
-        if side == EAST:
-            Xs, Ys = X, Y + p * width
-        elif side == WEST:
-            Xs, Ys = X + size - width, Y + p * width
-        elif side == NORTH:
-            Xs, Ys = X + p * width, Y
-        else:
-            Xs, Ys = X + p * width, Y + size - width
-        total += _cell_at(x, Xs, Ys, boxes, leaf_at, links, bshift)[0]
-    return own + ftype(2.0) / (ftype(parts) + ftype(1.0)) * (total - ftype(parts) * own)
-
-
 @jit
-def _fill_edges(code, x, count, boxes, leaf_at, links, m, bk, flux):
-    """The four edges of every leaf's ghost ring (fill_ghosts); ``flux``: flux_ghost's values across
-    coarse/fine sides. Callers pass ``flux`` as a comparison (``bk > 0``), not a constant: numba
-    types a constant as a literal and compiles a specialisation for each (three of about 3 s
-    each, once); a runtime bool compiles one, with the lookups inlined (kernels of their own, they
-    cost a sparse tree 40% of its frame: taylor_vortex 512^2 in blocks of 8, 5.9 against 4.2 ms)."""
-    n_units = m * bk
-    bshift = log2(bk)
-    periodic = code == PERIODIC
+def _fill_edges(code, x, count, links, bk):
+    """The ghost edges of every leaf across its same-size sides (a copy of the neighbour's edge
+    row, through ``links``) and its walls (Stam's set_bnd rules); the other sides' ghosts are
+    the ghost plan's (ghost_plan)."""
     two = x.dtype.type(2.0)
     for i in range(count):
-        size = boxes[i, I1] - boxes[i, I0]
-        X0 = boxes[i, I0] * bk
-        Y0 = boxes[i, J0] * bk
         for side in range(4):
             k = links[i, side]
             if k < GENERAL:
@@ -193,37 +169,139 @@ def _fill_edges(code, x, count, boxes, leaf_at, links, m, bk, flux):
                 else:
                     for c in range(1, bk + 1):
                         x[i, 0, c] = wall_value(code, side, x[i, 1, c], two)
-            else:
-                for t in range(bk):
-                    if side == EAST or side == WEST:
-                        X = X0 + bk * size if side == EAST else X0 - size
-                        Y = Y0 + t * size
-                    else:
-                        X = X0 + t * size
-                        Y = Y0 + bk * size if side == NORTH else Y0 - size
-                    if periodic:
-                        X = (X + n_units) % n_units
-                        Y = (Y + n_units) % n_units
-                    if flux:
+
+
+@jit_inline
+def _ghost_cell(side, t, X0, Y0, size, bk):
+    """The square across ``side`` of a leaf's t-th edge cell (its corner in units of the level;
+    the leaf's cells ``size`` units wide, its block from (X0, Y0)), the ghost's padded (r, c)
+    and the edge cell's own."""
+    if side == EAST:
+        return X0 + bk * size, Y0 + t * size, 1 + t, bk + 1, 1 + t, bk
+    if side == WEST:
+        return X0 - size, Y0 + t * size, 1 + t, 0, 1 + t, 1
+    if side == NORTH:
+        return X0 + t * size, Y0 + bk * size, bk + 1, 1 + t, bk, 1 + t
+    return X0 + t * size, Y0 - size, 0, 1 + t, 1, 1 + t
+
+
+@jit
+def ghost_plan(count, boxes, leaf_at, links, m, bk, periodic, sample):
+    """The ghosts across every coarse/fine side of a level (links GENERAL), looked up once per
+    tree instead of once per fill: each ghost's padded cell and the cells it is made of, as flat
+    indices into a (count, bk + 2, bk + 2) field (``sample``'s dtype for the weights).
+
+    Returns (fi, fw, fs, vi, vw, vs), two plans in compressed rows, entry e of each the same ghost:
+    - the flux plan (a linear solve's five-point operator): ghost fi[e, 0] = own + fw[e, 0]
+      (sum of fs[fi[e, 2]:fi[e + 1, 2]] - fw[e, 1] own), own the edge cell fi[e, 1]: the
+      neighbours across the face (one coarser cell, or the finer ones along it), the cell-leaf
+      tree's face weight 2 / (1 + r) (r the size ratio), so that the flux seen from either side
+      is the same and the pressure's Neumann problem keeps its compatibility condition;
+    - the value plan (sampling, divergence, gradient): ghost vi[e, 0] = vw[e] sum of
+      vs[vi[e, 1]:vi[e + 1, 1]]: a coarser neighbour's cell that contains it (injection), or the
+      mean of a finer neighbour's cells over it."""
+    ftype = sample.dtype.type
+    n_units = m * bk
+    bshift = log2(bk)
+    row = np.int64(bk + 2)
+    block = row * row
+    entries, flux_sources, value_sources = 0, 0, 0
+    for i in range(count):  # pass 1: the plans' sizes (one lookup a ghost)
+        size = boxes[i, I1] - boxes[i, I0]
+        X0, Y0 = boxes[i, I0] * bk, boxes[i, J0] * bk
+        for side in range(4):
+            if links[i, side] != GENERAL:
+                continue
+            for t in range(bk):
+                X, Y, _, _, _, _ = _ghost_cell(side, t, X0, Y0, size, bk)
+                if periodic:
+                    X, Y = (X + n_units) % n_units, (Y + n_units) % n_units
+                width = _cell_rc(X, Y, boxes, leaf_at, links, bshift)[3]
+                parts = 1 if width >= size else size // width
+                entries += 1
+                flux_sources += parts
+                value_sources += parts * parts
+    fi = np.empty((entries + 1, 3), np.uint64)
+    fw = np.empty((entries, 2), ftype)
+    fs = np.empty(flux_sources, np.uint64)
+    vi = np.empty((entries + 1, 2), np.uint64)
+    vw = np.empty(entries, ftype)
+    vs = np.empty(value_sources, np.uint64)
+    e, f, v = 0, 0, 0
+    for i in range(count):  # pass 2: the plans
+        size = boxes[i, I1] - boxes[i, I0]
+        X0, Y0 = boxes[i, I0] * bk, boxes[i, J0] * bk
+        for side in range(4):
+            if links[i, side] != GENERAL:
+                continue
+            for t in range(bk):
+                X, Y, gr, gc, orow, ocol = _ghost_cell(side, t, X0, Y0, size, bk)
+                if periodic:
+                    X, Y = (X + n_units) % n_units, (Y + n_units) % n_units
+                target = np.int64(i) * block + gr * row + gc
+                fi[e, 0], fi[e, 1], fi[e, 2] = target, np.int64(i) * block + orow * row + ocol, f
+                vi[e, 0], vi[e, 1] = target, v
+                k, r, c, width = _cell_rc(X, Y, boxes, leaf_at, links, bshift)
+                if width >= size:  # one coarser (or same-size) neighbour: r = width / size
+                    fs[f] = vs[v] = np.int64(k) * block + r * row + c
+                    f += 1
+                    v += 1
+                    fw[e, 0] = ftype(2.0) / (ftype(1.0) + ftype(width // size))
+                    fw[e, 1] = ftype(1.0)
+                    vw[e] = ftype(1.0)
+                else:
+                    parts = size // width
+                    for p in range(parts):  # the finer cells along the face
                         if side == EAST:
-                            own = x[i, 1 + t, bk]
+                            Xs, Ys = X, Y + p * width
                         elif side == WEST:
-                            own = x[i, 1 + t, 1]
+                            Xs, Ys = X + size - width, Y + p * width
                         elif side == NORTH:
-                            own = x[i, bk, 1 + t]
+                            Xs, Ys = X + p * width, Y
                         else:
-                            own = x[i, 1, 1 + t]
-                        value = flux_ghost(x, X, Y, size, side, own, boxes, leaf_at, links, bshift)
-                    else:
-                        value = cell_value(x, X, Y, size, boxes, leaf_at, links, bshift)
-                    if side == EAST:
-                        x[i, 1 + t, bk + 1] = value
-                    elif side == WEST:
-                        x[i, 1 + t, 0] = value
-                    elif side == NORTH:
-                        x[i, bk + 1, 1 + t] = value
-                    else:
-                        x[i, 0, 1 + t] = value
+                            Xs, Ys = X + p * width, Y + size - width
+                        k, r, c, _ = _cell_rc(Xs, Ys, boxes, leaf_at, links, bshift)
+                        fs[f] = np.int64(k) * block + r * row + c
+                        f += 1
+                    fw[e, 0] = ftype(2.0) / (ftype(parts) + ftype(1.0))
+                    fw[e, 1] = ftype(parts)
+                    for q in range(parts):  # the finer cells over the ghost's square
+                        for p in range(parts):
+                            k, r, c, _ = _cell_rc(X + p * width, Y + q * width, boxes, leaf_at, links, bshift)
+                            vs[v] = np.int64(k) * block + r * row + c
+                            v += 1
+                    vw[e] = ftype(1.0) / ftype(parts * parts)  # a power of two: the mean's division, exactly
+                e += 1
+    fi[entries, 2] = f
+    vi[entries, 1] = v
+    return fi, fw, fs, vi, vw, vs
+
+
+@jit
+def _planned_flux(x, plan):
+    """The flux plan's ghosts of ``x`` (ghost_plan): own + w (sum of the neighbours - r own)."""
+    fi, fw, fs = plan[0], plan[1], plan[2]
+    flat = x.reshape(x.size)
+    for e in range(fw.shape[0]):
+        own = flat[fi[e, 1]]
+        start, stop = fi[e, 2], fi[e + 1, 2]
+        total = flat[fs[start]]
+        for s in range(start + ONE, stop):
+            total += flat[fs[s]]
+        flat[fi[e, 0]] = own + fw[e, 0] * (total - fw[e, 1] * own)
+
+
+@jit
+def _planned_value(x, plan):
+    """The value plan's ghosts of ``x`` (ghost_plan): the containing cell, or the mean of the finer ones."""
+    vi, vw, vs = plan[3], plan[4], plan[5]
+    flat = x.reshape(x.size)
+    for e in range(vw.shape[0]):
+        start, stop = vi[e, 1], vi[e + 1, 1]
+        total = flat[vs[start]]
+        for s in range(start + ONE, stop):
+            total += flat[vs[s]]
+        flat[vi[e, 0]] = total * vw[e]
 
 
 @jit
@@ -261,18 +339,20 @@ def _fill_corners(code, x, count, boxes, leaf_at, links, m, bk):
 
 
 @jit_inline
-def fill_ghosts(code, x, count, boxes, leaf_at, links, m, bk):
+def fill_ghosts(code, x, count, boxes, leaf_at, links, m, plan, bk):
     """Every leaf's ghost ring of one field, corners included, at a level of ``bk`` cells a block
     side (module docstring): what sampling (the trace, the prolongation) reads."""
-    _fill_edges(code, x, count, boxes, leaf_at, links, m, bk, bk < 0)  # False, typed as a runtime bool
+    _fill_edges(code, x, count, links, bk)
+    _planned_value(x, plan)
     _fill_corners(code, x, count, boxes, leaf_at, links, m, bk)
 
 
 @jit_inline
-def fill_flux_ghosts(code, x, count, boxes, leaf_at, links, m, bk):
-    """The ghost edges a linear solve's five-point operator reads: across a coarse/fine side
-    ``flux_ghost``'s, so that the two sides' fluxes agree (no corners: the stencil has none)."""
-    _fill_edges(code, x, count, boxes, leaf_at, links, m, bk, bk > 0)  # True, typed as a runtime bool
+def fill_flux_ghosts(code, x, count, links, plan, bk):
+    """The ghost edges a linear solve's five-point operator reads: across a coarse/fine side the
+    flux plan's, so that the two sides' fluxes agree (no corners: the stencil has none)."""
+    _fill_edges(code, x, count, links, bk)
+    _planned_flux(x, plan)
 
 
 @jit_inline
@@ -286,7 +366,7 @@ def _coefficients(pressure, scale, width, ftype):
 
 
 @jit
-def block_sweeps(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, scale, iterations):
+def block_sweeps(code, x, rhs, count, boxes, leaf_at, links, m, plan, bk, pressure, scale, iterations):
     """``iterations`` Gauss-Seidel sweeps of diagonal x - a sum(neighbours) = rhs: each refills
     the ghosts, then sweeps every block lexicographically with the uniform grid's five-point
     stencil (Stam's lin_solve inside the block; ghosts held for the sweep, as a block-Jacobi
@@ -297,7 +377,7 @@ def block_sweeps(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, sc
     sweeps at 1024^2, blocks of 16."""
     ftype = x.dtype.type
     for _ in range(iterations):
-        fill_flux_ghosts(code, x, count, boxes, leaf_at, links, m, bk)
+        fill_flux_ghosts(code, x, count, links, plan, bk)
         for i in range(count):
             a, diagonal = _coefficients(pressure, scale, boxes[i, I1] - boxes[i, I0], ftype)
             c = ftype(1.0) / diagonal
@@ -320,10 +400,10 @@ def _cell_residual(x, rhs, i, r, col, diagonal, a):
 
 
 @jit
-def block_residual(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, scale):
+def block_residual(code, x, rhs, count, boxes, leaf_at, links, m, plan, bk, pressure, scale):
     """The largest |rhs - (diagonal x - a sum(neighbours))| over every cell (ghosts refilled)."""
     ftype = x.dtype.type
-    fill_flux_ghosts(code, x, count, boxes, leaf_at, links, m, bk)
+    fill_flux_ghosts(code, x, count, links, plan, bk)
     worst = 0.0
     for i in range(count):
         a, diagonal = _coefficients(pressure, scale, boxes[i, I1] - boxes[i, I0], ftype)
@@ -358,13 +438,13 @@ def _prolong_group(coarse, k, R, C, x, i, r0, c0, w9, w3, w1):
 
 
 @jit
-def block_restrict(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, scale, coarse_rhs, coarse_x):
+def block_restrict(code, x, rhs, count, boxes, leaf_at, links, m, plan, bk, pressure, scale, coarse_rhs, coarse_x):
     """The residual of each 2 x 2 cells to the next coarser block level (bk / 2 cells a side):
     summed for the pressure (its equation is h^2-scaled, so the coarse one weighs 4 fine cells'
     worth), averaged for a diffusion; the coarse unknown set to zero. The four cells' neighbour
     sums are the group's own sum twice plus its eight outer neighbours."""
     ftype = x.dtype.type
-    fill_flux_ghosts(code, x, count, boxes, leaf_at, links, m, bk)
+    fill_flux_ghosts(code, x, count, links, plan, bk)
     half = bk // 2
     weight = ftype(1.0 if pressure else 0.25)
     for i in range(count):
@@ -377,12 +457,12 @@ def block_restrict(code, x, rhs, count, boxes, leaf_at, links, m, bk, pressure, 
 
 
 @jit
-def block_prolong(code, coarse, x, count, boxes, leaf_at, links, m, bk):
+def block_prolong(code, coarse, x, count, boxes, leaf_at, links, m, plan, bk):
     """x += the coarse correction (bk / 2 cells a block side), bilinear: each fine cell takes 9/16
     of its coarse cell, 3/16 of the coarse cells across its two near sides and 1/16 of the
     diagonal one (the coarse ghosts and corners refilled first, ``code`` homogeneous)."""
     half = bk // 2
-    fill_ghosts(code, coarse, count, boxes, leaf_at, links, m, half)
+    fill_ghosts(code, coarse, count, boxes, leaf_at, links, m, plan, half)
     ftype = x.dtype.type
     w9, w3, w1 = ftype(9.0 / 16.0), ftype(3.0 / 16.0), ftype(1.0 / 16.0)
     for i in range(count):
@@ -392,11 +472,13 @@ def block_prolong(code, coarse, x, count, boxes, leaf_at, links, m, bk):
 
 
 @jit
-def block_divergence(bx, by, u, v, rhs, p, count, boxes, leaf_at, links, m, b, inverse_n):
+def block_divergence(bx, by, u, v, rhs, p, count, boxes, leaf_at, links, m, plan, b, inverse_n):
     """Stam's rhs = -h/2 (u_E - u_W + v_N - v_S), p = 0, in every block (h = width / n: the
     leaf's cell size), from the velocity's refilled ghosts."""
-    _fill_edges(bx, u, count, boxes, leaf_at, links, m, b, b < 0)
-    _fill_edges(by, v, count, boxes, leaf_at, links, m, b, b < 0)
+    _fill_edges(bx, u, count, links, b)
+    _planned_value(u, plan)
+    _fill_edges(by, v, count, links, b)
+    _planned_value(v, plan)
     ftype = u.dtype.type
     for i in range(count):
         scale = ftype(-0.5 * np.float64(boxes[i, I1] - boxes[i, I0]) * inverse_n)
@@ -407,9 +489,10 @@ def block_divergence(bx, by, u, v, rhs, p, count, boxes, leaf_at, links, m, b, i
 
 
 @jit
-def block_gradient(bd, u, v, p, count, boxes, leaf_at, links, m, b, n):
+def block_gradient(bd, u, v, p, count, boxes, leaf_at, links, m, plan, b, n):
     """(u, v) -= grad p = (p_E - p_W, p_N - p_S) / 2h in every block (p's ghosts refilled)."""
-    _fill_edges(bd, p, count, boxes, leaf_at, links, m, b, b < 0)
+    _fill_edges(bd, p, count, links, b)
+    _planned_value(p, plan)
     ftype = u.dtype.type
     for i in range(count):
         scale = ftype(0.5 * np.float64(n) / np.float64(boxes[i, I1] - boxes[i, I0]))
@@ -446,11 +529,6 @@ def _trace(X, Y, frame, leaf_at, bshift, n, periodic, ftype):
     R, C, s0, s1, t0, t1 = _weights((X - frame[k, 0]) * frame[k, 2] - ftype(0.5),
                                     (Y - frame[k, 1]) * frame[k, 2] - ftype(0.5), ftype(1.0))
     return np.uint64(k), R, C, s0, s1, t0, t1
-
-
-ONE = np.uint64(1)
-"""1 as the unsigned indices of a sample take it (numba wraps a signed index that might be
-negative: a compare and an add for each load; uint64 + int64 would type as float64)."""
 
 
 @jit
@@ -501,23 +579,23 @@ def _advect_cells(d, d0, u, v, dt0, count, frame, leaf_at, b, n, periodic, limit
 
 
 @jit
-def block_advect(code, d, d0, u, v, dt0, count, boxes, leaf_at, links, m, b, n, frame):
+def block_advect(code, d, d0, u, v, dt0, count, boxes, leaf_at, links, m, plan, b, n, frame):
     """d = d0 carried along (u, v) for one step: each cell's centre traced back dt0 = dt n finest
     cells per unit speed, d0 sampled bilinearly in the block it lands in (its ghost ring and
     corners refilled first). ``code`` is d0's boundary code (PERIODIC wraps the trace)."""
-    fill_ghosts(code, d0, count, boxes, leaf_at, links, m, b)
+    fill_ghosts(code, d0, count, boxes, leaf_at, links, m, plan, b)
     _advect_cells(d, d0, u, v, dt0, count, frame, leaf_at, b, n, code == PERIODIC, False, d, d)
 
 
 @jit
-def block_maccormack(code, d, d0, back, low, high, u, v, dt0, count, boxes, leaf_at, links, m, b, n, frame):
+def block_maccormack(code, d, d0, back, low, high, u, v, dt0, count, boxes, leaf_at, links, m, plan, b, n, frame):
     """Selle et al.'s (2008) limited MacCormack step, as the uniform grid's advect_maccormack:
     d = A(d0), keeping the range [low, high] of the four cells of d0 each sample interpolated;
     back = A(d) along (-u, -v); d + (d0 - back) / 2 clamped to that range."""
     periodic = code == PERIODIC
-    fill_ghosts(code, d0, count, boxes, leaf_at, links, m, b)
+    fill_ghosts(code, d0, count, boxes, leaf_at, links, m, plan, b)
     _advect_cells(d, d0, u, v, dt0, count, frame, leaf_at, b, n, periodic, True, low, high)
-    fill_ghosts(code, d, count, boxes, leaf_at, links, m, b)
+    fill_ghosts(code, d, count, boxes, leaf_at, links, m, plan, b)
     _advect_cells(back, d, u, v, -dt0, count, frame, leaf_at, b, n, periodic, False, d, d)
     corr = d0.dtype.type(0.5)
     for i in range(count):
@@ -609,13 +687,13 @@ def block_cut(nodes, depth, fine_nodes, fine_count, cut_nodes, boxes, leaf_at, p
 
 
 @jit
-def cut_restrict(code, x, rhs, count, boxes, leaf_at, links, m, b, pressure, scale, parent, carried, coarse_boxes,
+def cut_restrict(code, x, rhs, count, boxes, leaf_at, links, m, plan, b, pressure, scale, parent, carried, coarse_boxes,
                  coarse_rhs, coarse_x):
     """The residual to the next cut (block_cut): a carried entry keeps its cells' residuals; a
     child's 2 x 2 groups fill its quadrant of the parent's block, summed for the pressure
     (h^2-scaled), averaged for a diffusion (block_restrict's groups). The coarse unknown is zero."""
     ftype = x.dtype.type
-    fill_flux_ghosts(code, x, count, boxes, leaf_at, links, m, b)
+    fill_flux_ghosts(code, x, count, links, plan, b)
     half = b // 2
     weight = ftype(1.0 if pressure else 0.25)
     for f in range(count):
@@ -638,11 +716,11 @@ def cut_restrict(code, x, rhs, count, boxes, leaf_at, links, m, b, pressure, sca
 
 @jit
 def cut_prolong(code, coarse_x, x, count, boxes, parent, carried, coarse_count, coarse_boxes, coarse_leaf_at,
-                coarse_links, m, b):
+                coarse_links, m, coarse_plan, b):
     """x += the next cut's correction: a carried entry adds its own cells'; a child takes its
     quadrant of the parent's block bilinearly (block_prolong's weights; the coarse ghosts and
     corners refilled first, ``code`` homogeneous)."""
-    fill_ghosts(code, coarse_x, coarse_count, coarse_boxes, coarse_leaf_at, coarse_links, m, b)
+    fill_ghosts(code, coarse_x, coarse_count, coarse_boxes, coarse_leaf_at, coarse_links, m, coarse_plan, b)
     ftype = x.dtype.type
     w9, w3, w1 = ftype(9.0 / 16.0), ftype(3.0 / 16.0), ftype(1.0 / 16.0)
     half = b // 2
