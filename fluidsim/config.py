@@ -147,7 +147,23 @@ def _format_error(error: dict, prefix: str, model: type[BaseModel]) -> str:
 
 def _first_error(exc: ValidationError, prefix: str, model: type[BaseModel]) -> str:
     errors = exc.errors()
-    line = _format_error(errors[0], prefix, model)
+    first = errors[0]
+    field = first["loc"][:-1]
+    members = [error for error in errors if first["loc"] and error["loc"][:-1] == field]
+    literals = [error for error in members if str(error["loc"][-1]).startswith("literal[")]
+    if literals:
+        # a value that is none of a union's members (a literal such as auto, or a number): one line
+        # for the field, the number's reason and the literal beside it
+        tag = str(literals[0]["loc"][-1])
+        others = [error for error in members if error not in literals]
+        if others:
+            line = _format_error(dict(others[0], loc=field), prefix, model)
+            head, got, tail = line.rpartition(" (got ")
+            literal = tag[len("literal["):-1]
+            line = f"{head}, or {literal} (got {tail}" if got else f"{line}, or {literal}"
+            rest = len(errors) - len(members)
+            return line + (f" (and {rest} more)" if rest else "")
+    line = _format_error(first, prefix, model)
     if len(errors) > 1:
         line += f" (and {len(errors) - 1} more)"
     return line

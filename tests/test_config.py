@@ -43,6 +43,11 @@ BAD = {
                                   "level 4); use 0-4"),
     "zero tolerance": (None, {"algorithm": "quadtree", "solver": {"velocity_tolerance": 0.0}},
                        "solver.velocity_tolerance: input should be greater than 0"),
+    "text tolerance": (None, {"algorithm": "quadtree", "solver": {"velocity_tolerance": "loose"}},
+                       "solver.velocity_tolerance: input should be a valid number, unable to parse string as a "
+                       "number, or 'auto' (got 'loose')"),
+    "zero compile workers": (None, {"compile_workers": 0},
+                             "compile_workers: input should be greater than or equal to 1, or 'auto' (got 0)"),
     "tolerance of one": (None, {"algorithm": "quadtree", "solver": {"density_tolerance": 1.0}},
                          "solver.density_tolerance: input should be less than 1"),
     "zero cycles": (None, {"solver": {"cycles": 0}}, "solver.cycles: input should be greater than or equal to 1"),

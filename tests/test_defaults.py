@@ -99,7 +99,12 @@ def test_the_defaults_are_the_measured_ones():
     assert grid["advection"] == "maccormack"
     tree = validate({"name": "d", "algorithm": "quadtree", "n": 1024}).solver
     assert (tree["criterion"], tree["lookup"], tree["balance"]) == ("activity", "cell-map", True)
-    assert (tree["density_tolerance"], tree["velocity_tolerance"]) == (1e-2, 1e-3)
+    # velocity_tolerance: auto resolves by the leaf: 0.1 in blocks (32^2: blocks of 8), 1e-3 in cells
+    assert (tree["block"], tree["density_tolerance"], tree["velocity_tolerance"]) == (8, 1e-2, 0.1)
+    cells = validate({"name": "d", "algorithm": "quadtree", "n": 96 * 96}).solver
+    assert (cells["block"], cells["velocity_tolerance"]) == (1, 1e-3)
+    pinned = validate({"name": "d", "algorithm": "quadtree", "n": 1024, "solver": {"velocity_tolerance": 0.02}}).solver
+    assert pinned["velocity_tolerance"] == 0.02
     # block: auto resolves by the side: blocks of 16 where side / 16 is a power of two of at least
     # 4, else the largest of 8, 4, 2 that is, else cell leaves (and with Samet's search)
     for side, block in ((32, 8), (64, 16), (96, 1), (128, 16), (1024, 16), (16, 4), (8, 2), (4, 1), (48, 1)):

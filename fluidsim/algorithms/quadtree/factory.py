@@ -5,7 +5,7 @@ import numpy as np
 
 from ...registry import Requirements
 from ..base import Solver
-from .params import QuadtreeParams, block_of
+from .params import QuadtreeParams, block_of, velocity_tolerance_of
 
 
 def quadtree_solver(fields: dict[str, np.ndarray], params: QuadtreeParams, threads: int = 1,
@@ -13,7 +13,7 @@ def quadtree_solver(fields: dict[str, np.ndarray], params: QuadtreeParams, threa
     """The quadtree the parameters ask for: cell leaves (``block: 1``, the essay's) or block
     leaves (blocks.BlockTreeSolver)."""
     block = block_of(params, np.asarray(fields["u"]).shape[0])
-    params = params.model_copy(update={"block": block})
+    params = params.model_copy(update={"block": block, "velocity_tolerance": velocity_tolerance_of(params, block)})
     if block > 1:
         from .blocks import BlockTreeSolver
 

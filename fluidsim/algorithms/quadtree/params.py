@@ -1,7 +1,7 @@
 """The quadtree's parameters (pydantic; no numba here, so configs load fast)."""
 from __future__ import annotations
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import Field, FiniteFloat
 
@@ -19,9 +19,11 @@ class QuadtreeParams(StamParams):
                                 "coarsen where it is not; spread: the essay's density-spread thresholds")
     density_tolerance: FiniteFloat = Field(
         1e-2, gt=0, lt=1, description="activity: fluid is present where |d| exceeds this fraction of the largest |d|")
-    velocity_tolerance: FiniteFloat = Field(
-        1e-3, gt=0, lt=1, description="activity: fluid moves where |u| or |v| exceeds this fraction of the largest "
-                                      "(1e-3: the plume's density within 5% of the uniform run's at 1024^2 and 2048^2)")
+    velocity_tolerance: Literal["auto"] | Annotated[FiniteFloat, Field(gt=0, lt=1)] = Field(
+        "auto", description="activity: fluid moves where |u| or |v| exceeds this fraction of the largest; auto "
+                            "(default, measured): 0.1 with block leaves (the plume's density within 1.8% of the "
+                            "converged run at 256^2-2048^2, the vortices' error unchanged), 1e-3 with cell leaves "
+                            "(the plume's density within 5% of the uniform run's at 1024^2 and 2048^2)")
     balance: bool = Field(True, description="keep face neighbours within one level of each other (2:1 grading; "
                                             "default, as measured on the plume); false: the essay's ungraded tree")
     lookup: Literal["tree", "cell-map"] = Field(
@@ -84,6 +86,19 @@ def block_of(params, side: int) -> int:
     return auto_block(side, params.lookup, params.balance) if params.block == "auto" else int(params.block)
 
 
+VELOCITY_TOLERANCES = {"cells": 1e-3, "blocks": 0.1}
+"""``velocity_tolerance: auto`` per leaf kind, as measured (docs/measurements/quadtree.md): a block
+coarsens only where all of its b^2 cells are still, so it holds its accuracy at a tolerance that
+would cost cell leaves 16% on the plume."""
+
+
+def velocity_tolerance_of(params, block: int) -> float:
+    """The velocity tolerance of these parameters with leaves of ``block`` cells (``auto`` resolved)."""
+    if params.velocity_tolerance != "auto":
+        return float(params.velocity_tolerance)
+    return VELOCITY_TOLERANCES["blocks" if block > 1 else "cells"]
+
+
 ESSAY_SOLVES = {"linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear", "block": 1}
 """The quadtree's solves as the essay made them (`iterations` Gauss-Seidel sweeps from zero, Stam's
 back-trace); with them, a fully refined tree without adaptation computes what the uniform grid
@@ -110,7 +125,7 @@ MEASURED = {
     'cycles': "the uniform grid's measured setting (cavity 128^2: 2 cycles 0.555% against 1 cycle's 0.57% for 1.8x the time)",
     'advection': "the plume of linear_solver: MacCormack 0.75% against Stam's back-trace 37%; Taylor-Green 128^2, Re = 100, t = 1: 0.89% against 8.5%",
     'criterion': "plume 1024^2 and 2048^2: density within 0.57% and 4.3% of the uniform run at 4.9x and 12.6x its speed; the essay's spread thresholds lose 99%",
-    'velocity_tolerance': 'plume trade curve: the loosest tolerance within 5% of the uniform run at 1024^2 and 2048^2',
+    'velocity_tolerance': "cell leaves: the plume trade curve's loosest tolerance within 5% of the uniform run at 1024^2 and 2048^2 (1e-3); block leaves: 0.1, the plume against the converged run 1.22% (256^2), 1.74% (1024^2) at 3.8x and 6.6x its speed, against 0.85% and 1.48% at 2.6x and 2.3x at 1e-3; taylor_vortex 512^2 (4 substeps) 1.6925% against 1.6924%",
     'density_tolerance': 'the plume configuration the activity criterion was measured with',
     'balance': 'the plume configuration the activity criterion was measured with (2:1 graded)',
     'lookup': "random scene at the essay's N: 1.46-1.72x the uniform frame against Samet's 2.9-6.1x, the same results bit for bit",

@@ -14,10 +14,12 @@ def finest_level(side: int) -> int:
 def quadtree_rules(config, solver, requires):
     """Samet's search does not wrap a periodic box; the spread criterion needs a density; no
     max_level deeper than the finest; block leaves need side / block a power of two and the cell map."""
-    from .params import auto_block
+    from .params import auto_block, velocity_tolerance_of
 
     if solver.block == "auto":
         solver = solver.model_copy(update={"block": auto_block(config.side, solver.lookup, solver.balance)})
+    if solver.velocity_tolerance == "auto":
+        solver = solver.model_copy(update={"velocity_tolerance": velocity_tolerance_of(solver, solver.block)})
     if solver.block > 1:
         blocks = config.side // solver.block
         if config.side % solver.block or blocks & (blocks - 1):
