@@ -11,8 +11,8 @@ side by side in one process (kernels compiled beforehand), one thread, rounds in
    (target: error within 1.3x the grid's, frame within 1.5x);
 4. the plume (configs/plume.yaml) at 1024^2, 100 frames, subnormals flushed: the density's relative
    L2 error against the converged reference (the uniform grid with 4 V-cycles a solve) and the
-   speed-up over it, blocks at the defaults and at looser velocity tolerances, the uniform grid
-   at its defaults beside (target: within 5% at 4x the reference's speed or more).
+   speed-up over it, blocks at their default velocity tolerance (auto: 0.1) and at tighter ones,
+   the uniform grid at its defaults beside (target: within 5% at 4x the reference's speed or more).
 """
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ ROUNDS = 3
 TV_SIDES = (512, 1024)
 PLUME_SIDE = 1024
 PLUME_FRAMES = 100
-PLUME_TOLERANCES = (1e-3, 3e-2, 1e-1)
+PLUME_TOLERANCES = (1e-3, 3e-2, 1e-1)  # 0.1: velocity_tolerance auto's with blocks
 
 
 def _solver(algorithm: str, scene: str, side: int, solver: dict, **config):
@@ -40,7 +40,7 @@ def _solver(algorithm: str, scene: str, side: int, solver: dict, **config):
 
 
 def _columns() -> list[tuple[str, str, dict]]:
-    return [("uniform", "eulerian", {}), ("cells", "quadtree", {})] + \
+    return [("uniform", "eulerian", {}), ("cells", "quadtree", {"block": 1})] + \
         [(f"block{b}", "quadtree", {"block": b}) for b in BLOCKS]
 
 
@@ -108,6 +108,8 @@ def plume_rows() -> tuple[list[dict], list[str]]:
     import numpy as np
     import yaml
 
+    from fluidsim.algorithms.quadtree.params import VELOCITY_TOLERANCES
+
     from common import HERE
 
     base = yaml.safe_load((HERE.parent / "configs" / "plume.yaml").read_text())
@@ -129,7 +131,8 @@ def plume_rows() -> tuple[list[dict], list[str]]:
              run("uniform grid, defaults", "eulerian", {})]
     for block in BLOCKS:
         for tolerance in PLUME_TOLERANCES:
-            cases.append(run(f"block {block}, velocity_tolerance {tolerance:g}", "quadtree",
+            default = " (auto: the default)" if tolerance == VELOCITY_TOLERANCES["blocks"] else ""
+            cases.append(run(f"block {block}, velocity_tolerance {tolerance:g}{default}", "quadtree",
                              {"block": block, "velocity_tolerance": tolerance}))
     reference = cases[0]
     rows, verdicts = [], []

@@ -10,8 +10,9 @@
 #                  defaults: multigrid, warm, MacCormack), and their frontier.
 # The report names each scene, and draws a frontier across algorithms per scene. SPH runs with the
 # physical viscosity 1e-4 (the grids' default: the same Re) and substeps: auto; sph-brute at sizes
-# its O(n^2) search can do in tens of ms a frame. About 6 minutes on 2 cores; committed under
-# results/trade-sparse with its report.
+# its O(n^2) search can do in tens of ms a frame. The quadtree runs both leaf kinds: cell leaves
+# (block: 1, the essay's) and block leaves (its default). About 8 minutes on 2 cores; committed
+# under results/trade-sparse with its report.
 name: trade-sparse
 scene: taylor_vortex
 frames: 200
@@ -44,9 +45,14 @@ sweep:
     solver.velocity_tolerance: [0.001, 0.01, 0.1]
     solver.adapt_every: [1, 4]
     solver.block: [1]
+  - cases:                            # block leaves at the defaults (block: auto, 16 at these sizes;
+      - {algorithm: quadtree}         # velocity_tolerance: auto, 0.1 in blocks), and blocks of 8
+      - {algorithm: quadtree, solver: {block: 8}}
+    n: [16384, 65536, 262144, 1048576]
   - cases:                            # a frame of 4 steps of dt / 4: at dt 0.0025 the grids' error is
       - {algorithm: eulerian}         # the time step's (6% at every size from 256^2 up)
       - {algorithm: quadtree, solver: {block: 1}}
+      - {algorithm: quadtree}
     n: [65536, 262144]
     solver.substeps: [4]
   - cases:
@@ -67,3 +73,8 @@ sweep:
     solver.velocity_tolerance: [0.001, 0.01, 0.03, 0.1]
     solver.adapt_every: [1, 4]
     solver.block: [1]
+  - cases:                            # block leaves (blocks of 16 at these sizes) over their tolerance
+      - {algorithm: quadtree, scene: plume, frames: 100, dt: 0.05,
+         scene_params: {center: [0.5, 0.1], radius: 0.02, density_rate: 100.0, lift: 5.0}}
+    n: [16384, 65536]
+    solver.velocity_tolerance: [0.001, 0.03, 0.1, 0.3]
