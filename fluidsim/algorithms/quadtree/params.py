@@ -125,11 +125,11 @@ MEASURED = {
     'cycles': "the uniform grid's measured setting (cavity 128^2: 2 cycles 0.555% against 1 cycle's 0.57% for 1.8x the time)",
     'advection': "the plume of linear_solver: MacCormack 0.75% against Stam's back-trace 37%; Taylor-Green 128^2, Re = 100, t = 1: 0.89% against 8.5%",
     'criterion': "plume 1024^2 and 2048^2: density within 0.57% and 4.3% of the uniform run at 4.9x and 12.6x its speed; the essay's spread thresholds lose 99%",
-    'velocity_tolerance': "cell leaves: the plume trade curve's loosest tolerance within 5% of the uniform run at 1024^2 and 2048^2 (1e-3); block leaves: 0.1, the plume against the converged run 1.22% (256^2), 1.74% (1024^2) at 3.8x and 6.6x its speed, against 0.85% and 1.48% at 2.6x and 2.3x at 1e-3; taylor_vortex 512^2 (4 substeps) 1.6925% against 1.6924%",
+    'velocity_tolerance': "cell leaves: the plume trade curve's loosest tolerance within 5% of the uniform run at 1024^2 and 2048^2 (1e-3); block leaves: 0.1, the plume against the converged run 1.22% (256^2), 1.72% (1024^2), 1.74% (2048^2) at 3.8x, 7.5x and 9.5x its speed, against 0.85%, 1.49% and 1.35% at 2.6x, 2.25x and 2.0x at 1e-3; taylor_vortex 512^2 (4 substeps) 1.6925% against 1.6924%",
     'density_tolerance': 'the plume configuration the activity criterion was measured with',
     'balance': 'the plume configuration the activity criterion was measured with (2:1 graded)',
     'lookup': "random scene at the essay's N: 1.46-1.72x the uniform frame against Samet's 2.9-6.1x, the same results bit for bit",
-    'block': "blocks of 16: a fully refined random scene at 1.01x (128^2) and 1.09x (1024^2) the uniform grid's frame against cell leaves' 2.48x and 2.85x; Taylor-Green 128^2 0.879% (cells 0.886%) at 0.52-0.91x the grid's frame; the converged plume at 1024^2 1.48% off at 2.33x the reference's speed (cells 1.23% at 0.42x); the sparse vortex at 512^2 0.31x the grid's frame (cells 0.26x)",
+    'block': "blocks of 16: a fully refined random scene at 1.07x (128^2) and 1.12x (1024^2) the uniform grid's frame against cell leaves' 2.43x and 3.04x; Taylor-Green 128^2 0.879% (cells 0.886%) at 0.83x the grid's frame (cells 2.28x); the converged plume at 1024^2 1.72% off at 7.5x the reference's speed (cells 1.23% at 0.42x); the sparse vortex at 0.22x (512^2) and 0.09x (1024^2) the grid's frame (cells 0.26x, 0.22x)",
 }
 """parameter -> the measurement that chose its default (docs/config.md, "Defaults"); every
 other default is the essay's own setting."""
