@@ -71,6 +71,44 @@ def test_multigrid_on_an_adaptive_block_tree_cuts_the_residual_fivefold_a_cycle(
         assert after <= before / 5, residuals
 
 
+@pytest.mark.parametrize("level", ["leaves", "cut"])
+def test_the_ghost_plan_makes_the_pressure_operator_conservative(level):
+    """Across a coarse/fine side the flux ghosts (the ghost plan's) give each face the same flux
+    from both sides, and a wall's ghost (Neumann) none: so the five-point operator's face fluxes,
+    sum(ghost or neighbour - own) over each cell's faces, telescope to zero over the whole tree
+    for any field, and the operator is symmetric, on the leaves and on a multigrid cut alike (a
+    ghost gathered from the wrong cells breaks the symmetry). A constant field's sampled ghosts
+    (the value plan's injections and means) are that constant."""
+    from fluidsim.kernels.quadtree import blocks as kb
+
+    tree, _ = _solver("taylor_vortex", 128, 4, start="active")
+    tree._build_cuts()
+    count, boxes, leaf_at, links, m, plan = tree._where if level == "leaves" else tree._cuts[0].where
+    assert plan[1].shape[0] > 0  # coarse/fine ghosts to plan
+
+    def operator(values):
+        x = np.zeros((int(count), 6, 6))
+        x[:, 1:-1, 1:-1] = values
+        kb._fill_edges(tree.bd, x, count, links, np.int64(4))
+        kb._planned_flux(x, plan)
+        return x[:, 2:, 1:-1] + x[:, :-2, 1:-1] + x[:, 1:-1, 2:] + x[:, 1:-1, :-2] - 4 * values
+
+    rng = np.random.default_rng(3)
+    x, y = rng.standard_normal((2, int(count), 4, 4))
+    flux = operator(x)
+    assert abs(flux.sum()) <= 1e-12 * np.abs(flux).sum()
+    # each face's weight seen from both sides: the operator is symmetric (y.Lx = x.Ly) and
+    # negative semi-definite, as a cell-centred Laplacian with matched face fluxes is
+    assert abs((y * flux).sum() - (x * operator(y)).sum()) <= 1e-12 * np.abs(y * flux).sum()
+    assert (x * flux).sum() < 0
+    constant = np.zeros((int(count), 6, 6))
+    constant[:, 1:-1, 1:-1] = 2.5
+    kb._fill_edges(tree.bd, constant, count, links, np.int64(4))
+    kb._planned_value(constant, plan)
+    edges = np.concatenate([constant[:, 0, 1:-1], constant[:, -1, 1:-1], constant[:, 1:-1, 0], constant[:, 1:-1, -1]])
+    assert np.all(edges == 2.5)
+
+
 def test_adaptation_keeps_every_blocks_integral():
     """Splits inject their parent's cells and merges average their children's: the density's
     integral is the same before and after every change of the plume's tree of blocks, which
