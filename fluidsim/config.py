@@ -147,26 +147,35 @@ def _format_error(error: dict, prefix: str, model: type[BaseModel]) -> str:
 
 def _first_error(exc: ValidationError, prefix: str, model: type[BaseModel]) -> str:
     errors = exc.errors()
+    fields = {tuple(_field_of(error, errors)) for error in errors}  # a union's members are one field's
+    rest = f" (and {len(fields) - 1} more)" if len(fields) > 1 else ""
     first = errors[0]
-    field = first["loc"][:-1]
-    members = [error for error in errors if first["loc"] and error["loc"][:-1] == field]
-    literals = [error for error in members if str(error["loc"][-1]).startswith("literal[")]
-    if literals:
+    field = _field_of(first, errors)
+    if field != first["loc"]:
         # a value that is none of a union's members (a literal such as auto, or a number): one line
         # for the field, the number's reason and the literal beside it
-        tag = str(literals[0]["loc"][-1])
-        others = [error for error in members if error not in literals]
+        members = [error for error in errors if error["loc"][:-1] == field]
+        literal = next(str(error["loc"][-1]) for error in members if _is_literal(error))[len("literal["):-1]
+        others = [error for error in members if not _is_literal(error)]
         if others:
             line = _format_error(dict(others[0], loc=field), prefix, model)
-            head, got, tail = line.rpartition(" (got ")
-            literal = tag[len("literal["):-1]
-            line = f"{head}, or {literal} (got {tail}" if got else f"{line}, or {literal}"
-            rest = len(errors) - len(members)
-            return line + (f" (and {rest} more)" if rest else "")
-    line = _format_error(first, prefix, model)
-    if len(errors) > 1:
-        line += f" (and {len(errors) - 1} more)"
-    return line
+            got = f" (got {others[0].get('input')!r})"
+            line = f"{line.removesuffix(got)}, or {literal}{got}" if line.endswith(got) else f"{line}, or {literal}"
+            return line + rest
+    return _format_error(first, prefix, model) + rest
+
+
+def _is_literal(error: dict) -> bool:
+    return bool(error["loc"]) and str(error["loc"][-1]).startswith("literal[")
+
+
+def _field_of(error: dict, errors: list[dict]) -> tuple:
+    """The field an error is about: its location, less the union member's tag where the field is
+    a union with a literal member (pydantic reports one error per member)."""
+    loc = tuple(error["loc"])
+    if loc and any(_is_literal(other) and tuple(other["loc"][:-1]) == loc[:-1] for other in errors):
+        return loc[:-1]
+    return loc
 
 
 def validate(data: dict[str, Any]) -> RunConfig:

@@ -119,6 +119,7 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self._buoyancy = float(fields.get("buoyancy", 0.0))
         self._links()
         self._levels: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # bk -> (x, rhs) of the root's halved levels
+        self._root_plans: dict[int, tuple] = {}  # bk < b -> the root block's ghost plan (_root_plan)
         self._cuts: list[CutLevel] = []  # the multigrid's coarse levels (_build_cuts)
         self._depths = 0
         self._stale = True
@@ -298,11 +299,23 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         kb.cut_prolong(np.int64(correction), coarse.x, x, count, boxes, parent, carried, *coarse.where, b64)
         kb.block_sweeps(np.int64(code), x, rhs, *where, b64, pressure, scale, np.int64(self.POST))
 
+    def _root_plan(self, where, bk: int):
+        """The root block's ghost plan at bk cells a side: the root is always the whole box, so
+        its plan at each halved size is made once (a periodic box's corners wrap onto the root
+        itself; a walled one has none to plan)."""
+        found = self._root_plans.get(bk)
+        if found is None:
+            found = self._root_plans[bk] = kb.ghost_plan(np.int64(1), where[1], where[2], where[3], where[4],
+                                                         np.int64(bk), self._periodic, self.cells)
+        return found
+
     def _halving(self, code: int, x, rhs, where, bk: int, coefficient, dt: float) -> None:
         """The coarsest cut's V-cycle (the root: one block): its cells halved, bk, bk/2, ... down to
         4 x 4 (or the block's own 2 x 2), where COARSEST sweeps solve (the uniform grid's coarsest)."""
         pressure, scale = coefficient is None, self._scale(coefficient, dt, bk)
         bk64 = np.int64(bk)
+        if bk != self.block:  # the level's plan is the root's at b: each halved size has its own
+            where = where[:5] + (self._root_plan(where, bk),)
         if bk <= 4:
             kb.block_sweeps(np.int64(code), x, rhs, *where, bk64, pressure, scale, np.int64(self.COARSEST))
             return
@@ -312,7 +325,7 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         kb.block_restrict(np.int64(code), x, rhs, *where, bk64, pressure, scale, crhs, cx)
         correction = HOMOGENEOUS[code]
         self._halving(correction, cx, crhs, where, half, coefficient, dt)
-        kb.block_prolong(np.int64(correction), cx, x, *where, bk64)
+        kb.block_prolong(np.int64(correction), cx, x, *where[:5], self._root_plan(where, half), bk64)
         kb.block_sweeps(np.int64(code), x, rhs, *where, bk64, pressure, scale, np.int64(self.POST))
 
     # -- stages ---------------------------------------------------------------------------

@@ -187,93 +187,108 @@ def _ghost_cell(side, t, X0, Y0, size, bk):
 
 @jit
 def ghost_plan(count, boxes, leaf_at, links, m, bk, periodic, sample):
-    """The ghosts across every coarse/fine side of a level (links GENERAL), looked up once per
-    tree instead of once per fill: each ghost's padded cell and the cells it is made of, as flat
-    indices into a (count, bk + 2, bk + 2) field (``sample``'s dtype for the weights).
+    """The ghosts a level's leaves take from leaves of another size, looked up once per tree
+    instead of once per fill: each ghost's padded cell and the cells it is made of, as flat
+    indices into a (count, bk + 2, bk + 2) field (``sample``'s dtype for the weights). The edge
+    ghosts across every side whose link is GENERAL, and every corner ghost inside the box (all
+    of them in a periodic one; a corner beyond a wall is _fill_corners').
 
-    Returns (fi, fw, fs, vi, vw, vs), two plans in compressed rows, entry e of each the same ghost:
-    - the flux plan (a linear solve's five-point operator): ghost fi[e, 0] = own + fw[e, 0]
-      (sum of fs[fi[e, 2]:fi[e + 1, 2]] - fw[e, 1] own), own the edge cell fi[e, 1]: the
-      neighbours across the face (one coarser cell, or the finer ones along it), the cell-leaf
-      tree's face weight 2 / (1 + r) (r the size ratio), so that the flux seen from either side
-      is the same and the pressure's Neumann problem keeps its compatibility condition;
-    - the value plan (sampling, divergence, gradient): ghost vi[e, 0] = vw[e] sum of
-      vs[vi[e, 1]:vi[e + 1, 1]]: a coarser neighbour's cell that contains it (injection), or the
-      mean of a finer neighbour's cells over it."""
+    Returns (fi, fw, fs, vi, vw, vs), two plans in compressed rows:
+    - the flux plan (a linear solve's five-point operator; edges only): ghost fi[e, 0] = own +
+      fw[e, 0] (sum of fs[fi[e, 2]:fi[e + 1, 2]] - fw[e, 1] own), own the edge cell fi[e, 1]:
+      the neighbours across the face (one coarser cell, or the finer ones along it), the
+      cell-leaf tree's face weight 2 / (1 + r) (r the size ratio), so that the flux seen from
+      either side is the same and the pressure's Neumann problem keeps its compatibility
+      condition;
+    - the value plan (sampling, divergence, gradient; edges and corners): ghost vi[e, 0] = vw[e]
+      sum of vs[vi[e, 1]:vi[e + 1, 1]]: the cell that contains it (injection from a coarser or
+      same-size leaf), or the mean of a finer leaf's cells over it.
+    Two passes of one loop: the first counts, the second writes."""
     ftype = sample.dtype.type
     n_units = m * bk
     bshift = log2(bk)
     row = np.int64(bk + 2)
     block = row * row
-    entries, flux_sources, value_sources = 0, 0, 0
-    for i in range(count):  # pass 1: the plans' sizes (one lookup a ghost)
-        size = boxes[i, I1] - boxes[i, I0]
-        X0, Y0 = boxes[i, I0] * bk, boxes[i, J0] * bk
-        for side in range(4):
-            if links[i, side] != GENERAL:
-                continue
-            for t in range(bk):
-                X, Y, _, _, _, _ = _ghost_cell(side, t, X0, Y0, size, bk)
-                if periodic:
-                    X, Y = (X + n_units) % n_units, (Y + n_units) % n_units
-                width = _cell_rc(X, Y, boxes, leaf_at, links, bshift)[3]
-                parts = 1 if width >= size else size // width
-                entries += 1
-                flux_sources += parts
-                value_sources += parts * parts
-    fi = np.empty((entries + 1, 3), np.uint64)
-    fw = np.empty((entries, 2), ftype)
-    fs = np.empty(flux_sources, np.uint64)
-    vi = np.empty((entries + 1, 2), np.uint64)
-    vw = np.empty(entries, ftype)
-    vs = np.empty(value_sources, np.uint64)
-    e, f, v = 0, 0, 0
-    for i in range(count):  # pass 2: the plans
-        size = boxes[i, I1] - boxes[i, I0]
-        X0, Y0 = boxes[i, I0] * bk, boxes[i, J0] * bk
-        for side in range(4):
-            if links[i, side] != GENERAL:
-                continue
-            for t in range(bk):
-                X, Y, gr, gc, orow, ocol = _ghost_cell(side, t, X0, Y0, size, bk)
+    fi = np.empty((1, 3), np.uint64)
+    fw = np.empty((0, 2), ftype)
+    fs = np.empty(0, np.uint64)
+    vi = np.empty((1, 2), np.uint64)
+    vw = np.empty(0, ftype)
+    vs = np.empty(0, np.uint64)
+    fe, f, ve, v = 0, 0, 0, 0
+    for write in range(2):
+        if write:  # (zeros for the rows' arrays: their last row is only partly set)
+            fi = np.zeros((fe + 1, 3), np.uint64)
+            fw = np.empty((fe, 2), ftype)
+            fs = np.empty(f, np.uint64)
+            vi = np.zeros((ve + 1, 2), np.uint64)
+            vw = np.empty(ve, ftype)
+            vs = np.empty(v, np.uint64)
+        fe, f, ve, v = 0, 0, 0, 0  # entries and sources of the flux plan, then the value plan's
+        for i in range(count):
+            size = boxes[i, I1] - boxes[i, I0]
+            X0, Y0 = boxes[i, I0] * bk, boxes[i, J0] * bk
+            for g in range(4 * bk + 4):
+                side = -1  # a corner, unless an edge ghost below
+                orow, ocol = 0, 0
+                if g < 4 * bk:
+                    side = g // bk
+                    if links[i, side] != GENERAL:
+                        continue
+                    X, Y, gr, gc, orow, ocol = _ghost_cell(side, g % bk, X0, Y0, size, bk)
+                else:
+                    east = g == 4 * bk + 1 or g == 4 * bk + 3
+                    north = g >= 4 * bk + 2
+                    gr = bk + 1 if north else 0
+                    gc = bk + 1 if east else 0
+                    X = X0 + bk * size if east else X0 - size
+                    Y = Y0 + bk * size if north else Y0 - size
+                    if not periodic and (X < 0 or X >= n_units or Y < 0 or Y >= n_units):
+                        continue  # beyond a wall: the wall's image (_fill_corners)
                 if periodic:
                     X, Y = (X + n_units) % n_units, (Y + n_units) % n_units
                 target = np.int64(i) * block + gr * row + gc
-                fi[e, 0], fi[e, 1], fi[e, 2] = target, np.int64(i) * block + orow * row + ocol, f
-                vi[e, 0], vi[e, 1] = target, v
                 k, r, c, width = _cell_rc(X, Y, boxes, leaf_at, links, bshift)
-                if width >= size:  # one coarser (or same-size) neighbour: r = width / size
-                    fs[f] = vs[v] = np.int64(k) * block + r * row + c
-                    f += 1
-                    v += 1
-                    fw[e, 0] = ftype(2.0) / (ftype(1.0) + ftype(width // size))
-                    fw[e, 1] = ftype(1.0)
-                    vw[e] = ftype(1.0)
-                else:
-                    parts = size // width
-                    for p in range(parts):  # the finer cells along the face
-                        if side == EAST:
-                            Xs, Ys = X, Y + p * width
-                        elif side == WEST:
-                            Xs, Ys = X + size - width, Y + p * width
-                        elif side == NORTH:
-                            Xs, Ys = X + p * width, Y
-                        else:
-                            Xs, Ys = X + p * width, Y + size - width
-                        k, r, c, _ = _cell_rc(Xs, Ys, boxes, leaf_at, links, bshift)
+                parts = 1 if width >= size else size // width  # finer cells along a side
+                if write:
+                    vi[ve, 0], vi[ve, 1] = target, v
+                    if parts == 1:
+                        vs[v] = np.int64(k) * block + r * row + c
+                        vw[ve] = ftype(1.0)
+                    else:
+                        for q in range(parts):  # the finer cells over the ghost's square
+                            for p in range(parts):
+                                kq, rq, cq, _ = _cell_rc(X + p * width, Y + q * width, boxes, leaf_at, links, bshift)
+                                vs[v + q * parts + p] = np.int64(kq) * block + rq * row + cq
+                        vw[ve] = ftype(1.0) / ftype(parts * parts)  # a power of two: the mean's division, exactly
+                ve += 1
+                v += parts * parts
+                if side < 0:
+                    continue
+                if write:
+                    fi[fe, 0], fi[fe, 1], fi[fe, 2] = target, np.int64(i) * block + orow * row + ocol, f
+                    if parts == 1:  # one coarser (or same-size) neighbour: r = width / size
                         fs[f] = np.int64(k) * block + r * row + c
-                        f += 1
-                    fw[e, 0] = ftype(2.0) / (ftype(parts) + ftype(1.0))
-                    fw[e, 1] = ftype(parts)
-                    for q in range(parts):  # the finer cells over the ghost's square
-                        for p in range(parts):
-                            k, r, c, _ = _cell_rc(X + p * width, Y + q * width, boxes, leaf_at, links, bshift)
-                            vs[v] = np.int64(k) * block + r * row + c
-                            v += 1
-                    vw[e] = ftype(1.0) / ftype(parts * parts)  # a power of two: the mean's division, exactly
-                e += 1
-    fi[entries, 2] = f
-    vi[entries, 1] = v
+                        fw[fe, 0] = ftype(2.0) / (ftype(1.0) + ftype(width // size))
+                        fw[fe, 1] = ftype(1.0)
+                    else:
+                        for p in range(parts):  # the finer cells along the face
+                            if side == EAST:
+                                Xs, Ys = X, Y + p * width
+                            elif side == WEST:
+                                Xs, Ys = X + size - width, Y + p * width
+                            elif side == NORTH:
+                                Xs, Ys = X + p * width, Y
+                            else:
+                                Xs, Ys = X + p * width, Y + size - width
+                            kp, rp, cp, _ = _cell_rc(Xs, Ys, boxes, leaf_at, links, bshift)
+                            fs[f + p] = np.int64(kp) * block + rp * row + cp
+                        fw[fe, 0] = ftype(2.0) / (ftype(parts) + ftype(1.0))
+                        fw[fe, 1] = ftype(parts)
+                fe += 1
+                f += parts
+    fi[fe, 2] = f
+    vi[ve, 1] = v
     return fi, fw, fs, vi, vw, vs
 
 
@@ -305,12 +320,13 @@ def _planned_value(x, plan):
 
 
 @jit
-def _fill_corners(code, x, count, boxes, leaf_at, links, m, bk):
-    """The four corner ghosts of every leaf (after its edges): looked up as an edge ghost is, or
-    at a wall the wall's image of the ghost beside it, Stam's mean of the two where walls meet."""
+def _fill_corners(code, x, count, boxes, m, bk):
+    """The corner ghosts beyond a wall (after the edges): the wall's image of the ghost beside
+    it, Stam's mean of the two where walls meet. Every other corner is the ghost plan's (and a
+    periodic box has no walls)."""
+    if code == PERIODIC:
+        return
     n_units = m * bk
-    bshift = log2(bk)
-    periodic = code == PERIODIC
     two = x.dtype.type(2.0)
     for i in range(count):
         size = boxes[i, I1] - boxes[i, I0]
@@ -325,26 +341,22 @@ def _fill_corners(code, x, count, boxes, leaf_at, links, m, bk):
             Y = Y0 + bk * size if north else Y0 - size
             out_x = X < 0 or X >= n_units
             out_y = Y < 0 or Y >= n_units
-            if periodic:
-                x[i, r, c] = cell_value(x, (X + n_units) % n_units, (Y + n_units) % n_units, size, boxes,
-                                        leaf_at, links, bshift)
-            elif out_x and out_y:  # Stam's corner: the mean of the two ghosts beside it
+            if out_x and out_y:  # Stam's corner: the mean of the two ghosts beside it
                 x[i, r, c] = x.dtype.type(0.5) * (x[i, r, bk if east else 1] + x[i, bk if north else 1, c])
             elif out_x:  # beyond the east or west wall: the wall's image of the ghost beside it
                 x[i, r, c] = wall_value(code, EAST if east else WEST, x[i, r, bk if east else 1], two)
             elif out_y:
                 x[i, r, c] = wall_value(code, NORTH if north else SOUTH, x[i, bk if north else 1, c], two)
-            else:
-                x[i, r, c] = cell_value(x, X, Y, size, boxes, leaf_at, links, bshift)
 
 
 @jit_inline
 def fill_ghosts(code, x, count, boxes, leaf_at, links, m, plan, bk):
     """Every leaf's ghost ring of one field, corners included, at a level of ``bk`` cells a block
-    side (module docstring): what sampling (the trace, the prolongation) reads."""
+    side (module docstring): what sampling (the trace, the prolongation) reads. ``plan`` is the
+    level's ghost plan at this ``bk`` (the edges and corners it looks up)."""
     _fill_edges(code, x, count, links, bk)
     _planned_value(x, plan)
-    _fill_corners(code, x, count, boxes, leaf_at, links, m, bk)
+    _fill_corners(code, x, count, boxes, m, bk)
 
 
 @jit_inline
@@ -460,7 +472,8 @@ def block_restrict(code, x, rhs, count, boxes, leaf_at, links, m, plan, bk, pres
 def block_prolong(code, coarse, x, count, boxes, leaf_at, links, m, plan, bk):
     """x += the coarse correction (bk / 2 cells a block side), bilinear: each fine cell takes 9/16
     of its coarse cell, 3/16 of the coarse cells across its two near sides and 1/16 of the
-    diagonal one (the coarse ghosts and corners refilled first, ``code`` homogeneous)."""
+    diagonal one (the coarse ghosts and corners refilled first, ``code`` homogeneous, through
+    ``plan``, the ghost plan at bk / 2)."""
     half = bk // 2
     fill_ghosts(code, coarse, count, boxes, leaf_at, links, m, plan, half)
     ftype = x.dtype.type
