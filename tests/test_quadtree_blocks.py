@@ -10,7 +10,7 @@ from fluidsim.kernels.quadtree import blocks as kb
 from fluidsim.strict import ConfigError
 
 BLOCK_KERNELS = [kb.block_links, kb.ghost_plan, kb._planned_flux, kb._planned_value, kb._fill_edges, kb._fill_corners,
-                 kb.block_sweeps, kb.block_residual, kb.block_restrict, kb.block_prolong, kb.block_divergence,
+                 kb.block_sweeps, kb.block_residual, kb.block_divergence,
                  kb.block_gradient, kb.block_frames, kb._advect_cells, kb.block_advect, kb.block_maccormack,
                  kb.block_resample, kb.block_summary, kb.load_blocks, kb.block_cut, kb.cut_restrict, kb.cut_prolong,
                  kb.deepest]

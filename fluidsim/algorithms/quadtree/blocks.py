@@ -74,6 +74,8 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
     FIELDS = ("d", "u", "v", "d0", "u0", "v0", "sd", "su", "sv", "back")
     SOURCES = {"density_source": ("d", "sd"), "u_source": ("u", "su"), "v_source": ("v", "sv")}
     PRESSURES = ("p_project", "p_reproject")
+    _ROOT_PARENT, _ROOT_CARRIED = np.zeros(1, qt.INDEX), np.zeros(1, np.bool_)
+    """The root's halving as a cut transfer: one entry, its own parent, not carried."""
     PRE, POST, COARSEST = 2, 2, 30
     """Gauss-Seidel sweeps before and after each coarse correction, and on the coarsest level
     (the uniform grid's V(2,2) and its coarsest solve)."""
@@ -296,7 +298,7 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
                         coarse.rhs, coarse.x)
         correction = HOMOGENEOUS[code]
         self._vcycle(correction, coarse.x, coarse.rhs, index + 1, coefficient, dt)
-        kb.cut_prolong(np.int64(correction), coarse.x, x, count, boxes, parent, carried, *coarse.where, b64)
+        kb.cut_prolong(np.int64(correction), coarse.x, x, count, boxes, parent, carried, *coarse.where, b64, b64)
         kb.block_sweeps(np.int64(code), x, rhs, *where, b64, pressure, scale, np.int64(self.POST))
 
     def _root_plan(self, where, bk: int):
@@ -322,10 +324,13 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         kb.block_sweeps(np.int64(code), x, rhs, *where, bk64, pressure, scale, np.int64(self.PRE))
         half = bk // 2
         cx, crhs = self._level(half)
-        kb.block_restrict(np.int64(code), x, rhs, *where, bk64, pressure, scale, crhs, cx)
+        count, boxes = where[0], where[1]  # one entry, its own parent (the cut transfers' root case)
+        kb.cut_restrict(np.int64(code), x, rhs, *where, bk64, pressure, scale, self._ROOT_PARENT, self._ROOT_CARRIED,
+                        boxes, crhs, cx)
         correction = HOMOGENEOUS[code]
         self._halving(correction, cx, crhs, where, half, coefficient, dt)
-        kb.block_prolong(np.int64(correction), cx, x, *where[:5], self._root_plan(where, half), bk64)
+        kb.cut_prolong(np.int64(correction), cx, x, count, boxes, self._ROOT_PARENT, self._ROOT_CARRIED,
+                       *where[:5], self._root_plan(where, half), np.int64(half), bk64)
         kb.block_sweeps(np.int64(code), x, rhs, *where, bk64, pressure, scale, np.int64(self.POST))
 
     # -- stages ---------------------------------------------------------------------------

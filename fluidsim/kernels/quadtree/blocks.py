@@ -450,41 +450,6 @@ def _prolong_group(coarse, k, R, C, x, i, r0, c0, w9, w3, w1):
 
 
 @jit
-def block_restrict(code, x, rhs, count, boxes, leaf_at, links, m, plan, bk, pressure, scale, coarse_rhs, coarse_x):
-    """The residual of each 2 x 2 cells to the next coarser block level (bk / 2 cells a side):
-    summed for the pressure (its equation is h^2-scaled, so the coarse one weighs 4 fine cells'
-    worth), averaged for a diffusion; the coarse unknown set to zero. The four cells' neighbour
-    sums are the group's own sum twice plus its eight outer neighbours."""
-    ftype = x.dtype.type
-    fill_flux_ghosts(code, x, count, links, plan, bk)
-    half = bk // 2
-    weight = ftype(1.0 if pressure else 0.25)
-    for i in range(count):
-        a, diagonal = _coefficients(pressure, scale, boxes[i, I1] - boxes[i, I0], ftype)
-        inner = diagonal - ftype(2.0) * a
-        for R in range(1, half + 1):
-            for C in range(1, half + 1):
-                coarse_rhs[i, R, C] = weight * _group_residual(x, rhs, i, 2 * R - 1, 2 * C - 1, inner, a)
-                coarse_x[i, R, C] = 0.0
-
-
-@jit
-def block_prolong(code, coarse, x, count, boxes, leaf_at, links, m, plan, bk):
-    """x += the coarse correction (bk / 2 cells a block side), bilinear: each fine cell takes 9/16
-    of its coarse cell, 3/16 of the coarse cells across its two near sides and 1/16 of the
-    diagonal one (the coarse ghosts and corners refilled first, ``code`` homogeneous, through
-    ``plan``, the ghost plan at bk / 2)."""
-    half = bk // 2
-    fill_ghosts(code, coarse, count, boxes, leaf_at, links, m, plan, half)
-    ftype = x.dtype.type
-    w9, w3, w1 = ftype(9.0 / 16.0), ftype(3.0 / 16.0), ftype(1.0 / 16.0)
-    for i in range(count):
-        for R in range(1, half + 1):
-            for C in range(1, half + 1):
-                _prolong_group(coarse, i, R, C, x, i, 2 * R - 1, 2 * C - 1, w9, w3, w1)
-
-
-@jit
 def block_divergence(bx, by, u, v, rhs, p, count, boxes, leaf_at, links, m, plan, b, inverse_n):
     """Stam's rhs = -h/2 (u_E - u_W + v_N - v_S), p = 0, in every block (h = width / n: the
     leaf's cell size), from the velocity's refilled ghosts."""
@@ -702,9 +667,12 @@ def block_cut(nodes, depth, fine_nodes, fine_count, cut_nodes, boxes, leaf_at, p
 @jit
 def cut_restrict(code, x, rhs, count, boxes, leaf_at, links, m, plan, b, pressure, scale, parent, carried, coarse_boxes,
                  coarse_rhs, coarse_x):
-    """The residual to the next cut (block_cut): a carried entry keeps its cells' residuals; a
-    child's 2 x 2 groups fill its quadrant of the parent's block, summed for the pressure
-    (h^2-scaled), averaged for a diffusion (block_restrict's groups). The coarse unknown is zero."""
+    """The residual to the next coarser level: a carried entry (a leaf on both levels, block_cut)
+    keeps its cells' residuals; any other's 2 x 2 groups fill its quadrant of the parent's block,
+    summed for the pressure (h^2-scaled), averaged for a diffusion. The four cells' neighbour sums
+    are the group's own sum twice plus its eight outer neighbours. The coarse unknown is zero.
+    The root's halving is the case of one entry, its own parent with the same box: its groups
+    fill the whole of its block at b / 2 cells a side."""
     ftype = x.dtype.type
     fill_flux_ghosts(code, x, count, links, plan, b)
     half = b // 2
@@ -729,11 +697,14 @@ def cut_restrict(code, x, rhs, count, boxes, leaf_at, links, m, plan, b, pressur
 
 @jit
 def cut_prolong(code, coarse_x, x, count, boxes, parent, carried, coarse_count, coarse_boxes, coarse_leaf_at,
-                coarse_links, m, coarse_plan, b):
-    """x += the next cut's correction: a carried entry adds its own cells'; a child takes its
-    quadrant of the parent's block bilinearly (block_prolong's weights; the coarse ghosts and
-    corners refilled first, ``code`` homogeneous)."""
-    fill_ghosts(code, coarse_x, coarse_count, coarse_boxes, coarse_leaf_at, coarse_links, m, coarse_plan, b)
+                coarse_links, m, coarse_plan, coarse_b, b):
+    """x (b cells a block side) += the next coarser level's correction (coarse_b cells a side): a
+    carried entry adds its own cells'; a child takes its quadrant of the parent's block
+    bilinearly, each fine cell 9/16 of its coarse cell, 3/16 of the coarse cells across its two
+    near sides and 1/16 of the diagonal one (the coarse ghosts and corners refilled first,
+    ``code`` homogeneous, through the coarse level's plan). The root's halving is the case of
+    one entry, its own parent, coarse_b = b / 2."""
+    fill_ghosts(code, coarse_x, coarse_count, coarse_boxes, coarse_leaf_at, coarse_links, m, coarse_plan, coarse_b)
     ftype = x.dtype.type
     w9, w3, w1 = ftype(9.0 / 16.0), ftype(3.0 / 16.0), ftype(1.0 / 16.0)
     half = b // 2
