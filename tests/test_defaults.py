@@ -147,6 +147,27 @@ def _plume(sets: list[str], frames: int = 40):
     return solver
 
 
+def test_the_plume_in_blocks_at_their_defaults_keeps_the_fluid():
+    """Where the side takes blocks (128^2: blocks of 16, velocity_tolerance auto: 0.1) the same
+    suggestion runs block leaves: 0.45% off the uniform run at its defaults after 40 frames
+    (1.21% at the config's own 256^2 and 100 frames, docs/measurements/quadtree.md), the mass
+    kept, the tree coarser than the grid."""
+    def plume(sets):
+        solver = build_solver(load_config(ROOT / "configs" / "plume.yaml", ["n=16384", "flush_subnormals=false",
+                                                                            *sets]), threads=1)
+        for _ in range(40):
+            solver.step(0.05)
+        return solver
+
+    uniform, tree = plume([]), plume(["algorithm=quadtree"])
+    assert type(tree).__name__ == "BlockTreeSolver" and tree.params.velocity_tolerance == 0.1
+    assert tree.parcels() < 128 * 128
+    reference = uniform.export()["density"]
+    error = np.linalg.norm(tree.export()["density"] - reference) / np.linalg.norm(reference)
+    assert 0.0045 / 1.2 <= error <= 0.0045 * 1.2
+    assert tree.diagnostics()["mass"] / uniform.diagnostics()["mass"] == pytest.approx(1.0, abs=0.02)
+
+
 def test_the_plume_on_the_quadtree_with_its_defaults_keeps_the_fluid():
     """The plume config's own suggestion, --set algorithm=quadtree, with nothing else set, against
     the uniform run at its own defaults (converged solves, MacCormack). With the essay's spread
