@@ -11,7 +11,7 @@ from fluidsim.strict import ConfigError
 
 BLOCK_KERNELS = [kb.block_links, kb.ghost_plan, kb._planned_flux, kb._planned_value, kb._fill_edges, kb._fill_corners,
                  kb.block_sweeps, kb.block_residual, kb.block_divergence,
-                 kb.block_gradient, kb.block_frames, kb._advect_cells, kb.block_advect, kb.block_maccormack,
+                 kb.block_gradient, kb.block_frames, kb._advect_cells, kb.maccormack_correct,
                  kb.block_resample, kb.block_summary, kb.load_blocks, kb.block_cut, kb.cut_restrict, kb.cut_prolong,
                  kb.deepest]
 """Every kernel of block leaves (tests/test_eulerian.py's cache test loads each from the cache)."""

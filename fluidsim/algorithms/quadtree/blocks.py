@@ -340,13 +340,30 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self._solve(self.bx, self.u0, self.u, self.params.viscosity, dt)
         self._solve(self.by, self.v0, self.v, self.params.viscosity, dt)
 
+    def _edges(self, code, x) -> None:
+        """x's ghost edges (what the five-point stencils read): same-size copies, walls, the plan's."""
+        count, _, _, links, _, plan = self._where
+        kb._fill_edges(code, x, count, links, np.int64(self.block))
+        kb._planned_value(x, plan)
+
+    def _ghosts(self, code, x) -> None:
+        """x's whole ghost ring, corners included (what bilinear sampling reads)."""
+        self._edges(code, x)
+        count, boxes, _, _, m64, _ = self._where
+        kb._fill_corners(code, x, count, boxes, m64, np.int64(self.block))
+
+    def _divergence(self, u, v, div, p) -> None:
+        self._edges(self.bx, u)
+        self._edges(self.by, v)
+        kb.block_divergence(u, v, div, p, self._where[0], self._where[1], np.int64(self.block), 1.0 / self.side)
+
     def _project(self, u, v, p, div, which: int) -> None:
-        where, b = self._where, np.int64(self.block)
-        kb.block_divergence(self.bx, self.by, u, v, div, p, *where, b, 1.0 / self.side)
+        self._divergence(u, v, div, p)
         if self._warm:
             p = getattr(self, self._warm[which])
         self._solve(self.bd, p, div)
-        kb.block_gradient(self.bd, u, v, p, *where, b, np.int64(self.side))
+        self._edges(self.bd, p)
+        kb.block_gradient(u, v, p, self._where[0], self._where[1], np.int64(self.block), np.int64(self.side))
 
     def project(self, dt: float) -> None:
         if "diffuse_velocity" not in self.names:
@@ -358,12 +375,20 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         self._project(self.u, self.v, self.u0, self.v0, 1)
 
     def _advect(self, code, x, x0, u, v, dt: float) -> None:
+        """x = x0 carried along (u, v): Stam's back-trace, or MacCormack's forward and backward
+        traces and its limited correction (kernels called one by one: a kernel calling the
+        others compiles their code again)."""
         dt0 = self.ftype(dt * self.side)
-        where = self._where + (np.int64(self.block), np.int64(self.side), self._frame)
-        if self.params.advection == "maccormack":
-            kb.block_maccormack(code, x, x0, self.back, self.low, self.high, u, v, dt0, *where)
-        else:
-            kb.block_advect(code, x, x0, u, v, dt0, *where)
+        count, b, n, periodic = self._where[0], np.int64(self.block), np.int64(self.side), bool(code == PERIODIC)
+        leaf_at = self._where[2]
+        self._ghosts(code, x0)
+        if self.params.advection != "maccormack":
+            kb._advect_cells(x, x0, u, v, dt0, count, self._frame, leaf_at, b, n, periodic, False, x, x)
+            return
+        kb._advect_cells(x, x0, u, v, dt0, count, self._frame, leaf_at, b, n, periodic, True, self.low, self.high)
+        self._ghosts(code, x)
+        kb._advect_cells(self.back, x, u, v, -dt0, count, self._frame, leaf_at, b, n, periodic, False, x, x)
+        kb.maccormack_correct(x, x0, self.back, self.low, self.high, count, b)
 
     def advect_velocity(self, dt: float) -> None:
         self._advect(self.bx, self.u, self.u0, self.u0, self.v0, dt)
@@ -412,7 +437,7 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
         area = (h * h)[:, None, None]
         d, u, v = self._inner(self.d), self._inner(self.u), self._inner(self.v)
         div, p = self.d0, self.v0  # scratch, rewritten before a frame reads them
-        kb.block_divergence(self.bx, self.by, self.u, self.v, div, p, *self._where, np.int64(self.block), 1.0 / self.side)
+        self._divergence(self.u, self.v, div, p)
         physical = np.abs(self._inner(div)) / area
         b, box = self.block, self.tree.boxes[:count]
         low, high = core_margin(self.side), self.side - core_margin(self.side)

@@ -450,13 +450,10 @@ def _prolong_group(coarse, k, R, C, x, i, r0, c0, w9, w3, w1):
 
 
 @jit
-def block_divergence(bx, by, u, v, rhs, p, count, boxes, leaf_at, links, m, plan, b, inverse_n):
+def block_divergence(u, v, rhs, p, count, boxes, b, inverse_n):
     """Stam's rhs = -h/2 (u_E - u_W + v_N - v_S), p = 0, in every block (h = width / n: the
-    leaf's cell size), from the velocity's refilled ghosts."""
-    _fill_edges(bx, u, count, links, b)
-    _planned_value(u, plan)
-    _fill_edges(by, v, count, links, b)
-    _planned_value(v, plan)
+    leaf's cell size), from the velocity's ghosts (filled by the caller: a kernel that calls the
+    fills compiles their code again, about 0.2 s each)."""
     ftype = u.dtype.type
     for i in range(count):
         scale = ftype(-0.5 * np.float64(boxes[i, I1] - boxes[i, I0]) * inverse_n)
@@ -467,10 +464,8 @@ def block_divergence(bx, by, u, v, rhs, p, count, boxes, leaf_at, links, m, plan
 
 
 @jit
-def block_gradient(bd, u, v, p, count, boxes, leaf_at, links, m, plan, b, n):
-    """(u, v) -= grad p = (p_E - p_W, p_N - p_S) / 2h in every block (p's ghosts refilled)."""
-    _fill_edges(bd, p, count, links, b)
-    _planned_value(p, plan)
+def block_gradient(u, v, p, count, boxes, b, n):
+    """(u, v) -= grad p = (p_E - p_W, p_N - p_S) / 2h in every block (p's ghosts filled by the caller)."""
     ftype = u.dtype.type
     for i in range(count):
         scale = ftype(0.5 * np.float64(n) / np.float64(boxes[i, I1] - boxes[i, I0]))
@@ -524,7 +519,9 @@ def block_frames(count, boxes, b, frame):
 
 @jit
 def _advect_cells(d, d0, u, v, dt0, count, frame, leaf_at, b, n, periodic, limits, low, high):
-    """advect's sweep over every cell (d0's ghosts filled); ``limits``: also the range of the four
+    """d = d0 carried along (u, v) for one step: each cell's centre traced back dt0 = dt n finest
+    cells per unit speed, d0 sampled bilinearly in the block it lands in (d0's ghost ring and
+    corners filled first; ``periodic`` wraps the trace); ``limits``: also the range of the four
     cells each sample interpolated, into ``low`` and ``high`` (MacCormack's limiter)."""
     ftype = d0.dtype.type
     bshift = log2(b)
@@ -557,24 +554,11 @@ def _advect_cells(d, d0, u, v, dt0, count, frame, leaf_at, b, n, periodic, limit
 
 
 @jit
-def block_advect(code, d, d0, u, v, dt0, count, boxes, leaf_at, links, m, plan, b, n, frame):
-    """d = d0 carried along (u, v) for one step: each cell's centre traced back dt0 = dt n finest
-    cells per unit speed, d0 sampled bilinearly in the block it lands in (its ghost ring and
-    corners refilled first). ``code`` is d0's boundary code (PERIODIC wraps the trace)."""
-    fill_ghosts(code, d0, count, boxes, leaf_at, links, m, plan, b)
-    _advect_cells(d, d0, u, v, dt0, count, frame, leaf_at, b, n, code == PERIODIC, False, d, d)
-
-
-@jit
-def block_maccormack(code, d, d0, back, low, high, u, v, dt0, count, boxes, leaf_at, links, m, plan, b, n, frame):
-    """Selle et al.'s (2008) limited MacCormack step, as the uniform grid's advect_maccormack:
-    d = A(d0), keeping the range [low, high] of the four cells of d0 each sample interpolated;
-    back = A(d) along (-u, -v); d + (d0 - back) / 2 clamped to that range."""
-    periodic = code == PERIODIC
-    fill_ghosts(code, d0, count, boxes, leaf_at, links, m, plan, b)
-    _advect_cells(d, d0, u, v, dt0, count, frame, leaf_at, b, n, periodic, True, low, high)
-    fill_ghosts(code, d, count, boxes, leaf_at, links, m, plan, b)
-    _advect_cells(back, d, u, v, -dt0, count, frame, leaf_at, b, n, periodic, False, d, d)
+def maccormack_correct(d, d0, back, low, high, count, b):
+    """Selle et al.'s (2008) limited MacCormack correction, as the uniform grid's
+    advect_maccormack: d + (d0 - back) / 2 clamped to [low, high], where d = A(d0) kept the range
+    of the four cells of d0 each sample interpolated and back = A(d) along (-u, -v) (both
+    _advect_cells, the solver's advection stage)."""
     corr = d0.dtype.type(0.5)
     for i in range(count):
         for r in range(1, b + 1):
