@@ -31,7 +31,7 @@ from ...kernels.sources import add_source, clamp_share, decay
 from ...registry import Requirements
 from ..base import Solver, core_margin
 from ..stam import CarriedScalars, FixedSubsteps, run_cycles
-from .params import QuadtreeParams, velocity_tolerance_of
+from .params import QuadtreeParams
 from .solver import QuadtreeSolver
 
 
@@ -82,7 +82,6 @@ class BlockTreeSolver(FixedSubsteps, CarriedScalars, Solver):
 
     def __init__(self, fields: dict[str, np.ndarray], params: QuadtreeParams, threads: int = 1,
                  requires: Requirements = Requirements()):
-        params = params.model_copy(update={"velocity_tolerance": velocity_tolerance_of(params, int(params.block))})
         dtype = self._plan(params, requires)
         fields = dict(fields)
         fields.setdefault("density", np.zeros_like(fields["u"]))

@@ -11,7 +11,8 @@ from .params import QuadtreeParams, block_of, velocity_tolerance_of
 def quadtree_solver(fields: dict[str, np.ndarray], params: QuadtreeParams, threads: int = 1,
                     requires: Requirements = Requirements()) -> Solver:
     """The quadtree the parameters ask for: cell leaves (``block: 1``, the essay's) or block
-    leaves (blocks.BlockTreeSolver)."""
+    leaves (blocks.BlockTreeSolver), with ``block`` and ``velocity_tolerance`` resolved where they
+    are ``auto`` (the solvers read numbers)."""
     block = block_of(params, np.asarray(fields["u"]).shape[0])
     params = params.model_copy(update={"block": block, "velocity_tolerance": velocity_tolerance_of(params, block)})
     if block > 1:

@@ -23,7 +23,7 @@ from ...registry import Requirements
 from ..base import Solver, core_margin
 from ..stam import CarriedScalars, FixedSubsteps
 from .multigrid import TreeMultigrid
-from .params import QuadtreeParams, velocity_tolerance_of
+from .params import QuadtreeParams
 
 
 class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
@@ -48,7 +48,6 @@ class QuadtreeSolver(FixedSubsteps, CarriedScalars, Solver):
 
     def __init__(self, fields: dict[str, np.ndarray], params: QuadtreeParams, threads: int = 1,
                  requires: Requirements = Requirements()):
-        params = params.model_copy(update={"velocity_tolerance": velocity_tolerance_of(params, 1)})  # auto: cells'
         dtype = self._plan(params, requires)
         fields = dict(fields)
         density = fields.setdefault("density", np.zeros_like(fields["u"]))
