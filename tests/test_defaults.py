@@ -24,7 +24,8 @@ ESSAY = {
     "quadtree": {"iterations": 10, "diffusion": 1e-4, "viscosity": 1e-4, "dtype": "float32", "adapt": True,
                  "coarsen_threshold": 0.4, "refine_threshold": 40.0, "criterion": "spread", "lookup": "tree",
                  "balance": False, "start": "full", "adapt_every": 1, "max_level": None,
-                 "linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear", "block": 1},
+                 "linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear", "block": 1,
+                 "velocity_tolerance": 1e-3},
     "sph-brute": {"formulation": "mueller", "shifting": 0.0, "substeps": 1, "dtype": "float64"},
     "sph-grid": {"formulation": "mueller", "shifting": 0.0, "substeps": 1, "dtype": "float64"},
 }
@@ -140,8 +141,9 @@ def test_the_defaults_are_the_measured_ones():
     assert (channel["linear_solver"], channel["ordering"], channel["advection"]) == ("gauss-seidel", "lexicographic", "linear")
 
 
-def _plume(sets: list[str], frames: int = 40):
-    solver = build_solver(load_config(ROOT / "configs" / "plume.yaml", ["n=9216", "flush_subnormals=false", *sets]), threads=1)
+def _plume(sets: list[str], frames: int = 40, n: int = 9216):
+    solver = build_solver(load_config(ROOT / "configs" / "plume.yaml", [f"n={n}", "flush_subnormals=false", *sets]),
+                          threads=1)
     for _ in range(frames):
         solver.step(0.05)
     return solver
@@ -152,14 +154,7 @@ def test_the_plume_in_blocks_at_their_defaults_keeps_the_fluid():
     suggestion runs block leaves: 0.45% off the uniform run at its defaults after 40 frames
     (1.21% at the config's own 256^2 and 100 frames, docs/measurements/quadtree.md), the mass
     kept, the tree coarser than the grid."""
-    def plume(sets):
-        solver = build_solver(load_config(ROOT / "configs" / "plume.yaml", ["n=16384", "flush_subnormals=false",
-                                                                            *sets]), threads=1)
-        for _ in range(40):
-            solver.step(0.05)
-        return solver
-
-    uniform, tree = plume([]), plume(["algorithm=quadtree"])
+    uniform, tree = _plume([], n=16384), _plume(["algorithm=quadtree"], n=16384)
     assert type(tree).__name__ == "BlockTreeSolver" and tree.params.velocity_tolerance == 0.1
     assert tree.parcels() < 128 * 128
     reference = uniform.export()["density"]
