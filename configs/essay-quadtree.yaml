@@ -32,6 +32,7 @@ solver:
   warm_start: false
   advection: linear            # Stam's back-trace
   block: 1                     # leaves of one cell
+  velocity_tolerance: 0.001    # unread by the spread criterion; pinned to the value these runs always had
 scene_params:
   density: [0.0, 100.0]
   velocity: [-1.0, 1.0]

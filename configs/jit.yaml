@@ -24,7 +24,8 @@ sweep:
       solver: {iterations: 10, diffusion: 0.0001, viscosity: 0.0001, dtype: float32, adapt: true,
                coarsen_threshold: 0.4, refine_threshold: 40.0,
                criterion: spread, lookup: tree, balance: false, start: full, adapt_every: 1,
-               linear_solver: gauss-seidel, warm_start: false, advection: linear, block: 1}
+               linear_solver: gauss-seidel, warm_start: false, advection: linear, block: 1,
+               velocity_tolerance: 0.001}
       scene_params: {density: [0.0, 100.0], velocity: [-1.0, 1.0]}
     - algorithm: sph-brute
       dt: 0.0001
