@@ -119,6 +119,13 @@ def get(name: str) -> AlgorithmSpec:
         raise UnknownAlgorithm(f"unknown algorithm {name!r}; registered: {', '.join(_ALGORITHMS)}") from None
 
 
+def warm_size(algorithm: str, params) -> int:
+    """n of the tiny scene a warm-up (or a cache priming) runs for ``algorithm`` with these
+    solver params: its spec's ``warm_n``, else 16 (a 4 x 4 grid)."""
+    warm_n = get(algorithm).warm_n
+    return 16 if warm_n is None else warm_n(params)
+
+
 def default_origin(algorithm: str, key: str) -> str:
     """Why ``algorithm``'s ``key`` defaults to what it does: 'measured: ...' (its spec's
     ``measured``), or its spec's ``default_origin`` (the essay's, for the essay's four)."""

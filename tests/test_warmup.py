@@ -47,3 +47,20 @@ def test_warmup_refuses_bad_input_in_one_line(tmp_path):
     path.write_text(yaml.safe_dump({**CONFIG, "n": -4}))
     result = invoke("warmup", path, "--no-progress")
     assert result.exit_code == 2 and result.output.count("fluidsim: error:") == 1 and "n" in result.output
+
+
+def test_the_priming_run_is_valid_for_every_algorithm_at_its_defaults():
+    """prime_cache's tiny run must pass the rules the resolved config set: block leaves (the
+    quadtree's default, block: auto -> 16 at 128^2) need 4 x 4 blocks, not the 4 x 4 cells
+    that once made `fluidsim warmup` and every jit: cached quadtree trial fail."""
+    from fluidsim.registry import ALGORITHMS, GRID_ALGORITHMS
+    from fluidsim.runner.run import prime_config
+
+    for name in ALGORITHMS:
+        config = validate({**CONFIG, "algorithm": name, "n": 16384 if name in GRID_ALGORITHMS else 1024,
+                           "dt": 0.001})
+        tiny = prime_config(config)
+        again = validate(tiny.model_dump(mode="json"))  # what the priming worker does
+        assert again.n == tiny.n and again.frames == 1 and again.jit == "warm"
+        if name == "quadtree":
+            assert config.solver_params().block == 16 and again.n == (4 * 16) ** 2

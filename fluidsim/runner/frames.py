@@ -18,7 +18,7 @@ from ..diskfull import is_full
 from ..kernels.fpmode import subnormal_share
 from ..memory import peak_rss_bytes
 from ..plugins import resolve
-from ..registry import SCENES, get
+from ..registry import SCENES, get, warm_size
 from .trial import TrialResult
 
 
@@ -44,8 +44,7 @@ def warm_up(config: RunConfig, threads: int) -> None:
     Kernel signatures depend on dtypes only, never on n, so 16 parcels compile them all (an
     algorithm's spec may ask for more, ``warm_n``: block leaves need 4 x 4 blocks).
     """
-    warm_n = get(config.algorithm).warm_n
-    solver = build_solver(config, threads, n=16 if warm_n is None else warm_n(config.solver_params()))
+    solver = build_solver(config, threads, n=warm_size(config.algorithm, config.solver_params()))
     solver.exercise()
     solver.step(config.dt)
     solver.diagnostics()

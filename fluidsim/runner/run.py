@@ -158,10 +158,19 @@ def read_result(out_path: Path, stderr: str, returncode: int | None, expired: bo
 
 
 def prime_cache(config: RunConfig, threads: int, cache_dir: Path, scratch: str | Path | None = None) -> TrialOutcome:
-    """Fill the persistent cache with every kernel of ``config``: a one-frame run at 4x4 whose
-    ``warm`` pre-compilation also reaches the code paths a tiny frame does not (adaptation)."""
-    tiny = config.model_copy(update={"n": 16, "frames": 1, "trials": 1, "jit": "warm"})
+    """Fill the persistent cache with every kernel of ``config``: a one-frame run on the warm-up's
+    tiny scene (registry.warm_size: 4 x 4, or 4 x 4 blocks of block leaves) whose ``warm``
+    pre-compilation also reaches the code paths a tiny frame does not (adaptation)."""
+    tiny = prime_config(config)
     return execute_trial(tiny, 0, threads, cache_dir, jit="warm", scratch=scratch)
+
+
+def prime_config(config: RunConfig) -> RunConfig:
+    """The one-frame ``warm`` run on the warm-up's tiny scene that primes ``config``'s kernels."""
+    from ..registry import warm_size
+
+    n = warm_size(config.algorithm, config.solver_params())
+    return config.model_copy(update={"n": n, "frames": 1, "trials": 1, "jit": "warm"})
 
 
 _PRIMED: set[tuple[str, str]] = set()
@@ -197,7 +206,7 @@ def kernel_sets(points) -> list[RunConfig]:
 def warm_cache(points, progress: bool = False, console=None) -> list[dict]:
     """``fluidsim warmup``: compile every kernel set of ``points`` into the persistent cache that
     ``jit: cached`` trials load (persistent_cache_dir()), each in a fresh process (a one-frame
-    warm run at 4x4: prime_cache); a kernel set already there loads instead of compiling. Returns
+    warm run on the warm-up's tiny scene: prime_cache); a kernel set already there loads instead of compiling. Returns
     a row per kernel set: its first config's name and algorithm, seconds, status."""
     import time
 
