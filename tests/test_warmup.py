@@ -64,3 +64,16 @@ def test_the_priming_run_is_valid_for_every_algorithm_at_its_defaults():
         assert again.n == tiny.n and again.frames == 1 and again.jit == "warm"
         if name == "quadtree":
             assert config.solver_params().block == 16 and again.n == (4 * 16) ** 2
+
+
+def test_a_failed_priming_is_said_on_stderr(monkeypatch, capsys, tmp_path):
+    from fluidsim.runner import run
+
+    class Failed:
+        result = {"status": "error: trial process exited with code 1 (a reason)"}
+
+    monkeypatch.setattr(run, "prime_cache", lambda *args, **kwargs: Failed())
+    status = run._prime(validate(CONFIG), 1, tmp_path)
+    err = capsys.readouterr().err
+    assert status.startswith("error") and err.count("\n") == 1
+    assert "fluidsim: warning: priming the kernel cache for w (eulerian) failed: error" in err and "a reason" in err

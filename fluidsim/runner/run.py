@@ -187,10 +187,15 @@ def _kernel_key(config: RunConfig) -> str:
 
 def _prime(config: RunConfig, threads: int, cache_dir: Path, scratch: str | Path | None = None) -> str:
     """Prime ``cache_dir`` with ``config``'s kernels (prime_cache) and, where that went ok, mark
-    its kernel set primed for this process; returns the priming's status."""
+    its kernel set primed for this process; returns the priming's status. A failed priming is
+    said on stderr (and as meta.json's numba_cache), since its cached trials then compile as
+    they go, in their frames."""
     status = prime_cache(config, threads, cache_dir, scratch).result.get("status", "error: no status")
     if status == "ok":
         _PRIMED.add((str(cache_dir), _kernel_key(config)))
+    else:
+        print(f"fluidsim: warning: priming the kernel cache for {config.name} ({config.algorithm}) failed: {status}; "
+              "its jit: cached trials compile in their frames", file=sys.stderr)
     return status
 
 
