@@ -158,26 +158,32 @@ def _sweep_rows5_skewed(x, x0, a, c_recip, j, n):
     _sweep_span(x, x0, a, c_recip, j1, 1, 3 * SKEW)
     _sweep_span(x, x0, a, c_recip, j2, 1, 2 * SKEW)
     _sweep_span(x, x0, a, c_recip, j3, 1, SKEW)
+    # unsigned indices: numba wraps a signed index that might be negative, and LLVM did not prove
+    # i - k SKEW >= 0 here, so every load and store of the step paid a compare and a select
+    u = np.uint64
+    one = u(1)
+    r0, r1, r2, r3, r4 = u(j), u(j1), u(j2), u(j3), u(j4)
     left0 = x[j, 4 * SKEW]
     left1 = x[j1, 3 * SKEW]
     left2 = x[j2, 2 * SKEW]
     left3 = x[j3, SKEW]
     left4 = x[j4, 0]
     for i in range(4 * SKEW + 1, n + 1):
-        left0 = ftype((x0[j, i] + a * (x[j, i + 1] + x[j - 1, i] + x[j + 1, i] + left0)) * c_recip)
-        x[j, i] = left0
-        i1 = i - SKEW
-        left1 = ftype((x0[j1, i1] + a * (x[j1, i1 + 1] + x[j1 - 1, i1] + x[j1 + 1, i1] + left1)) * c_recip)
-        x[j1, i1] = left1
-        i2 = i - 2 * SKEW
-        left2 = ftype((x0[j2, i2] + a * (x[j2, i2 + 1] + x[j2 - 1, i2] + x[j2 + 1, i2] + left2)) * c_recip)
-        x[j2, i2] = left2
-        i3 = i - 3 * SKEW
-        left3 = ftype((x0[j3, i3] + a * (x[j3, i3 + 1] + x[j3 - 1, i3] + x[j3 + 1, i3] + left3)) * c_recip)
-        x[j3, i3] = left3
-        i4 = i - 4 * SKEW
-        left4 = ftype((x0[j4, i4] + a * (x[j4, i4 + 1] + x[j4 - 1, i4] + x[j4 + 1, i4] + left4)) * c_recip)
-        x[j4, i4] = left4
+        c0 = u(i)
+        left0 = ftype((x0[r0, c0] + a * (x[r0, c0 + one] + x[r0 - one, c0] + x[r0 + one, c0] + left0)) * c_recip)
+        x[r0, c0] = left0
+        c1 = c0 - u(SKEW)
+        left1 = ftype((x0[r1, c1] + a * (x[r1, c1 + one] + x[r1 - one, c1] + x[r1 + one, c1] + left1)) * c_recip)
+        x[r1, c1] = left1
+        c2 = c0 - u(2 * SKEW)
+        left2 = ftype((x0[r2, c2] + a * (x[r2, c2 + one] + x[r2 - one, c2] + x[r2 + one, c2] + left2)) * c_recip)
+        x[r2, c2] = left2
+        c3 = c0 - u(3 * SKEW)
+        left3 = ftype((x0[r3, c3] + a * (x[r3, c3 + one] + x[r3 - one, c3] + x[r3 + one, c3] + left3)) * c_recip)
+        x[r3, c3] = left3
+        c4 = c0 - u(4 * SKEW)
+        left4 = ftype((x0[r4, c4] + a * (x[r4, c4 + one] + x[r4 - one, c4] + x[r4 + one, c4] + left4)) * c_recip)
+        x[r4, c4] = left4
     _sweep_span(x, x0, a, c_recip, j1, n - SKEW + 1, n)
     _sweep_span(x, x0, a, c_recip, j2, n - 2 * SKEW + 1, n)
     _sweep_span(x, x0, a, c_recip, j3, n - 3 * SKEW + 1, n)
