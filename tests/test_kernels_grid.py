@@ -72,6 +72,33 @@ def test_set_bnd_reflects_normal_components_and_copies_scalars(rng):
         assert y[-1, -1] == 0.5 * (y[-1, -2] + y[-2, -1])
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_set_bnd_writes_every_code_s_walls_as_the_wavefronts_row_by_row_ghosts_do(rng, dtype):
+    """set_bnd's branch-free walls (s * cell + c, design notes 111) against wall_ghosts row by row
+    and set_corners, the ghosts the wavefront sweeps write: the same bytes for every wall code,
+    signed zeros included (a ghost that is -0.0 by negation must stay -0.0)."""
+    from numba import njit
+
+    from fluidsim.kernels.boundaries import set_corners, wall_ghosts
+
+    @njit
+    def rows(b, x):
+        n = x.shape[0] - 2
+        for k in range(1, n + 1):
+            wall_ghosts(b, x, k, n)
+        set_corners(x, n)
+
+    for side in (0, 1, 2, 5, 17):
+        for b in range(PERIODIC):
+            x = rng.standard_normal((side + 2, side + 2)).astype(dtype)
+            x[rng.random(x.shape) < 0.3] = 0.0
+            x[rng.random(x.shape) < 0.3] = -0.0
+            expected, got = x.copy(), x.copy()
+            rows(np.int64(b), expected)
+            set_bnd(np.int64(b), got)
+            assert got.tobytes() == expected.tobytes(), (side, b)
+
+
 def _gradient_field(side):
     """u = grad(phi) for phi = cos(pi x) cos(pi y): a smooth, purely divergent field."""
     x = grid_coordinates(side)

@@ -79,8 +79,24 @@ def set_bnd(b, x):
         x[n + 1, 0] = x[1, n]
         x[n + 1, n + 1] = x[1, 1]
         return
+    # the walls as wall_ghosts writes them, in one loop without branches: each ghost is
+    # s * its fluid cell + c, s = +-1 and c = -0.0 (x + -0.0 is x, signed zeros included), or
+    # c = 2 or 0 where the ghost is c - the fluid cell (an inflow's, a lid's): the same bits, a
+    # NaN's sign aside. Branches on b in the loop had LLVM copy it per code and unroll each copy,
+    # 1,350 instructions linked into every caller (each compiled it, and each cache load parsed
+    # it, again); now 680 (design notes 111)
+    ftype = x.dtype.type
+    one, minus_zero = ftype(1.0), ftype(-0.0)
+    left = -one if b == X_COMPONENT or b == LID_X or b == NO_SLIP_Y or b >= CHANNEL_X and b != CHANNEL_P else one
+    right = -one if b == X_COMPONENT or b == LID_X or b == NO_SLIP_Y or b == CHANNEL_P else one
+    bottom = -one if b == Y_COMPONENT or b == LID_X or b == NO_SLIP_Y or b == CHANNEL_Y else one
+    inflow = ftype(2.0) if b == CHANNEL_X else ftype(0.0) if b == CHANNEL_X0 else minus_zero
+    lid = ftype(2.0) if b == LID_X else ftype(0.0) if b == NO_SLIP_Y else minus_zero
     for k in range(1, n + 1):
-        wall_ghosts(b, x, k, n)
+        x[k, 0] = left * x[k, 1] + inflow
+        x[k, n + 1] = right * x[k, n] + minus_zero
+        x[0, k] = bottom * x[1, k] + minus_zero
+        x[n + 1, k] = bottom * x[n, k] + lid
     set_corners(x, n)
 
 
@@ -97,7 +113,8 @@ def set_corners(x, n):
 def wall_ghosts(b, x, k, n):
     """set_bnd's walls (every code but PERIODIC) for row k: its left and right ghosts from its
     fluid cells, and for k = 1 (k = n) the bottom (top) ghost row from row k. The wavefront
-    sweeps call it as each row's sweep ends; set_bnd calls it for every row, then set_corners.
+    sweeps call it as each row's sweep ends, then set_corners; set_bnd writes the same values
+    in one loop of its own.
     Inlined in numba's IR (as set_corners, and the back-trace's helpers in advection.py): a
     helper numba compiles as a kernel of its own costs a cold start its own pipeline (0.1-0.5 s
     each), where LLVM inlined it anyway. set_bnd itself, with its loop, stays a kernel: inlined
