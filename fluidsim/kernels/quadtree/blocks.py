@@ -134,41 +134,70 @@ def cell_value(x, X, Y, size, boxes, leaf_at, links, bshift):
     return total / x.dtype.type(parts * parts)
 
 
+@jit_inline
+def wall_rule(code, side, one, minus_zero, two):
+    """wall_value as (s, c), the ghost s * value + c: s = +-1, and c = -0.0 (x + -0.0 is x, signed
+    zeros included) or the lid's 2. The same bits as wall_value, a NaN's sign aside."""
+    normal_x = side == EAST or side == WEST
+    if code == LID_X or code == NO_SLIP_Y:
+        return -one, two if code == LID_X and side == NORTH else minus_zero
+    if (code == X_COMPONENT and normal_x) or (code == Y_COMPONENT and not normal_x):
+        return -one, minus_zero
+    return one, minus_zero
+
+
+@jit_inline
+def _edge_cells(side, row, bk):
+    """Flat offsets, in a padded block of pitch ``row`` = bk + 2, of the first ghost along
+    ``side``, of the first edge cell beside it, and the step along the side to the next."""
+    if side == EAST:
+        return row + np.uint64(bk) + ONE, row + np.uint64(bk), row
+    if side == WEST:
+        return row, row + ONE, row
+    if side == NORTH:
+        return (np.uint64(bk) + ONE) * row + ONE, np.uint64(bk) * row + ONE, ONE
+    return ONE, row + ONE, ONE
+
+
 @jit
 def _fill_edges(code, x, count, links, bk):
     """The ghost edges of every leaf across its same-size sides (a copy of the neighbour's edge
-    row, through ``links``) and its walls (Stam's set_bnd rules); the other sides' ghosts are
-    the ghost plan's (ghost_plan)."""
-    two = x.dtype.type(2.0)
+    row, through ``links``) and its walls (Stam's set_bnd rules, wall_value); the other sides'
+    ghosts are the ghost plan's (ghost_plan). Each edge is one loop without branches, ghost =
+    s * source + c (wall_rule; a copy is 1 * source + -0.0), on the blocks' flat view: the
+    branches on side and code inside the loops had LLVM copy them per case, 1,750 instructions
+    linked into every solve kernel (design notes 111)."""
+    ftype = x.dtype.type
+    one, minus_zero, two = ftype(1.0), ftype(-0.0), ftype(2.0)
+    flat = x.reshape(-1)
+    row = np.uint64(bk + 2)
+    block = row * row
+    # per side, looked up in the loop rather than branched on: a wall's s and c, the first
+    # ghost, the first edge cell beside it, the opposite side's, the step along the side
+    wall = np.empty((2, 4), ftype)
+    at = np.empty((4, 4), np.uint64)
+    for side in range(4):
+        wall[0, side], wall[1, side] = wall_rule(code, side, one, minus_zero, two)
+        at[0, side], at[1, side], at[3, side] = _edge_cells(side, row, bk)
+        _, at[2, side], _ = _edge_cells(3 - side, row, bk)
+    sides = links.shape[1] - 1  # 4, unknown to LLVM: one loop body for every side
     for i in range(count):
-        for side in range(4):
+        own = np.uint64(i) * block
+        for side in range(sides):
             k = links[i, side]
-            if k < GENERAL:
-                if side == EAST:
-                    for r in range(1, bk + 1):
-                        x[i, r, bk + 1] = x[k, r, 1]
-                elif side == WEST:
-                    for r in range(1, bk + 1):
-                        x[i, r, 0] = x[k, r, bk]
-                elif side == NORTH:
-                    for c in range(1, bk + 1):
-                        x[i, bk + 1, c] = x[k, 1, c]
-                else:
-                    for c in range(1, bk + 1):
-                        x[i, 0, c] = x[k, bk, c]
-            elif k == WALL:
-                if side == EAST:
-                    for r in range(1, bk + 1):
-                        x[i, r, bk + 1] = wall_value(code, side, x[i, r, bk], two)
-                elif side == WEST:
-                    for r in range(1, bk + 1):
-                        x[i, r, 0] = wall_value(code, side, x[i, r, 1], two)
-                elif side == NORTH:
-                    for c in range(1, bk + 1):
-                        x[i, bk + 1, c] = wall_value(code, side, x[i, bk, c], two)
-                else:
-                    for c in range(1, bk + 1):
-                        x[i, 0, c] = wall_value(code, side, x[i, 1, c], two)
+            if k < GENERAL:  # the neighbour's edge cells on the opposite side, copied
+                source = np.uint64(k) * block + at[2, side]
+                s, c = one, minus_zero
+            elif k == WALL:  # this leaf's own edge cells, through the wall's rule
+                source = own + at[1, side]
+                s, c = wall[0, side], wall[1, side]
+            else:
+                continue
+            ghost = own + at[0, side]
+            step = at[3, side]
+            for t in range(bk):
+                offset = np.uint64(t) * step
+                flat[ghost + offset] = s * flat[source + offset] + c
 
 
 @jit_inline
