@@ -263,3 +263,41 @@ def test_an_adaptations_relisted_leaves_are_a_walk_of_the_changed_tree(n, operat
     walked = np.zeros(n * n, qt.INDEX)
     assert qt.collect_leaves(nodes, walked) == listed
     assert np.array_equal(walked[:listed], leaves[:listed])
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_set_border_writes_stams_rules_on_every_slot_signed_zeros_included(dtype):
+    """set_border's branch-free slots (s * leaf + c, design notes 113) against Stam's rules
+    written out in numpy: a copy, a reflection of the normal component, a lid box's two
+    reflections and the lid's 2 - u at the north wall, corners averaged; byte for byte, so a
+    negated zero stays -0.0. border_leaf longer than 4 n (a coarse multigrid level reuses the
+    finest level's) is read only over its first 4 n."""
+    from fluidsim.kernels.boundaries import LID_X, NO_SLIP_Y, SCALAR, X_COMPONENT, Y_COMPONENT
+
+    rng = np.random.default_rng(3)
+    for n, spare in ((1, 0), (4, 0), (8, 4), (16, 0)):
+        base = n * n
+        for b in (SCALAR, X_COMPONENT, Y_COMPONENT, LID_X, NO_SLIP_Y):
+            x = rng.standard_normal(base + 4 * n + 4).astype(dtype)
+            x[rng.random(x.shape) < 0.3] = 0.0
+            x[rng.random(x.shape) < 0.3] = -0.0
+            border_leaf = rng.integers(0, base, 4 * (n + spare)).astype(qt.INDEX)
+            expected = x.copy()
+            for direction in range(4):
+                value = x[border_leaf[direction * n:(direction + 1) * n]]
+                normal_x = direction in (qt.EAST, qt.WEST)
+                if b in (LID_X, NO_SLIP_Y):
+                    value = dtype(2.0) - value if b == LID_X and direction == qt.NORTH else -value
+                elif (b == X_COMPONENT and normal_x) or (b == Y_COMPONENT and not normal_x):
+                    value = -value
+                expected[base + direction * n:base + (direction + 1) * n] = value
+            west, south, east, north = (base + d * n for d in (qt.WEST, qt.SOUTH, qt.EAST, qt.NORTH))
+            corner = base + 4 * n
+            half = dtype(0.5)
+            expected[corner + qt.CORNER_SW] = half * (expected[west] + expected[south])
+            expected[corner + qt.CORNER_NW] = half * (expected[north] + expected[west + n - 1])
+            expected[corner + qt.CORNER_SE] = half * (expected[south + n - 1] + expected[east])
+            expected[corner + qt.CORNER_NE] = half * (expected[north + n - 1] + expected[east + n - 1])
+            got = x.copy()
+            qt.set_border(np.int64(b), got, np.int64(n), np.int64(base), border_leaf)
+            assert got.tobytes() == expected.tobytes(), (n, b)

@@ -66,17 +66,31 @@ def set_border(b, x, n, base, border_leaf):
         x[corner + CORNER_NW] = x[border_leaf[EAST * n]]  # (n - 1, 0)
         x[corner + CORNER_NE] = x[border_leaf[WEST * n]]  # (0, 0)
         return
-    lid = x.dtype.type(2.0)
-    for cell in range(n):
-        for direction in range(4):
-            slot = base + direction * n + cell
-            value = x[border_leaf[direction * n + cell]]
-            normal_x = direction == EAST or direction == WEST
-            if b == LID_X or b == NO_SLIP_Y:
-                value = lid - value if (b == LID_X and direction == NORTH) else -value
-            elif (b == X_COMPONENT and normal_x) or (b == Y_COMPONENT and not normal_x):
-                value = -value
-            x[slot] = value
+    # each slot s * its leaf + c (s = +-1; c = -0.0, which x + -0.0 leaves as it is, or the lid's
+    # 2), a side's rule looked up rather than branched on in the loop, and unsigned indices:
+    # LLVM had copied the loop per code and kept a wrap on every index (design notes 113)
+    ftype = x.dtype.type
+    one, minus_zero = ftype(1.0), ftype(-0.0)
+    rule = np.empty((2, 4), ftype)
+    for direction in range(4):
+        normal_x = direction == EAST or direction == WEST
+        rule[0, direction], rule[1, direction] = one, minus_zero
+        if b == LID_X or b == NO_SLIP_Y:
+            rule[0, direction] = -one
+            if b == LID_X and direction == NORTH:
+                rule[1, direction] = ftype(2.0)
+        elif (b == X_COMPONENT and normal_x) or (b == Y_COMPONENT and not normal_x):
+            rule[0, direction] = -one
+    side = np.uint64(n)
+    first = np.uint64(base)
+    # 4 (border_leaf holds 4 n or more: a coarse level's is the finest's), which LLVM cannot see:
+    # one loop body, not four
+    for direction in range(min(4, border_leaf.shape[0] // n)):
+        s, c = rule[0, direction], rule[1, direction]
+        edge = np.uint64(direction) * side
+        for cell in range(n):
+            k = edge + np.uint64(cell)
+            x[first + k] = s * x[border_leaf[k]] + c
     corner = base + 4 * n
     west, south = base + WEST * n, base + SOUTH * n
     east, north = base + EAST * n, base + NORTH * n
