@@ -12,7 +12,7 @@ row-major list of leaves.
 """
 import numpy as np
 
-from .._jit import jit
+from .._jit import jit, jit_inline
 from .layout import (
     CHILD, I0, I1, J0, J1, LEAF, LEVEL, META_BLOCKS, META_FREE, NODE_FIELDS, PARENT, ROOT, STACK_SIZE, T_FREE,
     T_META, T_NODES, Tree,
@@ -96,17 +96,43 @@ def split(tree, k, values):
     else:
         first = 1 + 4 * meta[META_BLOCKS]
         meta[META_BLOCKS] += 1
-    for q in range(4):
-        c = first + q
-        nodes[c, I0], nodes[c, I1], nodes[c, J0], nodes[c, J1] = _child_box(nodes[k, I0], nodes[k, I1], nodes[k, J0],
-                                                                            nodes[k, J1], q)
-        nodes[c, PARENT] = k
-        nodes[c, CHILD] = LEAF
-        nodes[c, LEVEL] = nodes[k, LEVEL] + 1
-        for f in range(values.shape[0]):
-            values[f, c] = values[f, k]
+    # the four children written out rather than a loop over q with _child_box's branches, and
+    # the fields copied in one loop: LLVM had unrolled the loop into four copies of the field
+    # loop and the box's selects, 1,180 instructions linked into every kernel that splits
+    # (design notes 114); the same boxes as _child_box's
+    i0, i1, j0, j1 = nodes[k, I0], nodes[k, I1], nodes[k, J0], nodes[k, J1]
+    mi = (i0 + i1) // 2
+    mj = (j0 + j1) // 2
+    level = nodes[k, LEVEL] + 1
+    c = np.uint64(first)
+    _child(nodes, c, i0, mi, j0, mj, k, level)
+    _child(nodes, c + ONE, mi, i1, j0, mj, k, level)
+    _child(nodes, c + TWO, i0, mi, mj, j1, k, level)
+    _child(nodes, c + THREE, mi, i1, mj, j1, k, level)
+    for f in range(values.shape[0]):
+        value = values[f, k]
+        values[f, c] = value
+        values[f, c + ONE] = value
+        values[f, c + TWO] = value
+        values[f, c + THREE] = value
     nodes[k, CHILD] = first
     return first
+
+
+ONE, TWO, THREE = np.uint64(1), np.uint64(2), np.uint64(3)
+"""Child offsets as the unsigned node indices of split take them."""
+
+
+@jit_inline
+def _child(nodes, c, i0, i1, j0, j1, parent, level):
+    """Node c a leaf over [i0, i1) x [j0, j1), child of ``parent`` at ``level``."""
+    nodes[c, I0] = i0
+    nodes[c, I1] = i1
+    nodes[c, J0] = j0
+    nodes[c, J1] = j1
+    nodes[c, PARENT] = parent
+    nodes[c, CHILD] = LEAF
+    nodes[c, LEVEL] = level
 
 
 @jit
