@@ -97,6 +97,15 @@ def test_set_bnd_writes_every_code_s_walls_as_the_wavefronts_row_by_row_ghosts_d
             rows(np.int64(b), expected)
             set_bnd(np.int64(b), got)
             assert got.tobytes() == expected.tobytes(), (side, b)
+        if side:  # the periodic box's ghosts, which share set_bnd's loop: the opposite side's cells
+            x = rng.standard_normal((side + 2, side + 2)).astype(dtype)
+            x[rng.random(x.shape) < 0.5] = -0.0
+            expected, got = x.copy(), x.copy()
+            expected[1:-1, 0], expected[1:-1, -1] = x[1:-1, -2], x[1:-1, 1]
+            expected[0, 1:-1], expected[-1, 1:-1] = x[-2, 1:-1], x[1, 1:-1]
+            expected[0, 0], expected[0, -1], expected[-1, 0], expected[-1, -1] = x[-2, -2], x[-2, 1], x[1, -2], x[1, 1]
+            set_bnd(np.int64(PERIODIC), got)
+            assert got.tobytes() == expected.tobytes(), side
 
 
 def _gradient_field(side):

@@ -68,36 +68,35 @@ def set_bnd(b, x):
     x: (n+2, n+2), written in place on its boundary cells only.
     """
     n = x.shape[0] - 2
-    if b == PERIODIC:
-        for k in range(1, n + 1):
-            x[0, k] = x[n, k]
-            x[n + 1, k] = x[1, k]
-            x[k, 0] = x[k, n]
-            x[k, n + 1] = x[k, 1]
-        x[0, 0] = x[n, n]
-        x[0, n + 1] = x[n, 1]
-        x[n + 1, 0] = x[1, n]
-        x[n + 1, n + 1] = x[1, 1]
-        return
-    # the walls as wall_ghosts writes them, in one loop without branches: each ghost is
-    # s * its fluid cell + c, s = +-1 and c = -0.0 (x + -0.0 is x, signed zeros included), or
-    # c = 2 or 0 where the ghost is c - the fluid cell (an inflow's, a lid's): the same bits, a
-    # NaN's sign aside. Branches on b in the loop had LLVM copy it per code and unroll each copy,
-    # 1,350 instructions linked into every caller (each compiled it, and each cache load parsed
-    # it, again); now 680 (design notes 111)
+    # every code's ghosts in one loop without branches: each ghost is s * a fluid cell + c, s = +-1
+    # and c = -0.0 (x + -0.0 is x, signed zeros included), or c = 2 or 0 where the ghost is
+    # c - the fluid cell (an inflow's, a lid's); a periodic box's copies the opposite side's
+    # cells. The same bits, a NaN's sign aside. Branches on b in the loop had LLVM copy it per
+    # code and unroll each copy, 1,350 instructions linked into every caller (each compiled
+    # them, and each cache load parsed them, again); now 470 (design notes 111)
     ftype = x.dtype.type
     one, minus_zero = ftype(1.0), ftype(-0.0)
-    left = -one if b == X_COMPONENT or b == LID_X or b == NO_SLIP_Y or b >= CHANNEL_X and b != CHANNEL_P else one
+    walls = b != PERIODIC
+    left = -one if b == X_COMPONENT or b == LID_X or b == NO_SLIP_Y or walls and b >= CHANNEL_X and b != CHANNEL_P \
+        else one
     right = -one if b == X_COMPONENT or b == LID_X or b == NO_SLIP_Y or b == CHANNEL_P else one
     bottom = -one if b == Y_COMPONENT or b == LID_X or b == NO_SLIP_Y or b == CHANNEL_Y else one
     inflow = ftype(2.0) if b == CHANNEL_X else ftype(0.0) if b == CHANNEL_X0 else minus_zero
     lid = ftype(2.0) if b == LID_X else ftype(0.0) if b == NO_SLIP_Y else minus_zero
+    near = 1 if walls else n  # the cells the west (south) ghosts are made of: beside them, or across the box
+    far = n if walls else 1  # the east (north) ghosts'
     for k in range(1, n + 1):
-        x[k, 0] = left * x[k, 1] + inflow
-        x[k, n + 1] = right * x[k, n] + minus_zero
-        x[0, k] = bottom * x[1, k] + minus_zero
-        x[n + 1, k] = bottom * x[n, k] + lid
-    set_corners(x, n)
+        x[k, 0] = left * x[k, near] + inflow
+        x[k, n + 1] = right * x[k, far] + minus_zero
+        x[0, k] = bottom * x[near, k] + minus_zero
+        x[n + 1, k] = bottom * x[far, k] + lid
+    if walls:
+        set_corners(x, n)
+    else:
+        x[0, 0] = x[n, n]
+        x[0, n + 1] = x[n, 1]
+        x[n + 1, 0] = x[1, n]
+        x[n + 1, n + 1] = x[1, 1]
 
 
 @jit_inline
