@@ -87,7 +87,7 @@ def test_export_and_nbytes_follow_the_results_contract():
 KERNELS = [boundaries.set_bnd, gauss_seidel.gauss_seidel, gauss_seidel.gauss_seidel_wavefront,
            gauss_seidel.gauss_seidel_wavefront_skewed, gauss_seidel.gauss_seidel_wavefront10,
            gauss_seidel.gauss_seidel_rb,
-           gauss_seidel.gauss_seidel_rb_parallel, projection.divergence, projection.subtract_gradient, fields.copy_into,
+           gauss_seidel.gauss_seidel_rb_parallel, projection.divergence, projection.subtract_gradient,
            fields.field_summary, projection.max_abs_divergence, advection.advect_walls,
            advection.advect_maccormack, multigrid.restrict_residual, multigrid.prolong_add]
 ESSAY_SOLVES = {"linear_solver": "gauss-seidel", "warm_start": False, "advection": "linear"}

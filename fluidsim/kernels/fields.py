@@ -1,18 +1,10 @@
-"""Whole-field copies and the summary diagnostics of a grid state on an (n+2) x (n+2) cell-centred grid.
+"""The summary diagnostics of a grid state on an (n+2) x (n+2) cell-centred grid.
 
 The grid's layout, the dtype rule and the references: fluidsim.kernels.boundaries.
 """
 import numpy as np
 
 from ._jit import jit
-
-
-@jit
-def copy_into(dst, src):
-    """dst[...] = src[...] for two (n+2, n+2) arrays, without a temporary."""
-    for j in range(src.shape[0]):
-        for i in range(src.shape[1]):
-            dst[j, i] = src[j, i]
 
 
 @jit

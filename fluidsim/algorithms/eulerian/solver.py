@@ -25,7 +25,7 @@ import numpy as np
 from ...kernels import multigrid as mg
 from ...kernels.boundaries import (CHANNEL_P, CHANNEL_X, CHANNEL_Y, LID_X, NO_SLIP_Y, PERIODIC, SCALAR,
                                    X_COMPONENT, Y_COMPONENT, apply_solids, set_bnd)
-from ...kernels.fields import copy_into, field_summary
+from ...kernels.fields import field_summary
 from ...kernels.projection import max_abs_divergence
 from ...kernels.sources import add_source, clamp_share, decay
 from ...registry import Requirements
@@ -233,8 +233,8 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
 
     def diffuse_velocity(self, dt: float) -> None:
         a, c_recip, _, _, _ = self._coeffs(dt)
-        copy_into(self.u0, self.u)
-        copy_into(self.v0, self.v)
+        np.copyto(self.u0, self.u)
+        np.copyto(self.v0, self.v)
         self._solve(self.bx, self.u0, self.u, a, c_recip, self.params.iterations)
         self._solve(self.by, self.v0, self.v, a, c_recip, self.params.iterations)
 
@@ -247,8 +247,8 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
 
     def project(self, dt: float) -> None:
         if "diffuse_velocity" not in self.names:  # no viscosity: project the velocity itself
-            copy_into(self.u0, self.u)
-            copy_into(self.v0, self.v)
+            np.copyto(self.u0, self.u)
+            np.copyto(self.v0, self.v)
         self._project(self.u0, self.v0, self.u, self.v, 0)
 
     def advect_velocity(self, dt: float) -> None:
@@ -262,13 +262,13 @@ class EulerianSolver(FixedSubsteps, CarriedScalars, Solver):
     def _diffuse_scalar(self, x, x0, dt: float) -> None:
         """x0 <- implicit diffusion of x (the density's or the dye's)."""
         _, _, a, c_recip, _ = self._coeffs(dt)
-        copy_into(x0, x)
+        np.copyto(x0, x)
         self._solve(self.bd, x0, x, a, c_recip, self.params.iterations)
 
     def _advect_scalar(self, x, x0, diffused: bool, dt: float) -> None:
         """x <- x0 carried along (u, v); without a diffusion stage, x itself is carried."""
         if not diffused:
-            copy_into(x0, x)
+            np.copyto(x0, x)
         self._advect(self.bd, x, x0, self.u, self.v, self._coeffs(dt)[4])
 
     def advect_dye(self, dt: float) -> None:
