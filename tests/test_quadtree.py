@@ -270,8 +270,8 @@ def test_set_border_writes_stams_rules_on_every_slot_signed_zeros_included(dtype
     """set_border's branch-free slots (s * leaf + c, design notes 113) against Stam's rules
     written out in numpy: a copy, a reflection of the normal component, a lid box's two
     reflections and the lid's 2 - u at the north wall, corners averaged; byte for byte, so a
-    negated zero stays -0.0. border_leaf longer than 4 n (a coarse multigrid level reuses the
-    finest level's) is read only over its first 4 n."""
+    negated zero stays -0.0. border_leaf longer than 4 n (a coarse multigrid level's is sized for
+    the finest side) is read only over its first 4 n."""
     from fluidsim.kernels.boundaries import LID_X, NO_SLIP_Y, SCALAR, X_COMPONENT, Y_COMPONENT
 
     rng = np.random.default_rng(3)

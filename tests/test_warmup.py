@@ -64,6 +64,10 @@ def test_the_priming_run_is_valid_for_every_algorithm_at_its_defaults():
         assert again.n == tiny.n and again.frames == 1 and again.jit == "warm"
         if name == "quadtree":
             assert config.solver_params().block == 16 and again.n == (4 * 16) ** 2
+    for block, level in ((1, 7), (16, 3), (1, 0)):  # configs/trade-quadtree.yaml's max_level: [6, 7]
+        config = validate({**CONFIG, "algorithm": "quadtree", "n": 65536, "solver": {"block": block, "max_level": level}})
+        again = validate(prime_config(config).model_dump(mode="json"))
+        assert again.solver_params().max_level == level and again.n <= config.n
 
 
 def test_a_failed_priming_is_said_on_stderr(monkeypatch, capsys, tmp_path):

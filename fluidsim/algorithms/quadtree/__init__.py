@@ -11,11 +11,14 @@ from .rules import quadtree_rules
 from .stages import quadtree_stages
 
 def warm_n(params) -> int:
-    """The warm-up scene: 4 x 4 blocks (a tree with two coarse cuts), or 4 x 4 cells (block: 1). A
-    run's block is resolved by the rules before this is asked, so ``auto`` here means cell leaves
-    only where no side was known (the side^2 of 16 has none above 1)."""
+    """The warm-up scene: 4 x 4 blocks (a tree with two coarse cuts), or 4 x 4 cells (block: 1),
+    or as many as a ``max_level`` deeper than 2 needs (the rules refuse a max_level the tree
+    cannot reach, and a cache priming validates its scene again). A run's block is resolved by
+    the rules before this is asked, so ``auto`` here means cell leaves only where no side was
+    known (the side^2 of 16 has none above 1)."""
     block = 1 if params.block == "auto" else int(params.block)
-    return max(16, (4 * block) ** 2)
+    across = max(4, 1 << int(params.max_level)) if params.max_level is not None else 4
+    return (across * block) ** 2
 
 
 SPEC = AlgorithmSpec(

@@ -165,8 +165,8 @@ def _fill_edges(code, x, count, links, bk):
     row, through ``links``) and its walls (Stam's set_bnd rules, wall_value); the other sides'
     ghosts are the ghost plan's (ghost_plan). Each edge is one loop without branches, ghost =
     s * source + c (wall_rule; a copy is 1 * source + -0.0), on the blocks' flat view: the
-    branches on side and code inside the loops had LLVM copy them per case, 1,750 instructions
-    linked into every solve kernel (design notes 111)."""
+    branches on side and code inside the loops had LLVM copy them per case, 1,860 instructions
+    linked into every solve kernel (design notes 112)."""
     ftype = x.dtype.type
     one, minus_zero, two = ftype(1.0), ftype(-0.0), ftype(2.0)
     flat = x.reshape(-1)

@@ -83,7 +83,8 @@ def set_border(b, x, n, base, border_leaf):
             rule[0, direction] = -one
     side = np.uint64(n)
     first = np.uint64(base)
-    # 4 (border_leaf holds 4 n or more: a coarse level's is the finest's), which LLVM cannot see:
+    # 4 (border_leaf holds 4 n or more: a coarse level's is sized for the finest side), which LLVM
+    # cannot see:
     # one loop body, not four
     for direction in range(min(4, border_leaf.shape[0] // n)):
         s, c = rule[0, direction], rule[1, direction]

@@ -98,7 +98,7 @@ def split(tree, k, values):
         meta[META_BLOCKS] += 1
     # the four children written out rather than a loop over q with _child_box's branches, and
     # the fields copied in one loop: LLVM had unrolled the loop into four copies of the field
-    # loop and the box's selects, 1,180 instructions linked into every kernel that splits
+    # loop and the box's selects, 1,370 instructions linked into every kernel that splits
     # (design notes 114); the same boxes as _child_box's
     i0, i1, j0, j1 = nodes[k, I0], nodes[k, I1], nodes[k, J0], nodes[k, J1]
     mi = (i0 + i1) // 2
