@@ -81,3 +81,19 @@ def test_a_failed_priming_is_said_on_stderr(monkeypatch, capsys, tmp_path):
     err = capsys.readouterr().err
     assert status.startswith("error") and err.count("\n") == 1
     assert "fluidsim: warning: priming the kernel cache for w (eulerian) failed: error" in err and "a reason" in err
+
+
+def test_every_kernel_set_of_every_shipped_config_primes_on_a_scene_its_rules_accept():
+    """The priming run of each kernel set of configs/*.yaml (their sweeps and references) passes
+    validation again, as the priming worker validates it: a refused one leaves its jit: cached
+    trials compiling in their frames."""
+    from fluidsim import api
+    from fluidsim.runner.run import prime_config
+
+    sets = 0
+    for path in sorted((ROOT / "configs").glob("*.yaml")):
+        points, references, _ = api.plan(path)
+        for config in kernel_sets(list(points) + list(references.values())):
+            validate(prime_config(config).model_dump(mode="json"))
+            sets += 1
+    assert sets > 100
