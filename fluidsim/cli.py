@@ -173,8 +173,8 @@ def warmup(
 ) -> None:
     """Compile a config's (or a sweep's) kernels into the persistent cache that jit: cached loads.
 
-    One fresh process per set of kernels (a one-frame warm run on a tiny scene); a set already in the cache
-    loads instead of compiling. Changes no result: jit: cached trials then find their kernels,
+    One fresh process per set of kernels (a one-frame warm run on a tiny scene); a set already in
+    the cache loads instead of compiling. Changes no result: jit: cached trials then find their kernels,
     and their first frame loads machine code only. Exit 1 where a kernel set failed to compile.
     """
     from . import api

@@ -159,14 +159,16 @@ def read_result(out_path: Path, stderr: str, returncode: int | None, expired: bo
 
 def prime_cache(config: RunConfig, threads: int, cache_dir: Path, scratch: str | Path | None = None) -> TrialOutcome:
     """Fill the persistent cache with every kernel of ``config``: a one-frame run on the warm-up's
-    tiny scene (registry.warm_size: 4 x 4, or 4 x 4 blocks of block leaves) whose ``warm``
-    pre-compilation also reaches the code paths a tiny frame does not (adaptation)."""
+    tiny scene (prime_config) whose ``warm`` pre-compilation also reaches the code paths a tiny
+    frame does not (adaptation)."""
     tiny = prime_config(config)
     return execute_trial(tiny, 0, threads, cache_dir, jit="warm", scratch=scratch)
 
 
 def prime_config(config: RunConfig) -> RunConfig:
-    """The one-frame ``warm`` run on the warm-up's tiny scene that primes ``config``'s kernels."""
+    """The one-frame ``warm`` run on the warm-up's tiny scene (registry.warm_size: 4 x 4, or what
+    the algorithm's spec asks for, such as 4 x 4 blocks of block leaves) that primes ``config``'s
+    kernels."""
     from ..registry import warm_size
 
     n = warm_size(config.algorithm, config.solver_params())
@@ -211,8 +213,9 @@ def kernel_sets(points) -> list[RunConfig]:
 def warm_cache(points, progress: bool = False, console=None) -> list[dict]:
     """``fluidsim warmup``: compile every kernel set of ``points`` into the persistent cache that
     ``jit: cached`` trials load (persistent_cache_dir()), each in a fresh process (a one-frame
-    warm run on the warm-up's tiny scene: prime_cache); a kernel set already there loads instead of compiling. Returns
-    a row per kernel set: its first config's name and algorithm, seconds, status."""
+    warm run on the warm-up's tiny scene: prime_cache); a kernel set already there loads
+    instead of compiling. Returns a row per kernel set: its first config's name and algorithm,
+    seconds, status."""
     import time
 
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn

@@ -22,10 +22,11 @@ or at a wall taken from the adjacent ghost, Stam's corner average where two wall
 import numpy as np
 
 from .._jit import jit, jit_inline
-from ..boundaries import LID_X, NO_SLIP_Y, PERIODIC, X_COMPONENT, Y_COMPONENT
+from ..boundaries import PERIODIC
 from ..advection import clamp_trace
 from ..periodic import wrap_into
 from .layout import EAST, I0, I1, J0, J1, LEVEL, NORTH, PARENT, SOUTH, WEST
+from .leaves import wall_rule
 from .tree import collect_cut
 
 SHIFT = 4
@@ -87,22 +88,6 @@ def log2(size):
 
 
 @jit_inline
-def wall_value(code, side, value, two):
-    """The ghost of ``value`` (the block's edge cell) across a wall on ``side``: Stam's set_bnd
-    (boundaries.py's codes): a scalar copies; the normal velocity component reflects; a lid-driven
-    box's components both reflect, the x one about the lid's unit speed at the north wall (``two``:
-    2 in the field's dtype)."""
-    normal_x = side == EAST or side == WEST
-    if code == LID_X or code == NO_SLIP_Y:
-        if code == LID_X and side == NORTH:
-            return two - value
-        return -value
-    if (code == X_COMPONENT and normal_x) or (code == Y_COMPONENT and not normal_x):
-        return -value
-    return value
-
-
-@jit_inline
 def _cell_rc(X, Y, boxes, leaf_at, links, bshift):
     """The leaf k and padded cell (r, c) that hold unit (X, Y) of this level, and that cell's width."""
     k = leaf_at[Y >> bshift, X >> bshift]
@@ -135,18 +120,6 @@ def cell_value(x, X, Y, size, boxes, leaf_at, links, bshift):
 
 
 @jit_inline
-def wall_rule(code, side, one, minus_zero, two):
-    """wall_value as (s, c), the ghost s * value + c: s = +-1, and c = -0.0 (x + -0.0 is x, signed
-    zeros included) or the lid's 2. The same bits as wall_value, a NaN's sign aside."""
-    normal_x = side == EAST or side == WEST
-    if code == LID_X or code == NO_SLIP_Y:
-        return -one, two if code == LID_X and side == NORTH else minus_zero
-    if (code == X_COMPONENT and normal_x) or (code == Y_COMPONENT and not normal_x):
-        return -one, minus_zero
-    return one, minus_zero
-
-
-@jit_inline
 def _edge_cells(side, row, bk):
     """Flat offsets, in a padded block of pitch ``row`` = bk + 2, of the first ghost along
     ``side``, of the first edge cell beside it, and the step along the side to the next."""
@@ -162,7 +135,7 @@ def _edge_cells(side, row, bk):
 @jit
 def _fill_edges(code, x, count, links, bk):
     """The ghost edges of every leaf across its same-size sides (a copy of the neighbour's edge
-    row, through ``links``) and its walls (Stam's set_bnd rules, wall_value); the other sides'
+    row, through ``links``) and its walls (Stam's set_bnd rules, leaves.wall_rule); the other sides'
     ghosts are the ghost plan's (ghost_plan). Each edge is one loop without branches, ghost =
     s * source + c (wall_rule; a copy is 1 * source + -0.0), on the blocks' flat view: the
     branches on side and code inside the loops had LLVM copy them per case, 1,860 instructions
@@ -356,7 +329,8 @@ def _fill_corners(code, x, count, boxes, m, bk):
     if code == PERIODIC:
         return
     n_units = m * bk
-    two = x.dtype.type(2.0)
+    ftype = x.dtype.type
+    one, minus_zero, two = ftype(1.0), ftype(-0.0), ftype(2.0)
     for i in range(count):
         size = boxes[i, I1] - boxes[i, I0]
         X0 = boxes[i, I0] * bk
@@ -373,9 +347,11 @@ def _fill_corners(code, x, count, boxes, m, bk):
             if out_x and out_y:  # Stam's corner: the mean of the two ghosts beside it
                 x[i, r, c] = x.dtype.type(0.5) * (x[i, r, bk if east else 1] + x[i, bk if north else 1, c])
             elif out_x:  # beyond the east or west wall: the wall's image of the ghost beside it
-                x[i, r, c] = wall_value(code, EAST if east else WEST, x[i, r, bk if east else 1], two)
+                s, offset = wall_rule(code, EAST if east else WEST, one, minus_zero, two)
+                x[i, r, c] = s * x[i, r, bk if east else 1] + offset
             elif out_y:
-                x[i, r, c] = wall_value(code, NORTH if north else SOUTH, x[i, bk if north else 1, c], two)
+                s, offset = wall_rule(code, NORTH if north else SOUTH, one, minus_zero, two)
+                x[i, r, c] = s * x[i, bk if north else 1, c] + offset
 
 
 @jit_inline

@@ -7,7 +7,7 @@ Stam's ghost cells, so a face's ``ids`` index them directly.
 """
 import numpy as np
 
-from .._jit import jit
+from .._jit import jit, jit_inline
 from ..boundaries import LID_X, NO_SLIP_Y, PERIODIC, SCALAR, X_COMPONENT, Y_COMPONENT
 from .layout import (
     CORNER_NE, CORNER_NW, CORNER_SE, CORNER_SW, EAST, FOUR_FACES, F_DIRECTION, F_IDS, F_LENGTH, F_OFFSETS,
@@ -46,6 +46,22 @@ def load_cells(nodes, leaves, count, cells, row):
         row[position] = total / area(nodes, k)
 
 
+@jit_inline
+def wall_rule(code, side, one, minus_zero, two):
+    """Stam's set_bnd across a wall on ``side`` (boundaries.py's codes) as (s, c), the ghost
+    s * value + c of the fluid value beside it: a scalar copies; the normal velocity component
+    reflects; a lid-driven box's components both reflect, the x one about the lid's unit speed at
+    the north wall. s = +-1, and c = -0.0 (x + -0.0 is x, signed zeros included) or the lid's 2:
+    the same bits as a copy, a negation or 2 - value. ``one``, ``minus_zero``, ``two`` in the
+    field's dtype. The walls of the cell-leaf tree (set_border) and of block leaves."""
+    normal_x = side == EAST or side == WEST
+    if code == LID_X or code == NO_SLIP_Y:
+        return -one, two if code == LID_X and side == NORTH else minus_zero
+    if (code == X_COMPONENT and normal_x) or (code == Y_COMPONENT and not normal_x):
+        return -one, minus_zero
+    return one, minus_zero
+
+
 @jit
 def set_border(b, x, n, base, border_leaf):
     """Stam's set_bnd on the border slots (boundaries.py's codes): copy the adjacent leaf (SCALAR) or
@@ -70,22 +86,14 @@ def set_border(b, x, n, base, border_leaf):
     # 2), a side's rule looked up rather than branched on in the loop, and unsigned indices:
     # LLVM had copied the loop per code and kept a wrap on every index (design notes 113)
     ftype = x.dtype.type
-    one, minus_zero = ftype(1.0), ftype(-0.0)
+    one, minus_zero, two = ftype(1.0), ftype(-0.0), ftype(2.0)
     rule = np.empty((2, 4), ftype)
     for direction in range(4):
-        normal_x = direction == EAST or direction == WEST
-        rule[0, direction], rule[1, direction] = one, minus_zero
-        if b == LID_X or b == NO_SLIP_Y:
-            rule[0, direction] = -one
-            if b == LID_X and direction == NORTH:
-                rule[1, direction] = ftype(2.0)
-        elif (b == X_COMPONENT and normal_x) or (b == Y_COMPONENT and not normal_x):
-            rule[0, direction] = -one
+        rule[0, direction], rule[1, direction] = wall_rule(b, direction, one, minus_zero, two)
     side = np.uint64(n)
     first = np.uint64(base)
-    # 4 (border_leaf holds 4 n or more: a coarse level's is sized for the finest side), which LLVM
-    # cannot see:
-    # one loop body, not four
+    # 4 (border_leaf holds 4 n or more: a coarse level's is sized for the finest side), a bound
+    # LLVM cannot see: one loop body, not four
     for direction in range(min(4, border_leaf.shape[0] // n)):
         s, c = rule[0, direction], rule[1, direction]
         edge = np.uint64(direction) * side

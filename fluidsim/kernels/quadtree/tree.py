@@ -82,6 +82,10 @@ def _child_box(i0, i1, j0, j1, q):
     return (i0 if q % 2 == 0 else mi, mi if q % 2 == 0 else i1, j0 if q < 2 else mj, mj if q < 2 else j1)
 
 
+ONE, TWO, THREE = np.uint64(1), np.uint64(2), np.uint64(3)
+"""Child offsets as the unsigned node indices of split take them."""
+
+
 @jit
 def split(tree, k, values):
     """Split leaf k into four children at its midpoints; each child copies k's values.
@@ -117,10 +121,6 @@ def split(tree, k, values):
         values[f, c + THREE] = value
     nodes[k, CHILD] = first
     return first
-
-
-ONE, TWO, THREE = np.uint64(1), np.uint64(2), np.uint64(3)
-"""Child offsets as the unsigned node indices of split take them."""
 
 
 @jit_inline
